@@ -1,0 +1,208 @@
+"""Command line: argument parsing, output folders, progress, summary, exit codes.
+
+Exit status: 0 the world's expectations hold, 1 they do not, 2 bad input (one line on
+stderr naming the file, field and problem), 130 / 143 interrupted by SIGINT / SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .world import WorldError
+
+EXIT_OK, EXIT_EXPECT, EXIT_INPUT = 0, 1, 2
+
+
+class UsageError(Exception):
+    pass
+
+
+def _err(msg: str) -> None:
+    print(f"apfcc2d: {msg}", file=sys.stderr)
+
+
+def _load(path: str):
+    from .world import load
+
+    try:
+        return load(path)
+    except WorldError as e:
+        raise UsageError(f"{path}: {e}") from None
+
+
+def _fmt(x: Any, digits: int = 2) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}f}"
+    return str(x)
+
+
+def format_table(headers: list[str], rows: list[list[Any]]) -> str:
+    cells = [[_fmt(c) for c in r] for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
+              for i, h in enumerate(headers)]
+    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in cells]
+    return "\n".join(out)
+
+
+def summary_text(metrics: dict[str, Any], max_rows: int = 20) -> str:
+    s = metrics["summary"]
+    rows = [[a["id"], a["status"], a["time_to_goal"], a["path_length"], a["min_clearance"],
+             a["contacts"], a["E"]] for a in s["agents"][:max_rows]]
+    text = format_table(["agent", "status", "time [s]", "length", "min clear", "contacts", "E"],
+                        rows)
+    if len(s["agents"]) > max_rows:
+        text += f"\n... {len(s['agents']) - max_rows} more agents in metrics.json"
+    wall = metrics["wall"]
+    text += (f"\n{s['arrived']}/{s['agents_total']} arrived, {s['stuck']} stuck, "
+             f"{s['timeout']} timed out; contacts {s['contacts']}; "
+             f"min clearance {_fmt(s['min_clearance'])}; t_end {metrics['t_end']:.2f} s "
+             f"({metrics['steps']} steps, {_fmt(wall['steps_per_s'], 0)} steps/s)")
+    return text
+
+
+def _on_sigterm(signum, frame):
+    from .sim import Interrupted
+
+    raise Interrupted(signum)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .outputs import choose_out_dir
+    from .planners import get_planner
+    from .sim import run
+    from .world import with_planner
+
+    world = _load(args.world)
+    if args.planner:
+        try:
+            get_planner(args.planner)
+        except KeyError as e:
+            raise UsageError(f"--planner: {e.args[0]}") from None
+        world = with_planner(world, args.planner)
+    wanted = Path(args.output) if args.output else Path("runs") / world.name
+    out_dir = choose_out_dir(wanted, force=args.force)
+    bar = None
+    progress = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(world.duration, 6), unit="s", desc=world.name,
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
+                   "[{elapsed}<{remaining}]", leave=False)
+
+        def progress(t: float) -> None:
+            bar.n = min(t, bar.total)
+            bar.refresh() if int(t / world.dt) % 20 == 0 else None
+
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        result = run(world, out_dir, video=not args.no_video, progress=progress)
+    except KeyboardInterrupt as e:
+        if bar is not None:
+            bar.close()
+        res = getattr(e, "result", None)
+        signum = getattr(e, "signum", signal.SIGINT)
+        where = f"; partial results in {out_dir}" if res is not None else ""
+        t = res.metrics["t_end"] if res is not None else 0.0
+        _err(f"interrupted at t = {t:.2f} s{where}")
+        return 128 + int(signum)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    if bar is not None:
+        bar.close()
+    m = result.metrics
+    if not args.quiet:
+        print(summary_text(m))
+    for note in m["notes"]:
+        print(f"note: {note}")
+    if out_dir != wanted:
+        print(f"{wanted} holds an earlier run: wrote {out_dir} instead (--force replaces it)")
+    print(f"wrote {out_dir}: {', '.join(result.files)}")
+    if not m["expect"]["ok"]:
+        for c in m["expect"]["checks"]:
+            if not c["ok"]:
+                print(f"expectation failed: {c['key']}: wanted {c['want']}, got {c['got']}")
+        return EXIT_EXPECT
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for path in args.worlds:
+        try:
+            w = _load(path)
+        except UsageError as e:
+            _err(str(e))
+            bad += 1
+            continue
+        print(f"{path}: ok ({len(w.agents)} agents, {len(w.obstacles)} obstacles, "
+              f"{w.steps} steps of {w.dt:g} s, {w.substeps} substep(s))")
+    return EXIT_INPUT if bad else EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from .world import schema
+
+    print(json.dumps(schema(), indent=2))
+    return EXIT_OK
+
+
+def cmd_planners(args: argparse.Namespace) -> int:
+    from .planners import get_planner, planner_names
+
+    for name in planner_names():
+        info = get_planner(name)
+        print(f"{name}: {info.doc}")
+        for k, p in info.params.items():
+            print(f"    {k} = {json.dumps(p.default)}: {p.doc}")
+    return EXIT_OK
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: one line, exit 2
+        self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"apfcc2d {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("run", help="run a world: video, metrics, trajectory, plots")
+    r.add_argument("world")
+    r.add_argument("-o", "--output", help="output folder (default runs/<world name>)")
+    r.add_argument("--planner", help="plan every agent with this planner")
+    r.add_argument("--no-video", action="store_true", help="skip the MP4")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    r.add_argument("--force", action="store_true", help="replace an existing output folder")
+    r.set_defaults(fn=cmd_run)
+    v = sub.add_parser("validate", help="check world files")
+    v.add_argument("worlds", nargs="+")
+    v.set_defaults(fn=cmd_validate)
+    s = sub.add_parser("schema", help="print the JSON Schema of the world format")
+    s.set_defaults(fn=cmd_schema)
+    pl = sub.add_parser("planners", help="list planners and their parameters")
+    pl.set_defaults(fn=cmd_planners)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.fn(args))
+    except UsageError as e:
+        _err(str(e))
+        return EXIT_INPUT
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

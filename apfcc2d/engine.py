@@ -1,0 +1,159 @@
+"""The one module that touches pymunk: bodies, contacts, batch state I/O, control modes.
+
+Agents are dynamic circles (infinite moment: they slide, never spin), obstacles kinematic
+circles whose velocity the motion model sets every step, bounds static walls. Every body's
+state goes in and out through ``pymunk.batch`` in one call each way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from .world import World
+
+AGENT, OBSTACLE, WALL = 1, 2, 3
+_READ = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_WRITE_VF = pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
+_WRITE_F = pb.BodyFields.FORCE
+
+
+class Engine:
+    """A pymunk space built from a world; bodies are ordered agents first, then obstacles."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.n = len(world.agents)
+        self.k = len(world.obstacles)
+        self.m = self.n + self.k
+        self.dt = world.dt
+        self.substeps = world.substeps
+        self.control = world.control
+        self.space = pymunk.Space()
+        self.space.iterations = 20
+        self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
+        self._index: dict[pymunk.Shape, int] = {}
+        for a in world.agents:
+            b = pymunk.Body(a.mass, float("inf"))
+            b.position = a.start
+            self._add(b, a.radius, AGENT)
+        for o in world.obstacles:
+            b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            b.position = o.position
+            self._add(b, o.radius, OBSTACLE)
+        if world.bounds is not None:
+            (x0, y0), (x1, y1) = world.bounds
+            corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
+                seg = pymunk.Segment(self.space.static_body, p, q, 0.0)
+                seg.collision_type = WALL
+                seg.friction = seg.elasticity = 0.0
+                self.space.add(seg)
+        self.mass = np.array([a.mass for a in world.agents])
+        self.max_speed = np.array([a.max_speed for a in world.agents])
+        self.max_force = np.array([a.max_force for a in world.agents])
+        #: contact begin events per agent, and per kind of partner
+        self.contacts = np.zeros(self.n, np.int64)
+        self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
+        for other, kind in ((AGENT, "agent"), (OBSTACLE, "obstacle"), (WALL, "wall")):
+            self.space.on_collision(AGENT, other, begin=self._begin, data=kind)
+        # Batch buffers, allocated once.
+        self._rbuf = pb.Buffer()
+        ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
+        self._order_ids = ids
+        self._perm = np.arange(self.m)
+        self.pos = np.zeros((self.m, 2))
+        self.vel = np.zeros((self.m, 2))
+        self._wvf = np.zeros((self.m, 4))
+        self._wf = np.zeros((self.m, 2))
+        self._bvf, self._bf = pb.Buffer(), pb.Buffer()
+        self._bvf.set_float_buf(self._wvf)
+        self._bf.set_float_buf(self._wf)
+        self._native_ids = np.zeros(0, np.uint64)
+        self.read()
+
+    def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
+        shape = pymunk.Circle(body, radius)
+        shape.collision_type = ctype
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        self.space.add(body, shape)
+        self._index[shape] = len(self._bodies)
+        self._bodies.append(body)
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
+        for shape in arbiter.shapes:
+            if shape.collision_type == AGENT:
+                self.contacts[self._index[shape]] += 1
+        self.contact_kinds[kind] += 1
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities of all bodies, in world order (agents, then obstacles)."""
+        self._rbuf.clear()
+        pb.get_space_bodies(self.space, _READ, self._rbuf)
+        ids = np.frombuffer(self._rbuf.int_buf(), dtype=np.uint64)
+        f = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64).reshape(-1, 4)
+        if not np.array_equal(ids, self._native_ids):  # native order changed: re-match ids
+            where = {int(v): r for r, v in enumerate(ids)}
+            self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
+            self._native_ids = ids.copy()
+            self._inv = np.empty(self.m, np.intp)
+            self._inv[self._perm] = np.arange(self.m)
+        self.pos[:] = f[self._perm, 0:2]
+        self.vel[:] = f[self._perm, 2:4]
+        return self.pos, self.vel
+
+    def agent_velocity(self, command: np.ndarray) -> np.ndarray:
+        """Velocity of each agent for the coming step: the command clipped to max_speed."""
+        speed = np.hypot(command[:, 0], command[:, 1])
+        scale = np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-300))
+        return command * scale[:, None]
+
+    def agent_force(self, command: np.ndarray) -> np.ndarray:
+        """Force on each agent under force control: the command clipped to max_force, plus
+        drag, reduced where needed so that the speed after the step stays <= max_speed."""
+        v = self.vel[: self.n]
+        mag = np.hypot(command[:, 0], command[:, 1])
+        f = command * np.minimum(1.0, self.max_force / np.maximum(mag, 1e-300))[:, None]
+        f = f - (self.world.drag * self.mass)[:, None] * v
+        v_next = v + f * (self.dt / self.mass)[:, None]
+        s = np.hypot(v_next[:, 0], v_next[:, 1])
+        over = s > self.max_speed
+        capped = v_next * (self.max_speed / np.maximum(s, 1e-300))[:, None]
+        f_cap = (capped - v) * (self.mass / self.dt)[:, None]
+        return np.where(over[:, None], f_cap, f)
+
+    def step(self, command: np.ndarray, obstacle_velocity: np.ndarray,
+             velocity_output: np.ndarray | None = None) -> np.ndarray:
+        """Apply the agents' commands and the obstacles' velocities, advance one dt.
+
+        ``velocity_output`` (n,) bool: these agents' commands are velocities even under force
+        control (then the force that reaches it in one step, within max_force, is applied).
+        Returns the force applied to each agent (zero under velocity control).
+        """
+        n = self.n
+        vel = self._wvf[:, 0:2]
+        frc = self._wvf[:, 2:4]
+        ordered_v = self.vel.copy()
+        ordered_v[n:] = obstacle_velocity
+        ordered_f = np.zeros((self.m, 2))
+        if self.control == "velocity":
+            ordered_v[:n] = self.agent_velocity(command)
+        else:
+            cmd = command
+            if velocity_output is not None and velocity_output.any():
+                want = self.agent_velocity(command)
+                reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
+                cmd = np.where(velocity_output[:, None], reach, command)
+            ordered_f[:n] = self.agent_force(cmd)
+        vel[self._inv] = ordered_v
+        frc[self._inv] = ordered_f
+        sub = self.dt / self.substeps
+        pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
+        self.space.step(sub)
+        for _ in range(self.substeps - 1):
+            self._wf[self._inv] = ordered_f  # pymunk clears forces after every step
+            pb.set_space_bodies(self.space, _WRITE_F, self._bf)
+            self.space.step(sub)
+        return ordered_f[:n]

@@ -1,0 +1,174 @@
+"""Numbers from a run, accumulated step by step so that nothing grows with its duration.
+
+The accumulated force E (paper eq. 8-9) has one definition, here: from sampled positions,
+with speed s_k = |p_k - p_(k-1)| / dt and heading theta_k of that displacement,
+
+    E = sum_k  m |s_k - s_(k-1)|  +  m (s_k + s_(k-1))/2 |theta_k - theta_(k-1)|
+
+i.e. the integral of m|a| + m R omega^2 = m|a| + m|v||omega| over time. The agent starts at
+rest (s_0 = 0, so its first move adds m|v_1|); the turn term needs both speeds non-zero.
+Path length and E count the path up to the agent's first arrival at its goal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+_STILL = 1e-9  # speed below which a heading is undefined
+
+
+class RunMetrics:
+    """Per-agent accumulators for one run (n agents)."""
+
+    def __init__(self, n: int, dt: float, mass: np.ndarray, stuck_window: float = 10.0,
+                 stuck_progress: float = 0.1) -> None:
+        self.n, self.dt = n, dt
+        self.mass = np.asarray(mass, float)
+        self.stuck_window, self.stuck_progress = stuck_window, stuck_progress
+        self.prev_pos: np.ndarray | None = None
+        self.prev_speed = np.zeros(n)
+        self.prev_heading = np.zeros(n)
+        self.has_heading = np.zeros(n, bool)
+        self.E = np.zeros(n)
+        self.E_acc = np.zeros(n)
+        self.E_turn = np.zeros(n)
+        self.length = np.zeros(n)
+        self.arrived = np.zeros(n, bool)
+        self.arrival_time = np.full(n, np.nan)
+        self.min_clearance = np.full(n, np.inf)
+        self.best_dist = np.full(n, np.inf)
+        self.last_progress = np.zeros(n)
+        self.cone_steps = np.zeros(n, np.int64)
+        self.inside_events = np.zeros(n, np.int64)
+        self.t = 0.0
+        self.goal_dist = np.full(n, np.nan)
+
+    def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
+               clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
+               n_inside: np.ndarray | None = None) -> None:
+        """Take the agents' state at time t (positions after the previous step)."""
+        self.t = t
+        self.goal_dist = np.asarray(goal_dist, float).copy()
+        moving = ~self.arrived  # counts the step in which an agent arrives, not after
+        if self.prev_pos is not None:
+            ds = pos - self.prev_pos
+            step = np.hypot(ds[:, 0], ds[:, 1])
+            speed = step / self.dt
+            heading = np.arctan2(ds[:, 1], ds[:, 0])
+            turn = np.abs((heading - self.prev_heading + math.pi) % (2 * math.pi) - math.pi)
+            turning = self.has_heading & (speed > _STILL)
+            e_acc = self.mass * np.abs(speed - self.prev_speed)
+            e_turn = np.where(turning, self.mass * 0.5 * (speed + self.prev_speed) * turn, 0.0)
+            self.E_acc += np.where(moving, e_acc, 0.0)
+            self.E_turn += np.where(moving, e_turn, 0.0)
+            self.length += np.where(moving, step, 0.0)
+            self.prev_speed = speed
+            has = speed > _STILL
+            self.prev_heading = np.where(has, heading, self.prev_heading)
+            self.has_heading = has
+        self.E = self.E_acc + self.E_turn
+        self.prev_pos = pos.copy()
+        newly = arrived & ~self.arrived
+        self.arrival_time[newly] = t
+        self.arrived |= arrived
+        improved = goal_dist < self.best_dist - self.stuck_progress
+        self.best_dist = np.where(improved, goal_dist, self.best_dist)
+        self.last_progress = np.where(improved, t, self.last_progress)
+        if clearance is not None:
+            np.minimum(self.min_clearance, clearance, out=self.min_clearance)
+        if n_cones is not None:
+            self.cone_steps += n_cones > 0
+        if n_inside is not None:
+            self.inside_events += n_inside
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """No progress of stuck_progress toward the goal for stuck_window seconds."""
+        return ~self.arrived & (self.t - self.last_progress >= self.stuck_window)
+
+    def status(self) -> list[str]:
+        stuck = self.stuck
+        return ["arrived" if a else ("stuck" if s else "timeout")
+                for a, s in zip(self.arrived, stuck, strict=True)]
+
+
+def accumulated_force(positions: np.ndarray, dt: float, mass: float = 1.0) -> float:
+    """E of one sampled path (T, 2), starting at rest: the same accumulator a run uses."""
+    p = np.asarray(positions, float)
+    m = RunMetrics(1, dt, np.array([mass]))
+    far = np.array([np.inf])
+    for k in range(p.shape[0]):
+        m.update(k * dt, p[k : k + 1], far, np.zeros(1, bool))
+    return float(m.E[0])
+
+
+def _num(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
+              contact_kinds: dict[str, int]) -> dict[str, Any]:
+    """The per-agent and per-world numbers of metrics.json (no wall-clock values)."""
+    status = metrics.status()
+    agents = []
+    for n, aid in enumerate(ids):  # once, at the end of a run
+        agents.append({
+            "id": aid,
+            "status": status[n],
+            "time_to_goal": _num(metrics.arrival_time[n]),
+            "path_length": float(metrics.length[n]),
+            "min_clearance": _num(metrics.min_clearance[n]),
+            "contacts": int(contacts[n]),
+            "E": float(metrics.E[n]),
+            "E_accel": float(metrics.E_acc[n]),
+            "E_turn": float(metrics.E_turn[n]),
+            "final_goal_distance": float(metrics.goal_dist[n]),
+            "cone_steps": int(metrics.cone_steps[n]),
+            "inside_events": int(metrics.inside_events[n]),
+        })
+    arrived = int(metrics.arrived.sum())
+    times = metrics.arrival_time[metrics.arrived]
+    clearance = metrics.min_clearance
+    return {
+        "agents_total": len(ids),
+        "arrived": arrived,
+        "stuck": int(sum(s == "stuck" for s in status)),
+        "timeout": int(sum(s == "timeout" for s in status)),
+        "success": arrived == len(ids),
+        "contacts": int(contact_kinds["agent"] + contact_kinds["obstacle"]
+                        + contact_kinds["wall"]),
+        "contacts_by_kind": dict(contact_kinds),
+        "collision_free": int(contacts.sum()) == 0,
+        "min_clearance": _num(clearance.min()) if clearance.size else None,
+        "time_all_arrived": _num(times.max()) if arrived == len(ids) and arrived else None,
+        "mean_time_to_goal": _num(times.mean()) if arrived else None,
+        "total_path_length": float(metrics.length.sum()),
+        "E_total": float(metrics.E.sum()),
+        "agents": agents,
+    }
+
+
+def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, Any]:
+    """Compare a world's ``expect`` block with a run's summary; say what failed and why."""
+    checks = []
+
+    def add(key: str, want: Any, got: Any, ok: bool) -> None:
+        checks.append({"key": key, "want": want, "got": got, "ok": bool(ok)})
+
+    if "reach_goal" in expect:
+        got = summary["success"]
+        add("reach_goal", expect["reach_goal"], got, got == expect["reach_goal"])
+    if "collision_free" in expect:
+        got = summary["collision_free"]
+        add("collision_free", expect["collision_free"], got, got == expect["collision_free"])
+    if "max_time" in expect:
+        got = summary["time_all_arrived"]
+        add("max_time", expect["max_time"], got, got is not None and got <= expect["max_time"])
+    if "min_clearance" in expect:
+        got = summary["min_clearance"]
+        add("min_clearance", expect["min_clearance"], got,
+            got is None or got >= expect["min_clearance"])
+    return {"ok": all(c["ok"] for c in checks), "checks": checks}

@@ -1,0 +1,110 @@
+"""Output files that are never half-written, and folders that never overwrite a run."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write to a temporary name beside ``path``, then rename: readers see all or nothing."""
+    tmp = path.with_name(f".{path.name}.part")
+    with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_json(path: Path, doc: Any) -> None:
+    atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=False) + "\n")
+
+
+def choose_out_dir(wanted: Path, force: bool = False) -> Path:
+    """``wanted`` if it is free (or --force), else the first free ``wanted-2``, ``-3``, ...
+
+    With --force an existing run folder is replaced as a whole, never mixed with new files.
+    """
+    if not wanted.exists() or (wanted.is_dir() and not any(wanted.iterdir())):
+        return wanted
+    if force:
+        if wanted.is_dir():
+            shutil.rmtree(wanted)
+        else:
+            wanted.unlink()
+        return wanted
+    n = 2
+    while True:
+        cand = wanted.with_name(f"{wanted.name}-{n}")
+        if not cand.exists():
+            return cand
+        n += 1
+
+
+class TrajectoryWriter:
+    """trajectory.csv, streamed in chunks of steps, under a temporary name until closed.
+
+    One row per body per recorded step: t, body index, id, kind, position, velocity, the
+    command and the planner's force terms (zero for obstacles), active cones, arrived.
+    """
+
+    COLUMNS = ("t,body,id,kind,x,y,vx,vy,fx,fy,att_x,att_y,rep_x,rep_y,cc_x,cc_y,"
+               "cones,arrived")
+    NUMERIC = 14  # x .. arrived
+
+    def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 200_000):
+        self.path = path
+        self.tmp = path.with_name(f".{path.name}.part")
+        self.f = open(self.tmp, "w", encoding="utf-8", newline="\n")
+        self.f.write(self.COLUMNS + "\n")
+        self.m = len(ids)
+        self.prefix = [f"{b},{i},{k}," for b, (i, k) in enumerate(zip(ids, kinds, strict=True))]
+        self.rows_per_chunk = max(self.m, chunk_rows - chunk_rows % max(self.m, 1))
+        self.buf = np.zeros((self.rows_per_chunk, self.NUMERIC))
+        self.times = np.zeros(self.rows_per_chunk // max(self.m, 1))
+        self.used = 0  # steps in buf
+
+    def append(self, t: float, pos: np.ndarray, vel: np.ndarray, n: int, cmd: np.ndarray,
+               att: np.ndarray, rep: np.ndarray, cc: np.ndarray, cones: np.ndarray,
+               arrived: np.ndarray) -> None:
+        r0 = self.used * self.m
+        blk = self.buf[r0 : r0 + self.m]
+        blk[:, 0:2], blk[:, 2:4] = pos, vel
+        blk[n:, 4:] = 0.0
+        blk[:n, 4:6], blk[:n, 6:8], blk[:n, 8:10], blk[:n, 10:12] = cmd, att, rep, cc
+        blk[:n, 12], blk[:n, 13] = cones, arrived
+        self.times[self.used] = t
+        self.used += 1
+        if (self.used + 1) * self.m > self.rows_per_chunk:
+            self.flush()
+
+    def flush(self) -> None:
+        lines = []
+        for s in range(self.used):  # formatting text: one pass per row is unavoidable
+            t = f"{self.times[s]:.6g},"
+            blk = self.buf[s * self.m : (s + 1) * self.m]
+            for b in range(self.m):
+                r = blk[b]
+                lines.append(t + self.prefix[b] + ",".join(f"{x:.9g}" for x in r[:12])
+                             + f",{int(r[12])},{int(r[13])}")
+        if lines:
+            self.f.write("\n".join(lines) + "\n")
+        self.used = 0
+
+    def close(self) -> None:
+        self.flush()
+        self.f.close()
+        os.replace(self.tmp, self.path)
+
+
+def atomic_write_bytes_from(path: Path, write) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then rename it into place."""
+    tmp = path.with_name(f".{path.name}.part")
+    with open(tmp, "wb") as f:
+        write(f)
+    os.replace(tmp, path)

@@ -1,0 +1,145 @@
+"""APF and APF-CC (paper eq. 3-7), one vectorised call for every agent of a step.
+
+Choices where the paper is wrong or silent (PAPER.md):
+- attraction far branch sign corrected (see ``fields``);
+- cone force is the outward normal at the tangent point, mu (q_CC - q_o)/|q_CC - q_o|:
+  the paper's mu (q_o - q_CC)/|.| turns w deeper into the cone;
+- the velocity tested against the cones is, by default, the APF command clipped to the
+  agent's max speed (``cone_velocity: "apf"``), not the raw previous velocity, which makes
+  F_CC switch on and off at the rim every step;
+- only bodies within ``sensing_range`` (surface gap, default d_rep) are seen at all, and an
+  optional ``ttc_horizon`` drops cones whose collision lies further ahead;
+- ``goal_aware``: a cone of a standing body is ignored when the agent reaches its goal
+  before it would reach the enlarged disc (an obstacle just beyond the goal);
+- exactly on the line of sight the agent keeps right; inside the enlarged disc the force is a
+  radial push of size mu; coincident centres use a fixed direction; all forces are finite.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .base import Param, PlannerInput, PlannerOutput, clip_norm, register_planner
+from .fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
+from .geometry import collision_cones
+
+_NUM = {"type": "number"}
+_POS = {"type": "number", "exclusiveMinimum": 0}
+_NONNEG = {"type": "number", "minimum": 0}
+
+APF_PARAMS: dict[str, Param] = {
+    "k": Param(0.5, _NONNEG, "attraction gain (eq. 3, 5)"),
+    "eta": Param(1.0, _NONNEG, "repulsion gain (eq. 4)"),
+    "d_att": Param(10.0, _POS, "distance to the goal beyond which attraction stops growing"),
+    "d_rep": Param(10.0, _POS, "repulsion threshold: no push from bodies farther than this"),
+    "repulsion": Param(
+        "surface",
+        {"enum": ["center", "surface"]},
+        "rho measured from the obstacle centre (the paper's literal reading) or between surfaces",
+    ),
+    "sensing_range": Param(
+        None,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "surface gap within which other bodies are seen at all (null: d_rep)",
+    ),
+    "eps": Param(1e-3, _POS, "floor of rho, so that eq. (4) stays finite at contact"),
+}
+
+APFCC_PARAMS: dict[str, Param] = {
+    **APF_PARAMS,
+    "mu": Param(1.0, _NONNEG, "cone force gain (eq. 6)"),
+    "margin": Param(0.5, _NONNEG, "added to agent + obstacle radius to make the cone radius R"),
+    "ttc_horizon": Param(
+        None,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "ignore cones whose collision is further ahead than this many seconds (null: no limit)",
+    ),
+    "cone_velocity": Param(
+        "apf",
+        {"enum": ["apf", "velocity"]},
+        "velocity tested against the cones: the APF command clipped to max speed, or the "
+        "agent's own velocity (the APF command while it is at rest)",
+    ),
+    "goal_aware": Param(
+        True,
+        {"type": "boolean"},
+        "ignore a standing body's cone when the goal comes before the collision",
+    ),
+}
+
+
+def _apf_terms(inp: PlannerInput, p: Mapping[str, Any]):
+    """Attraction per agent, and the pair geometry both planners share."""
+    n = inp.n
+    i, j = inp.pair_i, inp.pair_j
+    f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
+    d = inp.body_q[j] - inp.q[i]
+    D = np.hypot(d[:, 0], d[:, 1])
+    gap = D - inp.radius[i] - inp.body_r[j]
+    sensing = p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
+    seen = gap < float(sensing)
+    i, j, d, D = i[seen], j[seen], d[seen], D[seen]
+    # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
+    sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
+    fallback = np.stack([sign, np.zeros_like(sign)], axis=1)
+    safeD = np.where(D > 0.0, D, 1.0)
+    u = np.where((D > 0.0)[:, None], -d / safeD[:, None], fallback)
+    rho = pair_distance(D, inp.radius[i], inp.body_r[j], str(p["repulsion"]))
+    mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    f_rep = sum_by_agent(n, i, u * mag[:, None])
+    return f_att, f_rep, i, j, d, fallback
+
+
+def apf(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+    """Plain APF: F = F_att + sum F_rep (paper eq. 2, 4, 5)."""
+    f_att, f_rep, *_ = _apf_terms(inp, p)
+    out = PlannerOutput.zeros(inp.n)
+    out.f_att, out.f_rep, out.command = f_att, f_rep, f_att + f_rep
+    return out
+
+
+def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+    """APF-CC: F = F_att + sum F_rep + sum F_CC (paper eq. 7) with the cone sign corrected."""
+    n = inp.n
+    f_att, f_rep, i, j, d, fallback = _apf_terms(inp, p)
+    apf_cmd = clip_norm(f_att + f_rep, inp.max_speed)
+    if p["cone_velocity"] == "velocity":
+        moving = np.hypot(inp.v[:, 0], inp.v[:, 1]) > 1e-9
+        v_test = np.where(moving[:, None], inp.v, apf_cmd)
+    else:
+        v_test = apf_cmd
+    w = v_test[i] - inp.body_v[j]
+    R = inp.radius[i] + inp.body_r[j] + float(p["margin"])
+    cones = collision_cones(d, w, R, fallback)
+    active = cones.in_cone
+    if p["ttc_horizon"] is not None:
+        active &= cones.ttc <= float(p["ttc_horizon"])
+    if p["goal_aware"]:
+        standing = np.hypot(inp.body_v[j, 0], inp.body_v[j, 1]) <= 1e-9
+        to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
+        entry = cones.ttc * np.hypot(w[:, 0], w[:, 1])
+        active &= ~(standing & (to_goal <= entry))
+    push = active | cones.inside
+    mu = float(p["mu"])
+    f_cc = sum_by_agent(n, i[push], mu * cones.normal[push])
+    out = PlannerOutput(
+        command=f_att + f_rep + f_cc,
+        f_att=f_att,
+        f_rep=f_rep,
+        f_cc=f_cc,
+        n_cones=np.bincount(i[active], minlength=n),
+        n_inside=np.bincount(i[cones.inside], minlength=n),
+    )
+    ci, cj = i[active], j[active]
+    Rc = R[active][:, None]
+    out.cone_i = ci
+    out.cone_a = inp.body_q[cj] + Rc * cones.right[active]
+    out.cone_b = inp.body_q[cj] + Rc * cones.left[active]
+    return out
+
+
+register_planner("apf", apf, APF_PARAMS, "artificial potential field (paper eq. 3-5)")
+register_planner("apfcc", apfcc, APFCC_PARAMS, "APF fused with collision cones (paper eq. 3-7)")

@@ -1,0 +1,119 @@
+"""The planner contract: arrays in, arrays out, and a registry of named planners.
+
+A planner is a pure function of numpy arrays. It never sees pymunk, OpenCV or files, so
+the same function runs in the simulator, in tests against a scalar reference, and in a
+user's notebook.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class PlannerInput:
+    """Everything a planner may know about one step, for a group of n agents.
+
+    Bodies are every agent and obstacle of the world (m of them). Pairs name the bodies
+    within sensing range of each agent: ``pair_i`` indexes the n agents of this call,
+    ``pair_j`` the m bodies; an agent is never paired with its own body.
+    """
+
+    q: np.ndarray  # (n, 2) agent positions
+    v: np.ndarray  # (n, 2) agent velocities
+    goal: np.ndarray  # (n, 2)
+    radius: np.ndarray  # (n,)
+    max_speed: np.ndarray  # (n,)
+    body_q: np.ndarray  # (m, 2)
+    body_v: np.ndarray  # (m, 2)
+    body_r: np.ndarray  # (m,)
+    pair_i: np.ndarray  # (p,) int
+    pair_j: np.ndarray  # (p,) int
+    self_body: np.ndarray  # (n,) int: each agent's own index among the m bodies
+
+    @property
+    def n(self) -> int:
+        return int(self.q.shape[0])
+
+
+@dataclass
+class PlannerOutput:
+    """The command of every agent and the terms it was made of (recorded and drawn)."""
+
+    command: np.ndarray  # (n, 2) force, or velocity under velocity control
+    f_att: np.ndarray  # (n, 2)
+    f_rep: np.ndarray  # (n, 2)
+    f_cc: np.ndarray  # (n, 2)
+    n_cones: np.ndarray  # (n,) int: cones that contained the tested velocity
+    n_inside: np.ndarray  # (n,) int: pairs closer than the enlarged radius
+    cone_i: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))  # active cones
+    cone_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # tangent points
+    cone_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @classmethod
+    def zeros(cls, n: int) -> PlannerOutput:
+        z = np.zeros((n, 2))
+        return cls(z, z.copy(), z.copy(), z.copy(), np.zeros(n, np.int64), np.zeros(n, np.int64))
+
+
+PlannerFn = Callable[[PlannerInput, Mapping[str, Any]], PlannerOutput]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One planner parameter: its default, its JSON Schema, and what it means."""
+
+    default: Any
+    schema: dict[str, Any]
+    doc: str
+
+
+@dataclass(frozen=True)
+class PlannerInfo:
+    name: str
+    fn: PlannerFn
+    params: Mapping[str, Param]
+    doc: str
+    #: "force" planners output a force-like vector; the engine clips it to max_force or,
+    #: under velocity control, to max_speed. "velocity" planners output a velocity always.
+    output: str = "force"
+
+
+_REGISTRY: dict[str, PlannerInfo] = {}
+
+
+def register_planner(
+    name: str,
+    fn: PlannerFn,
+    params: Mapping[str, Param] | None = None,
+    doc: str = "",
+    output: str = "force",
+) -> PlannerInfo:
+    """Make ``name`` usable as ``planner.type`` in world files (and on the command line)."""
+    if output not in ("force", "velocity"):
+        raise ValueError("output must be 'force' or 'velocity'")
+    info = PlannerInfo(name, fn, dict(params or {}), doc, output)
+    _REGISTRY[name] = info
+    return info
+
+
+def get_planner(name: str) -> PlannerInfo:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown planner {name!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+
+
+def planner_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def clip_norm(x: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
+    """Scale rows of x down to at most ``limit`` in length (rows of zero stay zero)."""
+    n = np.linalg.norm(x, axis=1)
+    scale = np.minimum(1.0, np.asarray(limit) / np.maximum(n, 1e-300))
+    return x * scale[:, None]

@@ -1,0 +1,71 @@
+"""Collision-cone geometry (paper section 2.2), vectorised over pairs.
+
+Conventions, fixed here once:
+- ``d`` is the vector from the agent to the obstacle centre, ``w = v_agent - v_obstacle``.
+- ``R`` is the enlarged radius (agent + obstacle + margin); the agent is a point.
+- w is in the cone iff D > R, w != 0 and angle(w, d) < asin(R / D).
+- The tangent points are q_o + R rot(+-beta) u with u = (q - q_o)/D and beta = acos(R/D).
+  rot(+beta) u lies to the right of the line of sight d, rot(-beta) u to its left.
+- The chosen tangent point is the one on w's side of the line of sight. On the line itself
+  (a tie, as in every exactly head-on meeting) the agent keeps right: the right-hand point.
+- Inside (D <= R) there is no cone: the "normal" is the radial direction u.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Cones:
+    inside: np.ndarray  # (p,) bool: D <= R
+    in_cone: np.ndarray  # (p,) bool
+    normal: np.ndarray  # (p, 2) unit (q_CC - q_o)/R of the chosen tangent point (u if inside)
+    right: np.ndarray  # (p, 2) unit normal of the right-hand tangent point
+    left: np.ndarray  # (p, 2) unit normal of the left-hand tangent point
+    ttc: np.ndarray  # (p,) time until w carries the agent onto the enlarged disc (inf if never)
+
+
+def _rot(u: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Rotate rows of u counter-clockwise by the angle whose cosine and sine are c, s."""
+    return np.stack([u[:, 0] * c - u[:, 1] * s, u[:, 0] * s + u[:, 1] * c], axis=1)
+
+
+def collision_cones(
+    d: np.ndarray, w: np.ndarray, R: np.ndarray, fallback: np.ndarray | None = None
+) -> Cones:
+    """Cone test and tangent normals for p pairs at once.
+
+    ``fallback`` (p, 2) is the unit direction u to use where the two centres coincide
+    (D == 0); by default +x. It keeps the result finite and deterministic.
+    """
+    d = np.asarray(d, dtype=float)
+    w = np.asarray(w, dtype=float)
+    R = np.broadcast_to(np.asarray(R, dtype=float), d.shape[:1])
+    D = np.hypot(d[:, 0], d[:, 1])
+    coincident = D <= 0.0
+    safeD = np.where(coincident, 1.0, D)
+    u = -d / safeD[:, None]
+    if coincident.any():
+        fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
+        u[coincident] = fb[coincident]
+    inside = D <= R
+    ratio = np.where(inside, 1.0, R / safeD)  # cos(beta) = sin(half angle)
+    sin_b = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))  # = cos(half angle)
+    right = _rot(u, ratio, sin_b)
+    left = _rot(u, ratio, -sin_b)
+    wn = np.hypot(w[:, 0], w[:, 1])
+    wd = w[:, 0] * d[:, 0] + w[:, 1] * d[:, 1]
+    # angle(w, d) < half-angle  <=>  w.d > |w| D cos(half angle); strict, so the rim is out
+    in_cone = (~inside) & (wn > 0.0) & (wd > wn * D * sin_b)
+    cross = d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0]
+    normal = np.where((cross > 0.0)[:, None], left, right)
+    normal = np.where(inside[:, None], u, normal)
+    # Entry time: smallest t >= 0 with |d - w t| = R (exists exactly when in the cone).
+    a = np.maximum(wn * wn, 1e-300)
+    disc = np.maximum(0.0, wd * wd - a * (D * D - R * R))
+    ttc = np.where(in_cone, (wd - np.sqrt(disc)) / a, np.inf)
+    ttc = np.where(inside, 0.0, ttc)
+    return Cones(inside, in_cone, normal, right, left, ttc)

@@ -1,0 +1,1 @@
+"""Drawing frames, encoding video and plotting: reads recorded state, never the engine."""

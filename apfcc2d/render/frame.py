@@ -1,0 +1,135 @@
+"""Offscreen frames drawn with OpenCV from recorded state (world y points up)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..world import World
+
+BG = (250, 250, 250)
+OBSTACLE = (150, 150, 150)
+OBSTACLE_MOVING = (120, 120, 170)
+INK = (40, 40, 40)
+
+
+@dataclass
+class FrameState:
+    """What one frame shows: recorded state at time t (bodies agents first)."""
+
+    t: float
+    pos: np.ndarray  # (m, 2)
+    vel: np.ndarray  # (m, 2)
+    arrived: np.ndarray  # (n,)
+    force: np.ndarray  # (n, 2)
+    contacts: int
+    cone_i: np.ndarray
+    cone_a: np.ndarray
+    cone_b: np.ndarray
+
+
+def palette(n: int) -> np.ndarray:
+    """n distinct BGR colours (golden-ratio hues), the same for an id on every frame."""
+    hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)
+    hsv = np.stack([hue, np.full(n, 200, np.uint8), np.full(n, 210, np.uint8)], axis=1)
+    return cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
+
+
+class FrameDrawer:
+    def __init__(self, world: World, width: int, height: int, label: str = "") -> None:
+        self.w, self.h = width, height
+        self.n = len(world.agents)
+        self.label = label or world.name
+        radii = [a.radius for a in world.agents] + [o.radius for o in world.obstacles]
+        self.radius = np.array(radii, float)
+        self.goal = np.array([a.goal for a in world.agents], float).reshape(-1, 2)
+        self.moving = np.array([o.moves for o in world.obstacles], bool)
+        self.colours = palette(self.n)
+        if world.bounds is not None:
+            lo, hi = np.array(world.bounds[0]), np.array(world.bounds[1])
+        else:
+            pts = [a.start for a in world.agents] + [a.goal for a in world.agents]
+            pts += [o.position for o in world.obstacles]
+            for o in world.obstacles:
+                pts += list(o.waypoints or ())
+            arr = np.array(pts, float)
+            span = float(self.radius.max()) * 2 + 1.0
+            lo, hi = arr.min(0) - span, arr.max(0) + span
+        self.lo, self.hi = lo, hi
+        self.bounded = world.bounds is not None
+        top = 30  # room for the status line
+        pad = 12
+        sx = (width - 2 * pad) / (hi[0] - lo[0])
+        sy = (height - 2 * pad - top) / (hi[1] - lo[1])
+        self.scale = min(sx, sy)
+        self.ox = pad + 0.5 * ((width - 2 * pad) - self.scale * (hi[0] - lo[0]))
+        self.oy = height - pad - 0.5 * ((height - 2 * pad - top) - self.scale * (hi[1] - lo[1]))
+        self.base = np.full((height, width, 3), BG, np.uint8)
+        if self.bounded:
+            a, b = self.px(lo[None])[0], self.px(hi[None])[0]
+            cv2.rectangle(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
+
+    def px(self, p: np.ndarray) -> np.ndarray:
+        """World coordinates (k, 2) to integer pixels, y flipped."""
+        x = self.ox + (p[:, 0] - self.lo[0]) * self.scale
+        y = self.oy - (p[:, 1] - self.lo[1]) * self.scale
+        return np.stack([np.rint(x), np.rint(y)], axis=1).astype(np.int32)
+
+    def draw(self, s: FrameState, trail: np.ndarray | None = None, show_cones: bool = False,
+             show_forces: bool = False) -> np.ndarray:
+        """One BGR frame. ``trail`` is (L, n, 2) of past agent positions, oldest first."""
+        img = self.base.copy()
+        n = self.n
+        P = self.px(s.pos)
+        rad = np.maximum(1, np.rint(self.radius * self.scale)).astype(int)
+        G = self.px(self.goal)
+        for a in range(n):
+            c = tuple(int(x) for x in self.colours[a])
+            g = tuple(G[a])
+            cv2.drawMarker(img, g, c, cv2.MARKER_CROSS, max(8, int(rad[a])), 2)
+        if trail is not None and len(trail) > 1:
+            self._trails(img, trail)
+        for o in range(n, len(P)):
+            colour = OBSTACLE_MOVING if self.moving[o - n] else OBSTACLE
+            cv2.circle(img, tuple(P[o]), int(rad[o]), colour, -1, cv2.LINE_AA)
+            cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, cv2.LINE_AA)
+            if self.moving[o - n]:
+                tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
+                cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, cv2.LINE_AA, tipLength=0.3)
+        if show_cones and len(s.cone_i):
+            A, B = self.px(s.cone_a), self.px(s.cone_b)
+            for c, i in enumerate(s.cone_i):
+                col = tuple(int(x) for x in self.colours[i])
+                cv2.line(img, tuple(P[i]), tuple(A[c]), col, 1, cv2.LINE_AA)
+                cv2.line(img, tuple(P[i]), tuple(B[c]), col, 1, cv2.LINE_AA)
+        for a in range(n):
+            c = tuple(int(x) for x in self.colours[a])
+            cv2.circle(img, tuple(P[a]), int(rad[a]), c, -1, cv2.LINE_AA)
+            cv2.circle(img, tuple(P[a]), int(rad[a]), INK, 2 if s.arrived[a] else 1, cv2.LINE_AA)
+        if show_forces:
+            tips = self.px(s.pos[:n] + s.force)
+            for a in range(n):
+                cv2.arrowedLine(img, tuple(P[a]), tuple(tips[a]), INK, 1, cv2.LINE_AA,
+                                tipLength=0.2)
+        text = (f"{self.label}  t = {s.t:7.2f} s   arrived {int(s.arrived.sum())}/{n}"
+                f"   contacts {s.contacts}")
+        cv2.putText(img, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, INK, 1, cv2.LINE_AA)
+        return img
+
+    def _trails(self, img: np.ndarray, trail: np.ndarray) -> None:
+        """Fading trails: four age bands, each one polylines call for every agent."""
+        L = len(trail)
+        bands = 4
+        edges = np.linspace(0, L - 1, bands + 1).astype(int)
+        bg = np.array(BG)
+        for b in range(bands):
+            lo, hi = edges[b], edges[b + 1] + 1
+            if hi - lo < 2:
+                continue
+            fade = 0.25 + 0.75 * (b + 1) / bands
+            seg = self.px(trail[lo:hi].reshape(-1, 2)).reshape(hi - lo, -1, 2)
+            for a in range(self.n):
+                col = tuple(int(x) for x in (bg + (self.colours[a] - bg) * fade))
+                cv2.polylines(img, [np.ascontiguousarray(seg[:, a])], False, col, 1, cv2.LINE_AA)

@@ -1,0 +1,83 @@
+"""Plots of a run, drawn with matplotlib from trajectory.csv (never from the engine)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..outputs import atomic_write_bytes_from
+from ..world import World
+
+MAX_ROWS = 2_000_000  # beyond this the CSV is too large to plot whole; plots are skipped
+
+
+def load_trajectory(path: Path) -> dict[str, np.ndarray]:
+    """The numeric columns of trajectory.csv, by name (id and kind left out)."""
+    cols = Path(path).open().readline().strip().split(",")
+    use = [i for i, c in enumerate(cols) if c not in ("id", "kind")]
+    data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=use, ndmin=2)
+    return {cols[c]: data[:, k] for k, c in enumerate(use)}
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_run(csv: Path, out_dir: Path, world: World) -> list[str]:
+    """paths.png and forces.png for a finished run; returns the names written."""
+    with open(csv) as f:
+        rows = sum(1 for _ in f) - 1
+    if rows > MAX_ROWS or rows <= 0:
+        return []
+    tr = load_trajectory(csv)
+    plt = _mpl()
+    n = len(world.agents)
+    body = tr["body"].astype(int)
+    from .frame import palette
+
+    colours = palette(n)[:, ::-1] / 255.0  # BGR to RGB
+    fig, ax = plt.subplots(figsize=(7, 7))
+    for o, ob in enumerate(world.obstacles):
+        sel = body == n + o
+        ax.add_patch(plt.Circle(ob.position, ob.radius, color="0.6", alpha=0.6))
+        if ob.moves:
+            ax.plot(tr["x"][sel], tr["y"][sel], color="0.6", lw=0.8, ls=":")
+    for a, ag in enumerate(world.agents):
+        sel = body == a
+        ax.plot(tr["x"][sel], tr["y"][sel], color=colours[a], lw=1.2, label=ag.id)
+        ax.plot(*ag.start, "o", color=colours[a], ms=4)
+        ax.plot(*ag.goal, "x", color=colours[a], ms=7)
+    if world.bounds is not None:
+        (x0, y0), (x1, y1) = world.bounds
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_title(f"{world.name}: paths")
+    if n <= 12:
+        ax.legend(fontsize=7, loc="best")
+    names = [_save(fig, out_dir / "paths.png", plt)]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for a, ag in enumerate(world.agents[:12]):
+        sel = body == a
+        mag = np.hypot(tr["fx"][sel], tr["fy"][sel])
+        ax.plot(tr["t"][sel], mag, color=colours[a], lw=1, label=ag.id)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|planner command|")
+    ax.set_title(f"{world.name}: force against time")
+    if n <= 12:
+        ax.legend(fontsize=7, loc="best")
+    names.append(_save(fig, out_dir / "forces.png", plt))
+    return names
+
+
+def _save(fig, path: Path, plt) -> str:
+    fig.tight_layout()
+    atomic_write_bytes_from(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    plt.close(fig)
+    return path.name

@@ -1,0 +1,515 @@
+"""World files: the JSON Schema, the defaults (all in one place), loading and validation.
+
+A refused file raises ``WorldError`` whose text is one line, ``field.path: problem``. The
+CLI prints it with the file name and exits 2.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+
+from .planners import get_planner, planner_names
+
+
+class WorldError(ValueError):
+    """A world file that cannot be run; the message names the field and the problem."""
+
+
+# Every default of the format, in one place.
+DEFAULTS: dict[str, Any] = {
+    "description": "",
+    "dt": 0.05,
+    "duration": 60.0,
+    "seed": 0,
+    "bounds": None,
+    "control": "velocity",
+    "drag": 1.0,
+    "substeps": None,
+    "stop_when_arrived": True,
+    "stuck_window": 10.0,
+    "stuck_progress": 0.1,
+    "planner": {"type": "apfcc"},
+}
+AGENT_DEFAULTS: dict[str, Any] = {
+    "radius": 0.5,
+    "mass": 1.0,
+    "max_speed": 1.5,
+    "max_force": 5.0,
+    "goal_tolerance": 0.25,
+}
+OBSTACLE_DEFAULTS: dict[str, Any] = {
+    "velocity": [0.0, 0.0],
+    "speed": 1.0,
+    "loop": False,
+    "bounce": False,
+}
+RENDER_DEFAULTS: dict[str, Any] = {
+    "width": 1280,
+    "height": 720,
+    "fps": 30,
+    "speed": 1.0,
+    "trails": True,
+    "trail_seconds": 8.0,
+    "show_cones": False,
+    "show_forces": False,
+}
+EXPECT_KEYS = ("reach_goal", "collision_free", "max_time", "min_clearance")
+
+_NUM = {"type": "number"}
+_POS = {"type": "number", "exclusiveMinimum": 0}
+_NONNEG = {"type": "number", "minimum": 0}
+_VEC = {"type": "array", "items": _NUM, "minItems": 2, "maxItems": 2}
+_ID = {"type": "string", "minLength": 1}
+
+
+def _planner_schema() -> dict[str, Any]:
+    branches = []
+    for name in planner_names():
+        info = get_planner(name)
+        props = {"type": {"const": name}}
+        props.update({k: dict(p.schema, description=p.doc) for k, p in info.params.items()})
+        branches.append(
+            {
+                "if": {"properties": {"type": {"const": name}}},
+                "then": {"properties": props, "additionalProperties": False},
+            }
+        )
+    return {
+        "type": "object",
+        "properties": {"type": {"enum": planner_names()}},
+        "allOf": branches,
+        "description": "planner.type names a registered planner; its parameters sit beside it",
+    }
+
+
+def schema() -> dict[str, Any]:
+    """The JSON Schema of the world format (built from the planner registry)."""
+    planner = _planner_schema()
+    agent = {
+        "type": "object",
+        "required": ["id", "start", "goal"],
+        "additionalProperties": False,
+        "properties": {
+            "id": _ID,
+            "start": _VEC,
+            "goal": _VEC,
+            "radius": _POS,
+            "mass": _POS,
+            "max_speed": _POS,
+            "max_force": _POS,
+            "goal_tolerance": _POS,
+            "planner": planner,
+        },
+    }
+    obstacle = {
+        "type": "object",
+        "required": ["id", "radius"],
+        "additionalProperties": False,
+        "properties": {
+            "id": _ID,
+            "radius": _POS,
+            "position": _VEC,
+            "velocity": _VEC,
+            "waypoints": {"type": "array", "items": _VEC, "minItems": 2},
+            "speed": _POS,
+            "loop": {"type": "boolean"},
+            "bounce": {"type": "boolean"},
+        },
+    }
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "apfcc2d world",
+        "type": "object",
+        "required": ["name", "agents"],
+        "additionalProperties": False,
+        "properties": {
+            "name": {"type": "string", "pattern": r"^[A-Za-z0-9_.-]+$"},
+            "description": {"type": "string"},
+            "dt": _POS,
+            "duration": _POS,
+            "seed": {"type": "integer", "minimum": 0},
+            "bounds": {
+                "type": ["object", "null"],
+                "required": ["min", "max"],
+                "additionalProperties": False,
+                "properties": {"min": _VEC, "max": _VEC},
+            },
+            "control": {"enum": ["velocity", "force"]},
+            "drag": _NONNEG,
+            "substeps": {"type": ["integer", "null"], "minimum": 1, "maximum": 64},
+            "stop_when_arrived": {"type": "boolean"},
+            "stuck_window": _POS,
+            "stuck_progress": _POS,
+            "planner": planner,
+            "agents": {"type": "array", "items": agent, "minItems": 1},
+            "obstacles": {"type": "array", "items": obstacle},
+            "render": {
+                "type": "object",
+                "additionalProperties": False,
+                "properties": {
+                    "width": {"type": "integer", "minimum": 16, "maximum": 7680},
+                    "height": {"type": "integer", "minimum": 16, "maximum": 4320},
+                    "fps": {"type": "integer", "minimum": 1, "maximum": 240},
+                    "speed": _POS,
+                    "trails": {"type": "boolean"},
+                    "trail_seconds": _POS,
+                    "show_cones": {"type": "boolean"},
+                    "show_forces": {"type": "boolean"},
+                },
+            },
+            "expect": {
+                "type": "object",
+                "additionalProperties": False,
+                "properties": {
+                    "reach_goal": {"type": "boolean"},
+                    "collision_free": {"type": "boolean"},
+                    "max_time": _POS,
+                    "min_clearance": _NUM,
+                },
+            },
+        },
+    }
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    type: str
+    params: dict[str, Any]
+
+    @property
+    def key(self) -> str:
+        """Agents with equal keys are planned by one vectorised call."""
+        return json.dumps([self.type, self.params], sort_keys=True)
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    id: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    radius: float
+    mass: float
+    max_speed: float
+    max_force: float
+    goal_tolerance: float
+    planner: PlannerSpec
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    id: str
+    radius: float
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    waypoints: tuple[tuple[float, float], ...] | None
+    speed: float
+    loop: bool
+    bounce: bool
+
+    @property
+    def moves(self) -> bool:
+        return self.waypoints is not None or self.velocity != (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class RenderSpec:
+    width: int
+    height: int
+    fps: int
+    speed: float
+    trails: bool
+    trail_seconds: float
+    show_cones: bool
+    show_forces: bool
+
+
+@dataclass(frozen=True)
+class World:
+    name: str
+    description: str
+    dt: float
+    duration: float
+    seed: int
+    bounds: tuple[tuple[float, float], tuple[float, float]] | None
+    control: str
+    drag: float
+    substeps: int
+    stop_when_arrived: bool
+    stuck_window: float
+    stuck_progress: float
+    agents: tuple[AgentSpec, ...]
+    obstacles: tuple[ObstacleSpec, ...]
+    render: RenderSpec
+    expect: dict[str, Any]
+    notes: tuple[str, ...] = field(default=())
+    source: str = ""
+
+    @property
+    def steps(self) -> int:
+        return int(math.ceil(self.duration / self.dt - 1e-9))
+
+
+def _path(parts) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(top level)"
+
+
+def _describe(err: jsonschema.ValidationError) -> str:
+    v, kw, inst = err.validator_value, err.validator, err.instance
+    if kw == "additionalProperties":
+        allowed = list(err.schema.get("properties", {}))
+        extra = [k for k in inst if k not in allowed]
+        k = extra[0] if extra else "?"
+        close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.6)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        return f"unknown key '{k}'{hint}"
+    if kw == "required":
+        missing = [k for k in v if k not in inst]
+        return f"missing required key '{missing[0]}'"
+    if kw == "exclusiveMinimum":
+        return f"must be > {v:g}"
+    if kw == "minimum":
+        return f"must be >= {v:g}"
+    if kw == "maximum":
+        return f"must be <= {v:g}"
+    if kw in ("enum", "const"):
+        choices = v if kw == "enum" else [v]
+        return "must be one of " + ", ".join(json.dumps(c) for c in choices)
+    if kw == "type":
+        types = v if isinstance(v, list) else [v]
+        names = {"number": "a number", "integer": "an integer", "string": "a string",
+                 "boolean": "true or false", "object": "an object", "array": "a list",
+                 "null": "null"}
+        return "must be " + " or ".join(names.get(t, t) for t in types)
+    if kw in ("minItems", "maxItems") and err.schema.get("minItems") == err.schema.get("maxItems"):
+        return f"must be a list of {err.schema['minItems']} numbers"
+    if kw == "minItems":
+        return f"needs at least {v} item{'s' if v != 1 else ''}"
+    if kw == "minLength":
+        return "must not be empty"
+    if kw == "pattern":
+        return "may hold only letters, digits, '_', '.', '-'"
+    return err.message
+
+
+def _reject_constant(name: str) -> float:
+    raise WorldError(f"{name} is not a number JSON allows")
+
+
+def parse(text: str) -> dict[str, Any]:
+    """JSON text to a dict, or a WorldError that says where the syntax broke."""
+    if not text.strip():
+        raise WorldError("(top level): the file is empty")
+    if "\x00" in text:
+        raise WorldError("(top level): not a text file")
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise WorldError(f"line {e.lineno} column {e.colno}: invalid JSON: {e.msg}") from None
+    except RecursionError:
+        raise WorldError("(top level): nested too deeply") from None
+    if not isinstance(doc, dict):
+        raise WorldError("(top level): must be an object")
+    return doc
+
+
+def _check_schema(doc: dict[str, Any]) -> None:
+    validator = jsonschema.Draft202012Validator(schema())
+    errors = list(validator.iter_errors(doc))
+    if not errors:
+        return
+    # Deepest first, then in document order: the most specific problem is the one to show.
+    def depth_first(e: jsonschema.ValidationError):
+        return (-len(e.absolute_path), [str(p) for p in e.absolute_path])
+
+    err = sorted(errors, key=depth_first)[0]
+    raise WorldError(f"{_path(err.absolute_path)}: {_describe(err)}")
+
+
+def _planner(block: dict[str, Any] | None, base: PlannerSpec | None, path: str) -> PlannerSpec:
+    block = dict(block or {})
+    ptype = block.pop("type", None) or (base.type if base else DEFAULTS["planner"]["type"])
+    info = get_planner(ptype)
+    params = {k: p.default for k, p in info.params.items()}
+    if base is not None and base.type == ptype:
+        params.update(base.params)
+    for k, v in block.items():
+        if k not in info.params:  # reached only for planners registered after the schema
+            raise WorldError(f"{path}.{k}: unknown parameter of planner '{ptype}'")
+        params[k] = v
+    return PlannerSpec(ptype, params)
+
+
+def _vec(v) -> tuple[float, float]:
+    return (float(v[0]), float(v[1]))
+
+
+def build(doc: dict[str, Any], source: str = "") -> World:
+    """A validated document to a World, with every default filled in."""
+    _check_schema(doc)
+    g = {**DEFAULTS, **doc}
+    world_planner = _planner(doc.get("planner"), None, "planner")
+    agents = []
+    for n, a in enumerate(doc["agents"]):
+        a = {**AGENT_DEFAULTS, **a}
+        planner = (
+            _planner(a["planner"], world_planner, f"agents[{n}].planner")
+            if "planner" in a
+            else world_planner
+        )
+        agents.append(
+            AgentSpec(
+                str(a["id"]), _vec(a["start"]), _vec(a["goal"]), float(a["radius"]),
+                float(a["mass"]), float(a["max_speed"]), float(a["max_force"]),
+                float(a["goal_tolerance"]), planner,
+            )
+        )
+    obstacles = []
+    for n, o in enumerate(doc.get("obstacles", [])):
+        o = {**OBSTACLE_DEFAULTS, **o}
+        wps = o.get("waypoints")
+        path = f"obstacles[{n}]"
+        if wps is not None and "velocity" in doc["obstacles"][n]:
+            raise WorldError(f"{path}.velocity: give either velocity or waypoints, not both")
+        if o["bounce"] and wps is not None:
+            raise WorldError(f"{path}.bounce: bounce goes with velocity, not waypoints")
+        if "position" not in o and wps is None:
+            raise WorldError(f"{path}: missing required key 'position' (or 'waypoints')")
+        pos = o["position"] if "position" in o else wps[0]
+        obstacles.append(
+            ObstacleSpec(
+                str(o["id"]), float(o["radius"]), _vec(pos), _vec(o["velocity"]),
+                tuple(_vec(w) for w in wps) if wps is not None else None,
+                float(o["speed"]), bool(o["loop"]), bool(o["bounce"]),
+            )
+        )
+    b = g["bounds"]
+    bounds = (_vec(b["min"]), _vec(b["max"])) if b else None
+    r = {**RENDER_DEFAULTS, **doc.get("render", {})}
+    render = RenderSpec(**{k: r[k] for k in RENDER_DEFAULTS})
+    world = World(
+        name=g["name"], description=g["description"], dt=float(g["dt"]),
+        duration=float(g["duration"]), seed=int(g["seed"]), bounds=bounds,
+        control=g["control"], drag=float(g["drag"]), substeps=1,
+        stop_when_arrived=bool(g["stop_when_arrived"]), stuck_window=float(g["stuck_window"]),
+        stuck_progress=float(g["stuck_progress"]), agents=tuple(agents),
+        obstacles=tuple(obstacles), render=render, expect=dict(doc.get("expect", {})),
+        source=source,
+    )
+    _check_semantics(world)
+    return _with_substeps(world, g["substeps"])
+
+
+def _check_semantics(w: World) -> None:
+    """What a schema cannot say: ids, geometry at t = 0, bounds."""
+    seen: dict[str, str] = {}
+    for kind, items in (("agents", w.agents), ("obstacles", w.obstacles)):
+        for n, it in enumerate(items):
+            if it.id in seen:
+                raise WorldError(f"{kind}[{n}].id: duplicate id '{it.id}' (also {seen[it.id]})")
+            seen[it.id] = f"{kind}[{n}]"
+    if w.bounds is not None:
+        (x0, y0), (x1, y1) = w.bounds
+        if not (x0 < x1 and y0 < y1):
+            raise WorldError("bounds: min must be below max in both x and y")
+
+        def outside(p, r):
+            return not (x0 + r <= p[0] <= x1 - r and y0 + r <= p[1] <= y1 - r)
+
+        for n, a in enumerate(w.agents):
+            for key in ("start", "goal"):
+                if outside(getattr(a, key), a.radius):
+                    raise WorldError(f"agents[{n}].{key}: the agent does not fit inside bounds")
+        for n, o in enumerate(w.obstacles):
+            pts = o.waypoints or (o.position,)
+            if any(outside(p, o.radius) for p in pts):
+                raise WorldError(f"obstacles[{n}]: does not fit inside bounds")
+    elif any(o.bounce for o in w.obstacles):
+        n = next(n for n, o in enumerate(w.obstacles) if o.bounce)
+        raise WorldError(f"obstacles[{n}].bounce: needs the world's bounds to bounce off")
+    for n, o in enumerate(w.obstacles):
+        if o.waypoints and any(
+            math.dist(a, b) == 0 for a, b in zip(o.waypoints, o.waypoints[1:], strict=False)
+        ):
+            raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
+    # Overlaps at the start (agents with agents and obstacles) and goals in static obstacles.
+    for n, a in enumerate(w.agents):
+        for m in range(n + 1, len(w.agents)):
+            b = w.agents[m]
+            if math.dist(a.start, b.start) < a.radius + b.radius:
+                raise WorldError(f"agents[{m}].start: overlaps agents[{n}] ('{a.id}') at t = 0")
+        for m, o in enumerate(w.obstacles):
+            if math.dist(a.start, o.position) < a.radius + o.radius:
+                raise WorldError(f"agents[{n}].start: overlaps obstacles[{m}] ('{o.id}') at t = 0")
+            if not o.moves and math.dist(a.goal, o.position) < a.radius + o.radius:
+                raise WorldError(
+                    f"agents[{n}].goal: inside static obstacles[{m}] ('{o.id}'), unreachable"
+                )
+
+
+def _with_substeps(w: World, asked: int | None) -> World:
+    """Guard against tunnelling: no body may move more than half the thinnest pair's
+    radius sum within one physics step. Substep automatically, and say so."""
+    speeds = [a.max_speed for a in w.agents] + [
+        max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity)) for o in w.obstacles
+    ]
+    radii = sorted([a.radius for a in w.agents] + [o.radius for o in w.obstacles])
+    thinnest = radii[0] + (radii[1] if len(radii) > 1 else radii[0])
+    # Two bodies closing head-on: their relative step is the sum of the two fastest.
+    top = sorted(speeds, reverse=True)
+    closing = top[0] + (top[1] if len(top) > 1 else 0.0)
+    need = max(1, math.ceil(closing * w.dt / (0.5 * thinnest)))
+    notes = list(w.notes)
+    if asked is None:
+        n = need
+        if n > 1:
+            notes.append(f"substeps: {n} physics steps per dt, so no body can pass through another")
+    else:
+        n = int(asked)
+        if n < need:
+            raise WorldError(
+                f"substeps: {n} lets bodies pass through each other in one step "
+                f"(closing speed {closing:g} * dt {w.dt:g}); use >= {need} or leave it out"
+            )
+    if n > 64:
+        raise WorldError(
+            f"dt: {w.dt:g} is too long for these speeds and radii ({n} substeps); make it shorter"
+        )
+    return World(**{**w.__dict__, "substeps": n, "notes": tuple(notes)})
+
+
+def load(path: str | Path) -> World:
+    """Read and validate a world file."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise WorldError(f"(file): cannot read: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise WorldError("(top level): not a UTF-8 text file") from None
+    return build(parse(text), source=str(p))
+
+
+def with_planner(w: World, ptype: str) -> World:
+    """The same world with every agent planned by ``ptype``; parameters the new planner
+    also has are kept, the others fall back to its defaults."""
+    info = get_planner(ptype)
+
+    def swap(spec: PlannerSpec) -> PlannerSpec:
+        params = {k: p.default for k, p in info.params.items()}
+        params.update({k: v for k, v in spec.params.items() if k in info.params})
+        return PlannerSpec(ptype, params)
+
+    agents = tuple(AgentSpec(**{**a.__dict__, "planner": swap(a.planner)}) for a in w.agents)
+    return World(**{**w.__dict__, "agents": agents})
