@@ -301,8 +301,17 @@ def _describe(err: jsonschema.ValidationError) -> str:
     return err.message
 
 
-def _reject_constant(name: str) -> float:
-    raise WorldError(f"{name} is not a number JSON allows")
+def _nonfinite(node: Any, path: list) -> str | None:
+    """Path of the first NaN or infinity in a parsed document (JSON itself has neither)."""
+    if isinstance(node, float) and not math.isfinite(node):
+        return f"{_path(path)}: must be a finite number, not {node}"
+    items = node.items() if isinstance(node, dict) else (
+        enumerate(node) if isinstance(node, list) else ())
+    for k, v in items:
+        found = _nonfinite(v, [*path, k])
+        if found:
+            return found
+    return None
 
 
 def parse(text: str) -> dict[str, Any]:
@@ -312,13 +321,16 @@ def parse(text: str) -> dict[str, Any]:
     if "\x00" in text:
         raise WorldError("(top level): not a text file")
     try:
-        doc = json.loads(text, parse_constant=_reject_constant)
+        doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise WorldError(f"line {e.lineno} column {e.colno}: invalid JSON: {e.msg}") from None
     except RecursionError:
         raise WorldError("(top level): nested too deeply") from None
     if not isinstance(doc, dict):
         raise WorldError("(top level): must be an object")
+    bad = _nonfinite(doc, [])
+    if bad:
+        raise WorldError(bad)
     return doc
 
 

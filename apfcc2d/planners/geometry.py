@@ -52,7 +52,7 @@ def collision_cones(
         fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
         u[coincident] = fb[coincident]
     inside = D <= R
-    ratio = np.where(inside, 1.0, R / safeD)  # cos(beta) = sin(half angle)
+    ratio = np.where(inside, 1.0, R / np.maximum(D, R))  # cos(beta) = sin(half angle)
     sin_b = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))  # = cos(half angle)
     right = _rot(u, ratio, sin_b)
     left = _rot(u, ratio, -sin_b)

@@ -1,0 +1,118 @@
+"""Scalar reference of the force laws, one agent and one obstacle at a time, written to
+read like the paper's equations (with the corrections of PAPER.md). Slow on purpose: the
+tests check the vectorised planners against it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+Vec = tuple[float, float]
+
+
+def f_att(q: Vec, q_g: Vec, k: float, d_att: float) -> Vec:
+    """Eq. (5), far branch with the minus sign the paper drops."""
+    ex, ey = q[0] - q_g[0], q[1] - q_g[1]
+    dist = math.hypot(ex, ey)
+    if dist <= d_att:
+        return (-k * ex, -k * ey)
+    return (-d_att * k * ex / dist, -d_att * k * ey / dist)
+
+
+def f_rep(q: Vec, q_o: Vec, rho: float, eta: float, d_rep: float, eps: float,
+          fallback: Vec = (1.0, 0.0)) -> Vec:
+    """Eq. (4) for a given rho (centre distance or surface gap)."""
+    if rho >= d_rep:
+        return (0.0, 0.0)
+    r = max(rho, eps)
+    mag = eta * (1.0 / r - 1.0 / d_rep) * (1.0 / r**2)
+    dx, dy = q[0] - q_o[0], q[1] - q_o[1]
+    D = math.hypot(dx, dy)
+    ux, uy = (dx / D, dy / D) if D > 0 else fallback
+    return (mag * ux, mag * uy)
+
+
+def cone(q: Vec, q_o: Vec, w: Vec, R: float) -> tuple[str, Vec | None]:
+    """Section 2.2 and eq. (6): ('inside', u), ('in', q_CC) or ('out', None)."""
+    dx, dy = q_o[0] - q[0], q_o[1] - q[1]
+    D = math.hypot(dx, dy)
+    if D <= R:
+        return "inside", None
+    wn = math.hypot(*w)
+    if wn == 0:
+        return "out", None
+    angle = math.acos(max(-1.0, min(1.0, (w[0] * dx + w[1] * dy) / (wn * D))))
+    if not angle < math.asin(R / D):
+        return "out", None
+    beta = math.acos(R / D)
+    ux, uy = -dx / D, -dy / D  # (q - q_o)/D
+    # w to the left of the line of sight -> left tangent point (rotate u by -beta);
+    # on the line or to its right -> right tangent point (rotate by +beta): keep right.
+    side = -1.0 if (dx * w[1] - dy * w[0]) > 0 else 1.0
+    b = side * beta
+    tx = q_o[0] + R * (ux * math.cos(b) - uy * math.sin(b))
+    ty = q_o[1] + R * (ux * math.sin(b) + uy * math.cos(b))
+    return "in", (tx, ty)
+
+
+def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
+    """Eq. (6), sign corrected: mu (q_CC - q_o)/|q_CC - q_o|; radial push when inside."""
+    kind, q_cc = cone(q, q_o, w, R)
+    if kind == "out":
+        return (0.0, 0.0)
+    if kind == "inside":
+        dx, dy = q[0] - q_o[0], q[1] - q_o[1]
+        D = math.hypot(dx, dy)
+        return (mu * dx / D, mu * dy / D) if D > 0 else (mu, 0.0)
+    nx, ny = q_cc[0] - q_o[0], q_cc[1] - q_o[1]
+    n = math.hypot(nx, ny)
+    return (mu * nx / n, mu * ny / n)
+
+
+def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
+                others: Sequence[tuple[Vec, Vec, float]], p: Mapping[str, Any],
+                use_cones: bool = True) -> Vec:
+    """Eq. (7) for one agent: others are (position, velocity, radius) of every body."""
+    fa = f_att(q, goal, p["k"], p["d_att"])
+    sensing = p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
+    seen = []
+    for q_o, v_o, r_o in others:
+        D = math.dist(q, q_o)
+        if D - radius - r_o < sensing:
+            seen.append((q_o, v_o, r_o, D))
+    fr = [0.0, 0.0]
+    for q_o, _, r_o, D in seen:
+        rho = D if p["repulsion"] == "center" else D - radius - r_o
+        x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
+        fr[0] += x
+        fr[1] += y
+    F = [fa[0] + fr[0], fa[1] + fr[1]]
+    if not use_cones:
+        return (F[0], F[1])
+    speed = math.hypot(*F)
+    s = min(1.0, max_speed / speed) if speed > 0 else 1.0
+    v_pref = (F[0] * s, F[1] * s)
+    if p["cone_velocity"] == "velocity" and math.hypot(*v) > 1e-9:
+        v_pref = v
+    fc = [0.0, 0.0]
+    for q_o, v_o, r_o, _ in seen:
+        w = (v_pref[0] - v_o[0], v_pref[1] - v_o[1])
+        R = radius + r_o + p["margin"]
+        kind, q_cc = cone(q, q_o, w, R)
+        if kind == "in" and (p["ttc_horizon"] is not None or p["goal_aware"]):
+            # entry time onto the enlarged disc along w
+            dx, dy = q_o[0] - q[0], q_o[1] - q[1]
+            a = w[0] ** 2 + w[1] ** 2
+            b = w[0] * dx + w[1] * dy
+            c = dx * dx + dy * dy - R * R
+            t = (b - math.sqrt(max(0.0, b * b - a * c))) / a
+            if p["ttc_horizon"] is not None and t > p["ttc_horizon"]:
+                continue
+            if p["goal_aware"] and math.hypot(*v_o) <= 1e-9 and \
+                    math.dist(q, goal) <= t * math.sqrt(a):
+                continue
+        x, y = f_cc(q, q_o, w, R, p["mu"])
+        fc[0] += x
+        fc[1] += y
+    return (F[0] + fc[0], F[1] + fc[1])

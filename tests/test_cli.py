@@ -1,0 +1,109 @@
+"""The command line end to end: exit codes, output files, and the MP4 itself."""
+
+import json
+import re
+import subprocess
+import sys
+
+import cv2
+import imageio_ffmpeg
+import pytest
+
+from apfcc2d.cli import main
+from apfcc2d.sim import expected_frames
+from tests.conftest import WORLDS
+
+
+def _probe(path):
+    r = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
+                       capture_output=True, text=True)
+    return r.stderr
+
+
+def _count_frames(path):
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while True:
+        ok, _ = cap.read()
+        if not ok:
+            break
+        n += 1
+    cap.release()
+    return n
+
+
+def test_run_writes_h264_video_and_metrics(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(WORLDS / "head_on.json")]) == 0
+    out = tmp_path / "runs" / "head_on"
+    names = {p.name for p in out.iterdir()}
+    assert {"video.mp4", "metrics.json", "trajectory.csv", "paths.png", "forces.png"} <= names
+    assert not [n for n in names if n.endswith(".part") or ".part." in n]
+    m = json.loads((out / "metrics.json").read_text())
+    assert [a["status"] for a in m["summary"]["agents"]] == ["arrived", "arrived"]
+    assert m["summary"]["contacts"] == 0 and m["expect"]["ok"]
+    info = _probe(out / "video.mp4")
+    assert re.search(r"Video: h264 .*yuv420p", info), info
+    data = (out / "video.mp4").read_bytes()
+    assert data.find(b"moov") < data.find(b"mdat")  # faststart: playable while downloading
+    want = expected_frames(m["t_end"], 30, 1.0)
+    assert m["video"]["frames"] == want
+    assert _count_frames(out / "video.mp4") == want
+    csv = (out / "trajectory.csv").read_text().splitlines()
+    assert csv[0].startswith("t,body,id,kind,x,y,vx,vy,fx,fy")
+    assert len(csv) - 1 == 2 * (m["steps"] + 1)
+    text = capsys.readouterr().out
+    assert "2/2 arrived" in text and f"wrote {out.relative_to(tmp_path)}" in text
+
+
+def test_second_run_never_overwrites_and_force_replaces(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    world = str(WORLDS / "head_on.json")
+    assert main(["run", world, "--no-video", "--quiet"]) == 0
+    first = (tmp_path / "runs/head_on/metrics.json").read_bytes()
+    assert main(["run", world, "--no-video", "--quiet"]) == 0
+    assert "wrote runs/head_on-2 instead" in capsys.readouterr().out
+    assert (tmp_path / "runs/head_on/metrics.json").read_bytes() == first
+    assert (tmp_path / "runs/head_on-2/metrics.json").exists()
+    (tmp_path / "runs/head_on/stale.txt").write_text("old")
+    assert main(["run", world, "--no-video", "--quiet", "--force"]) == 0
+    assert not (tmp_path / "runs/head_on/stale.txt").exists()
+    assert not (tmp_path / "runs/head_on-3").exists()
+
+
+@pytest.mark.parametrize("planner,code,status", [("apf", 1, "stuck"), ("apfcc", 0, "arrived")])
+def test_local_minimum_apf_stuck_apfcc_arrives(tmp_path, capsys, planner, code, status):
+    out = tmp_path / planner
+    rc = main(["run", str(WORLDS / "paper_local_minimum.json"), "--planner", planner,
+               "-o", str(out), "--no-video"])
+    assert rc == code
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["summary"]["agents"][0]["status"] == status
+    if code:
+        assert "expectation failed: reach_goal" in capsys.readouterr().out
+
+
+def test_bad_world_exits_2_with_one_line_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.json"
+    doc = json.loads((WORLDS / "head_on.json").read_text())
+    doc["agents"][0]["radius"] = 0
+    bad.write_text(json.dumps(doc))
+    r = subprocess.run([sys.executable, "-m", "apfcc2d", "run", str(bad)], cwd=tmp_path,
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr == f"apfcc2d: {bad}: agents[0].radius: must be > 0\n"
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["run", "missing.json"], "missing.json: (file): cannot read"),
+    (["run", str(WORLDS / "head_on.json"), "--planner", "nope"], "--planner: unknown planner"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_usage_errors_exit_2(tmp_path, monkeypatch, argv, fragment):
+    monkeypatch.chdir(tmp_path)
+    r = subprocess.run([sys.executable, "-m", "apfcc2d", *argv], capture_output=True, text=True)
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()

@@ -1,0 +1,144 @@
+"""Loading, defaults, the schema, and every refusal path of the world format."""
+
+import json
+
+import jsonschema
+import pytest
+
+from apfcc2d.cli import main
+from apfcc2d.world import AGENT_DEFAULTS, WorldError, build, load, parse, schema
+
+
+def _set(path, value):
+    def f(d):
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+
+    return f
+
+
+def _pop(path):
+    def f(d):
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node.pop(path[-1])
+
+    return f
+
+
+REFUSALS = [
+    (_set(["agents", 0, "radius"], 0), "agents[0].radius: must be > 0"),
+    (_set(["agents", 1, "mass"], -1), "agents[1].mass: must be > 0"),
+    (_set(["agents", 0, "radus"], 1), "agents[0]: unknown key 'radus' (did you mean 'radius'?)"),
+    (_set(["duraton"], 3), "(top level): unknown key 'duraton' (did you mean 'duration'?)"),
+    (_pop(["agents", 0, "goal"]), "agents[0]: missing required key 'goal'"),
+    (_pop(["name"]), "(top level): missing required key 'name'"),
+    (_set(["agents", 0, "start"], [1, 2, 3]), "agents[0].start: must be a list of 2 numbers"),
+    (_set(["dt"], "fast"), "dt: must be a number"),
+    (_set(["dt"], 0), "dt: must be > 0"),
+    (_set(["agents", 0, "max_speed"], True), "agents[0].max_speed: must be a number"),
+    (_set(["agents", 1, "id"], "a"), "agents[1].id: duplicate id 'a' (also agents[0])"),
+    (_set(["obstacles", 0, "id"], "b"), "obstacles[0].id: duplicate id 'b' (also agents[1])"),
+    (_set(["agents", 1, "start"], [-5, 0.5]), "agents[1].start: overlaps agents[0] ('a') at t = 0"),
+    (_set(["agents", 0, "start"], [0, -4.8]), "agents[0].start: overlaps obstacles[0] ('o')"),
+    (_set(["agents", 0, "goal"], [0.5, -5]), "agents[0].goal: inside static obstacles[0] ('o')"),
+    (_set(["bounds"], {"min": [5, -5], "max": [-5, 5]}), "bounds: min must be below max"),
+    (_set(["agents", 0, "goal"], [50, 0]), "agents[0].goal: the agent does not fit inside bounds"),
+    (_set(["obstacles", 1, "waypoints"], [[0, 0]]), "obstacles[1].waypoints: needs at least 2"),
+    (_set(["obstacles", 1, "velocity"], [1, 0]), "obstacles[1].velocity: give either velocity or"),
+    (_pop(["obstacles", 0, "position"]), "obstacles[0]: missing required key 'position'"),
+    (_set(["planner"], {"type": "apfcc", "mue": 1}), "planner: unknown key 'mue' (did you mean 'mu'?)"),
+    (_set(["planner"], {"type": "nope"}), 'planner.type: must be one of "apf", "apfcc"'),
+    (_set(["agents", 0, "planner"], {"type": "apf", "mu": 1}), "agents[0].planner: unknown key 'mu'"),
+    (_set(["planner"], {"repulsion": "edge"}), 'planner.repulsion: must be one of "center"'),
+    (_set(["control"], "torque"), 'control: must be one of "velocity", "force"'),
+    (_set(["render"], {"width": 0}), "render.width: must be >= 16"),
+    (_set(["render"], {"height": -4}), "render.height: must be >= 16"),
+    (_set(["expect"], {"reach": True}), "expect: unknown key 'reach' (did you mean 'reach_goal'?)"),
+    (_set(["substeps"], 1), None),  # allowed: slow enough at dt = 0.05
+    (lambda d: (d.__setitem__("dt", 1.0), d.__setitem__("substeps", 1)),
+     "substeps: 1 lets bodies pass through each other in one step"),
+    (_set(["obstacles", 0, "bounce"], True), None),
+    (lambda d: (d.pop("bounds"), d["obstacles"][0].__setitem__("bounce", True)),
+     "obstacles[0].bounce: needs the world's bounds"),
+]
+
+
+@pytest.mark.parametrize("mutate,message", REFUSALS)
+def test_refusals_name_the_field(base_doc, mutate, message):
+    mutate(base_doc)
+    if message is None:
+        build(base_doc)
+        return
+    with pytest.raises(WorldError) as e:
+        build(base_doc)
+    assert message in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("text,message", [
+    ("", "the file is empty"),
+    ("   \n", "the file is empty"),
+    ('{"name": "x",\n "agents": [}', "line 2 column 13: invalid JSON"),
+    ("[1, 2]", "(top level): must be an object"),
+    ('"x"', "(top level): must be an object"),
+    ("\x00\x01\x02", "not a text file"),
+    ('{"name": "x", "dt": NaN, "agents": []}', "dt: must be a finite number, not nan"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, -Infinity]}]}',
+     "agents[0].start[1]: must be a finite number"),
+])
+def test_unparseable_text_is_refused(text, message):
+    with pytest.raises(WorldError) as e:
+        build(parse(text))
+    assert message in str(e.value)
+
+
+def test_binary_file_is_refused(tmp_path):
+    p = tmp_path / "w.json"
+    p.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(WorldError, match="not a UTF-8 text file"):
+        load(p)
+
+
+def test_defaults_fill_in_and_agent_planner_overrides(base_doc):
+    base_doc["planner"] = {"type": "apfcc", "mu": 2.0}
+    base_doc["agents"][1]["planner"] = {"eta": 3.0}
+    base_doc["agents"].append({"id": "c", "start": [0, 8], "goal": [0, -8],
+                               "planner": {"type": "apf"}})
+    w = build(base_doc)
+    a, b, c = w.agents
+    assert a.radius == AGENT_DEFAULTS["radius"] and a.max_speed == AGENT_DEFAULTS["max_speed"]
+    assert a.planner.params["mu"] == 2.0 and a.planner.params["k"] == 0.5
+    assert b.planner.params["mu"] == 2.0 and b.planner.params["eta"] == 3.0
+    assert c.planner.type == "apf" and "mu" not in c.planner.params
+    assert w.obstacles[1].position == (-3.0, 6.0)  # a waypoint obstacle starts at waypoint 0
+
+
+def test_every_shipped_world_validates_against_the_published_schema():
+    from tests.conftest import WORLDS
+
+    s = schema()
+    jsonschema.Draft202012Validator.check_schema(s)
+    files = sorted(WORLDS.glob("*.json"))
+    assert len(files) >= 4
+    for f in files:
+        jsonschema.validate(json.loads(f.read_text()), s)
+        load(f)
+
+
+def test_validate_and_schema_commands(tmp_path, capsys, base_doc):
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(base_doc))
+    base_doc["agents"][0]["radius"] = -1
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(base_doc))
+    assert main(["validate", str(good)]) == 0
+    assert main(["validate", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"apfcc2d: {bad}: agents[0].radius: must be > 0"]
+    assert main(["schema"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["title"] == "apfcc2d world"
