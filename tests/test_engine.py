@@ -1,0 +1,111 @@
+"""Engine and motion: control modes, contacts, batch I/O order, obstacle motion, arrival."""
+
+import numpy as np
+import pytest
+
+from apfcc2d.engine import Engine
+from apfcc2d.motion import ObstacleMotion
+from apfcc2d.sim import Simulation, run
+from apfcc2d.world import build
+
+
+def _world(doc, **over):
+    return build({**doc, **over})
+
+
+def test_velocity_control_clips_to_max_speed(base_doc):
+    eng = Engine(_world(base_doc, control="velocity"))
+    cmd = np.array([[10.0, 0.0], [0.3, 0.4]])
+    eng.step(cmd, np.zeros((2, 2)))
+    _, vel = eng.read()
+    assert vel[0] == pytest.approx([1.5, 0.0])  # clipped to max_speed
+    assert vel[1] == pytest.approx([0.3, 0.4])  # below it: as commanded
+
+
+def test_force_control_respects_max_force_and_max_speed(base_doc):
+    w = _world(base_doc, control="force", drag=0.0)
+    eng = Engine(w)
+    eng.step(np.array([[100.0, 0.0], [0.0, 0.0]]), np.zeros((2, 2)))
+    _, vel = eng.read()
+    assert vel[0, 0] == pytest.approx(5.0 * 0.05)  # max_force / mass * dt
+    for _ in range(200):
+        eng.step(np.array([[100.0, 0.0], [0.0, -100.0]]), np.zeros((2, 2)))
+        _, vel = eng.read()
+        assert np.all(np.hypot(vel[:2, 0], vel[:2, 1]) <= 1.5 + 1e-9)
+
+
+def test_batch_state_matches_each_body(base_doc):
+    eng = Engine(_world(base_doc))
+    motion = ObstacleMotion(eng.world)
+    for _ in range(30):
+        pos, _ = eng.read()
+        eng.step(np.array([[1.0, 0.3], [-1.0, 0.1]]), motion.velocities(pos[2:], 0.05))
+    pos, vel = eng.read()
+    for k, b in enumerate(eng._bodies):
+        assert pos[k] == pytest.approx(tuple(b.position))
+        assert vel[k] == pytest.approx(tuple(b.velocity))
+
+
+def test_contacts_are_counted(base_doc):
+    base_doc["agents"] = [{"id": "a", "start": [-3, 0], "goal": [3, 0]},
+                          {"id": "b", "start": [3, 0], "goal": [-3, 0]}]
+    base_doc["planner"] = {"type": "apf", "eta": 0.0}  # blind: they must collide
+    m = run(build(base_doc), None).metrics["summary"]
+    assert m["contacts"] >= 1 and not m["collision_free"]
+    assert m["contacts_by_kind"]["agent"] >= 1
+    assert [a["contacts"] for a in m["agents"]] == [m["contacts"]] * 2
+
+
+def test_obstacle_motions(base_doc):
+    base_doc["duration"] = 20
+    base_doc["obstacles"] = [
+        {"id": "cv", "position": [0, -8], "radius": 0.5, "velocity": [0.5, 0.0]},
+        {"id": "loop", "radius": 0.5, "waypoints": [[-4, 6], [4, 6], [4, 8]], "speed": 2.0,
+         "loop": True},
+        {"id": "once", "radius": 0.5, "waypoints": [[-8, -3], [-6, -3]], "speed": 1.0},
+        {"id": "bb", "position": [7, 7], "radius": 1.0, "velocity": [3.0, 2.1], "bounce": True},
+    ]
+    base_doc["agents"] = [{"id": "a", "start": [-8, 8], "goal": [-8, 8]}]
+    base_doc["stop_when_arrived"] = False
+    sim = Simulation(build(base_doc))
+    seen_loop = []
+    for _ in range(400):
+        pos, vel, obs_v, out = sim.observe()
+        seen_loop.append(pos[2].copy())
+        lo, hi = np.array([-10, -10]) + 1.0, np.array([10, 10]) - 1.0
+        assert np.all(pos[4] >= lo - 0.2) and np.all(pos[4] <= hi + 0.2)  # bounces in bounds
+        sim.advance(out, obs_v)
+    pos, _ = sim.engine.read()
+    assert pos[1] == pytest.approx([0 + 0.5 * 20, -8])
+    assert pos[3] == pytest.approx([-6, -3])  # stops at its last waypoint
+    loop = np.array(seen_loop)
+    for wp in ([-4, 6], [4, 6], [4, 8]):
+        assert np.min(np.hypot(*(loop - wp).T)) < 1e-6  # visits every waypoint exactly
+    assert np.max(np.hypot(*np.diff(loop, axis=0).T)) <= 2.0 * 0.05 + 1e-9
+
+
+def test_parked_agent_evades_a_moving_obstacle_and_returns(base_doc):
+    base_doc.update(duration=30, stop_when_arrived=False, control="force")
+    base_doc["agents"] = [{"id": "a", "start": [0, 0], "goal": [0, 0]}]
+    base_doc["obstacles"] = [{"id": "o", "position": [-8, 0], "radius": 1.0,
+                              "velocity": [0.8, 0.0]}]
+    sim_m = run(build(base_doc), None).metrics
+    a = sim_m["summary"]["agents"][0]
+    assert a["status"] == "arrived" and a["contacts"] == 0
+    assert a["final_goal_distance"] < 0.25
+    assert a["min_clearance"] > 0
+
+
+def test_runs_repeat_bit_for_bit(base_doc):
+    w = build(base_doc)
+
+    def trace():
+        sim = Simulation(w)
+        rows = []
+        for _ in range(60):
+            pos, vel, obs_v, out = sim.observe()
+            rows.append(np.concatenate([pos.ravel(), vel.ravel(), out.command.ravel()]))
+            sim.advance(out, obs_v)
+        return np.array(rows)
+
+    assert np.array_equal(trace(), trace())
