@@ -168,6 +168,36 @@ def cmd_planners(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_paper(args: argparse.Namespace) -> int:
+    from .outputs import choose_out_dir
+    from .paper import run_paper
+
+    worlds = Path(args.worlds)
+    for name in ("paper_local_minimum.json", "paper_smoothness.json"):
+        if not (worlds / name).is_file():
+            raise UsageError(f"--worlds: {worlds / name} not found (run from the checkout, "
+                             "or point --worlds at its worlds/ folder)")
+        _load(str(worlds / name))
+    wanted = Path(args.output)
+    out_dir = choose_out_dir(wanted, force=args.force)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def progress(name: str) -> None:
+        if not args.quiet:
+            print(f"running {name}", file=sys.stderr)
+
+    res = run_paper(out_dir, worlds, progress)
+    p = res["table"]["paper"]
+    rows = [["paper", p["E_apf"], p["E_apfcc"], p["ratio"]]]
+    for reading, s in res["table"]["smoothness"].items():
+        rows.append([reading, s["E_apf"], s["E_apfcc"], s["ratio"]])
+    print(format_table(["reading", "E_APF", "E_APF-CC", "ratio"], rows))
+    if out_dir != wanted:
+        print(f"{wanted} holds an earlier report: wrote {out_dir} instead (--force replaces it)")
+    print(f"wrote {out_dir}: {', '.join(res['files'])}")
+    return EXIT_OK
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's own errors: one line, exit 2
         self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
@@ -190,6 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(fn=cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the world format")
     s.set_defaults(fn=cmd_schema)
+    pa = sub.add_parser("paper", help="reproduce the seed paper's experiments: report, figures")
+    pa.add_argument("-o", "--output", default="runs/paper", help="output folder")
+    pa.add_argument("--worlds", default="worlds", help="folder with the paper_*.json worlds")
+    pa.add_argument("--quiet", action="store_true")
+    pa.add_argument("--force", action="store_true", help="replace an existing output folder")
+    pa.set_defaults(fn=cmd_paper)
     pl = sub.add_parser("planners", help="list planners and their parameters")
     pl.set_defaults(fn=cmd_planners)
     return p

@@ -17,6 +17,8 @@ AGENT, OBSTACLE, WALL = 1, 2, 3
 _READ = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _WRITE_VF = pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
 _WRITE_F = pb.BodyFields.FORCE
+_ARB = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.NORMAL
+        | pb.ArbiterFields.CONTACT_COUNT)
 
 
 class Engine:
@@ -71,6 +73,9 @@ class Engine:
         self._bvf.set_float_buf(self._wvf)
         self._bf.set_float_buf(self._wf)
         self._native_ids = np.zeros(0, np.uint64)
+        self._sorted_ids = np.sort(ids)
+        self._sorted_to_body = np.argsort(ids, kind="stable")
+        self._abuf = pb.Buffer()
         self.read()
 
     def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
@@ -103,6 +108,38 @@ class Engine:
         self.pos[:] = f[self._perm, 0:2]
         self.vel[:] = f[self._perm, 2:4]
         return self.pos, self.vel
+
+    def _body_index(self, ids: np.ndarray) -> np.ndarray:
+        """Body index of each pymunk body id, -1 for bodies that are not ours (walls)."""
+        at = np.minimum(np.searchsorted(self._sorted_ids, ids), self.m - 1)
+        return np.where(self._sorted_ids[at] == ids, self._sorted_to_body[at], -1)
+
+    def respect_contacts(self, v: np.ndarray) -> np.ndarray:
+        """Under velocity control, drop the part of each agent's commanded velocity that
+        drives it into a body it touches. Chipmunk integrates positions before it solves
+        contacts, so an overwritten velocity would otherwise push an agent deeper every step.
+        ``v`` (m, 2) holds the velocities about to be written; agents' rows are changed."""
+        self._abuf.clear()
+        pb.get_space_arbiters(self.space, _ARB, self._abuf)
+        ints = np.frombuffer(self._abuf.int_buf(), dtype=np.uint64).reshape(-1, 3)
+        if ints.shape[0] == 0:
+            return v
+        normal = np.frombuffer(self._abuf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        touching = ints[:, 2] > 0
+        a = self._body_index(ints[touching, 0])
+        b = self._body_index(ints[touching, 1])
+        nrm = normal[touching]
+        out = v.copy()
+        for me, other, sign in ((a, b, 1.0), (b, a, -1.0)):  # A's side, then B's side
+            agent = (me >= 0) & (me < self.n)
+            if not agent.any():
+                continue
+            mi, oi, n_ = me[agent], other[agent], sign * nrm[agent]  # n_ points at the partner
+            v_other = np.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
+            approach = np.einsum("ij,ij->i", v[mi] - v_other, n_)
+            corr = -np.maximum(approach, 0.0)[:, None] * n_
+            np.add.at(out, mi, corr)
+        return out
 
     def agent_velocity(self, command: np.ndarray) -> np.ndarray:
         """Velocity of each agent for the coming step: the command clipped to max_speed."""
@@ -140,6 +177,7 @@ class Engine:
         ordered_f = np.zeros((self.m, 2))
         if self.control == "velocity":
             ordered_v[:n] = self.agent_velocity(command)
+            ordered_v = self.respect_contacts(ordered_v)
         else:
             cmd = command
             if velocity_output is not None and velocity_output.any():

@@ -20,6 +20,22 @@ import numpy as np
 _STILL = 1e-9  # speed below which a heading is undefined
 
 
+def force_terms(prev_pos: np.ndarray, pos: np.ndarray, prev_speed: np.ndarray,
+                prev_heading: np.ndarray, has_heading: np.ndarray, dt: float,
+                mass: np.ndarray):
+    """One sample of E for every agent: (m|a| dt, m|v||omega| dt, step length, speed,
+    heading, heading defined). The only place the terms of E are computed."""
+    ds = pos - prev_pos
+    step = np.hypot(ds[:, 0], ds[:, 1])
+    speed = step / dt
+    heading = np.arctan2(ds[:, 1], ds[:, 0])
+    turn = np.abs((heading - prev_heading + math.pi) % (2 * math.pi) - math.pi)
+    turning = has_heading & (speed > _STILL)
+    e_acc = mass * np.abs(speed - prev_speed)
+    e_turn = np.where(turning, mass * 0.5 * (speed + prev_speed) * turn, 0.0)
+    return e_acc, e_turn, step, speed, heading, speed > _STILL
+
+
 class RunMetrics:
     """Per-agent accumulators for one run (n agents)."""
 
@@ -54,19 +70,13 @@ class RunMetrics:
         self.goal_dist = np.asarray(goal_dist, float).copy()
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
         if self.prev_pos is not None:
-            ds = pos - self.prev_pos
-            step = np.hypot(ds[:, 0], ds[:, 1])
-            speed = step / self.dt
-            heading = np.arctan2(ds[:, 1], ds[:, 0])
-            turn = np.abs((heading - self.prev_heading + math.pi) % (2 * math.pi) - math.pi)
-            turning = self.has_heading & (speed > _STILL)
-            e_acc = self.mass * np.abs(speed - self.prev_speed)
-            e_turn = np.where(turning, self.mass * 0.5 * (speed + self.prev_speed) * turn, 0.0)
+            e_acc, e_turn, step, speed, heading, has = force_terms(
+                self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
+                self.dt, self.mass)
             self.E_acc += np.where(moving, e_acc, 0.0)
             self.E_turn += np.where(moving, e_turn, 0.0)
             self.length += np.where(moving, step, 0.0)
             self.prev_speed = speed
-            has = speed > _STILL
             self.prev_heading = np.where(has, heading, self.prev_heading)
             self.has_heading = has
         self.E = self.E_acc + self.E_turn
@@ -95,14 +105,27 @@ class RunMetrics:
                 for a, s in zip(self.arrived, stuck, strict=True)]
 
 
-def accumulated_force(positions: np.ndarray, dt: float, mass: float = 1.0) -> float:
-    """E of one sampled path (T, 2), starting at rest: the same accumulator a run uses."""
+def force_series(positions: np.ndarray, dt: float, mass: float = 1.0
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The forces of eq. (8) along one sampled path (T, 2), starting at rest: m|a| and
+    m R omega^2 = m|v||omega| at samples 1..T-1 (a loop over samples, for reports)."""
     p = np.asarray(positions, float)
-    m = RunMetrics(1, dt, np.array([mass]))
-    far = np.array([np.inf])
-    for k in range(p.shape[0]):
-        m.update(k * dt, p[k : k + 1], far, np.zeros(1, bool))
-    return float(m.E[0])
+    m = np.array([mass], float)
+    f_acc, f_turn = np.zeros(max(0, len(p) - 1)), np.zeros(max(0, len(p) - 1))
+    speed, heading, has = np.zeros(1), np.zeros(1), np.zeros(1, bool)
+    for k in range(1, len(p)):
+        e_acc, e_turn, _, speed, h, has_now = force_terms(
+            p[k - 1 : k], p[k : k + 1], speed, heading, has, dt, m)
+        heading = np.where(has_now, h, heading)
+        has = has_now
+        f_acc[k - 1], f_turn[k - 1] = e_acc[0] / dt, e_turn[0] / dt
+    return f_acc, f_turn
+
+
+def accumulated_force(positions: np.ndarray, dt: float, mass: float = 1.0) -> float:
+    """E of one sampled path (T, 2), starting at rest: eq. (9) as the sum of eq. (8) * dt."""
+    f_acc, f_turn = force_series(positions, dt, mass)
+    return float((f_acc + f_turn).sum() * dt)
 
 
 def _num(x: float) -> float | None:

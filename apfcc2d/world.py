@@ -525,3 +525,16 @@ def with_planner(w: World, ptype: str) -> World:
 
     agents = tuple(AgentSpec(**{**a.__dict__, "planner": swap(a.planner)}) for a in w.agents)
     return World(**{**w.__dict__, "agents": agents})
+
+
+def with_params(w: World, **params: Any) -> World:
+    """The same world with these planner parameters set for every agent whose planner has
+    them (e.g. ``repulsion="center"``)."""
+
+    def swap(spec: PlannerSpec) -> PlannerSpec:
+        known = get_planner(spec.type).params
+        return PlannerSpec(spec.type, {**spec.params,
+                                       **{k: v for k, v in params.items() if k in known}})
+
+    agents = tuple(AgentSpec(**{**a.__dict__, "planner": swap(a.planner)}) for a in w.agents)
+    return World(**{**w.__dict__, "agents": agents})

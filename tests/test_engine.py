@@ -109,3 +109,13 @@ def test_runs_repeat_bit_for_bit(base_doc):
         return np.array(rows)
 
     assert np.array_equal(trace(), trace())
+
+
+def test_velocity_control_does_not_sink_into_obstacles(base_doc):
+    base_doc.update(control="velocity", duration=10)
+    base_doc["agents"] = [{"id": "a", "start": [0, -8], "goal": [0, 8], "max_speed": 5.0}]
+    base_doc["obstacles"] = [{"id": "o", "position": [0, 1], "radius": 2.5}]
+    base_doc["planner"] = {"type": "apf", "eta": 0.0}  # blind: it drives straight in
+    a = run(build(base_doc), None).metrics["summary"]["agents"][0]
+    assert a["contacts"] >= 1
+    assert a["min_clearance"] >= -(5.0 * 0.05 + 0.11)  # one step's travel + pymunk's slop

@@ -24,7 +24,7 @@ import numpy as np
 
 from .base import Param, PlannerInput, PlannerOutput, clip_norm, register_planner
 from .fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
-from .geometry import collision_cones
+from .geometry import COINCIDENT, collision_cones
 
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}
@@ -85,8 +85,9 @@ def _apf_terms(inp: PlannerInput, p: Mapping[str, Any]):
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
     fallback = np.stack([sign, np.zeros_like(sign)], axis=1)
-    safeD = np.where(D > 0.0, D, 1.0)
-    u = np.where((D > 0.0)[:, None], -d / safeD[:, None], fallback)
+    apart = D > COINCIDENT
+    safeD = np.where(apart, D, 1.0)
+    u = np.where(apart[:, None], -d / safeD[:, None], fallback)
     rho = pair_distance(D, inp.radius[i], inp.body_r[j], str(p["repulsion"]))
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     f_rep = sum_by_agent(n, i, u * mag[:, None])

@@ -28,6 +28,9 @@ class Cones:
     ttc: np.ndarray  # (p,) time until w carries the agent onto the enlarged disc (inf if never)
 
 
+COINCIDENT = 1e-12  # centres closer than this have no direction between them
+
+
 def _rot(u: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Rotate rows of u counter-clockwise by the angle whose cosine and sine are c, s."""
     return np.stack([u[:, 0] * c - u[:, 1] * s, u[:, 0] * s + u[:, 1] * c], axis=1)
@@ -39,13 +42,13 @@ def collision_cones(
     """Cone test and tangent normals for p pairs at once.
 
     ``fallback`` (p, 2) is the unit direction u to use where the two centres coincide
-    (D == 0); by default +x. It keeps the result finite and deterministic.
+    (D <= COINCIDENT); by default +x. It keeps the result finite and deterministic.
     """
     d = np.asarray(d, dtype=float)
     w = np.asarray(w, dtype=float)
     R = np.broadcast_to(np.asarray(R, dtype=float), d.shape[:1])
     D = np.hypot(d[:, 0], d[:, 1])
-    coincident = D <= 0.0
+    coincident = D <= COINCIDENT
     safeD = np.where(coincident, 1.0, D)
     u = -d / safeD[:, None]
     if coincident.any():

@@ -29,7 +29,7 @@ def f_rep(q: Vec, q_o: Vec, rho: float, eta: float, d_rep: float, eps: float,
     mag = eta * (1.0 / r - 1.0 / d_rep) * (1.0 / r**2)
     dx, dy = q[0] - q_o[0], q[1] - q_o[1]
     D = math.hypot(dx, dy)
-    ux, uy = (dx / D, dy / D) if D > 0 else fallback
+    ux, uy = (dx / D, dy / D) if D > 1e-12 else fallback
     return (mag * ux, mag * uy)
 
 
@@ -64,7 +64,7 @@ def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
     if kind == "inside":
         dx, dy = q[0] - q_o[0], q[1] - q_o[1]
         D = math.hypot(dx, dy)
-        return (mu * dx / D, mu * dy / D) if D > 0 else (mu, 0.0)
+        return (mu * dx / D, mu * dy / D) if D > 1e-12 else (mu, 0.0)
     nx, ny = q_cc[0] - q_o[0], q_cc[1] - q_o[1]
     n = math.hypot(nx, ny)
     return (mu * nx / n, mu * ny / n)

@@ -81,3 +81,52 @@ def _save(fig, path: Path, plt) -> str:
     atomic_write_bytes_from(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)
     return path.name
+
+
+def paper_paths(path: Path, world: World, paths: dict[str, np.ndarray], planner: str,
+                experiment: str) -> None:
+    """Figures 2-5 of the paper: the robot's path by reading, obstacle, cone circle, start, goal."""
+    plt = _mpl()
+    a = world.agents[0]
+    fig, ax = plt.subplots(figsize=(5, 6))
+    for o in world.obstacles:
+        R = a.radius + o.radius + float(a.planner.params.get("margin", 0.0))
+        ax.add_patch(plt.Circle(o.position, o.radius, color="0.55", label="obstacle"))
+        ax.add_patch(plt.Circle(o.position, R, fill=False, ls="--", color="0.3",
+                                label=f"cone circle R = {R:g}"))
+    styles = {"surface": ("tab:blue", "-"), "center": ("tab:orange", "--")}
+    for reading, xy in paths.items():
+        c, ls = styles.get(reading, ("k", "-"))
+        ax.plot(xy[:, 0], xy[:, 1], ls, color=c, lw=1.6, label=f"path ({reading})")
+        ax.plot(xy[-1, 0], xy[-1, 1], "o", color=c, ms=4)
+    ax.plot(*a.start, "ks", ms=6, label="start")
+    ax.plot(*a.goal, "k*", ms=10, label="goal")
+    ax.set_xlim(-8, 8)
+    ax.set_ylim(-13, 13)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{experiment.replace('_', ' ')}: {planner.upper()}")
+    ax.legend(fontsize=7, loc="lower right")
+    _save(fig, path, plt)
+
+
+def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], dt: float,
+                 planner: str, mass: float = 1.0) -> None:
+    """Figures 6-7: m|a|, m R omega^2 and their sum against time, one panel per reading."""
+    from ..metrics import force_series
+
+    plt = _mpl()
+    fig, axes = plt.subplots(len(series), 1, figsize=(7, 2.6 * len(series)), squeeze=False)
+    for ax, (reading, (t, xy)) in zip(axes[:, 0], series.items(), strict=True):
+        f_acc, f_turn = force_series(xy, dt, mass)
+        tt = t[1:]
+        ax.plot(tt, f_acc, lw=1, label="m|a|")
+        ax.plot(tt, f_turn, lw=1, label="m R omega^2")
+        ax.plot(tt, f_acc + f_turn, lw=1.4, color="k", label="sum")
+        E = float((f_acc + f_turn).sum() * dt)
+        ax.set_title(f"{planner.upper()} ({reading}): E = {E:.2f}", fontsize=9)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("force")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    _save(fig, path, plt)
