@@ -198,6 +198,37 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from . import compare
+    from .outputs import choose_out_dir
+    from .planners import get_planner
+
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    for p in planners:
+        try:
+            get_planner(p)
+        except KeyError as e:
+            raise UsageError(f"--planners: {e.args[0]}") from None
+    worlds = [_load(w) for w in args.worlds]
+
+    def progress(what: str) -> None:
+        if not args.quiet:
+            print(f"running {what}", file=sys.stderr)
+
+    rows = compare.compare(worlds, planners, progress)
+    cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
+            "time_all_arrived", "path_length", "E"]
+    print(format_table(["world", "planner", "success", "arrived", "contacts", "min clear",
+                        "time [s]", "length", "E"],
+                       [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
+                         for c in cols] for r in rows]))
+    wanted = Path(args.output)
+    out_dir = choose_out_dir(wanted, force=args.force)
+    files = compare.write(rows, out_dir)
+    print(f"wrote {out_dir}: {', '.join(files)}")
+    return EXIT_OK
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's own errors: one line, exit 2
         self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
@@ -226,6 +257,13 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--quiet", action="store_true")
     pa.add_argument("--force", action="store_true", help="replace an existing output folder")
     pa.set_defaults(fn=cmd_paper)
+    c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
+    c.add_argument("worlds", nargs="+")
+    c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
+    c.add_argument("-o", "--output", default="runs/compare", help="output folder")
+    c.add_argument("--quiet", action="store_true")
+    c.add_argument("--force", action="store_true", help="replace an existing output folder")
+    c.set_defaults(fn=cmd_compare)
     pl = sub.add_parser("planners", help="list planners and their parameters")
     pl.set_defaults(fn=cmd_planners)
     return p

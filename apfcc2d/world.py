@@ -15,6 +15,7 @@ from typing import Any
 
 import jsonschema
 
+from . import generate
 from .planners import get_planner, planner_names
 
 
@@ -127,7 +128,7 @@ def schema() -> dict[str, Any]:
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "apfcc2d world",
         "type": "object",
-        "required": ["name", "agents"],
+        "required": ["name"],
         "additionalProperties": False,
         "properties": {
             "name": {"type": "string", "pattern": r"^[A-Za-z0-9_.-]+$"},
@@ -148,7 +149,8 @@ def schema() -> dict[str, Any]:
             "stuck_window": _POS,
             "stuck_progress": _POS,
             "planner": planner,
-            "agents": {"type": "array", "items": agent, "minItems": 1},
+            "agents": {"type": "array", "items": agent},
+            "generate": generate.schema(),
             "obstacles": {"type": "array", "items": obstacle},
             "render": {
                 "type": "object",
@@ -339,9 +341,21 @@ def _check_schema(doc: dict[str, Any]) -> None:
     errors = list(validator.iter_errors(doc))
     if not errors:
         return
+    # anyOf (a generator block or a list of them): report what is wrong inside the branch
+    # that matches the shape given, not "is not valid under any of the given schemas".
+    def leaves(e: jsonschema.ValidationError):
+        if not e.context:
+            yield e
+        for c in e.context:
+            yield from leaves(c)
+
+    errors = [leaf for e in errors for leaf in leaves(e)]
     # Deepest first, then in document order: the most specific problem is the one to show.
     def depth_first(e: jsonschema.ValidationError):
-        return (-len(e.absolute_path), [str(p) for p in e.absolute_path])
+        # deepest first, then document order; an unknown key (likely a typo) before the
+        # missing key it was meant to be
+        return (-len(e.absolute_path), [str(p) for p in e.absolute_path],
+                e.validator != "additionalProperties")
 
     err = sorted(errors, key=depth_first)[0]
     raise WorldError(f"{_path(err.absolute_path)}: {_describe(err)}")
@@ -366,8 +380,16 @@ def _vec(v) -> tuple[float, float]:
 
 
 def build(doc: dict[str, Any], source: str = "") -> World:
-    """A validated document to a World, with every default filled in."""
+    """A validated document to a World, with every default filled in and every generator
+    expanded (from the world's seed)."""
     _check_schema(doc)
+    try:
+        doc = generate.expand(doc)
+    except generate.GeneratorError as e:
+        raise WorldError(str(e)) from None
+    _check_schema(doc)
+    if not doc.get("agents"):
+        raise WorldError("agents: needs at least 1 agent (given or generated)")
     g = {**DEFAULTS, **doc}
     world_planner = _planner(doc.get("planner"), None, "planner")
     agents = []
