@@ -87,6 +87,7 @@ class Simulation:
             self.velocity_output[g.idx] = g.velocity_output
         sensing = max(_sensing(g.params) for g in self.groups)
         self.reach = sensing + float(self.body_r.max()) * 2
+        self.bounds = None if world.bounds is None else np.array(world.bounds, float)
         self.arrived = np.zeros(n, bool)
         self.metrics = RunMetrics(n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -99,7 +100,7 @@ class Simulation:
         if len(self.groups) == 1:
             g = self.groups[0]
             inp = PlannerInput(pos[:n], vel[:n], self.goal, self.radius, self.max_speed,
-                               pos, vel, self.body_r, pi, pj, np.arange(n))
+                               pos, vel, self.body_r, pi, pj, np.arange(n), self.bounds)
             return g.fn(inp, g.params)
         out = PlannerOutput.zeros(n)
         ci, ca, cb = [], [], []
@@ -108,7 +109,7 @@ class Simulation:
             idx = g.idx
             inp = PlannerInput(pos[idx], vel[idx], self.goal[idx], self.radius[idx],
                                self.max_speed[idx], pos, vel, self.body_r,
-                               self.local[pi[mask]], pj[mask], idx)
+                               self.local[pi[mask]], pj[mask], idx, self.bounds)
             o = g.fn(inp, g.params)
             out.command[idx], out.f_att[idx], out.f_rep[idx], out.f_cc[idx] = (
                 o.command, o.f_att, o.f_rep, o.f_cc)

@@ -52,9 +52,9 @@ def test_surface_reading_apfcc_is_smoother():
 
 
 # Regression values of the literal (centre) reading: a change in them must be seen.
-CENTER = {("smoothness", "apf"): 20.823669005408448, ("smoothness", "apfcc"): 12.488138501161881,
+CENTER = {("smoothness", "apf"): 20.823669005408448, ("smoothness", "apfcc"): 12.45601113354093,
           ("local_minimum", "apf"): 20.70713256036958,
-          ("local_minimum", "apfcc"): 28.586543024179516}
+          ("local_minimum", "apfcc"): 28.519389510728193}
 
 
 @pytest.mark.parametrize("key", sorted(CENTER))

@@ -11,8 +11,15 @@ Choices where the paper is wrong or silent (PAPER.md):
   optional ``ttc_horizon`` drops cones whose collision lies further ahead;
 - ``goal_aware``: a cone of a standing body is ignored when the agent reaches its goal
   before it would reach the enlarged disc (an obstacle just beyond the goal);
+- ``goal_fade``: near its own goal, repulsion loses the part that points away from the goal,
+  and the rest is capped at |F_att| / (1 - d/goal_fade) (the attraction itself at the goal):
+  the cure for goals that repulsion makes unreachable ("goal non-reachable with obstacles
+  nearby"), which also keeps parked neighbours from shoving each other;
+- ``walls``: the world's bounds repel with the same law as bodies (no cone: walls stand);
 - exactly on the line of sight the agent keeps right; inside the enlarged disc the force is a
-  radial push of size mu; coincident centres use a fixed direction; all forces are finite.
+  radial push of size mu while the two still close in (none once they part or stand: two
+  parked neighbours must not shove each other); coincident centres use a fixed direction;
+  all forces are finite.
 """
 
 from __future__ import annotations
@@ -46,6 +53,14 @@ APF_PARAMS: dict[str, Param] = {
         "surface gap within which other bodies are seen at all (null: d_rep)",
     ),
     "eps": Param(1e-3, _POS, "floor of rho, so that eq. (4) stays finite at contact"),
+    "goal_fade": Param(
+        2.0,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "within this distance d_f of its own goal, repulsion loses its part that points away "
+        "from the goal and the rest is capped at |F_att| / (1 - d/d_f), so a goal beside "
+        "parked neighbours stays reachable and stable (null: off)",
+    ),
+    "walls": Param(True, {"type": "boolean"}, "the world's bounds repel like bodies do"),
 }
 
 APFCC_PARAMS: dict[str, Param] = {
@@ -53,7 +68,7 @@ APFCC_PARAMS: dict[str, Param] = {
     "mu": Param(1.0, _NONNEG, "cone force gain (eq. 6)"),
     "margin": Param(0.5, _NONNEG, "added to agent + obstacle radius to make the cone radius R"),
     "ttc_horizon": Param(
-        None,
+        4.0,
         {"type": ["number", "null"], "exclusiveMinimum": 0},
         "ignore cones whose collision is further ahead than this many seconds (null: no limit)",
     ),
@@ -67,6 +82,18 @@ APFCC_PARAMS: dict[str, Param] = {
         True,
         {"type": "boolean"},
         "ignore a standing body's cone when the goal comes before the collision",
+    ),
+    "urgency": Param(
+        2.0,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "seconds: a cone whose collision is closer than this pushes harder, mu * urgency / "
+        "ttc (at most 10 mu); null: the paper's constant mu",
+    ),
+    "standing_speed": Param(
+        0.2,
+        _NONNEG,
+        "a body slower than this counts as standing (a parked agent jiggles under force "
+        "control)",
     ),
 }
 
@@ -88,9 +115,34 @@ def _apf_terms(inp: PlannerInput, p: Mapping[str, Any]):
     apart = D > COINCIDENT
     safeD = np.where(apart, D, 1.0)
     u = np.where(apart[:, None], -d / safeD[:, None], fallback)
-    rho = pair_distance(D, inp.radius[i], inp.body_r[j], str(p["repulsion"]))
-    mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    mode, eta, d_rep, eps = str(p["repulsion"]), float(p["eta"]), float(p["d_rep"]), float(p["eps"])
+    rho = pair_distance(D, inp.radius[i], inp.body_r[j], mode)
+    mag = repulsion_magnitude(rho, eta, d_rep, eps)
     f_rep = sum_by_agent(n, i, u * mag[:, None])
+    if p["walls"] and inp.bounds is not None:
+        # four walls: gap from the agent's surface (or centre) to each, pushing inward
+        lo, hi = inp.bounds
+        r = inp.radius if mode == "surface" else np.zeros(n)
+        gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
+                         inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - r[:, None]
+        wmag = np.where(gaps < float(sensing), repulsion_magnitude(gaps, eta, d_rep, eps), 0.0)
+        f_rep = f_rep + np.stack([wmag[:, 0] - wmag[:, 1], wmag[:, 2] - wmag[:, 3]], axis=1)
+    if p["goal_fade"] is not None:
+        # Near its goal (d < goal_fade) repulsion may not hold an agent off the goal: its
+        # part pointing away from the goal is dropped, and what is left (sideways) is capped
+        # at |F_att| / (1 - d/goal_fade), the attraction itself at the goal, so parked
+        # neighbours do not shove each other; the cap is unlimited at goal_fade (continuous).
+        e = inp.goal - inp.q
+        to_goal = np.hypot(e[:, 0], e[:, 1])
+        near = to_goal < float(p["goal_fade"])
+        g = e / np.maximum(to_goal, 1e-12)[:, None]
+        back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
+        side = f_rep - back[:, None] * g
+        cap = np.hypot(f_att[:, 0], f_att[:, 1]) / np.maximum(
+            1.0 - to_goal / float(p["goal_fade"]), 1e-12)
+        mag = np.hypot(side[:, 0], side[:, 1])
+        side = side * np.minimum(1.0, cap / np.maximum(mag, 1e-12))[:, None]
+        f_rep = np.where(near[:, None], side, f_rep)
     return f_att, f_rep, i, j, d, fallback
 
 
@@ -113,19 +165,28 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     else:
         v_test = apf_cmd
     w = v_test[i] - inp.body_v[j]
-    R = inp.radius[i] + inp.body_r[j] + float(p["margin"])
+    touch = inp.radius[i] + inp.body_r[j]
+    R = touch + float(p["margin"])
+    standing = np.hypot(inp.body_v[j, 0], inp.body_v[j, 1]) <= float(p["standing_speed"])
+    if p["goal_aware"]:
+        # A goal within a standing body's margin (a parked neighbour's) must stay reachable:
+        # that body's cone shrinks to pass through the goal, never below the radius sum.
+        goal_gap = np.hypot(*(inp.goal[i] - inp.body_q[j]).T)
+        R = np.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
     cones = collision_cones(d, w, R, fallback)
     active = cones.in_cone
     if p["ttc_horizon"] is not None:
         active &= cones.ttc <= float(p["ttc_horizon"])
     if p["goal_aware"]:
-        standing = np.hypot(inp.body_v[j, 0], inp.body_v[j, 1]) <= 1e-9
         to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
         entry = cones.ttc * np.hypot(w[:, 0], w[:, 1])
         active &= ~(standing & (to_goal <= entry))
-    push = active | cones.inside
-    mu = float(p["mu"])
-    f_cc = sum_by_agent(n, i[push], mu * cones.normal[push])
+    push = active | (cones.inside & cones.closing)  # inside the disc: push only while closing
+    mu = np.full(push.sum(), float(p["mu"]))
+    if p["urgency"] is not None:
+        ttc = cones.ttc[push]
+        mu *= np.clip(float(p["urgency"]) / np.maximum(ttc, 1e-9), 1.0, 10.0)
+    f_cc = sum_by_agent(n, i[push], mu[:, None] * cones.normal[push])
     out = PlannerOutput(
         command=f_att + f_rep + f_cc,
         f_att=f_att,

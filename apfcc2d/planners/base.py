@@ -34,6 +34,7 @@ class PlannerInput:
     pair_i: np.ndarray  # (p,) int
     pair_j: np.ndarray  # (p,) int
     self_body: np.ndarray  # (n,) int: each agent's own index among the m bodies
+    bounds: np.ndarray | None = None  # (2, 2) [min, max] of the world's walls, if any
 
     @property
     def n(self) -> int:

@@ -8,7 +8,8 @@ Conventions, fixed here once:
   rot(+beta) u lies to the right of the line of sight d, rot(-beta) u to its left.
 - The chosen tangent point is the one on w's side of the line of sight. On the line itself
   (a tie, as in every exactly head-on meeting) the agent keeps right: the right-hand point.
-- Inside (D <= R) there is no cone: the "normal" is the radial direction u.
+- Inside (D <= R) there is no cone: the "normal" is the radial direction u, and ``closing``
+  says whether w still carries the agent toward the centre.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ class Cones:
     right: np.ndarray  # (p, 2) unit normal of the right-hand tangent point
     left: np.ndarray  # (p, 2) unit normal of the left-hand tangent point
     ttc: np.ndarray  # (p,) time until w carries the agent onto the enlarged disc (inf if never)
+    closing: np.ndarray  # (p,) bool: w points toward the obstacle centre (w . d > 0)
 
 
 COINCIDENT = 1e-12  # centres closer than this have no direction between them
@@ -71,4 +73,4 @@ def collision_cones(
     disc = np.maximum(0.0, wd * wd - a * (D * D - R * R))
     ttc = np.where(in_cone, (wd - np.sqrt(disc)) / a, np.inf)
     ttc = np.where(inside, 0.0, ttc)
-    return Cones(inside, in_cone, normal, right, left, ttc)
+    return Cones(inside, in_cone, normal, right, left, ttc, wd > 0.0)

@@ -63,6 +63,8 @@ def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
         return (0.0, 0.0)
     if kind == "inside":
         dx, dy = q[0] - q_o[0], q[1] - q_o[1]
+        if w[0] * -dx + w[1] * -dy <= 0:  # no longer closing in: no push
+            return (0.0, 0.0)
         D = math.hypot(dx, dy)
         return (mu * dx / D, mu * dy / D) if D > 1e-12 else (mu, 0.0)
     nx, ny = q_cc[0] - q_o[0], q_cc[1] - q_o[1]
@@ -72,8 +74,9 @@ def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
 
 def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
                 others: Sequence[tuple[Vec, Vec, float]], p: Mapping[str, Any],
-                use_cones: bool = True) -> Vec:
-    """Eq. (7) for one agent: others are (position, velocity, radius) of every body."""
+                use_cones: bool = True, bounds=None) -> Vec:
+    """Eq. (7) for one agent: others are (position, velocity, radius) of every body;
+    bounds ((x0, y0), (x1, y1)) are walls that repel like bodies."""
     fa = f_att(q, goal, p["k"], p["d_att"])
     sensing = p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
     seen = []
@@ -87,6 +90,25 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
         x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
         fr[0] += x
         fr[1] += y
+    if p.get("walls", True) and bounds is not None:
+        r = radius if p["repulsion"] == "surface" else 0.0
+        (x0, y0), (x1, y1) = bounds
+        for gap, ex, ey in ((q[0] - x0 - r, 1, 0), (x1 - q[0] - r, -1, 0),
+                            (q[1] - y0 - r, 0, 1), (y1 - q[1] - r, 0, -1)):
+            if gap < sensing and gap < p["d_rep"]:
+                g = max(gap, p["eps"])
+                mag = p["eta"] * (1.0 / g - 1.0 / p["d_rep"]) / g**2
+                fr[0] += mag * ex
+                fr[1] += mag * ey
+    if p.get("goal_fade") is not None and math.dist(q, goal) < p["goal_fade"]:
+        dist = math.dist(q, goal)
+        gx, gy = (goal[0] - q[0]) / max(dist, 1e-12), (goal[1] - q[1]) / max(dist, 1e-12)
+        back = min(0.0, fr[0] * gx + fr[1] * gy)
+        fr = [fr[0] - back * gx, fr[1] - back * gy]
+        cap = math.hypot(*fa) / max(1.0 - dist / p["goal_fade"], 1e-12)
+        mag = math.hypot(*fr)
+        if mag > cap:
+            fr = [fr[0] * cap / mag, fr[1] * cap / mag]
     F = [fa[0] + fr[0], fa[1] + fr[1]]
     if not use_cones:
         return (F[0], F[1])
@@ -99,8 +121,12 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
     for q_o, v_o, r_o, _ in seen:
         w = (v_pref[0] - v_o[0], v_pref[1] - v_o[1])
         R = radius + r_o + p["margin"]
+        if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"]:
+            R = min(R, max(radius + r_o, math.dist(goal, q_o)))
         kind, q_cc = cone(q, q_o, w, R)
-        if kind == "in" and (p["ttc_horizon"] is not None or p["goal_aware"]):
+        scale = 10.0 if (kind == "inside" and p.get("urgency") is not None) else 1.0
+        if kind == "in" and (p["ttc_horizon"] is not None or p["goal_aware"]
+                             or p.get("urgency") is not None):
             # entry time onto the enlarged disc along w
             dx, dy = q_o[0] - q[0], q_o[1] - q[1]
             a = w[0] ** 2 + w[1] ** 2
@@ -109,10 +135,12 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
             t = (b - math.sqrt(max(0.0, b * b - a * c))) / a
             if p["ttc_horizon"] is not None and t > p["ttc_horizon"]:
                 continue
-            if p["goal_aware"] and math.hypot(*v_o) <= 1e-9 and \
+            if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"] and \
                     math.dist(q, goal) <= t * math.sqrt(a):
                 continue
-        x, y = f_cc(q, q_o, w, R, p["mu"])
+            if p.get("urgency") is not None:
+                scale = min(10.0, max(1.0, p["urgency"] / max(t, 1e-9)))
+        x, y = f_cc(q, q_o, w, R, p["mu"] * scale)
         fc[0] += x
         fc[1] += y
     return (F[0] + fc[0], F[1] + fc[1])
