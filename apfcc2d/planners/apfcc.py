@@ -70,7 +70,8 @@ APFCC_PARAMS: dict[str, Param] = {
     "ttc_horizon": Param(
         4.0,
         {"type": ["number", "null"], "exclusiveMinimum": 0},
-        "ignore cones whose collision is further ahead than this many seconds (null: no limit)",
+        "ignore cones whose collision is further ahead than this many seconds; the force fades "
+        "in over the last quarter of it (null: no limit)",
     ),
     "cone_velocity": Param(
         "apf",
@@ -88,6 +89,12 @@ APFCC_PARAMS: dict[str, Param] = {
         {"type": ["number", "null"], "exclusiveMinimum": 0},
         "seconds: a cone whose collision is closer than this pushes harder, mu * urgency / "
         "ttc (at most 10 mu); null: the paper's constant mu",
+    ),
+    "rim": Param(
+        0.25,
+        {"type": "number", "minimum": 0, "maximum": 1},
+        "the cone force grows from 0 at the cone's rim to full over this fraction of the "
+        "half-angle, so it does not flick on and off at the rim (0: the paper's hard rim)",
     ),
     "standing_speed": Param(
         0.2,
@@ -183,9 +190,16 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
         active &= ~(standing & (to_goal <= entry))
     push = active | (cones.inside & cones.closing)  # inside the disc: push only while closing
     mu = np.full(push.sum(), float(p["mu"]))
+    ttc = cones.ttc[push]
     if p["urgency"] is not None:
-        ttc = cones.ttc[push]
         mu *= np.clip(float(p["urgency"]) / np.maximum(ttc, 1e-9), 1.0, 10.0)
+    if float(p["rim"]) > 0:
+        inner = ~cones.inside[push]
+        mu *= np.where(inner, np.clip(cones.depth[push] / float(p["rim"]), 0.0, 1.0), 1.0)
+    if p["ttc_horizon"] is not None:
+        # fade in over the last quarter of the horizon: no jump (and no chatter) at its edge
+        h = float(p["ttc_horizon"])
+        mu *= np.clip((h - ttc) / (0.25 * h), 0.0, 1.0)
     f_cc = sum_by_agent(n, i[push], mu[:, None] * cones.normal[push])
     out = PlannerOutput(
         command=f_att + f_rep + f_cc,

@@ -28,6 +28,7 @@ class Cones:
     left: np.ndarray  # (p, 2) unit normal of the left-hand tangent point
     ttc: np.ndarray  # (p,) time until w carries the agent onto the enlarged disc (inf if never)
     closing: np.ndarray  # (p,) bool: w points toward the obstacle centre (w . d > 0)
+    depth: np.ndarray  # (p,) 1 - angle(w, d) / half-angle: 0 on the rim, 1 on the axis
 
 
 COINCIDENT = 1e-12  # centres closer than this have no direction between them
@@ -73,4 +74,7 @@ def collision_cones(
     disc = np.maximum(0.0, wd * wd - a * (D * D - R * R))
     ttc = np.where(in_cone, (wd - np.sqrt(disc)) / a, np.inf)
     ttc = np.where(inside, 0.0, ttc)
-    return Cones(inside, in_cone, normal, right, left, ttc, wd > 0.0)
+    half = np.arcsin(np.minimum(1.0, ratio))
+    cos_a = np.clip(wd / np.maximum(wn * D, 1e-300), -1.0, 1.0)
+    depth = np.where(in_cone, 1.0 - np.arccos(cos_a) / np.maximum(half, 1e-300), 0.0)
+    return Cones(inside, in_cone, normal, right, left, ttc, wd > 0.0, depth)

@@ -140,6 +140,15 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
                 continue
             if p.get("urgency") is not None:
                 scale = min(10.0, max(1.0, p["urgency"] / max(t, 1e-9)))
+            if p["ttc_horizon"] is not None:
+                h = p["ttc_horizon"]
+                scale *= min(1.0, max(0.0, (h - t) / (0.25 * h)))
+        if kind == "in" and p.get("rim", 0) > 0:
+            D = math.dist(q, q_o)
+            ang = math.acos(max(-1.0, min(1.0, (w[0] * (q_o[0] - q[0]) + w[1] * (q_o[1] - q[1]))
+                                          / (math.hypot(*w) * D))))
+            depth = 1.0 - ang / math.asin(R / D)
+            scale *= min(1.0, max(0.0, depth / p["rim"]))
         x, y = f_cc(q, q_o, w, R, p["mu"] * scale)
         fc[0] += x
         fc[1] += y

@@ -1,0 +1,122 @@
+"""Generators, the failure modes reactive planners are known for, and `apfcc2d compare`."""
+
+import json
+
+import numpy as np
+import pytest
+
+from apfcc2d.cli import main
+from apfcc2d.generate import expand
+from apfcc2d.sim import Simulation, run
+from apfcc2d.world import WorldError, build, load, schema, with_planner
+from tests.conftest import WORLDS
+
+
+def test_circle_generator_is_antipodal_and_seeded():
+    doc = {"name": "c", "seed": 4, "generate": {"type": "circle", "n": 12, "radius": 9,
+                                                "jitter": 0.05}}
+    w1, w2 = build(dict(doc)), build(dict(doc))
+    assert [a.start for a in w1.agents] == [a.start for a in w2.agents]  # same seed, same world
+    other = build({**doc, "seed": 5})
+    assert [a.start for a in other.agents] != [a.start for a in w1.agents]
+    for a in w1.agents:
+        assert np.hypot(*a.goal) == pytest.approx(9.0)
+        assert np.hypot(*np.subtract(a.start, np.negative(a.goal))) <= 0.05 + 1e-12
+    exact = build({**doc, "generate": {**doc["generate"], "jitter": 0}})
+    for a in exact.agents:
+        assert a.goal == pytest.approx(tuple(-np.array(a.start)))
+
+
+def test_streams_crowd_and_wall_generators():
+    doc = {"name": "g", "seed": 2, "bounds": {"min": [-15, -15], "max": [15, 15]},
+           "generate": [{"type": "streams", "streams": 4, "per_stream": 3, "distance": 8},
+                        {"type": "crowd", "n": 20, "clear": 2.0},
+                        {"type": "wall", "from": [-10, 13], "to": [10, 13], "radius": 0.5,
+                         "spacing": 1.0}]}
+    w = build(doc)
+    assert len(w.agents) == 12
+    crowd = [o for o in w.obstacles if o.bounce]
+    wall = [o for o in w.obstacles if not o.moves]
+    assert len(crowd) == 20 and len(wall) == 21
+    for o in crowd:
+        for a in w.agents:
+            for p in (a.start, a.goal):
+                assert np.hypot(*np.subtract(o.position, p)) > o.radius + a.radius + 2.0
+    xs = sorted(o.position[0] for o in wall)
+    assert np.allclose(np.diff(xs), 1.0)
+    assert expand(doc) == expand(doc)
+
+
+def test_generator_errors_name_the_block():
+    with pytest.raises(WorldError, match=r"generate\[0\]: no free place"):
+        build({"name": "g", "bounds": {"min": [-2, -2], "max": [2, 2]},
+               "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}],
+               "generate": [{"type": "crowd", "n": 50, "radius": [0.9, 1.0]}]})
+    with pytest.raises(WorldError, match=r"generate\.n: must be >= 1"):
+        build({"name": "g", "generate": {"type": "circle", "n": 0, "radius": 3}})
+    assert "generate" in schema()["properties"]
+
+
+def _headings(sim_world, steps):
+    sim = Simulation(sim_world)
+    trace = []
+    for _ in range(steps):
+        pos, vel, obs_v, out = sim.observe()
+        trace.append(pos[: sim.n].copy())
+        if sim.done:
+            break
+        sim.advance(out, obs_v)
+    return np.array(trace)
+
+
+def test_exact_symmetry_resolves_deterministically():
+    w = load(WORLDS / "circle_8.json")
+    a = run(w, None).metrics
+    b = run(w, None).metrics
+    assert a["summary"]["success"] and a["summary"]["contacts"] == 0
+    assert json.dumps(a["summary"]) == json.dumps(b["summary"])
+    # the tie-break keeps right: every robot passes the centre on its own right-hand side
+    tr = _headings(w, 400)
+    start = tr[0]
+    mid = tr[len(tr) // 3]
+    heading = -start / np.linalg.norm(start, axis=1)[:, None]
+    side = heading[:, 0] * (mid - start)[:, 1] - heading[:, 1] * (mid - start)[:, 0]
+    assert np.all(side < 0)  # displaced to the right of its heading, all the same way
+
+
+def test_no_oscillation_on_head_on():
+    tr = _headings(load(WORLDS / "head_on.json"), 1200)
+    for k in range(tr.shape[1]):
+        d = np.diff(tr[:, k], axis=0)
+        moving = np.hypot(d[:, 0], d[:, 1]) > 1e-3
+        theta = np.unwrap(np.arctan2(d[moving, 1], d[moving, 0]))
+        dtheta = np.diff(theta)
+        assert np.max(np.abs(dtheta)) < 0.2  # no step turns more than ~11 degrees
+        assert np.sum(np.abs(dtheta)) < np.pi  # one swerve out and back, no zig-zag
+        flips = np.sum(np.diff(np.sign(dtheta[np.abs(dtheta) > 1e-3])) != 0)
+        assert flips <= 6
+
+
+def test_stuck_detection_fires_on_the_trap_with_apf():
+    w = with_planner(load(WORLDS / "trap.json"), "apf")
+    m = run(w, None).metrics
+    a = m["summary"]["agents"][0]
+    assert a["status"] == "stuck" and a["final_goal_distance"] > 5
+    assert m["summary"]["stuck"] == 1
+
+
+def test_compare_writes_table_csv_and_markdown(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    worlds = [str(WORLDS / "head_on.json"), str(WORLDS / "paper_local_minimum.json")]
+    assert main(["compare", *worlds, "--planners", "apf,apfcc", "-o", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "head_on" in text and "paper_local_minimum" in text
+    csv = (out / "compare.csv").read_text().splitlines()
+    assert csv[0].startswith("world,planner,success")
+    assert len(csv) == 1 + 4
+    rows = {tuple(r.split(",")[:2]): r for r in csv[1:]}
+    assert rows[("paper_local_minimum", "apf")].split(",")[2] == "False"
+    assert rows[("paper_local_minimum", "apfcc")].split(",")[2] == "True"
+    md = (out / "compare.md").read_text()
+    assert md.startswith("| world | planner |") and md.count("\n") == 2 + 4
+    assert main(["compare", worlds[0], "--planners", "nope", "-o", str(out)]) == 2
