@@ -70,10 +70,30 @@ def summary_text(metrics: dict[str, Any], max_rows: int = 20) -> str:
     return text
 
 
-def _on_sigterm(signum, frame):
-    from .sim import Interrupted
+class _StopFlag:
+    """SIGINT and SIGTERM set a flag that the step loop polls, so a signal never lands in
+    the middle of writing a file; a second signal exits at once."""
 
-    raise Interrupted(signum)
+    def __init__(self) -> None:
+        self.signum = 0
+        self._old: dict[int, Any] = {}
+
+    def __call__(self) -> int:
+        return self.signum
+
+    def _handle(self, signum, frame) -> None:
+        if self.signum:
+            raise SystemExit(128 + signum)
+        self.signum = signum
+
+    def __enter__(self) -> _StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -104,23 +124,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.n = min(t, bar.total)
             bar.refresh() if int(t / world.dt) % 20 == 0 else None
 
-    old = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        result = run(world, out_dir, video=not args.no_video, progress=progress)
-    except KeyboardInterrupt as e:
-        if bar is not None:
-            bar.close()
-        res = getattr(e, "result", None)
-        signum = getattr(e, "signum", signal.SIGINT)
-        where = f"; partial results in {out_dir}" if res is not None else ""
-        t = res.metrics["t_end"] if res is not None else 0.0
-        _err(f"interrupted at t = {t:.2f} s{where}")
-        return 128 + int(signum)
-    finally:
-        signal.signal(signal.SIGTERM, old)
+    with _StopFlag() as stop:
+        result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop)
     if bar is not None:
         bar.close()
     m = result.metrics
+    if m["interrupted"]:
+        _err(f"interrupted by signal {m['signal']} at t = {m['t_end']:.2f} s; the results so "
+             f"far are in {out_dir}: {', '.join(result.files)}")
+        return 128 + int(m["signal"])
     if not args.quiet:
         print(summary_text(m))
     for note in m["notes"]:

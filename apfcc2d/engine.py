@@ -17,6 +17,7 @@ AGENT, OBSTACLE, WALL = 1, 2, 3
 _READ = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _WRITE_VF = pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
 _WRITE_F = pb.BodyFields.FORCE
+_WRITE_P = pb.BodyFields.POSITION
 _ARB = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.NORMAL
         | pb.ArbiterFields.CONTACT_COUNT)
 
@@ -76,6 +77,15 @@ class Engine:
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
         self._abuf = pb.Buffer()
+        self._wp = np.zeros((self.m, 2))
+        self._bp = pb.Buffer()
+        self._bp.set_float_buf(self._wp)
+        r = np.array([a.radius for a in world.agents])
+        if world.bounds is not None:
+            self._lo = np.array(world.bounds[0]) + r[:, None]
+            self._hi = np.array(world.bounds[1]) - r[:, None]
+        else:
+            self._lo = self._hi = None
         self.read()
 
     def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
@@ -107,7 +117,20 @@ class Engine:
             self._inv[self._perm] = np.arange(self.m)
         self.pos[:] = f[self._perm, 0:2]
         self.vel[:] = f[self._perm, 2:4]
+        if self._lo is not None:
+            self._keep_inside()
         return self.pos, self.vel
+
+    def _keep_inside(self) -> None:
+        """A kinematic obstacle pushes with unlimited force and can squeeze an agent through
+        a wall; put any agent that left the bounds back on them (rare: one batch write)."""
+        a = self.pos[: self.n]
+        inside = np.clip(a, self._lo, self._hi)
+        if np.array_equal(inside, a):
+            return
+        self.pos[: self.n] = inside
+        self._wp[self._inv] = self.pos
+        pb.set_space_bodies(self.space, _WRITE_P, self._bp)
 
     def _body_index(self, ids: np.ndarray) -> np.ndarray:
         """Body index of each pymunk body id, -1 for bodies that are not ours (walls)."""

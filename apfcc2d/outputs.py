@@ -57,7 +57,7 @@ class TrajectoryWriter:
                "cones,arrived")
     NUMERIC = 14  # x .. arrived
 
-    def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 200_000):
+    def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
         self.path = path
         self.tmp = path.with_name(f".{path.name}.part")
         self.f = open(self.tmp, "w", encoding="utf-8", newline="\n")

@@ -7,6 +7,7 @@ groups (agents that share one planner configuration), normally one.
 from __future__ import annotations
 
 import math
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,14 +23,6 @@ from .neighbours import neighbour_pairs
 from .outputs import TrajectoryWriter, write_json
 from .planners import PlannerInput, PlannerOutput, get_planner
 from .world import World
-
-
-class Interrupted(KeyboardInterrupt):
-    """Raised by a signal handler to stop a run cleanly; ``signum`` says which."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
 
 
 @dataclass
@@ -152,12 +145,13 @@ class Simulation:
 def run(world: World, out_dir: Path | None = None, video: bool = True,
         trajectory: bool = True, plots: bool = True,
         progress: Callable[[float], None] | None = None,
-        label: str = "") -> RunResult:
+        label: str = "", stop: Callable[[], int] | None = None) -> RunResult:
     """Run a world to its end (all arrived, duration, or an interrupt) and write outputs.
 
-    Every file is complete when it has its final name. On an interrupt (KeyboardInterrupt
-    or ``Interrupted``) the outputs so far are finished, metrics say ``interrupted``, and
-    the exception is raised again for the caller to turn into an exit status.
+    Every file is complete when it has its final name. ``stop`` is polled once a step: a
+    non-zero value (a signal number) ends the run there, cleanly, with metrics marked
+    ``interrupted``. A KeyboardInterrupt raised inside the loop is handled the same way and
+    raised again for the caller.
     """
     sim = Simulation(world)
     ids = [a.id for a in world.agents] + [o.id for o in world.obstacles]
@@ -175,6 +169,8 @@ def run(world: World, out_dir: Path | None = None, video: bool = True,
     ended_by = "duration"
     t0 = time.perf_counter()
     steps_total = world.steps
+    signum = 0
+    recorded_t = 0.0
     try:
         while True:
             pos, vel, obs_v, out = sim.observe()
@@ -187,8 +183,12 @@ def run(world: World, out_dir: Path | None = None, video: bool = True,
                 vid.add(FrameState(sim.t, pos, vel, sim.arrived, out.command,
                                    int(sim.engine.contacts.sum()), out.cone_i, out.cone_a,
                                    out.cone_b))
+            recorded_t = sim.t
             if progress is not None:
                 progress(sim.t)
+            if stop is not None and (signum := stop()):
+                ended_by = "interrupted"
+                break
             if sim.done:
                 ended_by = "all_arrived"
                 break
@@ -222,9 +222,10 @@ def run(world: World, out_dir: Path | None = None, video: bool = True,
                      for g in sim.groups],
         "notes": list(world.notes),
         "steps": sim.k,
-        "t_end": sim.t,
+        "t_end": recorded_t,
         "ended_by": ended_by,
-        "interrupted": interrupted is not None,
+        "interrupted": ended_by == "interrupted",
+        "signal": signum or (int(signal.SIGINT) if interrupted is not None else None),
         "summary": summary,
         "expect": expect,
         "video": video_info,
