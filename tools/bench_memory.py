@@ -25,8 +25,9 @@ from apfcc2d.sim import run
 from apfcc2d.world import build
 doc = json.loads(Path(sys.argv[1]).read_text())
 res = run(build(doc), Path(sys.argv[2]), video=sys.argv[3] == "1", plots=False)
+video = res.metrics["video"] or {}
 print(json.dumps({"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "steps": res.metrics["steps"], "frames": (res.metrics["video"] or {}).get("frames")}))
+                  "steps": res.metrics["steps"], "frames": video.get("frames")}))
 """
 
 
