@@ -35,6 +35,11 @@ class Engine:
         self.control = world.control
         self.space = pymunk.Space()
         self.space.iterations = 20
+        # A spatial hash, not chipmunk's default bounding-box tree: measured here, a step of
+        # 5000 circles takes 0.55 ms with it and 37 ms with the tree.
+        radii = [a.radius for a in world.agents] + [o.radius for o in world.obstacles]
+        cell = 2.0 * float(sorted(radii)[len(radii) // 2])
+        self.space.use_spatial_hash(cell, max(1000, 10 * len(radii)))
         self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
         self._index: dict[pymunk.Shape, int] = {}
         for a in world.agents:

@@ -22,7 +22,7 @@ from .motion import ObstacleMotion
 from .neighbours import neighbour_pairs
 from .outputs import TrajectoryWriter, write_json
 from .planners import PlannerInput, PlannerOutput, get_planner
-from .world import World
+from .world import World, WorldError
 
 
 @dataclass
@@ -73,7 +73,11 @@ class Simulation:
             idx = np.array(members, np.intp)
             self.group_of[idx] = g
             self.local[idx] = np.arange(len(idx))
-            self.groups.append(_Group(spec.type, info.fn, spec.params, idx,
+            try:
+                fn = info.make(spec.params)
+            except RuntimeError as e:  # e.g. an optional dependency is missing
+                raise WorldError(f"planner.type: {e}") from None
+            self.groups.append(_Group(spec.type, fn, spec.params, idx,
                                       info.output == "velocity"))
         self.velocity_output = np.zeros(n, bool)
         for g in self.groups:
@@ -93,7 +97,8 @@ class Simulation:
         if len(self.groups) == 1:
             g = self.groups[0]
             inp = PlannerInput(pos[:n], vel[:n], self.goal, self.radius, self.max_speed,
-                               pos, vel, self.body_r, pi, pj, np.arange(n), self.bounds)
+                               pos, vel, self.body_r, pi, pj, np.arange(n), self.bounds,
+                               self.world.dt)
             return g.fn(inp, g.params)
         out = PlannerOutput.zeros(n)
         ci, ca, cb = [], [], []
@@ -102,7 +107,8 @@ class Simulation:
             idx = g.idx
             inp = PlannerInput(pos[idx], vel[idx], self.goal[idx], self.radius[idx],
                                self.max_speed[idx], pos, vel, self.body_r,
-                               self.local[pi[mask]], pj[mask], idx, self.bounds)
+                               self.local[pi[mask]], pj[mask], idx, self.bounds,
+                               self.world.dt)
             o = g.fn(inp, g.params)
             out.command[idx], out.f_att[idx], out.f_rep[idx], out.f_cc[idx] = (
                 o.command, o.f_att, o.f_rep, o.f_cc)

@@ -72,16 +72,22 @@ _ID = {"type": "string", "minLength": 1}
 
 def _planner_schema() -> dict[str, Any]:
     branches = []
+    union: dict[str, Any] = {}
     for name in planner_names():
         info = get_planner(name)
         props = {"type": {"const": name}}
         props.update({k: dict(p.schema, description=p.doc) for k, p in info.params.items()})
+        union.update({k: v for k, v in props.items() if k != "type"})
         branches.append(
             {
-                "if": {"properties": {"type": {"const": name}}},
+                "if": {"required": ["type"], "properties": {"type": {"const": name}}},
                 "then": {"properties": props, "additionalProperties": False},
             }
         )
+    # No type: the planner is inherited (an agent's block); its keys are checked against
+    # that planner once it is known.
+    branches.append({"if": {"not": {"required": ["type"]}},
+                     "then": {"properties": union, "additionalProperties": False}})
     return {
         "type": "object",
         "properties": {"type": {"enum": planner_names()}},

@@ -1,6 +1,7 @@
 """Planners: pure functions of arrays. Importing this package registers the built-ins."""
 
 from . import apfcc as _builtin  # noqa: F401  (registers "apf" and "apfcc")
+from . import orca as _orca  # noqa: F401  (registers "orca"; needs pyrvo only when used)
 from .base import (
     Param,
     PlannerInfo,

@@ -186,7 +186,8 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
         active &= cones.ttc <= float(p["ttc_horizon"])
     if p["goal_aware"]:
         to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
-        entry = cones.ttc * np.hypot(w[:, 0], w[:, 1])
+        ttc = np.where(cones.in_cone, cones.ttc, 0.0)  # inf only outside cones
+        entry = np.where(cones.in_cone, ttc * np.hypot(w[:, 0], w[:, 1]), np.inf)
         active &= ~(standing & (to_goal <= entry))
     push = active | (cones.inside & cones.closing)  # inside the disc: push only while closing
     mu = np.full(push.sum(), float(p["mu"]))

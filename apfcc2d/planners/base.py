@@ -35,6 +35,7 @@ class PlannerInput:
     pair_j: np.ndarray  # (p,) int
     self_body: np.ndarray  # (n,) int: each agent's own index among the m bodies
     bounds: np.ndarray | None = None  # (2, 2) [min, max] of the world's walls, if any
+    dt: float = 0.0  # the planner period (s)
 
     @property
     def n(self) -> int:
@@ -82,6 +83,12 @@ class PlannerInfo:
     #: "force" planners output a force-like vector; the engine clips it to max_force or,
     #: under velocity control, to max_speed. "velocity" planners output a velocity always.
     output: str = "force"
+    #: planners that keep state between steps: ``factory(params)`` returns the function for
+    #: one simulation (called once per run and planner group)
+    factory: Callable[[Mapping[str, Any]], PlannerFn] | None = None
+
+    def make(self, params: Mapping[str, Any]) -> PlannerFn:
+        return self.factory(params) if self.factory is not None else self.fn
 
 
 _REGISTRY: dict[str, PlannerInfo] = {}
@@ -89,15 +96,21 @@ _REGISTRY: dict[str, PlannerInfo] = {}
 
 def register_planner(
     name: str,
-    fn: PlannerFn,
+    fn: PlannerFn | None,
     params: Mapping[str, Param] | None = None,
     doc: str = "",
     output: str = "force",
+    factory: Callable[[Mapping[str, Any]], PlannerFn] | None = None,
 ) -> PlannerInfo:
-    """Make ``name`` usable as ``planner.type`` in world files (and on the command line)."""
+    """Make ``name`` usable as ``planner.type`` in world files (and on the command line).
+
+    Give ``fn`` for a pure planner, or ``factory`` for one that keeps state per run.
+    """
     if output not in ("force", "velocity"):
         raise ValueError("output must be 'force' or 'velocity'")
-    info = PlannerInfo(name, fn, dict(params or {}), doc, output)
+    if (fn is None) == (factory is None):
+        raise ValueError("give exactly one of fn and factory")
+    info = PlannerInfo(name, fn, dict(params or {}), doc, output, factory)
     _REGISTRY[name] = info
     return info
 

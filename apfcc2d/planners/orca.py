@@ -1,0 +1,96 @@
+"""ORCA (RVO2) as a baseline planner, through the ``pyrvo`` bindings (extra ``[orca]``).
+
+The planner runs inside apfcc2d's pymunk engine like any other: each step it hands every
+body's position and velocity to an RVO2 simulator, lets ORCA choose new velocities, and
+returns the agents' ones as velocity commands. Obstacles enter RVO2 as agents that keep
+their own velocity (RVO2 has no moving obstacles), so ORCA assumes they share the effort of
+avoiding: a weaker guarantee against non-reactive obstacles than against other agents.
+
+pyrvo exchanges one agent per call, so this planner loops over bodies in Python every step;
+that cost is pyrvo's and is what the benchmark measures for it too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .base import Param, PlannerInput, PlannerOutput, register_planner
+
+ORCA_PARAMS: dict[str, Param] = {
+    "neighbor_dist": Param(15.0, {"type": "number", "exclusiveMinimum": 0},
+                           "how far ORCA looks for neighbours"),
+    "max_neighbors": Param(10, {"type": "integer", "minimum": 1},
+                           "how many neighbours ORCA considers"),
+    "time_horizon": Param(10.0, {"type": "number", "exclusiveMinimum": 0},
+                          "ORCA's time horizon against other agents (s)"),
+    "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                        "preferred speed toward the goal (null: the agent's max_speed)"),
+}
+
+
+def available() -> bool:
+    try:
+        import pyrvo  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _make(params: Mapping[str, Any]):
+    try:
+        import pyrvo
+    except ImportError:
+        raise RuntimeError("planner 'orca' needs pyrvo: pip install 'apfcc2d[orca]'") from None
+    state: dict[str, Any] = {}
+
+    def orca(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+        m, n = len(inp.body_q), inp.n
+        own = np.zeros(m, bool)
+        own[inp.self_body] = True
+        if "sim" not in state:
+            sim = pyrvo.RVOSimulator()
+            sim.set_time_step(float(inp.dt or 0.1))
+            vmax = float(inp.max_speed.max())
+            sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"]),
+                                   float(p["time_horizon"]), float(p["time_horizon"]),
+                                   float(inp.body_r.max()), vmax)
+            for b in range(m):  # once per run
+                sim.add_agent(tuple(inp.body_q[b]))
+                sim.set_agent_radius(b, float(inp.body_r[b]))
+            for a in range(n):
+                sim.set_agent_max_speed(int(inp.self_body[a]), float(inp.max_speed[a]))
+            for b in np.flatnonzero(~own):
+                speed = float(np.hypot(*inp.body_v[b]))
+                sim.set_agent_max_speed(int(b), max(speed, 1e-6))
+            state["sim"] = sim
+        sim = state["sim"]
+        to_goal = inp.goal - inp.q
+        dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
+        pref = inp.max_speed if p["pref_speed"] is None else np.minimum(
+            float(p["pref_speed"]), inp.max_speed)
+        dt = float(inp.dt or 0.1)
+        speed = np.minimum(pref, dist / dt)
+        v_pref = np.zeros((m, 2))
+        v_pref[~own] = inp.body_v[~own]
+        v_pref[inp.self_body] = to_goal * (speed / np.maximum(dist, 1e-12))[:, None]
+        for b in range(m):  # pyrvo has no batch interface
+            sim.set_agent_position(b, (float(inp.body_q[b, 0]), float(inp.body_q[b, 1])))
+            sim.set_agent_velocity(b, (float(inp.body_v[b, 0]), float(inp.body_v[b, 1])))
+            sim.set_agent_pref_velocity(b, (float(v_pref[b, 0]), float(v_pref[b, 1])))
+        sim.do_step()
+        cmd = np.array([sim.get_agent_velocity(int(b)).to_tuple() for b in inp.self_body],
+                       float).reshape(n, 2)
+        out = PlannerOutput.zeros(n)
+        out.command = cmd
+        out.f_att = v_pref[inp.self_body]
+        return out
+
+    return orca
+
+
+register_planner("orca", None, ORCA_PARAMS,
+                 "ORCA (RVO2) through pyrvo, as a velocity command (extra [orca])",
+                 output="velocity", factory=_make)

@@ -1,0 +1,63 @@
+"""The ORCA baseline (extra [orca]) inside the same engine, and the vectorised planner
+against the scalar reference on a world of a few hundred agents."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from apfcc2d.cli import main
+from apfcc2d.planners import get_planner
+from apfcc2d.planners import reference as ref
+from apfcc2d.sim import Simulation, run
+from apfcc2d.world import WorldError, build, load, with_planner
+from tests.conftest import WORLDS
+
+
+def test_orca_runs_in_the_engine_with_the_same_metrics():
+    pytest.importorskip("pyrvo")
+    m = run(with_planner(load(WORLDS / "crossing.json"), "orca"), None).metrics
+    s = m["summary"]
+    assert s["success"] and s["contacts"] == 0
+    assert m["planners"][0]["type"] == "orca"
+    assert all(a["path_length"] > 20 for a in s["agents"])
+
+
+def test_compare_sets_orca_beside_apf_and_apfcc(tmp_path, capsys):
+    pytest.importorskip("pyrvo")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(WORLDS / "head_on.json"), "--planners", "apf,apfcc,orca",
+                 "-o", str(out), "--quiet"]) == 0
+    rows = (out / "compare.csv").read_text().splitlines()[1:]
+    assert [r.split(",")[1] for r in rows] == ["apf", "apfcc", "orca"]
+
+
+def test_orca_without_pyrvo_is_a_clear_refusal(monkeypatch, base_doc):
+    monkeypatch.setitem(sys.modules, "pyrvo", None)  # import pyrvo now raises ImportError
+    base_doc["planner"] = {"type": "orca"}
+    with pytest.raises(WorldError, match=r"planner.type: planner 'orca' needs pyrvo"):
+        Simulation(build(base_doc))
+
+
+def test_vectorised_step_matches_the_scalar_reference_on_300_agents():
+    doc = {"name": "big", "seed": 1, "dt": 0.05, "duration": 5,
+           "bounds": {"min": [-60, -60], "max": [60, 60]},
+           "generate": [{"type": "circle", "n": 300, "radius": 50, "jitter": 0.1,
+                         "agent": {"radius": 0.4}},
+                        {"type": "crowd", "n": 60, "speed": [0.3, 1.0]}]}
+    sim = Simulation(build(doc))
+    for _ in range(40):  # let the ring move and meet the crowd first
+        pos, vel, obs_v, out = sim.observe()
+        sim.advance(out, obs_v)
+    pos, vel, obs_v, out = sim.observe()
+    g = sim.groups[0]
+    p = g.params
+    others_all = [(tuple(pos[j]), tuple(vel[j]), sim.body_r[j]) for j in range(sim.m)]
+    assert out.n_cones.sum() > 0 and np.abs(out.f_rep).sum() > 0
+    for a in range(sim.n):
+        want = ref.apfcc_agent(tuple(pos[a]), tuple(vel[a]), tuple(sim.goal[a]),
+                               sim.radius[a], sim.max_speed[a],
+                               others_all[:a] + others_all[a + 1:], p,
+                               bounds=((-60, -60), (60, 60)))
+        assert out.command[a] == pytest.approx(want, rel=1e-9, abs=1e-9)
+    assert get_planner("apfcc").fn is g.fn

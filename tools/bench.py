@@ -1,0 +1,205 @@
+"""The RVO2 Circle benchmark: N agents on a ring of radius 200 N / 250 swap to the antipodal
+points (dt 0.25, radius 1.5, max speed 2; ORCA: preferred speed 1, neighbour distance 15,
+10 neighbours, time horizon 10). apfcc2d runs APF-CC through its normal engine without
+video; pyrvo runs ORCA on the identical starts and goals. Each measurement is its own
+process, so peak memory is that run's alone.
+
+    python tools/bench.py [-n 250,1000,5000] [--jitter 0.1] [--out docs/benchmarks.json]
+                          [--max-steps 250:6000,1000:2500,5000:500] [--skip-orca]
+
+Prints a table, writes JSON, and (with --md) the markdown table for docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DT, RADIUS, MAX_SPEED, PREF_SPEED = 0.25, 1.5, 2.0, 1.0
+
+
+def ring(n: int, jitter: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and antipodal goals of the Circle example (jitter moves starts only)."""
+    R = 200.0 * n / 250.0
+    a = 2 * math.pi * np.arange(n) / n
+    p = R * np.stack([np.cos(a), np.sin(a)], axis=1)
+    rng = np.random.default_rng(seed)
+    ang = rng.uniform(0, 2 * math.pi, n)
+    rad = jitter * np.sqrt(rng.uniform(0, 1, n))
+    start = p + rad[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return start, -p
+
+
+class Separation:
+    """Minimum surface gap and overlap begins between agents, from positions alone."""
+
+    def __init__(self) -> None:
+        self.min_gap = math.inf
+        self.overlap_begins = 0
+        self.prev: set[tuple[int, int]] = set()
+
+    def update(self, pos: np.ndarray) -> None:
+        pairs = cKDTree(pos).query_pairs(2 * RADIUS + 1.0, output_type="ndarray")
+        if len(pairs) == 0:
+            self.prev = set()
+            return
+        d = np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T) - 2 * RADIUS
+        self.min_gap = min(self.min_gap, float(d.min()))
+        now = {tuple(p) for p in pairs[d < -1e-6]}
+        self.overlap_begins += len(now - self.prev)
+        self.prev = now
+
+
+def run_apfcc(n: int, jitter: float, max_steps: int) -> dict:
+    from apfcc2d.sim import Simulation
+    from apfcc2d.world import build
+
+    start, goal = ring(n, jitter)
+    doc = {"name": f"circle_bench_{n}", "dt": DT, "duration": max_steps * DT,
+           "control": "velocity",
+           "agents": [{"id": str(i), "start": start[i].tolist(), "goal": goal[i].tolist(),
+                       "radius": RADIUS, "max_speed": MAX_SPEED, "goal_tolerance": RADIUS}
+                      for i in range(n)]}
+    sim = Simulation(build(doc))
+    times = []
+    sep = Separation()
+    steps = 0
+    while True:
+        t0 = time.perf_counter()
+        pos, vel, obs_v, out = sim.observe()
+        if sim.done or steps >= max_steps:
+            times.append(time.perf_counter() - t0)
+            break
+        sim.advance(out, obs_v)
+        times.append(time.perf_counter() - t0)
+        steps += 1
+        sep.update(pos[:n])
+    s = sim.metrics
+    return {"engine": "apfcc2d", "n": n, "steps": steps, "sim_time": steps * DT,
+            "all_arrived": bool(s.arrived.all()), "arrived": int(s.arrived.sum()),
+            "ms_per_step": 1000 * float(np.median(times)),
+            "contacts": int(sim.engine.contact_kinds["agent"]),
+            "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
+
+
+def run_orca(n: int, jitter: float, max_steps: int) -> dict:
+    import pyrvo
+
+    start, goal = ring(n, jitter)
+    sim = pyrvo.RVOSimulator()
+    sim.set_time_step(DT)
+    sim.set_agent_defaults(15.0, 10, 10.0, 10.0, RADIUS, MAX_SPEED)
+    for i in range(n):
+        sim.add_agent((float(start[i, 0]), float(start[i, 1])))
+    gl = goal.tolist()
+    pos = start.copy()
+    times = []
+    sep = Separation()
+    steps = 0
+    while True:
+        t0 = time.perf_counter()
+        # one full step as a Python user of pyrvo does it: preferred velocities in, step,
+        # positions out
+        for i in range(n):
+            x, y = pos[i]
+            gx, gy = gl[i][0] - x, gl[i][1] - y
+            d = math.hypot(gx, gy)
+            s = PREF_SPEED / d if d > PREF_SPEED else 1.0
+            sim.set_agent_pref_velocity(i, (gx * s, gy * s))
+        sim.do_step()
+        pos = np.array([sim.get_agent_position(i).to_tuple() for i in range(n)])
+        times.append(time.perf_counter() - t0)
+        steps += 1
+        sep.update(pos)
+        if np.all(np.hypot(*(pos - goal).T) <= RADIUS) or steps >= max_steps:
+            break
+    arrived = int(np.sum(np.hypot(*(pos - goal).T) <= RADIUS))
+    return {"engine": "pyrvo (ORCA)", "n": n, "steps": steps, "sim_time": steps * DT,
+            "all_arrived": arrived == n, "arrived": arrived,
+            "ms_per_step": 1000 * float(np.median(times)), "contacts": None,
+            "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
+
+
+def child(engine: str, n: int, jitter: float, max_steps: int) -> None:
+    r = (run_apfcc if engine == "apfcc" else run_orca)(n, jitter, max_steps)
+    r["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps(r))
+
+
+def measure(engine: str, n: int, jitter: float, max_steps: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--child", engine, str(n), str(jitter),
+                          str(max_steps)], capture_output=True, text=True)
+    if out.returncode != 0:
+        return {"engine": engine, "n": n, "error": out.stderr.strip().splitlines()[-1]}
+    return json.loads(out.stdout)
+
+
+def table(rows: list[dict]) -> str:
+    head = ("| N | engine | ms/step (median) | steps | sim s | arrived | contacts (pymunk) "
+            "| overlap begins | min gap | peak RSS MB |")
+    lines = [head, "|" + "---|" * 10]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['n']} | {r['engine']} | error: {r['error']} |||||||")
+            continue
+        lines.append(
+            f"| {r['n']} | {r['engine']} | {r['ms_per_step']:.2f} | {r['steps']} | "
+            f"{r['sim_time']:.0f} | {r['arrived']}/{r['n']}{'' if r['all_arrived'] else ' (cap)'}"
+            f" | {'-' if r['contacts'] is None else r['contacts']} | {r['overlap_begins']} | "
+            f"{r['min_gap']:.3f} | {r['peak_rss_mb']:.0f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        child(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5]))
+        return
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("-n", default="250,1000,5000")
+    ap.add_argument("--jitter", type=float, default=0.1)
+    ap.add_argument("--max-steps", default="250:6000,1000:2500,5000:500")
+    ap.add_argument("--skip-orca", action="store_true")
+    ap.add_argument("--out", default=None, help="write the results as JSON here")
+    ap.add_argument("--md", default=None, help="write the markdown table here")
+    a = ap.parse_args()
+    caps = {int(k): int(v) for k, v in (x.split(":") for x in a.max_steps.split(","))}
+    rows = []
+    for n in (int(x) for x in a.n.split(",")):
+        cap = caps.get(n, 2000)
+        rows.append(measure("apfcc", n, a.jitter, cap))
+        if not a.skip_orca:
+            rows.append(measure("orca", n, a.jitter, cap))
+        print(table(rows[-2:] if not a.skip_orca else rows[-1:]).splitlines()[-1], flush=True)
+    by = {(r["n"], r["engine"]): r for r in rows if "error" not in r}
+    ratios = {}
+    for n in sorted({r["n"] for r in rows}):
+        ours, theirs = by.get((n, "apfcc2d")), by.get((n, "pyrvo (ORCA)"))
+        if ours and theirs:
+            ratios[n] = ours["ms_per_step"] / theirs["ms_per_step"]
+    text = table(rows)
+    text += "\n\n" + "\n".join(f"- N = {n}: apfcc2d / pyrvo ms per step = {v:.2f}"
+                               for n, v in ratios.items())
+    if (1000, "apfcc2d") in by and (5000, "apfcc2d") in by:
+        g = by[(5000, "apfcc2d")]["ms_per_step"] / by[(1000, "apfcc2d")]["ms_per_step"]
+        text += f"\n- growth: apfcc2d ms/step at 5000 over 1000 = {g:.2f} (N log N would be 5.6)"
+    machine = f"{platform.processor() or platform.machine()}, {platform.python_version()}"
+    print(text)
+    if a.out:
+        Path(a.out).write_text(json.dumps({"machine": machine, "jitter": a.jitter,
+                                           "rows": rows, "ratios": ratios}, indent=2) + "\n")
+    if a.md:
+        Path(a.md).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
