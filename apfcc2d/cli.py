@@ -10,6 +10,7 @@ import argparse
 import json
 import signal
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,31 @@ def _load(path: str):
         return load(path)
     except WorldError as e:
         raise UsageError(f"{path}: {e}") from None
+
+
+def _planner_list(text: str) -> list[str]:
+    """--planners apf,apfcc to names, each one registered."""
+    from .planners import get_planner
+
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    for p in names:
+        try:
+            get_planner(p)
+        except KeyError as e:
+            raise UsageError(f"--planners: {e.args[0]}") from None
+    if not names:
+        raise UsageError("--planners: names no planner")
+    return names
+
+
+def _out_dir(wanted: Path, force: bool) -> Path:
+    """The output folder: ``wanted``, or a new numbered one beside it (said on stdout)."""
+    from .outputs import choose_out_dir
+
+    out = choose_out_dir(wanted, force=force)
+    if out != wanted:
+        print(f"{wanted} holds an earlier run: wrote {out} instead (--force replaces it)")
+    return out
 
 
 def _fmt(x: Any, digits: int = 2) -> str:
@@ -187,7 +213,6 @@ def cmd_planners(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    from .outputs import choose_out_dir
     from .paper import run_paper
 
     worlds = Path(args.worlds)
@@ -196,8 +221,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
             raise UsageError(f"--worlds: {worlds / name} not found (run from the checkout, "
                              "or point --worlds at its worlds/ folder)")
         _load(str(worlds / name))
-    wanted = Path(args.output)
-    out_dir = choose_out_dir(wanted, force=args.force)
+    out_dir = _out_dir(Path(args.output), args.force)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def progress(name: str) -> None:
@@ -210,23 +234,14 @@ def cmd_paper(args: argparse.Namespace) -> int:
     for reading, s in res["table"]["smoothness"].items():
         rows.append([reading, s["E_apf"], s["E_apfcc"], s["ratio"]])
     print(format_table(["reading", "E_APF", "E_APF-CC", "ratio"], rows))
-    if out_dir != wanted:
-        print(f"{wanted} holds an earlier report: wrote {out_dir} instead (--force replaces it)")
     print(f"wrote {out_dir}: {', '.join(res['files'])}")
     return EXIT_OK
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from . import compare
-    from .outputs import choose_out_dir
-    from .planners import get_planner
 
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
-    for p in planners:
-        try:
-            get_planner(p)
-        except KeyError as e:
-            raise UsageError(f"--planners: {e.args[0]}") from None
+    planners = _planner_list(args.planners)
     worlds = [_load(w) for w in args.worlds]
 
     def progress(what: str) -> None:
@@ -240,10 +255,106 @@ def cmd_compare(args: argparse.Namespace) -> int:
                         "time [s]", "length", "E"],
                        [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
                          for c in cols] for r in rows]))
-    wanted = Path(args.output)
-    out_dir = choose_out_dir(wanted, force=args.force)
+    out_dir = _out_dir(Path(args.output), args.force)
     files = compare.write(rows, out_dir)
     print(f"wrote {out_dir}: {', '.join(files)}")
+    return EXIT_OK
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from . import sweep
+
+    planners = _planner_list(args.planners)
+    try:
+        seeds = sweep.parse_seeds(args.seeds)
+        sets = sweep.parse_sets(args.set or [])
+    except sweep.SweepError as e:
+        raise UsageError(str(e)) from None
+    for w in args.worlds:
+        _load(w)
+    # every combination must make a valid world before anything runs
+    for job in sweep.jobs(args.worlds, planners, seeds[:1], sets):
+        from .world import build
+
+        try:
+            build(sweep.apply(json.loads(Path(job["world"]).read_text()), job["planner"],
+                              job["seed"], job["set"]))
+        except WorldError as e:
+            raise UsageError(f"--set {json.dumps(job['set'])} on {job['world']}: {e}") from None
+    if args.scheduler:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--scheduler: Dask is not installed: pip install "
+                             "'apfcc2d[dask]'") from None
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    set_keys = list(sets)
+    all_jobs = sweep.jobs(args.worlds, planners, seeds, sets, video=args.video)
+    wanted = {j["key"] for j in all_jobs}
+    old = [r for r in sweep.read_results(out / "results.csv") if r.get("key") in wanted]
+    done = {r["key"] for r in old if not r.get("error")}
+    rows: dict[str, dict[str, Any]] = {r["key"]: r for r in old}
+    todo = [j for j in all_jobs if j["key"] not in done]
+    if done:
+        print(f"resuming {out}: {len(done)} of {len(all_jobs)} runs already finished")
+    workers = args.jobs or os.cpu_count() or 1
+    bar = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(all_jobs), initial=len(done), unit="run", desc="sweep")
+    videos = out / "videos"
+
+    def on_row(row: dict[str, Any]) -> None:
+        data = row.pop("_video", None)
+        if data:
+            videos.mkdir(exist_ok=True)
+            name = "_".join(str(x) for x in (row["world"], row["planner"], row["seed"],
+                                              *row_values(row))) + ".mp4"
+            from .outputs import atomic_write_bytes_from
+
+            atomic_write_bytes_from(videos / name, lambda f: f.write(data))
+            row["video"] = f"videos/{name}"
+        rows[row["key"]] = row
+        sweep.write_results(out / "results.csv", list(rows.values()), set_keys)
+        if bar is not None:
+            bar.update(1)
+
+    def row_values(row):
+        return [str(row[k]).replace("/", "_") for k in set_keys]
+
+    t0 = time.perf_counter()
+    try:
+        sweep.execute(todo, workers, args.scheduler, on_row)
+    except sweep.SweepError as e:
+        raise UsageError(str(e)) from None
+    wall = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+    ordered = [rows[j["key"]] for j in all_jobs if j["key"] in rows]
+    summary = sweep.summarize(ordered, set_keys)
+    files = ["results.csv", *sweep.write_summary(out, summary),
+             *sweep.plot_summary(out, summary, set_keys)]
+    errors = sum(1 for r in ordered if r.get("error"))
+    cols = [c for c in summary[0] if not c.endswith("_sd")] if summary else []
+    print(format_table(cols, [[r[c] for c in cols] for r in summary]))
+    where = f"Dask {args.scheduler}" if args.scheduler else f"{workers} process(es)"
+    print(f"{len(todo)} runs in {wall:.1f} s on {where}; {errors} failed; "
+          f"wrote {out}: {', '.join(files)}")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import ReportError, write_report
+
+    try:
+        path = write_report(Path(args.folder))
+    except ReportError as e:
+        raise UsageError(str(e)) from None
+    print(f"wrote {path}")
     return EXIT_OK
 
 
@@ -282,6 +393,22 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true")
     c.add_argument("--force", action="store_true", help="replace an existing output folder")
     c.set_defaults(fn=cmd_compare)
+    sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")
+    sw.add_argument("worlds", nargs="+")
+    sw.add_argument("--planners", default="apfcc", help="comma-separated planner names")
+    sw.add_argument("--seeds", default="0", help="e.g. 0-99 or 1,2,5")
+    sw.add_argument("--set", action="append", metavar="KEY=V1,V2",
+                    help="sweep a value, e.g. planner.mu=0.5,1,2 (repeatable)")
+    sw.add_argument("-j", "--jobs", type=int, default=0, help="worker processes (default: cores)")
+    sw.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or "
+                    "'local' for an in-process cluster")
+    sw.add_argument("--video", action="store_true", help="keep every run's video")
+    sw.add_argument("-o", "--output", default="runs/sweep", help="output folder (resumable)")
+    sw.add_argument("--quiet", action="store_true")
+    sw.set_defaults(fn=cmd_sweep)
+    rp = sub.add_parser("report", help="one self-contained report.html for a run or sweep folder")
+    rp.add_argument("folder")
+    rp.set_defaults(fn=cmd_report)
     pl = sub.add_parser("planners", help="list planners and their parameters")
     pl.set_defaults(fn=cmd_planners)
     return p

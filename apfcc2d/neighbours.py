@@ -25,3 +25,23 @@ def neighbour_pairs(
     keep = i != j
     order = np.argsort(i[keep] * body_pos.shape[0] + j[keep], kind="stable")
     return i[keep][order], j[keep][order], sdm["v"][keep][order]
+
+
+def nearest_pairs(
+    agent_pos: np.ndarray, body_pos: np.ndarray, reach: float, k: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Like neighbour_pairs, but at most the k nearest bodies of each agent (as ORCA's
+    max_neighbors): in a dense crowd the far ones push almost nothing and cost the most.
+    Pairs come sorted by agent, then by distance."""
+    n, m = agent_pos.shape[0], body_pos.shape[0]
+    if n == 0 or m < 2:
+        e = np.zeros(0, np.intp)
+        return e, e, np.zeros(0)
+    kk = min(k + 1, m)  # +1: the agent's own body is its nearest
+    dist, j = cKDTree(body_pos).query(agent_pos, k=kk, distance_upper_bound=reach)
+    dist, j = dist.reshape(n, kk), j.reshape(n, kk)
+    i = np.repeat(np.arange(n), kk).reshape(n, kk)
+    keep = np.isfinite(dist) & (j != i)
+    # at most k others per agent (the own body may sit anywhere among coincident ones)
+    keep &= np.cumsum(keep, axis=1) <= k
+    return i[keep].astype(np.intp), j[keep].astype(np.intp), dist[keep]

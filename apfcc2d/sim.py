@@ -19,7 +19,7 @@ import numpy as np
 from .engine import Engine
 from .metrics import RunMetrics, check_expect, summarize
 from .motion import ObstacleMotion
-from .neighbours import neighbour_pairs
+from .neighbours import nearest_pairs, neighbour_pairs
 from .outputs import TrajectoryWriter, write_json
 from .planners import PlannerInput, PlannerOutput, get_planner
 from .world import World, WorldError
@@ -84,6 +84,8 @@ class Simulation:
             self.velocity_output[g.idx] = g.velocity_output
         sensing = max(_sensing(g.params) for g in self.groups)
         self.reach = sensing + float(self.body_r.max()) * 2
+        caps = [g.params.get("max_neighbors") for g in self.groups]
+        self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
         self.arrived = np.zeros(n, bool)
         self.metrics = RunMetrics(n, world.dt, self.engine.mass, world.stuck_window,
@@ -129,7 +131,10 @@ class Simulation:
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         gd = np.hypot(*(pos[:n] - self.goal).T)
         self.arrived |= gd <= self.tol
-        pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
+        if self.max_neighbors is None:
+            pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
+        else:
+            pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
         out = self.plan(pos, vel, pi, pj)
         clearance = np.full(n, np.inf)
         np.minimum.at(clearance, pi, dist - self.radius[pi] - self.body_r[pj])

@@ -4,8 +4,12 @@ points (dt 0.25, radius 1.5, max speed 2; ORCA: preferred speed 1, neighbour dis
 video; pyrvo runs ORCA on the identical starts and goals. Each measurement is its own
 process, so peak memory is that run's alone.
 
-    python tools/bench.py [-n 250,1000,5000] [--jitter 0.1] [--out docs/benchmarks.json]
-                          [--max-steps 250:6000,1000:2500,5000:500] [--skip-orca]
+    python tools/bench.py [-n 250,1000,5000] [--jitter 0.1] [--apfcc-dt 0.25,0.1]
+                          [--max-time 250:2000,1000:4000,5000:150] [--skip-orca]
+                          [--out docs/benchmarks.json] [--md docs/benchmarks_table.md]
+
+ORCA plans with a 10 s horizon at dt 0.25; a reactive force law needs a shorter period, so
+apfcc2d is measured at each period of --apfcc-dt (0.25 is the same as ORCA's).
 
 Prints a table, writes JSON, and (with --md) the markdown table for docs/benchmarks.md.
 """
@@ -60,12 +64,13 @@ class Separation:
         self.prev = now
 
 
-def run_apfcc(n: int, jitter: float, max_steps: int) -> dict:
+def run_apfcc(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     from apfcc2d.sim import Simulation
     from apfcc2d.world import build
 
     start, goal = ring(n, jitter)
-    doc = {"name": f"circle_bench_{n}", "dt": DT, "duration": max_steps * DT,
+    max_steps = int(round(max_time / dt))
+    doc = {"name": f"circle_bench_{n}", "dt": dt, "duration": max_time,
            "control": "velocity",
            "agents": [{"id": str(i), "start": start[i].tolist(), "goal": goal[i].tolist(),
                        "radius": RADIUS, "max_speed": MAX_SPEED, "goal_tolerance": RADIUS}
@@ -85,16 +90,18 @@ def run_apfcc(n: int, jitter: float, max_steps: int) -> dict:
         steps += 1
         sep.update(pos[:n])
     s = sim.metrics
-    return {"engine": "apfcc2d", "n": n, "steps": steps, "sim_time": steps * DT,
+    return {"engine": f"apfcc2d dt {dt:g}", "n": n, "dt": dt, "steps": steps,
+            "sim_time": steps * dt,
             "all_arrived": bool(s.arrived.all()), "arrived": int(s.arrived.sum()),
             "ms_per_step": 1000 * float(np.median(times)),
             "contacts": int(sim.engine.contact_kinds["agent"]),
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 
 
-def run_orca(n: int, jitter: float, max_steps: int) -> dict:
+def run_orca(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     import pyrvo
 
+    max_steps = int(round(max_time / DT))
     start, goal = ring(n, jitter)
     sim = pyrvo.RVOSimulator()
     sim.set_time_step(DT)
@@ -124,36 +131,39 @@ def run_orca(n: int, jitter: float, max_steps: int) -> dict:
         if np.all(np.hypot(*(pos - goal).T) <= RADIUS) or steps >= max_steps:
             break
     arrived = int(np.sum(np.hypot(*(pos - goal).T) <= RADIUS))
-    return {"engine": "pyrvo (ORCA)", "n": n, "steps": steps, "sim_time": steps * DT,
+    return {"engine": "pyrvo ORCA dt 0.25", "n": n, "dt": DT, "steps": steps,
+            "sim_time": steps * DT,
             "all_arrived": arrived == n, "arrived": arrived,
             "ms_per_step": 1000 * float(np.median(times)), "contacts": None,
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 
 
-def child(engine: str, n: int, jitter: float, max_steps: int) -> None:
-    r = (run_apfcc if engine == "apfcc" else run_orca)(n, jitter, max_steps)
+def child(engine: str, n: int, jitter: float, max_time: float, dt: float) -> None:
+    r = (run_apfcc if engine == "apfcc" else run_orca)(n, jitter, max_time, dt)
     r["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    r["ms_per_sim_s"] = r["ms_per_step"] / r["dt"]
     print(json.dumps(r))
 
 
-def measure(engine: str, n: int, jitter: float, max_steps: int) -> dict:
+def measure(engine: str, n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     out = subprocess.run([sys.executable, __file__, "--child", engine, str(n), str(jitter),
-                          str(max_steps)], capture_output=True, text=True)
+                          str(max_time), str(dt)], capture_output=True, text=True)
     if out.returncode != 0:
         return {"engine": engine, "n": n, "error": out.stderr.strip().splitlines()[-1]}
     return json.loads(out.stdout)
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| N | engine | ms/step (median) | steps | sim s | arrived | contacts (pymunk) "
-            "| overlap begins | min gap | peak RSS MB |")
-    lines = [head, "|" + "---|" * 10]
+    head = ("| N | engine | ms/step (median) | ms per sim s | steps | sim s | arrived "
+            "| contacts (pymunk) | overlap begins | min gap | peak RSS MB |")
+    lines = [head, "|" + "---|" * 11]
     for r in rows:
         if "error" in r:
             lines.append(f"| {r['n']} | {r['engine']} | error: {r['error']} |||||||")
             continue
         lines.append(
-            f"| {r['n']} | {r['engine']} | {r['ms_per_step']:.2f} | {r['steps']} | "
+            f"| {r['n']} | {r['engine']} | {r['ms_per_step']:.2f} | {r['ms_per_sim_s']:.1f} | "
+            f"{r['steps']} | "
             f"{r['sim_time']:.0f} | {r['arrived']}/{r['n']}{'' if r['all_arrived'] else ' (cap)'}"
             f" | {'-' if r['contacts'] is None else r['contacts']} | {r['overlap_begins']} | "
             f"{r['min_gap']:.3f} | {r['peak_rss_mb']:.0f} |")
@@ -162,35 +172,42 @@ def table(rows: list[dict]) -> str:
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
-        child(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5]))
+        child(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]),
+              float(sys.argv[6]))
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", default="250,1000,5000")
     ap.add_argument("--jitter", type=float, default=0.1)
-    ap.add_argument("--max-steps", default="250:6000,1000:2500,5000:500")
+    ap.add_argument("--max-time", default="250:2000,1000:4000,5000:150",
+                    help="simulated seconds at most, per N")
+    ap.add_argument("--apfcc-dt", default="0.25,0.1")
     ap.add_argument("--skip-orca", action="store_true")
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     ap.add_argument("--md", default=None, help="write the markdown table here")
     a = ap.parse_args()
-    caps = {int(k): int(v) for k, v in (x.split(":") for x in a.max_steps.split(","))}
+    caps = {int(k): float(v) for k, v in (x.split(":") for x in a.max_time.split(","))}
+    dts = [float(x) for x in a.apfcc_dt.split(",")]
     rows = []
     for n in (int(x) for x in a.n.split(",")):
-        cap = caps.get(n, 2000)
-        rows.append(measure("apfcc", n, a.jitter, cap))
+        cap = caps.get(n, 500.0)
         if not a.skip_orca:
             rows.append(measure("orca", n, a.jitter, cap))
-        print(table(rows[-2:] if not a.skip_orca else rows[-1:]).splitlines()[-1], flush=True)
+            print(table(rows[-1:]).splitlines()[-1], flush=True)
+        for dt in dts:
+            rows.append(measure("apfcc", n, a.jitter, cap, dt))
+            print(table(rows[-1:]).splitlines()[-1], flush=True)
     by = {(r["n"], r["engine"]): r for r in rows if "error" not in r}
+    same = f"apfcc2d dt {DT:g}"
     ratios = {}
     for n in sorted({r["n"] for r in rows}):
-        ours, theirs = by.get((n, "apfcc2d")), by.get((n, "pyrvo (ORCA)"))
+        ours, theirs = by.get((n, same)), by.get((n, "pyrvo ORCA dt 0.25"))
         if ours and theirs:
             ratios[n] = ours["ms_per_step"] / theirs["ms_per_step"]
     text = table(rows)
-    text += "\n\n" + "\n".join(f"- N = {n}: apfcc2d / pyrvo ms per step = {v:.2f}"
+    text += "\n\n" + "\n".join(f"- N = {n}: apfcc2d / pyrvo ms per step (same dt) = {v:.2f}"
                                for n, v in ratios.items())
-    if (1000, "apfcc2d") in by and (5000, "apfcc2d") in by:
-        g = by[(5000, "apfcc2d")]["ms_per_step"] / by[(1000, "apfcc2d")]["ms_per_step"]
+    if (1000, same) in by and (5000, same) in by:
+        g = by[(5000, same)]["ms_per_step"] / by[(1000, same)]["ms_per_step"]
         text += f"\n- growth: apfcc2d ms/step at 5000 over 1000 = {g:.2f} (N log N would be 5.6)"
     machine = f"{platform.processor() or platform.machine()}, {platform.python_version()}"
     print(text)

@@ -53,6 +53,12 @@ APF_PARAMS: dict[str, Param] = {
         "surface gap within which other bodies are seen at all (null: d_rep)",
     ),
     "eps": Param(1e-3, _POS, "floor of rho, so that eq. (4) stays finite at contact"),
+    "max_neighbors": Param(
+        None,
+        {"type": ["integer", "null"], "minimum": 1},
+        "see at most this many nearest bodies (as ORCA's max_neighbors; null: all within "
+        "sensing range)",
+    ),
     "goal_fade": Param(
         2.0,
         {"type": ["number", "null"], "exclusiveMinimum": 0},
@@ -180,6 +186,15 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
         # that body's cone shrinks to pass through the goal, never below the radius sum.
         goal_gap = np.hypot(*(inp.goal[i] - inp.body_q[j]).T)
         R = np.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
+    D = np.hypot(d[:, 0], d[:, 1])
+    n_inside = np.bincount(i[D <= R], minlength=n)
+    # Only pairs that close in (w . d > 0) and can reach the enlarged disc within the
+    # horizon can push: the cone geometry runs on those alone (the same result, less work).
+    cand = np.einsum("ij,ij->i", w, d) > 0.0
+    if p["ttc_horizon"] is not None:
+        cand &= D - R <= np.hypot(w[:, 0], w[:, 1]) * float(p["ttc_horizon"])
+    i, j, d, w, R = i[cand], j[cand], d[cand], w[cand], R[cand]
+    standing, fallback = standing[cand], fallback[cand]
     cones = collision_cones(d, w, R, fallback)
     active = cones.in_cone
     if p["ttc_horizon"] is not None:
@@ -208,7 +223,7 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
         f_rep=f_rep,
         f_cc=f_cc,
         n_cones=np.bincount(i[active], minlength=n),
-        n_inside=np.bincount(i[cones.inside], minlength=n),
+        n_inside=n_inside,
     )
     ci, cj = i[active], j[active]
     Rc = R[active][:, None]

@@ -22,8 +22,8 @@ from .base import Param, PlannerInput, PlannerOutput, register_planner
 ORCA_PARAMS: dict[str, Param] = {
     "neighbor_dist": Param(15.0, {"type": "number", "exclusiveMinimum": 0},
                            "how far ORCA looks for neighbours"),
-    "max_neighbors": Param(10, {"type": "integer", "minimum": 1},
-                           "how many neighbours ORCA considers"),
+    "max_neighbors": Param(10, {"type": ["integer", "null"], "minimum": 1},
+                           "how many neighbours ORCA considers (null: 10)"),
     "time_horizon": Param(10.0, {"type": "number", "exclusiveMinimum": 0},
                           "ORCA's time horizon against other agents (s)"),
     "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
@@ -54,7 +54,7 @@ def _make(params: Mapping[str, Any]):
             sim = pyrvo.RVOSimulator()
             sim.set_time_step(float(inp.dt or 0.1))
             vmax = float(inp.max_speed.max())
-            sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"]),
+            sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"] or 10),
                                    float(p["time_horizon"]), float(p["time_horizon"]),
                                    float(inp.body_r.max()), vmax)
             for b in range(m):  # once per run

@@ -70,6 +70,25 @@ class FrameDrawer:
         if self.bounded:
             a, b = self.px(lo[None])[0], self.px(hi[None])[0]
             cv2.rectangle(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
+        # What never moves is drawn once: goals, static obstacles.
+        self.rad = np.maximum(1, np.rint(self.radius * self.scale)).astype(int)
+        G = self.px(self.goal)
+        for a in range(self.n):
+            c = tuple(int(x) for x in self.colours[a])
+            cv2.drawMarker(self.base, tuple(G[a]), c, cv2.MARKER_CROSS, max(8, int(self.rad[a])), 2)
+        n = self.n
+        fixed = [o for o in range(len(world.obstacles)) if not self.moving[o]]
+        if fixed:
+            P = self.px(np.array([world.obstacles[o].position for o in fixed], float))
+            for k, o in enumerate(fixed):
+                cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), OBSTACLE, -1, cv2.LINE_AA)
+                cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), INK, 1, cv2.LINE_AA)
+        self.moving_idx = n + np.flatnonzero(self.moving)
+        bg = np.array(BG, float)
+        # trail colours by agent and fade level (0 = oldest), as uint8 rows
+        fades = 0.15 + 0.85 * np.linspace(0, 1, 16)
+        self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
+                          ).astype(np.uint8)
 
     def px(self, p: np.ndarray) -> np.ndarray:
         """World coordinates (k, 2) to integer pixels, y flipped."""
@@ -83,53 +102,46 @@ class FrameDrawer:
         img = self.base.copy()
         n = self.n
         P = self.px(s.pos)
-        rad = np.maximum(1, np.rint(self.radius * self.scale)).astype(int)
-        G = self.px(self.goal)
-        for a in range(n):
-            c = tuple(int(x) for x in self.colours[a])
-            g = tuple(G[a])
-            cv2.drawMarker(img, g, c, cv2.MARKER_CROSS, max(8, int(rad[a])), 2)
+        rad = self.rad
+        aa = cv2.LINE_AA
         if trail is not None and len(trail) > 1:
             self._trails(img, trail)
-        for o in range(n, len(P)):
-            colour = OBSTACLE_MOVING if self.moving[o - n] else OBSTACLE
-            cv2.circle(img, tuple(P[o]), int(rad[o]), colour, -1, cv2.LINE_AA)
-            cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, cv2.LINE_AA)
-            if self.moving[o - n]:
-                tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
-                cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, cv2.LINE_AA, tipLength=0.3)
+        for o in self.moving_idx:
+            cv2.circle(img, tuple(P[o]), int(rad[o]), OBSTACLE_MOVING, -1, aa)
+            cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
+            tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
+            cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, aa, tipLength=0.3)
         if show_cones and len(s.cone_i):
             A, B = self.px(s.cone_a), self.px(s.cone_b)
             for c, i in enumerate(s.cone_i):
                 col = tuple(int(x) for x in self.colours[i])
-                cv2.line(img, tuple(P[i]), tuple(A[c]), col, 1, cv2.LINE_AA)
-                cv2.line(img, tuple(P[i]), tuple(B[c]), col, 1, cv2.LINE_AA)
+                cv2.line(img, tuple(P[i]), tuple(A[c]), col, 1, aa)
+                cv2.line(img, tuple(P[i]), tuple(B[c]), col, 1, aa)
         for a in range(n):
             c = tuple(int(x) for x in self.colours[a])
-            cv2.circle(img, tuple(P[a]), int(rad[a]), c, -1, cv2.LINE_AA)
-            cv2.circle(img, tuple(P[a]), int(rad[a]), INK, 2 if s.arrived[a] else 1, cv2.LINE_AA)
+            r = int(rad[a])
+            cv2.circle(img, tuple(P[a]), r, c, -1, aa if r > 2 else cv2.LINE_8)
+            if r > 2:
+                cv2.circle(img, tuple(P[a]), r, INK, 2 if s.arrived[a] else 1, aa)
         if show_forces:
             tips = self.px(s.pos[:n] + s.force)
             for a in range(n):
-                cv2.arrowedLine(img, tuple(P[a]), tuple(tips[a]), INK, 1, cv2.LINE_AA,
-                                tipLength=0.2)
+                cv2.arrowedLine(img, tuple(P[a]), tuple(tips[a]), INK, 1, aa, tipLength=0.2)
         text = (f"{self.label}  t = {s.t:7.2f} s   arrived {int(s.arrived.sum())}/{n}"
                 f"   contacts {s.contacts}")
-        cv2.putText(img, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, INK, 1, cv2.LINE_AA)
+        cv2.putText(img, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, INK, 1, aa)
         return img
 
     def _trails(self, img: np.ndarray, trail: np.ndarray) -> None:
-        """Fading trails: four age bands, each one polylines call for every agent."""
-        L = len(trail)
-        bands = 4
-        edges = np.linspace(0, L - 1, bands + 1).astype(int)
-        bg = np.array(BG)
-        for b in range(bands):
-            lo, hi = edges[b], edges[b + 1] + 1
-            if hi - lo < 2:
-                continue
-            fade = 0.25 + 0.75 * (b + 1) / bands
-            seg = self.px(trail[lo:hi].reshape(-1, 2)).reshape(hi - lo, -1, 2)
-            for a in range(self.n):
-                col = tuple(int(x) for x in (bg + (self.colours[a] - bg) * fade))
-                cv2.polylines(img, [np.ascontiguousarray(seg[:, a])], False, col, 1, cv2.LINE_AA)
+        """Fading trails as one vectorised write of every past position's pixel (and its
+        right and lower neighbours, so the trace is two pixels wide), oldest first."""
+        L, n = trail.shape[0], trail.shape[1]
+        pts = self.px(trail.reshape(-1, 2))
+        level = (np.arange(L) * (len(self.trail_lut) - 1) // max(1, L - 1)).repeat(n)
+        agent = np.tile(np.arange(n), L)
+        colour = self.trail_lut[level, agent]
+        h, w = img.shape[:2]
+        for dx, dy in ((0, 0), (1, 0), (0, 1)):
+            x, y = pts[:, 0] + dx, pts[:, 1] + dy
+            ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            img[y[ok], x[ok]] = colour[ok]  # later (newer) points overwrite older ones
