@@ -150,14 +150,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.n = min(t, bar.total)
             bar.refresh() if int(t / world.dt) % 20 == 0 else None
 
-    from .sim import Simulation
-
-    try:
-        Simulation(world)  # cheap; refuses what only a run can find (a missing extra)
-    except WorldError as e:
-        raise UsageError(f"{args.world}: {e}") from None
     with _StopFlag() as stop:
-        result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop)
+        try:  # run() refuses what only a run can find (a missing extra) before writing
+            result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop)
+        except WorldError as e:
+            raise UsageError(f"{args.world}: {e}") from None
     if bar is not None:
         bar.close()
     m = result.metrics

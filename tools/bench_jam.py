@@ -1,0 +1,65 @@
+"""Step cost in a packed crowd, where neighbour pairs dominate: 1000 agents of radius 1.5
+packed 0.6 apart in a disc, each heading for the antipodal point, with and without
+max_neighbors.
+
+    python tools/bench_jam.py [--steps 30] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+
+import numpy as np
+
+from apfcc2d.sim import Simulation
+from apfcc2d.world import build
+
+
+def packed(n: int = 1000, spacing: float = 3.6, radius: float = 70.0) -> np.ndarray:
+    pts = []
+    for x in np.arange(-80, 80, spacing):
+        for y in np.arange(-80, 80, spacing * 0.87):
+            xx = x + (spacing / 2 if int(round(y / (spacing * 0.87))) % 2 else 0)
+            if len(pts) < n and xx * xx + y * y < radius**2:
+                pts.append((xx, y))
+    return np.array(pts)
+
+
+def simulation(pts: np.ndarray, k: int | None) -> Simulation:
+    planner = {"type": "apfcc"} if k is None else {"type": "apfcc", "max_neighbors": k}
+    doc = {"name": "jam", "dt": 0.1, "duration": 100, "control": "velocity", "planner": planner,
+           "agents": [{"id": str(i), "start": p.tolist(), "goal": (-p).tolist(), "radius": 1.5,
+                       "max_speed": 2.0, "goal_tolerance": 1.5} for i, p in enumerate(pts)]}
+    return Simulation(build(doc))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--profile", action="store_true")
+    a = ap.parse_args()
+    pts = packed()
+    for k in (None, 16, 10):
+        sim = simulation(pts, k)
+        for _ in range(5):
+            pos, vel, ov, out = sim.observe()
+            sim.advance(out, ov)
+        prof = cProfile.Profile() if a.profile else None
+        if prof:
+            prof.enable()
+        t0 = time.perf_counter()
+        for _ in range(a.steps):
+            pos, vel, ov, out = sim.observe()
+            sim.advance(out, ov)
+        ms = (time.perf_counter() - t0) / a.steps * 1000
+        if prof:
+            prof.disable()
+            pstats.Stats(prof).sort_stats("tottime").print_stats(6)
+        print(f"{len(pts)} agents packed, max_neighbors {k}: {ms:.2f} ms/step")
+
+
+if __name__ == "__main__":
+    main()
