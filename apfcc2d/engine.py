@@ -116,10 +116,9 @@ class Engine:
         f = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64).reshape(-1, 4)
         if not np.array_equal(ids, self._native_ids):  # native order changed: re-match ids
             where = {int(v): r for r, v in enumerate(ids)}
+            # _perm[k]: the native row of our body k (rows follow pymunk's own order)
             self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
             self._native_ids = ids.copy()
-            self._inv = np.empty(self.m, np.intp)
-            self._inv[self._perm] = np.arange(self.m)
         self.pos[:] = f[self._perm, 0:2]
         self.vel[:] = f[self._perm, 2:4]
         if self._lo is not None:
@@ -134,7 +133,7 @@ class Engine:
         if np.array_equal(inside, a):
             return
         self.pos[: self.n] = inside
-        self._wp[self._inv] = self.pos
+        self._wp[self._perm] = self.pos
         pb.set_space_bodies(self.space, _WRITE_P, self._bp)
 
     def _body_index(self, ids: np.ndarray) -> np.ndarray:
@@ -213,13 +212,13 @@ class Engine:
                 reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
                 cmd = np.where(velocity_output[:, None], reach, command)
             ordered_f[:n] = self.agent_force(cmd)
-        vel[self._inv] = ordered_v
-        frc[self._inv] = ordered_f
+        vel[self._perm] = ordered_v
+        frc[self._perm] = ordered_f
         sub = self.dt / self.substeps
         pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
         self.space.step(sub)
         for _ in range(self.substeps - 1):
-            self._wf[self._inv] = ordered_f  # pymunk clears forces after every step
+            self._wf[self._perm] = ordered_f  # pymunk clears forces after every step
             pb.set_space_bodies(self.space, _WRITE_F, self._bf)
             self.space.step(sub)
         return ordered_f[:n]

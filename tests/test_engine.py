@@ -119,3 +119,27 @@ def test_velocity_control_does_not_sink_into_obstacles(base_doc):
     a = run(build(base_doc), None).metrics["summary"]["agents"][0]
     assert a["contacts"] >= 1
     assert a["min_clearance"] >= -(5.0 * 0.05 + 0.11)  # one step's travel + pymunk's slop
+
+
+def test_commands_reach_the_right_bodies_when_pymunk_reorders_them(base_doc):
+    base_doc["control"] = "velocity"
+    eng = Engine(build(base_doc))
+    # chipmunk deletes by swapping in the last body: removing and re-adding two bodies
+    # makes a 4-cycle ([3, 2, 0, 1]), not a swap, so a wrong inverse would show
+    moved = [(b, next(iter(b.shapes))) for b in eng._bodies[:2]]
+    for b, shape in moved:
+        eng.space.remove(b, shape)
+    for b, shape in moved:
+        eng.space.add(b, shape)
+    pos, _ = eng.read()
+    perm = eng._perm
+    assert not np.array_equal(perm[perm], np.arange(eng.m))  # not its own inverse
+    assert pos[0] == pytest.approx(tuple(eng._bodies[0].position))
+    cmd = np.array([[1.0, 0.0], [0.0, -1.0]])
+    obs_v = np.array([[0.0, 0.0], [0.3, 0.0]])
+    eng.step(cmd, obs_v)
+    assert tuple(eng._bodies[0].velocity) == pytest.approx((1.0, 0.0))
+    assert tuple(eng._bodies[1].velocity) == pytest.approx((0.0, -1.0))
+    assert tuple(eng._bodies[3].velocity) == pytest.approx((0.3, 0.0))
+    _, vel = eng.read()
+    assert vel[0] == pytest.approx([1.0, 0.0]) and vel[1] == pytest.approx([0.0, -1.0])
