@@ -54,9 +54,12 @@ def _planner_list(text: str) -> list[str]:
 
 def _out_dir(wanted: Path, force: bool) -> Path:
     """The output folder: ``wanted``, or a new numbered one beside it (said on stdout)."""
-    from .outputs import choose_out_dir
+    from .outputs import OutputError, choose_out_dir
 
-    out = choose_out_dir(wanted, force=force)
+    try:
+        out = choose_out_dir(wanted, force=force)
+    except OutputError as e:
+        raise UsageError(str(e)) from None
     if out != wanted:
         print(f"{wanted} holds an earlier run: wrote {out} instead (--force replaces it)")
     return out
@@ -135,8 +138,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         except KeyError as e:
             raise UsageError(f"--planner: {e.args[0]}") from None
         world = with_planner(world, args.planner)
+    from .outputs import OutputError
+    from .sim import check_runnable
+
+    try:
+        check_runnable(world)
+    except WorldError as e:
+        raise UsageError(f"{args.world}: {e}") from None
     wanted = Path(args.output) if args.output else Path("runs") / world.name
-    out_dir = choose_out_dir(wanted, force=args.force)
+    try:
+        out_dir = choose_out_dir(wanted, force=args.force)
+    except OutputError as e:
+        raise UsageError(str(e)) from None
     bar = None
     progress = None
     if not args.quiet and sys.stderr.isatty():
@@ -158,6 +171,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if bar is not None:
         bar.close()
     m = result.metrics
+    if stop.signum and not m["interrupted"]:  # a signal after the last step: files complete
+        _err(f"interrupted by signal {stop.signum} after the run; its files are complete in "
+             f"{out_dir}")
+        return 128 + stop.signum
     if m["interrupted"]:
         _err(f"interrupted by signal {m['signal']} at t = {m['t_end']:.2f} s; the results so "
              f"far are in {out_dir}: {', '.join(result.files)}")
@@ -245,6 +262,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"running {what}", file=sys.stderr)
 
+    from .sim import check_runnable
+    from .world import with_planner
+
+    for w in worlds:
+        for p in planners:
+            try:
+                check_runnable(with_planner(w, p))
+            except WorldError as e:
+                raise UsageError(f"--planners {p}: {e}") from None
     rows = compare.compare(worlds, planners, progress)
     cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
             "time_all_arrived", "path_length", "E"]
@@ -272,13 +298,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for w in args.worlds:
         _load(w)
     # every combination must make a valid world before anything runs
-    for job in sweep.jobs(args.worlds, planners, seeds[:1], sets):
-        from .world import build
+    if args.jobs < 0:
+        raise UsageError("-j: must be >= 0 (0: one per core)")
+    if len({str(Path(w).resolve()) for w in args.worlds}) < len(args.worlds):
+        raise UsageError("worlds: the same world file is named twice")
+    from .sim import check_runnable
+    from .world import build
 
+    for job in sweep.jobs(args.worlds, planners, seeds[:1], sets):
         try:
-            build(sweep.apply(json.loads(Path(job["world"]).read_text()), job["planner"],
-                              job["seed"], job["set"]))
-        except WorldError as e:
+            w = build(sweep.apply(json.loads(Path(job["world"]).read_text()), job["planner"],
+                                  job["seed"], job["set"]))
+            check_runnable(w)
+        except (WorldError, sweep.SweepError) as e:
             raise UsageError(f"--set {json.dumps(job['set'])} on {job['world']}: {e}") from None
     if args.scheduler:
         try:
@@ -291,9 +323,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     set_keys = list(sets)
     all_jobs = sweep.jobs(args.worlds, planners, seeds, sets, video=args.video)
     wanted = {j["key"] for j in all_jobs}
-    old = [r for r in sweep.read_results(out / "results.csv") if r.get("key") in wanted]
-    done = {r["key"] for r in old if not r.get("error")}
+    old = sweep.read_results(out / "results.csv")  # every earlier row is kept
+    done = {r["key"] for r in old if not r.get("error") and r.get("key") in wanted}
     rows: dict[str, dict[str, Any]] = {r["key"]: r for r in old}
+    for r in old:  # earlier rows may carry swept columns this sweep does not have
+        set_keys += [k for k in r if k not in sweep.METRIC_FIELDS and k not in set_keys]
     todo = [j for j in all_jobs if j["key"] not in done]
     if done:
         print(f"resuming {out}: {len(done)} of {len(all_jobs)} runs already finished")
@@ -309,8 +343,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         data = row.pop("_video", None)
         if data:
             videos.mkdir(exist_ok=True)
+            import hashlib
+
+            tag = hashlib.sha1(row["key"].encode()).hexdigest()[:8]  # same stems, other dirs
             name = "_".join(str(x) for x in (row["world"], row["planner"], row["seed"],
-                                              *row_values(row))) + ".mp4"
+                                              *row_values(row), tag)) + ".mp4"
             from .outputs import atomic_write_bytes_from
 
             atomic_write_bytes_from(videos / name, lambda f: f.write(data))

@@ -164,7 +164,9 @@ class Engine:
             mi, oi, n_ = me[agent], other[agent], sign * nrm[agent]  # n_ points at the partner
             v_other = np.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
             approach = np.einsum("ij,ij->i", v[mi] - v_other, n_)
-            corr = -np.maximum(approach, 0.0)[:, None] * n_
+            # two agents share the correction; against an obstacle or wall an agent takes it all
+            share = np.where((oi >= 0) & (oi < self.n), 0.5, 1.0)
+            corr = -(share * np.maximum(approach, 0.0))[:, None] * n_
             np.add.at(out, mi, corr)
         return out
 

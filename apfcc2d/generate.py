@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
-_NUM = {"type": "number"}
-_POS = {"type": "number", "exclusiveMinimum": 0}
-_NONNEG = {"type": "number", "minimum": 0}
+_NUM = {"type": "number", "minimum": -1e6, "maximum": 1e6}
+_POS = {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6}
+_NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
+MAX_GENERATED = 100_000
 _RANGE = {"type": "array", "items": _POS, "minItems": 2, "maxItems": 2}
 _VEC = {"type": "array", "items": _NUM, "minItems": 2, "maxItems": 2}
 _COUNT = {"type": "integer", "minimum": 1, "maximum": 100000}
@@ -86,7 +87,7 @@ def _agent(aid: str, start, goal, template: dict[str, Any]) -> dict[str, Any]:
 
 
 def _circle(g, rng, doc, n_gen):
-    n, r = g["n"], float(g["radius"])
+    n, r = int(g["n"]), float(g["radius"])
     c = np.array(g.get("center", [0.0, 0.0]), float)
     jitter = float(g.get("jitter", 0.0))
     phase = float(g.get("phase", 0.0))
@@ -104,7 +105,9 @@ def _circle(g, rng, doc, n_gen):
 
 
 def _streams(g, rng, doc, n_gen):
-    k, m = g["streams"], g["per_stream"]
+    k, m = int(g["streams"]), int(g["per_stream"])
+    if k * m > MAX_GENERATED:
+        raise ValueError(f"streams x per_stream: more than {MAX_GENERATED} agents")
     dist = float(g.get("distance", 10.0))
     gap = float(g.get("spacing", 2.0))
     lane = float(g.get("lane_offset", 0.0))
@@ -131,6 +134,10 @@ def _crowd(g, rng, doc, n_gen):
     lo, hi = np.array(b["min"], float), np.array(b["max"], float)
     r_lo, r_hi = g.get("radius", [0.4, 0.8])
     s_lo, s_hi = g.get("speed", [0.3, 0.8])
+    if r_lo > r_hi or s_lo > s_hi:
+        raise ValueError("radius and speed: give [low, high] with low <= high")
+    if not (lo < hi).all():
+        raise ValueError("region: min must be below max")
     clear = float(g.get("clear", 1.5))
     pre = g.get("id_prefix", f"g{n_gen}_")
     keep = [(np.array(a["start"], float), a.get("radius", 0.5) + clear)
@@ -140,7 +147,7 @@ def _crowd(g, rng, doc, n_gen):
     keep += [(np.array(o.get("position", (o.get("waypoints") or [[1e18, 1e18]])[0]), float),
               o["radius"] + 0.2) for o in doc.get("obstacles", [])]
     out = []
-    for i in range(g["n"]):
+    for i in range(int(g["n"])):
         for _ in range(10000):
             r = rng.uniform(r_lo, r_hi)
             p = rng.uniform(lo + r, hi - r)
@@ -162,7 +169,10 @@ def _wall(g, rng, doc, n_gen):
     r = float(g.get("radius", 0.5))
     gap = float(g.get("spacing", 1.6 * r))
     length = float(np.hypot(*(b - a)))
-    k = max(1, int(math.floor(length / gap + 1e-9)) + 1)
+    count = length / gap
+    if not math.isfinite(count) or count >= MAX_GENERATED:
+        raise ValueError(f"spacing: the wall would hold more than {MAX_GENERATED} obstacles")
+    k = max(1, int(math.floor(count + 1e-9)) + 1)
     pre = g.get("id_prefix", f"w{n_gen}_")
     out = []
     for i in range(k):
@@ -185,7 +195,11 @@ def expand(doc: dict[str, Any]) -> dict[str, Any]:
     out["agents"] = list(doc.get("agents", []))
     out["obstacles"] = list(doc.get("obstacles", []))
     rng = np.random.default_rng(int(doc.get("seed", 0)))
-    for n, g in enumerate(blocks):
+    # agents first, whatever the order of the blocks: a crowd keeps clear of every agent
+    order = sorted(range(len(blocks)), key=lambda n: blocks[n]["type"] not in ("circle",
+                                                                               "streams"))
+    for n in order:
+        g = blocks[n]
         try:
             key, items = _BUILD[g["type"]](g, rng, out, n)
         except ValueError as e:

@@ -45,3 +45,14 @@ def nearest_pairs(
     # at most k others per agent (the own body may sit anywhere among coincident ones)
     keep &= np.cumsum(keep, axis=1) <= k
     return i[keep].astype(np.intp), j[keep].astype(np.intp), dist[keep]
+
+
+def nearest_per_agent(i: np.ndarray, dist: np.ndarray, k: int) -> np.ndarray:
+    """Mask of the pairs that are among each agent's k nearest (for a planner group whose
+    own max_neighbors is below the one the shared search used)."""
+    order = np.lexsort((dist, i))
+    si = i[order]
+    first = np.searchsorted(si, si, side="left")
+    keep = np.zeros(len(i), bool)
+    keep[order] = (np.arange(len(i)) - first) < k
+    return keep

@@ -21,22 +21,42 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _finite(x: Any) -> Any:
+    """NaN and infinity are not JSON: write them as null."""
+    if isinstance(x, float):
+        return x if np.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
+
+
 def write_json(path: Path, doc: Any) -> None:
-    atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=False) + "\n")
+    atomic_write_text(path, json.dumps(_finite(doc), indent=2, allow_nan=False) + "\n")
+
+
+class OutputError(ValueError):
+    """An output folder that must not be used; the message says why."""
+
+
+# Files only apfcc2d writes: a folder holding one of them is an earlier apfcc2d output.
+MARKERS = ("metrics.json", "results.csv", "compare.csv", "report.md")
 
 
 def choose_out_dir(wanted: Path, force: bool = False) -> Path:
     """``wanted`` if it is free (or --force), else the first free ``wanted-2``, ``-3``, ...
 
-    With --force an existing run folder is replaced as a whole, never mixed with new files.
+    With --force an earlier apfcc2d output folder is replaced as a whole, never mixed with
+    new files; a folder that holds anything else is never deleted.
     """
     if not wanted.exists() or (wanted.is_dir() and not any(wanted.iterdir())):
         return wanted
     if force:
-        if wanted.is_dir():
-            shutil.rmtree(wanted)
-        else:
-            wanted.unlink()
+        if not wanted.is_dir() or not any((wanted / m).is_file() for m in MARKERS):
+            raise OutputError(f"--force: {wanted} is not an earlier apfcc2d output folder; "
+                              "not replacing it")
+        shutil.rmtree(wanted)
         return wanted
     n = 2
     while True:

@@ -145,7 +145,11 @@ def write_report(folder: Path) -> Path:
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder")
     if (folder / "metrics.json").exists():
-        title, body = _run_body(folder)
+        try:
+            title, body = _run_body(folder)
+        except (KeyError, TypeError, ValueError) as e:
+            raise ReportError(f"{folder}/metrics.json: not an apfcc2d run's metrics "
+                              f"({type(e).__name__}: {e})") from None
     elif (folder / "results.csv").exists():
         title, body = _sweep_body(folder)
     else:

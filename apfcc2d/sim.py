@@ -19,7 +19,7 @@ import numpy as np
 from .engine import Engine
 from .metrics import RunMetrics, check_expect, summarize
 from .motion import ObstacleMotion
-from .neighbours import nearest_pairs, neighbour_pairs
+from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
 from .outputs import TrajectoryWriter, write_json
 from .planners import PlannerInput, PlannerOutput, get_planner
 from .world import World, WorldError
@@ -39,6 +39,16 @@ class RunResult:
     metrics: dict[str, Any]
     out_dir: Path | None
     files: list[str] = field(default_factory=list)
+
+
+def check_runnable(world: World) -> None:
+    """Refuse (WorldError) what only building the planners finds, e.g. a missing extra,
+    before anything is written or replaced."""
+    for spec in {a.planner.key: a.planner for a in world.agents}.values():
+        try:
+            get_planner(spec.type).make(spec.params)
+        except RuntimeError as e:
+            raise WorldError(f"planner.type: {e}") from None
 
 
 def _sensing(params: dict[str, Any]) -> float:
@@ -93,8 +103,8 @@ class Simulation:
         self.k = 0
         self.t = 0.0
 
-    def plan(self, pos: np.ndarray, vel: np.ndarray, pi: np.ndarray, pj: np.ndarray
-             ) -> PlannerOutput:
+    def plan(self, pos: np.ndarray, vel: np.ndarray, pi: np.ndarray, pj: np.ndarray,
+             dist: np.ndarray | None = None) -> PlannerOutput:
         n = self.n
         if len(self.groups) == 1:
             g = self.groups[0]
@@ -106,6 +116,10 @@ class Simulation:
         ci, ca, cb = [], [], []
         for gi, g in enumerate(self.groups):  # one vectorised call per planner group
             mask = self.group_of[pi] == gi
+            cap = g.params.get("max_neighbors")
+            if cap is not None and dist is not None and (
+                    self.max_neighbors is None or cap < self.max_neighbors):
+                mask &= nearest_per_agent(pi, dist, int(cap))
             idx = g.idx
             inp = PlannerInput(pos[idx], vel[idx], self.goal[idx], self.radius[idx],
                                self.max_speed[idx], pos, vel, self.body_r,
@@ -135,7 +149,7 @@ class Simulation:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
-        out = self.plan(pos, vel, pi, pj)
+        out = self.plan(pos, vel, pi, pj, dist)
         clearance = np.full(n, np.inf)
         np.minimum.at(clearance, pi, dist - self.radius[pi] - self.body_r[pj])
         self.metrics.update(self.t, pos[:n], gd, self.arrived, clearance, out.n_cones,

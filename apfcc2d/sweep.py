@@ -65,11 +65,15 @@ def parse_sets(items: Iterable[str]) -> dict[str, list[Any]]:
     for item in items:
         key, sep, values = item.partition("=")
         key = key.strip()
-        if not sep or not key or not values.strip():
+        if not sep or not key or not values.strip() or "" in key.split("."):
             raise SweepError(f"--set: {item!r} is not like planner.mu=0.5,1,2")
-        if key in ("seed", "name", "agents", "obstacles", "generate"):
+        if key.split(".")[0] in ("seed", "name", "agents", "obstacles", "generate"):
             raise SweepError(f"--set: {key} cannot be swept this way")
-        out[key] = [_value(v.strip()) for v in values.split(",")]
+        vals = [_value(v.strip()) for v in values.split(",")]
+        for v in vals:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise SweepError(f"--set: {key}: {v} is not a finite number")
+        out[key] = vals
     return out
 
 
@@ -89,7 +93,7 @@ def jobs(worlds: list[str], planners: list[str], seeds: list[int],
                for k, v in sets.items()}
         for w, s, combo in itertools.product(worlds, seeds, itertools.product(*own.values())):
             values = dict(zip(own, combo, strict=True))
-            key = json.dumps([Path(w).stem, p, s, values], sort_keys=True)
+            key = json.dumps([str(Path(w).resolve()), p, s, values], sort_keys=True)
             out.append({"world": w, "planner": p, "seed": s, "set": values, "key": key,
                         "video": video})
     return out
@@ -114,6 +118,8 @@ def apply(doc: dict[str, Any], planner: str, seed: int, values: dict[str, Any]
             parts = key.split(".")
             for part in parts[:-1]:
                 node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise SweepError(f"--set: {key}: {part} is not an object in the world")
             node[parts[-1]] = v
     return doc
 
@@ -147,9 +153,13 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+METRIC_FIELDS = {"world", "planner", "seed", *METRIC_COLUMNS, "expect_ok", "error", "wall_s",
+                 "key", "video"}
+
+
 def _columns(set_keys: list[str]) -> list[str]:
     return ["world", "planner", "seed", *set_keys, *METRIC_COLUMNS, "expect_ok", "error",
-            "wall_s", "key"]
+            "wall_s", "video", "key"]
 
 
 def read_results(path: Path) -> list[dict[str, str]]:

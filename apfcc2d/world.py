@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import jsonschema
+import numpy as np
 
 from . import generate
 from .planners import get_planner, planner_names
@@ -63,10 +64,14 @@ RENDER_DEFAULTS: dict[str, Any] = {
 }
 EXPECT_KEYS = ("reach_goal", "collision_free", "max_time", "min_clearance")
 
-_NUM = {"type": "number"}
-_POS = {"type": "number", "exclusiveMinimum": 0}
-_NONNEG = {"type": "number", "minimum": 0}
+LIMIT = 1e6  # |coordinates|, sizes, speeds, forces: beyond this a world is a typo
+_NUM = {"type": "number", "minimum": -LIMIT, "maximum": LIMIT}
+_POS = {"type": "number", "exclusiveMinimum": 0, "maximum": LIMIT}
+_NONNEG = {"type": "number", "minimum": 0, "maximum": LIMIT}
 _VEC = {"type": "array", "items": _NUM, "minItems": 2, "maxItems": 2}
+MAX_STEPS = 10**8
+MAX_BODIES = 100_000
+TRAIL_BUDGET = 32_000_000  # trail samples x agents held for the video (16 bytes each)
 _ID = {"type": "string", "minLength": 1}
 
 
@@ -137,7 +142,7 @@ def schema() -> dict[str, Any]:
         "required": ["name"],
         "additionalProperties": False,
         "properties": {
-            "name": {"type": "string", "pattern": r"^[A-Za-z0-9_.-]+$"},
+            "name": {"type": "string", "pattern": r"^(?!\.+$)[A-Za-z0-9_.-]{1,100}$"},
             "description": {"type": "string"},
             "dt": _POS,
             "duration": _POS,
@@ -165,9 +170,10 @@ def schema() -> dict[str, Any]:
                     "width": {"type": "integer", "minimum": 16, "maximum": 7680},
                     "height": {"type": "integer", "minimum": 16, "maximum": 4320},
                     "fps": {"type": "integer", "minimum": 1, "maximum": 240},
-                    "speed": _POS,
+                    "speed": {"type": "number", "minimum": 0.01, "maximum": 1000},
                     "trails": {"type": "boolean"},
-                    "trail_seconds": _POS,
+                    "trail_seconds": {"type": "number", "exclusiveMinimum": 0,
+                                      "maximum": 3600},
                     "show_cones": {"type": "boolean"},
                     "show_forces": {"type": "boolean"},
                 },
@@ -305,7 +311,7 @@ def _describe(err: jsonschema.ValidationError) -> str:
     if kw == "minLength":
         return "must not be empty"
     if kw == "pattern":
-        return "may hold only letters, digits, '_', '.', '-'"
+        return "may hold only letters, digits, '_', '.', '-' (1 to 100, not only dots)"
     return err.message
 
 
@@ -435,6 +441,8 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     b = g["bounds"]
     bounds = (_vec(b["min"]), _vec(b["max"])) if b else None
     r = {**RENDER_DEFAULTS, **doc.get("render", {})}
+    for k in ("width", "height", "fps"):  # JSON Schema counts 320.0 as an integer
+        r[k] = int(r[k])
     render = RenderSpec(**{k: r[k] for k in RENDER_DEFAULTS})
     world = World(
         name=g["name"], description=g["description"], dt=float(g["dt"]),
@@ -449,8 +457,32 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     return _with_substeps(world, g["substeps"])
 
 
+def _check_sizes(w: World) -> None:
+    """Worlds that validate but could never run: too many steps, bodies or trail samples."""
+    if w.duration / w.dt > MAX_STEPS:
+        raise WorldError(f"duration: {w.duration:g} s at dt {w.dt:g} is more than {MAX_STEPS} "
+                         "steps")
+    if len(w.agents) + len(w.obstacles) > MAX_BODIES:
+        raise WorldError(f"agents: more than {MAX_BODIES} bodies in all")
+    for n, a in enumerate(w.agents):
+        if a.radius < 1e-3:
+            raise WorldError(f"agents[{n}].radius: must be >= 0.001")
+        if a.mass < 1e-6:
+            raise WorldError(f"agents[{n}].mass: must be >= 1e-06")
+    for n, o in enumerate(w.obstacles):
+        if o.radius < 1e-3:
+            raise WorldError(f"obstacles[{n}].radius: must be >= 0.001")
+    r = w.render
+    samples = (r.trail_seconds * r.fps / r.speed) * len(w.agents)
+    if r.trails and samples > TRAIL_BUDGET:
+        raise WorldError("render.trail_seconds: trails this long for this many agents need "
+                         "too much memory; shorten them, raise render.speed, or set "
+                         "render.trails false")
+
+
 def _check_semantics(w: World) -> None:
     """What a schema cannot say: ids, geometry at t = 0, bounds."""
+    _check_sizes(w)
     seen: dict[str, str] = {}
     for kind, items in (("agents", w.agents), ("obstacles", w.obstacles)):
         for n, it in enumerate(items):
@@ -481,19 +513,45 @@ def _check_semantics(w: World) -> None:
             math.dist(a, b) == 0 for a, b in zip(o.waypoints, o.waypoints[1:], strict=False)
         ):
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
-    # Overlaps at the start (agents with agents and obstacles) and goals in static obstacles.
-    for n, a in enumerate(w.agents):
-        for m in range(n + 1, len(w.agents)):
-            b = w.agents[m]
-            if math.dist(a.start, b.start) < a.radius + b.radius:
-                raise WorldError(f"agents[{m}].start: overlaps agents[{n}] ('{a.id}') at t = 0")
-        for m, o in enumerate(w.obstacles):
-            if math.dist(a.start, o.position) < a.radius + o.radius:
-                raise WorldError(f"agents[{n}].start: overlaps obstacles[{m}] ('{o.id}') at t = 0")
-            if not o.moves and math.dist(a.goal, o.position) < a.radius + o.radius:
-                raise WorldError(
-                    f"agents[{n}].goal: inside static obstacles[{m}] ('{o.id}'), unreachable"
-                )
+    _check_overlaps(w)
+
+
+def _check_overlaps(w: World) -> None:
+    """Agents overlapping each other or an obstacle at t = 0, goals inside static obstacles
+    (k-d trees, so that a world of 100k bodies is checked in a moment)."""
+    from scipy.spatial import cKDTree
+
+    starts = np.array([a.start for a in w.agents], float)
+    goals = np.array([a.goal for a in w.agents], float)
+    ra = np.array([a.radius for a in w.agents], float)
+    pairs = cKDTree(starts).query_pairs(2 * float(ra.max()), output_type="ndarray")
+    if len(pairs):
+        d = np.hypot(*(starts[pairs[:, 0]] - starts[pairs[:, 1]]).T)
+        bad = pairs[d < ra[pairs[:, 0]] + ra[pairs[:, 1]]]
+        if len(bad):
+            n, m = sorted(bad[np.lexsort((bad[:, 0], bad[:, 1]))][0])
+            raise WorldError(f"agents[{m}].start: overlaps agents[{n}] ('{w.agents[n].id}') "
+                             "at t = 0")
+    if not w.obstacles:
+        return
+    op = np.array([o.position for o in w.obstacles], float)
+    ro = np.array([o.radius for o in w.obstacles], float)
+    static = np.array([not o.moves for o in w.obstacles], bool)
+    tree = cKDTree(op)
+    reach = float(ra.max() + ro.max())
+    for label, pts, only_static in (("start", starts, False), ("goal", goals, True)):
+        near = tree.query_ball_point(pts, reach)
+        for n, js in enumerate(near):  # candidates only: a handful per agent
+            for m in sorted(js):
+                if only_static and not static[m]:
+                    continue
+                if math.dist(pts[n], op[m]) < ra[n] + ro[m]:
+                    o = w.obstacles[m]
+                    if label == "start":
+                        raise WorldError(f"agents[{n}].start: overlaps obstacles[{m}] "
+                                         f"('{o.id}') at t = 0")
+                    raise WorldError(f"agents[{n}].goal: inside static obstacles[{m}] "
+                                     f"('{o.id}'), unreachable")
 
 
 def _with_substeps(w: World, asked: int | None) -> World:
@@ -507,7 +565,12 @@ def _with_substeps(w: World, asked: int | None) -> World:
     # Two bodies closing head-on: their relative step is the sum of the two fastest.
     top = sorted(speeds, reverse=True)
     closing = top[0] + (top[1] if len(top) > 1 else 0.0)
-    need = max(1, math.ceil(closing * w.dt / (0.5 * thinnest)))
+    ratio = closing * w.dt / (0.5 * thinnest)
+    if not math.isfinite(ratio) or ratio > 64:
+        raise WorldError(
+            f"dt: {w.dt:g} is too long for these speeds and radii (more than 64 substeps "
+            "would be needed); make it shorter")
+    need = max(1, math.ceil(ratio))
     notes = list(w.notes)
     if asked is None:
         n = need

@@ -186,3 +186,108 @@ def test_no_traceback_for_a_mutated_file_on_the_command_line(tmp_path):
     assert p.returncode == 2 and "Traceback" not in err and len(err.splitlines()) == 1
     assert not (tmp_path / "runs").exists()
     assert os.listdir(tmp_path) == ["w.json"]
+
+
+# ---- the holes a review found: each was a traceback, a hang or lost data -------------
+
+HUGE = [
+    ('{"name": "x", "agents": [{"id": "a", "start": [1' + "0" * 400 + ', 0], "goal": [1, 1]}]}',
+     "agents[0].start[0]: must be <= 1e+06"),
+    ('{"name": "x", "duration": 1e308, "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}]}',
+     "duration: must be <= 1e+06"),
+    ('{"name": "x", "dt": 1e-9, "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}]}',
+     "duration: 60 s at dt 1e-09 is more than 100000000 steps"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1], "max_speed": 1e308}]}',
+     "agents[0].max_speed: must be <= 1e+06"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1], "radius": 1e-320}]}',
+     "agents[0].radius: must be >= 0.001"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1], "mass": 1e-320}]}',
+     "agents[0].mass: must be >= 1e-06"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}], '
+     '"render": {"speed": 1e-12}}', "render.speed: must be >= 0.01"),
+    ('{"name": "x", "generate": [{"type": "streams", "streams": 100000, "per_stream": 100000}]}',
+     "generate[0]: streams x per_stream: more than 100000 agents"),
+    ('{"name": "x", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}], "generate": '
+     '[{"type": "wall", "from": [10, 10], "to": [100000, 10], "spacing": 1e-10}]}',
+     "generate[0]: spacing: the wall would hold more than 100000 obstacles"),
+    ('{"name": "x", "bounds": {"min": [-9, -9], "max": [9, 9]}, "agents": [{"id": "a", '
+     '"start": [0, 0], "goal": [1, 1]}], "generate": [{"type": "crowd", "n": 2, '
+     '"radius": [0.8, 0.4]}]}', "generate[0]: radius and speed: give [low, high]"),
+    ('{"name": "..", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}]}',
+     "name: may hold only letters"),
+    ('{"name": ".", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 1]}]}',
+     "name: may hold only letters"),
+]
+
+
+@pytest.mark.parametrize("text,message", HUGE)
+def test_absurd_sizes_are_refused_by_field(text, message):
+    with pytest.raises(WorldError) as e:
+        build(parse(text))
+    assert message in str(e.value)
+
+
+def test_integer_valued_floats_are_integers():
+    w = build(parse('{"name": "x", "render": {"width": 320.0, "height": 240.0}, '
+                    '"generate": {"type": "circle", "n": 3.0, "radius": 4}}'))
+    assert len(w.agents) == 3 and w.render.width == 320 and isinstance(w.render.width, int)
+
+
+def test_a_large_generated_world_validates_quickly():
+    t0 = time.perf_counter()
+    w = build(parse('{"name": "x", "render": {"trails": false}, "generate": '
+                    '{"type": "circle", "n": 20000, "radius": 6000}}'))
+    assert len(w.agents) == 20000 and time.perf_counter() - t0 < 20
+
+
+def test_force_never_deletes_a_folder_that_is_not_a_run(tmp_path, capsys):
+    from apfcc2d.cli import main
+
+    mine = tmp_path / "notes"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert main(["run", str(WORLDS / "head_on.json"), "-o", str(mine), "--force",
+                 "--no-video"]) == 2
+    assert (mine / "thesis.tex").read_text() == "precious"
+    assert "not an earlier apfcc2d output folder" in capsys.readouterr().err
+
+
+def test_force_keeps_the_old_run_when_the_new_one_is_refused(tmp_path, monkeypatch):
+    from apfcc2d.cli import main
+
+    out = tmp_path / "r"
+    assert main(["run", str(WORLDS / "head_on.json"), "-o", str(out), "--no-video",
+                 "--quiet"]) == 0
+    before = (out / "metrics.json").read_bytes()
+    monkeypatch.setitem(sys.modules, "pyrvo", None)
+    assert main(["run", str(WORLDS / "head_on.json"), "--planner", "orca", "-o", str(out),
+                 "--force"]) == 2
+    assert (out / "metrics.json").read_bytes() == before
+    assert main(["compare", str(WORLDS / "head_on.json"), "--planners", "apf,orca", "-o",
+                 str(tmp_path / "c")]) == 2
+
+
+def test_touching_agents_under_velocity_control_stop_not_bounce(base_doc):
+    from apfcc2d.engine import Engine
+
+    base_doc["agents"] = [{"id": "a", "start": [-0.5, 0], "goal": [5, 0]},
+                          {"id": "b", "start": [0.51, 0], "goal": [-5, 0]}]
+    base_doc["obstacles"] = []
+    eng = Engine(build(base_doc))
+    eng.step(np.array([[1.0, 0.0], [-1.0, 0.0]]), np.zeros((0, 2)))  # make them touch
+    v = eng.respect_contacts(np.array([[1.0, 0.0], [-1.0, 0.0]]))
+    assert v == pytest.approx(np.zeros((2, 2)))
+
+
+def test_report_refuses_a_foreign_metrics_file(tmp_path):
+    from apfcc2d.cli import main
+
+    (tmp_path / "metrics.json").write_text("{}")
+    assert main(["report", str(tmp_path)]) == 2
+
+
+def test_nan_is_written_as_null(tmp_path):
+    from apfcc2d.outputs import write_json
+
+    write_json(tmp_path / "m.json", {"a": float("nan"), "b": [1.0, float("inf")]})
+    assert json.loads((tmp_path / "m.json").read_text()) == {"a": None, "b": [1.0, None]}

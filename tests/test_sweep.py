@@ -6,6 +6,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -84,7 +85,7 @@ def test_sweep_refuses_bad_arguments(tmp_path):
     for extra, fragment in ((["--seeds", "x"], "--seeds"), (["--set", "mu"], "--set"),
                             (["--set", "planner.mu=-1"], "planner.mu: must be >= 0"),
                             (["--planners", "nope"], "--planners")):
-        r = subprocess.run(["python", "-m", "apfcc2d", "sweep", SMALL[0], *extra, "-o",
+        r = subprocess.run([sys.executable, "-m", "apfcc2d", "sweep", SMALL[0], *extra, "-o",
                             str(tmp_path / "x")], capture_output=True, text=True)
         assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
 
@@ -134,3 +135,21 @@ def test_report_video_plays_in_a_real_browser(tmp_path):
     assert ready >= 2, status
     assert duration == pytest.approx(expected, abs=0.05)
     assert Path(run_dir / "report.html").stat().st_size > 10000
+
+
+def test_resume_keeps_rows_of_other_sweeps_and_same_named_worlds_stay_apart(tmp_path):
+    out = tmp_path / "s"
+    base = ["sweep", SMALL[0], "--planners", "apfcc", "-j", "1", "-o", str(out), "--quiet"]
+    assert main([*base, "--seeds", "0"]) == 0
+    assert main([*base, "--seeds", "1"]) == 0
+    assert sorted(r["seed"] for r in _rows(out / "results.csv")) == ["0", "1"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    for d in (a, b):
+        shutil.copy(SMALL[0], d / "w.json")
+    out2 = tmp_path / "t"
+    assert main(["sweep", str(a / "w.json"), str(b / "w.json"), "-j", "1", "-o", str(out2),
+                 "--quiet"]) == 0
+    assert len(_rows(out2 / "results.csv")) == 2
+    assert main(["sweep", str(a / "w.json"), str(a / "w.json"), "-o", str(out2)]) == 2
