@@ -397,6 +397,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
 
 
+def _output_options(p: argparse.ArgumentParser, default: str) -> None:
+    """-o, --quiet and --force, the same on every command that writes a folder."""
+    p.add_argument("-o", "--output", default=default, help="output folder")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--force", action="store_true", help="replace an existing output folder")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"apfcc2d {__version__}")
@@ -415,17 +422,13 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("schema", help="print the JSON Schema of the world format")
     s.set_defaults(fn=cmd_schema)
     pa = sub.add_parser("paper", help="reproduce the seed paper's experiments: report, figures")
-    pa.add_argument("-o", "--output", default="runs/paper", help="output folder")
+    _output_options(pa, "runs/paper")
     pa.add_argument("--worlds", default="worlds", help="folder with the paper_*.json worlds")
-    pa.add_argument("--quiet", action="store_true")
-    pa.add_argument("--force", action="store_true", help="replace an existing output folder")
     pa.set_defaults(fn=cmd_paper)
     c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
     c.add_argument("worlds", nargs="+")
     c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
-    c.add_argument("-o", "--output", default="runs/compare", help="output folder")
-    c.add_argument("--quiet", action="store_true")
-    c.add_argument("--force", action="store_true", help="replace an existing output folder")
+    _output_options(c, "runs/compare")
     c.set_defaults(fn=cmd_compare)
     sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")
     sw.add_argument("worlds", nargs="+")

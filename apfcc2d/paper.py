@@ -6,7 +6,6 @@ Both experiments, both planners, both readings of the repulsion distance (``surf
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -100,7 +99,7 @@ def run_paper(out_dir: Path, worlds_dir: Path = Path("worlds"),
         plots.paper_forces(out_dir / fname, series, worlds["smoothness"].dt, planner)
         files.append(fname)
     table = _table(results)
-    report = _report(table, worlds)
+    report = _report(table)
     from .outputs import atomic_write_text, write_json
 
     atomic_write_text(out_dir / "report.md", report)
@@ -135,7 +134,7 @@ def _f(x, d=2):
     return "-" if x is None else (f"{x:.{d}f}" if isinstance(x, float) else str(x))
 
 
-def _report(table: dict[str, Any], worlds: dict[str, World]) -> str:
+def _report(table: dict[str, Any]) -> str:
     runs = {(r["experiment"], r["reading"], r["planner"]): r for r in table["runs"]}
     p = table["paper"]
     L = ["# The seed paper's experiments, reproduced by apfcc2d", "",
@@ -204,9 +203,5 @@ def _report(table: dict[str, Any], worlds: dict[str, World]) -> str:
           "- Videos of the smoothness experiment: " + ", ".join(f"`{v}`" for v in VIDEOS.values()),
           "- Every run's metrics and trajectory: `runs/<experiment>-<reading>-<planner>/`",
           "- The numbers of this report: `paper.json`", ""]
-    del worlds
     return "\n".join(L)
 
-
-def dumps(table: dict[str, Any]) -> str:
-    return json.dumps(table, indent=2)
