@@ -128,7 +128,7 @@ class _StopFlag:
 def cmd_run(args: argparse.Namespace) -> int:
     from .outputs import choose_out_dir
     from .planners import get_planner
-    from .sim import run
+    from .runner import run
     from .world import with_planner
 
     world = _load(args.world)

@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .sim import run
+from .runner import run
 from .world import World, with_planner
 
 COLUMNS = ["world", "planner", "success", "arrived", "agents", "stuck", "contacts",

@@ -11,6 +11,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from .bodies import Bodies
 from .world import World
 
 AGENT, OBSTACLE, WALL = 1, 2, 3
@@ -25,8 +26,9 @@ _ARB = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFiel
 class Engine:
     """A pymunk space built from a world; bodies are ordered agents first, then obstacles."""
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, bodies: Bodies | None = None) -> None:
         self.world = world
+        bodies = bodies if bodies is not None else Bodies.of(world)
         self.n = len(world.agents)
         self.k = len(world.obstacles)
         self.m = self.n + self.k
@@ -37,19 +39,17 @@ class Engine:
         self.space.iterations = 20
         # A spatial hash, not chipmunk's default bounding-box tree: measured here, a step of
         # 5000 circles takes 0.55 ms with it and 37 ms with the tree.
-        radii = [a.radius for a in world.agents] + [o.radius for o in world.obstacles]
-        cell = 2.0 * float(sorted(radii)[len(radii) // 2])
-        self.space.use_spatial_hash(cell, max(1000, 10 * len(radii)))
+        cell = 2.0 * float(np.sort(bodies.radius)[bodies.m // 2])
+        self.space.use_spatial_hash(cell, max(1000, 10 * bodies.m))
         self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
         self._index: dict[pymunk.Shape, int] = {}
-        for a in world.agents:
-            b = pymunk.Body(a.mass, float("inf"))
-            b.position = a.start
-            self._add(b, a.radius, AGENT)
-        for o in world.obstacles:
-            b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            b.position = o.position
-            self._add(b, o.radius, OBSTACLE)
+        for k in range(bodies.m):  # set-up only
+            if k < self.n:
+                b = pymunk.Body(float(bodies.mass[k]), float("inf"))
+            else:
+                b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            b.position = tuple(bodies.start[k])
+            self._add(b, float(bodies.radius[k]), AGENT if k < self.n else OBSTACLE)
         if world.bounds is not None:
             (x0, y0), (x1, y1) = world.bounds
             corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
@@ -58,9 +58,8 @@ class Engine:
                 seg.collision_type = WALL
                 seg.friction = seg.elasticity = 0.0
                 self.space.add(seg)
-        self.mass = np.array([a.mass for a in world.agents])
-        self.max_speed = np.array([a.max_speed for a in world.agents])
-        self.max_force = np.array([a.max_force for a in world.agents])
+        self.mass, self.max_speed, self.max_force = (bodies.mass, bodies.max_speed,
+                                                     bodies.max_force)
         #: contact begin events per agent, and per kind of partner
         self.contacts = np.zeros(self.n, np.int64)
         self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
@@ -85,7 +84,7 @@ class Engine:
         self._wp = np.zeros((self.m, 2))
         self._bp = pb.Buffer()
         self._bp.set_float_buf(self._wp)
-        r = np.array([a.radius for a in world.agents])
+        r = bodies.radius[: self.n]
         if world.bounds is not None:
             self._lo = np.array(world.bounds[0]) + r[:, None]
             self._hi = np.array(world.bounds[1]) - r[:, None]

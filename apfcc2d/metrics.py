@@ -195,3 +195,31 @@ def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, A
         add("min_clearance", expect["min_clearance"], got,
             got is None or got >= expect["min_clearance"])
     return {"ok": all(c["ok"] for c in checks), "checks": checks}
+
+
+def run_document(sim, ended_by: str, signum: int | None, t_end: float,
+                 video: dict[str, Any] | None, wall: float) -> dict[str, Any]:
+    """metrics.json of a finished run of ``sim`` (a ``sim.Simulation``)."""
+    world = sim.world
+    summary = summarize([a.id for a in world.agents], sim.metrics, sim.engine.contacts,
+                        sim.engine.contact_kinds)
+    return {
+        "world": world.name,
+        "source": world.source,
+        "control": world.control,
+        "dt": world.dt,
+        "seed": world.seed,
+        "substeps": world.substeps,
+        "planners": [{"type": g.name, "agents": len(g.idx), "params": g.params}
+                     for g in sim.groups],
+        "notes": list(world.notes),
+        "steps": sim.k,
+        "t_end": t_end,
+        "ended_by": ended_by,
+        "interrupted": ended_by == "interrupted",
+        "signal": signum or None,
+        "summary": summary,
+        "expect": check_expect(world.expect, summary),
+        "video": video,
+        "wall": {"wall_time_s": wall, "steps_per_s": (sim.k + 1) / wall if wall > 0 else None},
+    }

@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .bodies import Bodies
 from .world import World
 
 
 class ObstacleMotion:
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, bodies: Bodies | None = None) -> None:
+        bodies = bodies if bodies is not None else Bodies.of(world)
         obs = world.obstacles
         k = len(obs)
         self.k = k
-        self.radius = np.array([o.radius for o in obs], float).reshape(k)
+        self.radius = bodies.radius[bodies.n:]
         self.vel = np.array([o.velocity for o in obs], float).reshape(k, 2)
         self.bounce = np.array([o.bounce for o in obs], bool).reshape(k)
         self.has_wp = np.array([o.waypoints is not None for o in obs], bool).reshape(k)

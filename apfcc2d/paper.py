@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim import run
+from .runner import run
 from .world import World, load, with_params, with_planner
 
 EXPERIMENTS = ("local_minimum", "smoothness")

@@ -1,27 +1,29 @@
-"""The step loop: engine -> neighbours -> planners -> obstacle motion -> engine, recorded.
+"""The step loop: sense -> plan -> act, as three named phases (the shape of RVO2's step).
 
-No Python loop over agents or pairs runs per step; the only per-step loop is over planner
-groups (agents that share one planner configuration), normally one.
+- ``sense``: the engine's state, the obstacles' velocities for this step, arrivals, and
+  the neighbour pairs within each agent's reach;
+- ``plan``: one vectorised planner call per planner group (agents that share a planner
+  configuration, normally one group), and the run's metrics;
+- ``act``: the commands go to the engine, which advances one dt.
+
+No Python loop over agents or pairs runs per step. ``run`` (in ``runner``) drives this loop
+and hands each step to the recorders.
 """
 
 from __future__ import annotations
 
-import math
-import signal
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .bodies import Bodies
 from .engine import Engine
-from .metrics import RunMetrics, check_expect, summarize
+from .metrics import RunMetrics
 from .motion import ObstacleMotion
 from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
-from .outputs import TrajectoryWriter, write_json
-from .planners import PlannerInput, PlannerOutput, get_planner
+from .planners import PlannerInput, PlannerOutput, get_planner, sensing_range
 from .world import World, WorldError
 
 
@@ -35,112 +37,96 @@ class _Group:
 
 
 @dataclass
-class RunResult:
-    metrics: dict[str, Any]
-    out_dir: Path | None
-    files: list[str] = field(default_factory=list)
+class Sensed:
+    """What ``sense`` found: every body's state and the pairs each agent sees."""
+
+    pos: np.ndarray  # (m, 2)
+    vel: np.ndarray  # (m, 2): obstacles' rows are their velocities for this step
+    obstacle_velocity: np.ndarray  # (m - n, 2)
+    goal_dist: np.ndarray  # (n,)
+    pi: np.ndarray  # (p,) agent of each pair
+    pj: np.ndarray  # (p,) body of each pair
+    dist: np.ndarray  # (p,) centre distance
+
+
+@dataclass
+class Step:
+    """One recorded step: the state at time t and the plan made from it."""
+
+    k: int
+    t: float
+    pos: np.ndarray  # (m, 2)
+    vel: np.ndarray  # (m, 2)
+    obstacle_velocity: np.ndarray  # (m - n, 2)
+    arrived: np.ndarray  # (n,) bool
+    out: PlannerOutput
+    contacts: int  # contact begin events so far, all agents
 
 
 def check_runnable(world: World) -> None:
     """Refuse (WorldError) what only building the planners finds, e.g. a missing extra,
     before anything is written or replaced."""
     for spec in {a.planner.key: a.planner for a in world.agents}.values():
-        try:
-            get_planner(spec.type).make(spec.params)
-        except RuntimeError as e:
-            raise WorldError(f"planner.type: {e}") from None
+        _make_planner(spec.type, spec.params)
 
 
-def _sensing(params: dict[str, Any]) -> float:
-    s = params.get("sensing_range")
-    return float(s if s is not None else params.get("d_rep", 10.0))
+def _make_planner(ptype: str, params: dict[str, Any]):
+    try:
+        return get_planner(ptype).make(params)
+    except RuntimeError as e:  # e.g. an optional dependency is missing
+        raise WorldError(f"planner.type: {e}") from None
+
+
+def _groups(world: World) -> list[_Group]:
+    """Agents grouped by planner configuration, in order of first appearance."""
+    members: dict[str, list[int]] = {}
+    for i, a in enumerate(world.agents):  # set-up only
+        members.setdefault(a.planner.key, []).append(i)
+    out = []
+    for idx in members.values():
+        spec = world.agents[idx[0]].planner
+        info = get_planner(spec.type)
+        out.append(_Group(spec.type, _make_planner(spec.type, spec.params), spec.params,
+                          np.array(idx, np.intp), info.output == "velocity"))
+    return out
 
 
 class Simulation:
-    """One run of a world; ``step`` may be driven by hand, ``run`` does it all."""
+    """One run of a world; ``observe`` + ``advance`` is one step, ``runner.run`` does all."""
 
     def __init__(self, world: World) -> None:
         self.world = world
-        self.engine = Engine(world)
-        self.motion = ObstacleMotion(world)
-        n, m = self.engine.n, self.engine.m
-        self.n, self.m = n, m
-        ag = world.agents
-        self.goal = np.array([a.goal for a in ag], float).reshape(n, 2)
-        self.radius = np.array([a.radius for a in ag], float)
-        self.max_speed = np.array([a.max_speed for a in ag], float)
-        self.tol = np.array([a.goal_tolerance for a in ag], float)
-        self.body_r = np.concatenate([self.radius, [o.radius for o in world.obstacles]])
-        groups: dict[str, list[int]] = {}
-        for i, a in enumerate(ag):  # set-up only
-            groups.setdefault(a.planner.key, []).append(i)
-        self.groups = []
-        self.group_of = np.zeros(n, np.intp)
-        self.local = np.zeros(n, np.intp)
-        for g, (_, members) in enumerate(groups.items()):
-            spec = ag[members[0]].planner
-            info = get_planner(spec.type)
-            idx = np.array(members, np.intp)
-            self.group_of[idx] = g
-            self.local[idx] = np.arange(len(idx))
-            try:
-                fn = info.make(spec.params)
-            except RuntimeError as e:  # e.g. an optional dependency is missing
-                raise WorldError(f"planner.type: {e}") from None
-            self.groups.append(_Group(spec.type, fn, spec.params, idx,
-                                      info.output == "velocity"))
-        self.velocity_output = np.zeros(n, bool)
-        for g in self.groups:
-            self.velocity_output[g.idx] = g.velocity_output
-        sensing = max(_sensing(g.params) for g in self.groups)
+        self.bodies = b = Bodies.of(world)
+        self.engine = Engine(world, b)
+        self.motion = ObstacleMotion(world, b)
+        self.n, self.m = b.n, b.m
+        self.goal, self.radius, self.max_speed = b.goal, b.radius[: b.n], b.max_speed
+        self.tol, self.body_r = b.goal_tolerance, b.radius
+        self.groups = _groups(world)
+        self.group_of = np.zeros(self.n, np.intp)
+        self.local = np.zeros(self.n, np.intp)
+        self.velocity_output = np.zeros(self.n, bool)
+        for g, grp in enumerate(self.groups):
+            self.group_of[grp.idx] = g
+            self.local[grp.idx] = np.arange(len(grp.idx))
+            self.velocity_output[grp.idx] = grp.velocity_output
+        sensing = max(sensing_range(g.params) for g in self.groups)
         self.reach = sensing + float(self.body_r.max()) * 2
         caps = [g.params.get("max_neighbors") for g in self.groups]
         self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
-        self.arrived = np.zeros(n, bool)
-        self.metrics = RunMetrics(n, world.dt, self.engine.mass, world.stuck_window,
+        self.arrived = np.zeros(self.n, bool)
+        self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
         self.k = 0
         self.t = 0.0
 
-    def plan(self, pos: np.ndarray, vel: np.ndarray, pi: np.ndarray, pj: np.ndarray,
-             dist: np.ndarray | None = None) -> PlannerOutput:
-        n = self.n
-        if len(self.groups) == 1:
-            g = self.groups[0]
-            inp = PlannerInput(pos[:n], vel[:n], self.goal, self.radius, self.max_speed,
-                               pos, vel, self.body_r, pi, pj, np.arange(n), self.bounds,
-                               self.world.dt)
-            return g.fn(inp, g.params)
-        out = PlannerOutput.zeros(n)
-        ci, ca, cb = [], [], []
-        for gi, g in enumerate(self.groups):  # one vectorised call per planner group
-            mask = self.group_of[pi] == gi
-            cap = g.params.get("max_neighbors")
-            if cap is not None and dist is not None and (
-                    self.max_neighbors is None or cap < self.max_neighbors):
-                mask &= nearest_per_agent(pi, dist, int(cap))
-            idx = g.idx
-            inp = PlannerInput(pos[idx], vel[idx], self.goal[idx], self.radius[idx],
-                               self.max_speed[idx], pos, vel, self.body_r,
-                               self.local[pi[mask]], pj[mask], idx, self.bounds,
-                               self.world.dt)
-            o = g.fn(inp, g.params)
-            out.command[idx], out.f_att[idx], out.f_rep[idx], out.f_cc[idx] = (
-                o.command, o.f_att, o.f_rep, o.f_cc)
-            out.n_cones[idx], out.n_inside[idx] = o.n_cones, o.n_inside
-            ci.append(idx[o.cone_i])
-            ca.append(o.cone_a)
-            cb.append(o.cone_b)
-        out.cone_i, out.cone_a, out.cone_b = (np.concatenate(ci), np.concatenate(ca),
-                                              np.concatenate(cb))
-        return out
-
-    def observe(self):
-        """Read the world at the current time and plan every agent's command."""
+    # -- phase 1 ---------------------------------------------------------------------------
+    def sense(self) -> Sensed:
+        """Read the world at the current time; latch arrivals; find the neighbour pairs."""
         n = self.n
         pos, vel = self.engine.read()
-        vel = vel.copy()
+        pos, vel = pos.copy(), vel.copy()  # the engine's buffers change on the next read
         obs_v = self.motion.velocities(pos[n:], self.world.dt)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         gd = np.hypot(*(pos[:n] - self.goal).T)
@@ -149,15 +135,56 @@ class Simulation:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
-        out = self.plan(pos, vel, pi, pj, dist)
-        clearance = np.full(n, np.inf)
-        np.minimum.at(clearance, pi, dist - self.radius[pi] - self.body_r[pj])
-        self.metrics.update(self.t, pos[:n], gd, self.arrived, clearance, out.n_cones,
-                            out.n_inside)
-        return pos, vel, obs_v, out
+        return Sensed(pos, vel, obs_v, gd, pi, pj, dist)
 
-    def advance(self, out: PlannerOutput, obs_v: np.ndarray) -> np.ndarray:
-        applied = self.engine.step(out.command, obs_v, self.velocity_output)
+    # -- phase 2 ---------------------------------------------------------------------------
+    def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
+               pj: np.ndarray) -> PlannerInput:
+        sel = slice(None) if idx is None else idx
+        own = np.arange(self.n) if idx is None else idx
+        return PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel], goal=self.goal[sel],
+                            radius=self.radius[sel], max_speed=self.max_speed[sel],
+                            body_q=s.pos, body_v=s.vel, body_r=self.body_r, pair_i=pi,
+                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt)
+
+    def plan(self, s: Sensed) -> PlannerOutput:
+        """Every agent's command: one vectorised call per planner group."""
+        if len(self.groups) == 1:
+            g = self.groups[0]
+            return g.fn(self._input(s, None, s.pi, s.pj), g.params)
+        out = PlannerOutput.zeros(self.n)
+        parts = []
+        for gi, g in enumerate(self.groups):  # one vectorised call per planner group
+            mask = self.group_of[s.pi] == gi
+            cap = g.params.get("max_neighbors")
+            if cap is not None and (self.max_neighbors is None or cap < self.max_neighbors):
+                mask &= nearest_per_agent(s.pi, s.dist, int(cap))
+            o = g.fn(self._input(s, g.idx, self.local[s.pi[mask]], s.pj[mask]), g.params)
+            out.put(g.idx, o)
+            parts.append((g.idx, o))
+        out.cone_i = np.concatenate([idx[o.cone_i] for idx, o in parts])
+        out.cone_a = np.concatenate([o.cone_a for _, o in parts])
+        out.cone_b = np.concatenate([o.cone_b for _, o in parts])
+        return out
+
+    def observe(self) -> Step:
+        """Sense and plan at the current time, and account the step in the metrics."""
+        s = self.sense()
+        out = self.plan(s)
+        n = self.n
+        clearance = np.full(n, np.inf)
+        np.minimum.at(clearance, s.pi, s.dist - self.radius[s.pi] - self.body_r[s.pj])
+        self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
+                            out.n_cones, out.n_inside)
+        return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
+                    int(self.engine.contacts.sum()))
+
+    # -- phase 3 ---------------------------------------------------------------------------
+    def advance(self, step: Step, command: np.ndarray | None = None) -> np.ndarray:
+        """Act: apply the step's commands (or ``command``, e.g. a learner's) and advance
+        one dt. Returns the force applied to each agent (zero under velocity control)."""
+        cmd = step.out.command if command is None else command
+        applied = self.engine.step(cmd, step.obstacle_velocity, self.velocity_output)
         self.k += 1
         self.t = self.k * self.world.dt
         return applied
@@ -165,111 +192,3 @@ class Simulation:
     @property
     def done(self) -> bool:
         return bool(self.world.stop_when_arrived and self.arrived.all())
-
-
-def run(world: World, out_dir: Path | None = None, video: bool = True,
-        trajectory: bool = True, plots: bool = True,
-        progress: Callable[[float], None] | None = None,
-        label: str = "", stop: Callable[[], int] | None = None) -> RunResult:
-    """Run a world to its end (all arrived, duration, or an interrupt) and write outputs.
-
-    Every file is complete when it has its final name. ``stop`` is polled once a step: a
-    non-zero value (a signal number) ends the run there, cleanly, with metrics marked
-    ``interrupted``. A KeyboardInterrupt raised inside the loop is handled the same way and
-    raised again for the caller.
-    """
-    sim = Simulation(world)
-    ids = [a.id for a in world.agents] + [o.id for o in world.obstacles]
-    kinds = ["agent"] * sim.n + ["obstacle"] * len(world.obstacles)
-    traj = vid = None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        if trajectory:
-            traj = TrajectoryWriter(out_dir / "trajectory.csv", ids, kinds)
-        if video:
-            from .render.video import RunVideo
-
-            vid = RunVideo(out_dir / "video.mp4", world, label)
-    interrupted: BaseException | None = None
-    ended_by = "duration"
-    t0 = time.perf_counter()
-    steps_total = world.steps
-    signum = 0
-    recorded_t = 0.0
-    try:
-        while True:
-            pos, vel, obs_v, out = sim.observe()
-            if traj is not None:
-                traj.append(sim.t, pos, vel, sim.n, out.command, out.f_att, out.f_rep,
-                            out.f_cc, out.n_cones, sim.arrived)
-            if vid is not None:
-                from .render.frame import FrameState
-
-                vid.add(FrameState(sim.t, pos, vel, sim.arrived, out.command,
-                                   int(sim.engine.contacts.sum()), out.cone_i, out.cone_a,
-                                   out.cone_b))
-            recorded_t = sim.t
-            if progress is not None:
-                progress(sim.t)
-            if stop is not None and (signum := stop()):
-                ended_by = "interrupted"
-                break
-            if sim.done:
-                ended_by = "all_arrived"
-                break
-            if sim.k >= steps_total:
-                break
-            sim.advance(out, obs_v)
-    except KeyboardInterrupt as e:
-        interrupted = e
-        ended_by = "interrupted"
-    wall = time.perf_counter() - t0
-    files: list[str] = []
-    video_info = None
-    if traj is not None:
-        traj.close()
-        files.append("trajectory.csv")
-    if vid is not None:
-        video_info = vid.close()
-        if video_info["frames"]:
-            files.append("video.mp4")
-    summary = summarize([a.id for a in world.agents], sim.metrics, sim.engine.contacts,
-                        sim.engine.contact_kinds)
-    expect = check_expect(world.expect, summary)
-    metrics = {
-        "world": world.name,
-        "source": world.source,
-        "control": world.control,
-        "dt": world.dt,
-        "seed": world.seed,
-        "substeps": world.substeps,
-        "planners": [{"type": g.name, "agents": len(g.idx), "params": g.params}
-                     for g in sim.groups],
-        "notes": list(world.notes),
-        "steps": sim.k,
-        "t_end": recorded_t,
-        "ended_by": ended_by,
-        "interrupted": ended_by == "interrupted",
-        "signal": signum or (int(signal.SIGINT) if interrupted is not None else None),
-        "summary": summary,
-        "expect": expect,
-        "video": video_info,
-        "wall": {"wall_time_s": wall, "steps_per_s": (sim.k + 1) / wall if wall > 0 else None},
-    }
-    if out_dir is not None:
-        if plots and traj is not None and interrupted is None:
-            from .render.plots import plot_run
-
-            files += plot_run(out_dir / "trajectory.csv", out_dir, world)
-        write_json(out_dir / "metrics.json", metrics)
-        files.append("metrics.json")
-    result = RunResult(metrics, out_dir, files)
-    if interrupted is not None:
-        interrupted.result = result  # type: ignore[attr-defined]
-        raise interrupted
-    return result
-
-
-def expected_frames(t_end: float, fps: int, speed: float) -> int:
-    """Frames a run's video holds: one per 1/fps of video time, the first at t = 0."""
-    return int(math.floor(t_end * fps / speed + 1e-9)) + 1

@@ -126,7 +126,7 @@ def apply(doc: dict[str, Any], planner: str, seed: int, values: dict[str, Any]
 
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """One run, in a worker. Never raises: an error becomes the row's ``error``."""
-    from .sim import run
+    from .runner import run
     from .world import build
 
     row: dict[str, Any] = {"world": Path(job["world"]).stem, "planner": job["planner"],

@@ -10,7 +10,7 @@ import imageio_ffmpeg
 import pytest
 
 from apfcc2d.cli import main
-from apfcc2d.sim import expected_frames
+from apfcc2d.render.video import expected_frames
 from tests.conftest import WORLDS
 
 

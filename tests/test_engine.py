@@ -5,7 +5,8 @@ import pytest
 
 from apfcc2d.engine import Engine
 from apfcc2d.motion import ObstacleMotion
-from apfcc2d.sim import Simulation, run
+from apfcc2d.runner import run
+from apfcc2d.sim import Simulation
 from apfcc2d.world import build
 
 
@@ -70,11 +71,12 @@ def test_obstacle_motions(base_doc):
     sim = Simulation(build(base_doc))
     seen_loop = []
     for _ in range(400):
-        pos, vel, obs_v, out = sim.observe()
+        step = sim.observe()
+        pos = step.pos
         seen_loop.append(pos[2].copy())
         lo, hi = np.array([-10, -10]) + 1.0, np.array([10, 10]) - 1.0
         assert np.all(pos[4] >= lo - 0.2) and np.all(pos[4] <= hi + 0.2)  # bounces in bounds
-        sim.advance(out, obs_v)
+        sim.advance(step)
     pos, _ = sim.engine.read()
     assert pos[1] == pytest.approx([0 + 0.5 * 20, -8])
     assert pos[3] == pytest.approx([-6, -3])  # stops at its last waypoint
@@ -103,9 +105,10 @@ def test_runs_repeat_bit_for_bit(base_doc):
         sim = Simulation(w)
         rows = []
         for _ in range(60):
-            pos, vel, obs_v, out = sim.observe()
-            rows.append(np.concatenate([pos.ravel(), vel.ravel(), out.command.ravel()]))
-            sim.advance(out, obs_v)
+            step = sim.observe()
+            rows.append(np.concatenate([step.pos.ravel(), step.vel.ravel(),
+                                        step.out.command.ravel()]))
+            sim.advance(step)
         return np.array(rows)
 
     assert np.array_equal(trace(), trace())

@@ -9,7 +9,8 @@ import pytest
 from apfcc2d.cli import main
 from apfcc2d.planners import get_planner
 from apfcc2d.planners import reference as ref
-from apfcc2d.sim import Simulation, run
+from apfcc2d.runner import run
+from apfcc2d.sim import Simulation
 from apfcc2d.world import WorldError, build, load, with_planner
 from tests.conftest import WORLDS
 
@@ -47,9 +48,9 @@ def test_vectorised_step_matches_the_scalar_reference_on_300_agents():
                         {"type": "crowd", "n": 60, "speed": [0.3, 1.0]}]}
     sim = Simulation(build(doc))
     for _ in range(40):  # let the ring move and meet the crowd first
-        pos, vel, obs_v, out = sim.observe()
-        sim.advance(out, obs_v)
-    pos, vel, obs_v, out = sim.observe()
+        sim.advance(sim.observe())
+    step = sim.observe()
+    pos, vel, out = step.pos, step.vel, step.out
     g = sim.groups[0]
     p = g.params
     others_all = [(tuple(pos[j]), tuple(vel[j]), sim.body_r[j]) for j in range(sim.m)]

@@ -9,7 +9,7 @@ from apfcc2d.cli import main
 from apfcc2d.metrics import accumulated_force
 from apfcc2d.paper import FIGURES, FORCE_FIGURES, VIDEOS
 from apfcc2d.render.plots import load_trajectory
-from apfcc2d.sim import run
+from apfcc2d.runner import run
 from apfcc2d.world import load, with_params, with_planner
 from tests.conftest import WORLDS
 

@@ -12,7 +12,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from apfcc2d.sim import Simulation, expected_frames
+from apfcc2d.render.video import expected_frames
+from apfcc2d.sim import Simulation
 from apfcc2d.world import WorldError, build, parse
 from tests.conftest import WORLDS
 from tests.test_cli import _count_frames, _probe
@@ -111,7 +112,8 @@ def test_random_valid_worlds_run_cleanly(doc):
     r = np.array([a.radius for a in w.agents])[:, None]
     keep = [k for k, o in enumerate(w.obstacles) if o.bounce or o.waypoints]
     for _ in range(w.steps + 1):
-        pos, vel, obs_v, out = sim.observe()
+        step = sim.observe()
+        pos, vel, out = step.pos, step.vel, step.out
         assert np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))
         assert np.all(np.isfinite(out.command))
         agents = pos[: sim.n]
@@ -119,7 +121,7 @@ def test_random_valid_worlds_run_cleanly(doc):
         obs = pos[sim.n:][keep]
         rad = np.array([w.obstacles[k].radius for k in keep])[:, None]
         assert np.all(obs >= lo + rad - 0.35) and np.all(obs <= hi - rad + 0.35)
-        sim.advance(out, obs_v)
+        sim.advance(step)
 
 
 # ---- fuzzing the loader: a mutated file is refused cleanly or loads -----------------

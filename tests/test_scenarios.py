@@ -7,7 +7,8 @@ import pytest
 
 from apfcc2d.cli import main
 from apfcc2d.generate import expand
-from apfcc2d.sim import Simulation, run
+from apfcc2d.runner import run
+from apfcc2d.sim import Simulation
 from apfcc2d.world import WorldError, build, load, schema, with_planner
 from tests.conftest import WORLDS
 
@@ -61,11 +62,11 @@ def _headings(sim_world, steps):
     sim = Simulation(sim_world)
     trace = []
     for _ in range(steps):
-        pos, vel, obs_v, out = sim.observe()
-        trace.append(pos[: sim.n].copy())
+        step = sim.observe()
+        trace.append(step.pos[: sim.n].copy())
         if sim.done:
             break
-        sim.advance(out, obs_v)
+        sim.advance(step)
     return np.array(trace)
 
 

@@ -81,14 +81,14 @@ def run_apfcc(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     steps = 0
     while True:
         t0 = time.perf_counter()
-        pos, vel, obs_v, out = sim.observe()
+        step = sim.observe()
         if sim.done or steps >= max_steps:
             times.append(time.perf_counter() - t0)
             break
-        sim.advance(out, obs_v)
+        sim.advance(step)
         times.append(time.perf_counter() - t0)
         steps += 1
-        sep.update(pos[:n])
+        sep.update(step.pos[:n])
     s = sim.metrics
     return {"engine": f"apfcc2d dt {dt:g}", "n": n, "dt": dt, "steps": steps,
             "sim_time": steps * dt,

@@ -45,15 +45,13 @@ def main() -> None:
     for k in (None, 16, 10):
         sim = simulation(pts, k)
         for _ in range(5):
-            pos, vel, ov, out = sim.observe()
-            sim.advance(out, ov)
+            sim.advance(sim.observe())
         prof = cProfile.Profile() if a.profile else None
         if prof:
             prof.enable()
         t0 = time.perf_counter()
         for _ in range(a.steps):
-            pos, vel, ov, out = sim.observe()
-            sim.advance(out, ov)
+            sim.advance(sim.observe())
         ms = (time.perf_counter() - t0) / a.steps * 1000
         if prof:
             prof.disable()

@@ -12,7 +12,7 @@ import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from apfcc2d.sim import run
+from apfcc2d.runner import run
 from apfcc2d.world import build
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
 """APF and APF-CC (paper eq. 3-7), one vectorised call for every agent of a step.
 
-Choices where the paper is wrong or silent (PAPER.md):
+Choices where the paper is wrong or silent (docs/paper.md), each a named function below:
 - attraction far branch sign corrected (see ``fields``);
 - cone force is the outward normal at the tangent point, mu (q_CC - q_o)/|q_CC - q_o|:
   the paper's mu (q_o - q_CC)/|.| turns w deeper into the cone;
@@ -25,13 +25,21 @@ Choices where the paper is wrong or silent (PAPER.md):
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .base import Param, PlannerInput, PlannerOutput, clip_norm, register_planner
+from .base import (
+    Param,
+    PlannerInput,
+    PlannerOutput,
+    clip_norm,
+    register_planner,
+    sensing_range,
+)
 from .fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
-from .geometry import COINCIDENT, collision_cones
+from .geometry import COINCIDENT, Cones, collision_cones
 
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}
@@ -111,16 +119,30 @@ APFCC_PARAMS: dict[str, Param] = {
 }
 
 
-def _apf_terms(inp: PlannerInput, p: Mapping[str, Any]):
-    """Attraction per agent, and the pair geometry both planners share."""
-    n = inp.n
+@dataclass
+class Pairs:
+    """The pairs of one step that are within sensing range, and their shared geometry."""
+
+    i: np.ndarray  # (p,) agent (index into this call's agents)
+    j: np.ndarray  # (p,) body
+    d: np.ndarray  # (p, 2) agent centre -> body centre
+    u: np.ndarray  # (p, 2) unit push away from the body
+    fallback: np.ndarray  # (p, 2) fixed, antisymmetric direction for coincident centres
+
+
+@dataclass
+class ApfTerms:
+    f_att: np.ndarray  # (n, 2)
+    f_rep: np.ndarray  # (n, 2)
+    pairs: Pairs
+
+
+def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
+    """The pairs whose surface gap is within the sensing range, with their directions."""
     i, j = inp.pair_i, inp.pair_j
-    f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     d = inp.body_q[j] - inp.q[i]
     D = np.hypot(d[:, 0], d[:, 1])
-    gap = D - inp.radius[i] - inp.body_r[j]
-    sensing = p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
-    seen = gap < float(sensing)
+    seen = D - inp.radius[i] - inp.body_r[j] < sensing_range(p)
     i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
@@ -128,108 +150,185 @@ def _apf_terms(inp: PlannerInput, p: Mapping[str, Any]):
     apart = D > COINCIDENT
     safeD = np.where(apart, D, 1.0)
     u = np.where(apart[:, None], -d / safeD[:, None], fallback)
-    mode, eta, d_rep, eps = str(p["repulsion"]), float(p["eta"]), float(p["d_rep"]), float(p["eps"])
-    rho = pair_distance(D, inp.radius[i], inp.body_r[j], mode)
-    mag = repulsion_magnitude(rho, eta, d_rep, eps)
-    f_rep = sum_by_agent(n, i, u * mag[:, None])
+    return Pairs(i, j, d, u, fallback)
+
+
+def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any]) -> np.ndarray:
+    """Eq. (4) summed over each agent's pairs, rho read as ``repulsion`` says."""
+    D = np.hypot(pairs.d[:, 0], pairs.d[:, 1])
+    rho = pair_distance(D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
+    mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
+
+
+def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
+    """``walls``: the four sides of the bounds repel with eq. (4), from the agent's surface
+    (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
+    lo, hi = inp.bounds
+    r = inp.radius if p["repulsion"] == "surface" else np.zeros(inp.n)
+    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
+                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - r[:, None]
+    mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    wmag = np.where(gaps < sensing_range(p), mag, 0.0)
+    return np.stack([wmag[:, 0] - wmag[:, 1], wmag[:, 2] - wmag[:, 3]], axis=1)
+
+
+def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
+              fade: float) -> np.ndarray:
+    """``goal_fade``: within ``fade`` of its goal, repulsion may not hold an agent off it.
+    Its part pointing away from the goal is dropped, and what is left (sideways) is capped
+    at |F_att| / (1 - d/fade), the attraction itself at the goal, so parked neighbours do
+    not shove each other; the cap is unlimited at ``fade`` (continuous)."""
+    e = inp.goal - inp.q
+    to_goal = np.hypot(e[:, 0], e[:, 1])
+    near = to_goal < fade
+    g = e / np.maximum(to_goal, 1e-12)[:, None]
+    back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
+    side = f_rep - back[:, None] * g
+    cap = np.hypot(f_att[:, 0], f_att[:, 1]) / np.maximum(1.0 - to_goal / fade, 1e-12)
+    mag = np.hypot(side[:, 0], side[:, 1])
+    side = side * np.minimum(1.0, cap / np.maximum(mag, 1e-12))[:, None]
+    return np.where(near[:, None], side, f_rep)
+
+
+def apf_terms(inp: PlannerInput, p: Mapping[str, Any]) -> ApfTerms:
+    """Attraction and repulsion per agent, and the pair geometry both planners share."""
+    f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
+    pairs = seen_pairs(inp, p)
+    f_rep = pair_repulsion(inp, pairs, p)
     if p["walls"] and inp.bounds is not None:
-        # four walls: gap from the agent's surface (or centre) to each, pushing inward
-        lo, hi = inp.bounds
-        r = inp.radius if mode == "surface" else np.zeros(n)
-        gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
-                         inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - r[:, None]
-        wmag = np.where(gaps < float(sensing), repulsion_magnitude(gaps, eta, d_rep, eps), 0.0)
-        f_rep = f_rep + np.stack([wmag[:, 0] - wmag[:, 1], wmag[:, 2] - wmag[:, 3]], axis=1)
+        f_rep = f_rep + wall_repulsion(inp, p)
     if p["goal_fade"] is not None:
-        # Near its goal (d < goal_fade) repulsion may not hold an agent off the goal: its
-        # part pointing away from the goal is dropped, and what is left (sideways) is capped
-        # at |F_att| / (1 - d/goal_fade), the attraction itself at the goal, so parked
-        # neighbours do not shove each other; the cap is unlimited at goal_fade (continuous).
-        e = inp.goal - inp.q
-        to_goal = np.hypot(e[:, 0], e[:, 1])
-        near = to_goal < float(p["goal_fade"])
-        g = e / np.maximum(to_goal, 1e-12)[:, None]
-        back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
-        side = f_rep - back[:, None] * g
-        cap = np.hypot(f_att[:, 0], f_att[:, 1]) / np.maximum(
-            1.0 - to_goal / float(p["goal_fade"]), 1e-12)
-        mag = np.hypot(side[:, 0], side[:, 1])
-        side = side * np.minimum(1.0, cap / np.maximum(mag, 1e-12))[:, None]
-        f_rep = np.where(near[:, None], side, f_rep)
-    return f_att, f_rep, i, j, d, fallback
+        f_rep = goal_fade(inp, f_att, f_rep, float(p["goal_fade"]))
+    return ApfTerms(f_att, f_rep, pairs)
 
 
 def apf(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     """Plain APF: F = F_att + sum F_rep (paper eq. 2, 4, 5)."""
-    f_att, f_rep, *_ = _apf_terms(inp, p)
+    t = apf_terms(inp, p)
     out = PlannerOutput.zeros(inp.n)
-    out.f_att, out.f_rep, out.command = f_att, f_rep, f_att + f_rep
+    out.f_att, out.f_rep, out.command = t.f_att, t.f_rep, t.f_att + t.f_rep
     return out
 
 
-def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
-    """APF-CC: F = F_att + sum F_rep + sum F_CC (paper eq. 7) with the cone sign corrected."""
-    n = inp.n
-    f_att, f_rep, i, j, d, fallback = _apf_terms(inp, p)
-    apf_cmd = clip_norm(f_att + f_rep, inp.max_speed)
-    if p["cone_velocity"] == "velocity":
-        moving = np.hypot(inp.v[:, 0], inp.v[:, 1]) > 1e-9
-        v_test = np.where(moving[:, None], inp.v, apf_cmd)
-    else:
-        v_test = apf_cmd
+def cone_test_velocity(inp: PlannerInput, apf_cmd: np.ndarray, mode: str) -> np.ndarray:
+    """``cone_velocity``: the velocity tested against the cones. The APF command clipped to
+    max speed by default; the agent's own velocity flicks F_CC on and off at the rim."""
+    if mode != "velocity":
+        return apf_cmd
+    moving = np.hypot(inp.v[:, 0], inp.v[:, 1]) > 1e-9
+    return np.where(moving[:, None], inp.v, apf_cmd)
+
+
+def goal_aware_radius(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.ndarray,
+                      touch: np.ndarray, standing: np.ndarray) -> np.ndarray:
+    """``goal_aware``: a goal within a standing body's margin (a parked neighbour's) must
+    stay reachable, so that body's cone shrinks to pass through the goal, never below the
+    radius sum."""
+    goal_gap = np.hypot(*(inp.goal[i] - inp.body_q[j]).T)
+    return np.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
+
+
+def goal_before_collision(inp: PlannerInput, i: np.ndarray, w: np.ndarray,
+                          cones: Cones) -> np.ndarray:
+    """``goal_aware``: pairs whose collision lies beyond the agent's goal (an obstacle just
+    past the goal would otherwise keep the agent circling it)."""
+    to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
+    ttc = np.where(cones.in_cone, cones.ttc, 0.0)  # inf only outside cones
+    entry = np.where(cones.in_cone, ttc * np.hypot(w[:, 0], w[:, 1]), np.inf)
+    return to_goal <= entry
+
+
+def urgency_gain(ttc: np.ndarray, urgency: float) -> np.ndarray:
+    """``urgency``: a collision closer than ``urgency`` seconds pushes harder, up to 10x."""
+    return np.clip(urgency / np.maximum(ttc, 1e-9), 1.0, 10.0)
+
+
+def rim_gain(depth: np.ndarray, inside: np.ndarray, rim: float) -> np.ndarray:
+    """``rim``: the force grows from 0 at the cone's rim to full over ``rim`` of the
+    half-angle, so it does not flick on and off there (no effect inside the disc)."""
+    return np.where(~inside, np.clip(depth / rim, 0.0, 1.0), 1.0)
+
+
+def horizon_fade(ttc: np.ndarray, horizon: float) -> np.ndarray:
+    """Fade in over the last quarter of ``ttc_horizon``: no jump (and no chatter) there."""
+    return np.clip((horizon - ttc) / (0.25 * horizon), 0.0, 1.0)
+
+
+@dataclass
+class ConePairs:
+    """The pairs that may push (closing, and within the horizon), with their cones."""
+
+    i: np.ndarray
+    j: np.ndarray
+    w: np.ndarray  # (p, 2) tested relative velocity
+    R: np.ndarray  # (p,) enlarged radius
+    standing: np.ndarray  # (p,) the body stands
+    cones: Cones
+
+
+def cone_pairs(inp: PlannerInput, pairs: Pairs, v_test: np.ndarray, p: Mapping[str, Any]
+               ) -> tuple[ConePairs, np.ndarray]:
+    """Cone geometry for the pairs that can push, and each agent's inside count. Only
+    pairs that close in (w . d > 0) and can reach the enlarged disc within the horizon can
+    push: the cone geometry runs on those alone (the same result, less work)."""
+    i, j, d = pairs.i, pairs.j, pairs.d
     w = v_test[i] - inp.body_v[j]
     touch = inp.radius[i] + inp.body_r[j]
     R = touch + float(p["margin"])
     standing = np.hypot(inp.body_v[j, 0], inp.body_v[j, 1]) <= float(p["standing_speed"])
     if p["goal_aware"]:
-        # A goal within a standing body's margin (a parked neighbour's) must stay reachable:
-        # that body's cone shrinks to pass through the goal, never below the radius sum.
-        goal_gap = np.hypot(*(inp.goal[i] - inp.body_q[j]).T)
-        R = np.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
+        R = goal_aware_radius(inp, i, j, R, touch, standing)
     D = np.hypot(d[:, 0], d[:, 1])
-    n_inside = np.bincount(i[D <= R], minlength=n)
-    # Only pairs that close in (w . d > 0) and can reach the enlarged disc within the
-    # horizon can push: the cone geometry runs on those alone (the same result, less work).
+    n_inside = np.bincount(i[D <= R], minlength=inp.n)
     cand = np.einsum("ij,ij->i", w, d) > 0.0
     if p["ttc_horizon"] is not None:
         cand &= D - R <= np.hypot(w[:, 0], w[:, 1]) * float(p["ttc_horizon"])
-    i, j, d, w, R = i[cand], j[cand], d[cand], w[cand], R[cand]
-    standing, fallback = standing[cand], fallback[cand]
-    cones = collision_cones(d, w, R, fallback)
-    active = cones.in_cone
+    cones = collision_cones(d[cand], w[cand], R[cand], pairs.fallback[cand])
+    return ConePairs(i[cand], j[cand], w[cand], R[cand], standing[cand], cones), n_inside
+
+
+def active_cones(inp: PlannerInput, c: ConePairs, p: Mapping[str, Any]) -> np.ndarray:
+    """Cones that contain the tested velocity and count: within the horizon, and (with
+    ``goal_aware``) not a standing body's whose collision lies past the goal."""
+    active = c.cones.in_cone.copy()
     if p["ttc_horizon"] is not None:
-        active &= cones.ttc <= float(p["ttc_horizon"])
+        active &= c.cones.ttc <= float(p["ttc_horizon"])
     if p["goal_aware"]:
-        to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
-        ttc = np.where(cones.in_cone, cones.ttc, 0.0)  # inf only outside cones
-        entry = np.where(cones.in_cone, ttc * np.hypot(w[:, 0], w[:, 1]), np.inf)
-        active &= ~(standing & (to_goal <= entry))
-    push = active | (cones.inside & cones.closing)  # inside the disc: push only while closing
+        active &= ~(c.standing & goal_before_collision(inp, c.i, c.w, c.cones))
+    return active
+
+
+def cone_gain(c: ConePairs, push: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """mu of each pushing pair, with the urgency, rim and horizon heuristics applied."""
     mu = np.full(push.sum(), float(p["mu"]))
-    ttc = cones.ttc[push]
+    ttc = c.cones.ttc[push]
     if p["urgency"] is not None:
-        mu *= np.clip(float(p["urgency"]) / np.maximum(ttc, 1e-9), 1.0, 10.0)
+        mu *= urgency_gain(ttc, float(p["urgency"]))
     if float(p["rim"]) > 0:
-        inner = ~cones.inside[push]
-        mu *= np.where(inner, np.clip(cones.depth[push] / float(p["rim"]), 0.0, 1.0), 1.0)
+        mu *= rim_gain(c.cones.depth[push], c.cones.inside[push], float(p["rim"]))
     if p["ttc_horizon"] is not None:
-        # fade in over the last quarter of the horizon: no jump (and no chatter) at its edge
-        h = float(p["ttc_horizon"])
-        mu *= np.clip((h - ttc) / (0.25 * h), 0.0, 1.0)
-    f_cc = sum_by_agent(n, i[push], mu[:, None] * cones.normal[push])
-    out = PlannerOutput(
-        command=f_att + f_rep + f_cc,
-        f_att=f_att,
-        f_rep=f_rep,
-        f_cc=f_cc,
-        n_cones=np.bincount(i[active], minlength=n),
-        n_inside=n_inside,
-    )
-    ci, cj = i[active], j[active]
-    Rc = R[active][:, None]
-    out.cone_i = ci
-    out.cone_a = inp.body_q[cj] + Rc * cones.right[active]
-    out.cone_b = inp.body_q[cj] + Rc * cones.left[active]
+        mu *= horizon_fade(ttc, float(p["ttc_horizon"]))
+    return mu
+
+
+def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+    """APF-CC: F = F_att + sum F_rep + sum F_CC (paper eq. 7) with the cone sign corrected."""
+    t = apf_terms(inp, p)
+    apf_cmd = clip_norm(t.f_att + t.f_rep, inp.max_speed)
+    v_test = cone_test_velocity(inp, apf_cmd, str(p["cone_velocity"]))
+    c, n_inside = cone_pairs(inp, t.pairs, v_test, p)
+    active = active_cones(inp, c, p)
+    push = active | (c.cones.inside & c.cones.closing)  # inside: push only while closing
+    mu = cone_gain(c, push, p)
+    f_cc = sum_by_agent(inp.n, c.i[push], mu[:, None] * c.cones.normal[push])
+    out = PlannerOutput(command=t.f_att + t.f_rep + f_cc, f_att=t.f_att, f_rep=t.f_rep,
+                        f_cc=f_cc, n_cones=np.bincount(c.i[active], minlength=inp.n),
+                        n_inside=n_inside)
+    Rc = c.R[active][:, None]
+    out.cone_i = c.i[active]
+    out.cone_a = inp.body_q[c.j[active]] + Rc * c.cones.right[active]
+    out.cone_b = inp.body_q[c.j[active]] + Rc * c.cones.left[active]
     return out
 
 

@@ -61,6 +61,11 @@ class PlannerOutput:
         z = np.zeros((n, 2))
         return cls(z, z.copy(), z.copy(), z.copy(), np.zeros(n, np.int64), np.zeros(n, np.int64))
 
+    def put(self, idx: np.ndarray, part: PlannerOutput) -> None:
+        """Write a planner group's per-agent rows (cones are joined by the caller)."""
+        for name in ("command", "f_att", "f_rep", "f_cc", "n_cones", "n_inside"):
+            getattr(self, name)[idx] = getattr(part, name)
+
 
 PlannerFn = Callable[[PlannerInput, Mapping[str, Any]], PlannerOutput]
 
@@ -101,11 +106,17 @@ def register_planner(
     doc: str = "",
     output: str = "force",
     factory: Callable[[Mapping[str, Any]], PlannerFn] | None = None,
+    replace: bool = False,
 ) -> PlannerInfo:
     """Make ``name`` usable as ``planner.type`` in world files (and on the command line).
 
-    Give ``fn`` for a pure planner, or ``factory`` for one that keeps state per run.
+    Give ``fn`` for a pure planner, or ``factory`` for one that keeps state per run. A name
+    that is taken is refused unless ``replace`` is true (a silent overwrite would change
+    what every world naming it means).
     """
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"planner {name!r} is already registered (pass replace=True to "
+                         "replace it)")
     if output not in ("force", "velocity"):
         raise ValueError("output must be 'force' or 'velocity'")
     if (fn is None) == (factory is None):
@@ -124,6 +135,16 @@ def get_planner(name: str) -> PlannerInfo:
 
 def planner_names() -> list[str]:
     return sorted(_REGISTRY)
+
+
+DEFAULT_SENSING = 10.0  # m, for planners that name no range of their own
+
+
+def sensing_range(params: Mapping[str, Any]) -> float:
+    """How far (surface gap) a planner with these parameters sees: ``sensing_range``, else
+    ``d_rep``, else DEFAULT_SENSING. The one place this default is decided."""
+    s = params.get("sensing_range")
+    return float(s if s is not None else params.get("d_rep", DEFAULT_SENSING))
 
 
 def clip_norm(x: np.ndarray, limit: np.ndarray | float) -> np.ndarray:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..bodies import Bodies
 from ..world import World
 
 BG = (250, 250, 250)
@@ -38,14 +39,15 @@ def palette(n: int) -> np.ndarray:
 
 
 class FrameDrawer:
-    def __init__(self, world: World, width: int, height: int, label: str = "") -> None:
+    def __init__(self, world: World, width: int, height: int, label: str = "",
+                 bodies: Bodies | None = None) -> None:
+        bodies = bodies if bodies is not None else Bodies.of(world)
         self.w, self.h = width, height
-        self.n = len(world.agents)
+        self.n = bodies.n
         self.label = label or world.name
-        radii = [a.radius for a in world.agents] + [o.radius for o in world.obstacles]
-        self.radius = np.array(radii, float)
-        self.goal = np.array([a.goal for a in world.agents], float).reshape(-1, 2)
-        self.moving = np.array([o.moves for o in world.obstacles], bool)
+        self.radius = bodies.radius
+        self.goal = bodies.goal
+        self.moving = bodies.moves
         self.colours = palette(self.n)
         if world.bounds is not None:
             lo, hi = np.array(world.bounds[0]), np.array(world.bounds[1])

@@ -8,6 +8,7 @@ play in browsers, and the writer says so.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -70,12 +71,12 @@ class RunVideo:
     """Turns recorded steps into frames at ``fps``: frame k shows the state at sim time
     k * speed / fps (the latest recorded state at or before it), with fading trails."""
 
-    def __init__(self, path: Path, world, label: str = "") -> None:
+    def __init__(self, path: Path, world, label: str = "", bodies=None) -> None:
         from .frame import FrameDrawer
 
         r = world.render
         w, h = r.width + r.width % 2, r.height + r.height % 2  # yuv420p needs even sizes
-        self.drawer = FrameDrawer(world, w, h, label)
+        self.drawer = FrameDrawer(world, w, h, label, bodies)
         self.writer = VideoWriter(path, w, h, r.fps)
         self.fps = r.fps
         self.interval = r.speed / r.fps
@@ -113,3 +114,8 @@ class RunVideo:
         self.writer.close()
         return {"file": self.writer.path.name, "frames": self.writer.frames, "fps": self.fps,
                 "codec": self.writer.codec, "width": self.drawer.w, "height": self.drawer.h}
+
+
+def expected_frames(t_end: float, fps: int, speed: float) -> int:
+    """Frames a run's video holds: one per 1/fps of video time, the first at t = 0."""
+    return int(math.floor(t_end * fps / speed + 1e-9)) + 1

@@ -1,0 +1,19 @@
+"""World files: the format (``spec``), its JSON Schema (``schema``), error wording
+(``errors``), building (``build``) and the checks a schema cannot make (``checks``).
+
+A refused file raises ``WorldError`` whose text is one line, ``field.path: problem``.
+"""
+
+from .build import build, load, planner_spec, with_params, with_planner
+from .checks import MAX_BODIES, MAX_STEPS, TRAIL_BUDGET
+from .errors import WorldError, parse
+from .schema import schema
+from .spec import LIMIT, AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World
+
+AGENT_DEFAULTS = AgentSpec.defaults()
+
+__all__ = [
+    "AGENT_DEFAULTS", "LIMIT", "MAX_BODIES", "MAX_STEPS", "TRAIL_BUDGET", "AgentSpec",
+    "ObstacleSpec", "PlannerSpec", "RenderSpec", "World", "WorldError", "build", "load",
+    "parse", "planner_spec", "schema", "with_params", "with_planner",
+]

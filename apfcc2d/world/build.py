@@ -1,0 +1,123 @@
+"""From a parsed document to a frozen World: defaults filled, generators expanded, every
+field converted, then checked (``checks``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from .. import generate
+from ..planners import get_planner
+from .checks import check_semantics, with_substeps
+from .errors import WorldError, parse
+from .schema import check_schema
+from .spec import AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World, vec
+
+DEFAULT_PLANNER = "apfcc"
+
+
+def planner_spec(block: dict[str, Any] | None, base: PlannerSpec | None,
+                 path: str) -> PlannerSpec:
+    """A planner block on top of ``base`` (the world's, for an agent's own block)."""
+    block = dict(block or {})
+    ptype = block.pop("type", None) or (base.type if base else DEFAULT_PLANNER)
+    info = get_planner(ptype)
+    params = {k: p.default for k, p in info.params.items()}
+    if base is not None and base.type == ptype:
+        params.update(base.params)
+    for k, v in block.items():
+        if k not in info.params:  # reached only for planners registered after the schema
+            raise WorldError(f"{path}.{k}: unknown parameter of planner '{ptype}'")
+        params[k] = v
+    return PlannerSpec(ptype, params)
+
+
+def _agent(a: dict[str, Any], n: int, world_planner: PlannerSpec) -> AgentSpec:
+    merged = {**AgentSpec.defaults(), **a}
+    planner = (planner_spec(a["planner"], world_planner, f"agents[{n}].planner")
+               if "planner" in a else world_planner)
+    return AgentSpec(**AgentSpec.convert(merged), planner=planner)
+
+
+def _obstacle(o: dict[str, Any], n: int) -> ObstacleSpec:
+    merged = {**ObstacleSpec.defaults(), **o}
+    wps = o.get("waypoints")
+    path = f"obstacles[{n}]"
+    if wps is not None and "velocity" in o:
+        raise WorldError(f"{path}.velocity: give either velocity or waypoints, not both")
+    if merged["bounce"] and wps is not None:
+        raise WorldError(f"{path}.bounce: bounce goes with velocity, not waypoints")
+    if "position" not in o and wps is None:
+        raise WorldError(f"{path}: missing required key 'position' (or 'waypoints')")
+    pos = o["position"] if "position" in o else wps[0]
+    return ObstacleSpec(**ObstacleSpec.convert(merged), position=vec(pos))
+
+
+def build(doc: dict[str, Any], source: str = "") -> World:
+    """A validated document to a World, with every default filled in and every generator
+    expanded (from the world's seed)."""
+    check_schema(doc)
+    try:
+        doc = generate.expand(doc)
+    except generate.GeneratorError as e:
+        raise WorldError(str(e)) from None
+    check_schema(doc)
+    if not doc.get("agents"):
+        raise WorldError("agents: needs at least 1 agent (given or generated)")
+    world_planner = planner_spec(doc.get("planner"), None, "planner")
+    render = RenderSpec(**RenderSpec.convert({**RenderSpec.defaults(),
+                                              **doc.get("render", {})}))
+    world = World(
+        **World.convert({**World.defaults(), **doc}),
+        planner=world_planner,
+        agents=tuple(_agent(a, n, world_planner) for n, a in enumerate(doc["agents"])),
+        obstacles=tuple(_obstacle(o, n) for n, o in enumerate(doc.get("obstacles", []))),
+        render=render, expect=dict(doc.get("expect", {})), substeps=1, source=source,
+    )
+    check_semantics(world)
+    return with_substeps(world, doc.get("substeps"))
+
+
+def load(path: str | Path) -> World:
+    """Read and validate a world file."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise WorldError(f"(file): cannot read: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise WorldError("(top level): not a UTF-8 text file") from None
+    return build(parse(text), source=str(p))
+
+
+def _swap_planners(w: World, swap) -> World:
+    agents = tuple(dataclasses.replace(a, planner=swap(a.planner)) for a in w.agents)
+    return dataclasses.replace(w, agents=agents, planner=swap(w.planner))
+
+
+def with_planner(w: World, ptype: str) -> World:
+    """The same world with every agent planned by ``ptype``; parameters the new planner
+    also has are kept, the others fall back to its defaults."""
+    info = get_planner(ptype)
+
+    def swap(spec: PlannerSpec) -> PlannerSpec:
+        params = {k: p.default for k, p in info.params.items()}
+        params.update({k: v for k, v in spec.params.items() if k in info.params})
+        return PlannerSpec(ptype, params)
+
+    return _swap_planners(w, swap)
+
+
+def with_params(w: World, **params: Any) -> World:
+    """The same world with these planner parameters set for every agent whose planner has
+    them (e.g. ``repulsion="center"``)."""
+
+    def swap(spec: PlannerSpec) -> PlannerSpec:
+        known = get_planner(spec.type).params
+        return PlannerSpec(spec.type, {**spec.params,
+                                       **{k: v for k, v in params.items() if k in known}})
+
+    return _swap_planners(w, swap)

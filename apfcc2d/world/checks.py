@@ -1,0 +1,149 @@
+"""What a schema cannot say: sizes that could never run, ids, geometry at t = 0, and how
+many physics substeps keep bodies from tunnelling."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .errors import WorldError
+from .spec import World
+
+MAX_STEPS = 10**8
+MAX_BODIES = 100_000
+TRAIL_BUDGET = 32_000_000  # trail samples x agents held for the video (16 bytes each)
+
+
+def check_sizes(w: World) -> None:
+    """Worlds that validate but could never run: too many steps, bodies or trail samples."""
+    if w.duration / w.dt > MAX_STEPS:
+        raise WorldError(f"duration: {w.duration:g} s at dt {w.dt:g} is more than {MAX_STEPS} "
+                         "steps")
+    if len(w.agents) + len(w.obstacles) > MAX_BODIES:
+        raise WorldError(f"agents: more than {MAX_BODIES} bodies in all")
+    for n, a in enumerate(w.agents):
+        if a.radius < 1e-3:
+            raise WorldError(f"agents[{n}].radius: must be >= 0.001")
+        if a.mass < 1e-6:
+            raise WorldError(f"agents[{n}].mass: must be >= 1e-06")
+    for n, o in enumerate(w.obstacles):
+        if o.radius < 1e-3:
+            raise WorldError(f"obstacles[{n}].radius: must be >= 0.001")
+    r = w.render
+    samples = (r.trail_seconds * r.fps / r.speed) * len(w.agents)
+    if r.trails and samples > TRAIL_BUDGET:
+        raise WorldError("render.trail_seconds: trails this long for this many agents need "
+                         "too much memory; shorten them, raise render.speed, or set "
+                         "render.trails false")
+
+
+def check_semantics(w: World) -> None:
+    """What a schema cannot say: ids, geometry at t = 0, bounds."""
+    check_sizes(w)
+    seen: dict[str, str] = {}
+    for kind, items in (("agents", w.agents), ("obstacles", w.obstacles)):
+        for n, it in enumerate(items):
+            if it.id in seen:
+                raise WorldError(f"{kind}[{n}].id: duplicate id '{it.id}' (also {seen[it.id]})")
+            seen[it.id] = f"{kind}[{n}]"
+    if w.bounds is not None:
+        (x0, y0), (x1, y1) = w.bounds
+        if not (x0 < x1 and y0 < y1):
+            raise WorldError("bounds: min must be below max in both x and y")
+
+        def outside(p, r):
+            return not (x0 + r <= p[0] <= x1 - r and y0 + r <= p[1] <= y1 - r)
+
+        for n, a in enumerate(w.agents):
+            for key in ("start", "goal"):
+                if outside(getattr(a, key), a.radius):
+                    raise WorldError(f"agents[{n}].{key}: the agent does not fit inside bounds")
+        for n, o in enumerate(w.obstacles):
+            pts = o.waypoints or (o.position,)
+            if any(outside(p, o.radius) for p in pts):
+                raise WorldError(f"obstacles[{n}]: does not fit inside bounds")
+    elif any(o.bounce for o in w.obstacles):
+        n = next(n for n, o in enumerate(w.obstacles) if o.bounce)
+        raise WorldError(f"obstacles[{n}].bounce: needs the world's bounds to bounce off")
+    for n, o in enumerate(w.obstacles):
+        if o.waypoints and any(
+            math.dist(a, b) == 0 for a, b in zip(o.waypoints, o.waypoints[1:], strict=False)
+        ):
+            raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
+    check_overlaps(w)
+
+
+def check_overlaps(w: World) -> None:
+    """Agents overlapping each other or an obstacle at t = 0, goals inside static obstacles
+    (k-d trees, so that a world of 100k bodies is checked in a moment)."""
+    from scipy.spatial import cKDTree
+
+    starts = np.array([a.start for a in w.agents], float)
+    goals = np.array([a.goal for a in w.agents], float)
+    ra = np.array([a.radius for a in w.agents], float)
+    pairs = cKDTree(starts).query_pairs(2 * float(ra.max()), output_type="ndarray")
+    if len(pairs):
+        d = np.hypot(*(starts[pairs[:, 0]] - starts[pairs[:, 1]]).T)
+        bad = pairs[d < ra[pairs[:, 0]] + ra[pairs[:, 1]]]
+        if len(bad):
+            n, m = sorted(bad[np.lexsort((bad[:, 0], bad[:, 1]))][0])
+            raise WorldError(f"agents[{m}].start: overlaps agents[{n}] ('{w.agents[n].id}') "
+                             "at t = 0")
+    if not w.obstacles:
+        return
+    op = np.array([o.position for o in w.obstacles], float)
+    ro = np.array([o.radius for o in w.obstacles], float)
+    static = np.array([not o.moves for o in w.obstacles], bool)
+    tree = cKDTree(op)
+    reach = float(ra.max() + ro.max())
+    for label, pts, only_static in (("start", starts, False), ("goal", goals, True)):
+        near = tree.query_ball_point(pts, reach)
+        for n, js in enumerate(near):  # candidates only: a handful per agent
+            for m in sorted(js):
+                if only_static and not static[m]:
+                    continue
+                if math.dist(pts[n], op[m]) < ra[n] + ro[m]:
+                    o = w.obstacles[m]
+                    if label == "start":
+                        raise WorldError(f"agents[{n}].start: overlaps obstacles[{m}] "
+                                         f"('{o.id}') at t = 0")
+                    raise WorldError(f"agents[{n}].goal: inside static obstacles[{m}] "
+                                     f"('{o.id}'), unreachable")
+
+
+def with_substeps(w: World, asked: int | None) -> World:
+    """Guard against tunnelling: no body may move more than half the thinnest pair's
+    radius sum within one physics step. Substep automatically, and say so."""
+    speeds = [a.max_speed for a in w.agents] + [
+        max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity)) for o in w.obstacles
+    ]
+    radii = sorted([a.radius for a in w.agents] + [o.radius for o in w.obstacles])
+    thinnest = radii[0] + (radii[1] if len(radii) > 1 else radii[0])
+    # Two bodies closing head-on: their relative step is the sum of the two fastest.
+    top = sorted(speeds, reverse=True)
+    closing = top[0] + (top[1] if len(top) > 1 else 0.0)
+    ratio = closing * w.dt / (0.5 * thinnest)
+    if not math.isfinite(ratio) or ratio > 64:
+        raise WorldError(
+            f"dt: {w.dt:g} is too long for these speeds and radii (more than 64 substeps "
+            "would be needed); make it shorter")
+    need = max(1, math.ceil(ratio))
+    notes = list(w.notes)
+    if asked is None:
+        n = need
+        if n > 1:
+            notes.append(f"substeps: {n} physics steps per dt, so no body can pass through another")
+    else:
+        n = int(asked)
+        if n < need:
+            raise WorldError(
+                f"substeps: {n} lets bodies pass through each other in one step "
+                f"(closing speed {closing:g} * dt {w.dt:g}); use >= {need} or leave it out"
+            )
+    if n > 64:
+        raise WorldError(
+            f"dt: {w.dt:g} is too long for these speeds and radii ({n} substeps); make it shorter"
+        )
+    return dataclasses.replace(w, substeps=n, notes=tuple(notes))

@@ -1,0 +1,213 @@
+"""The world format, declared once: every field's default, JSON Schema, meaning and type.
+
+Each dataclass below *is* the declaration of one block of the file. The JSON Schema
+(``schema.py``), the defaults a file may leave out, the conversion from JSON values, and the
+table in ``docs/world-format.md`` are all read off these fields, so adding a field to the
+format is one ``spec(...)`` line here plus the code that uses it.
+
+>>> AgentSpec.defaults()["radius"]
+0.5
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+LIMIT = 1e6  # |coordinates|, sizes, speeds, forces: beyond this a world is a typo
+NUM = {"type": "number", "minimum": -LIMIT, "maximum": LIMIT}
+POS = {"type": "number", "exclusiveMinimum": 0, "maximum": LIMIT}
+NONNEG = {"type": "number", "minimum": 0, "maximum": LIMIT}
+VEC = {"type": "array", "items": NUM, "minItems": 2, "maxItems": 2}
+ID = {"type": "string", "minLength": 1}
+FLAG = {"type": "boolean"}
+_REQUIRED = object()
+
+
+def vec(v) -> tuple[float, float]:
+    return (float(v[0]), float(v[1]))
+
+
+def spec(default: Any = _REQUIRED, schema: dict[str, Any] | Callable[[], dict] | None = None,
+         doc: str = "", convert: Callable[[Any], Any] | None = None,
+         from_file: bool = True) -> Any:
+    """One field of the format. ``convert`` turns the JSON value into the field's value
+    (None: the builder fills it itself); ``from_file`` False marks derived fields."""
+    md = {"schema": schema, "doc": doc, "convert": convert, "from_file": from_file}
+    if default is _REQUIRED:
+        return field(metadata=md)
+    return field(default=default, metadata=md)
+
+
+class Block:
+    """What every declared block can say about itself."""
+
+    REQUIRED: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def file_fields(cls) -> list[dataclasses.Field]:
+        return [f for f in dataclasses.fields(cls) if f.metadata.get("from_file")]
+
+    @classmethod
+    def defaults(cls) -> dict[str, Any]:
+        """The value of every optional field a file may leave out, as JSON would give it."""
+        return {f.name: _as_json(f.default) for f in cls.file_fields()
+                if f.default is not dataclasses.MISSING and f.metadata["convert"] is not None}
+
+    @classmethod
+    def object_schema(cls, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+        props = {}
+        for f in cls.file_fields():
+            s = f.metadata["schema"]
+            s = s() if callable(s) else s
+            props[f.name] = dict(s, description=f.metadata["doc"]) if f.metadata["doc"] else s
+        props.update(extra or {})
+        return {"type": "object", "required": list(cls.REQUIRED),
+                "additionalProperties": False, "properties": props}
+
+    @classmethod
+    def convert(cls, merged: dict[str, Any]) -> dict[str, Any]:
+        """Keyword arguments for the fields that convert themselves."""
+        return {f.name: f.metadata["convert"](merged[f.name]) for f in cls.file_fields()
+                if f.metadata["convert"] is not None and f.name in merged}
+
+
+def _as_json(v: Any) -> Any:
+    return json.loads(json.dumps(v))
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    type: str
+    params: dict[str, Any]
+
+    @property
+    def key(self) -> str:
+        """Agents with equal keys are planned by one vectorised call."""
+        return json.dumps([self.type, self.params], sort_keys=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AgentSpec(Block):
+    REQUIRED = ("id", "start", "goal")
+    id: str = spec(schema=ID, doc="unique among agents and obstacles", convert=str)
+    start: tuple[float, float] = spec(schema=VEC, doc="start position [x, y] (m)", convert=vec)
+    goal: tuple[float, float] = spec(schema=VEC, doc="goal position [x, y] (m)", convert=vec)
+    radius: float = spec(0.5, POS, "body radius (m)", float)
+    mass: float = spec(1.0, POS, "mass (kg), used under force control and in E", float)
+    max_speed: float = spec(1.5, POS, "speed limit (m/s)", float)
+    max_force: float = spec(5.0, POS, "force limit under force control (N)", float)
+    goal_tolerance: float = spec(0.25, POS, "within this distance of its goal an agent has "
+                                 "arrived (m)", float)
+    planner: PlannerSpec = spec(schema=lambda: _planner_schema(),
+                                doc="overrides the world's planner block for this agent")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObstacleSpec(Block):
+    REQUIRED = ("id", "radius")
+    id: str = spec(schema=ID, doc="unique among agents and obstacles", convert=str)
+    radius: float = spec(schema=POS, doc="body radius (m)", convert=float)
+    position: tuple[float, float] = spec(schema=VEC, doc="start position (default: the first "
+                                         "waypoint)")
+    velocity: tuple[float, float] = spec((0.0, 0.0), VEC, "constant velocity (m/s); zero: "
+                                         "static", vec)
+    waypoints: tuple[tuple[float, float], ...] | None = spec(
+        None, {"type": "array", "items": VEC, "minItems": 2},
+        "a route followed at `speed` (instead of velocity)",
+        lambda w: None if w is None else tuple(vec(p) for p in w))
+    speed: float = spec(1.0, POS, "speed along the waypoints (m/s)", float)
+    loop: bool = spec(False, FLAG, "after the last waypoint, go back to the first", bool)
+    bounce: bool = spec(False, FLAG, "reflect the velocity off the world's bounds", bool)
+
+    @property
+    def moves(self) -> bool:
+        return self.waypoints is not None or self.velocity != (0.0, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RenderSpec(Block):
+    width: int = spec(1280, {"type": "integer", "minimum": 16, "maximum": 7680},
+                      "video width (pixels; rounded up to even)", int)
+    height: int = spec(720, {"type": "integer", "minimum": 16, "maximum": 4320},
+                       "video height (pixels; rounded up to even)", int)
+    fps: int = spec(30, {"type": "integer", "minimum": 1, "maximum": 240},
+                    "video frames per second", int)
+    speed: float = spec(1.0, {"type": "number", "minimum": 0.01, "maximum": 1000},
+                        "simulated seconds per video second", float)
+    trails: bool = spec(True, FLAG, "draw fading trails behind agents", bool)
+    trail_seconds: float = spec(8.0, {"type": "number", "exclusiveMinimum": 0, "maximum": 3600},
+                                "trail length (simulated s)", float)
+    show_cones: bool = spec(False, FLAG, "draw each agent's active collision cones", bool)
+    show_forces: bool = spec(False, FLAG, "draw each agent's planner command", bool)
+
+
+EXPECT_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "properties": {
+        "reach_goal": {"type": "boolean", "description": "every agent arrives"},
+        "collision_free": {"type": "boolean", "description": "no contact at all"},
+        "max_time": dict(POS, description="the last agent arrives by then (s)"),
+        "min_clearance": dict(NUM, description="the smallest surface gap is at least this"),
+    },
+}
+BOUNDS_SCHEMA = {"type": ["object", "null"], "required": ["min", "max"],
+                 "additionalProperties": False, "properties": {"min": VEC, "max": VEC}}
+NAME_SCHEMA = {"type": "string", "pattern": r"^(?!\.+$)[A-Za-z0-9_.-]{1,100}$",
+               "x-pattern-text": "may hold only letters, digits, '_', '.', '-' (1 to 100, "
+                                 "not only dots)"}
+
+
+def _bounds(b) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    return (vec(b["min"]), vec(b["max"])) if b else None
+
+
+@dataclass(frozen=True, kw_only=True)
+class World(Block):
+    REQUIRED = ("name",)
+    name: str = spec(schema=NAME_SCHEMA, doc="names the output folder", convert=str)
+    description: str = spec("", {"type": "string"}, "one line shown in reports", str)
+    dt: float = spec(0.05, POS, "planner period and physics step (s); smaller is safer but "
+                     "slower", float)
+    duration: float = spec(60.0, POS, "simulated time limit (s)", float)
+    seed: int = spec(0, {"type": "integer", "minimum": 0}, "seeds every generator", int)
+    bounds: tuple[tuple[float, float], tuple[float, float]] | None = spec(
+        None, BOUNDS_SCHEMA, "walls around the world, {min: [x, y], max: [x, y]}", _bounds)
+    control: str = spec("velocity", {"enum": ["velocity", "force"]},
+                        "the planner's output is a velocity, or a force on a body of the "
+                        "agent's mass", str)
+    drag: float = spec(1.0, NONNEG, "linear drag (1/s) under force control: damps the goal "
+                       "spring", float)
+    substeps: int | None = spec(None, {"type": ["integer", "null"], "minimum": 1, "maximum": 64},
+                                "physics steps per dt (null: as many as tunnelling needs)")
+    stop_when_arrived: bool = spec(True, FLAG, "end the run once every agent has arrived", bool)
+    stuck_window: float = spec(10.0, POS, "an agent with no progress for this long is stuck (s)",
+                               float)
+    stuck_progress: float = spec(0.1, POS, "progress toward the goal that counts (m)", float)
+    planner: PlannerSpec | None = spec(None, lambda: _planner_schema(),
+                                       "the planner of every agent: `type` and its parameters")
+    agents: tuple[AgentSpec, ...] = spec(
+        (), lambda: {"type": "array", "items": AgentSpec.object_schema()}, "the robots")
+    obstacles: tuple[ObstacleSpec, ...] = spec(
+        (), lambda: {"type": "array", "items": ObstacleSpec.object_schema()},
+        "bodies that move by a script, not a planner")
+    render: RenderSpec = spec(RenderSpec(), lambda: RenderSpec.object_schema(), "the video")
+    expect: dict[str, Any] = spec(None, EXPECT_SCHEMA, "what a run of this world must show")
+    notes: tuple[str, ...] = spec((), from_file=False)
+    source: str = spec("", from_file=False)
+
+    @property
+    def steps(self) -> int:
+        import math
+
+        return int(math.ceil(self.duration / self.dt - 1e-9))
+
+
+def _planner_schema() -> dict[str, Any]:
+    from .schema import planner_schema
+
+    return planner_schema()
