@@ -10,7 +10,6 @@ import argparse
 import json
 import signal
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +62,15 @@ def _out_dir(wanted: Path, force: bool) -> Path:
     if out != wanted:
         print(f"{wanted} holds an earlier run: wrote {out} instead (--force replaces it)")
     return out
+
+
+def _say_running(quiet: bool):
+    """A progress callback that names each run on stderr (silent with --quiet)."""
+    def say(what: str) -> None:
+        if not quiet:
+            print(f"running {what}", file=sys.stderr)
+
+    return say
 
 
 def _fmt(x: Any, digits: int = 2) -> str:
@@ -125,10 +133,10 @@ class _StopFlag:
             signal.signal(sig, old)
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from .outputs import choose_out_dir
+def _world_for_run(args: argparse.Namespace):
+    """The world to run: loaded, with --planner applied, and runnable (or UsageError)."""
     from .planners import get_planner
-    from .runner import run
+    from .sim import check_runnable
     from .world import with_planner
 
     world = _load(args.world)
@@ -138,31 +146,59 @@ def cmd_run(args: argparse.Namespace) -> int:
         except KeyError as e:
             raise UsageError(f"--planner: {e.args[0]}") from None
         world = with_planner(world, args.planner)
-    from .outputs import OutputError
-    from .sim import check_runnable
-
     try:
         check_runnable(world)
     except WorldError as e:
         raise UsageError(f"{args.world}: {e}") from None
-    wanted = Path(args.output) if args.output else Path("runs") / world.name
-    try:
-        out_dir = choose_out_dir(wanted, force=args.force)
-    except OutputError as e:
-        raise UsageError(str(e)) from None
-    bar = None
-    progress = None
-    if not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
+    return world
 
-        bar = tqdm(total=round(world.duration, 6), unit="s", desc=world.name,
-                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
-                   "[{elapsed}<{remaining}]", leave=False)
 
-        def progress(t: float) -> None:
-            bar.n = min(t, bar.total)
-            bar.refresh() if int(t / world.dt) % 20 == 0 else None
+def _time_bar(quiet: bool, world):
+    """A progress bar in simulated seconds on a terminal (None otherwise), and its callback."""
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
 
+    bar = tqdm(total=round(world.duration, 6), unit="s", desc=world.name,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
+               "[{elapsed}<{remaining}]", leave=False)
+
+    def progress(t: float) -> None:
+        bar.n = min(t, bar.total)
+        bar.refresh() if int(t / world.dt) % 20 == 0 else None
+
+    return bar, progress
+
+
+def _report_run(m: dict[str, Any], files: list[str], out_dir: Path, quiet: bool,
+                signum: int) -> int:
+    """Print a finished run's outcome; its exit status."""
+    if signum and not m["interrupted"]:  # a signal after the last step: files complete
+        _err(f"interrupted by signal {signum} after the run; its files are complete in "
+             f"{out_dir}")
+        return 128 + signum
+    if m["interrupted"]:
+        _err(f"interrupted by signal {m['signal']} at t = {m['t_end']:.2f} s; the results so "
+             f"far are in {out_dir}: {', '.join(files)}")
+        return 128 + int(m["signal"])
+    if not quiet:
+        print(summary_text(m))
+    for note in m["notes"]:
+        print(f"note: {note}")
+    print(f"wrote {out_dir}: {', '.join(files)}")
+    failed = [c for c in m["expect"]["checks"] if not c["ok"]]
+    for c in failed:
+        print(f"expectation failed: {c['key']}: wanted {c['want']}, got {c['got']}")
+    return EXIT_EXPECT if failed else EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .runner import run
+
+    world = _world_for_run(args)
+    out_dir = _out_dir(Path(args.output) if args.output else Path("runs") / world.name,
+                       args.force)
+    bar, progress = _time_bar(args.quiet, world)
     with _StopFlag() as stop:
         try:  # run() refuses what only a run can find (a missing extra) before writing
             result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop)
@@ -170,28 +206,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise UsageError(f"{args.world}: {e}") from None
     if bar is not None:
         bar.close()
-    m = result.metrics
-    if stop.signum and not m["interrupted"]:  # a signal after the last step: files complete
-        _err(f"interrupted by signal {stop.signum} after the run; its files are complete in "
-             f"{out_dir}")
-        return 128 + stop.signum
-    if m["interrupted"]:
-        _err(f"interrupted by signal {m['signal']} at t = {m['t_end']:.2f} s; the results so "
-             f"far are in {out_dir}: {', '.join(result.files)}")
-        return 128 + int(m["signal"])
-    if not args.quiet:
-        print(summary_text(m))
-    for note in m["notes"]:
-        print(f"note: {note}")
-    if out_dir != wanted:
-        print(f"{wanted} holds an earlier run: wrote {out_dir} instead (--force replaces it)")
-    print(f"wrote {out_dir}: {', '.join(result.files)}")
-    if not m["expect"]["ok"]:
-        for c in m["expect"]["checks"]:
-            if not c["ok"]:
-                print(f"expectation failed: {c['key']}: wanted {c['want']}, got {c['got']}")
-        return EXIT_EXPECT
-    return EXIT_OK
+    return _report_run(result.metrics, result.files, out_dir, args.quiet, stop.signum)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -238,11 +253,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     out_dir = _out_dir(Path(args.output), args.force)
     out_dir.mkdir(parents=True, exist_ok=True)
 
-    def progress(name: str) -> None:
-        if not args.quiet:
-            print(f"running {name}", file=sys.stderr)
-
-    res = run_paper(out_dir, worlds, progress)
+    res = run_paper(out_dir, worlds, _say_running(args.quiet))
     p = res["table"]["paper"]
     rows = [["paper", p["E_apf"], p["E_apfcc"], p["ratio"]]]
     for reading, s in res["table"]["smoothness"].items():
@@ -258,10 +269,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     planners = _planner_list(args.planners)
     worlds = [_load(w) for w in args.worlds]
 
-    def progress(what: str) -> None:
-        if not args.quiet:
-            print(f"running {what}", file=sys.stderr)
-
     from .sim import check_runnable
     from .world import with_planner
 
@@ -271,7 +278,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 check_runnable(with_planner(w, p))
             except WorldError as e:
                 raise UsageError(f"--planners {p}: {e}") from None
-    rows = compare.compare(worlds, planners, progress)
+    rows = compare.compare(worlds, planners, _say_running(args.quiet))
     cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
             "time_all_arrived", "path_length", "E"]
     print(format_table(["world", "planner", "success", "arrived", "contacts", "min clear",
@@ -297,87 +304,31 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(str(e)) from None
     for w in args.worlds:
         _load(w)
-    # every combination must make a valid world before anything runs
     if args.jobs < 0:
         raise UsageError("-j: must be >= 0 (0: one per core)")
-    if len({str(Path(w).resolve()) for w in args.worlds}) < len(args.worlds):
-        raise UsageError("worlds: the same world file is named twice")
-    from .sim import check_runnable
-    from .world import build
-
-    for job in sweep.jobs(args.worlds, planners, seeds[:1], sets):
-        try:
-            w = build(sweep.apply(json.loads(Path(job["world"]).read_text()), job["planner"],
-                                  job["seed"], job["set"]))
-            check_runnable(w)
-        except (WorldError, sweep.SweepError) as e:
-            raise UsageError(f"--set {json.dumps(job['set'])} on {job['world']}: {e}") from None
-    if args.scheduler:
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise UsageError("--scheduler: Dask is not installed: pip install "
-                             "'apfcc2d[dask]'") from None
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    set_keys = list(sets)
-    all_jobs = sweep.jobs(args.worlds, planners, seeds, sets, video=args.video)
-    wanted = {j["key"] for j in all_jobs}
-    old = sweep.read_results(out / "results.csv")  # every earlier row is kept
-    done = {r["key"] for r in old if not r.get("error") and r.get("key") in wanted}
-    rows: dict[str, dict[str, Any]] = {r["key"]: r for r in old}
-    for r in old:  # earlier rows may carry swept columns this sweep does not have
-        set_keys += [k for k in r if k not in sweep.METRIC_FIELDS and k not in set_keys]
-    todo = [j for j in all_jobs if j["key"] not in done]
-    if done:
-        print(f"resuming {out}: {len(done)} of {len(all_jobs)} runs already finished")
     workers = args.jobs or os.cpu_count() or 1
-    bar = None
-    if not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
+    bars = []
 
-        bar = tqdm(total=len(all_jobs), initial=len(done), unit="run", desc="sweep")
-    videos = out / "videos"
+    def start(total: int, done: int) -> None:
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
 
-    def on_row(row: dict[str, Any]) -> None:
-        data = row.pop("_video", None)
-        if data:
-            videos.mkdir(exist_ok=True)
-            import hashlib
+            bars.append(tqdm(total=total, initial=done, unit="run", desc="sweep"))
 
-            tag = hashlib.sha1(row["key"].encode()).hexdigest()[:8]  # same stems, other dirs
-            name = "_".join(str(x) for x in (row["world"], row["planner"], row["seed"],
-                                              *row_values(row), tag)) + ".mp4"
-            from .outputs import atomic_write_bytes_from
-
-            atomic_write_bytes_from(videos / name, lambda f: f.write(data))
-            row["video"] = f"videos/{name}"
-        rows[row["key"]] = row
-        sweep.write_results(out / "results.csv", list(rows.values()), set_keys)
-        if bar is not None:
-            bar.update(1)
-
-    def row_values(row):
-        return [str(row[k]).replace("/", "_") for k in set_keys]
-
-    t0 = time.perf_counter()
     try:
-        sweep.execute(todo, workers, args.scheduler, on_row)
+        sweep.check_sweep(args.worlds, planners, seeds, sets, args.scheduler)
+        res = sweep.run_sweep(Path(args.output), args.worlds, planners, seeds, sets, workers,
+                              args.scheduler, args.video, on_start=start,
+                              on_row=lambda row: [b.update(1) for b in bars])
     except sweep.SweepError as e:
         raise UsageError(str(e)) from None
-    wall = time.perf_counter() - t0
-    if bar is not None:
-        bar.close()
-    ordered = [rows[j["key"]] for j in all_jobs if j["key"] in rows]
-    summary = sweep.summarize(ordered, set_keys)
-    files = ["results.csv", *sweep.write_summary(out, summary),
-             *sweep.plot_summary(out, summary, set_keys)]
-    errors = sum(1 for r in ordered if r.get("error"))
-    cols = [c for c in summary[0] if not c.endswith("_sd")] if summary else []
-    print(format_table(cols, [[r[c] for c in cols] for r in summary]))
+    for b in bars:
+        b.close()
+    cols = [c for c in res.summary[0] if not c.endswith("_sd")] if res.summary else []
+    print(format_table(cols, [[r[c] for c in cols] for r in res.summary]))
     where = f"Dask {args.scheduler}" if args.scheduler else f"{workers} process(es)"
-    print(f"{len(todo)} runs in {wall:.1f} s on {where}; {errors} failed; "
-          f"wrote {out}: {', '.join(files)}")
+    print(f"{res.ran} runs in {res.wall:.1f} s on {where}; {res.errors} failed; "
+          f"wrote {args.output}: {', '.join(res.files)}")
     return EXIT_OK
 
 
@@ -397,11 +348,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
 
 
-def _output_options(p: argparse.ArgumentParser, default: str) -> None:
-    """-o, --quiet and --force, the same on every command that writes a folder."""
-    p.add_argument("-o", "--output", default=default, help="output folder")
-    p.add_argument("--quiet", action="store_true")
-    p.add_argument("--force", action="store_true", help="replace an existing output folder")
+def _output_options(p: argparse.ArgumentParser, default: str | None,
+                    help: str = "output folder", force: bool = True) -> None:
+    """-o, --quiet and --force, the same on every command that writes a folder (a sweep
+    resumes into its folder, so it has no --force)."""
+    p.add_argument("-o", "--output", default=default, help=help)
+    p.add_argument("--quiet", action="store_true", help="no progress or table")
+    if force:
+        p.add_argument("--force", action="store_true", help="replace an existing output folder")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -410,11 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("run", help="run a world: video, metrics, trajectory, plots")
     r.add_argument("world")
-    r.add_argument("-o", "--output", help="output folder (default runs/<world name>)")
+    _output_options(r, None, "output folder (default runs/<world name>)")
     r.add_argument("--planner", help="plan every agent with this planner")
     r.add_argument("--no-video", action="store_true", help="skip the MP4")
-    r.add_argument("--quiet", action="store_true", help="no progress bar or table")
-    r.add_argument("--force", action="store_true", help="replace an existing output folder")
     r.set_defaults(fn=cmd_run)
     v = sub.add_parser("validate", help="check world files")
     v.add_argument("worlds", nargs="+")
@@ -440,8 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or "
                     "'local' for an in-process cluster")
     sw.add_argument("--video", action="store_true", help="keep every run's video")
-    sw.add_argument("-o", "--output", default="runs/sweep", help="output folder (resumable)")
-    sw.add_argument("--quiet", action="store_true")
+    _output_options(sw, "runs/sweep", "output folder (resumable: a rerun skips finished runs)",
+                    force=False)
     sw.set_defaults(fn=cmd_sweep)
     rp = sub.add_parser("report", help="one self-contained report.html for a run or sweep folder")
     rp.add_argument("folder")
