@@ -43,21 +43,9 @@ class Engine:
         self.space.use_spatial_hash(cell, max(1000, 10 * bodies.m))
         self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
         self._index: dict[pymunk.Shape, int] = {}
-        for k in range(bodies.m):  # set-up only
-            if k < self.n:
-                b = pymunk.Body(float(bodies.mass[k]), float("inf"))
-            else:
-                b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            b.position = tuple(bodies.start[k])
-            self._add(b, float(bodies.radius[k]), AGENT if k < self.n else OBSTACLE)
+        self._add_bodies(bodies)
         if world.bounds is not None:
-            (x0, y0), (x1, y1) = world.bounds
-            corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-            for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
-                seg = pymunk.Segment(self.space.static_body, p, q, 0.0)
-                seg.collision_type = WALL
-                seg.friction = seg.elasticity = 0.0
-                self.space.add(seg)
+            self._add_walls(world.bounds)
         self.mass, self.max_speed, self.max_force = (bodies.mass, bodies.max_speed,
                                                      bodies.max_force)
         #: contact begin events per agent, and per kind of partner
@@ -65,7 +53,36 @@ class Engine:
         self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
         for other, kind in ((AGENT, "agent"), (OBSTACLE, "obstacle"), (WALL, "wall")):
             self.space.on_collision(AGENT, other, begin=self._begin, data=kind)
-        # Batch buffers, allocated once.
+        self._batch_buffers()
+        r = bodies.radius[: self.n]
+        if world.bounds is not None:
+            self._lo = np.array(world.bounds[0]) + r[:, None]
+            self._hi = np.array(world.bounds[1]) - r[:, None]
+        else:
+            self._lo = self._hi = None
+        self.read()
+
+    def _add_bodies(self, bodies: Bodies) -> None:
+        """Agents as dynamic circles that never spin, obstacles as kinematic circles."""
+        for k in range(bodies.m):  # set-up only
+            if k < self.n:
+                b = pymunk.Body(float(bodies.mass[k]), float("inf"))
+            else:
+                b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            b.position = tuple(bodies.start[k])
+            self._add(b, float(bodies.radius[k]), AGENT if k < self.n else OBSTACLE)
+
+    def _add_walls(self, bounds) -> None:
+        (x0, y0), (x1, y1) = bounds
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
+            seg = pymunk.Segment(self.space.static_body, p, q, 0.0)
+            seg.collision_type = WALL
+            seg.friction = seg.elasticity = 0.0
+            self.space.add(seg)
+
+    def _batch_buffers(self) -> None:
+        """pymunk.batch buffers for reading and writing every body, allocated once."""
         self._rbuf = pb.Buffer()
         ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
         self._order_ids = ids
@@ -84,13 +101,6 @@ class Engine:
         self._wp = np.zeros((self.m, 2))
         self._bp = pb.Buffer()
         self._bp.set_float_buf(self._wp)
-        r = bodies.radius[: self.n]
-        if world.bounds is not None:
-            self._lo = np.array(world.bounds[0]) + r[:, None]
-            self._hi = np.array(world.bounds[1]) - r[:, None]
-        else:
-            self._lo = self._hi = None
-        self.read()
 
     def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
         shape = pymunk.Circle(body, radius)

@@ -135,7 +135,12 @@ def _f(x, d=2):
 
 
 def _report(table: dict[str, Any]) -> str:
-    runs = {(r["experiment"], r["reading"], r["planner"]): r for r in table["runs"]}
+    L = _smoothness_lines(table) + _claim_lines(table) + _closing_lines()
+    return "\n".join(L)
+
+
+def _smoothness_lines(table: dict[str, Any]) -> list[str]:
+    """The E table beside the paper's, and every run."""
     p = table["paper"]
     L = ["# The seed paper's experiments, reproduced by apfcc2d", "",
          "Start (0, -11), goal (0, 11), k = 0.5, eta = 1, d_att = 10, d_rep = 10, mu = 1, "
@@ -155,7 +160,14 @@ def _report(table: dict[str, Any]) -> str:
         L.append(f"| {r['experiment']} | {r['reading']} | {r['planner']} | {r['status']} | "
                  f"{_f(r['steps_to_goal'])} | {_f(r['min_clearance'])} | {r['contacts']} | "
                  f"{_f(r['E'])} | {_f(r['path_length'])} | {_f(r['final_goal_distance'])} |")
-    L += ["", "## What holds, and under which reading", ""]
+    return L
+
+
+def _claim_lines(table: dict[str, Any]) -> list[str]:
+    """Each of the paper's two claims, under each reading of rho."""
+    runs = {(r["experiment"], r["reading"], r["planner"]): r for r in table["runs"]}
+    p = table["paper"]
+    L = ["", "## What holds, and under which reading", ""]
     for reading in READINGS:
         apf = runs[("local_minimum", reading, "apf")]
         cc = runs[("local_minimum", reading, "apfcc")]
@@ -185,10 +197,15 @@ def _report(table: dict[str, Any]) -> str:
             f"{'holds' if holds else 'does not hold'} under this reading"
             + (", but only because the APF robot hits the obstacle and slides round it (a "
                "contact): the literal repulsion is too weak to keep it out. In a kinematic "
-               "model without rigid bodies its path cuts through the disc, and PAPER.md "
+               "model without rigid bodies its path cuts through the disc, and docs/paper.md "
                "reports E_APF < E_APF-CC there: the claim does not survive a literal reading."
                if apf["contacts"] else "."))
-    L += ["", "Absolute values of E depend on free choices (how force becomes motion, the "
+    return L
+
+
+def _closing_lines() -> list[str]:
+    """Caveats, the table of the paper's errors and silences, and the files."""
+    L = ["", "Absolute values of E depend on free choices (how force becomes motion, the "
           "sizes, the arrival tolerance); matching them to a few percent would prove nothing. "
           "The ratio and the outcomes are what the reproduction checks.", "",
           "## Where the paper is wrong or silent, and what apfcc2d does", "",
@@ -203,5 +220,5 @@ def _report(table: dict[str, Any]) -> str:
           "- Videos of the smoothness experiment: " + ", ".join(f"`{v}`" for v in VIDEOS.values()),
           "- Every run's metrics and trajectory: `runs/<experiment>-<reading>-<planner>/`",
           "- The numbers of this report: `paper.json`", ""]
-    return "\n".join(L)
+    return L
 

@@ -1,5 +1,5 @@
 """Scalar reference of the force laws, one agent and one obstacle at a time, written to
-read like the paper's equations (with the corrections of PAPER.md). Slow on purpose: the
+read like the paper's equations (with the corrections of docs/paper.md). Slow on purpose: the
 tests check the vectorised planners against it."""
 
 from __future__ import annotations
@@ -72,18 +72,40 @@ def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
     return (mu * nx / n, mu * ny / n)
 
 
-def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
-                others: Sequence[tuple[Vec, Vec, float]], p: Mapping[str, Any],
-                use_cones: bool = True, bounds=None) -> Vec:
-    """Eq. (7) for one agent: others are (position, velocity, radius) of every body;
-    bounds ((x0, y0), (x1, y1)) are walls that repel like bodies."""
+def _seen(q: Vec, radius: float, others, sensing: float):
+    return [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o in others
+            if math.dist(q, q_o) - radius - r_o < sensing]
+
+
+def _walls(q: Vec, radius: float, bounds, sensing: float, p: Mapping[str, Any]) -> Vec:
+    """The four sides of the bounds, each repelling with eq. (4)."""
+    r = radius if p["repulsion"] == "surface" else 0.0
+    (x0, y0), (x1, y1) = bounds
+    fx = fy = 0.0
+    for gap, ex, ey in ((q[0] - x0 - r, 1, 0), (x1 - q[0] - r, -1, 0),
+                        (q[1] - y0 - r, 0, 1), (y1 - q[1] - r, 0, -1)):
+        if gap < sensing and gap < p["d_rep"]:
+            g = max(gap, p["eps"])
+            mag = p["eta"] * (1.0 / g - 1.0 / p["d_rep"]) / g**2
+            fx += mag * ex
+            fy += mag * ey
+    return (fx, fy)
+
+
+def _goal_fade(q: Vec, goal: Vec, fa: Vec, fr: list[float], fade: float) -> list[float]:
+    dist = math.dist(q, goal)
+    gx, gy = (goal[0] - q[0]) / max(dist, 1e-12), (goal[1] - q[1]) / max(dist, 1e-12)
+    back = min(0.0, fr[0] * gx + fr[1] * gy)
+    fr = [fr[0] - back * gx, fr[1] - back * gy]
+    cap = math.hypot(*fa) / max(1.0 - dist / fade, 1e-12)
+    mag = math.hypot(*fr)
+    return [fr[0] * cap / mag, fr[1] * cap / mag] if mag > cap else fr
+
+
+def apf_agent(q: Vec, goal: Vec, radius: float, seen, p: Mapping[str, Any],
+              bounds=None) -> Vec:
+    """Eq. (2): attraction plus the repulsion of every seen body (and the walls)."""
     fa = f_att(q, goal, p["k"], p["d_att"])
-    sensing = p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
-    seen = []
-    for q_o, v_o, r_o in others:
-        D = math.dist(q, q_o)
-        if D - radius - r_o < sensing:
-            seen.append((q_o, v_o, r_o, D))
     fr = [0.0, 0.0]
     for q_o, _, r_o, D in seen:
         rho = D if p["repulsion"] == "center" else D - radius - r_o
@@ -91,27 +113,54 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
         fr[0] += x
         fr[1] += y
     if p.get("walls", True) and bounds is not None:
-        r = radius if p["repulsion"] == "surface" else 0.0
-        (x0, y0), (x1, y1) = bounds
-        for gap, ex, ey in ((q[0] - x0 - r, 1, 0), (x1 - q[0] - r, -1, 0),
-                            (q[1] - y0 - r, 0, 1), (y1 - q[1] - r, 0, -1)):
-            if gap < sensing and gap < p["d_rep"]:
-                g = max(gap, p["eps"])
-                mag = p["eta"] * (1.0 / g - 1.0 / p["d_rep"]) / g**2
-                fr[0] += mag * ex
-                fr[1] += mag * ey
+        wx, wy = _walls(q, radius, bounds, _sensing(p), p)
+        fr = [fr[0] + wx, fr[1] + wy]
     if p.get("goal_fade") is not None and math.dist(q, goal) < p["goal_fade"]:
-        dist = math.dist(q, goal)
-        gx, gy = (goal[0] - q[0]) / max(dist, 1e-12), (goal[1] - q[1]) / max(dist, 1e-12)
-        back = min(0.0, fr[0] * gx + fr[1] * gy)
-        fr = [fr[0] - back * gx, fr[1] - back * gy]
-        cap = math.hypot(*fa) / max(1.0 - dist / p["goal_fade"], 1e-12)
-        mag = math.hypot(*fr)
-        if mag > cap:
-            fr = [fr[0] * cap / mag, fr[1] * cap / mag]
-    F = [fa[0] + fr[0], fa[1] + fr[1]]
+        fr = _goal_fade(q, goal, fa, fr, p["goal_fade"])
+    return (fa[0] + fr[0], fa[1] + fr[1])
+
+
+def _sensing(p: Mapping[str, Any]) -> float:
+    return p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
+
+
+def _cone_scale(q: Vec, goal: Vec, q_o: Vec, v_o: Vec, w: Vec, R: float, kind: str,
+                p: Mapping[str, Any]) -> float | None:
+    """The factor on mu of one cone (urgency, horizon fade, rim); None: the cone is dropped."""
+    scale = 10.0 if (kind == "inside" and p.get("urgency") is not None) else 1.0
+    if kind != "in":
+        return scale
+    # entry time onto the enlarged disc along w
+    dx, dy = q_o[0] - q[0], q_o[1] - q[1]
+    a = w[0] ** 2 + w[1] ** 2
+    b = w[0] * dx + w[1] * dy
+    t = (b - math.sqrt(max(0.0, b * b - a * (dx * dx + dy * dy - R * R)))) / a
+    if p["ttc_horizon"] is not None and t > p["ttc_horizon"]:
+        return None
+    if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"] and \
+            math.dist(q, goal) <= t * math.sqrt(a):
+        return None
+    if p.get("urgency") is not None:
+        scale = min(10.0, max(1.0, p["urgency"] / max(t, 1e-9)))
+    if p["ttc_horizon"] is not None:
+        h = p["ttc_horizon"]
+        scale *= min(1.0, max(0.0, (h - t) / (0.25 * h)))
+    if p.get("rim", 0) > 0:
+        D = math.hypot(dx, dy)
+        ang = math.acos(max(-1.0, min(1.0, b / (math.sqrt(a) * D))))
+        scale *= min(1.0, max(0.0, (1.0 - ang / math.asin(R / D)) / p["rim"]))
+    return scale
+
+
+def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
+                others: Sequence[tuple[Vec, Vec, float]], p: Mapping[str, Any],
+                use_cones: bool = True, bounds=None) -> Vec:
+    """Eq. (7) for one agent: others are (position, velocity, radius) of every body;
+    bounds ((x0, y0), (x1, y1)) are walls that repel like bodies."""
+    seen = _seen(q, radius, others, _sensing(p))
+    F = apf_agent(q, goal, radius, seen, p, bounds)
     if not use_cones:
-        return (F[0], F[1])
+        return F
     speed = math.hypot(*F)
     s = min(1.0, max_speed / speed) if speed > 0 else 1.0
     v_pref = (F[0] * s, F[1] * s)
@@ -123,32 +172,10 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
         R = radius + r_o + p["margin"]
         if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"]:
             R = min(R, max(radius + r_o, math.dist(goal, q_o)))
-        kind, q_cc = cone(q, q_o, w, R)
-        scale = 10.0 if (kind == "inside" and p.get("urgency") is not None) else 1.0
-        if kind == "in" and (p["ttc_horizon"] is not None or p["goal_aware"]
-                             or p.get("urgency") is not None):
-            # entry time onto the enlarged disc along w
-            dx, dy = q_o[0] - q[0], q_o[1] - q[1]
-            a = w[0] ** 2 + w[1] ** 2
-            b = w[0] * dx + w[1] * dy
-            c = dx * dx + dy * dy - R * R
-            t = (b - math.sqrt(max(0.0, b * b - a * c))) / a
-            if p["ttc_horizon"] is not None and t > p["ttc_horizon"]:
-                continue
-            if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"] and \
-                    math.dist(q, goal) <= t * math.sqrt(a):
-                continue
-            if p.get("urgency") is not None:
-                scale = min(10.0, max(1.0, p["urgency"] / max(t, 1e-9)))
-            if p["ttc_horizon"] is not None:
-                h = p["ttc_horizon"]
-                scale *= min(1.0, max(0.0, (h - t) / (0.25 * h)))
-        if kind == "in" and p.get("rim", 0) > 0:
-            D = math.dist(q, q_o)
-            ang = math.acos(max(-1.0, min(1.0, (w[0] * (q_o[0] - q[0]) + w[1] * (q_o[1] - q[1]))
-                                          / (math.hypot(*w) * D))))
-            depth = 1.0 - ang / math.asin(R / D)
-            scale *= min(1.0, max(0.0, depth / p["rim"]))
+        kind, _ = cone(q, q_o, w, R)
+        scale = _cone_scale(q, goal, q_o, v_o, w, R, kind, p)
+        if scale is None:
+            continue
         x, y = f_cc(q, q_o, w, R, p["mu"] * scale)
         fc[0] += x
         fc[1] += y
