@@ -79,6 +79,22 @@ def _as_json(v: Any) -> Any:
     return json.loads(json.dumps(v))
 
 
+def _default_text(f: dataclasses.Field) -> str:
+    if f.default is dataclasses.MISSING:
+        return "required"
+    if f.metadata["convert"] is None:
+        return "see below" if f.name in ("agents", "obstacles", "render") else "-"
+    return f"`{json.dumps(_as_json(f.default))}`"
+
+
+def markdown_table(block: type[Block]) -> str:
+    """The docs table of one block: key, default, meaning (read off the declarations)."""
+    rows = ["| key | default | meaning |", "|---|---|---|"]
+    for f in block.file_fields():
+        rows.append(f"| `{f.name}` | {_default_text(f)} | {f.metadata['doc']} |")
+    return "\n".join(rows)
+
+
 @dataclass(frozen=True)
 class PlannerSpec:
     type: str
