@@ -3,6 +3,7 @@
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 
 from apfcc2d.cli import main
@@ -142,3 +143,22 @@ def test_validate_and_schema_commands(tmp_path, capsys, base_doc):
     assert main(["schema"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["title"] == "apfcc2d world"
+
+
+def test_obstacle_color_is_declared_once_and_drawn(base_doc):
+    """The obstacle ``color`` field: schema, default, docs and the video all follow from its
+    one declaration (see the README's "Adding a field")."""
+    from apfcc2d.render.frame import FrameDrawer
+    from apfcc2d.world.spec import ObstacleSpec
+
+    assert ObstacleSpec.defaults()["color"] is None
+    assert "color" in schema()["properties"]["obstacles"]["items"]["properties"]
+    base_doc["obstacles"][0]["color"] = "#ff0000"
+    w = build(base_doc)
+    assert w.obstacles[0].color == "#ff0000" and w.obstacles[1].color is None
+    d = FrameDrawer(w, 200, 200)
+    x, y = d.px(np.array([w.obstacles[0].position]))[0]
+    assert tuple(int(c) for c in d.base[y, x]) == (0, 0, 255)  # BGR red at its centre
+    base_doc["obstacles"][0]["color"] = "red"
+    with pytest.raises(WorldError, match=r"obstacles\[0\]\.color: must be a colour like #ff8800"):
+        build(base_doc)

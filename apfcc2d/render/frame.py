@@ -31,6 +31,18 @@ class FrameState:
     cone_b: np.ndarray
 
 
+def fill_colours(world: World) -> list[tuple[int, int, int]]:
+    """Each obstacle's BGR fill: its ``color``, else grey (bluish when it moves)."""
+    out = []
+    for o in world.obstacles:
+        if o.color is None:
+            out.append(OBSTACLE_MOVING if o.moves else OBSTACLE)
+        else:
+            r, g, b = (int(o.color[k:k + 2], 16) for k in (1, 3, 5))
+            out.append((b, g, r))
+    return out
+
+
 def palette(n: int) -> np.ndarray:
     """n distinct BGR colours (golden-ratio hues), the same for an id on every frame."""
     hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)
@@ -48,6 +60,7 @@ class FrameDrawer:
         self.radius = bodies.radius
         self.goal = bodies.goal
         self.moving = bodies.moves
+        self.fill = fill_colours(world)
         self.colours = palette(self.n)
         if world.bounds is not None:
             lo, hi = np.array(world.bounds[0]), np.array(world.bounds[1])
@@ -83,7 +96,8 @@ class FrameDrawer:
         if fixed:
             P = self.px(np.array([world.obstacles[o].position for o in fixed], float))
             for k, o in enumerate(fixed):
-                cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), OBSTACLE, -1, cv2.LINE_AA)
+                cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), self.fill[o], -1,
+                           cv2.LINE_AA)
                 cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), INK, 1, cv2.LINE_AA)
         self.moving_idx = n + np.flatnonzero(self.moving)
         bg = np.array(BG, float)
@@ -109,7 +123,7 @@ class FrameDrawer:
         if trail is not None and len(trail) > 1:
             self._trails(img, trail)
         for o in self.moving_idx:
-            cv2.circle(img, tuple(P[o]), int(rad[o]), OBSTACLE_MOVING, -1, aa)
+            cv2.circle(img, tuple(P[o]), int(rad[o]), self.fill[o - n], -1, aa)
             cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
             tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
             cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, aa, tipLength=0.3)

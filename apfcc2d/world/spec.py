@@ -138,6 +138,9 @@ class ObstacleSpec(Block):
     speed: float = spec(1.0, POS, "speed along the waypoints (m/s)", float)
     loop: bool = spec(False, FLAG, "after the last waypoint, go back to the first", bool)
     bounce: bool = spec(False, FLAG, "reflect the velocity off the world's bounds", bool)
+    color: str | None = spec(None, {"type": ["string", "null"], "pattern": "^#[0-9a-fA-F]{6}$",
+                                    "x-pattern-text": "must be a colour like #ff8800"},
+                             "fill colour in the video, #rrggbb (null: grey)", lambda c: c)
 
     @property
     def moves(self) -> bool:
