@@ -43,16 +43,7 @@ def plot_run(csv: Path, out_dir: Path, world: World) -> list[str]:
 
     colours = palette(n)[:, ::-1] / 255.0  # BGR to RGB
     fig, ax = plt.subplots(figsize=(7, 7))
-    for o, ob in enumerate(world.obstacles):
-        sel = body == n + o
-        ax.add_patch(plt.Circle(ob.position, ob.radius, color="0.6", alpha=0.6))
-        if ob.moves:
-            ax.plot(tr["x"][sel], tr["y"][sel], color="0.6", lw=0.8, ls=":")
-    for a, ag in enumerate(world.agents):
-        sel = body == a
-        ax.plot(tr["x"][sel], tr["y"][sel], color=colours[a], lw=1.2, label=ag.id)
-        ax.plot(*ag.start, "o", color=colours[a], ms=4)
-        ax.plot(*ag.goal, "x", color=colours[a], ms=7)
+    _paths(ax, plt, tr, body, world, colours)
     if world.bounds is not None:
         (x0, y0), (x1, y1) = world.bounds
         ax.set_xlim(x0, x1)
@@ -74,6 +65,39 @@ def plot_run(csv: Path, out_dir: Path, world: World) -> list[str]:
         ax.legend(fontsize=7, loc="best")
     names.append(_save(fig, out_dir / "forces.png", plt))
     return names
+
+
+def _tracks(tr: dict[str, np.ndarray], body: np.ndarray, ids: np.ndarray) -> list[np.ndarray]:
+    """Each listed body's path as an (T, 2) array, from rows sorted by time (one split)."""
+    sel = np.isin(body, ids)
+    b, xy = body[sel], np.stack([tr["x"][sel], tr["y"][sel]], axis=1)
+    order = np.argsort(b, kind="stable")  # rows stay in time order within a body
+    cuts = np.searchsorted(b[order], ids)
+    return np.split(xy[order], cuts[1:])
+
+
+def _paths(ax, plt, tr, body, world: World, colours: np.ndarray) -> None:
+    """Every path as one LineCollection per kind: one draw call, not one per agent."""
+    from matplotlib.collections import LineCollection, PatchCollection
+
+    n = len(world.agents)
+    obs = world.obstacles
+    ax.add_collection(PatchCollection([plt.Circle(o.position, o.radius) for o in obs],
+                                      color="0.6", alpha=0.6))
+    moving = np.array([n + k for k, o in enumerate(obs) if o.moves], int)
+    if len(moving):
+        ax.add_collection(LineCollection(_tracks(tr, body, moving), colors="0.6", lw=0.8,
+                                         linestyles=":"))
+    lines = LineCollection(_tracks(tr, body, np.arange(n)), colors=colours, lw=1.2)
+    ax.add_collection(lines)
+    starts = np.array([a.start for a in world.agents])
+    goals = np.array([a.goal for a in world.agents])
+    ax.scatter(starts[:, 0], starts[:, 1], s=12, c=colours, marker="o")
+    ax.scatter(goals[:, 0], goals[:, 1], s=30, c=colours, marker="x")
+    if n <= 12:  # a legend only for a few agents
+        for a, ag in enumerate(world.agents):
+            ax.plot([], [], color=colours[a], lw=1.2, label=ag.id)
+    ax.autoscale_view()
 
 
 def _save(fig, path: Path, plt) -> str:
