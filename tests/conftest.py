@@ -36,3 +36,35 @@ def write_world(tmp_path):
         return p
 
     return write
+
+
+def cli_process(*args, cwd):
+    """``python -m apfcc2d ARGS`` as a child process (for signals and tracebacks)."""
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "apfcc2d", *args], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def probe(path):
+    """ffmpeg's description of a media file (its codec, size, ...)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    r = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
+                       capture_output=True, text=True)
+    return r.stderr
+
+
+def count_frames(path):
+    """Frames OpenCV decodes from a video file."""
+    import cv2
+
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    cap.release()
+    return n

@@ -5,31 +5,11 @@ import re
 import subprocess
 import sys
 
-import cv2
-import imageio_ffmpeg
 import pytest
 
 from apfcc2d.cli import main
 from apfcc2d.render.video import expected_frames
-from tests.conftest import WORLDS
-
-
-def _probe(path):
-    r = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
-                       capture_output=True, text=True)
-    return r.stderr
-
-
-def _count_frames(path):
-    cap = cv2.VideoCapture(str(path))
-    n = 0
-    while True:
-        ok, _ = cap.read()
-        if not ok:
-            break
-        n += 1
-    cap.release()
-    return n
+from tests.conftest import WORLDS, count_frames, probe
 
 
 def test_run_writes_h264_video_and_metrics(tmp_path, monkeypatch, capsys):
@@ -42,13 +22,13 @@ def test_run_writes_h264_video_and_metrics(tmp_path, monkeypatch, capsys):
     m = json.loads((out / "metrics.json").read_text())
     assert [a["status"] for a in m["summary"]["agents"]] == ["arrived", "arrived"]
     assert m["summary"]["contacts"] == 0 and m["expect"]["ok"]
-    info = _probe(out / "video.mp4")
+    info = probe(out / "video.mp4")
     assert re.search(r"Video: h264 .*yuv420p", info), info
     data = (out / "video.mp4").read_bytes()
     assert data.find(b"moov") < data.find(b"mdat")  # faststart: playable while downloading
     want = expected_frames(m["t_end"], 30, 1.0)
     assert m["video"]["frames"] == want
-    assert _count_frames(out / "video.mp4") == want
+    assert count_frames(out / "video.mp4") == want
     csv = (out / "trajectory.csv").read_text().splitlines()
     assert csv[0].startswith("t,body,id,kind,x,y,vx,vy,fx,fy")
     assert len(csv) - 1 == 2 * (m["steps"] + 1)

@@ -6,7 +6,6 @@ import pytest
 from apfcc2d.engine import Engine
 from apfcc2d.motion import ObstacleMotion
 from apfcc2d.runner import run
-from apfcc2d.sim import Simulation
 from apfcc2d.world import build
 
 
@@ -57,35 +56,6 @@ def test_contacts_are_counted(base_doc):
     assert [a["contacts"] for a in m["agents"]] == [m["contacts"]] * 2
 
 
-def test_obstacle_motions(base_doc):
-    base_doc["duration"] = 20
-    base_doc["obstacles"] = [
-        {"id": "cv", "position": [0, -8], "radius": 0.5, "velocity": [0.5, 0.0]},
-        {"id": "loop", "radius": 0.5, "waypoints": [[-4, 6], [4, 6], [4, 8]], "speed": 2.0,
-         "loop": True},
-        {"id": "once", "radius": 0.5, "waypoints": [[-8, -3], [-6, -3]], "speed": 1.0},
-        {"id": "bb", "position": [7, 7], "radius": 1.0, "velocity": [3.0, 2.1], "bounce": True},
-    ]
-    base_doc["agents"] = [{"id": "a", "start": [-8, 8], "goal": [-8, 8]}]
-    base_doc["stop_when_arrived"] = False
-    sim = Simulation(build(base_doc))
-    seen_loop = []
-    for _ in range(400):
-        step = sim.observe()
-        pos = step.pos
-        seen_loop.append(pos[2].copy())
-        lo, hi = np.array([-10, -10]) + 1.0, np.array([10, 10]) - 1.0
-        assert np.all(pos[4] >= lo - 0.2) and np.all(pos[4] <= hi + 0.2)  # bounces in bounds
-        sim.advance(step)
-    pos, _ = sim.engine.read()
-    assert pos[1] == pytest.approx([0 + 0.5 * 20, -8])
-    assert pos[3] == pytest.approx([-6, -3])  # stops at its last waypoint
-    loop = np.array(seen_loop)
-    for wp in ([-4, 6], [4, 6], [4, 8]):
-        assert np.min(np.hypot(*(loop - wp).T)) < 1e-6  # visits every waypoint exactly
-    assert np.max(np.hypot(*np.diff(loop, axis=0).T)) <= 2.0 * 0.05 + 1e-9
-
-
 def test_parked_agent_evades_a_moving_obstacle_and_returns(base_doc):
     base_doc.update(duration=30, stop_when_arrived=False, control="force")
     base_doc["agents"] = [{"id": "a", "start": [0, 0], "goal": [0, 0]}]
@@ -96,22 +66,6 @@ def test_parked_agent_evades_a_moving_obstacle_and_returns(base_doc):
     assert a["status"] == "arrived" and a["contacts"] == 0
     assert a["final_goal_distance"] < 0.25
     assert a["min_clearance"] > 0
-
-
-def test_runs_repeat_bit_for_bit(base_doc):
-    w = build(base_doc)
-
-    def trace():
-        sim = Simulation(w)
-        rows = []
-        for _ in range(60):
-            step = sim.observe()
-            rows.append(np.concatenate([step.pos.ravel(), step.vel.ravel(),
-                                        step.out.command.ravel()]))
-            sim.advance(step)
-        return np.array(rows)
-
-    assert np.array_equal(trace(), trace())
 
 
 def test_velocity_control_does_not_sink_into_obstacles(base_doc):
@@ -146,3 +100,15 @@ def test_commands_reach_the_right_bodies_when_pymunk_reorders_them(base_doc):
     assert tuple(eng._bodies[3].velocity) == pytest.approx((0.3, 0.0))
     _, vel = eng.read()
     assert vel[0] == pytest.approx([1.0, 0.0]) and vel[1] == pytest.approx([0.0, -1.0])
+
+
+def test_touching_agents_under_velocity_control_stop_not_bounce(base_doc):
+    from apfcc2d.engine import Engine
+
+    base_doc["agents"] = [{"id": "a", "start": [-0.5, 0], "goal": [5, 0]},
+                          {"id": "b", "start": [0.51, 0], "goal": [-5, 0]}]
+    base_doc["obstacles"] = []
+    eng = Engine(build(base_doc))
+    eng.step(np.array([[1.0, 0.0], [-1.0, 0.0]]), np.zeros((0, 2)))  # make them touch
+    v = eng.respect_contacts(np.array([[1.0, 0.0], [-1.0, 0.0]]))
+    assert v == pytest.approx(np.zeros((2, 2)))

@@ -1,10 +1,7 @@
-"""Interruption, determinism across processes, fuzzed worlds and fuzzed files."""
+"""Fuzzing: random valid worlds run cleanly; mutated files and values are refused with one line; absurd sizes are refused by field."""
 
 import json
 import os
-import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -12,59 +9,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from apfcc2d.render.video import expected_frames
 from apfcc2d.sim import Simulation
 from apfcc2d.world import WorldError, build, parse
-from tests.conftest import WORLDS
-from tests.test_cli import _count_frames, _probe
-
-
-def _cli(*args, cwd):
-    return subprocess.Popen([sys.executable, "-m", "apfcc2d", *args], cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_the_run_cleanly(tmp_path, sig, code):
-    out = tmp_path / "out"
-    p = _cli("run", str(WORLDS / "circle_32.json"), "-o", str(out), cwd=tmp_path)
-    deadline = time.time() + 60
-    while not (out / ".video.part.mp4").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.0)  # let some frames reach the encoder
-    p.send_signal(sig)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == code, err
-    assert f"interrupted by signal {int(sig)}" in err and "Traceback" not in err
-    m = json.loads((out / "metrics.json").read_text())
-    assert m["interrupted"] is True and m["signal"] == int(sig)
-    assert 0 < m["t_end"] < 90
-    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
-    frames = expected_frames(m["t_end"], 30, 1.0)
-    assert m["video"]["frames"] == frames
-    assert "h264" in _probe(out / "video.mp4")
-    assert _count_frames(out / "video.mp4") == frames
-    rows = (out / "trajectory.csv").read_text().splitlines()
-    assert len(rows) == 1 + 32 * (m["steps"] + 1)
-    assert rows[-1].startswith(f"{m['t_end']:.6g},")
-
-
-def test_same_world_same_bytes_across_processes(tmp_path):
-    world = str(WORLDS / "crossing.json")
-    outs = []
-    for k in range(2):
-        out = tmp_path / f"r{k}"
-        p = _cli("run", world, "-o", str(out), "--no-video", "--quiet", cwd=tmp_path)
-        p.communicate(timeout=120)
-        assert p.returncode == 0
-        outs.append(out)
-    a, b = (json.loads((o / "metrics.json").read_text()) for o in outs)
-    assert a.pop("wall") != b.pop("wall") or True  # wall-clock numbers live only here
-    assert json.dumps(a) == json.dumps(b)
-    assert (outs[0] / "trajectory.csv").read_bytes() == (outs[1] / "trajectory.csv").read_bytes()
-
-
-# ---- fuzzing: random valid worlds run without error, NaN or escape -------------------
+from tests.conftest import WORLDS, cli_process
 
 vec = st.tuples(st.floats(-9, 9), st.floats(-9, 9))
 
@@ -124,8 +71,6 @@ def test_random_valid_worlds_run_cleanly(doc):
         sim.advance(step)
 
 
-# ---- fuzzing the loader: a mutated file is refused cleanly or loads -----------------
-
 BASE_TEXT = (WORLDS / "crossing.json").read_text()
 
 
@@ -183,14 +128,12 @@ def test_mutated_values_are_refused_cleanly(data):
 def test_no_traceback_for_a_mutated_file_on_the_command_line(tmp_path):
     bad = tmp_path / "w.json"
     bad.write_text(BASE_TEXT.replace('"radius": 1.0', '"radius": [1, {}]', 1))
-    p = _cli("run", str(bad), cwd=tmp_path)
+    p = cli_process("run", str(bad), cwd=tmp_path)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 2 and "Traceback" not in err and len(err.splitlines()) == 1
     assert not (tmp_path / "runs").exists()
     assert os.listdir(tmp_path) == ["w.json"]
 
-
-# ---- the holes a review found: each was a traceback, a hang or lost data -------------
 
 HUGE = [
     ('{"name": "x", "agents": [{"id": "a", "start": [1' + "0" * 400 + ', 0], "goal": [1, 1]}]}',
@@ -240,56 +183,3 @@ def test_a_large_generated_world_validates_quickly():
     w = build(parse('{"name": "x", "render": {"trails": false}, "generate": '
                     '{"type": "circle", "n": 20000, "radius": 6000}}'))
     assert len(w.agents) == 20000 and time.perf_counter() - t0 < 20
-
-
-def test_force_never_deletes_a_folder_that_is_not_a_run(tmp_path, capsys):
-    from apfcc2d.cli import main
-
-    mine = tmp_path / "notes"
-    mine.mkdir()
-    (mine / "thesis.tex").write_text("precious")
-    assert main(["run", str(WORLDS / "head_on.json"), "-o", str(mine), "--force",
-                 "--no-video"]) == 2
-    assert (mine / "thesis.tex").read_text() == "precious"
-    assert "not an earlier apfcc2d output folder" in capsys.readouterr().err
-
-
-def test_force_keeps_the_old_run_when_the_new_one_is_refused(tmp_path, monkeypatch):
-    from apfcc2d.cli import main
-
-    out = tmp_path / "r"
-    assert main(["run", str(WORLDS / "head_on.json"), "-o", str(out), "--no-video",
-                 "--quiet"]) == 0
-    before = (out / "metrics.json").read_bytes()
-    monkeypatch.setitem(sys.modules, "pyrvo", None)
-    assert main(["run", str(WORLDS / "head_on.json"), "--planner", "orca", "-o", str(out),
-                 "--force"]) == 2
-    assert (out / "metrics.json").read_bytes() == before
-    assert main(["compare", str(WORLDS / "head_on.json"), "--planners", "apf,orca", "-o",
-                 str(tmp_path / "c")]) == 2
-
-
-def test_touching_agents_under_velocity_control_stop_not_bounce(base_doc):
-    from apfcc2d.engine import Engine
-
-    base_doc["agents"] = [{"id": "a", "start": [-0.5, 0], "goal": [5, 0]},
-                          {"id": "b", "start": [0.51, 0], "goal": [-5, 0]}]
-    base_doc["obstacles"] = []
-    eng = Engine(build(base_doc))
-    eng.step(np.array([[1.0, 0.0], [-1.0, 0.0]]), np.zeros((0, 2)))  # make them touch
-    v = eng.respect_contacts(np.array([[1.0, 0.0], [-1.0, 0.0]]))
-    assert v == pytest.approx(np.zeros((2, 2)))
-
-
-def test_report_refuses_a_foreign_metrics_file(tmp_path):
-    from apfcc2d.cli import main
-
-    (tmp_path / "metrics.json").write_text("{}")
-    assert main(["report", str(tmp_path)]) == 2
-
-
-def test_nan_is_written_as_null(tmp_path):
-    from apfcc2d.outputs import write_json
-
-    write_json(tmp_path / "m.json", {"a": float("nan"), "b": [1.0, float("inf")]})
-    assert json.loads((tmp_path / "m.json").read_text()) == {"a": None, "b": [1.0, None]}

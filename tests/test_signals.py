@@ -1,0 +1,35 @@
+"""A signal ends a run cleanly: exit 130/143, valid files, metrics say so."""
+
+import json
+import signal
+import time
+
+import pytest
+
+from apfcc2d.render.video import expected_frames
+from tests.conftest import WORLDS, cli_process, count_frames, probe
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_run_cleanly(tmp_path, sig, code):
+    out = tmp_path / "out"
+    p = cli_process("run", str(WORLDS / "circle_32.json"), "-o", str(out), cwd=tmp_path)
+    deadline = time.time() + 60
+    while not (out / ".video.part.mp4").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # let some frames reach the encoder
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == code, err
+    assert f"interrupted by signal {int(sig)}" in err and "Traceback" not in err
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["interrupted"] is True and m["signal"] == int(sig)
+    assert 0 < m["t_end"] < 90
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
+    frames = expected_frames(m["t_end"], 30, 1.0)
+    assert m["video"]["frames"] == frames
+    assert "h264" in probe(out / "video.mp4")
+    assert count_frames(out / "video.mp4") == frames
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) == 1 + 32 * (m["steps"] + 1)
+    assert rows[-1].startswith(f"{m['t_end']:.6g},")
