@@ -61,7 +61,16 @@ GENERATORS: dict[str, dict[str, Any]] = {
 }
 
 
+def _crowdnav(g, rng, doc, n_gen):
+    from . import crowdnav
+
+    return crowdnav.generate(g, int(doc.get("seed", 0)))
+
+
 def schema() -> dict[str, Any]:
+    from .crowdnav import SCHEMA
+
+    GENERATORS.setdefault("crowdnav", SCHEMA)
     branches = []
     for name, g in GENERATORS.items():
         props = {"type": {"const": name}, **g["properties"]}
@@ -181,7 +190,9 @@ def _wall(g, rng, doc, n_gen):
     return "obstacles", out
 
 
-_BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall}
+_BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall,
+          "crowdnav": _crowdnav}
+_MAKES_AGENTS = ("circle", "streams", "crowdnav")
 
 
 def expand(doc: dict[str, Any]) -> dict[str, Any]:
@@ -196,15 +207,15 @@ def expand(doc: dict[str, Any]) -> dict[str, Any]:
     out["obstacles"] = list(doc.get("obstacles", []))
     rng = np.random.default_rng(int(doc.get("seed", 0)))
     # agents first, whatever the order of the blocks: a crowd keeps clear of every agent
-    order = sorted(range(len(blocks)), key=lambda n: blocks[n]["type"] not in ("circle",
-                                                                               "streams"))
+    order = sorted(range(len(blocks)), key=lambda n: blocks[n]["type"] not in _MAKES_AGENTS)
     for n in order:
         g = blocks[n]
         try:
-            key, items = _BUILD[g["type"]](g, rng, out, n)
+            made = _BUILD[g["type"]](g, rng, out, n)
         except ValueError as e:
             raise GeneratorError(f"generate[{n}]: {e}") from None
-        out[key].extend(items)
+        for key, items in (made.items() if isinstance(made, dict) else [made]):
+            out[key].extend(items)
     return out
 
 

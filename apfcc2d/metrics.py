@@ -18,6 +18,18 @@ from typing import Any
 import numpy as np
 
 _STILL = 1e-9  # speed below which a heading is undefined
+DISCOMFORT = 0.2  # m: a surface gap under this is a "discomfort" step (CrowdNav's number)
+
+
+def swept_gap(prev_d: np.ndarray, d: np.ndarray, touch: np.ndarray) -> np.ndarray:
+    """CrowdNav's collision rule, per pair: the smallest surface gap along the step's
+    relative motion (the segment from ``prev_d`` to ``d``, both body minus agent), so a
+    pass-through between two samples still counts. Negative: a collision."""
+    seg = d - prev_d
+    L2 = np.einsum("ij,ij->i", seg, seg)
+    t = np.clip(-np.einsum("ij,ij->i", prev_d, seg) / np.maximum(L2, 1e-300), 0.0, 1.0)
+    closest = prev_d + t[:, None] * seg
+    return np.hypot(closest[:, 0], closest[:, 1]) - touch
 
 
 def force_terms(prev_pos: np.ndarray, pos: np.ndarray, prev_speed: np.ndarray,
@@ -61,6 +73,9 @@ class RunMetrics:
         self.inside_events = np.zeros(n, np.int64)
         self.t = 0.0
         self.goal_dist = np.full(n, np.nan)
+        self.steps = np.zeros(n, np.int64)  # steps counted before arrival
+        self.discomfort_steps = np.zeros(n, np.int64)
+        self.swept_collisions = np.zeros(n, np.int64)  # steps that collide by CrowdNav's rule
 
     def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
                clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
@@ -93,6 +108,14 @@ class RunMetrics:
             self.cone_steps += n_cones > 0
         if n_inside is not None:
             self.inside_events += n_inside
+
+    def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
+        """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
+        below zero) of this step, for the agents that have not arrived before it."""
+        going = ~self.arrived | (self.arrival_time == self.t)  # up to the arrival step
+        self.steps += going
+        self.discomfort_steps += going & (clearance < DISCOMFORT)
+        self.swept_collisions += going & (swept < 0.0)
 
     @property
     def stuck(self) -> np.ndarray:
@@ -151,6 +174,8 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
             "final_goal_distance": float(metrics.goal_dist[n]),
             "cone_steps": int(metrics.cone_steps[n]),
             "inside_events": int(metrics.inside_events[n]),
+            "discomfort_steps": int(metrics.discomfort_steps[n]),
+            "swept_collisions": int(metrics.swept_collisions[n]),
         })
     arrived = int(metrics.arrived.sum())
     times = metrics.arrival_time[metrics.arrived]
@@ -169,6 +194,9 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
         "time_all_arrived": _num(times.max()) if arrived == len(ids) and arrived else None,
         "mean_time_to_goal": _num(times.mean()) if arrived else None,
         "total_path_length": float(metrics.length.sum()),
+        "discomfort_frequency": (float(metrics.discomfort_steps.sum() / metrics.steps.sum())
+                                 if metrics.steps.sum() else None),
+        "swept_collision_free": int(metrics.swept_collisions.sum()) == 0,
         "E_total": float(metrics.E.sum()),
         "agents": agents,
     }

@@ -1,13 +1,16 @@
-"""How obstacles move: static, constant velocity, waypoints, or bouncing inside the bounds.
+"""How obstacles move: static, constant velocity, waypoints, bouncing inside the bounds, or
+as reactive pedestrians (``behaviors``).
 
-Pure numpy over all obstacles at once; the engine integrates the positions (obstacles are
-kinematic bodies), this module only says each step which velocity each obstacle has.
+Pure numpy over all obstacles at once (pyrvo's ORCA aside); the engine integrates the
+positions (obstacles are kinematic bodies), this module only says each step which velocity
+each obstacle has.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .behaviors import Crowd, get_behavior, goal_list
 from .bodies import Bodies
 from .world import World
 
@@ -44,9 +47,20 @@ class ObstacleMotion:
         else:
             self.lo = self.hi = None
         self.rows = np.arange(k)
+        self.n = bodies.n
+        self.all_radius = bodies.radius
+        self.pedestrians = _pedestrian_groups(world, bodies)
 
-    def velocities(self, pos: np.ndarray, dt: float) -> np.ndarray:
-        """Velocities for this step, given the obstacles' positions at its start."""
+    def velocities(self, pos: np.ndarray, dt: float, body_pos: np.ndarray | None = None,
+                   body_vel: np.ndarray | None = None) -> np.ndarray:
+        """Velocities for this step, given the obstacles' positions at its start (and every
+        body's position and velocity, which pedestrians need)."""
+        v = self._scripted(pos, dt)
+        for g in self.pedestrians:
+            v[g.rows] = g.step(body_pos, body_vel, self.all_radius, self.n, dt)
+        return v
+
+    def _scripted(self, pos: np.ndarray, dt: float) -> np.ndarray:
         v = self.vel.copy()
         if self.has_wp.any():
             tgt = self.wp[self.rows, self.target]
@@ -71,3 +85,43 @@ class ObstacleMotion:
             self.vel = np.where(flip, -self.vel, self.vel)
             v = np.where(flip, -v, v)
         return v
+
+
+class _PedestrianGroup:
+    """Pedestrians that share one behaviour controller, and their goals in turn."""
+
+    def __init__(self, name: str, rows: np.ndarray, n: int, params: list, radius: np.ndarray):
+        info = get_behavior(name)
+        self.rows, self.members = rows, n + rows
+        self.control = info.make(params, self.members, radius)
+        goals = [goal_list(p) for p in params]
+        self.goals = np.zeros((len(rows), max(len(g) for g in goals), 2))
+        for r, g in enumerate(goals):  # set-up only
+            self.goals[r, : len(g)] = g
+        self.count = np.array([len(g) for g in goals])
+        self.loop = np.array([bool(p["loop"]) for p in params])
+        self.tol = np.array([radius[r] if p["goal_tolerance"] is None else p["goal_tolerance"]
+                             for r, p in zip(self.members, params, strict=True)], float)
+        self.at = np.zeros(len(rows), np.intp)
+
+    def step(self, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, n: int,
+             dt: float) -> np.ndarray:
+        goal = self.goals[np.arange(len(self.rows)), self.at]
+        reached = np.hypot(*(pos[self.members] - goal).T) < self.tol
+        more = (self.at + 1 < self.count) | self.loop
+        self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
+        goal = self.goals[np.arange(len(self.rows)), self.at]
+        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt))
+
+
+def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
+    """One group per behaviour type and value of its shared parameters (set-up only)."""
+    keys: dict[tuple, list[int]] = {}
+    for k, o in enumerate(world.obstacles):
+        if o.behavior is not None:
+            b = o.behavior
+            shared = tuple(b[s] for s in get_behavior(b["type"]).shared)
+            keys.setdefault((b["type"], shared), []).append(k)
+    return [_PedestrianGroup(key[0], np.array(rows, np.intp), bodies.n,
+                             [world.obstacles[r].behavior for r in rows], bodies.radius)
+            for key, rows in keys.items()]

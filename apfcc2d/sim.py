@@ -20,7 +20,7 @@ import numpy as np
 
 from .bodies import Bodies
 from .engine import Engine
-from .metrics import RunMetrics
+from .metrics import RunMetrics, swept_gap
 from .motion import ObstacleMotion
 from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
 from .planners import PlannerInput, PlannerOutput, get_planner, sensing_range
@@ -68,6 +68,16 @@ def check_runnable(world: World) -> None:
     before anything is written or replaced."""
     for spec in {a.planner.key: a.planner for a in world.agents}.values():
         _make_planner(spec.type, spec.params)
+    _motion(world, Bodies.of(world))
+
+
+def _motion(world: World, bodies: Bodies) -> ObstacleMotion:
+    try:
+        return ObstacleMotion(world, bodies)
+    except RuntimeError as e:  # a pedestrian behaviour's optional dependency is missing
+        k = next((k for k, o in enumerate(world.obstacles)
+                  if o.behavior is not None and f"'{o.behavior['type']}'" in str(e)), 0)
+        raise WorldError(f"obstacles[{k}].behavior.type: {e}") from None
 
 
 def _make_planner(ptype: str, params: dict[str, Any]):
@@ -98,7 +108,7 @@ class Simulation:
         self.world = world
         self.bodies = b = Bodies.of(world)
         self.engine = Engine(world, b)
-        self.motion = ObstacleMotion(world, b)
+        self.motion = _motion(world, b)
         self.n, self.m = b.n, b.m
         self.goal, self.radius, self.max_speed = b.goal, b.radius[: b.n], b.max_speed
         self.tol, self.body_r = b.goal_tolerance, b.radius
@@ -120,6 +130,7 @@ class Simulation:
                                   world.stuck_progress)
         self.k = 0
         self.t = 0.0
+        self._prev_pos: np.ndarray | None = None
 
     # -- phase 1 ---------------------------------------------------------------------------
     def sense(self) -> Sensed:
@@ -127,7 +138,7 @@ class Simulation:
         n = self.n
         pos, vel = self.engine.read()
         pos, vel = pos.copy(), vel.copy()  # the engine's buffers change on the next read
-        obs_v = self.motion.velocities(pos[n:], self.world.dt)
+        obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         gd = np.hypot(*(pos[:n] - self.goal).T)
         self.arrived |= gd <= self.tol
@@ -173,11 +184,23 @@ class Simulation:
         out = self.plan(s)
         n = self.n
         clearance = np.full(n, np.inf)
-        np.minimum.at(clearance, s.pi, s.dist - self.radius[s.pi] - self.body_r[s.pj])
+        touch = self.radius[s.pi] + self.body_r[s.pj]
+        np.minimum.at(clearance, s.pi, s.dist - touch)
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
+        self._account_gaps(s, touch, clearance)
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
                     int(self.engine.contacts.sum()))
+
+    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
+        """Discomfort and CrowdNav's swept collisions over the step that led here."""
+        swept = np.full(self.n, np.inf)
+        if self._prev_pos is not None:
+            prev = self._prev_pos
+            gap = swept_gap(prev[s.pj] - prev[s.pi], s.pos[s.pj] - s.pos[s.pi], touch)
+            np.minimum.at(swept, s.pi, gap)
+        self.metrics.update_gaps(clearance, swept)
+        self._prev_pos = s.pos
 
     # -- phase 3 ---------------------------------------------------------------------------
     def advance(self, step: Step, command: np.ndarray | None = None) -> np.ndarray:

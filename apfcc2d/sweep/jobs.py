@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 METRIC_COLUMNS = ["success", "arrived", "agents_total", "stuck", "timeout", "contacts",
-                  "collision_free", "min_clearance", "time_all_arrived", "mean_time_to_goal",
-                  "total_path_length", "E_total", "steps", "t_end"]
+                  "collision_free", "swept_collision_free", "min_clearance",
+                  "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
+                  "discomfort_frequency", "steps", "t_end"]
 
 
 class SweepError(ValueError):

@@ -48,6 +48,27 @@ def _truth(v: Any) -> bool:
     return v is True or str(v) == "True"
 
 
+def _crowdnav_rates(ok: list[dict[str, Any]]) -> dict[str, Any]:
+    """CrowdNav's metrics: an episode succeeds when every agent arrives with no collision,
+    collides when any contact happens, and times out otherwise; time is the mean over
+    successes; discomfort the share of steps with a gap under 0.2 m. ``cn_*`` counts
+    pymunk contacts, ``cn_swept_*`` CrowdNav's own rule (the swept segment of each step)."""
+    out: dict[str, Any] = {}
+    for tag, free_col in (("cn", "collision_free"), ("cn_swept", "swept_collision_free")):
+        free = [_truth(r.get(free_col)) for r in ok]
+        succ = [f and _truth(r["success"]) for r, f in zip(ok, free, strict=True)]
+        k = len(ok) or 1
+        times = _num([r for r, s_ in zip(ok, succ, strict=True) if s_], "time_all_arrived")
+        out[f"{tag}_success"] = sum(succ) / k if ok else None
+        out[f"{tag}_collision"] = sum(not f for f in free) / k if ok else None
+        out[f"{tag}_timeout"] = (len(ok) - sum(succ) - sum(not f for f in free)) / k \
+            if ok else None
+        out[f"{tag}_time"] = sum(times) / len(times) if times else None
+    disc = _num(ok, "discomfort_frequency")
+    out["discomfort"] = sum(disc) / len(disc) if disc else None
+    return out
+
+
 def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str, Any]]:
     """Per planner and swept value: success and collision rate, mean and spread."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
@@ -61,6 +82,7 @@ def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str,
         row["success_rate"] = sum(_truth(r["success"]) for r in ok) / len(ok) if ok else None
         row["collision_rate"] = (sum(not _truth(r["collision_free"]) for r in ok) / len(ok)
                                  if ok else None)
+        row.update(_crowdnav_rates(ok))
         for name, col in (("time", "time_all_arrived"), ("clearance", "min_clearance"),
                           ("E", "E_total")):
             xs = _num(ok, col)

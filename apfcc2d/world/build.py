@@ -50,8 +50,20 @@ def _obstacle(o: dict[str, Any], n: int) -> ObstacleSpec:
         raise WorldError(f"{path}.bounce: bounce goes with velocity, not waypoints")
     if "position" not in o and wps is None:
         raise WorldError(f"{path}: missing required key 'position' (or 'waypoints')")
+    if "behavior" in o:
+        _check_behavior(o, path)
     pos = o["position"] if "position" in o else wps[0]
     return ObstacleSpec(**ObstacleSpec.convert(merged), position=vec(pos))
+
+
+def _check_behavior(o: dict[str, Any], path: str) -> None:
+    """A pedestrian walks by its behaviour alone, toward at least one goal."""
+    for key in ("velocity", "waypoints", "bounce"):
+        if key in o:
+            raise WorldError(f"{path}.{key}: give either behavior or {key}, not both")
+    b = o["behavior"]
+    if b.get("goal") is None and not b.get("goals"):
+        raise WorldError(f"{path}.behavior: needs a goal (or goals)")
 
 
 def build(doc: dict[str, Any], source: str = "") -> World:

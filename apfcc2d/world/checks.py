@@ -113,12 +113,19 @@ def check_overlaps(w: World) -> None:
                                      f"('{o.id}'), unreachable")
 
 
+def _top_speed(o) -> float:
+    """The fastest an obstacle moves: its script's speed, or its behaviour's limit."""
+    if o.behavior is not None:
+        from ..behaviors import get_behavior
+
+        return get_behavior(o.behavior["type"]).top_speed(o.behavior)
+    return max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity))
+
+
 def with_substeps(w: World, asked: int | None) -> World:
     """Guard against tunnelling: no body may move more than half the thinnest pair's
     radius sum within one physics step. Substep automatically, and say so."""
-    speeds = [a.max_speed for a in w.agents] + [
-        max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity)) for o in w.obstacles
-    ]
+    speeds = [a.max_speed for a in w.agents] + [_top_speed(o) for o in w.obstacles]
     radii = sorted([a.radius for a in w.agents] + [o.radius for o in w.obstacles])
     thinnest = radii[0] + (radii[1] if len(radii) > 1 else radii[0])
     # Two bodies closing head-on: their relative step is the sum of the two fastest.

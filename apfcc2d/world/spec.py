@@ -138,13 +138,18 @@ class ObstacleSpec(Block):
     speed: float = spec(1.0, POS, "speed along the waypoints (m/s)", float)
     loop: bool = spec(False, FLAG, "after the last waypoint, go back to the first", bool)
     bounce: bool = spec(False, FLAG, "reflect the velocity off the world's bounds", bool)
+    behavior: dict[str, Any] | None = spec(
+        None, lambda: _behavior_schema(), "a reactive pedestrian instead of a scripted motion: "
+        "`{\"type\": \"orca\" | \"social_force\", \"goal\": [x, y], ...}`",
+        lambda b: None if b is None else _behavior_defaults(b))
     color: str | None = spec(None, {"type": ["string", "null"], "pattern": "^#[0-9a-fA-F]{6}$",
                                     "x-pattern-text": "must be a colour like #ff8800"},
                              "fill colour in the video, #rrggbb (null: grey)", lambda c: c)
 
     @property
     def moves(self) -> bool:
-        return self.waypoints is not None or self.velocity != (0.0, 0.0)
+        return (self.waypoints is not None or self.velocity != (0.0, 0.0)
+                or self.behavior is not None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -224,6 +229,18 @@ class World(Block):
         import math
 
         return int(math.ceil(self.duration / self.dt - 1e-9))
+
+
+def _behavior_schema() -> dict[str, Any]:
+    from ..behaviors import behavior_schema
+
+    return behavior_schema()
+
+
+def _behavior_defaults(block: dict[str, Any]) -> dict[str, Any]:
+    from ..behaviors import with_defaults
+
+    return with_defaults(block)
 
 
 def _planner_schema() -> dict[str, Any]:

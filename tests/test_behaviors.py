@@ -1,0 +1,131 @@
+"""Reactive pedestrians: ORCA and social force reach their goals, avoid each other, stand at
+the goal, follow goals in turn, and honour ``sees``; the registry refuses duplicates."""
+
+import numpy as np
+import pytest
+
+from apfcc2d.behaviors import behavior_names, get_behavior, register_behavior
+from apfcc2d.runner import run
+from apfcc2d.sim import Simulation
+from apfcc2d.world import WorldError, build
+
+
+def _ring(kind, n=5, sees="obstacles", seed=3):
+    """n pedestrians on a circle of radius 4 (starts jittered) crossing to the antipodes,
+    and one robot parked far away."""
+    rng = np.random.default_rng(seed)
+    obs = []
+    for i, a in enumerate(np.linspace(0, 2 * np.pi, n + 1)[:-1]):
+        p = 4 * np.array([np.cos(a), np.sin(a)]) + rng.uniform(-0.5, 0.5, 2)
+        obs.append({"id": f"h{i}", "radius": 0.3, "position": p.tolist(),
+                    "behavior": {"type": kind, "goal": (-p).tolist(), "sees": sees}})
+    return {"name": "ring", "dt": 0.25, "duration": 30, "stop_when_arrived": False,
+            "agents": [{"id": "r", "start": [0, -9], "goal": [0, -9.1], "radius": 0.3}],
+            "obstacles": obs}
+
+
+def _walk(doc, steps=120):
+    sim = Simulation(build(doc))
+    closest = np.inf
+    for _ in range(steps):
+        s = sim.observe()
+        p = s.pos[1:]
+        d = np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1))
+        closest = min(closest, d[~np.eye(len(p), dtype=bool)].min())
+        sim.advance(s)
+    goals = np.array([o.behavior["goal"] for o in sim.world.obstacles])
+    return sim, s, closest, np.hypot(*(s.pos[1:] - goals).T)
+
+
+@pytest.mark.parametrize("kind,dt,apart", [("orca", 0.25, 0.6), ("social_force", 0.1, 0.45)])
+def test_pedestrians_cross_reach_their_goals_avoid_each_other_and_stand(kind, dt, apart):
+    doc = _ring(kind)
+    doc["dt"] = dt
+    sim, last, closest, miss = _walk(doc, int(30 / dt))
+    assert miss.max() < 0.3  # within a radius of their goals
+    assert np.hypot(*last.vel[1:].T).max() < 0.05  # standing
+    # ORCA keeps the radius sum (0.6) apart; the social-force model (point pedestrians, its
+    # published parameters) keeps a softer distance
+    assert closest > apart
+
+
+def test_social_force_repulsion_is_what_keeps_them_apart():
+    doc = _ring("social_force")
+    doc["dt"] = 0.1
+    for o in doc["obstacles"]:
+        o["behavior"]["V0"] = 1e-6
+    _, _, closest, miss = _walk(doc, 300)
+    assert closest < 0.1 and miss.max() < 0.3  # without it they all but meet
+
+
+def test_goals_in_turn_and_loop():
+    doc = _ring("orca", n=1)
+    b = doc["obstacles"][0]["behavior"]
+    start = doc["obstacles"][0]["position"]
+    b.update(goal=None, goals=[[0.0, 3.0], start], loop=True)
+    sim = Simulation(build(doc))
+    seen = []
+    for _ in range(200):
+        s = sim.observe()
+        seen.append(s.pos[1].copy())
+        sim.advance(s)
+    seen = np.array(seen)
+    near_first = np.hypot(*(seen - [0.0, 3.0]).T) < 0.35
+    back_home = np.hypot(*(seen - start).T) < 0.35
+    assert near_first.any() and back_home[np.argmax(near_first):].any()
+    assert near_first[np.argmax(back_home[np.argmax(near_first):]) + np.argmax(near_first):].any()
+
+
+@pytest.mark.parametrize("kind", ["orca", "social_force"])
+def test_sees_obstacles_walks_into_the_robot_and_all_avoids_it(kind):
+    def doc(sees):
+        return {"name": "sees", "dt": 0.1, "duration": 12, "stop_when_arrived": False,
+                "agents": [{"id": "r", "start": [0, 0], "goal": [0, 0.05], "radius": 0.3,
+                            "planner": {"type": "apf", "k": 0.0, "eta": 0.0}}],
+                "obstacles": [{"id": "h", "radius": 0.3, "position": [-4, 0.05],
+                               "behavior": {"type": kind, "goal": [4, 0.05], "sees": sees}}]}
+
+    blind = run(build(doc("obstacles"))).metrics["summary"]
+    aware = run(build(doc("all"))).metrics["summary"]
+    assert blind["contacts"] > 0  # CrowdNav's invisible robot: the human walks into it
+    assert aware["contacts"] == 0 and aware["min_clearance"] > 0
+
+
+def test_behavior_refusals_name_the_field():
+    base = _ring("orca", n=1)
+    for key, value, msg in [
+        ("velocity", [1, 0], "obstacles[0].velocity: give either behavior or velocity"),
+        ("waypoints", [[0, 0], [1, 1]], "obstacles[0].waypoints: give either behavior"),
+    ]:
+        d = _ring("orca", n=1)
+        d["obstacles"][0][key] = value
+        with pytest.raises(WorldError, match=msg.replace("[", r"\[").replace("]", r"\]")):
+            build(d)
+    base["obstacles"][0]["behavior"] = {"type": "orca"}
+    with pytest.raises(WorldError, match=r"obstacles\[0\]\.behavior: needs a goal"):
+        build(base)
+    base["obstacles"][0]["behavior"] = {"type": "orka", "goal": [0, 0]}
+    with pytest.raises(WorldError, match=r"obstacles\[0\]\.behavior\.type: must be one of"):
+        build(base)
+    base["obstacles"][0]["behavior"] = {"type": "orca", "goal": [0, 0], "tau": 1}
+    with pytest.raises(WorldError, match="unknown key 'tau'"):
+        build(base)
+
+
+def test_orca_pedestrians_without_pyrvo_are_refused_with_the_install_command(monkeypatch):
+    import sys
+
+    from apfcc2d.cli import main
+
+    monkeypatch.setitem(sys.modules, "pyrvo", None)
+    with pytest.raises(WorldError, match=r"behavior.type: .*pip install 'apfcc2d\[orca\]'"):
+        Simulation(build(_ring("orca", n=1)))
+    assert main(["validate", "worlds/crowdnav_circle.json"]) == 0  # loading needs no pyrvo
+    assert main(["run", "worlds/crowdnav_circle.json", "--no-video", "-o", "/nonexistent/x"]) == 2
+
+
+def test_a_duplicate_behavior_is_refused():
+    info = get_behavior("orca")
+    with pytest.raises(ValueError, match="already registered"):
+        register_behavior("orca", {}, "again", info.make)
+    assert get_behavior("orca") is info and behavior_names() == ["orca", "social_force"]
