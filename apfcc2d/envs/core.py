@@ -1,0 +1,161 @@
+"""What the single-agent and the parallel environment share: the world and its seeds, one
+episode of a Simulation with some agents driven from outside, the reward, and the frames.
+
+One env step is one simulation step: the sense and plan phases run for every agent (the
+planner's command of a driven agent is kept as ``info["planner_action"]``, the expert's
+action), the driven agents' rows of the command are replaced by the actions, and the act
+phase advances one dt (``Simulation.advance(step, command)``).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..metrics import summarize
+from ..sim import Simulation, Step
+from ..world import World, build, parse
+from .observation import ObservationBuilder
+
+
+@dataclass(frozen=True)
+class Reward:
+    """CrowdNav's reward (Chen et al. 2019), per driven agent and step, by precedence:
+    a new contact gives ``collision``; else the first arrival ``success``; else, when the
+    smallest surface gap d to another body is below ``discomfort_dist``,
+    ``(d - discomfort_dist) * discomfort_factor * dt``. ``time_cost * dt`` is added to every
+    step before arrival (0: CrowdNav has none; the discount already favours arriving
+    early)."""
+
+    success: float = 1.0
+    collision: float = -0.25
+    discomfort_dist: float = 0.2
+    discomfort_factor: float = 0.5
+    time_cost: float = 0.0
+
+
+def world_document(world: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str]:
+    """The document of a world file (or a document given as a dict), and its source."""
+    if isinstance(world, dict):
+        return copy.deepcopy(world), ""
+    if isinstance(world, World):
+        raise TypeError("give the world as a file path or a document (dict): reset(seed=) "
+                        "rebuilds it from its document")
+    p = Path(world)
+    return parse(p.read_text(encoding="utf-8")), str(p)
+
+
+class Worlds:
+    """A world's document and its builds by seed (a world without generators is built
+    once; its seed changes nothing else)."""
+
+    def __init__(self, world: str | Path | dict[str, Any]) -> None:
+        self.doc, self.source = world_document(world)
+        self.base = build(copy.deepcopy(self.doc), source=self.source)
+        self.generated = "generate" in self.doc
+        self._cache: dict[int, World] = {self.base.seed: self.base}
+
+    def get(self, seed: int) -> World:
+        seed = int(seed)
+        w = self._cache.get(seed)
+        if w is None:
+            if self.generated:
+                doc = copy.deepcopy(self.doc)
+                doc["seed"] = seed
+                w = build(doc, source=self.source)
+            else:
+                w = dataclasses.replace(self.base, seed=seed)
+            if len(self._cache) > 64:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[seed] = w
+        return w
+
+
+def action_limits(world: World) -> np.ndarray:
+    """Per agent: the limit of each action component (max_speed or max_force)."""
+    key = "max_speed" if world.control == "velocity" else "max_force"
+    return np.array([getattr(a, key) for a in world.agents], float)
+
+
+class Episode:
+    """One run of a world in which agents ``driven`` take their commands from outside."""
+
+    def __init__(self, world: World, k: int, sense_range: float | None,
+                 reward: Reward, layout: str = "nearest") -> None:
+        self.world = world
+        self.sim = Simulation(world)
+        self.builder = ObservationBuilder(self.sim, k, sense_range, layout)
+        self.reward = reward
+        self.ids = [a.id for a in world.agents]
+        self.step_: Step = self.sim.observe()
+        self.rewarded = np.zeros(self.sim.n, bool)  # success already paid
+        self.t_end = self.step_.t
+
+    def observe(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = self.step_
+        return self.builder.build(idx, s.pos, s.vel)
+
+    def planner_action(self, idx: np.ndarray) -> np.ndarray:
+        return self.step_.out.command[idx].copy()
+
+    def advance(self, idx: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Act with ``actions`` (len(idx), 2) for agents idx, the planner's command for the
+        rest; sense and plan the next step. Returns each agent's new contacts."""
+        before = self.sim.engine.contacts.copy()
+        cmd = self.step_.out.command.copy()
+        if len(idx):
+            cmd[idx] = np.asarray(actions, float).reshape(len(idx), 2)
+        self.sim.advance(self.step_, cmd)
+        self.step_ = self.sim.observe()
+        self.t_end = self.step_.t
+        return self.sim.engine.contacts - before
+
+    def rewards(self, idx: np.ndarray, new_contacts: np.ndarray, gap: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(reward, arrived, collided) of agents idx after a step; gap: their smallest
+        surface gap."""
+        rw = self.reward
+        arrived = self.step_.arrived[idx]
+        collided = new_contacts[idx] > 0
+        first = arrived & ~self.rewarded[idx]
+        self.rewarded[idx] |= arrived
+        disc = np.where(gap < rw.discomfort_dist,
+                        (gap - rw.discomfort_dist) * rw.discomfort_factor * self.world.dt, 0.0)
+        r = np.where(collided, rw.collision, np.where(first, rw.success, disc))
+        r = r + np.where(arrived & ~first, 0.0, rw.time_cost * self.world.dt)
+        return r, arrived, collided
+
+    @property
+    def out_of_time(self) -> bool:
+        return self.sim.k >= self.world.steps
+
+    def summary(self) -> dict[str, Any]:
+        """metrics.json's summary of the episode so far (``metrics.summarize``)."""
+        e = self.sim.engine
+        return summarize(self.ids, self.sim.metrics, e.contacts, e.contact_kinds)
+
+
+class Frames:
+    """RGB frames as the run's video draws them (``FrameDrawer.draw`` of the state)."""
+
+    def __init__(self, world: World, bodies) -> None:
+        from ..render.frame import FrameDrawer
+
+        r = world.render
+        w, h = r.width + r.width % 2, r.height + r.height % 2
+        self.drawer = FrameDrawer(world, w, h, "", bodies)
+        self.show_cones, self.show_forces = r.show_cones, r.show_forces
+
+    def draw(self, step: Step) -> np.ndarray:
+        from ..render.frame import FrameState
+
+        o = step.out
+        img = self.drawer.draw(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
+                                          step.contacts, o.cone_i, o.cone_a, o.cone_b),
+                               None, self.show_cones, self.show_forces)
+        return np.ascontiguousarray(img[..., ::-1])
