@@ -105,12 +105,13 @@ class NavEnv(gym.Env):
         new = ep.advance(self._idx, a)
         obs, gap = ep.observe(self._idx)
         r, arrived, collided = ep.rewards(self._idx, new, gap)
-        if self.episode_end == "agent":
-            done_by = "arrived" if arrived[0] else None
-        else:
-            done_by = "all_arrived" if ep.sim.done else None
-        if done_by is None and collided[0] and self.terminate_on_collision:
+        done_by = None  # a collision comes first, as in the reward
+        if collided[0] and self.terminate_on_collision:
             done_by = "collision"
+        elif self.episode_end == "agent" and arrived[0]:
+            done_by = "arrived"
+        elif self.episode_end == "world" and ep.sim.done:
+            done_by = "all_arrived"
         terminated = done_by is not None
         truncated = not terminated and ep.out_of_time
         info = self._info()
