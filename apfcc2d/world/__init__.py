@@ -4,7 +4,7 @@
 A refused file raises ``WorldError`` whose text is one line, ``field.path: problem``.
 """
 
-from .build import build, load, planner_spec, with_params, with_planner
+from .build import build, document, load, planner_spec, with_params, with_planner
 from .checks import MAX_BODIES, MAX_STEPS, TRAIL_BUDGET
 from .errors import WorldError, parse
 from .schema import schema
@@ -15,5 +15,5 @@ AGENT_DEFAULTS = AgentSpec.defaults()
 __all__ = [
     "AGENT_DEFAULTS", "LIMIT", "MAX_BODIES", "MAX_STEPS", "TRAIL_BUDGET", "AgentSpec",
     "ObstacleSpec", "PlannerSpec", "RenderSpec", "World", "WorldError", "build", "load",
-    "parse", "planner_spec", "schema", "with_params", "with_planner",
+    "document", "parse", "planner_spec", "schema", "with_params", "with_planner",
 ]

@@ -4,6 +4,7 @@ field converted, then checked (``checks``)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 from typing import Any
 
@@ -121,3 +122,35 @@ def with_params(w: World, **params: Any) -> World:
                                        **{k: v for k, v in params.items() if k in known}})
 
     return _swap_planners(w, swap)
+
+
+def _planner_block(p: PlannerSpec) -> dict[str, Any]:
+    return {"type": p.type, **p.params}
+
+
+def document(w: World) -> dict[str, Any]:
+    """The world as a document that builds the same World again (``build(document(w))``
+    equals ``w`` but for ``source``): generators expanded, every default written out, the
+    planners as run (after ``with_planner`` and ``--set``). A run folder's ``world.json``."""
+    doc: dict[str, Any] = {}
+    for f in World.file_fields():
+        v = getattr(w, f.name)
+        if f.name == "bounds":
+            v = None if v is None else {"min": list(v[0]), "max": list(v[1])}
+        elif f.name == "planner":
+            v = _planner_block(v)
+        elif f.name == "agents":
+            v = [{**dataclasses.asdict(a), "planner": _planner_block(a.planner)} for a in v]
+        elif f.name == "obstacles":
+            v = [dataclasses.asdict(o) for o in v]
+        elif f.name == "render":
+            v = dataclasses.asdict(v)
+        elif f.name == "substeps" and any(n.startswith("substeps:") for n in w.notes):
+            v = None  # chosen automatically: let the builder choose (and note) it again
+        doc[f.name] = v
+    for o in doc["obstacles"]:
+        if o["waypoints"] is not None:
+            del o["velocity"]  # velocity goes with no waypoints
+        else:
+            del o["waypoints"]
+    return json.loads(json.dumps(doc))  # tuples to lists
