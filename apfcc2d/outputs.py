@@ -66,24 +66,16 @@ def choose_out_dir(wanted: Path, force: bool = False) -> Path:
         n += 1
 
 
-class TrajectoryWriter:
-    """trajectory.csv, streamed in chunks of steps, under a temporary name until closed.
-
-    One row per body per recorded step: t, body index, id, kind, position, velocity, the
-    command and the planner's force terms (zero for obstacles), active cones, arrived.
-    """
+class StepBuffer:
+    """Rows of a trajectory gathered into a fixed buffer of whole steps; ``flush`` hands them
+    on (a subclass formats or encodes them), so memory never grows with the run."""
 
     COLUMNS = ("t,body,id,kind,x,y,vx,vy,fx,fy,att_x,att_y,rep_x,rep_y,cc_x,cc_y,"
                "cones,arrived")
     NUMERIC = 14  # x .. arrived
 
-    def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
-        self.path = path
-        self.tmp = path.with_name(f".{path.name}.part")
-        self.f = open(self.tmp, "w", encoding="utf-8", newline="\n")
-        self.f.write(self.COLUMNS + "\n")
+    def __init__(self, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
         self.m = len(ids)
-        self.prefix = [f"{b},{i},{k}," for b, (i, k) in enumerate(zip(ids, kinds, strict=True))]
         self.rows_per_chunk = max(self.m, chunk_rows - chunk_rows % max(self.m, 1))
         self.buf = np.zeros((self.rows_per_chunk, self.NUMERIC))
         self.times = np.zeros(self.rows_per_chunk // max(self.m, 1))
@@ -102,6 +94,25 @@ class TrajectoryWriter:
         self.used += 1
         if (self.used + 1) * self.m > self.rows_per_chunk:
             self.flush()
+
+    def flush(self) -> None:
+        raise NotImplementedError
+
+
+class TrajectoryWriter(StepBuffer):
+    """trajectory.csv, streamed in chunks of steps, under a temporary name until closed.
+
+    One row per body per recorded step: t, body index, id, kind, position, velocity, the
+    command and the planner's force terms (zero for obstacles), active cones, arrived.
+    """
+
+    def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
+        super().__init__(ids, kinds, chunk_rows)
+        self.path = path
+        self.tmp = path.with_name(f".{path.name}.part")
+        self.f = open(self.tmp, "w", encoding="utf-8", newline="\n")
+        self.f.write(self.COLUMNS + "\n")
+        self.prefix = [f"{b},{i},{k}," for b, (i, k) in enumerate(zip(ids, kinds, strict=True))]
 
     def flush(self) -> None:
         lines = []

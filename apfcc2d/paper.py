@@ -64,6 +64,7 @@ def run_paper(out_dir: Path, worlds_dir: Path = Path("worlds"),
               progress=None) -> dict[str, Any]:
     """Run all eight combinations and write report.md, figures and the two videos."""
     from .render import plots
+    from .trajectory import trajectory_path
 
     worlds = {e: load(worlds_dir / f"paper_{e}.json") for e in EXPERIMENTS}
     runs_dir = out_dir / "runs"
@@ -79,7 +80,7 @@ def run_paper(out_dir: Path, worlds_dir: Path = Path("worlds"),
                 video = exp == "smoothness" and reading == home
                 res = run(_variant(worlds[exp], planner, reading), rdir, video=video,
                           plots=False, label=f"{exp} {planner} ({reading})")
-                traj = plots.load_trajectory(rdir / "trajectory.csv")
+                traj = plots.load_trajectory(trajectory_path(rdir))
                 sel = traj["body"] == 0
                 results[(exp, reading, planner)] = {
                     "metrics": res.metrics, "t": traj["t"][sel],

@@ -26,19 +26,30 @@ class Recorder(Protocol):
     def close(self, complete: bool = True) -> list[str]: ...
 
 
-class TrajectoryCSV:
-    """trajectory.csv: one row per body per step (see ``outputs.TrajectoryWriter``)."""
+class Trajectory:
+    """trajectory.parquet (default) or trajectory.csv: one row per body per step (see
+    ``trajectory.ParquetTrajectoryWriter`` and ``outputs.TrajectoryWriter``)."""
 
-    name = "trajectory.csv"
+    FORMATS = ("parquet", "csv")
 
-    def __init__(self, out_dir: Path) -> None:
+    def __init__(self, out_dir: Path, fmt: str = "parquet") -> None:
+        if fmt not in self.FORMATS:
+            raise ValueError(f"trajectory format: {fmt!r} is not one of {self.FORMATS}")
+        self.fmt = fmt
+        self.name = f"trajectory.{fmt}"
         self.path = out_dir / self.name
-        self.writer: TrajectoryWriter | None = None
+        self.writer = None
         self.n = 0
 
     def start(self, sim: Simulation) -> None:
         self.n = sim.n
-        self.writer = TrajectoryWriter(self.path, list(sim.bodies.ids), list(sim.bodies.kinds))
+        ids, kinds = list(sim.bodies.ids), list(sim.bodies.kinds)
+        if self.fmt == "csv":
+            self.writer = TrajectoryWriter(self.path, ids, kinds)
+        else:
+            from .trajectory import ParquetTrajectoryWriter
+
+            self.writer = ParquetTrajectoryWriter(self.path, ids, kinds)
 
     def record(self, step: Step) -> None:
         o = step.out
@@ -48,6 +59,55 @@ class TrajectoryCSV:
     def close(self, complete: bool = True) -> list[str]:
         self.writer.close()
         return [self.name]
+
+
+class StepInfo:
+    """steps.parquet: per step the contacts so far and the active cones, what a video
+    drawn later from the trajectory needs beyond it (``apfcc2d render``)."""
+
+    name = "steps.parquet"
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / self.name
+        self.writer = None
+
+    def start(self, sim: Simulation) -> None:
+        from .trajectory import StepsWriter
+
+        self.writer = StepsWriter(self.path)
+
+    def record(self, step: Step) -> None:
+        o = step.out
+        self.writer.append(step.t, step.contacts, o.cone_i, o.cone_a, o.cone_b)
+
+    def close(self, complete: bool = True) -> list[str]:
+        self.writer.close()
+        return [self.name]
+
+
+class WorldFile:
+    """world.json: the world as run (``world.document``), so that the folder alone can be
+    drawn again or rerun. Written when the run starts."""
+
+    name = "world.json"
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / self.name
+
+    def start(self, sim: Simulation) -> None:
+        from .outputs import write_json
+        from .world import document
+
+        write_json(self.path, document(sim.world))
+
+    def record(self, step: Step) -> None:
+        pass
+
+    def close(self, complete: bool = True) -> list[str]:
+        return [self.name]
+
+
+TrajectoryCSV = Trajectory  # the earlier name
 
 
 class Video:
@@ -79,7 +139,7 @@ class Plots:
     """paths.png and forces.png, drawn from the trajectory file once it is closed (put
     this recorder after the trajectory's)."""
 
-    def __init__(self, trajectory: TrajectoryCSV) -> None:
+    def __init__(self, trajectory: Trajectory) -> None:
         self.trajectory = trajectory
         self.world = None
 
@@ -113,14 +173,20 @@ class Progress:
         return []
 
 
-def default_recorders(out_dir: Path | None, video: bool, trajectory: bool, plots: bool,
+def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str, plots: bool,
                       progress: Callable[[float], None] | None, label: str) -> list[Recorder]:
-    """The recorders ``apfcc2d run`` uses, in the order they must close."""
+    """The recorders ``apfcc2d run`` uses, in the order they must close. ``trajectory``:
+    "parquet" (or True), "csv", or "none" (or False)."""
+    if isinstance(trajectory, bool):
+        fmt = "parquet" if trajectory else "none"
+    else:
+        fmt = trajectory
     recs: list[Recorder] = []
     if out_dir is not None:
-        traj = TrajectoryCSV(out_dir) if trajectory else None
+        recs.append(WorldFile(out_dir))
+        traj = Trajectory(out_dir, fmt) if fmt != "none" else None
         if traj is not None:
-            recs.append(traj)
+            recs += [traj, StepInfo(out_dir)]
         if video:
             recs.append(Video(out_dir, label))
         if traj is not None and plots:

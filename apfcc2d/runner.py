@@ -62,13 +62,14 @@ def loop(sim: Simulation, recorders: list[Recorder],
 
 
 def run(world: World, out_dir: Path | None = None, video: bool = True,
-        trajectory: bool = True, plots: bool = True,
+        trajectory: bool | str = True, plots: bool = True,
         progress: Callable[[float], None] | None = None,
         label: str = "", stop: Callable[[], int] | None = None,
         recorders: list[Recorder] | None = None) -> RunResult:
     """Run a world to its end and write its outputs into ``out_dir`` (None: no files).
 
-    ``recorders`` replaces the default ones (trajectory, video, plots, progress)."""
+    ``trajectory``: "parquet" (True), "csv" or "none" (False). ``recorders`` replaces the
+    default ones (world.json, trajectory, steps, video, plots, progress)."""
     sim = Simulation(world)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

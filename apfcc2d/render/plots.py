@@ -1,4 +1,5 @@
-"""Plots of a run, drawn with matplotlib from trajectory.csv (never from the engine)."""
+"""Plots of a run, drawn with matplotlib from its trajectory file, Parquet or CSV (never
+from the engine)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,16 @@ import numpy as np
 from ..outputs import atomic_write_bytes_from
 from ..world import World
 
-MAX_ROWS = 2_000_000  # beyond this the CSV is too large to plot whole; plots are skipped
+MAX_ROWS = 2_000_000  # beyond this the trajectory is too large to plot whole; plots are skipped
 
 
 def load_trajectory(path: Path) -> dict[str, np.ndarray]:
-    """The numeric columns of trajectory.csv, by name (id and kind left out)."""
+    """The numeric columns of trajectory.parquet or trajectory.csv, by name (id and kind
+    left out)."""
+    from ..trajectory import is_parquet, read_numeric
+
+    if is_parquet(path):
+        return read_numeric(path)
     cols = Path(path).open().readline().strip().split(",")
     use = [i for i, c in enumerate(cols) if c not in ("id", "kind")]
     data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=use, ndmin=2)
@@ -29,13 +35,15 @@ def _mpl():
     return plt
 
 
-def plot_run(csv: Path, out_dir: Path, world: World) -> list[str]:
-    """paths.png and forces.png for a finished run; returns the names written."""
-    with open(csv) as f:
-        rows = sum(1 for _ in f) - 1
+def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
+    """paths.png and forces.png for a finished run from its trajectory (Parquet or CSV);
+    returns the names written."""
+    from ..trajectory import count_rows
+
+    rows = count_rows(path)
     if rows > MAX_ROWS or rows <= 0:
         return []
-    tr = load_trajectory(csv)
+    tr = load_trajectory(path)
     plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)
