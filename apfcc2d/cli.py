@@ -168,12 +168,37 @@ def cmd_run(args: argparse.Namespace) -> int:
     bar, progress = _time_bar(args.quiet, world)
     with _StopFlag() as stop:
         try:  # run() refuses what only a run can find (a missing extra) before writing
-            result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop)
+            result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop,
+                         trajectory=args.trajectory)
         except WorldError as e:
             raise UsageError(f"{args.world}: {e}") from None
     if bar is not None:
         bar.close()
     return _report_run(result.metrics, result.files, out_dir, args.quiet, stop.signum)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from .render.replay import RenderError, render_run
+
+    run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise UsageError(f"{run_dir}: not a folder")
+    out = Path(args.output) if args.output else run_dir / "render.mp4"
+    if out.suffix.lower() != ".mp4":
+        raise UsageError(f"-o: {out}: the video is an MP4; name it *.mp4")
+    opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
+            if getattr(args, k) is not None}
+    for flag in ("show_cones", "show_forces", "trails"):
+        if getattr(args, flag) is not None:
+            opts[flag] = getattr(args, flag)
+    try:
+        info = render_run(run_dir, out, opts, args.label or "")
+    except RenderError as e:
+        raise UsageError(str(e)) from None
+    if not args.quiet:
+        print(f"wrote {out}: {info['frames']} frames, {info['width']}x{info['height']} at "
+              f"{info['fps']} fps, up to t = {info['t_end']:g} s")
+    return EXIT_OK
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -334,7 +359,32 @@ def build_parser() -> argparse.ArgumentParser:
     _output_options(r, None, "output folder (default runs/<world name>)")
     r.add_argument("--planner", help="plan every agent with this planner")
     r.add_argument("--no-video", action="store_true", help="skip the MP4")
+    r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
+                   help="trajectory file format (default parquet; csv for small runs; none "
+                   "for no trajectory, plots or later render)")
     r.set_defaults(fn=cmd_run)
+    rd = sub.add_parser("render", help="draw a recorded run's video again, from its files")
+    rd.add_argument("run_dir", metavar="RUN_DIR")
+    rd.add_argument("-o", "--output", help="the MP4 to write (default RUN_DIR/render.mp4)")
+    rd.add_argument("--width", type=int, help="pixels (default: the world's render.width)")
+    rd.add_argument("--height", type=int, help="pixels (default: the world's render.height)")
+    rd.add_argument("--fps", type=int, help="video frames per second")
+    rd.add_argument("--speed", type=float, help="simulated seconds per video second")
+    rd.add_argument("--trail-seconds", type=float, help="trail length (simulated s)")
+    for flag, what in (("cones", "each agent's active collision cones"),
+                       ("forces", "each agent's planner command")):
+        g = rd.add_mutually_exclusive_group()
+        g.add_argument(f"--show-{flag}", dest=f"show_{flag}", action="store_true",
+                       default=None, help=f"draw {what}")
+        g.add_argument(f"--no-{flag}", dest=f"show_{flag}", action="store_false",
+                       help=f"do not draw {what}")
+    g = rd.add_mutually_exclusive_group()
+    g.add_argument("--trails", dest="trails", action="store_true", default=None,
+                   help="draw fading trails")
+    g.add_argument("--no-trails", dest="trails", action="store_false", help="no trails")
+    rd.add_argument("--label", help="the status line's name (default: the world's name)")
+    rd.add_argument("--quiet", action="store_true", help="print nothing on success")
+    rd.set_defaults(fn=cmd_render)
     v = sub.add_parser("validate", help="check world files")
     v.add_argument("worlds", nargs="+")
     v.set_defaults(fn=cmd_validate)

@@ -109,6 +109,9 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
         v = m.get("video") or {}
         expected = v["frames"] / v["fps"] if v.get("frames") else None
         body += ["<h2>Video</h2>", _video(folder / "video.mp4", "video-0", expected)]
+    if (folder / "render.mp4").exists():  # drawn afterwards by apfcc2d render
+        body += ["<h2>Video (apfcc2d render)</h2>",
+                 _video(folder / "render.mp4", "video-render", None)]
     for png in sorted(folder.glob("*.png")):
         body += [f"<h2>{html.escape(png.stem)}</h2>", _img(png)]
     return title, body

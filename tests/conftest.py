@@ -39,11 +39,16 @@ def write_world(tmp_path):
 
 
 def cli_process(*args, cwd):
-    """``python -m apfcc2d ARGS`` as a child process (for signals and tracebacks)."""
+    """``python -m apfcc2d ARGS`` as a child process (for signals and tracebacks), running
+    this checkout's apfcc2d whatever is installed (a relative PYTHONPATH would not follow
+    the child into ``cwd``)."""
+    import os
     import subprocess
     import sys
 
-    return subprocess.Popen([sys.executable, "-m", "apfcc2d", *args], cwd=cwd,
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    return subprocess.Popen([sys.executable, "-m", "apfcc2d", *args], cwd=cwd, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -17,7 +17,8 @@ def test_run_writes_h264_video_and_metrics(tmp_path, monkeypatch, capsys):
     assert main(["run", str(WORLDS / "head_on.json")]) == 0
     out = tmp_path / "runs" / "head_on"
     names = {p.name for p in out.iterdir()}
-    assert {"video.mp4", "metrics.json", "trajectory.csv", "paths.png", "forces.png"} <= names
+    assert {"video.mp4", "metrics.json", "trajectory.parquet", "steps.parquet", "world.json",
+            "paths.png", "forces.png"} <= names
     assert not [n for n in names if n.endswith(".part") or ".part." in n]
     m = json.loads((out / "metrics.json").read_text())
     assert [a["status"] for a in m["summary"]["agents"]] == ["arrived", "arrived"]
@@ -29,9 +30,11 @@ def test_run_writes_h264_video_and_metrics(tmp_path, monkeypatch, capsys):
     want = expected_frames(m["t_end"], 30, 1.0)
     assert m["video"]["frames"] == want
     assert count_frames(out / "video.mp4") == want
-    csv = (out / "trajectory.csv").read_text().splitlines()
-    assert csv[0].startswith("t,body,id,kind,x,y,vx,vy,fx,fy")
-    assert len(csv) - 1 == 2 * (m["steps"] + 1)
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "trajectory.parquet")
+    assert table.column_names[:10] == ["t", "body", "id", "kind", "x", "y", "vx", "vy", "fx", "fy"]
+    assert table.num_rows == 2 * (m["steps"] + 1)
     text = capsys.readouterr().out
     assert "2/2 arrived" in text and f"wrote {out.relative_to(tmp_path)}" in text
 

@@ -21,7 +21,8 @@ def test_same_world_same_bytes_across_processes(tmp_path):
     a, b = (json.loads((o / "metrics.json").read_text()) for o in outs)
     assert a.pop("wall") != b.pop("wall") or True  # wall-clock numbers live only here
     assert json.dumps(a) == json.dumps(b)
-    assert (outs[0] / "trajectory.csv").read_bytes() == (outs[1] / "trajectory.csv").read_bytes()
+    for name in ("trajectory.parquet", "steps.parquet", "world.json"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
 
 
 def test_runs_repeat_bit_for_bit(base_doc):

@@ -66,12 +66,12 @@ def test_center_reading_regression(key):
 def test_e_of_a_run_is_the_e_of_its_sampled_path(tmp_path):
     m = _run("smoothness", "apfcc", out=tmp_path)
     a = m["summary"]["agents"][0]
-    tr = load_trajectory(tmp_path / "trajectory.csv")
+    tr = load_trajectory(tmp_path / "trajectory.parquet")
     sel = tr["body"] == 0
     xy = np.stack([tr["x"][sel], tr["y"][sel]], axis=1)
     upto = int(round(a["time_to_goal"] / m["dt"])) + 1
-    # the CSV keeps 9 significant digits, so agree to about that
-    assert accumulated_force(xy[:upto], m["dt"]) == pytest.approx(a["E"], rel=1e-5)
+    # trajectory.parquet keeps every float64, so agree to rounding
+    assert accumulated_force(xy[:upto], m["dt"]) == pytest.approx(a["E"], rel=1e-12)
     assert accumulated_force(np.array([[0, 0], [1, 0], [2, 0]]), 0.5) == pytest.approx(2.0)
 
 

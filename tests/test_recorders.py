@@ -30,6 +30,12 @@ def test_a_custom_recorder_sees_every_step(base_doc):
 
 def test_default_recorders_write_their_files(base_doc, tmp_path):
     res = run(build(base_doc), tmp_path / "r", video=False)
-    assert res.files == ["trajectory.csv", "paths.png", "forces.png", "metrics.json"]
+    assert res.files == ["world.json", "trajectory.parquet", "steps.parquet", "paths.png",
+                         "forces.png", "metrics.json"]
     assert all((tmp_path / "r" / f).stat().st_size > 0 for f in res.files)
+    res = run(build(base_doc), tmp_path / "c", video=False, trajectory="csv")
+    assert res.files == ["world.json", "trajectory.csv", "steps.parquet", "paths.png",
+                         "forces.png", "metrics.json"]
+    res = run(build(base_doc), tmp_path / "n", video=False, trajectory="none")
+    assert res.files == ["world.json", "metrics.json"]
 

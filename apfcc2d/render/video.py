@@ -53,6 +53,11 @@ class VideoWriter:
                 self._cv.write(data)
             self.frames += 1
 
+    def discard(self) -> None:
+        """Stop, and leave no file (an earlier one under the final name stays)."""
+        self.frames = 0
+        self.close()
+
     def close(self) -> None:
         """Finish the file and move it to its final name (nothing if no frame was written)."""
         if self._gen is not None:
