@@ -162,3 +162,20 @@ def test_obstacle_color_is_declared_once_and_drawn(base_doc):
     base_doc["obstacles"][0]["color"] = "red"
     with pytest.raises(WorldError, match=r"obstacles\[0\]\.color: must be a colour like #ff8800"):
         build(base_doc)
+
+
+def test_document_builds_the_same_world():
+    """world.json in a run folder: build(document(w)) is w, for every shipped world, with
+    its generators expanded and after --planner."""
+    import dataclasses
+    import json
+
+    from apfcc2d.world import build, document, load, with_planner
+    from tests.conftest import WORLDS
+
+    for path in sorted(WORLDS.glob("*.json")):
+        w = load(path)
+        for ww in (w, with_planner(w, "apf")):
+            doc = json.loads(json.dumps(document(ww)))
+            assert "generate" not in doc
+            assert dataclasses.replace(build(doc), source=ww.source) == ww, path.name
