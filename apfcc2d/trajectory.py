@@ -27,6 +27,9 @@ import pyarrow.parquet as pq
 from .outputs import StepBuffer
 
 COMPRESSION = "zstd"
+# Floats as byte streams (each byte of a float64 beside the same byte of its neighbours):
+# zstd then finds the repeated exponents, about 15% smaller and 2.5x cheaper to write than
+# dictionary attempts on floats (tools/bench_trajectory.py).
 FLOATS = ("x", "y", "vx", "vy", "fx", "fy", "att_x", "att_y", "rep_x", "rep_y", "cc_x",
           "cc_y")
 NUMERIC = ("t", "body", *FLOATS, "cones", "arrived")  # every column but id and kind
@@ -50,7 +53,9 @@ class ParquetTrajectoryWriter(StepBuffer):
     def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
         super().__init__(ids, kinds, chunk_rows)
         self.path, self.tmp = path, _tmp(path)
-        self.writer = pq.ParquetWriter(self.tmp, SCHEMA, compression=COMPRESSION)
+        self.writer = pq.ParquetWriter(self.tmp, SCHEMA, compression=COMPRESSION,
+                                       use_dictionary=["id", "kind"],
+                                       use_byte_stream_split=["t", *FLOATS])
         id_dict = pa.array(list(ids), pa.string())
         kind_names = sorted(set(kinds))
         kind_dict = pa.array(kind_names, pa.string())
@@ -85,7 +90,9 @@ class StepsWriter:
 
     def __init__(self, path: Path, chunk_steps: int = 4096, chunk_cones: int = 50_000):
         self.path, self.tmp = path, _tmp(path)
-        self.writer = pq.ParquetWriter(self.tmp, STEPS_SCHEMA, compression=COMPRESSION)
+        self.writer = pq.ParquetWriter(
+            self.tmp, STEPS_SCHEMA, compression=COMPRESSION, use_dictionary=False,
+            use_byte_stream_split=["t", "cone_ax", "cone_ay", "cone_bx", "cone_by"])
         self.chunk_steps, self.chunk_cones = chunk_steps, chunk_cones
         self._reset()
 

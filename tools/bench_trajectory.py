@@ -4,8 +4,9 @@
 
 Simulates a circle world of N agents once (generator ``circle``, radius 200, dt 0.1),
 keeping each step's recorded arrays, then feeds the same steps to each trajectory writer
-(as the run's recorder does: append every step, close) and times it; then reads each file
-back and draws paths.png and forces.png from it (``plot_run``). Prints one table.
+(as the run's recorder does: append every step, close) and times it (best of --repeat);
+then reads each file back (``load_trajectory``, best of --repeat) and draws paths.png and
+forces.png from it once (``plot_run``: counting rows, reading, drawing). Prints one table.
 """
 
 from __future__ import annotations
@@ -62,11 +63,17 @@ def write_steps(path: Path, keep: Keep) -> float:
     return time.perf_counter() - t0
 
 
+def _timed(fn, *args) -> float:
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agents", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--repeat", type=int, default=3, help="best of this many writes")
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many writes and reads")
     a = ap.parse_args()
     dt = 0.1
     world = build({"name": "trajectory_bench", "seed": 0, "dt": dt,
@@ -90,9 +97,7 @@ def main() -> None:
             path = d / name
             cost = min(write(cls, path, keep) for _ in range(a.repeat))
             size = path.stat().st_size
-            t0 = time.perf_counter()
-            load_trajectory(path)
-            read = time.perf_counter() - t0
+            read = min(_timed(load_trajectory, path) for _ in range(a.repeat))
             out = d / name.replace(".", "_")
             out.mkdir()
             t0 = time.perf_counter()
