@@ -107,9 +107,6 @@ class WorldFile:
         return [self.name]
 
 
-TrajectoryCSV = Trajectory  # the earlier name
-
-
 class Video:
     """video.mp4, drawn live from each step (``render.video.RunVideo``)."""
 
