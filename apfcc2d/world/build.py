@@ -161,6 +161,11 @@ def document(w: World) -> dict[str, Any]:
             v = None  # chosen automatically: let the builder choose (and note) it again
         doc[f.name] = v
     for o in doc["obstacles"]:
+        if o["behavior"] is not None:  # a pedestrian walks by its behaviour alone
+            for key in ("velocity", "waypoints", "bounce"):
+                del o[key]
+            continue
+        del o["behavior"]
         if o["waypoints"] is not None:
             del o["velocity"]  # velocity goes with no waypoints
         else:
