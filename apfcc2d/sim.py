@@ -97,7 +97,7 @@ def _groups(world: World) -> list[_Group]:
         spec = world.agents[idx[0]].planner
         info = get_planner(spec.type)
         out.append(_Group(spec.type, _make_planner(spec.type, spec.params), spec.params,
-                          np.array(idx, np.intp), info.output == "velocity"))
+                          np.array(idx, np.intp), info.output_for(spec.params) == "velocity"))
     return out
 
 
@@ -125,6 +125,7 @@ class Simulation:
         caps = [g.params.get("max_neighbors") for g in self.groups]
         self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
+        self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -156,7 +157,8 @@ class Simulation:
         return PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel], goal=self.goal[sel],
                             radius=self.radius[sel], max_speed=self.max_speed[sel],
                             body_q=s.pos, body_v=s.vel, body_r=self.body_r, pair_i=pi,
-                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt)
+                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
+                            body_agent=self.plans)
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from apfcc2d.planners import PlannerInput, get_planner
+from apfcc2d.planners import PlannerInput, clip_norm, get_planner
 from apfcc2d.planners import reference as ref
 from apfcc2d.planners.fields import attraction, repulsion_magnitude
 from apfcc2d.planners.geometry import collision_cones
@@ -114,16 +114,16 @@ def test_cone_properties(dx, dy, wx, wy, R):
                 assert np.allclose(q_cc, d[0] + R * c.normal[0], atol=1e-7 * max(1, D))
 
 
-def _random_scene(rng, n, k):
-    q = rng.uniform(-20, 20, (n, 2))
+def _random_scene(rng, n, k, spread=20.0):
+    q = rng.uniform(-spread, spread, (n, 2))
     v = rng.normal(0, 1, (n, 2))
-    obs_q = rng.uniform(-20, 20, (k, 2))
+    obs_q = rng.uniform(-spread, spread, (k, 2))
     obs_v = np.where(rng.random((k, 1)) < 0.5, 0.0, rng.normal(0, 1, (k, 2)))
     body_q = np.vstack([q, obs_q])
     body_v = np.vstack([v, obs_v])
     radius = rng.uniform(0.2, 0.8, n)
     body_r = np.concatenate([radius, rng.uniform(0.3, 2.0, k)])
-    goal = rng.uniform(-20, 20, (n, 2))
+    goal = rng.uniform(-spread, spread, (n, 2))
     ii, jj = np.meshgrid(np.arange(n), np.arange(n + k), indexing="ij")
     keep = ii != jj
     return PlannerInput(q, v, goal, radius, rng.uniform(0.5, 3, n), body_q, body_v, body_r,
@@ -131,13 +131,15 @@ def _random_scene(rng, n, k):
 
 
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("name", ["apf", "apfcc"])
+@pytest.mark.parametrize("name", ["apf", "apfcc_per_cone"])
 @pytest.mark.parametrize("variant", [{}, {"repulsion": "center"},
                                      {"cone_velocity": "velocity", "ttc_horizon": 3.0},
                                      {"goal_aware": False, "sensing_range": 4.0, "mu": 2.5}])
 def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
-    info = get_planner(name)
+    info = get_planner(name.removesuffix("_per_cone"))
     p = {k: v.default for k, v in info.params.items()}
+    if name == "apfcc_per_cone":  # the paper's cone force, with the paper's gains
+        p.update(escape="per_cone", eta=1.0, d_rep=10.0, margin=0.5, sensing_range=None)
     p.update({k: v for k, v in variant.items() if k in p})
     rng = np.random.default_rng(seed)
     inp = _random_scene(rng, 30, 20)
@@ -149,6 +151,31 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
                                inp.radius[a], inp.max_speed[a], others,
                                {**{"mu": 0, "margin": 0, "ttc_horizon": None,
                                    "cone_velocity": "apf", "goal_aware": False}, **p},
-                               use_cones=name == "apfcc")
+                               use_cones=name == "apfcc_per_cone")
         assert out.command[a] == pytest.approx(want, rel=1e-9, abs=1e-9)
     assert np.all(np.isfinite(out.command))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("variant", [{}, {"ttc_aggregate": "min", "reciprocal": False},
+                                     {"margin_growth": 0.0, "goal_aware": False},
+                                     {"horizon_standing": None, "arrive": None, "headings": 12}])
+def test_union_escape_matches_its_scalar_reference(seed, variant):
+    """escape="union" (the default) against reference.union_agent, candidate by candidate."""
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()} | variant
+    rng = np.random.default_rng(100 + seed)
+    inp = _random_scene(rng, 12, 10, spread=6.0)
+    inp.bounds = np.array([[-8.0, -8.0], [8.0, 8.0]])
+    inp.dt = 0.25
+    plans = np.arange(len(inp.body_q)) < inp.n
+    out = info.fn(inp, p)
+    cmd = clip_norm(out.command, inp.max_speed)  # the velocity it asks for
+    assert out.n_cones.sum() > 0  # the scene has threats to escape from
+    for a in range(inp.n):
+        others = [(tuple(inp.body_q[j]), tuple(inp.body_v[j]), inp.body_r[j], plans[j])
+                  for j in range(len(inp.body_q)) if j != a]
+        want = ref.union_agent(tuple(inp.q[a]), tuple(inp.v[a]), tuple(inp.goal[a]),
+                               inp.radius[a], inp.max_speed[a], others, p,
+                               bounds=((-8, -8), (8, 8)), dt=0.25)
+        assert cmd[a] == pytest.approx(want, rel=1e-6, abs=1e-6)  # rounding of angles

@@ -43,6 +43,8 @@ def test_orca_without_pyrvo_is_a_clear_refusal(monkeypatch, base_doc):
 def test_vectorised_step_matches_the_scalar_reference_on_300_agents():
     doc = {"name": "big", "seed": 1, "dt": 0.05, "duration": 5,
            "bounds": {"min": [-60, -60], "max": [60, 60]},
+           "planner": {"type": "apfcc", "escape": "per_cone", "eta": 1.0, "d_rep": 10,
+                       "margin": 0.5, "sensing_range": None},
            "generate": [{"type": "circle", "n": 300, "radius": 50, "jitter": 0.1,
                          "agent": {"radius": 0.4}},
                         {"type": "crowd", "n": 60, "speed": [0.3, 1.0]}]}

@@ -180,8 +180,10 @@ def planner_input(obs: np.ndarray, dt: float = 0.0):
         bounds = np.array([[-x0, -y0], [x1, y1]])
     elif a > 1 and (own[:, BOUNDED] > 0.5).any():
         raise ValueError("with walls, rebuild one agent at a time (bounds are per frame)")
+    plans = np.concatenate([np.ones(a, bool), slots[ti, si, SLOT.index("is_agent")] > 0.5])
     return PlannerInput(q=np.zeros((a, 2)), v=v.copy(), goal=own[:, 0:2].copy(),
                         radius=own[:, 4].copy(), max_speed=own[:, 5].copy(), body_q=body_q,
                         body_v=body_v, body_r=body_r, pair_i=ti.astype(np.intp),
                         pair_j=(a + np.arange(p)).astype(np.intp),
-                        self_body=np.arange(a, dtype=np.intp), bounds=bounds, dt=dt)
+                        self_body=np.arange(a, dtype=np.intp), bounds=bounds, dt=dt,
+                        body_agent=plans)

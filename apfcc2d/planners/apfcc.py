@@ -30,93 +30,17 @@ from typing import Any
 
 import numpy as np
 
+from .apfcc_params import APF_PARAMS, APFCC_PARAMS
 from .base import (
-    Param,
     PlannerInput,
     PlannerOutput,
     clip_norm,
     register_planner,
     sensing_range,
 )
+from .escape import arrive_attraction, closing_pairs, union_escape
 from .fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
 from .geometry import COINCIDENT, Cones, collision_cones
-
-_NUM = {"type": "number"}
-_POS = {"type": "number", "exclusiveMinimum": 0}
-_NONNEG = {"type": "number", "minimum": 0}
-
-APF_PARAMS: dict[str, Param] = {
-    "k": Param(0.5, _NONNEG, "attraction gain (eq. 3, 5)"),
-    "eta": Param(1.0, _NONNEG, "repulsion gain (eq. 4)"),
-    "d_att": Param(10.0, _POS, "distance to the goal beyond which attraction stops growing"),
-    "d_rep": Param(10.0, _POS, "repulsion threshold: no push from bodies farther than this"),
-    "repulsion": Param(
-        "surface",
-        {"enum": ["center", "surface"]},
-        "rho measured from the obstacle centre (the paper's literal reading) or between surfaces",
-    ),
-    "sensing_range": Param(
-        None,
-        {"type": ["number", "null"], "exclusiveMinimum": 0},
-        "surface gap within which other bodies are seen at all (null: d_rep)",
-    ),
-    "eps": Param(1e-3, _POS, "floor of rho, so that eq. (4) stays finite at contact"),
-    "max_neighbors": Param(
-        None,
-        {"type": ["integer", "null"], "minimum": 1},
-        "see at most this many nearest bodies (as ORCA's max_neighbors; null: all within "
-        "sensing range)",
-    ),
-    "goal_fade": Param(
-        2.0,
-        {"type": ["number", "null"], "exclusiveMinimum": 0},
-        "within this distance d_f of its own goal, repulsion loses its part that points away "
-        "from the goal and the rest is capped at |F_att| / (1 - d/d_f), so a goal beside "
-        "parked neighbours stays reachable and stable (null: off)",
-    ),
-    "walls": Param(True, {"type": "boolean"}, "the world's bounds repel like bodies do"),
-}
-
-APFCC_PARAMS: dict[str, Param] = {
-    **APF_PARAMS,
-    "mu": Param(1.0, _NONNEG, "cone force gain (eq. 6)"),
-    "margin": Param(0.5, _NONNEG, "added to agent + obstacle radius to make the cone radius R"),
-    "ttc_horizon": Param(
-        4.0,
-        {"type": ["number", "null"], "exclusiveMinimum": 0},
-        "ignore cones whose collision is further ahead than this many seconds; the force fades "
-        "in over the last quarter of it (null: no limit)",
-    ),
-    "cone_velocity": Param(
-        "apf",
-        {"enum": ["apf", "velocity"]},
-        "velocity tested against the cones: the APF command clipped to max speed, or the "
-        "agent's own velocity (the APF command while it is at rest)",
-    ),
-    "goal_aware": Param(
-        True,
-        {"type": "boolean"},
-        "ignore a standing body's cone when the goal comes before the collision",
-    ),
-    "urgency": Param(
-        2.0,
-        {"type": ["number", "null"], "exclusiveMinimum": 0},
-        "seconds: a cone whose collision is closer than this pushes harder, mu * urgency / "
-        "ttc (at most 10 mu); null: the paper's constant mu",
-    ),
-    "rim": Param(
-        0.25,
-        {"type": "number", "minimum": 0, "maximum": 1},
-        "the cone force grows from 0 at the cone's rim to full over this fraction of the "
-        "half-angle, so it does not flick on and off at the rim (0: the paper's hard rim)",
-    ),
-    "standing_speed": Param(
-        0.2,
-        _NONNEG,
-        "a body slower than this counts as standing (a parked agent jiggles under force "
-        "control)",
-    ),
-}
 
 
 @dataclass
@@ -153,11 +77,15 @@ def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     return Pairs(i, j, d, u, fallback)
 
 
-def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any]) -> np.ndarray:
-    """Eq. (4) summed over each agent's pairs, rho read as ``repulsion`` says."""
+def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
+                   only: np.ndarray | None = None) -> np.ndarray:
+    """Eq. (4) summed over each agent's pairs (or those ``only`` marks), rho read as
+    ``repulsion`` says."""
     D = np.hypot(pairs.d[:, 0], pairs.d[:, 1])
     rho = pair_distance(D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    if only is not None:
+        mag = mag * only
     return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
 
 
@@ -191,11 +119,14 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     return np.where(near[:, None], side, f_rep)
 
 
-def apf_terms(inp: PlannerInput, p: Mapping[str, Any]) -> ApfTerms:
-    """Attraction and repulsion per agent, and the pair geometry both planners share."""
+def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = False
+              ) -> ApfTerms:
+    """Attraction and repulsion per agent, and the pair geometry both planners share.
+    ``closing_only``: repulsion from the bodies the agent still closes in on alone."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     pairs = seen_pairs(inp, p)
-    f_rep = pair_repulsion(inp, pairs, p)
+    only = closing_pairs(inp, pairs.i, pairs.j, pairs.d) if closing_only else None
+    f_rep = pair_repulsion(inp, pairs, p, only)
     if p["walls"] and inp.bounds is not None:
         f_rep = f_rep + wall_repulsion(inp, p)
     if p["goal_fade"] is not None:
@@ -313,7 +244,10 @@ def cone_gain(c: ConePairs, push: np.ndarray, p: Mapping[str, Any]) -> np.ndarra
 
 
 def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
-    """APF-CC: F = F_att + sum F_rep + sum F_CC (paper eq. 7) with the cone sign corrected."""
+    """APF-CC: F = F_att + sum F_rep + sum F_CC (paper eq. 7) with the cone sign corrected;
+    F_CC per cone (the paper's) or against the union of the cones (``escape``)."""
+    if p["escape"] == "union":
+        return apfcc_union(inp, p)
     t = apf_terms(inp, p)
     apf_cmd = clip_norm(t.f_att + t.f_rep, inp.max_speed)
     v_test = cone_test_velocity(inp, apf_cmd, str(p["cone_velocity"]))
@@ -332,5 +266,20 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     return out
 
 
+def apfcc_union(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+    """``escape: "union"``: the same attraction and repulsion (with ``arrive`` and
+    ``rep_closing_only``), F_CC from ``escape.union_escape``."""
+    t = apf_terms(inp, p, closing_only=bool(p["rep_closing_only"]))
+    f_att = t.f_att if p["arrive"] is None else arrive_attraction(inp, float(p["arrive"]))
+    return union_escape(inp, f_att, t.f_rep, t.pairs.i, t.pairs.j, t.pairs.d, p)
+
+
+def _apfcc_output(p: Mapping[str, Any]) -> str:
+    """The union escape commands a velocity (the chosen candidate); the paper's per-cone
+    law a force-like vector."""
+    return "velocity" if p.get("escape") == "union" else "force"
+
+
 register_planner("apf", apf, APF_PARAMS, "artificial potential field (paper eq. 3-5)")
-register_planner("apfcc", apfcc, APFCC_PARAMS, "APF fused with collision cones (paper eq. 3-7)")
+register_planner("apfcc", apfcc, APFCC_PARAMS, "APF fused with collision cones (paper eq. 3-7)",
+                 output=_apfcc_output)

@@ -36,6 +36,9 @@ class PlannerInput:
     self_body: np.ndarray  # (n,) int: each agent's own index among the m bodies
     bounds: np.ndarray | None = None  # (2, 2) [min, max] of the world's walls, if any
     dt: float = 0.0  # the planner period (s)
+    #: (m,) bool: bodies that plan too (agents), so they share the avoidance; None: the
+    #: agents of this call
+    body_agent: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -87,10 +90,14 @@ class PlannerInfo:
     doc: str
     #: "force" planners output a force-like vector; the engine clips it to max_force or,
     #: under velocity control, to max_speed. "velocity" planners output a velocity always.
-    output: str = "force"
+    #: A function of the parameters when that depends on them.
+    output: str | Callable[[Mapping[str, Any]], str] = "force"
     #: planners that keep state between steps: ``factory(params)`` returns the function for
     #: one simulation (called once per run and planner group)
     factory: Callable[[Mapping[str, Any]], PlannerFn] | None = None
+
+    def output_for(self, params: Mapping[str, Any]) -> str:
+        return self.output(params) if callable(self.output) else self.output
 
     def make(self, params: Mapping[str, Any]) -> PlannerFn:
         return self.factory(params) if self.factory is not None else self.fn
@@ -104,7 +111,7 @@ def register_planner(
     fn: PlannerFn | None,
     params: Mapping[str, Param] | None = None,
     doc: str = "",
-    output: str = "force",
+    output: str | Callable[[Mapping[str, Any]], str] = "force",
     factory: Callable[[Mapping[str, Any]], PlannerFn] | None = None,
     replace: bool = False,
 ) -> PlannerInfo:
@@ -117,7 +124,7 @@ def register_planner(
     if name in _REGISTRY and not replace:
         raise ValueError(f"planner {name!r} is already registered (pass replace=True to "
                          "replace it)")
-    if output not in ("force", "velocity"):
+    if not callable(output) and output not in ("force", "velocity"):
         raise ValueError("output must be 'force' or 'velocity'")
     if (fn is None) == (factory is None):
         raise ValueError("give exactly one of fn and factory")

@@ -180,3 +180,97 @@ def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
         fc[0] += x
         fc[1] += y
     return (F[0] + fc[0], F[1] + fc[1])
+
+
+# ---- APF-CC with the union escape (escape.py), one agent, candidate by candidate --------
+
+def heading_steps(h: int) -> list[int]:
+    """0, -1, +1, -2, +2, ...: right before left, small turns first."""
+    return [0] + [-(k + 1) // 2 if k % 2 else k // 2 for k in range(1, h)]
+
+
+def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
+    """First t >= 0 with |d - w t| <= R + g t (the enlarged disc growing by g per second)."""
+    a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
+    b = w[0] * d[0] + w[1] * d[1]
+    cc = d[0] ** 2 + d[1] ** 2 - R * R
+    if cc < 0 and b > 0:
+        return 0.0
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    if abs(A) < 1e-9:
+        t = cc / max(2 * B, 1e-12) if B > 0 else math.inf
+    elif A > 0:
+        t = (B - math.sqrt(disc)) / A if (B > 0 and disc > 0) else math.inf
+    else:
+        t = (B - math.sqrt(max(disc, 0.0))) / A
+    return t if t >= 0 else math.inf
+
+
+def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
+                    bounds, dt: float) -> float:
+    """|c - v_apf| + w_ttc * sum (1/ttc - 1/h)+ over bodies and walls + the step guard."""
+    cost, urg, bad = math.dist(c, v_apf), 0.0, False
+    to_goal = math.dist(q, goal)
+    add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
+    for q_o, v_o, r_o, plans in seen:
+        d = (q_o[0] - q[0], q_o[1] - q[1])
+        off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
+        s = 2.0 if (plans and p["reciprocal"]) else 1.0
+        w = (s * c[0] - off[0], s * c[1] - off[1])
+        standing = math.hypot(*v_o) <= p["standing_speed"]
+        parked = standing and not plans
+        g = 0.0 if parked else p["margin_growth"]
+        t = entry_time(d, w, radius + r_o + p["margin"], g)
+        if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
+            t = math.inf
+        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
+        urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
+        a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
+        b = w[0] * d[0] + w[1] * d[1]
+        tt = min(max(b / a, 0.0), dt)
+        gap2 = d[0] ** 2 + d[1] ** 2 - 2 * tt * b + tt * tt * a
+        bad = bad or (dt > 0 and p["step_guard"] and b > 0 and gap2 < (radius + r_o) ** 2)
+    if bounds is not None and p["walls"]:
+        (x0, y0), (x1, y1) = bounds
+        for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),
+                            (q[1] - y0 - radius, -c[1]), (y1 - q[1] - radius, c[1])):
+            t = max(gap - p["margin"], 0.0) / max(toward, 1e-12) if toward > 0 else math.inf
+            parked_here = to_goal <= 0.5 * radius
+            if p["goal_aware"] and math.isfinite(t) and to_goal <= t * math.hypot(*c) \
+                    and not parked_here:
+                t = math.inf
+            hs = p["horizon_standing"] or p["horizon"]
+            urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / hs))
+            bad = bad or (dt > 0 and p["step_guard"] and toward * dt > gap)
+    return cost + p["w_ttc"] * urg + 1e3 * bad
+
+
+def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
+                p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
+    """The union escape's command for one agent; others are (position, velocity, radius,
+    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
+    seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
+            if math.dist(q, q_o) - radius - r_o < _sensing(p)]
+    closing = [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o, _ in seen
+               if (v[0] - v_o[0]) * (q_o[0] - q[0]) + (v[1] - v_o[1]) * (q_o[1] - q[1]) > 0]
+    F = apf_agent(q, goal, radius, closing, p, bounds)
+    fa = f_att(q, goal, p["k"], p["d_att"])
+    if p["arrive"] is not None:
+        e = (goal[0] - q[0], goal[1] - q[1])
+        dist = math.hypot(*e)
+        s = max_speed * min(1.0, dist / p["arrive"]) / max(dist, 1e-12)
+        F = (F[0] - fa[0] + e[0] * s, F[1] - fa[1] + e[1] * s)
+    sp = math.hypot(*F)
+    k = min(1.0, max_speed / sp) if sp > 0 else 1.0
+    v_apf = (F[0] * k, F[1] * k)
+    base = v_apf if math.hypot(*v_apf) > 1e-9 else (goal[0] - q[0], goal[1] - q[1])
+    a0 = math.atan2(base[1], base[0])
+    H, L = p["headings"], p["speeds"]
+    cands = [v_apf, (0.0, 0.0)] + [
+        (math.cos(a0 + 2 * math.pi * k / H) * max_speed * lv / L,
+         math.sin(a0 + 2 * math.pi * k / H) * max_speed * lv / L)
+        for k in heading_steps(H) for lv in range(1, L + 1)]
+    costs = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt) for c in cands]
+    best = next(n for n, c in enumerate(costs) if c <= min(costs) + 1e-9)
+    return cands[best]

@@ -25,13 +25,15 @@ def planner_spec(block: dict[str, Any] | None, base: PlannerSpec | None,
     ptype = block.pop("type", None) or (base.type if base else DEFAULT_PLANNER)
     info = get_planner(ptype)
     params = {k: p.default for k, p in info.params.items()}
+    given = frozenset()
     if base is not None and base.type == ptype:
         params.update(base.params)
+        given = base.given
     for k, v in block.items():
         if k not in info.params:  # reached only for planners registered after the schema
             raise WorldError(f"{path}.{k}: unknown parameter of planner '{ptype}'")
         params[k] = v
-    return PlannerSpec(ptype, params)
+    return PlannerSpec(ptype, params, given | frozenset(block))
 
 
 def _agent(a: dict[str, Any], n: int, world_planner: PlannerSpec) -> AgentSpec:
@@ -112,14 +114,16 @@ def _swap_planners(w: World, swap) -> World:
 
 
 def with_planner(w: World, ptype: str) -> World:
-    """The same world with every agent planned by ``ptype``; parameters the new planner
-    also has are kept, the others fall back to its defaults."""
+    """The same world with every agent planned by ``ptype``: parameters the world set that
+    the new planner also has are kept, the others are the new planner's defaults (so that
+    ``--planner apf`` on an apfcc world is APF at its own defaults, not at apfcc's)."""
     info = get_planner(ptype)
 
     def swap(spec: PlannerSpec) -> PlannerSpec:
         params = {k: p.default for k, p in info.params.items()}
-        params.update({k: v for k, v in spec.params.items() if k in info.params})
-        return PlannerSpec(ptype, params)
+        kept = {k: v for k, v in spec.params.items() if k in info.params and k in spec.given}
+        params.update(kept)
+        return PlannerSpec(ptype, params, frozenset(kept))
 
     return _swap_planners(w, swap)
 
@@ -130,8 +134,8 @@ def with_params(w: World, **params: Any) -> World:
 
     def swap(spec: PlannerSpec) -> PlannerSpec:
         known = get_planner(spec.type).params
-        return PlannerSpec(spec.type, {**spec.params,
-                                       **{k: v for k, v in params.items() if k in known}})
+        new = {k: v for k, v in params.items() if k in known}
+        return PlannerSpec(spec.type, {**spec.params, **new}, spec.given | frozenset(new))
 
     return _swap_planners(w, swap)
 

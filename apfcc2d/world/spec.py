@@ -99,6 +99,8 @@ def markdown_table(block: type[Block]) -> str:
 class PlannerSpec:
     type: str
     params: dict[str, Any]
+    #: the parameters the world set (the rest are defaults): what a planner swap keeps
+    given: frozenset[str] = field(default=frozenset(), compare=False)
 
     @property
     def key(self) -> str:

@@ -1,0 +1,140 @@
+"""The parameters of ``apf`` and ``apfcc``: each with its default, JSON Schema and what it
+trades off (``apfcc2d planners`` lists them)."""
+
+from __future__ import annotations
+
+from .base import Param
+
+_NUM = {"type": "number"}
+_POS = {"type": "number", "exclusiveMinimum": 0}
+_NONNEG = {"type": "number", "minimum": 0}
+
+APF_PARAMS: dict[str, Param] = {
+    "k": Param(0.5, _NONNEG, "attraction gain (eq. 3, 5)"),
+    "eta": Param(1.0, _NONNEG, "repulsion gain (eq. 4)"),
+    "d_att": Param(10.0, _POS, "distance to the goal beyond which attraction stops growing"),
+    "d_rep": Param(10.0, _POS, "repulsion threshold: no push from bodies farther than this"),
+    "repulsion": Param(
+        "surface",
+        {"enum": ["center", "surface"]},
+        "rho measured from the obstacle centre (the paper's literal reading) or between surfaces",
+    ),
+    "sensing_range": Param(
+        None,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "surface gap within which other bodies are seen at all (null: d_rep)",
+    ),
+    "eps": Param(1e-3, _POS, "floor of rho, so that eq. (4) stays finite at contact"),
+    "max_neighbors": Param(
+        None,
+        {"type": ["integer", "null"], "minimum": 1},
+        "see at most this many nearest bodies (as ORCA's max_neighbors; null: all within "
+        "sensing range)",
+    ),
+    "goal_fade": Param(
+        2.0,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "within this distance d_f of its own goal, repulsion loses its part that points away "
+        "from the goal and the rest is capped at |F_att| / (1 - d/d_f), so a goal beside "
+        "parked neighbours stays reachable and stable (null: off)",
+    ),
+    "walls": Param(True, {"type": "boolean"}, "the world's bounds repel like bodies do"),
+}
+
+# APF-CC's cone force against the union of the cones (``escape: "union"``, the default; see
+# ``escape``). Defaults chosen on CrowdNav's circle crossing (docs/crowdnav.md) and held
+# against hold-out crowds, the scenario suite and the failure-mode tests; the paper worlds
+# pin ``escape: "per_cone"`` and the paper's gains.
+UNION_PARAMS: dict[str, Param] = {
+    "escape": Param("union", {"enum": ["union", "per_cone"]},
+                    "F_CC against the union of all cones (a velocity chosen from candidates) "
+                    "or per cone, mu times each cone's tangent normal (the paper's eq. 6)"),
+    "horizon": Param(8.0, _POS, "union: cones entered later than this (s) cost nothing; "
+                     "longer is safer in crowds but turns earlier"),
+    "horizon_standing": Param(2.0, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                              "union: the horizon for standing bodies (as ORCA's "
+                              "time_horizon_obst): one can still steer round a parked body "
+                              "later, and a long horizon freezes the agent before it "
+                              "(null: horizon)"),
+    "w_ttc": Param(5.0, _NONNEG, "union: weight (m/s * s) of the urgency 1/ttc - "
+                   "1/horizon against the distance from the APF command; larger is safer "
+                   "but strays further from the field"),
+    "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
+                           "union: a candidate's urgency summed over every cone it enters "
+                           "(crowded directions cost more) or from its earliest cone alone"),
+    "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
+                           "grows per second of look-ahead (it may change its velocity)"),
+    "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
+                      "union: candidate headings, evenly spread from the APF command's; more "
+                      "is finer but slower"),
+    "speeds": Param(5, {"type": "integer", "minimum": 1, "maximum": 100},
+                    "union: candidate speeds max_speed * l / speeds, l = 1..speeds (and 0)"),
+    "reciprocal": Param(True, {"type": "boolean"}, "union: share the avoidance half and "
+                        "half with bodies that plan too (other agents), as RVO does"),
+    "predict": Param("constant_velocity", {"enum": ["constant_velocity", "standing"]},
+                     "union: bodies move on with their current velocity, or stand"),
+    "arrive": Param(0.5, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                    "union: attraction is max_speed toward the goal, ramping to 0 only "
+                    "within this many metres (null: eq. 5's -k (q - q_g), which crawls)"),
+    "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion only from bodies "
+                              "the agent still closes in on; one passing by does not deflect "
+                              "it"),
+    "step_guard": Param(True, {"type": "boolean"}, "union: never a candidate that touches a "
+                        "body within the next planner period"),
+    "threat_only": Param(True, {"type": "boolean"}, "union: score candidates only for agents "
+                         "whose APF command is in a cone (exact: the others keep it)"),
+    "block": Param(4096, {"type": ["integer", "null"], "minimum": 1},
+                   "union: pairs scored per memory block (the same result; null: one block)"),
+}
+
+
+APFCC_PARAMS: dict[str, Param] = {
+    **APF_PARAMS,
+    "eta": Param(0.01, _NONNEG, "repulsion gain (eq. 4); in velocity units, 1 m/s at a gap of "
+                 "about 0.15 m: the cones anticipate, repulsion only keeps clearance (the "
+                 "paper's 1.0 lets repulsion, not the goal, choose the path near people)"),
+    "d_rep": Param(0.5, _POS, "repulsion threshold (m): no push from bodies farther than this "
+                   "(the paper: 10)"),
+    "sensing_range": Param(6.0, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                           "surface gap within which other bodies are seen at all (null: "
+                           "d_rep)"),
+    "mu": Param(1.0, _NONNEG, "cone force gain (eq. 6)"),
+    "margin": Param(0.1, _NONNEG, "added to agent + obstacle radius to make the cone radius R; "
+                    "small, since the union's cones are predicted velocity obstacles"),
+    "ttc_horizon": Param(
+        4.0,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "ignore cones whose collision is further ahead than this many seconds; the force fades "
+        "in over the last quarter of it (null: no limit)",
+    ),
+    "cone_velocity": Param(
+        "apf",
+        {"enum": ["apf", "velocity"]},
+        "velocity tested against the cones: the APF command clipped to max speed, or the "
+        "agent's own velocity (the APF command while it is at rest)",
+    ),
+    "goal_aware": Param(
+        True,
+        {"type": "boolean"},
+        "ignore a standing body's cone when the goal comes before the collision",
+    ),
+    "urgency": Param(
+        2.0,
+        {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "seconds: a cone whose collision is closer than this pushes harder, mu * urgency / "
+        "ttc (at most 10 mu); null: the paper's constant mu",
+    ),
+    "rim": Param(
+        0.25,
+        {"type": "number", "minimum": 0, "maximum": 1},
+        "the cone force grows from 0 at the cone's rim to full over this fraction of the "
+        "half-angle, so it does not flick on and off at the rim (0: the paper's hard rim)",
+    ),
+    "standing_speed": Param(
+        0.2,
+        _NONNEG,
+        "a body slower than this counts as standing (a parked agent jiggles under force "
+        "control)",
+    ),
+    **UNION_PARAMS,
+}

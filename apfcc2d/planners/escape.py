@@ -1,0 +1,307 @@
+"""APF-CC's cone force chosen against the union of all cones (``escape: "union"``).
+
+The paper's F_CC adds one tangent-normal push per cone. With several cones at once (a
+crowd) those pushes can steer the command into a third cone or cancel out, and a constant
+push of size mu cannot brake. Here the fusion stays ``F = F_att + F_rep + F_CC``, but F_CC
+is found against every cone at once: it is the step that takes the APF command
+``v_apf = clip(F_att + F_rep, max_speed)`` to the best velocity of a fixed candidate set
+(``headings`` x ``speeds`` around v_apf, v_apf itself, and standing still), scored as one
+(pairs x candidates) array:
+
+    cost(c) = |c - v_apf|                                stay with what the field asks
+            + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
+            + 1000 if c touches a body within dt         never into a body this step
+
+ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
+on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
+is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014).
+When v_apf lies in no cone within the horizon it is its own best candidate and F_CC = 0:
+away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
+zero), so an agent slows, waits or backs off when no full-speed way out exists.
+
+Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
+agents or pairs: only over memory blocks of about ``block`` pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .base import PlannerInput, PlannerOutput, clip_norm
+from .geometry import collision_cones
+
+GUARD_COST = 1e3  # a candidate that touches a body within one planner period
+
+
+def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
+    """``arrive``: attraction as a speed profile, max_speed toward the goal, ramping to 0
+    only within ``arrive`` metres (eq. 5's -k e crawls over its last few metres)."""
+    e = inp.goal - inp.q
+    dist = np.hypot(e[:, 0], e[:, 1])
+    s = inp.max_speed * np.minimum(1.0, dist / arrive)
+    return e * (s / np.maximum(dist, 1e-12))[:, None]
+
+
+@dataclass
+class Prediction:
+    """Per pair, what the candidates' time to collision needs (rows sorted by agent)."""
+
+    i: np.ndarray  # agent
+    d: np.ndarray  # (p, 2) agent -> body
+    scale: np.ndarray  # 2 for a reciprocal partner (it does half), else 1
+    offset: np.ndarray  # (p, 2) w = scale * c - offset
+    touch: np.ndarray  # radius sum
+    standing: np.ndarray
+    parked: np.ndarray  # standing and not an agent: its disc does not grow
+    horizon: np.ndarray
+    to_goal: np.ndarray  # the agent's distance to its goal
+
+    def rows(self, sel) -> Prediction:
+        return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
+
+
+def body_plans(inp: PlannerInput) -> np.ndarray:
+    """(m,) bool: bodies that plan (agents), which share the avoidance (RVO)."""
+    if inp.body_agent is not None:
+        return inp.body_agent
+    plans = np.zeros(len(inp.body_q), bool)
+    plans[inp.self_body] = True
+    return plans
+
+
+def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+            p: Mapping[str, Any], v_apf: np.ndarray) -> Prediction:
+    """Constant-velocity predictions of the seen bodies, with the reciprocity and horizons
+    that ``reciprocal``, ``horizon`` and ``horizon_standing`` ask for. A reciprocal pair's
+    apex is (v_apf + v_j) / 2, RVO's with the agent's APF command for its own velocity: a
+    choice that does not feed on the agent's own last choice cannot flip every step."""
+    vb = inp.body_v[j] if p["predict"] == "constant_velocity" else np.zeros_like(d)
+    plans = body_plans(inp)[j]
+    recip = plans if p["reciprocal"] else np.zeros(len(i), bool)
+    standing = np.hypot(vb[:, 0], vb[:, 1]) <= float(p["standing_speed"])
+    parked = standing & ~plans  # a slow agent in a jam is planning, not parked
+    h = float(p["horizon"])
+    hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
+    e = inp.goal[i] - inp.q[i]
+    return Prediction(i, d, np.where(recip, 2.0, 1.0),
+                      vb + np.where(recip[:, None], inp.v[i], 0.0),
+                      inp.radius[i] + inp.body_r[j], standing, parked,
+                      np.where(parked, hs, h), np.hypot(e[:, 0], e[:, 1]))
+
+
+def _entry_time(a, b, cc, R, growth, parked):
+    """First t >= 0 with |d - w t| <= R + g t (g = 0 for parked bodies): the roots of
+    (a - g^2) t^2 - 2 (b + R g) t + cc; inf if never."""
+    if growth <= 0:
+        disc = b * b - a * cc
+        hit = (b > 0) & (disc > 0)
+        return np.where(hit, (b - np.sqrt(np.maximum(disc, 0))) / a, np.inf)
+    g = np.where(parked, 0.0, growth)[:, None]
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    small = np.abs(A) < 1e-9
+    root = np.where(small, np.where(B > 0, cc / np.maximum(2 * B, 1e-12), np.inf),
+                    (B - sq) / np.where(small, 1.0, A))
+    hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
+    return np.where(hit & (root >= 0), root, np.inf)
+
+
+def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
+                      dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
+    """(pairs, K): when each candidate (cx, cy) reaches the pair's enlarged disc, which
+    grows by ``margin_growth`` per second for moving bodies (inf: never); and, if dt > 0,
+    whether it touches the body within dt."""
+    d = q.d
+    wx = q.scale[:, None] * cx - q.offset[:, 0:1]
+    wy = q.scale[:, None] * cy - q.offset[:, 1:2]
+    R = (q.touch + float(p["margin"]))[:, None]
+    D2 = (d[:, 0] ** 2 + d[:, 1] ** 2)[:, None]
+    a = np.maximum(wx * wx + wy * wy, 1e-12)
+    b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
+    cc = D2 - R * R
+    ttc = _entry_time(a, b, cc, R, float(p["margin_growth"]), q.parked)
+    ttc = np.where((cc < 0) & (b > 0), 0.0, ttc)  # inside the margin and closing
+    if p["goal_aware"] and q.standing.any():  # the goal comes first: that cone is moot
+        finite = np.isfinite(ttc)
+        travel = np.where(finite, np.where(finite, ttc, 0.0) * np.hypot(cx, cy), np.inf)
+        reach = q.to_goal[:, None] <= travel
+        ttc = np.where(q.standing[:, None] & reach, np.inf, ttc)
+    if dt <= 0:
+        return ttc, None
+    t = np.clip(b / a, 0.0, dt)
+    gap2 = D2 - 2 * t * b + t * t * a
+    return ttc, (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+
+
+def heading_order(headings: int) -> np.ndarray:
+    """Steps of 2 pi / headings from the APF direction, 0, -1, +1, -2, +2, ...: among equal
+    costs the smaller turn wins, and the right-hand one (clockwise) before the left. This is
+    the deterministic tie-break of exactly symmetric meetings: pass on the right."""
+    k = np.arange(1, headings)
+    steps = np.where(k % 2 == 1, -(k + 1) // 2, k // 2)
+    return np.r_[0, steps]
+
+
+def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
+               ) -> np.ndarray:
+    """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
+    evenly from v_apf's direction (the goal's, for an agent the field leaves at rest), in
+    ``heading_order``."""
+    n = inp.n
+    sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
+    base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
+    ang = (np.arctan2(base[:, 1], base[:, 0])[:, None]
+           + 2 * np.pi * heading_order(headings)[None, :] / headings)
+    lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
+    cx = (np.cos(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
+    cy = (np.sin(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
+    return np.concatenate([v_apf[:, None, :], np.zeros((n, 1, 2)),
+                           np.stack([cx, cy], axis=2)], axis=1)
+
+
+def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
+    """Cut points of the (sorted) pair rows into blocks of whole agents, ~block rows each:
+    the (pairs x K) temporaries stay small (memory blocking only: the same result)."""
+    starts = np.flatnonzero(np.r_[True, i[1:] != i[:-1]])
+    size = int(block) if block else len(i)
+    cuts = np.unique(starts[np.searchsorted(starts, np.arange(0, len(i), size))])
+    return np.r_[cuts, len(i)]
+
+
+def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
+                    p: Mapping[str, Any], guard: bool) -> np.ndarray:
+    """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    cost = np.hypot(cx - v_apf[:, 0:1], cy - v_apf[:, 1:2])
+    urg, bad = wall_costs(inp, cand, p, guard)
+    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+    cuts = _blocks(q.i, p["block"]) if len(q.i) else np.zeros(1, np.intp)
+    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
+        sub = q.rows(slice(lo, up))
+        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
+        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
+        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
+        rows = sub.i[st]
+        urg[rows] = red(urg[rows], red.reduceat(u, st, axis=0))
+        if guard:
+            bad[rows] |= np.logical_or.reduceat(hit, st, axis=0)
+    return cost + float(p["w_ttc"]) * urg + GUARD_COST * bad
+
+
+def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 4) surface gaps to the bounds' four sides and (4, 2) their inward normals."""
+    lo, hi = inp.bounds
+    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
+                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - inp.radius[:, None]
+    return gaps, np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(n, K) urgency and step-guard hits of the candidates against the bounds, which stand
+    (horizon ``horizon_standing``): an escape must not drive the agent into a wall."""
+    if inp.bounds is None or not p["walls"]:
+        z = np.zeros(cand.shape[:2])
+        return z, z.astype(bool)
+    gaps, inward = wall_gaps(inp)
+    toward = -np.einsum("nkc,wc->nkw", cand, inward)  # speed toward each wall
+    room = gaps[:, None, :] - float(p["margin"])
+    ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
+    if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
+        e = inp.goal - inp.q
+        to_goal = np.hypot(e[:, 0], e[:, 1])[:, None, None]
+        speed = np.hypot(cand[..., 0], cand[..., 1])[..., None]
+        travel = np.where(np.isfinite(ttc), np.where(np.isfinite(ttc), ttc, 0.0) * speed,
+                          np.inf)
+        parked = to_goal <= 0.5 * inp.radius[:, None, None]  # there: walls count again
+        ttc = np.where((to_goal <= travel) & ~parked, np.inf, ttc)
+    hs = float(p["horizon"] if p["horizon_standing"] is None else p["horizon_standing"])
+    u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / hs)
+    urg = u.sum(axis=2) if p["ttc_aggregate"] == "sum" else u.max(axis=2)
+    hit = (toward * inp.dt > gaps[:, None, :]).any(axis=2) if guard else np.zeros_like(urg, bool)
+    return urg, hit
+
+
+def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],
+               guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs whose cone holds v_apf within the horizon (or that v_apf touches this step);
+    the cones counted per agent; the agents inside an enlarged disc. Only the threatened
+    agents need their candidates scored: the others keep v_apf (cost 0, the least)."""
+    ttc, hit = time_to_collision(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
+                                 inp.dt if guard else 0.0)
+    in_cone = ttc[:, 0] < q.horizon
+    R = q.touch + float(p["margin"])
+    inside = np.einsum("pc,pc->p", q.d, q.d) <= R * R
+    threat = in_cone | (hit[:, 0] if guard else False)
+    return threat, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
+        q.i[inside], minlength=inp.n)
+
+
+TIE = 1e-9  # costs this close are a tie, whatever the rounding of each agent's own frame
+
+
+def first_best(cost: np.ndarray) -> np.ndarray:
+    """Per row, the first candidate within TIE of the least cost. A symmetric meeting gives
+    both agents the same costs up to rounding; comparing with a tolerance lets the order
+    (``heading_order``: right first) decide for both alike, so they pass on the right
+    instead of dodging to the same side and back every step."""
+    return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
+
+
+def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
+                 j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
+    """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
+    n = inp.n
+    F = f_att + f_rep
+    v_apf = clip_norm(F, inp.max_speed)
+    order = np.argsort(i, kind="stable")  # rows by agent, for the per-agent reductions
+    i, j, d = i[order], j[order], d[order]
+    q = predict(inp, i, j, d, p, v_apf)
+    cand = candidates(inp, v_apf, int(p["headings"]), int(p["speeds"]))
+    guard = bool(p["step_guard"]) and inp.dt > 0
+    n_cones = n_inside = np.zeros(n, np.int64)
+    best = np.zeros(n, np.intp)
+    hot = np.zeros(n, bool)
+    if len(i):
+        threat, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
+        hot[i[threat]] = True
+    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
+    hot |= (w_urg[:, 0] > 0) | w_hit[:, 0]
+    if not p["threat_only"]:
+        hot[:] = True
+    if hot.any():
+        best = first_best(candidate_costs(inp, cand, v_apf, q.rows(hot[i]), p, guard))
+    v_star = cand[np.arange(n), best]
+    f_cc = np.where((best == 0)[:, None], 0.0, v_star - F)
+    out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
+                        n_cones=n_cones, n_inside=n_inside)
+    _draw_cones(out, inp, v_star, q, j, p)
+    return out
+
+
+def _draw_cones(out: PlannerOutput, inp: PlannerInput, v_star: np.ndarray, q: Prediction,
+                j: np.ndarray, p: Mapping[str, Any]) -> None:
+    """The cones the chosen velocity still lies in, as tangent points for the video."""
+    if not len(q.i):
+        return
+    ttc, _ = time_to_collision(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+    act = ttc[:, 0] < q.horizon
+    R = (q.touch + float(p["margin"]))[act]
+    w = v_star[q.i[act]] - inp.body_v[j[act]]
+    cones = collision_cones(q.d[act], w, R)
+    out.cone_i = q.i[act]
+    out.cone_a = inp.body_q[j[act]] + R[:, None] * cones.right
+    out.cone_b = inp.body_q[j[act]] + R[:, None] * cones.left
+
+
+def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
+                  ) -> np.ndarray:
+    """``rep_closing_only``: pairs the agent still closes in on; a body passing by or
+    moving away does not deflect it."""
+    return np.einsum("pc,pc->p", inp.v[i] - inp.body_v[j], d) > 0
+
