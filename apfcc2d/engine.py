@@ -60,6 +60,10 @@ class Engine:
             self._hi = np.array(world.bounds[1]) - r[:, None]
         else:
             self._lo = self._hi = None
+        self.drive = None  # kinematic models (``kinematics``): None when all are holonomic
+        if any(a.kinematics is not None and a.kinematics["type"] != "holonomic"
+               for a in world.agents):
+            self._init_drive(bodies)
         self.read()
 
     def _add_bodies(self, bodies: Bodies) -> None:
@@ -223,6 +227,8 @@ class Engine:
                 reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
                 cmd = np.where(velocity_output[:, None], reach, command)
             ordered_f[:n] = self.agent_force(cmd)
+        if self.drive is not None:
+            self._steer(command, velocity_output, ordered_v, ordered_f)
         vel[self._perm] = ordered_v
         frc[self._perm] = ordered_f
         sub = self.dt / self.substeps
@@ -233,3 +239,39 @@ class Engine:
             pb.set_space_bodies(self.space, _WRITE_F, self._bf)
             self.space.step(sub)
         return ordered_f[:n]
+
+    # -- kinematic models (see kinematics.py) -------------------------------------------------
+    def _init_drive(self, bodies: Bodies) -> None:
+        """Heading, forward speed and turn rate of every agent, kept here in numpy: bodies
+        keep their infinite moment (frictionless circles take no torque, and a heading
+        integrated here is exact, vectorised and independent of the contact solver)."""
+        from . import kinematics as km
+
+        self.drive = km.Limits.of(self.world, bodies.max_speed, bodies.radius[: self.n])
+        self.steered = self.drive.steered
+        self.heading = km.initial_heading(self.world, bodies.start[: self.n], bodies.goal)
+        self.speed = np.zeros(self.n)
+        self.omega = np.zeros(self.n)
+
+    def _steer(self, command: np.ndarray, velocity_output: np.ndarray | None,
+               ordered_v: np.ndarray, ordered_f: np.ndarray) -> None:
+        """Steered agents' rows of the step's velocities (and zero force): the command
+        mapped by ``kinematics.drive``; their heading advances by omega dt."""
+        from . import kinematics as km
+
+        n, k = self.n, self.steered
+        if self.control == "velocity":
+            u = self.agent_velocity(command)
+        else:
+            u = self.agent_velocity(km.force_to_velocity(
+                command, self.vel[:n], self.mass, self.max_force, self.world.drag, self.dt))
+            if velocity_output is not None and velocity_output.any():
+                u = np.where(velocity_output[:, None], self.agent_velocity(command), u)
+        s, w = km.drive(u, self.heading, self.speed, self.dt, self.drive)
+        v = km.chord_velocity(s, self.heading, w, self.dt)
+        ordered_v[:n][k] = v[k]
+        ordered_f[:n][k] = 0.0
+        ordered_v[:n][k] = self.respect_contacts(ordered_v)[:n][k]
+        self.speed = np.where(k, s, 0.0)
+        self.omega = np.where(k, w, 0.0)
+        self.heading = np.where(k, km.wrap(self.heading + w * self.dt), self.heading)

@@ -73,6 +73,9 @@ def check_semantics(w: World) -> None:
         ):
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
     check_overlaps(w)
+    from .robot import check_robots
+
+    check_robots(w)
 
 
 def check_overlaps(w: World) -> None:

@@ -27,6 +27,10 @@ FLAG = {"type": "boolean"}
 _REQUIRED = object()
 
 
+def _opt_float(x: Any) -> float | None:
+    return None if x is None else float(x)
+
+
 def vec(v) -> tuple[float, float]:
     return (float(v[0]), float(v[1]))
 
@@ -120,6 +124,16 @@ class AgentSpec(Block):
                                  "arrived (m)", float)
     planner: PlannerSpec = spec(schema=lambda: _planner_schema(),
                                 doc="overrides the world's planner block for this agent")
+    heading: float | None = spec(None, {"type": ["number", "null"], "minimum": -LIMIT,
+                                        "maximum": LIMIT},
+                                 "initial heading (rad; null: facing the goal)", _opt_float)
+    kinematics: dict[str, Any] | None = spec(
+        None, lambda: _robot().kinematics_schema(), "how the robot moves: `{\"type\": "
+        "\"holonomic\" | \"unicycle\" | \"diff_drive\" | \"bicycle\", ...}` (null: "
+        "holonomic)", lambda b: _robot().kinematics_block(b))
+    sensing: dict[str, Any] | None = spec(
+        None, lambda: _robot().sensing_schema(), "overrides keys of the world's sensing block "
+        "for this agent", lambda b: _robot().sensing_block(b))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,6 +181,8 @@ class RenderSpec(Block):
                                 "trail length (simulated s)", float)
     show_cones: bool = spec(False, FLAG, "draw each agent's active collision cones", bool)
     show_forces: bool = spec(False, FLAG, "draw each agent's planner command", bool)
+    show_sensing: bool = spec(False, FLAG, "draw each agent's field of view and the bodies it "
+                              "perceives", bool)
 
 
 EXPECT_SCHEMA = {
@@ -221,6 +237,14 @@ class World(Block):
         "bodies that move by a script, not a planner")
     render: RenderSpec = spec(RenderSpec(), lambda: RenderSpec.object_schema(), "the video")
     expect: dict[str, Any] = spec(None, EXPECT_SCHEMA, "what a run of this world must show")
+    sensing: dict[str, Any] | None = spec(
+        None, lambda: _robot().sensing_schema(), "what the agents perceive: `range`, `fov`, "
+        "`occlusion`, `position_noise`, `velocity`, `latency` (null: everything, exactly)",
+        lambda b: _robot().sensing_block(b))
+    lidar: dict[str, Any] | None = spec(
+        None, lambda: _robot().lidar_schema(), "a ray-cast range sensor on every agent, "
+        "recorded to lidar.parquet: `beams`, `fov`, `range`, `noise` (null: none)",
+        lambda b: _robot().lidar_block(b))
     notes: tuple[str, ...] = spec((), from_file=False)
     source: str = spec("", from_file=False)
 
@@ -229,6 +253,12 @@ class World(Block):
         import math
 
         return int(math.ceil(self.duration / self.dt - 1e-9))
+
+
+def _robot():
+    from . import robot
+
+    return robot
 
 
 def _behavior_schema() -> dict[str, Any]:

@@ -1,0 +1,138 @@
+"""The robot blocks of the world format: an agent's ``kinematics``, ``sensing`` (world level,
+overridable per agent) and the world's ``lidar``. Schemas, defaults and the checks a
+schema cannot make (latency a multiple of dt). ``spec.py`` declares the fields and points
+here for their schemas and conversions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .errors import WorldError
+
+_POS = {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6}
+_NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
+_FOV = {"type": "number", "exclusiveMinimum": 0, "maximum": 360,
+        "description": "degrees, in (0, 360]"}
+
+#: each model's parameters and their defaults (None: derived from the agent, see below)
+KINEMATICS: dict[str, dict[str, Any]] = {
+    "holonomic": {},
+    "unicycle": {"max_angular_speed": 2.0, "max_acceleration": 3.0, "turn_gain": 4.0},
+    "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "max_acceleration": 3.0,
+                   "turn_gain": 4.0},
+    "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "max_acceleration": 3.0,
+                "turn_gain": 4.0},
+}
+KINEMATICS_DOC = {
+    "max_angular_speed": "turn-rate limit (rad/s)",
+    "max_acceleration": "forward acceleration limit (m/s^2)",
+    "turn_gain": "heading error to turn rate (1/s), omega = gain * error, saturated",
+    "wheel_base": "distance between the wheels / axles (m; null: the agent's diameter)",
+    "max_wheel_speed": "wheel rim speed limit (m/s; null: the agent's max_speed)",
+    "max_steering_angle": "front wheel steering limit (rad, below pi/2)",
+}
+
+
+def kinematics_schema() -> dict[str, Any]:
+    props: dict[str, Any] = {"type": {"enum": list(KINEMATICS)}}
+    branches = []
+    for name, params in KINEMATICS.items():
+        p = {"type": {"const": name}}
+        for k in params:
+            s = dict(_POS)
+            if k == "max_steering_angle":
+                s = {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": math.pi / 2}
+            if KINEMATICS[name][k] is None:
+                s = {**s, "type": ["number", "null"]}
+            p[k] = dict(s, description=KINEMATICS_DOC[k])
+        branches.append({"if": {"properties": {"type": {"const": name}}},
+                         "then": {"properties": p, "additionalProperties": False}})
+    return {"type": ["object", "null"], "required": ["type"], "properties": props,
+            "allOf": branches}
+
+
+def kinematics_block(b: dict[str, Any] | None) -> dict[str, Any] | None:
+    """A kinematics block with its model's defaults filled in (None: holonomic)."""
+    if b is None:
+        return None
+    t = b.get("type", "holonomic")
+    if t not in KINEMATICS:  # the schema refuses it first; kept for built-in use
+        raise WorldError(f"kinematics.type: unknown kinematics type '{t}'")
+    return {"type": t, **KINEMATICS[t], **{k: v for k, v in b.items() if k != "type"}}
+
+
+SENSING_DEFAULTS: dict[str, Any] = {"range": None, "fov": 360.0, "occlusion": False,
+                                    "position_noise": 0.0, "velocity": "true", "latency": 0.0}
+SENSING_DOC = {
+    "range": "surface gap beyond which nothing is seen (m; null: the planner's own reach)",
+    "fov": "field of view (degrees, in (0, 360]) centred on the heading (holonomic agents: "
+           "on the direction of motion)",
+    "occlusion": "a body whose whole angular extent a nearer disc covers is not seen",
+    "position_noise": "Gaussian sigma added to each seen body's position (m)",
+    "velocity": "\"true\" velocities, or \"estimated\" by an alpha-beta filter per seen body "
+                "from the noisy positions",
+    "latency": "the planner sees the world as it was this long ago (s, a multiple of dt)",
+}
+#: ``--sensing`` presets
+SENSING_PRESETS = {
+    "exact": None,
+    "noisy": {"position_noise": 0.05, "velocity": "estimated", "latency": 0.1, "fov": 240.0},
+}
+
+
+def sensing_schema() -> dict[str, Any]:
+    props = {"range": {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": 1e6},
+             "fov": _FOV, "occlusion": {"type": "boolean"}, "position_noise": _NONNEG,
+             "velocity": {"enum": ["true", "estimated"]}, "latency": _NONNEG}
+    return {"type": ["object", "null"], "additionalProperties": False,
+            "properties": {k: dict(v, description=SENSING_DOC[k]) for k, v in props.items()}}
+
+
+def sensing_block(b: dict[str, Any] | None) -> dict[str, Any] | None:
+    """As given (defaults are filled when merged with the world's block: ``effective``)."""
+    return None if b is None else dict(b)
+
+
+def effective_sensing(world_block: dict[str, Any] | None,
+                      agent_block: dict[str, Any] | None) -> dict[str, Any] | None:
+    """An agent's sensing: its own block over the world's, defaults under both; None when
+    neither says anything (exact perception)."""
+    if world_block is None and agent_block is None:
+        return None
+    return {**SENSING_DEFAULTS, **(world_block or {}), **(agent_block or {})}
+
+
+LIDAR_DEFAULTS: dict[str, Any] = {"beams": 36, "fov": 360.0, "range": 10.0, "noise": 0.0}
+LIDAR_DOC = {"beams": "rays per agent", "fov": "degrees, in (0, 360], centred on the heading",
+             "range": "the longest reading (m)", "noise": "Gaussian sigma on each range (m)"}
+
+
+def lidar_schema() -> dict[str, Any]:
+    props = {"beams": {"type": "integer", "minimum": 1, "maximum": 4096}, "fov": _FOV,
+             "range": _POS, "noise": _NONNEG}
+    return {"type": ["object", "null"], "additionalProperties": False,
+            "properties": {k: dict(v, description=LIDAR_DOC[k]) for k, v in props.items()}}
+
+
+def lidar_block(b: dict[str, Any] | None) -> dict[str, Any] | None:
+    return None if b is None else {**LIDAR_DEFAULTS, **b}
+
+
+def latency_steps(latency: float, dt: float, path: str) -> int:
+    """Latency in whole steps; refused (naming ``path``) if it is not a multiple of dt."""
+    k = round(latency / dt)
+    if abs(k * dt - latency) > 1e-9 * max(1.0, latency):
+        raise WorldError(f"{path}.latency: {latency:g} s is not a multiple of dt {dt:g} s "
+                         f"(use {k * dt:g} or {(k + 1) * dt:g})")
+    return int(k)
+
+
+def check_robots(w) -> None:
+    """What the schema cannot say about the robot blocks (called by ``checks``)."""
+    if w.sensing is not None:
+        latency_steps(float(w.sensing.get("latency", 0.0)), w.dt, "sensing")
+    for n, a in enumerate(w.agents):
+        if a.sensing is not None and "latency" in a.sensing:
+            latency_steps(float(a.sensing["latency"]), w.dt, f"agents[{n}].sensing")
