@@ -71,8 +71,8 @@ class StepBuffer:
     on (a subclass formats or encodes them), so memory never grows with the run."""
 
     COLUMNS = ("t,body,id,kind,x,y,vx,vy,fx,fy,att_x,att_y,rep_x,rep_y,cc_x,cc_y,"
-               "cones,arrived")
-    NUMERIC = 14  # x .. arrived
+               "cones,arrived,heading,turn_rate")
+    NUMERIC = 16  # x .. turn_rate
 
     def __init__(self, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
         self.m = len(ids)
@@ -83,13 +83,16 @@ class StepBuffer:
 
     def append(self, t: float, pos: np.ndarray, vel: np.ndarray, n: int, cmd: np.ndarray,
                att: np.ndarray, rep: np.ndarray, cc: np.ndarray, cones: np.ndarray,
-               arrived: np.ndarray) -> None:
+               arrived: np.ndarray, heading: np.ndarray | None = None,
+               turn_rate: np.ndarray | None = None) -> None:
         r0 = self.used * self.m
         blk = self.buf[r0 : r0 + self.m]
         blk[:, 0:2], blk[:, 2:4] = pos, vel
         blk[n:, 4:] = 0.0
         blk[:n, 4:6], blk[:n, 6:8], blk[:n, 8:10], blk[:n, 10:12] = cmd, att, rep, cc
         blk[:n, 12], blk[:n, 13] = cones, arrived
+        blk[:, 14] = 0.0 if heading is None else heading
+        blk[:, 15] = 0.0 if turn_rate is None else turn_rate
         self.times[self.used] = t
         self.used += 1
         if (self.used + 1) * self.m > self.rows_per_chunk:
@@ -103,7 +106,8 @@ class TrajectoryWriter(StepBuffer):
     """trajectory.csv, streamed in chunks of steps, under a temporary name until closed.
 
     One row per body per recorded step: t, body index, id, kind, position, velocity, the
-    command and the planner's force terms (zero for obstacles), active cones, arrived.
+    command and the planner's force terms (zero for obstacles), active cones, arrived,
+    heading (rad) and turn rate (rad/s) (``kinematics.HeadingTrack``).
     """
 
     def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
@@ -122,7 +126,7 @@ class TrajectoryWriter(StepBuffer):
             for b in range(self.m):
                 r = blk[b]
                 lines.append(t + self.prefix[b] + ",".join(f"{x:.9g}" for x in r[:12])
-                             + f",{int(r[12])},{int(r[13])}")
+                             + f",{int(r[12])},{int(r[13])},{r[14]:.9g},{r[15]:.9g}")
         if lines:
             self.f.write("\n".join(lines) + "\n")
         self.used = 0

@@ -54,7 +54,7 @@ class Trajectory:
     def record(self, step: Step) -> None:
         o = step.out
         self.writer.append(step.t, step.pos, step.vel, self.n, o.command, o.f_att, o.f_rep,
-                           o.f_cc, o.n_cones, step.arrived)
+                           o.f_cc, o.n_cones, step.arrived, step.heading, step.omega)
 
     def close(self, complete: bool = True) -> list[str]:
         self.writer.close()
@@ -125,11 +125,38 @@ class Video:
 
         o = step.out
         self.video.add(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
-                                  step.contacts, o.cone_i, o.cone_a, o.cone_b))
+                                  step.contacts, o.cone_i, o.cone_a, o.cone_b, step.heading,
+                                  step.lidar, step.seen))
 
     def close(self, complete: bool = True) -> list[str]:
         self.info = self.video.close()
         return [self.path.name] if self.info["frames"] else []
+
+
+class LidarScans:
+    """lidar.parquet: per step and agent, ``t``, ``agent`` and the ``ranges`` of its beams
+    (a list column, beams in order of angle from heading - fov/2), for worlds with a lidar."""
+
+    name = "lidar.parquet"
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / self.name
+        self.writer = None
+
+    def start(self, sim: Simulation) -> None:
+        from .trajectory import LidarWriter
+
+        self.writer = LidarWriter(self.path) if sim.lidar is not None else None
+
+    def record(self, step: Step) -> None:
+        if self.writer is not None:
+            self.writer.append(step.t, step.lidar)
+
+    def close(self, complete: bool = True) -> list[str]:
+        if self.writer is None:
+            return []
+        self.writer.close()
+        return [self.name]
 
 
 class Plots:
@@ -183,7 +210,7 @@ def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str,
         recs.append(WorldFile(out_dir))
         traj = Trajectory(out_dir, fmt) if fmt != "none" else None
         if traj is not None:
-            recs += [traj, StepInfo(out_dir)]
+            recs += [traj, StepInfo(out_dir), LidarScans(out_dir)]
         if video:
             recs.append(Video(out_dir, label))
         if traj is not None and plots:

@@ -47,6 +47,13 @@ class Sensed:
     pi: np.ndarray  # (p,) agent of each pair
     pj: np.ndarray  # (p,) body of each pair
     dist: np.ndarray  # (p,) centre distance
+    heading: np.ndarray | None = None  # (m,) rad (``kinematics.HeadingTrack``)
+    omega: np.ndarray | None = None  # (m,) turn rate (rad/s)
+    perceived: Any = None  # ``perception.Perceived``, None under exact perception
+    lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
+    body_q: np.ndarray | None = None  # the planners' body table, if not pos/vel/body_r
+    body_v: np.ndarray | None = None
+    body_r: np.ndarray | None = None
 
 
 @dataclass
@@ -61,6 +68,10 @@ class Step:
     arrived: np.ndarray  # (n,) bool
     out: PlannerOutput
     contacts: int  # contact begin events so far, all agents
+    heading: np.ndarray | None = None  # (m,) rad
+    omega: np.ndarray | None = None  # (m,) turn rate (rad/s)
+    lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
+    seen: tuple[np.ndarray, np.ndarray] | None = None  # perceived (agent, position) pairs
 
 
 def check_runnable(world: World) -> None:
@@ -69,6 +80,12 @@ def check_runnable(world: World) -> None:
     for spec in {a.planner.key: a.planner for a in world.agents}.values():
         _make_planner(spec.type, spec.params)
     _motion(world, Bodies.of(world))
+    from .world.robot import effective_sensing
+
+    for n, a in enumerate(world.agents):
+        if a.planner.type == "orca" and effective_sensing(world.sensing, a.sensing):
+            raise WorldError(f"agents[{n}].sensing: planner 'orca' reads every body, not the "
+                             "perceived pairs; it cannot run with sensing")
 
 
 def _motion(world: World, bodies: Bodies) -> ObstacleMotion:
@@ -131,6 +148,24 @@ class Simulation:
         self.k = 0
         self.t = 0.0
         self._prev_pos: np.ndarray | None = None
+        self._robots(world, b)
+
+    def _robots(self, world: World, b: Bodies) -> None:
+        """Headings of every body, perception and lidar (``kinematics``, ``perception``,
+        ``lidar``); under exact perception and no lidar nothing here changes a run."""
+        from .kinematics import HeadingTrack, initial_heading
+        from .lidar import Lidar
+        from .perception import Perception
+
+        h0 = np.zeros(self.m)
+        h0[: self.n] = initial_heading(world, b.start[: self.n], b.goal)
+        self.headings = HeadingTrack(h0, world.dt)
+        self.steered = np.zeros(self.m, bool)
+        if self.engine.drive is not None:
+            self.steered[: self.n] = self.engine.steered
+        self.perception = Perception.of(world, b.radius)
+        self.lidar = (None if world.lidar is None else
+                      Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
 
     # -- phase 1 ---------------------------------------------------------------------------
     def sense(self) -> Sensed:
@@ -146,7 +181,26 @@ class Simulation:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
-        return Sensed(pos, vel, obs_v, gd, pi, pj, dist)
+        eng_h = np.zeros(self.m)
+        if self.engine.drive is not None:
+            eng_h[: n] = self.engine.heading
+        heading, omega = self.headings.update(vel, self.steered, eng_h)
+        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega)
+        if self.perception is not None:
+            s.perceived = self.perception.perceive(pos, vel, heading, pi, pj)
+        if self.lidar is not None:
+            s.lidar = self.lidar.scan(pos, heading)
+        return s
+
+    def _perceived(self, s: Sensed) -> Sensed:
+        """The planners' view under perception: the seen pairs, each with its own row of a
+        virtual body table after the m true rows (``perception``)."""
+        p, seen = s.perceived, s.perceived.seen
+        rows = self.m + np.arange(int(seen.sum()), dtype=np.intp)
+        return Sensed(s.pos, s.vel, s.obstacle_velocity, s.goal_dist, s.pi[seen], rows,
+                      s.dist[seen], s.heading, s.omega, None, s.lidar,
+                      np.concatenate([s.pos, p.q]), np.concatenate([s.vel, p.v]),
+                      np.concatenate([self.body_r, self.body_r[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
@@ -155,11 +209,15 @@ class Simulation:
         own = np.arange(self.n) if idx is None else idx
         return PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel], goal=self.goal[sel],
                             radius=self.radius[sel], max_speed=self.max_speed[sel],
-                            body_q=s.pos, body_v=s.vel, body_r=self.body_r, pair_i=pi,
+                            body_q=s.pos if s.body_q is None else s.body_q,
+                            body_v=s.vel if s.body_v is None else s.body_v,
+                            body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
                             pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt)
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""
+        if s.perceived is not None:
+            s = self._perceived(s)
         if len(self.groups) == 1:
             g = self.groups[0]
             return g.fn(self._input(s, None, s.pi, s.pj), g.params)
@@ -189,8 +247,9 @@ class Simulation:
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self._account_gaps(s, touch, clearance)
+        seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
-                    int(self.engine.contacts.sum()))
+                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen)
 
     def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here."""

@@ -32,12 +32,14 @@ COMPRESSION = "zstd"
 # dictionary attempts on floats (tools/bench_trajectory.py).
 FLOATS = ("x", "y", "vx", "vy", "fx", "fy", "att_x", "att_y", "rep_x", "rep_y", "cc_x",
           "cc_y")
-NUMERIC = ("t", "body", *FLOATS, "cones", "arrived")  # every column but id and kind
+TURNS = ("heading", "turn_rate")  # after arrived (older runs' files lack them)
+NUMERIC = ("t", "body", *FLOATS, "cones", "arrived", *TURNS)  # every column but id and kind
 SCHEMA = pa.schema(
     [("t", pa.float64()), ("body", pa.int32()),
      ("id", pa.dictionary(pa.int32(), pa.string())),
      ("kind", pa.dictionary(pa.int8(), pa.string())),
-     *[(c, pa.float64()) for c in FLOATS], ("cones", pa.int32()), ("arrived", pa.bool_())])
+     *[(c, pa.float64()) for c in FLOATS], ("cones", pa.int32()), ("arrived", pa.bool_()),
+     *[(c, pa.float64()) for c in TURNS]])
 STEPS_SCHEMA = pa.schema(
     [("t", pa.float64()), ("contacts", pa.int64()), ("cone_agent", pa.list_(pa.int32())),
      *[(c, pa.list_(pa.float64())) for c in ("cone_ax", "cone_ay", "cone_bx", "cone_by")]])
@@ -55,7 +57,7 @@ class ParquetTrajectoryWriter(StepBuffer):
         self.path, self.tmp = path, _tmp(path)
         self.writer = pq.ParquetWriter(self.tmp, SCHEMA, compression=COMPRESSION,
                                        use_dictionary=["id", "kind"],
-                                       use_byte_stream_split=["t", *FLOATS])
+                                       use_byte_stream_split=["t", *FLOATS, *TURNS])
         id_dict = pa.array(list(ids), pa.string())
         kind_names = sorted(set(kinds))
         kind_dict = pa.array(kind_names, pa.string())
@@ -75,6 +77,7 @@ class ParquetTrajectoryWriter(StepBuffer):
                                                self.kind_dict)]
         cols += [pa.array(b[:, k]) for k in range(12)]
         cols += [pa.array(b[:, 12].astype(np.int32)), pa.array(b[:, 13] != 0)]
+        cols += [pa.array(b[:, 14]), pa.array(b[:, 15])]
         self.writer.write_table(pa.Table.from_arrays(cols, schema=SCHEMA),
                                 row_group_size=rows)
         self.used = 0
@@ -137,6 +140,43 @@ class StepsWriter:
         os.replace(self.tmp, self.path)
 
 
+class LidarWriter:
+    """lidar.parquet: one row per agent per step, ``t``, ``agent``, ``ranges`` (list)."""
+
+    SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.int32()),
+                        ("ranges", pa.list_(pa.float64()))])
+
+    def __init__(self, path: Path, chunk_steps: int = 2048):
+        self.path, self.tmp = path, _tmp(path)
+        self.writer = pq.ParquetWriter(self.tmp, self.SCHEMA, compression=COMPRESSION)
+        self.chunk_steps = chunk_steps
+        self.t: list[float] = []
+        self.scans: list[np.ndarray] = []
+
+    def append(self, t: float, ranges: np.ndarray) -> None:
+        self.t.append(t)
+        self.scans.append(np.asarray(ranges, float))
+        if len(self.t) >= self.chunk_steps:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.t:
+            return
+        n, b = self.scans[0].shape
+        flat = np.concatenate([s.ravel() for s in self.scans])
+        offsets = pa.array((np.arange(len(self.t) * n + 1) * b).astype(np.int32))
+        cols = [pa.array(np.repeat(np.array(self.t, float), n)),
+                pa.array(np.tile(np.arange(n, dtype=np.int32), len(self.t))),
+                pa.ListArray.from_arrays(offsets, pa.array(flat))]
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.SCHEMA))
+        self.t, self.scans = [], []
+
+    def close(self) -> None:
+        self.flush()
+        self.writer.close()
+        os.replace(self.tmp, self.path)
+
+
 # -- reading ----------------------------------------------------------------------------------
 
 TRAJECTORY_NAMES = ("trajectory.parquet", "trajectory.csv")
@@ -163,7 +203,10 @@ def count_rows(path: Path) -> int:
 
 
 def read_numeric(path: Path, columns: tuple[str, ...] = NUMERIC) -> dict[str, np.ndarray]:
-    """The named columns of trajectory.parquet as numpy arrays."""
+    """The named columns of trajectory.parquet as numpy arrays (columns an older file
+    lacks are left out)."""
+    names = set(pq.ParquetFile(path).schema_arrow.names)
+    columns = tuple(c for c in columns if c in names)
     table = pq.read_table(path, columns=list(columns))
     return {c: table.column(c).to_numpy() for c in columns}
 

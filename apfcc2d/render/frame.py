@@ -29,6 +29,9 @@ class FrameState:
     cone_i: np.ndarray
     cone_a: np.ndarray
     cone_b: np.ndarray
+    heading: np.ndarray | None = None  # (m,) rad: a tick from each agent's centre
+    lidar: np.ndarray | None = None  # (n, beams) ranges
+    seen: tuple[np.ndarray, np.ndarray] | None = None  # (agent, perceived position) pairs
 
 
 def fill_colours(world: World) -> list[tuple[int, int, int]]:
@@ -74,6 +77,7 @@ class FrameDrawer:
             lo, hi = arr.min(0) - span, arr.max(0) + span
         self.lo, self.hi = lo, hi
         self.bounded = world.bounds is not None
+        self.sensing = self._sensing_geometry(world)
         top = 30  # room for the status line
         pad = 12
         sx = (width - 2 * pad) / (hi[0] - lo[0])
@@ -106,6 +110,55 @@ class FrameDrawer:
         self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
                           ).astype(np.uint8)
 
+    @staticmethod
+    def _sensing_geometry(world: World):
+        """Per agent (fov degrees, range m or None) and the lidar's beam offsets, for
+        render.show_sensing."""
+        from ..world.robot import effective_sensing
+
+        fov = []
+        for a in world.agents:
+            b = effective_sensing(world.sensing, a.sensing) or {"fov": 360.0, "range": None}
+            fov.append((float(b["fov"]), b["range"]))
+        lid = None
+        if world.lidar is not None:
+            from ..lidar import Lidar
+
+            lid = Lidar(world.lidar, np.ones(1), 0, None, 0)
+        return fov, lid
+
+    def _draw_sensing(self, img: np.ndarray, s: FrameState, P: np.ndarray) -> None:
+        """Lidar rays, each agent's field of view, and the positions it perceives."""
+        aa, n = cv2.LINE_AA, self.n
+        fov, lid = self.sensing
+        if s.lidar is not None and lid is not None and s.heading is not None:
+            ang = lid.angles(s.heading[:n])
+            ends = s.pos[:n, None, :] + s.lidar[:, :, None] * np.stack(
+                [np.cos(ang), np.sin(ang)], axis=2)
+            E = self.px(ends.reshape(-1, 2)).reshape(n, -1, 2)
+            for a in range(n):
+                c = tuple(int(0.5 * x + 0.5 * 255) for x in self.colours[a])
+                for e in E[a]:
+                    cv2.line(img, tuple(P[a]), tuple(e), c, 1, aa)
+        if s.heading is not None:
+            for a in range(n):
+                deg, rng = fov[a]
+                if deg >= 360.0:
+                    continue
+                r = int((rng if rng is not None else 3.0) * self.scale)
+                h = -np.degrees(s.heading[a])  # pixel y points down
+                c = tuple(int(x) for x in self.colours[a])
+                cv2.ellipse(img, tuple(P[a]), (r, r), h, -deg / 2, deg / 2, c, 1, aa)
+                for side in (-deg / 2, deg / 2):
+                    t = np.radians(h + side)
+                    tip = (int(P[a][0] + r * np.cos(t)), int(P[a][1] + r * np.sin(t)))
+                    cv2.line(img, tuple(P[a]), tip, c, 1, aa)
+        if s.seen is not None and len(s.seen[0]):
+            Q = self.px(s.seen[1])
+            for i, q in zip(s.seen[0], Q, strict=True):
+                c = tuple(int(x) for x in self.colours[i])
+                cv2.drawMarker(img, tuple(q), c, cv2.MARKER_TILTED_CROSS, 7, 1)
+
     def px(self, p: np.ndarray) -> np.ndarray:
         """World coordinates (k, 2) to integer pixels, y flipped."""
         x = self.ox + (p[:, 0] - self.lo[0]) * self.scale
@@ -113,7 +166,7 @@ class FrameDrawer:
         return np.stack([np.rint(x), np.rint(y)], axis=1).astype(np.int32)
 
     def draw(self, s: FrameState, trail: np.ndarray | None = None, show_cones: bool = False,
-             show_forces: bool = False) -> np.ndarray:
+             show_forces: bool = False, show_sensing: bool = False) -> np.ndarray:
         """One BGR frame. ``trail`` is (L, n, 2) of past agent positions, oldest first."""
         img = self.base.copy()
         n = self.n
@@ -127,6 +180,8 @@ class FrameDrawer:
             cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
             tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
             cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, aa, tipLength=0.3)
+        if show_sensing:
+            self._draw_sensing(img, s, P)
         if show_cones and len(s.cone_i):
             A, B = self.px(s.cone_a), self.px(s.cone_b)
             for c, i in enumerate(s.cone_i):
@@ -139,6 +194,12 @@ class FrameDrawer:
             cv2.circle(img, tuple(P[a]), r, c, -1, aa if r > 2 else cv2.LINE_8)
             if r > 2:
                 cv2.circle(img, tuple(P[a]), r, INK, 2 if s.arrived[a] else 1, aa)
+        if s.heading is not None:  # a tick from the centre to the rim along the heading
+            h = s.heading[:n]
+            tips = self.px(s.pos[:n] + self.radius[:n, None] * np.stack([np.cos(h), np.sin(h)], 1))
+            for a in range(n):
+                if rad[a] > 2:
+                    cv2.line(img, tuple(P[a]), tuple(tips[a]), INK, 1, aa)
         if show_forces:
             tips = self.px(s.pos[:n] + s.force)
             for a in range(n):

@@ -19,7 +19,7 @@ from ..world import WorldError, build, parse
 
 COLUMNS = ("t", "x", "y", "vx", "vy", "fx", "fy", "arrived")
 RENDER_KEYS = ("width", "height", "fps", "speed", "trails", "trail_seconds", "show_cones",
-               "show_forces")
+               "show_forces", "show_sensing")
 
 
 class RenderError(ValueError):
@@ -58,7 +58,8 @@ def states(run_dir: Path, world, bodies):
         raise RenderError(f"{run_dir}: no steps.parquet (the contacts and cones of each step)")
     n, m = bodies.n, bodies.m
     info = iter_step_info(steps)
-    for k, row in enumerate(iter_steps(traj, m, COLUMNS)):
+    cols = COLUMNS + (("heading",) if _has_heading(traj) else ())
+    for k, row in enumerate(iter_steps(traj, m, cols)):
         got = next(info, None)
         if got is None:
             raise RenderError(f"{steps}: ends at step {k}, before {traj.name}")
@@ -71,7 +72,18 @@ def states(run_dir: Path, world, bodies):
                          np.stack([row["vx"], row["vy"]], axis=1),
                          row["arrived"][:n].astype(bool),
                          np.stack([row["fx"][:n], row["fy"][:n]], axis=1),
-                         contacts, cone_i, cone_a, cone_b)
+                         contacts, cone_i, cone_a, cone_b, row.get("heading"))
+
+
+def _has_heading(traj: Path) -> bool:
+    """Runs recorded before headings were columns have none to draw."""
+    from ..trajectory import is_parquet
+
+    if is_parquet(traj):
+        import pyarrow.parquet as pq
+
+        return "heading" in pq.ParquetFile(traj).schema_arrow.names
+    return "heading" in traj.open().readline().strip().split(",")
 
 
 def render_run(run_dir: Path, out: Path, render: dict[str, Any] | None = None,

@@ -87,6 +87,7 @@ class RunVideo:
         self.interval = r.speed / r.fps
         self.next_k = 0
         self.show_cones, self.show_forces = r.show_cones, r.show_forces
+        self.show_sensing = r.show_sensing
         n = len(world.agents)
         self.trails = r.trails
         self.L = max(2, int(np.ceil(r.trail_seconds / self.interval)))
@@ -111,7 +112,8 @@ class RunVideo:
                 trail = self.ring[: self.filled]
             else:
                 trail = np.roll(self.ring, -(self.filled % self.L), axis=0)
-        img = self.drawer.draw(state, trail, self.show_cones, self.show_forces)
+        img = self.drawer.draw(state, trail, self.show_cones, self.show_forces,
+                               self.show_sensing)
         self.writer.write(img, count)
         self.next_k += count
 
