@@ -113,11 +113,36 @@ def _world_for_run(args: argparse.Namespace):
         except KeyError as e:
             raise UsageError(f"--planner: {e.args[0]}") from None
         world = with_planner(world, args.planner)
+    world = _robot_overrides(world, args)
     try:
         check_runnable(world)
     except WorldError as e:
         raise UsageError(f"{args.world}: {e}") from None
     return world
+
+
+def _robot_overrides(world, args: argparse.Namespace):
+    """--kinematics and --sensing, applied as --planner is."""
+    from .world.robot import with_kinematics, with_sensing
+
+    try:
+        if getattr(args, "kinematics", None):
+            world = with_kinematics(world, args.kinematics)
+        if getattr(args, "sensing", None):
+            world = with_sensing(world, args.sensing)
+    except WorldError as e:
+        raise UsageError(f"--{str(e).split('.')[0].split(':')[0]}: {e}") from None
+    return world
+
+
+def _robot_options(p: argparse.ArgumentParser) -> None:
+    from .world.robot import KINEMATICS, SENSING_PRESETS
+
+    p.add_argument("--kinematics", choices=list(KINEMATICS),
+                   help="move every agent by this model (its default limits)")
+    p.add_argument("--sensing", choices=list(SENSING_PRESETS),
+                   help="perception preset for every agent (noisy: noise 0.05 m, estimated "
+                   "velocities, latency 0.1 s, fov 240)")
 
 
 def _time_bar(quiet: bool, world):
@@ -259,7 +284,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from . import compare
 
     planners = _planner_list(args.planners)
-    worlds = [_load(w) for w in args.worlds]
+    worlds = [_robot_overrides(_load(w), args) for w in args.worlds]
 
     from .sim import check_runnable
     from .world import with_planner
@@ -358,6 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("world")
     _output_options(r, None, "output folder (default runs/<world name>)")
     r.add_argument("--planner", help="plan every agent with this planner")
+    _robot_options(r)
     r.add_argument("--no-video", action="store_true", help="skip the MP4")
     r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
                    help="trajectory file format (default parquet; csv for small runs; none "
@@ -397,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
     c.add_argument("worlds", nargs="+")
     c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
+    _robot_options(c)
     _output_options(c, "runs/compare")
     c.set_defaults(fn=cmd_compare)
     sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")

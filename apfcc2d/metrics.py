@@ -8,6 +8,15 @@ with speed s_k = |p_k - p_(k-1)| / dt and heading theta_k of that displacement,
 i.e. the integral of m|a| + m R omega^2 = m|a| + m|v||omega| over time. The agent starts at
 rest (s_0 = 0, so its first move adds m|v_1|); the turn term needs both speeds non-zero.
 Path length and E count the path up to the agent's first arrival at its goal.
+
+Steering measures (``update_turns``), up to arrival as well:
+
+- ``max_turn_rate``: the largest |omega| (rad/s) of the agent's recorded heading (a steered
+  robot's own heading; a holonomic agent's direction of motion);
+- ``curvature``: mean |d theta / ds| along the path (1/m): the total absolute turn of the
+  direction of the sampled displacements divided by the path length;
+- ``jerk_rms``: the RMS over steps of |p_k - 3 p_(k-1) + 3 p_(k-2) - p_(k-3)| / dt^3
+  (m/s^3), the agent at rest before t = 0.
 """
 
 from __future__ import annotations
@@ -76,6 +85,33 @@ class RunMetrics:
         self.steps = np.zeros(n, np.int64)  # steps counted before arrival
         self.discomfort_steps = np.zeros(n, np.int64)
         self.swept_collisions = np.zeros(n, np.int64)  # steps that collide by CrowdNav's rule
+        self.max_turn_rate = np.zeros(n)
+        self.turn_total = np.zeros(n)
+        self.jerk_sq = np.zeros(n)
+        self.jerk_steps = np.zeros(n, np.int64)
+        self._hist: np.ndarray | None = None  # (3, n, 2): the last three positions
+        self._dir: np.ndarray | None = None
+
+    def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
+        """Take the agents' positions and turn rates (after ``update`` of the same step)."""
+        going = ~self.arrived | (self.arrival_time == self.t)
+        self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
+                                      self.max_turn_rate)
+        if self._hist is None:
+            self._hist = np.repeat(pos[None], 3, 0)
+            return
+        h = self._hist
+        jerk = (pos - 3 * h[2] + 3 * h[1] - h[0]) / self.dt**3
+        self.jerk_sq += np.where(going, (jerk**2).sum(1), 0.0)
+        self.jerk_steps += going
+        ds = pos - h[2]
+        moving = np.hypot(ds[:, 0], ds[:, 1]) > _STILL
+        d = np.arctan2(ds[:, 1], ds[:, 0])
+        if self._dir is not None:
+            turn = np.abs((d - self._dir + math.pi) % (2 * math.pi) - math.pi)
+            self.turn_total += np.where(going & moving & ~np.isnan(self._dir), turn, 0.0)
+        self._dir = np.where(moving, d, np.nan if self._dir is None else self._dir)
+        self._hist = np.concatenate([h[1:], pos[None]])
 
     def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
                clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
@@ -176,6 +212,11 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
             "inside_events": int(metrics.inside_events[n]),
             "discomfort_steps": int(metrics.discomfort_steps[n]),
             "swept_collisions": int(metrics.swept_collisions[n]),
+            "max_turn_rate": float(metrics.max_turn_rate[n]),
+            "curvature": (float(metrics.turn_total[n] / metrics.length[n])
+                          if metrics.length[n] > 0 else None),
+            "jerk_rms": (float(np.sqrt(metrics.jerk_sq[n] / metrics.jerk_steps[n]))
+                         if metrics.jerk_steps[n] else None),
         })
     arrived = int(metrics.arrived.sum())
     times = metrics.arrival_time[metrics.arrived]

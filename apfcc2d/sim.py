@@ -246,6 +246,7 @@ class Simulation:
         np.minimum.at(clearance, s.pi, s.dist - touch)
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
+        self.metrics.update_turns(s.pos[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,

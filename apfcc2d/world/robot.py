@@ -136,3 +136,38 @@ def check_robots(w) -> None:
     for n, a in enumerate(w.agents):
         if a.sensing is not None and "latency" in a.sensing:
             latency_steps(float(a.sensing["latency"]), w.dt, f"agents[{n}].sensing")
+
+
+def with_kinematics(w, kind: str, **params: Any):
+    """The same world with every agent on the model ``kind`` (its defaults, updated by
+    ``params``), as ``run --kinematics`` does. Headings are left as the world gives them."""
+    import dataclasses
+
+    if kind not in KINEMATICS:
+        raise WorldError(f"kinematics.type: unknown kinematics type '{kind}'; known: "
+                         f"{', '.join(KINEMATICS)}")
+    block = None if kind == "holonomic" else kinematics_block({"type": kind, **params})
+    agents = tuple(dataclasses.replace(a, kinematics=block) for a in w.agents)
+    return dataclasses.replace(w, agents=agents)
+
+
+def with_sensing(w, preset: str):
+    """The same world under the named sensing preset (``run --sensing``), which replaces
+    the world's and the agents' sensing blocks. A preset latency that is not a multiple of
+    the world's dt is rounded to the nearest multiple (at least one step), and a note says
+    so."""
+    import dataclasses
+
+    if preset not in SENSING_PRESETS:
+        raise WorldError(f"sensing: unknown preset '{preset}'; known: "
+                         f"{', '.join(SENSING_PRESETS)}")
+    block = SENSING_PRESETS[preset]
+    notes = list(w.notes)
+    if block is not None and block.get("latency"):
+        k = max(1, round(block["latency"] / w.dt))
+        if abs(k * w.dt - block["latency"]) > 1e-9:
+            notes.append(f"sensing: latency {block['latency']:g} s rounded to {k * w.dt:g} s "
+                         f"({k} steps of dt {w.dt:g})")
+        block = {**block, "latency": k * w.dt}
+    agents = tuple(dataclasses.replace(a, sensing=None) for a in w.agents)
+    return dataclasses.replace(w, agents=agents, sensing=block, notes=tuple(notes))
