@@ -1,0 +1,236 @@
+"""Issue 14: kinematic models, perception, lidar, their format and determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from apfcc2d import kinematics as km
+from apfcc2d.lidar import Lidar
+from apfcc2d.perception import Perception
+from apfcc2d.runner import run
+from apfcc2d.world import WorldError, build
+
+
+def _world(**agent):
+    return build({"name": "t", "duration": 30,
+                  "agents": [{"id": "a", "start": [0, 0], "goal": [-5, 0], **agent}]})
+
+
+def _limits(kind: str, n: int, **params) -> km.Limits:
+    w = build({"name": "t", "agents": [
+        {"id": f"a{i}", "start": [3 * i, 0], "goal": [3 * i, 5],
+         "kinematics": {"type": kind, **params}} for i in range(n)]})
+    return km.Limits.of(w, np.full(n, 1.5), np.full(n, 0.5))
+
+
+# -- the mapping -------------------------------------------------------------------------------
+
+def test_mapping_by_hand():
+    lim = _limits("unicycle", 3, max_angular_speed=2.0, max_acceleration=3.0, turn_gain=4.0)
+    u = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    heading = np.zeros(3)
+    s, w = km.drive(u, heading, np.array([1.0, 1.0, 0.0]), 0.05, lim)
+    # ahead: no turn, speed 1 (within 1 +- 0.15); left 90 deg: 4 * pi/2 > 2 -> 2 rad/s,
+    # along = cos 90 = 0 -> speed 1 - 0.15; behind: turn at 2, no speed
+    assert w[0] == 0.0 and s[0] == pytest.approx(1.0)
+    assert w[1] == pytest.approx(2.0) and s[1] == pytest.approx(0.85)
+    assert abs(w[2]) == pytest.approx(2.0) and s[2] == 0.0
+    # small error: proportional, gain 4, and never past the target in one step
+    s, w = km.drive(np.array([[math.cos(0.1), math.sin(0.1)]] * 3), heading, np.ones(3),
+                    0.05, lim)
+    assert w[0] == pytest.approx(0.4) and s[0] == pytest.approx(math.cos(0.1))
+
+
+def test_diff_drive_keeps_the_turn():
+    lim = _limits("diff_drive", 1, wheel_base=0.5, max_wheel_speed=1.0, max_acceleration=100.0)
+    # omega limit 2 W / b = 4; wanting full speed and a 90 deg turn: omega 4 (gain 4 * pi/2
+    # > 4), speed W - omega b / 2 = 0, turning on the spot
+    s, w = km.drive(np.array([[0.0, 1.5]]), np.zeros(1), np.zeros(1), 0.5, lim)
+    assert w[0] == pytest.approx(math.pi / 2 / 0.5 if math.pi / 2 / 0.5 < 4 else 4.0)
+    left, right = km.wheel_speeds(s, w, lim.wheel_base)
+    assert max(abs(left[0]), abs(right[0])) <= 1.0 + 1e-12
+    assert lim.v_max[0] == 1.0 and lim.omega_max[0] == 4.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(["unicycle", "diff_drive", "bicycle"]),
+       st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=1, max_size=20),
+       st.floats(-math.pi, math.pi), st.floats(0, 1.5), st.floats(0.01, 0.2))
+def test_limits_never_exceeded(kind, cmds, heading, s0, dt):
+    lim = _limits(kind, 1)
+    h, s_prev = np.array([heading]), np.array([s0])
+    for c in cmds:
+        u = km.force_to_velocity(np.array([c], float), np.zeros((1, 2)), np.ones(1),
+                                 np.full(1, 5.0), 1.0, dt)
+        u = u * min(1.0, 1.5 / max(np.hypot(*u[0]), 1e-300))
+        s, w = km.drive(u, h, s_prev, dt, lim)
+        assert 0.0 <= s[0] <= lim.v_max[0] + 1e-12
+        assert abs(s[0] - s_prev[0]) <= lim.a_max[0] * dt + 1e-12
+        assert abs(w[0]) <= lim.omega_max[0] + 1e-12
+        if kind == "diff_drive":
+            left, right = km.wheel_speeds(s, w, lim.wheel_base)
+            assert max(abs(left[0]), abs(right[0])) <= lim.wheel_max[0] + 1e-9
+        if kind == "bicycle":
+            assert abs(km.steering_angle(s, w, lim.wheel_base)[0]) <= lim.steer_max[0] + 1e-9
+        h, s_prev = km.wrap(h + w * dt), s
+
+
+@pytest.mark.parametrize("kind", ["unicycle", "diff_drive", "bicycle"])
+@pytest.mark.parametrize("control", ["velocity", "force"])
+def test_reaches_a_goal_behind_it(kind, control):
+    w = build({"name": "t", "duration": 30, "control": control, "agents": [
+        {"id": "a", "start": [0, 0], "goal": [-5, 0], "heading": 0.0,
+         "kinematics": {"type": kind}}]})
+    m = run(w, None, video=False, trajectory=False, plots=False).metrics
+    assert m["summary"]["success"]
+    a = m["summary"]["agents"][0]
+    if kind == "unicycle":
+        assert a["max_turn_rate"] <= 2.0 + 1e-9
+
+
+def test_holonomic_block_is_today():
+    plain = run(_world(), None, video=False).metrics["summary"]
+    holo = run(_world(kinematics={"type": "holonomic"}), None, video=False).metrics["summary"]
+    assert plain == holo
+
+
+# -- refusals ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("agent, where", [
+    ({"kinematics": {"type": "tank"}}, "agents[0].kinematics.type"),
+    ({"kinematics": {"type": "unicycle", "max_angular_speed": 0}},
+     "agents[0].kinematics.max_angular_speed"),
+    ({"kinematics": {"type": "diff_drive", "max_wheel_speed": -1}},
+     "agents[0].kinematics.max_wheel_speed"),
+    ({"sensing": {"fov": 0}}, "agents[0].sensing.fov"),
+    ({"sensing": {"fov": 361}}, "agents[0].sensing.fov"),
+    ({"sensing": {"latency": 0.07}}, "agents[0].sensing.latency"),
+])
+def test_refusals_name_the_field(agent, where):
+    with pytest.raises(WorldError, match=re_escape(where)):
+        _world(**agent)
+
+
+def re_escape(s: str) -> str:
+    import re
+
+    return "^" + re.escape(s)
+
+
+def test_world_latency_refused():
+    with pytest.raises(WorldError, match=r"^sensing\.latency"):
+        build({"name": "t", "dt": 0.05, "sensing": {"latency": 0.12},
+               "agents": [{"id": "a", "start": [0, 0], "goal": [1, 0]}]})
+
+
+# -- perception --------------------------------------------------------------------------------
+
+def _perception(**cfg):
+    base = {"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.0,
+            "velocity": "true", "latency": 0.0}
+    return Perception([{**base, **cfg}], 0.1, 0, np.array([0.5, 0.5, 0.5, 0.5]))
+
+
+def test_fov_and_occlusion():
+    p = _perception(fov=90.0, occlusion=True)
+    pos = np.array([[0.0, 0.0], [3.0, 0.0], [6.0, 0.0], [-3.0, 0.0]])
+    # body 1 ahead, body 2 right behind it (hidden), body 3 behind the agent (outside fov)
+    got = p.perceive(pos, np.zeros((4, 2)), np.zeros(4), np.zeros(3, np.intp),
+                     np.array([1, 2, 3]))
+    assert got.seen.tolist() == [True, False, False]
+    p2 = _perception(fov=90.0, occlusion=False)
+    got = p2.perceive(pos, np.zeros((4, 2)), np.zeros(4), np.zeros(3, np.intp),
+                      np.array([1, 2, 3]))
+    assert got.seen.tolist() == [True, True, False]
+
+
+def test_noise_spread():
+    p = _perception(position_noise=0.2)
+    pos = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    z = np.array([p.perceive(pos, np.zeros((4, 2)), np.zeros(4), np.zeros(1, np.intp),
+                             np.array([1])).q[0] for _ in range(4000)])
+    assert np.abs(z.mean(0) - [3.0, 0.0]).max() < 0.02
+    assert z.std(0) == pytest.approx([0.2, 0.2], rel=0.06)
+
+
+def test_latency_delays_by_the_steps():
+    p = _perception(latency=0.3)  # 3 steps of 0.1
+    got = []
+    for k in range(8):
+        pos = np.array([[0.0, 0.0], [float(k), 5.0], [0, 0], [0, 0]])
+        got.append(p.perceive(pos, np.zeros((4, 2)), np.zeros(4), np.zeros(1, np.intp),
+                              np.array([1])).q[0, 0])
+    assert got == [0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+def test_estimated_velocity_converges():
+    p = _perception(velocity="estimated", position_noise=0.02)
+    v_true = np.array([0.8, -0.3])
+    est = None
+    for k in range(200):
+        pos = np.array([[0.0, 0.0], [2.0, 1.0] + v_true * 0.1 * k, [0, 0], [0, 0]])
+        vel = np.zeros((4, 2))
+        est = p.perceive(pos, vel, np.zeros(4), np.zeros(1, np.intp), np.array([1])).v[0]
+    assert np.abs(est - v_true).max() < 0.15
+    q = _perception(velocity="estimated")  # noise-free: exact
+    for k in range(60):
+        pos = np.array([[0.0, 0.0], [2.0, 1.0] + v_true * 0.1 * k, [0, 0], [0, 0]])
+        est = q.perceive(pos, np.zeros((4, 2)), np.zeros(4), np.zeros(1, np.intp),
+                         np.array([1])).v[0]
+    assert np.allclose(est, v_true, atol=1e-9)
+
+
+# -- lidar -------------------------------------------------------------------------------------
+
+def test_lidar_hand_placed():
+    lid = Lidar({"beams": 4, "fov": 360.0, "range": 10.0, "noise": 0.0},
+                np.array([0.5, 1.0, 0.5]), 1, [[-20, -20], [20, 20]], 0)
+    pos = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, -3.0]])
+    # beams at heading + (-180, -90, 0, 90) deg with heading 0: -x, -y, +x, +y
+    r = lid.scan(pos, np.zeros(3))
+    assert r[0].tolist() == pytest.approx([10.0, 2.5, 4.0, 10.0])
+    lid_w = Lidar({"beams": 1, "fov": 10.0, "range": 30.0, "noise": 0.0}, np.array([0.5]), 1,
+                  [[-20, -20], [20, 20]], 0)
+    assert lid_w.scan(np.array([[0.0, 0.0]]), np.array([math.pi / 2]))[0, 0] == \
+        pytest.approx(20.0)
+
+
+# -- determinism and exactness -----------------------------------------------------------------
+
+NOISY = {"position_noise": 0.05, "velocity": "estimated", "latency": 0.1, "fov": 240,
+         "occlusion": True}
+
+
+def _noisy_world():
+    return build({"name": "t", "duration": 15, "seed": 3, "sensing": NOISY,
+                  "lidar": {"beams": 8, "noise": 0.05},
+                  "agents": [{"id": "a", "start": [0, 0], "goal": [8, 0],
+                              "kinematics": {"type": "unicycle"}},
+                             {"id": "b", "start": [8, 0.3], "goal": [0, 0]}],
+                  "obstacles": [{"id": "o", "position": [4, -3], "velocity": [0, 0.5],
+                                 "radius": 0.5}]})
+
+
+def test_determinism_with_noise(tmp_path):
+    a = run(_noisy_world(), tmp_path / "a", video=False, plots=False)
+    b = run(_noisy_world(), tmp_path / "b", video=False, plots=False)
+    for name in ("trajectory.parquet", "lidar.parquet"):
+        import pyarrow.parquet as pq
+
+        assert pq.read_table(tmp_path / "a" / name).equals(pq.read_table(tmp_path / "b" / name))
+    assert a.metrics["summary"] == b.metrics["summary"]
+
+
+def test_exact_sensing_block_changes_nothing():
+    """A sensing block that asks for nothing inexact gives the exact run bit for bit."""
+    doc = {"name": "t", "duration": 15, "agents": [
+        {"id": "a", "start": [0, 0], "goal": [8, 0]},
+        {"id": "b", "start": [8, 0.3], "goal": [0, 0]}]}
+    plain = run(build(doc), None, video=False).metrics["summary"]
+    exact = run(build({**doc, "sensing": {}}), None, video=False).metrics["summary"]
+    assert plain == exact
