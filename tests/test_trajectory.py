@@ -22,7 +22,8 @@ def _csv_lines(table: pa.Table) -> list[str]:
     for r in range(table.num_rows):
         v = [cols[c][r] for c in names]
         out.append(f"{v[0]:.6g},{v[1]},{v[2]},{v[3]},"
-                   + ",".join(f"{x:.9g}" for x in v[4:16]) + f",{int(v[16])},{int(v[17])}")
+                   + ",".join(f"{x:.9g}" for x in v[4:16]) + f",{int(v[16])},{int(v[17])},"
+                   + ",".join(f"{x:.9g}" for x in v[18:20]))
     return out
 
 
