@@ -33,6 +33,8 @@ SCHEMA = {
         "behavior": {"enum": ["orca", "social_force"]},
         "sees": {"enum": ["obstacles", "all"]},
         "case_offset": {"type": "integer", "minimum": 0},
+        "robot": {"type": "object", "description": "more fields of the robot agent (e.g. "
+                  "its kinematics), checked as an agent's"},
     },
 }
 DEFAULTS = {"scenario": "circle_crossing", "humans": 5, "circle_radius": 4.0,
@@ -101,5 +103,5 @@ def generate(block: dict[str, Any], seed: int) -> dict[str, list[dict[str, Any]]
                                     "sees": g["sees"]}})
     agent = {"id": "robot", "start": [0.0, -r], "goal": [0.0, r],
              "radius": float(g["robot_radius"]), "max_speed": float(g["robot_speed"]),
-             "goal_tolerance": float(g["robot_radius"])}
+             "goal_tolerance": float(g["robot_radius"]), **block.get("robot", {})}
     return {"agents": [agent], "obstacles": humans}
