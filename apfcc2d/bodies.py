@@ -32,6 +32,7 @@ class Bodies:
     max_force: np.ndarray  # (n,)
     goal_tolerance: np.ndarray  # (n,)
     moves: np.ndarray  # (m - n,) bool: obstacles that are not static
+    shapes: tuple[str, ...] = ()  # (m,) "circle", "polygon" or "polyline"
 
     @property
     def n(self) -> int:
@@ -60,4 +61,10 @@ class Bodies:
             mass=col("mass"), max_speed=col("max_speed"), max_force=col("max_force"),
             goal_tolerance=col("goal_tolerance"),
             moves=np.array([o.moves for o in ob], bool),
+            shapes=("circle",) * len(ag) + tuple(o.shape for o in ob),
         )
+
+    @property
+    def is_shape(self) -> np.ndarray:
+        """(m,) bool: polygons and polylines (their ``radius`` is their thickness)."""
+        return np.array(self.shapes) != "circle"

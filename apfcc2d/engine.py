@@ -1,8 +1,11 @@
 """The one module that touches pymunk: bodies, contacts, batch state I/O, control modes.
 
 Agents are dynamic circles (infinite moment: they slide, never spin), obstacles kinematic
-circles whose velocity the motion model sets every step, bounds static walls. Every body's
-state goes in and out through ``pymunk.batch`` in one call each way.
+circles whose velocity the motion model sets every step, bounds static walls. Polygons
+(split into convex parts) and polylines (segments, radius = half the thickness) are
+kinematic bodies when they move or turn (the angular velocity is set once: a kinematic
+body keeps it), static bodies otherwise. Every moving body's state goes in and out through
+``pymunk.batch`` in one call each way; static bodies are not in the batch.
 """
 
 from __future__ import annotations
@@ -39,10 +42,16 @@ class Engine:
         self.space.iterations = 20
         # A spatial hash, not chipmunk's default bounding-box tree: measured here, a step of
         # 5000 circles takes 0.55 ms with it and 37 ms with the tree.
-        cell = 2.0 * float(np.sort(bodies.radius)[bodies.m // 2])
+        circ = bodies.radius[np.array(bodies.shapes) == "circle"]
+        cell = 2.0 * float(np.sort(circ)[len(circ) // 2])
         self.space.use_spatial_hash(cell, max(1000, 10 * bodies.m))
         self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
+        self._rows: list[int] = []  # the body row of each of _bodies (those in the batch)
+        self._static: list[pymunk.Body] = []
+        self._static_rows: list[int] = []
+        self._turning: list[tuple[int, pymunk.Body]] = []
         self._index: dict[pymunk.Shape, int] = {}
+        self.angle0 = np.zeros(self.m)
         self._add_bodies(bodies)
         if world.bounds is not None:
             self._add_walls(world.bounds)
@@ -64,13 +73,53 @@ class Engine:
 
     def _add_bodies(self, bodies: Bodies) -> None:
         """Agents as dynamic circles that never spin, obstacles as kinematic circles."""
+        obstacles = self.world.obstacles
         for k in range(bodies.m):  # set-up only
+            if k >= self.n and obstacles[k - self.n].shape != "circle":
+                self._add_shape(k, obstacles[k - self.n])
+                continue
             if k < self.n:
                 b = pymunk.Body(float(bodies.mass[k]), float("inf"))
             else:
                 b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
             b.position = tuple(bodies.start[k])
             self._add(b, float(bodies.radius[k]), AGENT if k < self.n else OBSTACLE)
+
+    def _add_shape(self, row: int, o) -> None:
+        """A polygon (convex parts) or polyline (segments) on its own body."""
+        kind = pymunk.Body.KINEMATIC if o.moves else pymunk.Body.STATIC
+        b = pymunk.Body(body_type=kind)
+        b.position = tuple(o.position)
+        b.angle = float(o.angle)
+        self.angle0[row] = o.angle
+        if o.angular_velocity:
+            b.angular_velocity = float(o.angular_velocity)
+            self._turning.append((row, b))
+        r = float(o.radius or 0.0)
+        if o.shape == "polygon":
+            shapes = [pymunk.Poly(b, part, radius=r) for part in convex_parts(o.vertices)]
+        else:
+            pts = list(o.points)
+            shapes = [pymunk.Segment(b, p, q, r) for p, q in zip(pts, pts[1:], strict=False)
+                      if p != q]
+        for sh in shapes:
+            sh.collision_type = OBSTACLE
+            sh.friction = sh.elasticity = 0.0
+            self._index[sh] = row
+        self.space.add(b, *shapes)
+        if o.moves:
+            self._rows.append(row)
+            self._bodies.append(b)
+        else:
+            self._static.append(b)
+            self._static_rows.append(row)
+
+    def angles(self) -> np.ndarray:
+        """The angle of every body now (turning shapes read from pymunk; the rest fixed)."""
+        out = self.angle0.copy()
+        for row, b in self._turning:
+            out[row] = b.angle
+        return out
 
     def _add_walls(self, bounds) -> None:
         (x0, y0), (x1, y1) = bounds
@@ -85,20 +134,27 @@ class Engine:
         """pymunk.batch buffers for reading and writing every body, allocated once."""
         self._rbuf = pb.Buffer()
         ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
+        mb = len(self._bodies)
         self._order_ids = ids
-        self._perm = np.arange(self.m)
+        self._perm = np.arange(mb)
+        #: body rows in the batch (all of them unless some shapes are static)
+        self._dyn = slice(None) if mb == self.m else np.array(self._rows, np.intp)
         self.pos = np.zeros((self.m, 2))
         self.vel = np.zeros((self.m, 2))
-        self._wvf = np.zeros((self.m, 4))
-        self._wf = np.zeros((self.m, 2))
+        for row, b in zip(self._static_rows, self._static, strict=True):
+            self.pos[row] = tuple(b.position)
+        self._wvf = np.zeros((mb, 4))
+        self._wf = np.zeros((mb, 2))
         self._bvf, self._bf = pb.Buffer(), pb.Buffer()
         self._bvf.set_float_buf(self._wvf)
         self._bf.set_float_buf(self._wf)
         self._native_ids = np.zeros(0, np.uint64)
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
+        if mb != self.m:
+            self._sorted_to_body = np.array(self._rows, np.intp)[self._sorted_to_body]
         self._abuf = pb.Buffer()
-        self._wp = np.zeros((self.m, 2))
+        self._wp = np.zeros((mb, 2))
         self._bp = pb.Buffer()
         self._bp.set_float_buf(self._wp)
 
@@ -108,7 +164,9 @@ class Engine:
         shape.friction = 0.0
         shape.elasticity = 0.0
         self.space.add(body, shape)
-        self._index[shape] = len(self._bodies)
+        row = len(self._rows) + len(self._static)  # bodies are added in row order
+        self._index[shape] = row
+        self._rows.append(row)
         self._bodies.append(body)
 
     def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
@@ -128,8 +186,8 @@ class Engine:
             # _perm[k]: the native row of our body k (rows follow pymunk's own order)
             self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
             self._native_ids = ids.copy()
-        self.pos[:] = f[self._perm, 0:2]
-        self.vel[:] = f[self._perm, 2:4]
+        self.pos[self._dyn] = f[self._perm, 0:2]
+        self.vel[self._dyn] = f[self._perm, 2:4]
         if self._lo is not None:
             self._keep_inside()
         return self.pos, self.vel
@@ -142,12 +200,12 @@ class Engine:
         if np.array_equal(inside, a):
             return
         self.pos[: self.n] = inside
-        self._wp[self._perm] = self.pos
+        self._wp[self._perm] = self.pos[self._dyn]
         pb.set_space_bodies(self.space, _WRITE_P, self._bp)
 
     def _body_index(self, ids: np.ndarray) -> np.ndarray:
         """Body index of each pymunk body id, -1 for bodies that are not ours (walls)."""
-        at = np.minimum(np.searchsorted(self._sorted_ids, ids), self.m - 1)
+        at = np.minimum(np.searchsorted(self._sorted_ids, ids), len(self._sorted_ids) - 1)
         return np.where(self._sorted_ids[at] == ids, self._sorted_to_body[at], -1)
 
     def respect_contacts(self, v: np.ndarray) -> np.ndarray:
@@ -223,13 +281,33 @@ class Engine:
                 reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
                 cmd = np.where(velocity_output[:, None], reach, command)
             ordered_f[:n] = self.agent_force(cmd)
-        vel[self._perm] = ordered_v
-        frc[self._perm] = ordered_f
+        vel[self._perm] = ordered_v[self._dyn]
+        frc[self._perm] = ordered_f[self._dyn]
         sub = self.dt / self.substeps
         pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
         self.space.step(sub)
         for _ in range(self.substeps - 1):
-            self._wf[self._perm] = ordered_f  # pymunk clears forces after every step
+            self._wf[self._perm] = ordered_f[self._dyn]  # pymunk clears forces every step
             pb.set_space_bodies(self.space, _WRITE_F, self._bf)
             self.space.step(sub)
         return ordered_f[:n]
+
+
+def convex_parts(vertices) -> list[list[tuple[float, float]]]:
+    """A simple polygon as convex parts (pymunk.autogeometry.convex_decomposition on the
+    counter-clockwise ring; a triangulation by shapely if that fails)."""
+    import shapely
+    from pymunk.autogeometry import convex_decomposition
+
+    poly = shapely.geometry.polygon.orient(shapely.Polygon(vertices), 1.0)
+    ring = [tuple(map(float, p)) for p in poly.exterior.coords]
+    try:
+        parts = convex_decomposition(ring, 0.0)
+        parts = [[(v.x, v.y) for v in part[:-1]] for part in parts]
+        area = sum(shapely.Polygon(p).area for p in parts if len(p) >= 3)
+        if abs(area - poly.area) <= 1e-6 * max(1.0, poly.area):
+            return parts
+    except (AssertionError, ValueError):
+        pass
+    tris = shapely.constrained_delaunay_triangles(poly)
+    return [list(t.exterior.coords)[:-1] for t in tris.geoms]

@@ -8,6 +8,8 @@ each obstacle has.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .behaviors import Crowd, get_behavior, goal_list
@@ -22,6 +24,11 @@ class ObstacleMotion:
         k = len(obs)
         self.k = k
         self.radius = bodies.radius[bodies.n:]
+        if any(o.shape != "circle" for o in obs):  # a shape bounces by its reach
+            self.radius = self.radius.copy()
+            for n, o in enumerate(obs):
+                if o.shape != "circle":
+                    self.radius[n] = max(math.hypot(*p) for p in o.outline) + (o.radius or 0)
         self.vel = np.array([o.velocity for o in obs], float).reshape(k, 2)
         self.bounce = np.array([o.bounce for o in obs], bool).reshape(k)
         self.has_wp = np.array([o.waypoints is not None for o in obs], bool).reshape(k)

@@ -24,6 +24,8 @@ from .metrics import RunMetrics, swept_gap
 from .motion import ObstacleMotion
 from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
 from .planners import PlannerInput, PlannerOutput, get_planner, sensing_range
+from .planners.shapes import closest_points, segment_distance, with_virtual_discs
+from .shapes import CapsuleSearch, Shapes
 from .world import World, WorldError
 
 
@@ -47,6 +49,11 @@ class Sensed:
     pi: np.ndarray  # (p,) agent of each pair
     pj: np.ndarray  # (p,) body of each pair
     dist: np.ndarray  # (p,) centre distance
+    # polygons and polylines (None in a world of circles): capsules (a, b, va, vb) in world
+    # coordinates, and the (agent, capsule) pairs within reach
+    caps: tuple[np.ndarray, ...] | None = None
+    ci: np.ndarray | None = None
+    cc: np.ndarray | None = None
 
 
 @dataclass
@@ -125,12 +132,83 @@ class Simulation:
         caps = [g.params.get("max_neighbors") for g in self.groups]
         self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
+        self.shapes = Shapes.of(world, b)
+        if self.shapes is not None:  # walls and polygons: capsules, searched on their own
+            self.not_shape = ~b.is_shape
+            self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
+        self._routes(world)
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
         self.k = 0
         self.t = 0.0
         self._prev_pos: np.ndarray | None = None
+
+    def _routes(self, world: World) -> None:
+        """Agents with waypoints or a route steer toward their current point (the planner's
+        goal); arrival is at the final goal."""
+        self.plan_goal = self.goal
+        self.has_route = np.array([len(a.path) > 0 for a in world.agents], bool)
+        if not self.has_route.any():
+            return
+        L = max(len(a.path) for a in world.agents)
+        self.route = np.repeat(self.goal[:, None, :], L, axis=1)
+        for i, a in enumerate(world.agents):  # set-up only
+            if a.path:
+                self.route[i, : len(a.path)] = a.path
+        self.route_len = np.array([max(1, len(a.path)) for a in world.agents], np.intp)
+        self.route_at = np.zeros(self.n, np.intp)
+        self.plan_goal = self.route[:, 0].copy()
+        self.waypoint_tol = self.radius + 0.5
+        b = self.bodies
+        self._static_circles = self.n + np.flatnonzero(~b.moves & ~b.is_shape[self.n:])
+
+    def _advance_waypoints(self, pos: np.ndarray) -> None:
+        """Move on to the next point when within ``waypoint_tol`` of the current one, or
+        when the next one is in sight (no static capsule within the agent's radius of the
+        straight line to it)."""
+        rows = np.arange(self.n)
+        for _ in range(2):  # at most two points per step
+            more = self.has_route & (self.route_at + 1 < self.route_len)
+            if not more.any():
+                break
+            cur = self.route[rows, self.route_at]
+            near = np.hypot(*(pos - cur).T) < self.waypoint_tol
+            nxt = self.route[rows, np.minimum(self.route_at + 1, self.route_len - 1)]
+            seen = np.zeros(self.n, bool)
+            cand = np.flatnonzero(more & ~near)
+            if len(cand):
+                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.radius[cand])
+            step = more & (near | seen)
+            if not step.any():
+                break
+            self.route_at = self.route_at + step
+        self.plan_goal = self.route[rows, self.route_at]
+
+    def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """The straight line p -> q keeps the agent's radius (+ 5 cm) from every static
+        capsule and static circle."""
+        k = len(p)
+        blocked = np.zeros(k, bool)
+        sh = self.shapes
+        if sh is not None and sh.static.any():
+            caps = np.flatnonzero(sh.static)
+            a, b = self._static_caps
+            ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
+            d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+            np.logical_or.at(blocked, ii, d <= 0.05)
+        circ = self._static_circles
+        if len(circ):
+            ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
+            _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
+            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.05)
+        return ~blocked
+
+    def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
+        caps = self.shapes.place(pos, vel, self.engine.angles())
+        if not hasattr(self, "_static_caps"):
+            self._static_caps = caps[:2]
+        return caps
 
     # -- phase 1 ---------------------------------------------------------------------------
     def sense(self) -> Sensed:
@@ -146,17 +224,40 @@ class Simulation:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
-        return Sensed(pos, vel, obs_v, gd, pi, pj, dist)
+        if self.shapes is None:
+            if self.has_route.any():
+                self._advance_waypoints(pos[:n])
+            return Sensed(pos, vel, obs_v, gd, pi, pj, dist)
+        keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
+        caps = self._place_shapes(pos, vel)
+        if self.has_route.any():
+            self._advance_waypoints(pos[:n])
+        ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
+        return Sensed(pos, vel, obs_v, gd, pi[keep], pj[keep], dist[keep], caps, ci, cc)
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
                pj: np.ndarray) -> PlannerInput:
         sel = slice(None) if idx is None else idx
         own = np.arange(self.n) if idx is None else idx
-        return PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel], goal=self.goal[sel],
-                            radius=self.radius[sel], max_speed=self.max_speed[sel],
-                            body_q=s.pos, body_v=s.vel, body_r=self.body_r, pair_i=pi,
-                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt)
+        inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
+                           goal=self.plan_goal[sel], radius=self.radius[sel],
+                           max_speed=self.max_speed[sel], body_q=s.pos, body_v=s.vel,
+                           body_r=self.body_r, pair_i=pi, pair_j=pj, self_body=own,
+                           bounds=self.bounds, dt=self.world.dt)
+        if s.caps is None:
+            return inp
+        # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
+        # virtual disc, so every disc-based planner avoids them unchanged.
+        ci, cc = s.ci, s.cc
+        if idx is not None:
+            mask = self.group_of[ci] == self.group_of[idx[0]]
+            ci, cc = self.local[ci[mask]], cc[mask]
+        a, b, va, vb = s.caps
+        sh = self.shapes
+        inp.cap_a, inp.cap_b, inp.cap_r, inp.cap_va, inp.cap_vb = a, b, sh.radius, va, vb
+        inp.cap_own_b, inp.cap_pair_i, inp.cap_pair_c = sh.own_b, ci, cc
+        return with_virtual_discs(inp)
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""
@@ -186,6 +287,8 @@ class Simulation:
         clearance = np.full(n, np.inf)
         touch = self.radius[s.pi] + self.body_r[s.pj]
         np.minimum.at(clearance, s.pi, s.dist - touch)
+        if s.caps is not None and len(s.ci):
+            np.minimum.at(clearance, s.ci, self._cap_gaps(s))
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self._account_gaps(s, touch, clearance)
@@ -199,8 +302,16 @@ class Simulation:
             prev = self._prev_pos
             gap = swept_gap(prev[s.pj] - prev[s.pi], s.pos[s.pj] - s.pos[s.pi], touch)
             np.minimum.at(swept, s.pi, gap)
+            if s.caps is not None and len(s.ci):  # capsules: the gap now
+                np.minimum.at(swept, s.ci, self._cap_gaps(s))
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = s.pos
+
+    def _cap_gaps(self, s: Sensed) -> np.ndarray:
+        """Surface gap of each (agent, capsule) pair."""
+        a, b = s.caps[0][s.cc], s.caps[1][s.cc]
+        _, _, d = closest_points(s.pos[s.ci], a, b)
+        return d - self.radius[s.ci] - self.shapes.radius[s.cc]
 
     # -- phase 3 ---------------------------------------------------------------------------
     def advance(self, step: Step, command: np.ndarray | None = None) -> np.ndarray:

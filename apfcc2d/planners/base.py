@@ -36,6 +36,20 @@ class PlannerInput:
     self_body: np.ndarray  # (n,) int: each agent's own index among the m bodies
     bounds: np.ndarray | None = None  # (2, 2) [min, max] of the world's walls, if any
     dt: float = 0.0  # the planner period (s)
+    # Polygons and polylines as capsules in world coordinates this step (``planners.shapes``;
+    # None in a world of circles): endpoints, radius, endpoint velocities (omega x r
+    # included), and the (agent, capsule) pairs within sensing range.
+    cap_a: np.ndarray | None = None  # (c, 2)
+    cap_b: np.ndarray | None = None  # (c, 2)
+    cap_r: np.ndarray | None = None  # (c,)
+    cap_va: np.ndarray | None = None  # (c, 2)
+    cap_vb: np.ndarray | None = None  # (c, 2)
+    cap_own_b: np.ndarray | None = None  # (c,) bool: endpoint b is no other capsule's a
+    cap_pair_i: np.ndarray | None = None  # (pc,) agent (index into this call's agents)
+    cap_pair_c: np.ndarray | None = None  # (pc,) capsule
+    #: (m',) for bodies appended as virtual discs (``shapes.with_virtual_discs``): the
+    #: capsule each stands for; -1 for real bodies. None: no virtual discs.
+    body_capsule: np.ndarray | None = None
 
     @property
     def n(self) -> int:

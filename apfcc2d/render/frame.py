@@ -31,6 +31,13 @@ class FrameState:
     cone_b: np.ndarray
 
 
+def _outline_at(o, pos, angle: float) -> np.ndarray:
+    """A shape obstacle's vertices or points in world coordinates at this pose."""
+    c, s = np.cos(angle), np.sin(angle)
+    p = np.asarray(o.outline, float)
+    return np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], axis=1) + pos
+
+
 def fill_colours(world: World) -> list[tuple[int, int, int]]:
     """Each obstacle's BGR fill: its ``color``, else grey (bluish when it moves)."""
     out = []
@@ -69,6 +76,8 @@ class FrameDrawer:
             pts += [o.position for o in world.obstacles]
             for o in world.obstacles:
                 pts += list(o.waypoints or ())
+                if o.shape != "circle":
+                    pts += [tuple(p) for p in _outline_at(o, o.position, o.angle)]
             arr = np.array(pts, float)
             span = float(self.radius.max()) * 2 + 1.0
             lo, hi = arr.min(0) - span, arr.max(0) + span
@@ -92,7 +101,18 @@ class FrameDrawer:
             c = tuple(int(x) for x in self.colours[a])
             cv2.drawMarker(self.base, tuple(G[a]), c, cv2.MARKER_CROSS, max(8, int(self.rad[a])), 2)
         n = self.n
-        fixed = [o for o in range(len(world.obstacles)) if not self.moving[o]]
+        for a, ag in enumerate(world.agents):  # routes: thin polylines
+            if ag.path:
+                c = tuple(int(x) for x in self.colours[a])
+                route = self.px(np.array([ag.start, *ag.path], float))
+                cv2.polylines(self.base, [route], False, c, 1, cv2.LINE_AA)
+        self.obstacles = world.obstacles
+        self.shaped = np.array([o.shape != "circle" for o in world.obstacles], bool)
+        for o in np.flatnonzero(self.shaped & ~self.moving):  # walls, polygons, the map
+            ob = world.obstacles[o]
+            self._shape(self.base, ob, ob.position, ob.angle, self.fill[o])
+        fixed = [o for o in range(len(world.obstacles))
+                 if not self.moving[o] and not self.shaped[o]]
         if fixed:
             P = self.px(np.array([world.obstacles[o].position for o in fixed], float))
             for k, o in enumerate(fixed):
@@ -105,6 +125,18 @@ class FrameDrawer:
         fades = 0.15 + 0.85 * np.linspace(0, 1, 16)
         self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
                           ).astype(np.uint8)
+
+    def _shape(self, img: np.ndarray, o, pos, angle: float, fill) -> None:
+        """A polygon filled and outlined, or a polyline as a thick stroke with round ends."""
+        P = self.px(_outline_at(o, pos, angle))
+        aa = cv2.LINE_AA
+        if o.shape == "polygon":
+            cv2.fillPoly(img, [P], fill, aa)
+            cv2.polylines(img, [P], True, INK, 1, aa)
+            return
+        thick = max(1, int(round(2 * float(o.radius) * self.scale)))
+        cv2.polylines(img, [P], False, INK, thick + 2, aa)
+        cv2.polylines(img, [P], False, fill, thick, aa)
 
     def px(self, p: np.ndarray) -> np.ndarray:
         """World coordinates (k, 2) to integer pixels, y flipped."""
@@ -123,8 +155,15 @@ class FrameDrawer:
         if trail is not None and len(trail) > 1:
             self._trails(img, trail)
         for o in self.moving_idx:
-            cv2.circle(img, tuple(P[o]), int(rad[o]), self.fill[o - n], -1, aa)
-            cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
+            ob = self.obstacles[o - n]
+            if ob.shape != "circle":  # turning ones at their angle at time t
+                self._shape(img, ob, s.pos[o], ob.angle + ob.angular_velocity * s.t,
+                            self.fill[o - n])
+            else:
+                cv2.circle(img, tuple(P[o]), int(rad[o]), self.fill[o - n], -1, aa)
+                cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
+            if ob.shape != "circle" and not np.any(s.vel[o]):
+                continue  # turning in place: no arrow
             tip = self.px(s.pos[o : o + 1] + s.vel[o : o + 1])[0]
             cv2.arrowedLine(img, tuple(P[o]), tuple(tip), INK, 1, aa, tipLength=0.3)
         if show_cones and len(s.cone_i):

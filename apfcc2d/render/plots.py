@@ -90,8 +90,11 @@ def _paths(ax, plt, tr, body, world: World, colours: np.ndarray) -> None:
 
     n = len(world.agents)
     obs = world.obstacles
-    ax.add_collection(PatchCollection([plt.Circle(o.position, o.radius) for o in obs],
-                                      color="0.6", alpha=0.6))
+    ax.add_collection(PatchCollection([_patch(plt, o) for o in obs], color="0.6", alpha=0.6))
+    for a, ag in enumerate(world.agents):  # routes, thin and dashed
+        if ag.path:
+            xy = np.array([ag.start, *ag.path], float)
+            ax.plot(xy[:, 0], xy[:, 1], color=colours[a], lw=0.6, ls="--")
     moving = np.array([n + k for k, o in enumerate(obs) if o.moves], int)
     if len(moving):
         ax.add_collection(LineCollection(_tracks(tr, body, moving), colors="0.6", lw=0.8,
@@ -106,6 +109,18 @@ def _paths(ax, plt, tr, body, world: World, colours: np.ndarray) -> None:
         for a, ag in enumerate(world.agents):
             ax.plot([], [], color=colours[a], lw=1.2, label=ag.id)
     ax.autoscale_view()
+
+
+def _patch(plt, o):
+    """An obstacle's patch at t = 0: a circle, a polygon, or a polyline's thick outline."""
+    if o.shape == "circle":
+        return plt.Circle(o.position, o.radius)
+    from ..world.geometry import shape_geometry
+
+    g = shape_geometry(o)
+    if o.shape == "polyline" and g.geom_type != "Polygon":
+        g = g.buffer(max(float(o.radius or 0), 0.02))
+    return plt.Polygon(np.asarray(g.exterior.coords), closed=True)
 
 
 def _save(fig, path: Path, plt) -> str:

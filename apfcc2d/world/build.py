@@ -12,6 +12,7 @@ from .. import generate
 from ..planners import get_planner
 from .checks import check_semantics, with_substeps
 from .errors import WorldError, parse
+from .geometry import check_shape, map_polygons, static_geometry
 from .schema import check_schema
 from .spec import AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World, vec
 
@@ -45,6 +46,13 @@ def _obstacle(o: dict[str, Any], n: int) -> ObstacleSpec:
     merged = {**ObstacleSpec.defaults(), **o}
     wps = o.get("waypoints")
     path = f"obstacles[{n}]"
+    shape = merged["shape"]
+    check_shape(o, shape, path)
+    if shape != "circle":
+        if merged["radius"] is None:
+            merged["radius"] = 0.0 if shape == "polygon" else 0.05
+        if "position" not in o and wps is None:
+            o = {**o, "position": [0.0, 0.0]}
     if wps is not None and "velocity" in o:
         raise WorldError(f"{path}.velocity: give either velocity or waypoints, not both")
     if merged["bounce"] and wps is not None:
@@ -78,6 +86,13 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     check_schema(doc)
     if not doc.get("agents"):
         raise WorldError("agents: needs at least 1 agent (given or generated)")
+    notes = []
+    if doc.get("map"):
+        base = Path(source).resolve().parent if source else Path.cwd()
+        polys = map_polygons(doc["map"], base)
+        doc = {**doc, "map": None, "obstacles": list(doc.get("obstacles", [])) + [
+            {"id": f"map_{k}", "shape": "polygon", "vertices": v} for k, v in enumerate(polys)]}
+        notes.append(f"map: {len(polys)} static polygons from {doc_map_name(source, base)}")
     world_planner = planner_spec(doc.get("planner"), None, "planner")
     render = RenderSpec(**RenderSpec.convert({**RenderSpec.defaults(),
                                               **doc.get("render", {})}))
@@ -87,9 +102,45 @@ def build(doc: dict[str, Any], source: str = "") -> World:
         agents=tuple(_agent(a, n, world_planner) for n, a in enumerate(doc["agents"])),
         obstacles=tuple(_obstacle(o, n) for n, o in enumerate(doc.get("obstacles", []))),
         render=render, expect=dict(doc.get("expect", {})), substeps=1, source=source,
+        notes=tuple(notes),
     )
     check_semantics(world)
+    world = with_routes(world)
     return with_substeps(world, doc.get("substeps"))
+
+
+def doc_map_name(source: str, base: Path) -> str:
+    return "the map image" if not source else f"the map of {Path(source).name}"
+
+
+def _route_of(w: World, n: int, a: AgentSpec, geoms: list) -> tuple:
+    """The points an agent steers through, its goal last."""
+    from .routes import visibility_route
+
+    if a.route == "visibility":
+        if a.waypoints is not None:
+            raise WorldError(f"agents[{n}].route: give either route or waypoints, not both")
+        route = visibility_route(a.start, a.goal, geoms, w.bounds, a.radius, a.clearance)
+        if route is None:
+            raise WorldError(f"agents[{n}].route: no route from start to goal with clearance "
+                             f"{a.clearance:g}")
+        return tuple(route)
+    if a.waypoints is None:
+        return ()
+    pts = list(a.waypoints)
+    if pts[-1] != a.goal:
+        pts.append(a.goal)
+    return tuple(pts)
+
+
+def with_routes(w: World) -> World:
+    """Each agent's ``path``: its waypoints then its goal, or its visibility route."""
+    if not any(a.route or a.waypoints for a in w.agents):
+        return w
+    geoms = static_geometry(w)
+    agents = tuple(dataclasses.replace(a, path=_route_of(w, n, a, geoms))
+                   for n, a in enumerate(w.agents))
+    return dataclasses.replace(w, agents=agents)
 
 
 def load(path: str | Path) -> World:
@@ -140,6 +191,23 @@ def _planner_block(p: PlannerSpec) -> dict[str, Any]:
     return {"type": p.type, **p.params}
 
 
+def _agent_doc(a: AgentSpec) -> dict[str, Any]:
+    d = {**dataclasses.asdict(a), "planner": _planner_block(a.planner)}
+    del d["path"]  # derived (from waypoints or route)
+    for key in ("waypoints", "route"):
+        if d[key] is None:
+            del d[key]
+    return d
+
+
+def _obstacle_doc(o: ObstacleSpec) -> dict[str, Any]:
+    d = dataclasses.asdict(o)
+    for key in ("vertices", "points"):
+        if d[key] is None:
+            del d[key]
+    return d
+
+
 def document(w: World) -> dict[str, Any]:
     """The world as a document that builds the same World again (``build(document(w))``
     equals ``w`` but for ``source``): generators expanded, every default written out, the
@@ -152,9 +220,9 @@ def document(w: World) -> dict[str, Any]:
         elif f.name == "planner":
             v = _planner_block(v)
         elif f.name == "agents":
-            v = [{**dataclasses.asdict(a), "planner": _planner_block(a.planner)} for a in v]
+            v = [_agent_doc(a) for a in v]
         elif f.name == "obstacles":
-            v = [dataclasses.asdict(o) for o in v]
+            v = [_obstacle_doc(o) for o in v]
         elif f.name == "render":
             v = dataclasses.asdict(v)
         elif f.name == "substeps" and any(n.startswith("substeps:") for n in w.notes):

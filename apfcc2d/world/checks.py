@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from .errors import WorldError
+from .geometry import check_shape_overlaps
 from .spec import World
 
 MAX_STEPS = 10**8
@@ -29,7 +30,7 @@ def check_sizes(w: World) -> None:
         if a.mass < 1e-6:
             raise WorldError(f"agents[{n}].mass: must be >= 1e-06")
     for n, o in enumerate(w.obstacles):
-        if o.radius < 1e-3:
+        if o.shape == "circle" and o.radius < 1e-3:
             raise WorldError(f"obstacles[{n}].radius: must be >= 0.001")
     r = w.render
     samples = (r.trail_seconds * r.fps / r.speed) * len(w.agents)
@@ -61,6 +62,8 @@ def check_semantics(w: World) -> None:
                 if outside(getattr(a, key), a.radius):
                     raise WorldError(f"agents[{n}].{key}: the agent does not fit inside bounds")
         for n, o in enumerate(w.obstacles):
+            if o.shape != "circle":
+                continue  # a wall may well meet the bounds
             pts = o.waypoints or (o.position,)
             if any(outside(p, o.radius) for p in pts):
                 raise WorldError(f"obstacles[{n}]: does not fit inside bounds")
@@ -73,6 +76,7 @@ def check_semantics(w: World) -> None:
         ):
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
     check_overlaps(w)
+    check_shape_overlaps(w)
 
 
 def check_overlaps(w: World) -> None:
@@ -91,11 +95,12 @@ def check_overlaps(w: World) -> None:
             n, m = sorted(bad[np.lexsort((bad[:, 0], bad[:, 1]))][0])
             raise WorldError(f"agents[{m}].start: overlaps agents[{n}] ('{w.agents[n].id}') "
                              "at t = 0")
-    if not w.obstacles:
+    circles = [m for m, o in enumerate(w.obstacles) if o.shape == "circle"]
+    if not circles:
         return
-    op = np.array([o.position for o in w.obstacles], float)
-    ro = np.array([o.radius for o in w.obstacles], float)
-    static = np.array([not o.moves for o in w.obstacles], bool)
+    op = np.array([w.obstacles[m].position for m in circles], float)
+    ro = np.array([w.obstacles[m].radius for m in circles], float)
+    static = np.array([not w.obstacles[m].moves for m in circles], bool)
     tree = cKDTree(op)
     reach = float(ra.max() + ro.max())
     for label, pts, only_static in (("start", starts, False), ("goal", goals, True)):
@@ -105,7 +110,7 @@ def check_overlaps(w: World) -> None:
                 if only_static and not static[m]:
                     continue
                 if math.dist(pts[n], op[m]) < ra[n] + ro[m]:
-                    o = w.obstacles[m]
+                    o, m = w.obstacles[circles[m]], circles[m]
                     if label == "start":
                         raise WorldError(f"agents[{n}].start: overlaps obstacles[{m}] "
                                          f"('{o.id}') at t = 0")
@@ -119,14 +124,17 @@ def _top_speed(o) -> float:
         from ..behaviors import get_behavior
 
         return get_behavior(o.behavior["type"]).top_speed(o.behavior)
-    return max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity))
+    turn = abs(o.angular_velocity) * max((math.hypot(*p) for p in o.outline), default=0.0)
+    return max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity)) + turn
 
 
 def with_substeps(w: World, asked: int | None) -> World:
     """Guard against tunnelling: no body may move more than half the thinnest pair's
     radius sum within one physics step. Substep automatically, and say so."""
     speeds = [a.max_speed for a in w.agents] + [_top_speed(o) for o in w.obstacles]
-    radii = sorted([a.radius for a in w.agents] + [o.radius for o in w.obstacles])
+    # a polygon is as thick as its body: only circles and polylines can be passed through
+    radii = sorted([a.radius for a in w.agents]
+                   + [o.radius for o in w.obstacles if o.shape != "polygon"])
     thinnest = radii[0] + (radii[1] if len(radii) > 1 else radii[0])
     # Two bodies closing head-on: their relative step is the sum of the two fastest.
     top = sorted(speeds, reverse=True)

@@ -31,6 +31,26 @@ def vec(v) -> tuple[float, float]:
     return (float(v[0]), float(v[1]))
 
 
+SHAPES = ("circle", "polygon", "polyline")
+MAP_SCHEMA = {
+    "type": ["object", "null"], "required": ["image", "resolution"],
+    "additionalProperties": False,
+    "properties": {
+        "image": {"type": "string", "minLength": 1,
+                  "description": "a PNG (or any image OpenCV reads), relative to the world file"},
+        "resolution": dict(POS, description="metres per pixel"),
+        "origin": dict(VEC, description="world position of the image's lower-left corner"),
+        "threshold": {"type": "number", "minimum": 0, "maximum": 1,
+                      "description": "grey level (0 black, 1 white) below which a pixel is "
+                                     "occupied (default 0.5)"},
+    },
+}
+
+
+def _points(w):
+    return None if w is None else tuple(vec(p) for p in w)
+
+
 def spec(default: Any = _REQUIRED, schema: dict[str, Any] | Callable[[], dict] | None = None,
          doc: str = "", convert: Callable[[Any], Any] | None = None,
          from_file: bool = True) -> Any:
@@ -120,15 +140,39 @@ class AgentSpec(Block):
                                  "arrived (m)", float)
     planner: PlannerSpec = spec(schema=lambda: _planner_schema(),
                                 doc="overrides the world's planner block for this agent")
+    waypoints: tuple[tuple[float, float], ...] | None = spec(
+        None, {"type": ["array", "null"], "items": VEC, "minItems": 1},
+        "a route to follow on the way to the goal (the goal is its last point)", _points)
+    route: str | None = spec(None, {"enum": [None, "visibility"]},
+                             "`visibility`: the shortest route through the static geometry, "
+                             "found at load time (instead of waypoints)", lambda r: r)
+    clearance: float = spec(0.2, NONNEG, "gap kept from static geometry by a `visibility` "
+                            "route, beyond the agent's radius (m)", float)
+    path: tuple[tuple[float, float], ...] = spec((), from_file=False)  # the route, goal last
 
 
 @dataclass(frozen=True, kw_only=True)
 class ObstacleSpec(Block):
-    REQUIRED = ("id", "radius")
+    REQUIRED = ("id",)
     id: str = spec(schema=ID, doc="unique among agents and obstacles", convert=str)
-    radius: float = spec(schema=POS, doc="body radius (m)", convert=float)
+    shape: str = spec("circle", {"enum": list(SHAPES)}, "`circle`, `polygon` (`vertices`) or "
+                      "`polyline` (`points`)", str)
+    radius: float | None = spec(
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": LIMIT},
+        "circle: body radius (m, required); polyline: half its thickness (default 0.05); "
+        "polygon: rounding of its edges (default 0)", lambda r: None if r is None else float(r))
+    vertices: tuple[tuple[float, float], ...] | None = spec(
+        None, {"type": ["array", "null"], "items": VEC, "minItems": 3},
+        "polygon: its corners relative to `position`, a simple polygon (convex or not)",
+        _points)
+    points: tuple[tuple[float, float], ...] | None = spec(
+        None, {"type": ["array", "null"], "items": VEC, "minItems": 2},
+        "polyline: its points relative to `position`", _points)
+    angle: float = spec(0.0, NUM, "initial rotation about `position` (rad)", float)
+    angular_velocity: float = spec(0.0, NUM, "constant turning rate about `position` (rad/s)",
+                                   float)
     position: tuple[float, float] = spec(schema=VEC, doc="start position (default: the first "
-                                         "waypoint)")
+                                         "waypoint; [0, 0] for a polygon or polyline)")
     velocity: tuple[float, float] = spec((0.0, 0.0), VEC, "constant velocity (m/s); zero: "
                                          "static", vec)
     waypoints: tuple[tuple[float, float], ...] | None = spec(
@@ -149,7 +193,13 @@ class ObstacleSpec(Block):
     @property
     def moves(self) -> bool:
         return (self.waypoints is not None or self.velocity != (0.0, 0.0)
-                or self.behavior is not None)
+                or self.behavior is not None or self.angular_velocity != 0.0)
+
+    @property
+    def outline(self) -> tuple[tuple[float, float], ...]:
+        """A polygon's vertices or a polyline's points (relative to position); () for a
+        circle."""
+        return self.vertices or self.points or ()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -212,6 +262,9 @@ class World(Block):
     stuck_window: float = spec(10.0, POS, "an agent with no progress for this long is stuck (s)",
                                float)
     stuck_progress: float = spec(0.1, POS, "progress toward the goal that counts (m)", float)
+    map: dict[str, Any] | None = spec(
+        None, MAP_SCHEMA, "an occupancy image, `{image, resolution, origin}`: its dark pixels "
+        "become static polygons at load time", lambda m: None if m is None else dict(m))
     planner: PlannerSpec | None = spec(None, lambda: _planner_schema(),
                                        "the planner of every agent: `type` and its parameters")
     agents: tuple[AgentSpec, ...] = spec(

@@ -1,0 +1,108 @@
+"""``"route": "visibility"``: the shortest route through the static geometry, at load time.
+
+The static geometry (and the outside of the bounds) is grown by the agent's radius plus
+its ``clearance``; the nodes are the corners of that grown geometry (pushed out a hair),
+the edges every straight line that stays in the free space (shapely, one vectorised
+``intersects`` over all candidate lines), and the shortest path is scipy's Dijkstra.
+
+Growing uses polygons of 4 segments per quarter circle, scaled by 1/cos(pi/16) so that the
+polygon contains the true grown disc: a line outside it keeps at least radius + clearance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+GROW = 1.0 / math.cos(math.pi / 16)  # a 16-gon scaled to contain its circle
+QUAD = 4
+
+
+def _blocked(geoms: list, bounds, grow: float):
+    import shapely
+
+    parts = [g.buffer(grow * GROW, quad_segs=QUAD) for g in geoms]
+    if bounds is not None:
+        (x0, y0), (x1, y1) = bounds
+        big = shapely.box(x0 - 10 * grow - 1, y0 - 10 * grow - 1, x1 + 10 * grow + 1,
+                          y1 + 10 * grow + 1)
+        inner = shapely.box(x0 + grow, y0 + grow, x1 - grow, y1 - grow)
+        parts.append(big.difference(inner))
+    if not parts:
+        return shapely.Polygon()
+    return shapely.union_all(parts)
+
+
+def _corners(g) -> np.ndarray:
+    import shapely
+
+    if g.is_empty:
+        return np.zeros((0, 2))
+    rings = shapely.get_rings(shapely.get_parts(g))
+    return np.concatenate([np.asarray(r.coords)[:-1] for r in rings]) if len(rings) else \
+        np.zeros((0, 2))
+
+
+def visibility_route(start, goal, geoms: list, bounds, radius: float,
+                     clearance: float) -> list[tuple[float, float]] | None:
+    """The shortest route from start to goal keeping radius + clearance from every static
+    geometry and from the bounds: the points after the start (the goal last), or None when
+    there is none. A start or goal closer than that to the geometry is still allowed
+    to leave or reach it by a straight first or last leg (at the gap it has)."""
+    import shapely
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    grow = radius + clearance
+    blocked = _blocked(geoms, bounds, grow)
+    shapely.prepare(blocked)
+    # corners a little further out, so that the chord between two neighbouring corners
+    # also clears the blocked polygon (its corners lie at grow * GROW)
+    nodes_g = _blocked(geoms, bounds, grow * GROW + 1e-4)
+    corners = _corners(nodes_g)
+    if len(corners):
+        free_c = ~shapely.intersects(blocked, shapely.points(corners))
+        corners = corners[free_c]
+        if bounds is not None:
+            (x0, y0), (x1, y1) = bounds
+            inb = ((corners[:, 0] > x0) & (corners[:, 0] < x1) & (corners[:, 1] > y0)
+                   & (corners[:, 1] < y1))
+            corners = corners[inb]
+    ends = np.array([start, goal], float)
+    pts = np.concatenate([ends, corners])
+    k = len(pts)
+    ii, jj = np.triu_indices(k, 1)
+    lines = shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1))
+    ok = ~shapely.intersects(blocked, lines)
+    # A start or goal inside the grown geometry (closer than radius + clearance) may still
+    # leave by a straight leg that keeps the gap it has.
+    for e in (0, 1):
+        p = shapely.Point(ends[e])
+        if shapely.intersects(blocked, p):
+            gap = max(0.0, float(shapely.distance(p, _blocked(geoms, bounds, 0.0)))
+                      if geoms or bounds is not None else grow)
+            own = _blocked(geoms, bounds, min(grow, gap * 0.99 / GROW))
+            legs = (ii == e) | (jj == e)
+            ok[legs] = ~shapely.intersects(own, lines[legs])
+    length = np.hypot(*(pts[ii] - pts[jj]).T)
+    ii, jj, length = ii[ok], jj[ok], length[ok]
+    graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return None
+    route, at = [], 1
+    while at != 0:
+        route.append((float(pts[at, 0]), float(pts[at, 1])))
+        at = int(pred[at])
+    route.reverse()
+    route[-1] = (float(goal[0]), float(goal[1]))
+    return route
+
+
+def route_clearance(start, route, geoms: list) -> float:
+    """The smallest distance from the polyline start -> route to the geometry."""
+    import shapely
+
+    line = shapely.LineString([tuple(start), *route])
+    return float(min((shapely.distance(line, g) for g in geoms), default=math.inf))
