@@ -58,6 +58,22 @@ GENERATORS: dict[str, dict[str, Any]] = {
         "properties": {"from": _VEC, "to": _VEC, "radius": _POS, "spacing": _POS,
                        "id_prefix": {"type": "string"}},
     },
+    "rooms": {
+        "description": "a grid of rooms walled by polylines, a door of width `door` in the "
+                       "middle of every inner wall and of the outer walls on `open_sides`",
+        "required": ["rows", "cols", "size"],
+        "properties": {"rows": _COUNT, "cols": _COUNT, "size": _RANGE, "origin": _VEC,
+                       "door": _POS, "thickness": _POS,
+                       "open_sides": {"type": "array", "items": {
+                           "enum": ["north", "south", "east", "west"]}},
+                       "id_prefix": {"type": "string"}},
+    },
+    "shelves": {
+        "description": "aisles of rectangular shelves (static polygons)",
+        "required": ["rows", "cols", "size"],
+        "properties": {"rows": _COUNT, "cols": _COUNT, "size": _RANGE, "origin": _VEC,
+                       "aisle": _RANGE, "id_prefix": {"type": "string"}},
+    },
 }
 
 
@@ -154,7 +170,8 @@ def _crowd(g, rng, doc, n_gen):
     keep += [(np.array(a["goal"], float), a.get("radius", 0.5) + clear)
              for a in doc.get("agents", [])]
     keep += [(np.array(o.get("position", (o.get("waypoints") or [[1e18, 1e18]])[0]), float),
-              o["radius"] + 0.2) for o in doc.get("obstacles", [])]
+              o["radius"] + 0.2) for o in doc.get("obstacles", [])
+             if o.get("shape", "circle") == "circle"]
     out = []
     for i in range(int(g["n"])):
         for _ in range(10000):
@@ -190,8 +207,64 @@ def _wall(g, rng, doc, n_gen):
     return "obstacles", out
 
 
+def _wall_with_door(a, b, door: float | None, r: float) -> list[list[list[float]]]:
+    """The polylines of one straight wall, with a clear opening of ``door`` in its middle
+    (the round ends of the two pieces are ``door`` apart)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if door is None:
+        return [[a.tolist(), b.tolist()]]
+    length = float(np.hypot(*(b - a)))
+    half = 0.5 * door + r
+    if 2 * half >= length:
+        raise ValueError("door: wider than the wall it is in")
+    u = (b - a) / length
+    mid = 0.5 * (a + b)
+    return [[a.tolist(), (mid - half * u).tolist()], [(mid + half * u).tolist(), b.tolist()]]
+
+
+def _rooms(g, rng, doc, n_gen):
+    rows, cols = int(g["rows"]), int(g["cols"])
+    w, h = (float(v) for v in g["size"])
+    ox, oy = (float(v) for v in g.get("origin", [0.0, 0.0]))
+    door = float(g.get("door", 2.4))
+    r = 0.5 * float(g.get("thickness", 0.2))
+    open_sides = set(g.get("open_sides", []))
+    pre = g.get("id_prefix", f"r{n_gen}_")
+    walls = []
+    for k in range(rows + 1):  # horizontal walls
+        side = "south" if k == 0 else "north" if k == rows else None
+        for c in range(cols):
+            y, x0 = oy + k * h, ox + c * w
+            has = side is None or side in open_sides
+            walls += _wall_with_door((x0, y), (x0 + w, y), door if has else None, r)
+    for c in range(cols + 1):  # vertical walls
+        side = "west" if c == 0 else "east" if c == cols else None
+        for k in range(rows):
+            x, y0 = ox + c * w, oy + k * h
+            has = side is None or side in open_sides
+            walls += _wall_with_door((x, y0), (x, y0 + h), door if has else None, r)
+    return "obstacles", [{"id": f"{pre}{i}", "shape": "polyline", "points": pts, "radius": r}
+                         for i, pts in enumerate(walls)]
+
+
+def _shelves(g, rng, doc, n_gen):
+    rows, cols = int(g["rows"]), int(g["cols"])
+    w, h = (float(v) for v in g["size"])
+    ax, ay = (float(v) for v in g.get("aisle", [2.5, 2.5]))
+    ox, oy = (float(v) for v in g.get("origin", [0.0, 0.0]))
+    pre = g.get("id_prefix", f"s{n_gen}_")
+    out = []
+    for k in range(rows):
+        for c in range(cols):
+            x, y = ox + c * (w + ax) + 0.5 * w, oy + k * (h + ay) + 0.5 * h
+            out.append({"id": f"{pre}{k}_{c}", "shape": "polygon", "position": [x, y],
+                        "vertices": [[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2],
+                                     [-w / 2, h / 2]]})
+    return "obstacles", out
+
+
 _BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall,
-          "crowdnav": _crowdnav}
+          "crowdnav": _crowdnav, "rooms": _rooms, "shelves": _shelves}
 _MAKES_AGENTS = ("circle", "streams", "crowdnav")
 
 

@@ -157,9 +157,15 @@ class Simulation:
             if a.path:
                 self.route[i, : len(a.path)] = a.path
         self.route_len = np.array([max(1, len(a.path)) for a in world.agents], np.intp)
+        # length of the route from each of its points to the goal
+        seg = np.hypot(*np.diff(self.route, axis=1).transpose(2, 0, 1))
+        self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
+                                          np.zeros((self.n, 1))], axis=1)
         self.route_at = np.zeros(self.n, np.intp)
         self.plan_goal = self.route[:, 0].copy()
         self.waypoint_tol = self.radius + 0.5
+        # the next point is in sight when the line to it keeps the route's clearance
+        self.sight_r = self.radius + np.array([a.clearance for a in world.agents])
         b = self.bodies
         self._static_circles = self.n + np.flatnonzero(~b.moves & ~b.is_shape[self.n:])
 
@@ -178,16 +184,24 @@ class Simulation:
             seen = np.zeros(self.n, bool)
             cand = np.flatnonzero(more & ~near)
             if len(cand):
-                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.radius[cand])
+                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.sight_r[cand])
             step = more & (near | seen)
             if not step.any():
                 break
             self.route_at = self.route_at + step
-        self.plan_goal = self.route[rows, self.route_at]
+        # The planner's goal: toward the current point, as far away as the goal is along
+        # the route (an attraction that fades near every waypoint would stall the agent
+        # before each door); the goal itself once it is the current point.
+        wp = self.route[rows, self.route_at]
+        e = wp - pos
+        d = np.hypot(e[:, 0], e[:, 1])
+        far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
+        last = self.route_at + 1 >= self.route_len
+        self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
 
     def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """The straight line p -> q keeps the agent's radius (+ 5 cm) from every static
-        capsule and static circle."""
+        """The straight line p -> q keeps r (the agent's radius + its route clearance) from
+        every static capsule and static circle."""
         k = len(p)
         blocked = np.zeros(k, bool)
         sh = self.shapes
@@ -196,12 +210,12 @@ class Simulation:
             a, b = self._static_caps
             ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
             d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
-            np.logical_or.at(blocked, ii, d <= 0.05)
+            np.logical_or.at(blocked, ii, d <= 0.0)
         circ = self._static_circles
         if len(circ):
             ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
             _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
-            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.05)
+            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.0)
         return ~blocked
 
     def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):

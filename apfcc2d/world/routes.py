@@ -97,7 +97,45 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
         at = int(pred[at])
     route.reverse()
     route[-1] = (float(goal[0]), float(goal[1]))
-    return route
+    return _centred(tuple(start), route, geoms, bounds, blocked)
+
+
+def _centred(start, route: list, geoms: list, bounds, blocked, reach: float = 2.0,
+             step: float = 0.05) -> list:
+    """Each corner of the route pushed away from the geometry it turns around, for as long
+    as that increases its clearance (up to ``reach``): a corner beside a door jamb moves to
+    the middle of the door. The legs stay in the free space."""
+    import shapely
+
+    if not geoms and bounds is None:
+        return route
+    solid = shapely.union_all(geoms) if geoms else shapely.Polygon()
+    if bounds is not None:
+        (x0, y0), (x1, y1) = bounds
+        box = shapely.box(x0, y0, x1, y1)
+        solid = shapely.union_all([solid, box.buffer(1.0).difference(box)])
+    shapely.prepare(solid)
+    pts = [start, *route]
+    for k in range(1, len(pts) - 1):
+        p = np.array(pts[k], float)
+        near = np.asarray(shapely.shortest_line(solid, shapely.Point(p)).coords)[0]
+        u = p - near
+        d0 = float(np.hypot(*u))
+        if d0 <= 0:
+            continue
+        u /= d0
+        best = p
+        for s in np.arange(step, reach + 1e-9, step):
+            q = p + s * u
+            d = float(shapely.distance(solid, shapely.Point(q)))
+            if d < d0 + 0.8 * s:
+                break
+            legs = shapely.linestrings([[pts[k - 1], tuple(q)], [tuple(q), pts[k + 1]]])
+            if shapely.intersects(blocked, legs).any():
+                break
+            best = q
+        pts[k] = (float(best[0]), float(best[1]))
+    return pts[1:]
 
 
 def route_clearance(start, route, geoms: list) -> float:
