@@ -1,0 +1,182 @@
+"""Polygons, polylines, maps and routes in world files: what loads, what is refused, and
+what the engine and the planners' input make of them."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+import shapely
+
+from apfcc2d.engine import Engine
+from apfcc2d.planners.shapes import virtual_discs, with_virtual_discs
+from apfcc2d.sim import Simulation
+from apfcc2d.world import WorldError, build, load
+from apfcc2d.world.geometry import static_geometry
+from apfcc2d.world.routes import route_clearance
+
+AGENT = {"id": "a", "start": [-6, 0], "goal": [6, 0]}
+
+
+def world(obstacles, agents=None, **kw):
+    return {"name": "t", "bounds": {"min": [-10, -10], "max": [10, 10]},
+            "agents": agents or [AGENT], "obstacles": obstacles, **kw}
+
+
+def refused(doc) -> str:
+    with pytest.raises(WorldError) as e:
+        build(doc)
+    return str(e.value)
+
+
+WALL = {"id": "w", "shape": "polyline", "points": [[0, 2], [0, 8]]}
+
+
+def test_shapes_load_with_their_defaults():
+    w = build(world([WALL, {"id": "p", "shape": "polygon",
+                            "vertices": [[0, 0], [1, 0], [0, 1]], "position": [3, -5]}]))
+    wall, poly = w.obstacles
+    assert wall.radius == 0.05 and wall.position == (0.0, 0.0) and not wall.moves
+    assert poly.radius == 0.0 and poly.position == (3.0, -5.0)
+    assert build(world([{**WALL, "angular_velocity": 0.5}])).obstacles[0].moves
+
+
+@pytest.mark.parametrize("obstacle, message", [
+    ({"id": "p", "shape": "polygon", "vertices": [[0, 0], [1, 0]]},
+     "obstacles[0].vertices: needs at least 3 items"),
+    ({"id": "p", "shape": "polyline", "points": [[0, 0]]},
+     "obstacles[0].points: needs at least 2 items"),
+    ({"id": "p", "shape": "polygon", "vertices": [[0, 0], [2, 2], [2, 0], [0, 2]],
+      "position": [0, 5]},
+     "obstacles[0].vertices: not a simple polygon (Self-intersection[1 1])"),
+    ({"id": "p", "shape": "polyline", "points": [[1, 1], [1, 1]]},
+     "obstacles[0].points: a polyline of zero length"),
+    ({"id": "p", "shape": "polygon"}, "obstacles[0]: missing required key 'vertices'"),
+    ({"id": "p", "position": [5, 5]}, "obstacles[0]: missing required key 'radius'"),
+    ({"id": "p", "radius": 1, "position": [5, 5], "points": [[0, 0], [1, 1]]},
+     "obstacles[0].points: only a polygon or polyline has points"),
+    ({"id": "p", "shape": "polyline", "points": [[-6, -3], [-6, 3]]},
+     "agents[0].start: overlaps obstacles[0] ('p') at t = 0"),
+    ({"id": "p", "shape": "polyline", "points": [[6.5, -3], [6.5, 3]]},
+     "agents[0].goal: is inside or touches static obstacles[0] ('p'), unreachable"),
+    ({"id": "p", "shape": "polygon", "vertices": [[-1, -1], [1, -1], [1, 1], [-1, 1]],
+      "position": [6, 0]},
+     "agents[0].goal: is inside or touches static obstacles[0] ('p'), unreachable"),
+])
+def test_refusals_name_the_field(obstacle, message):
+    assert refused(world([obstacle])).startswith(message)
+
+
+def test_bodies_overlapping_at_t0_are_refused():
+    two = [AGENT, {"id": "b", "start": [-5.5, 0], "goal": [5, 5]}]
+    assert refused(world([], agents=two)).startswith("agents[1].start: overlaps agents[0]")
+
+
+def test_map_refusals(tmp_path):
+    assert refused(world([], map={"image": str(tmp_path / "none.png"), "resolution": 0.1})
+                   ).startswith("map.image: no such file")
+    bad = tmp_path / "bad.png"
+    bad.write_text("not an image")
+    assert refused(world([], map={"image": str(bad), "resolution": 0.1})).startswith(
+        "map.image: cannot read")
+
+
+def test_a_map_gives_the_expected_polygons(tmp_path):
+    img = np.full((40, 60), 255, np.uint8)
+    img[10:20, 5:25] = 0  # 20 x 10 pixels: 2 m x 1 m at 0.1 m/pixel
+    img[25:35, 30:50] = 0
+    img[27:33, 35:45] = 255  # a ring: the hole is cut open
+    cv2.imwrite(str(tmp_path / "m.png"), img)
+    (tmp_path / "w.json").write_text(
+        '{"name": "m", "agents": [{"id": "a", "start": [0.6, 3.7], "goal": [5.5, 3.7]}],'
+        ' "map": {"image": "m.png", "resolution": 0.1, "origin": [0, 0]}}')
+    w = load(tmp_path / "w.json")
+    polys = [shapely.Polygon(o.vertices) for o in w.obstacles]
+    assert all(p.is_valid and not p.interiors for p in polys)
+    union = shapely.union_all(polys)
+    rect = shapely.box(0.5, 4.0 - 2.0, 2.5, 4.0 - 1.0)  # rows 10..20 from the top of 4 m
+    ring = shapely.box(3.0, 0.5, 5.0, 1.5).difference(shapely.box(3.5, 0.7, 4.5, 1.3))
+    assert union.symmetric_difference(shapely.union_all([rect, ring])).area < 1e-9
+    assert any("map: " in n for n in w.notes)
+
+
+def _trap(**agent):
+    return {"name": "trap", "bounds": {"min": [-15, -15], "max": [15, 15]},
+            "agents": [{"id": "r", "start": [0, -12], "goal": [0, 12], **agent}],
+            "obstacles": [{"id": "u", "shape": "polyline", "radius": 0.5,
+                           "points": [[-4, -2], [-4, 4], [4, 4], [4, -2]]}]}
+
+
+def test_route_exists_and_keeps_its_clearance():
+    w = build(_trap(route="visibility", clearance=0.3))
+    a = w.agents[0]
+    assert a.path[-1] == a.goal and len(a.path) > 1
+    gap = route_clearance(a.start, a.path, static_geometry(w))
+    assert gap >= a.radius + 0.3 - 1e-6
+    length = sum(math.dist(p, q) for p, q in zip((a.start, *a.path), a.path[1:] + (a.goal,),
+                                                 strict=False))
+    assert length < 2 * 24  # it goes round the trap, not the long way round the world
+
+
+def test_no_route_is_refused():
+    doc = _trap(route="visibility", clearance=0.2)
+    doc["obstacles"].append({"id": "block", "shape": "polyline", "radius": 0.5,
+                             "points": [[-15, 8], [15, 8]]})
+    assert refused(doc) == "agents[0].route: no route from start to goal with clearance 0.2"
+
+
+def test_waypoints_end_at_the_goal():
+    w = build({"name": "t", "agents": [{"id": "a", "start": [0, 0], "goal": [4, 0],
+                                        "waypoints": [[2, 2]]}]})
+    assert w.agents[0].path == ((2.0, 2.0), (4.0, 0.0))
+
+
+def test_virtual_discs_stand_in_for_capsules():
+    w = build(world([{"id": "p", "shape": "polygon", "position": [0, 3],
+                      "vertices": [[-1, -1], [1, -1], [1, 1], [-1, 1]]}],
+                    agents=[{"id": "a", "start": [2, 0], "goal": [-6, 0]}]))
+    sim = Simulation(w)
+    s = sim.sense()
+    inp = sim._input(s, None, s.pi, s.pj)
+    m = len(s.pos)
+    assert len(inp.body_q) > m and (inp.body_capsule[m:] >= 0).all()
+    assert not np.isin(m - 1, inp.pair_j)  # the polygon's own centre is never a disc
+    # the corner (1, 2) is nearest: two edges meet there, it is seen once
+    vd = virtual_discs(inp)
+    hits = np.isclose(vd.q, [1.0, 2.0]).all(axis=1)
+    assert hits.sum() == 1 and vd.gap[hits][0] == pytest.approx(math.sqrt(5) - 0.5)
+    assert with_virtual_discs(inp.__class__(**{**inp.__dict__, "cap_pair_i": None})
+                              ).body_q is inp.body_q
+
+
+def test_a_turning_bar_turns_and_moves_its_capsules():
+    w = build(world([{"id": "bar", "shape": "polyline", "points": [[-2, 0], [2, 0]],
+                      "position": [0, 5], "angular_velocity": 0.5}]))
+    sim = Simulation(w)
+    for _ in range(20):
+        sim.advance(sim.observe())
+    ang = sim.engine.angles()[1]
+    assert ang == pytest.approx(0.5 * 20 * w.dt)
+    a, b, va, vb = sim.shapes.place(*sim.engine.read(), sim.engine.angles())
+    assert np.allclose(b[0], [2 * math.cos(ang), 5 + 2 * math.sin(ang)])
+    assert np.allclose(vb[0], 0.5 * 2 * np.array([-math.sin(ang), math.cos(ang)]))
+
+
+def test_a_wall_stops_an_agent_and_counts_the_contact():
+    w = build(world([WALL | {"points": [[0, -5], [0, 5]], "radius": 0.1}]))
+    e = Engine(w)
+    for _ in range(100):
+        e.step(np.array([[1.5, 0.0]]), np.zeros((1, 2)))
+    x = e.read()[0][0, 0]
+    assert x < -0.5 and x > -0.7
+    assert e.contact_kinds["obstacle"] == 1
+
+
+def test_an_agent_goes_round_a_wall():
+    doc = world([WALL | {"points": [[0, -3], [0, 3]], "radius": 0.1}],
+                agents=[{"id": "a", "start": [-6, 0], "goal": [6, 0], "route": "visibility"}],
+                duration=40)
+    from apfcc2d.runner import run
+
+    r = run(build(doc), None, video=False, trajectory=False, plots=False)
+    assert r.metrics["summary"]["arrived"] == 1
