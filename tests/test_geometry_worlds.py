@@ -97,7 +97,7 @@ def test_a_map_gives_the_expected_polygons(tmp_path):
     rect = shapely.box(0.5, 4.0 - 2.0, 2.5, 4.0 - 1.0)  # rows 10..20 from the top of 4 m
     ring = shapely.box(3.0, 0.5, 5.0, 1.5).difference(shapely.box(3.5, 0.7, 4.5, 1.3))
     assert union.symmetric_difference(shapely.union_all([rect, ring])).area < 1e-9
-    assert any("map: " in n for n in w.notes)
+    assert [o.id for o in w.obstacles][0] == "map_0" and w.map is None
 
 
 def _trap(**agent):

@@ -92,7 +92,6 @@ def build(doc: dict[str, Any], source: str = "") -> World:
         polys = map_polygons(doc["map"], base)
         doc = {**doc, "map": None, "obstacles": list(doc.get("obstacles", [])) + [
             {"id": f"map_{k}", "shape": "polygon", "vertices": v} for k, v in enumerate(polys)]}
-        notes.append(f"map: {len(polys)} static polygons from {doc_map_name(source, base)}")
     world_planner = planner_spec(doc.get("planner"), None, "planner")
     render = RenderSpec(**RenderSpec.convert({**RenderSpec.defaults(),
                                               **doc.get("render", {})}))
@@ -107,10 +106,6 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     check_semantics(world)
     world = with_routes(world)
     return with_substeps(world, doc.get("substeps"))
-
-
-def doc_map_name(source: str, base: Path) -> str:
-    return "the map image" if not source else f"the map of {Path(source).name}"
 
 
 def _route_of(w: World, n: int, a: AgentSpec, geoms: list) -> tuple:
@@ -205,6 +200,8 @@ def _obstacle_doc(o: ObstacleSpec) -> dict[str, Any]:
     for key in ("vertices", "points"):
         if d[key] is None:
             del d[key]
+    if d["shape"] == "polygon" and d["radius"] == 0.0:
+        del d["radius"]  # not rounded (a radius must be > 0)
     return d
 
 
