@@ -27,6 +27,7 @@ class Shapes:
     lb: np.ndarray  # (c, 2)
     radius: np.ndarray  # (c,)
     own_b: np.ndarray  # (c,) bool: b is not also the a of another capsule of the shape
+    prev: np.ndarray  # (c,) the capsule whose b is this one's a (-1: none, a polyline start)
     static: np.ndarray  # (c,) bool: the owner never moves
     is_shape: np.ndarray  # (m,) bool: body rows that are polygons or polylines
     angle0: np.ndarray  # (m,) initial angle of every body
@@ -44,7 +45,7 @@ class Shapes:
         m = n + len(world.obstacles)
         if all(o.shape == "circle" for o in world.obstacles):
             return None
-        body, la, lb, rad, own_b = [], [], [], [], []
+        body, la, lb, rad, own_b, prev = [], [], [], [], [], []
         is_shape = np.zeros(m, bool)
         angle0, omega = np.zeros(m), np.zeros(m)
         outlines: list = [()] * m
@@ -57,15 +58,22 @@ class Shapes:
             pts = _dedupe(np.asarray(o.outline, float))
             r = float(o.radius or 0.0)
             outlines[row] = (o.shape, pts, r)
+            first = len(body)
             if o.shape == "polygon":
+                if len(pts) > 1 and np.all(pts[0] == pts[-1]):
+                    pts = pts[:-1]  # a closed ring written out
                 a, b = pts, np.roll(pts, -1, axis=0)
                 own = np.zeros(len(pts), bool)
+                pv = first + np.roll(np.arange(len(pts)), 1)
             else:
                 a, b = pts[:-1], pts[1:]
                 own = np.zeros(len(a), bool)
                 own[-1] = True
+                pv = first + np.arange(len(a)) - 1
+                pv[0] = -1
                 if len(pts) == 1:  # every point equal: refused at load, kept safe here
-                    a, b, own = pts, pts, np.ones(1, bool)
+                    a, b, own, pv = pts, pts, np.ones(1, bool), np.array([-1])
+            prev.append(pv)
             body += [row] * len(a)
             la.append(a)
             lb.append(b)
@@ -75,8 +83,8 @@ class Shapes:
         moving[n:] = [o.moves for o in world.obstacles]
         body_a = np.array(body, np.intp)
         return cls(body_a, np.concatenate(la), np.concatenate(lb), np.array(rad, float),
-                   np.concatenate(own_b), ~moving[body_a], is_shape, angle0, omega,
-                   tuple(outlines))
+                   np.concatenate(own_b), np.concatenate(prev).astype(np.intp),
+                   ~moving[body_a], is_shape, angle0, omega, tuple(outlines))
 
     def place(self, pos: np.ndarray, vel: np.ndarray, angle: np.ndarray):
         """Capsules in world coordinates: (a, b, va, vb), each (c, 2), for body positions,

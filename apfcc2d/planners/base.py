@@ -45,6 +45,7 @@ class PlannerInput:
     cap_va: np.ndarray | None = None  # (c, 2)
     cap_vb: np.ndarray | None = None  # (c, 2)
     cap_own_b: np.ndarray | None = None  # (c,) bool: endpoint b is no other capsule's a
+    cap_prev: np.ndarray | None = None  # (c,) the capsule ending where this one starts, or -1
     cap_pair_i: np.ndarray | None = None  # (pc,) agent (index into this call's agents)
     cap_pair_c: np.ndarray | None = None  # (pc,) capsule
     #: (m',) for bodies appended as virtual discs (``shapes.with_virtual_discs``): the

@@ -174,12 +174,27 @@ class VirtualDiscs:
 def virtual_discs(inp: PlannerInput) -> VirtualDiscs:
     """For each (agent, capsule) pair of ``inp``: a disc at the capsule's closest point with
     the capsule's radius and the point's velocity (interpolated between the endpoints'
-    velocities, exact for a rigid body). A corner shared by two pieces of one shape is
-    kept once (by the piece it starts)."""
+    velocities, exact for a rigid body).
+
+    Only the local minima of the distance along each shape's outline count, so a wall of
+    many pieces (or a map's staircase) pushes as one: a piece's closest point inside it
+    always; its start vertex only where the previous piece also ends nearest there (a
+    corner, seen once) or where the outline starts; its end vertex only where the outline
+    ends."""
     i, k = inp.cap_pair_i, inp.cap_pair_c
     a, b = inp.cap_a[k], inp.cap_b[k]
     c, t, dist = closest_points(inp.q[i], a, b)
-    keep = (t < 1.0) | inp.cap_own_b[k]
+    keep = ((t > 0.0) & (t < 1.0)) | ((t == 1.0) & inp.cap_own_b[k])
+    if inp.cap_prev is None:
+        keep |= t == 0.0
+    else:
+        C = len(inp.cap_a)
+        key = i * C + k  # pairs are sorted by (agent, capsule)
+        prev = inp.cap_prev[k]
+        want = i * C + np.maximum(prev, 0)
+        at = np.minimum(np.searchsorted(key, want), len(key) - 1)
+        t_prev = np.where((key[at] == want) & (prev >= 0), t[at], np.nan)
+        keep |= (t == 0.0) & ((prev < 0) | (t_prev == 1.0))
     i, k, c, t, dist = i[keep], k[keep], c[keep], t[keep], dist[keep]
     v = inp.cap_va[k] + t[:, None] * (inp.cap_vb[k] - inp.cap_va[k])
     r = inp.cap_r[k]

@@ -120,7 +120,7 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
         region = region.symmetric_difference(loop)
     out = []
     for piece in _without_holes(region):
-        piece = piece.simplify(0.5 * res, preserve_topology=True)
+        piece = piece.simplify(0.75 * res, preserve_topology=True)
         if piece.is_empty or piece.area < 0.5 * res * res:
             continue
         ring = np.asarray(piece.exterior.coords)[:-1]
