@@ -71,6 +71,8 @@ class Shapes:
                 own[-1] = True
                 pv = first + np.arange(len(a)) - 1
                 pv[0] = -1
+                if len(a) > 2 and np.all(pts[0] == pts[-1]):  # closed: a ring of pieces
+                    pv[0], own[-1] = first + len(a) - 1, False
                 if len(pts) == 1:  # every point equal: refused at load, kept safe here
                     a, b, own, pv = pts, pts, np.ones(1, bool), np.array([-1])
             prev.append(pv)

@@ -180,3 +180,22 @@ def test_an_agent_goes_round_a_wall():
 
     r = run(build(doc), None, video=False, trajectory=False, plots=False)
     assert r.metrics["summary"]["arrived"] == 1
+
+
+def test_a_wall_of_many_pieces_pushes_as_one():
+    pts = [[x, 3.0] for x in np.linspace(-8, 8, 33)]  # 32 collinear pieces
+    w = build(world([{"id": "w", "shape": "polyline", "points": pts}],
+                    agents=[{"id": "a", "start": [0.2, 0], "goal": [-6, 0]}]))
+    sim = Simulation(w)
+    s = sim.sense()
+    vd = virtual_discs(sim._input(s, None, s.pi, s.pj))
+    assert len(vd.i) == 1 and np.allclose(vd.q[0], [0.2, 3.0])
+    # a closed square ring of 4 pieces seen from outside a corner: the corner, once
+    ring = [[1, 1], [3, 1], [3, 3], [1, 3], [1, 1]]
+    w = build(world([{"id": "r", "shape": "polyline", "points": ring, "position": [-6, 4]}],
+                    agents=[{"id": "a", "start": [-7, 3], "goal": [6, 0]}]))
+    sim = Simulation(w)
+    s = sim.sense()
+    vd = virtual_discs(sim._input(s, None, s.pi, s.pj))
+    corner = np.isclose(vd.q, [-5.0, 5.0]).all(axis=1)
+    assert corner.sum() == 1
