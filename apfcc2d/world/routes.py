@@ -97,7 +97,18 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
         at = int(pred[at])
     route.reverse()
     route[-1] = (float(goal[0]), float(goal[1]))
-    return _centred(tuple(start), route, geoms, bounds, blocked)
+    return _merged(tuple(start), _centred(tuple(start), route, geoms, bounds, blocked))
+
+
+def _merged(start, route: list, gap: float = 0.3) -> list:
+    """Route points closer than ``gap`` to the point before them dropped (corners of one
+    grown obstacle come in clusters); the goal is kept."""
+    out, last = [], start
+    for k, p in enumerate(route):
+        if k == len(route) - 1 or np.hypot(p[0] - last[0], p[1] - last[1]) >= gap:
+            out.append(p)
+            last = p
+    return out
 
 
 def _centred(start, route: list, geoms: list, bounds, blocked, reach: float = 2.0,
