@@ -199,3 +199,26 @@ def test_a_wall_of_many_pieces_pushes_as_one():
     vd = virtual_discs(sim._input(s, None, s.pi, s.pj))
     corner = np.isclose(vd.q, [-5.0, 5.0]).all(axis=1)
     assert corner.sum() == 1
+
+
+def test_capsule_terms_equal_the_disc_law_on_virtual_discs():
+    from apfcc2d.planners import get_planner
+    from apfcc2d.planners.apfcc import pair_repulsion, seen_pairs
+    from apfcc2d.planners.shapes import capsule_terms, virtual_cone_edges
+
+    w = build(world([WALL | {"points": [[-3, 1.5], [3, 1.5]]}],
+                    agents=[{"id": "a", "start": [1, 0], "goal": [6, 0]}]))
+    sim = Simulation(w)
+    s = sim.sense()
+    inp = sim._input(s, None, s.pi, s.pj)
+    p = {k: v.default for k, v in get_planner("apfcc").params.items()}
+    f_caps, vd = capsule_terms(inp, p)
+    virtual = inp.body_capsule[inp.pair_j] >= 0
+    only = inp.__class__(**{**inp.__dict__, "pair_i": inp.pair_i[virtual],
+                            "pair_j": inp.pair_j[virtual]})
+    assert np.allclose(f_caps, pair_repulsion(only, seen_pairs(only, p), p))
+    # the true cone of the wall replaces the disc's: wide, from end to end
+    is_v, cones = virtual_cone_edges(inp, inp.pair_i, inp.pair_j, 1.1)
+    assert is_v.any()
+    k = np.flatnonzero(is_v)[0]
+    assert cones.half[k] > math.radians(60)

@@ -15,7 +15,9 @@ relative to the capsule.
   planner avoid shapes unchanged: each (agent, capsule) pair becomes a disc at the
   capsule's closest point, with the capsule's radius and that point's velocity, appended to
   the body arrays (``PlannerInput.body_capsule`` says which capsule each came from);
-- ``capsule_terms``: the repulsion of the capsules under the APF law, and the virtual pairs.
+- ``capsule_terms``: the repulsion of the capsules under the APF law, and the virtual pairs;
+- ``virtual_cone_edges``: for the pairs of a virtual-disc input, the capsule's true cone (its
+  angular hull) to use instead of the disc's where a planner asks for cone tangents.
 
 Scalar references (slow, by bisection on the convex distance along a ray): ``shapes_reference``.
 """
@@ -240,3 +242,23 @@ def capsule_terms(inp: PlannerInput, p: Mapping[str, Any]
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     mag = np.where(vd.gap < sensing_range(p), mag, 0.0)
     return sum_by_agent(inp.n, vd.i, u * mag[:, None]), vd
+
+
+def virtual_cone_edges(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.ndarray,
+                       w: np.ndarray | None = None) -> tuple[np.ndarray, CapsuleCones]:
+    """For pairs (agent i, body j) of an input made by ``with_virtual_discs``: which bodies
+    are virtual discs, and the true cone of the capsule each stands for (its angular hull,
+    grown by R), to replace the disc's cone where a planner asks for cone tangents. Rows of
+    real bodies hold the cone of a zero-length capsule at the body (the disc's own cone)."""
+    j = np.asarray(j)
+    if inp.body_capsule is None:
+        virtual = np.zeros(len(j), bool)
+        cap = np.zeros(len(j), np.intp)
+    else:
+        cap = inp.body_capsule[j]
+        virtual = cap >= 0
+    a = np.where(virtual[:, None], inp.cap_a[np.maximum(cap, 0)] if inp.cap_a is not None
+                 else 0.0, inp.body_q[j])
+    b = np.where(virtual[:, None], inp.cap_b[np.maximum(cap, 0)] if inp.cap_b is not None
+                 else 0.0, inp.body_q[j])
+    return virtual, capsule_cones(inp.q[i], a, b, R, w)
