@@ -271,6 +271,7 @@ class Simulation:
         sh = self.shapes
         inp.cap_a, inp.cap_b, inp.cap_r, inp.cap_va, inp.cap_vb = a, b, sh.radius, va, vb
         inp.cap_own_b, inp.cap_prev, inp.cap_pair_i, inp.cap_pair_c = sh.own_b, sh.prev, ci, cc
+        inp.body_is_shape = sh.is_shape
         return with_virtual_discs(inp)
 
     def plan(self, s: Sensed) -> PlannerOutput:

@@ -51,6 +51,9 @@ class PlannerInput:
     #: (m',) for bodies appended as virtual discs (``shapes.with_virtual_discs``): the
     #: capsule each stands for; -1 for real bodies. None: no virtual discs.
     body_capsule: np.ndarray | None = None
+    #: (m,) bool: bodies that are polygons or polylines (seen through the capsules, not as
+    #: discs); None in a world of circles
+    body_is_shape: np.ndarray | None = None
 
     @property
     def n(self) -> int:
