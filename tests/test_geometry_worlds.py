@@ -222,3 +222,20 @@ def test_capsule_terms_equal_the_disc_law_on_virtual_discs():
     assert is_v.any()
     k = np.flatnonzero(is_v)[0]
     assert cones.half[k] > math.radians(60)
+
+
+def test_shapes_move_by_their_position_and_bounce_by_their_reach():
+    sq = [[-1, -1], [1, -1], [1, 1], [-1, 1]]
+    w = build(world([{"id": "box", "shape": "polygon", "vertices": sq, "position": [5, 5],
+                      "velocity": [2.0, 0.0], "bounce": True},
+                     {"id": "cart", "shape": "polyline", "points": [[-1, 0], [1, 0]],
+                      "waypoints": [[-5, -6], [5, -6]], "speed": 1.0}]))
+    sim = Simulation(w)
+    xs = []
+    for _ in range(80):
+        sim.advance(sim.observe())
+        xs.append(sim.engine.read()[0][1:3].copy())
+    box = np.array([x[0] for x in xs])
+    assert box[:, 0].max() <= 10 - math.sqrt(2) + 2 * 0.05 * 2  # turned back by its reach
+    assert box[-1, 0] < box[:, 0].max()  # and going back
+    assert np.allclose(xs[-1][1], [-5 + 80 * 0.05 - 0.05, -6], atol=0.06)
