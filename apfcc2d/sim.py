@@ -12,6 +12,7 @@ and hands each step to the recorders.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -24,6 +25,8 @@ from .metrics import RunMetrics, swept_gap
 from .motion import ObstacleMotion
 from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
 from .planners import PlannerInput, PlannerOutput, get_planner, sensing_range
+from .planners.shapes import closest_points, segment_distance, with_virtual_discs
+from .shapes import CapsuleSearch, Shapes
 from .world import World, WorldError
 
 
@@ -55,6 +58,11 @@ class Sensed:
     body_v: np.ndarray | None = None
     body_r: np.ndarray | None = None
     body_plans: np.ndarray | None = None  # which rows of that table plan (agents)
+    # polygons and polylines (None in a world of circles): capsules (a, b, va, vb) in world
+    # coordinates, and the (agent, capsule) pairs within reach
+    caps: tuple[np.ndarray, ...] | None = None
+    ci: np.ndarray | None = None
+    cc: np.ndarray | None = None
 
 
 @dataclass
@@ -144,6 +152,11 @@ class Simulation:
         self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
         self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
+        self.shapes = Shapes.of(world, b)
+        if self.shapes is not None:  # walls and polygons: capsules, searched on their own
+            self.not_shape = ~b.is_shape
+            self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
+        self._routes(world)
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -169,6 +182,86 @@ class Simulation:
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
 
+    def _routes(self, world: World) -> None:
+        """Agents with waypoints or a route steer toward their current point (the planner's
+        goal); arrival is at the final goal."""
+        self.plan_goal = self.goal
+        self.has_route = np.array([len(a.path) > 0 for a in world.agents], bool)
+        if not self.has_route.any():
+            return
+        L = max(len(a.path) for a in world.agents)
+        self.route = np.repeat(self.goal[:, None, :], L, axis=1)
+        for i, a in enumerate(world.agents):  # set-up only
+            if a.path:
+                self.route[i, : len(a.path)] = a.path
+        self.route_len = np.array([max(1, len(a.path)) for a in world.agents], np.intp)
+        # length of the route from each of its points to the goal
+        seg = np.hypot(*np.diff(self.route, axis=1).transpose(2, 0, 1))
+        self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
+                                          np.zeros((self.n, 1))], axis=1)
+        self.route_at = np.zeros(self.n, np.intp)
+        self.plan_goal = self.route[:, 0].copy()
+        self.waypoint_tol = self.radius + 0.5
+        # the next point is in sight when the line to it keeps the route's clearance
+        self.sight_r = self.radius + np.array([a.clearance for a in world.agents])
+        b = self.bodies
+        self._static_circles = self.n + np.flatnonzero(~b.moves & ~b.is_shape[self.n:])
+
+    def _advance_waypoints(self, pos: np.ndarray) -> None:
+        """Move on to the next point when within ``waypoint_tol`` of the current one, or
+        when the next one is in sight (no static capsule within the agent's radius of the
+        straight line to it)."""
+        rows = np.arange(self.n)
+        for _ in range(2):  # at most two points per step
+            more = self.has_route & (self.route_at + 1 < self.route_len)
+            if not more.any():
+                break
+            cur = self.route[rows, self.route_at]
+            near = np.hypot(*(pos - cur).T) < self.waypoint_tol
+            nxt = self.route[rows, np.minimum(self.route_at + 1, self.route_len - 1)]
+            seen = np.zeros(self.n, bool)
+            cand = np.flatnonzero(more & ~near)
+            if len(cand):
+                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.sight_r[cand])
+            step = more & (near | seen)
+            if not step.any():
+                break
+            self.route_at = self.route_at + step
+        # The planner's goal: toward the current point, as far away as the goal is along
+        # the route (an attraction that fades near every waypoint would stall the agent
+        # before each door); the goal itself once it is the current point.
+        wp = self.route[rows, self.route_at]
+        e = wp - pos
+        d = np.hypot(e[:, 0], e[:, 1])
+        far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
+        last = self.route_at + 1 >= self.route_len
+        self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
+
+    def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """The straight line p -> q keeps r (the agent's radius + its route clearance) from
+        every static capsule and static circle."""
+        k = len(p)
+        blocked = np.zeros(k, bool)
+        sh = self.shapes
+        if sh is not None and sh.static.any():
+            caps = np.flatnonzero(sh.static)
+            a, b = self._static_caps
+            ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
+            d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+            np.logical_or.at(blocked, ii, d <= 0.0)
+        circ = self._static_circles
+        if len(circ):
+            ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
+            _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
+            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.0)
+        return ~blocked
+
+    def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
+        caps = self.shapes.place(pos, vel, self.engine.angles())
+        if not hasattr(self, "_static_caps"):
+            self._static_caps = caps[:2]
+        return caps
+
     # -- phase 1 ---------------------------------------------------------------------------
     def sense(self) -> Sensed:
         """Read the world at the current time; latch arrivals; find the neighbour pairs."""
@@ -183,11 +276,20 @@ class Simulation:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
+        caps = ci = cc = None
+        if self.shapes is not None:
+            keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
+            pi, pj, dist = pi[keep], pj[keep], dist[keep]
+            caps = self._place_shapes(pos, vel)
+        if self.has_route.any():
+            self._advance_waypoints(pos[:n])
+        if caps is not None:
+            ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
         if self.engine.drive is not None:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
-        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega)
+        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc)
         if self.perception is not None:
             s.perceived = self.perception.perceive(pos, vel, heading, pi, pj)
         if self.lidar is not None:
@@ -199,24 +301,39 @@ class Simulation:
         virtual body table after the m true rows (``perception``)."""
         p, seen = s.perceived, s.perceived.seen
         rows = self.m + np.arange(int(seen.sum()), dtype=np.intp)
-        return Sensed(s.pos, s.vel, s.obstacle_velocity, s.goal_dist, s.pi[seen], rows,
-                      s.dist[seen], s.heading, s.omega, None, s.lidar,
-                      np.concatenate([s.pos, p.q]), np.concatenate([s.vel, p.v]),
-                      np.concatenate([self.body_r, self.body_r[s.pj[seen]]]),
-                      np.concatenate([self.plans, self.plans[s.pj[seen]]]))
+        return dataclasses.replace(
+            s, pi=s.pi[seen], pj=rows, dist=s.dist[seen], perceived=None,
+            body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
+            body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]]),
+            body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
                pj: np.ndarray) -> PlannerInput:
         sel = slice(None) if idx is None else idx
         own = np.arange(self.n) if idx is None else idx
-        return PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel], goal=self.goal[sel],
-                            radius=self.radius[sel], max_speed=self.max_speed[sel],
-                            body_q=s.pos if s.body_q is None else s.body_q,
-                            body_v=s.vel if s.body_v is None else s.body_v,
-                            body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
-                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
-                            body_agent=self.plans if s.body_plans is None else s.body_plans)
+        inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
+                           goal=self.plan_goal[sel], radius=self.radius[sel],
+                           max_speed=self.max_speed[sel],
+                           body_q=s.pos if s.body_q is None else s.body_q,
+                           body_v=s.vel if s.body_v is None else s.body_v,
+                           body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
+                           pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
+                           body_agent=self.plans if s.body_plans is None else s.body_plans)
+        if s.caps is None:
+            return inp
+        # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
+        # virtual disc, so every disc-based planner avoids them unchanged.
+        ci, cc = s.ci, s.cc
+        if idx is not None:
+            mask = self.group_of[ci] == self.group_of[idx[0]]
+            ci, cc = self.local[ci[mask]], cc[mask]
+        a, b, va, vb = s.caps
+        sh = self.shapes
+        inp.cap_a, inp.cap_b, inp.cap_r, inp.cap_va, inp.cap_vb = a, b, sh.radius, va, vb
+        inp.cap_own_b, inp.cap_prev, inp.cap_pair_i, inp.cap_pair_c = sh.own_b, sh.prev, ci, cc
+        inp.body_is_shape = sh.is_shape
+        return with_virtual_discs(inp)
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""
@@ -248,6 +365,8 @@ class Simulation:
         clearance = np.full(n, np.inf)
         touch = self.radius[s.pi] + self.body_r[s.pj]
         np.minimum.at(clearance, s.pi, s.dist - touch)
+        if s.caps is not None and len(s.ci):
+            np.minimum.at(clearance, s.ci, self._cap_gaps(s))
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(s.pos[:n], s.omega[:n])
@@ -263,8 +382,16 @@ class Simulation:
             prev = self._prev_pos
             gap = swept_gap(prev[s.pj] - prev[s.pi], s.pos[s.pj] - s.pos[s.pi], touch)
             np.minimum.at(swept, s.pi, gap)
+            if s.caps is not None and len(s.ci):  # capsules: the gap now
+                np.minimum.at(swept, s.ci, self._cap_gaps(s))
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = s.pos
+
+    def _cap_gaps(self, s: Sensed) -> np.ndarray:
+        """Surface gap of each (agent, capsule) pair."""
+        a, b = s.caps[0][s.cc], s.caps[1][s.cc]
+        _, _, d = closest_points(s.pos[s.ci], a, b)
+        return d - self.radius[s.ci] - self.shapes.radius[s.cc]
 
     # -- phase 3 ---------------------------------------------------------------------------
     def advance(self, step: Step, command: np.ndarray | None = None) -> np.ndarray:

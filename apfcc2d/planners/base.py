@@ -39,6 +39,24 @@ class PlannerInput:
     #: (m,) bool: bodies that plan too (agents), so they share the avoidance; None: the
     #: agents of this call
     body_agent: np.ndarray | None = None
+    # Polygons and polylines as capsules in world coordinates this step (``planners.shapes``;
+    # None in a world of circles): endpoints, radius, endpoint velocities (omega x r
+    # included), and the (agent, capsule) pairs within sensing range.
+    cap_a: np.ndarray | None = None  # (c, 2)
+    cap_b: np.ndarray | None = None  # (c, 2)
+    cap_r: np.ndarray | None = None  # (c,)
+    cap_va: np.ndarray | None = None  # (c, 2)
+    cap_vb: np.ndarray | None = None  # (c, 2)
+    cap_own_b: np.ndarray | None = None  # (c,) bool: endpoint b is no other capsule's a
+    cap_prev: np.ndarray | None = None  # (c,) the capsule ending where this one starts, or -1
+    cap_pair_i: np.ndarray | None = None  # (pc,) agent (index into this call's agents)
+    cap_pair_c: np.ndarray | None = None  # (pc,) capsule
+    #: (m',) for bodies appended as virtual discs (``shapes.with_virtual_discs``): the
+    #: capsule each stands for; -1 for real bodies. None: no virtual discs.
+    body_capsule: np.ndarray | None = None
+    #: (m,) bool: bodies that are polygons or polylines (seen through the capsules, not as
+    #: discs); None in a world of circles
+    body_is_shape: np.ndarray | None = None
 
     @property
     def n(self) -> int:
