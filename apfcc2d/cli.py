@@ -8,16 +8,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .cli_options import (
+    EXIT_INPUT,
+    Parser,
+    StopFlag,
+    output_options,
+    render_options,
+    robot_options,
+    sweep_options,
+)
 from .tables import format_table, summary_text
 from .world import WorldError
 
-EXIT_OK, EXIT_EXPECT, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_EXPECT = 0, 1
 
 
 class UsageError(Exception):
@@ -74,32 +82,6 @@ def _say_running(quiet: bool):
     return say
 
 
-class _StopFlag:
-    """SIGINT and SIGTERM set a flag that the step loop polls, so a signal never lands in
-    the middle of writing a file; a second signal exits at once."""
-
-    def __init__(self) -> None:
-        self.signum = 0
-        self._old: dict[int, Any] = {}
-
-    def __call__(self) -> int:
-        return self.signum
-
-    def _handle(self, signum, frame) -> None:
-        if self.signum:
-            raise SystemExit(128 + signum)
-        self.signum = signum
-
-    def __enter__(self) -> _StopFlag:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-
 def _world_for_run(args: argparse.Namespace):
     """The world to run: loaded, with --planner applied, and runnable (or UsageError)."""
     from .planners import get_planner
@@ -133,16 +115,6 @@ def _robot_overrides(world, args: argparse.Namespace):
     except WorldError as e:
         raise UsageError(f"--{str(e).split('.')[0].split(':')[0]}: {e}") from None
     return world
-
-
-def _robot_options(p: argparse.ArgumentParser) -> None:
-    from .world.robot import KINEMATICS, SENSING_PRESETS
-
-    p.add_argument("--kinematics", choices=list(KINEMATICS),
-                   help="move every agent by this model (its default limits)")
-    p.add_argument("--sensing", choices=list(SENSING_PRESETS),
-                   help="perception preset for every agent (noisy: noise 0.05 m, estimated "
-                   "velocities, latency 0.1 s, fov 240)")
 
 
 def _time_bar(quiet: bool, world):
@@ -191,7 +163,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out_dir = _out_dir(Path(args.output) if args.output else Path("runs") / world.name,
                        args.force)
     bar, progress = _time_bar(args.quiet, world)
-    with _StopFlag() as stop:
+    with StopFlag() as stop:
         try:  # run() refuses what only a run can find (a missing extra) before writing
             result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop,
                          trajectory=args.trajectory)
@@ -360,56 +332,22 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own errors: one line, exit 2
-        self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
-
-
-def _output_options(p: argparse.ArgumentParser, default: str | None,
-                    help: str = "output folder", force: bool = True) -> None:
-    """-o, --quiet and --force, the same on every command that writes a folder (a sweep
-    resumes into its folder, so it has no --force)."""
-    p.add_argument("-o", "--output", default=default, help=help)
-    p.add_argument("--quiet", action="store_true", help="no progress or table")
-    if force:
-        p.add_argument("--force", action="store_true", help="replace an existing output folder")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
+    p = Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"apfcc2d {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     r = sub.add_parser("run", help="run a world: video, metrics, trajectory, plots")
     r.add_argument("world")
-    _output_options(r, None, "output folder (default runs/<world name>)")
+    output_options(r, None, "output folder (default runs/<world name>)")
     r.add_argument("--planner", help="plan every agent with this planner")
-    _robot_options(r)
+    robot_options(r)
     r.add_argument("--no-video", action="store_true", help="skip the MP4")
     r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
                    help="trajectory file format (default parquet; csv for small runs; none "
                    "for no trajectory, plots or later render)")
     r.set_defaults(fn=cmd_run)
     rd = sub.add_parser("render", help="draw a recorded run's video again, from its files")
-    rd.add_argument("run_dir", metavar="RUN_DIR")
-    rd.add_argument("-o", "--output", help="the MP4 to write (default RUN_DIR/render.mp4)")
-    rd.add_argument("--width", type=int, help="pixels (default: the world's render.width)")
-    rd.add_argument("--height", type=int, help="pixels (default: the world's render.height)")
-    rd.add_argument("--fps", type=int, help="video frames per second")
-    rd.add_argument("--speed", type=float, help="simulated seconds per video second")
-    rd.add_argument("--trail-seconds", type=float, help="trail length (simulated s)")
-    for flag, what in (("cones", "each agent's active collision cones"),
-                       ("forces", "each agent's planner command")):
-        g = rd.add_mutually_exclusive_group()
-        g.add_argument(f"--show-{flag}", dest=f"show_{flag}", action="store_true",
-                       default=None, help=f"draw {what}")
-        g.add_argument(f"--no-{flag}", dest=f"show_{flag}", action="store_false",
-                       help=f"do not draw {what}")
-    g = rd.add_mutually_exclusive_group()
-    g.add_argument("--trails", dest="trails", action="store_true", default=None,
-                   help="draw fading trails")
-    g.add_argument("--no-trails", dest="trails", action="store_false", help="no trails")
-    rd.add_argument("--label", help="the status line's name (default: the world's name)")
-    rd.add_argument("--quiet", action="store_true", help="print nothing on success")
+    render_options(rd)
     rd.set_defaults(fn=cmd_render)
     v = sub.add_parser("validate", help="check world files")
     v.add_argument("worlds", nargs="+")
@@ -417,27 +355,17 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("schema", help="print the JSON Schema of the world format")
     s.set_defaults(fn=cmd_schema)
     pa = sub.add_parser("paper", help="reproduce the seed paper's experiments: report, figures")
-    _output_options(pa, "runs/paper")
+    output_options(pa, "runs/paper")
     pa.add_argument("--worlds", default="worlds", help="folder with the paper_*.json worlds")
     pa.set_defaults(fn=cmd_paper)
     c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
     c.add_argument("worlds", nargs="+")
     c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
-    _robot_options(c)
-    _output_options(c, "runs/compare")
+    robot_options(c)
+    output_options(c, "runs/compare")
     c.set_defaults(fn=cmd_compare)
     sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")
-    sw.add_argument("worlds", nargs="+")
-    sw.add_argument("--planners", default="apfcc", help="comma-separated planner names")
-    sw.add_argument("--seeds", default="0", help="e.g. 0-99 or 1,2,5")
-    sw.add_argument("--set", action="append", metavar="KEY=V1,V2",
-                    help="sweep a value, e.g. planner.mu=0.5,1,2 (repeatable)")
-    sw.add_argument("-j", "--jobs", type=int, default=0, help="worker processes (default: cores)")
-    sw.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or "
-                    "'local' for an in-process cluster")
-    sw.add_argument("--video", action="store_true", help="keep every run's video")
-    _output_options(sw, "runs/sweep", "output folder (resumable: a rerun skips finished runs)",
-                    force=False)
+    sweep_options(sw)
     sw.set_defaults(fn=cmd_sweep)
     rp = sub.add_parser("report", help="one self-contained report.html for a run or sweep folder")
     rp.add_argument("folder")

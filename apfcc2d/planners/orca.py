@@ -62,23 +62,7 @@ def _make(params: Mapping[str, Any]):
         own = np.zeros(m, bool)
         own[inp.self_body] = True
         if "sim" not in state:
-            sim = pyrvo.RVOSimulator()
-            sim.set_time_step(float(inp.dt or 0.1))
-            vmax = float(inp.max_speed.max())
-            sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"] or 10),
-                                   float(p["time_horizon"]), float(p["time_horizon"]),
-                                   float(inp.body_r[rows].max()), vmax)
-            for b in rows:  # once per run
-                sim.add_agent(tuple(inp.body_q[b]))
-                sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b]))
-            for a in range(n):
-                sim.set_agent_max_speed(int(rvo[inp.self_body[a]]), float(inp.max_speed[a]))
-            for b in rows[~own[rows]]:
-                speed = float(np.hypot(*inp.body_v[b]))
-                sim.set_agent_max_speed(int(rvo[b]), max(speed, 1e-6))
-            if _add_static_capsules(sim, inp):
-                sim.process_obstacles()
-            state["sim"] = sim
+            state["sim"] = _build(pyrvo, inp, p, rows, rvo, own)
         sim = state["sim"]
         to_goal = inp.goal - inp.q
         dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
@@ -104,6 +88,27 @@ def _make(params: Mapping[str, Any]):
 
     return orca
 
+
+def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo: np.ndarray,
+           own: np.ndarray):
+    """The RVO2 simulator of one run: an agent per body row, static shapes as obstacles."""
+    sim = pyrvo.RVOSimulator()
+    sim.set_time_step(float(inp.dt or 0.1))
+    vmax = float(inp.max_speed.max())
+    sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"] or 10),
+                           float(p["time_horizon"]), float(p["time_horizon"]),
+                           float(inp.body_r[rows].max()), vmax)
+    for b in rows:  # once per run
+        sim.add_agent(tuple(inp.body_q[b]))
+        sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b]))
+    for a in range(inp.n):
+        sim.set_agent_max_speed(int(rvo[inp.self_body[a]]), float(inp.max_speed[a]))
+    for b in rows[~own[rows]]:
+        speed = float(np.hypot(*inp.body_v[b]))
+        sim.set_agent_max_speed(int(rvo[b]), max(speed, 1e-6))
+    if _add_static_capsules(sim, inp):
+        sim.process_obstacles()
+    return sim
 
 def _add_static_capsules(sim, inp: PlannerInput) -> bool:
     """The capsules that stand still at the first step (walls, polygons, the map) as RVO2

@@ -100,6 +100,20 @@ class FrameDrawer:
             cv2.rectangle(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
         # What never moves is drawn once: goals, static obstacles.
         self.rad = np.maximum(1, np.rint(self.radius * self.scale)).astype(int)
+        self.obstacles = world.obstacles
+        self.shaped = np.array([o.shape != "circle" for o in world.obstacles], bool)
+        self._draw_static(world)
+        n = self.n
+        self.moving_idx = n + np.flatnonzero(self.moving)
+        bg = np.array(BG, float)
+        # trail colours by agent and fade level (0 = oldest), as uint8 rows
+        fades = 0.15 + 0.85 * np.linspace(0, 1, 16)
+        self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
+                          ).astype(np.uint8)
+
+    def _draw_static(self, world: World) -> None:
+        """What never moves, drawn once into the base image: goals, routes, static shapes
+        and static circles."""
         G = self.px(self.goal)
         for a in range(self.n):
             c = tuple(int(x) for x in self.colours[a])
@@ -110,8 +124,6 @@ class FrameDrawer:
                 c = tuple(int(x) for x in self.colours[a])
                 route = self.px(np.array([ag.start, *ag.path], float))
                 cv2.polylines(self.base, [route], False, c, 1, cv2.LINE_AA)
-        self.obstacles = world.obstacles
-        self.shaped = np.array([o.shape != "circle" for o in world.obstacles], bool)
         for o in np.flatnonzero(self.shaped & ~self.moving):  # walls, polygons, the map
             ob = world.obstacles[o]
             self._shape(self.base, ob, ob.position, ob.angle, self.fill[o])
@@ -123,12 +135,6 @@ class FrameDrawer:
                 cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), self.fill[o], -1,
                            cv2.LINE_AA)
                 cv2.circle(self.base, tuple(P[k]), int(self.rad[n + o]), INK, 1, cv2.LINE_AA)
-        self.moving_idx = n + np.flatnonzero(self.moving)
-        bg = np.array(BG, float)
-        # trail colours by agent and fade level (0 = oldest), as uint8 rows
-        fades = 0.15 + 0.85 * np.linspace(0, 1, 16)
-        self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
-                          ).astype(np.uint8)
 
     @staticmethod
     def _sensing_geometry(world: World):
