@@ -42,3 +42,20 @@ def test_square_crossing_and_larger_crowds_keep_crowdnavs_spacing():
         if scenario == "square_crossing":
             xs = np.array([[o.position[0], o.behavior["goal"][0]] for o in w.obstacles])
             assert (np.sign(xs[:, 0]) != np.sign(xs[:, 1])).all()  # cross the y axis
+
+
+def test_a_short_crowdnav_sweep_with_the_default_planner(tmp_path):
+    """Five of CrowdNav's test cases through ``apfcc2d sweep``: every one a success by both
+    collision rules, on time (the full 500 is tools/bench_crowdnav.py)."""
+    import csv
+
+    from apfcc2d.cli import main
+    from tests.conftest import WORLDS
+
+    out = tmp_path / "cn"
+    assert main(["sweep", str(WORLDS / "crowdnav_circle.json"), "--seeds", "0-4", "-j", "1",
+                 "-o", str(out), "--quiet"]) == 0
+    (row,) = list(csv.DictReader(open(out / "summary.csv", newline="")))
+    assert float(row["cn_success"]) == 1.0 and float(row["cn_swept_success"]) == 1.0
+    assert float(row["cn_collision"]) == 0.0 and float(row["cn_swept_collision"]) == 0.0
+    assert float(row["cn_time"]) < 12.0

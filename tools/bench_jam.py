@@ -2,7 +2,10 @@
 packed 0.6 apart in a disc, each heading for the antipodal point, with and without
 max_neighbors.
 
-    python tools/bench_jam.py [--steps 30] [--profile]
+    python tools/bench_jam.py [--steps 30] [--profile] [--escape union|per_cone]
+
+``--escape per_cone`` measures the paper's cone law at its earlier defaults (eta 1, d_rep 10,
+margin 0.5, sensing d_rep), for comparison with the union escape (the default).
 """
 
 from __future__ import annotations
@@ -28,8 +31,14 @@ def packed(n: int = 1000, spacing: float = 3.6, radius: float = 70.0) -> np.ndar
     return np.array(pts)
 
 
-def simulation(pts: np.ndarray, k: int | None) -> Simulation:
-    planner = {"type": "apfcc"} if k is None else {"type": "apfcc", "max_neighbors": k}
+PER_CONE = {"escape": "per_cone", "eta": 1.0, "d_rep": 10.0, "margin": 0.5,
+            "sensing_range": None}
+
+
+def simulation(pts: np.ndarray, k: int | None, escape: str = "union") -> Simulation:
+    planner = {"type": "apfcc", **(PER_CONE if escape == "per_cone" else {})}
+    if k is not None:
+        planner["max_neighbors"] = k
     doc = {"name": "jam", "dt": 0.1, "duration": 100, "control": "velocity", "planner": planner,
            "agents": [{"id": str(i), "start": p.tolist(), "goal": (-p).tolist(), "radius": 1.5,
                        "max_speed": 2.0, "goal_tolerance": 1.5} for i, p in enumerate(pts)]}
@@ -40,10 +49,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--escape", choices=("union", "per_cone"), default="union")
     a = ap.parse_args()
     pts = packed()
     for k in (None, 16, 10):
-        sim = simulation(pts, k)
+        sim = simulation(pts, k, a.escape)
         for _ in range(5):
             sim.advance(sim.observe())
         prof = cProfile.Profile() if a.profile else None
