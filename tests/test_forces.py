@@ -179,3 +179,15 @@ def test_union_escape_matches_its_scalar_reference(seed, variant):
                                inp.radius[a], inp.max_speed[a], others, p,
                                bounds=((-8, -8), (8, 8)), dt=0.25)
         assert cmd[a] == pytest.approx(want, rel=1e-6, abs=1e-6)  # rounding of angles
+
+
+@pytest.mark.parametrize("block", [1, 3, 7, 50])
+def test_union_escape_memory_blocks_give_the_same_result(block):
+    """``block`` only cuts the (pairs x candidates) work into pieces: any size, one answer."""
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()}
+    inp = _random_scene(np.random.default_rng(7), 40, 15, spread=8.0)
+    inp.dt = 0.1
+    whole = info.fn(inp, {**p, "block": None})
+    parts = info.fn(inp, {**p, "block": block})
+    assert np.array_equal(whole.command, parts.command)

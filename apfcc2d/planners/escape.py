@@ -169,7 +169,8 @@ def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     the (pairs x K) temporaries stay small (memory blocking only: the same result)."""
     starts = np.flatnonzero(np.r_[True, i[1:] != i[:-1]])
     size = int(block) if block else len(i)
-    cuts = np.unique(starts[np.searchsorted(starts, np.arange(0, len(i), size))])
+    at = np.searchsorted(starts, np.arange(0, len(i), size))  # first agent at or past
+    cuts = np.unique(starts[at[at < len(starts)]])
     return np.r_[cuts, len(i)]
 
 
