@@ -79,6 +79,14 @@ class Perception:
         self.tlast = np.zeros(0, np.int64)
         self.tcount = np.zeros(0, np.int64)
 
+    def uncertainty(self, agent: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """How much a perceived body is grown for the planner of ``agent`` (per seen pair):
+        two standard deviations of position noise, plus how far the body moves during the
+        latency. A planner then keeps clear of where the body may be, not only of where it
+        was seen. Zero under exact perception."""
+        lag = self.lag[agent] * self.dt * np.hypot(v[:, 0], v[:, 1])
+        return 2.0 * self.sigma[agent] + lag
+
     @classmethod
     def of(cls, world, body_r: np.ndarray) -> Perception | None:
         """The world's perception, or None when no agent senses (exact, as before)."""

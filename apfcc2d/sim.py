@@ -231,7 +231,8 @@ class Simulation(RouteFollowing):
         return dataclasses.replace(
             s, pi=s.pi[seen], pj=rows, dist=s.dist[seen], perceived=None,
             body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
-            body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]]),
+            body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
+                                   + self.perception.uncertainty(s.pi[seen], p.v)]),
             body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------

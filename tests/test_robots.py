@@ -234,3 +234,12 @@ def test_exact_sensing_block_changes_nothing():
     plain = run(build(doc), None, video=False).metrics["summary"]
     exact = run(build({**doc, "sensing": {}}), None, video=False).metrics["summary"]
     assert plain == exact
+
+
+def test_perceived_bodies_are_grown_by_what_the_robot_does_not_know():
+    """2 sigma of position noise plus the distance a body moves during the latency."""
+    cfg = {"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.05,
+           "velocity": "true", "latency": 0.2}
+    p = Perception([cfg, None], 0.1, 0, np.full(3, 0.3))
+    v = np.array([[3.0, 4.0], [3.0, 4.0]])
+    assert p.uncertainty(np.array([0, 1]), v) == pytest.approx([0.1 + 0.2 * 5.0, 0.0])
