@@ -159,3 +159,13 @@ class Frames:
                                           step.contacts, o.cone_i, o.cone_a, o.cone_b),
                                None, self.show_cones, self.show_forces)
         return np.ascontiguousarray(img[..., ::-1])
+
+
+def episode_seed(seed: int | None, first: bool, rng: np.random.Generator, base: int) -> int:
+    """The world seed of the next episode: the one asked for; the world's own on the first
+    reset; else one drawn from the env's generator (so each episode is a new crowd)."""
+    if seed is not None:
+        return int(seed)
+    if first:
+        return base
+    return int(rng.integers(2**31 - 1))

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .core import Episode, Frames, Reward, Worlds, action_limits
+from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed
 from .observation import bounds_arrays, field_names
 
 
@@ -82,12 +82,7 @@ class NavEnv(gym.Env):
     # -- gymnasium API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        if seed is not None:
-            wseed = int(seed)
-        elif self._first:
-            wseed = self.worlds.base.seed
-        else:
-            wseed = int(self.np_random.integers(2**31 - 1))
+        wseed = episode_seed(seed, self._first, self.np_random, self.worlds.base.seed)
         self._first = False
         self.world_seed = wseed
         world = self.worlds.get(wseed)

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from .core import Episode, Frames, Reward, Worlds, action_limits
+from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed
 from .observation import bounds_arrays
 
 
@@ -65,11 +65,7 @@ class NavParallelEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-            wseed = int(seed)
-        elif self._first:
-            wseed = self.worlds.base.seed
-        else:
-            wseed = int(self._rng.integers(2**31 - 1))
+        wseed = episode_seed(seed, self._first, self._rng, self.worlds.base.seed)
         self._first = False
         self.world_seed = wseed
         self._ep = Episode(self.worlds.get(wseed), self.k, self.sense_range,
