@@ -308,8 +308,13 @@ class Simulation(RouteFollowing):
         swept = np.full(self.n, np.inf)
         if self._prev_pos is not None:
             prev = self._prev_pos
-            gap = swept_gap(prev[s.pj] - prev[s.pi], s.pos[s.pj] - s.pos[s.pi], touch)
-            np.minimum.at(swept, s.pi, gap)
+            # only pairs that could have met: the gap now, less the most any two bodies
+            # moved toward each other this step (the others cannot be collisions)
+            step = np.hypot(*(s.pos - prev).T).max() if len(prev) else 0.0
+            c = s.dist - touch < 2.0 * step
+            pi, pj = s.pi[c], s.pj[c]
+            gap = swept_gap(prev[pj] - prev[pi], s.pos[pj] - s.pos[pi], touch[c])
+            np.minimum.at(swept, pi, gap)
             if s.caps is not None and len(s.ci):  # capsules: the gap now
                 np.minimum.at(swept, s.ci, self._cap_gaps(s))
         self.metrics.update_gaps(clearance, swept)
