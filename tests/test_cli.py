@@ -90,3 +90,15 @@ def test_usage_errors_exit_2(tmp_path, monkeypatch, argv, fragment):
     assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_closed_pipe_is_no_traceback(tmp_path):
+    """`apfcc2d schema | head -1` (more than a pipe holds): the reader leaves early."""
+    import os
+    import subprocess
+    import sys
+
+    r = subprocess.run(f"'{sys.executable}' -m apfcc2d schema | head -1", shell=True,
+                       capture_output=True, text=True, cwd=tmp_path,
+                       env={**os.environ, "PYTHONPATH": str(WORLDS.parent)})
+    assert r.stdout.startswith("{") and "Traceback" not in r.stderr
