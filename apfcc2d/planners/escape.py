@@ -111,6 +111,12 @@ def _entry_time(a, b, cc, R, growth, parked):
     return np.where(hit & (root >= 0), root, np.inf)
 
 
+def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """How far an agent travels at ``speed`` before the collision (inf: none ahead)."""
+    finite = np.isfinite(ttc)
+    return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
+
+
 def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
                       dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
     """(pairs, K): when each candidate (cx, cy) reaches the pair's enlarged disc, which
@@ -127,9 +133,7 @@ def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[
     ttc = _entry_time(a, b, cc, R, float(p["margin_growth"]), q.parked)
     ttc = np.where((cc < 0) & (b > 0), 0.0, ttc)  # inside the margin and closing
     if p["goal_aware"] and q.standing.any():  # the goal comes first: that cone is moot
-        finite = np.isfinite(ttc)
-        travel = np.where(finite, np.where(finite, ttc, 0.0) * np.hypot(cx, cy), np.inf)
-        reach = q.to_goal[:, None] <= travel
+        reach = q.to_goal[:, None] <= distance_until(ttc, np.hypot(cx, cy))
         ttc = np.where(q.standing[:, None] & reach, np.inf, ttc)
     if dt <= 0:
         return ttc, None
@@ -216,9 +220,7 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
         e = inp.goal - inp.q
         to_goal = np.hypot(e[:, 0], e[:, 1])[:, None, None]
-        speed = np.hypot(cand[..., 0], cand[..., 1])[..., None]
-        travel = np.where(np.isfinite(ttc), np.where(np.isfinite(ttc), ttc, 0.0) * speed,
-                          np.inf)
+        travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
         parked = to_goal <= 0.5 * inp.radius[:, None, None]  # there: walls count again
         ttc = np.where((to_goal <= travel) & ~parked, np.inf, ttc)
     hs = float(p["horizon"] if p["horizon_standing"] is None else p["horizon_standing"])
