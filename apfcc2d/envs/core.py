@@ -169,3 +169,13 @@ def episode_seed(seed: int | None, first: bool, rng: np.random.Generator, base: 
     if first:
         return base
     return int(rng.integers(2**31 - 1))
+
+
+def rgb_frame(env):
+    """``render()`` of both envs: the video frame of the current state as RGB (rgb_array
+    mode only), the drawer made on first use and again for each new crowd."""
+    if env.render_mode != "rgb_array" or env._ep is None:
+        return None
+    if env._frames is None:
+        env._frames = Frames(env._ep.world, env._ep.sim.bodies)
+    return env._frames.draw(env._ep.step_)

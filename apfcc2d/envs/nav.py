@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed
+from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed, rgb_frame
 from .observation import bounds_arrays, field_names
 
 
@@ -119,11 +119,7 @@ class NavEnv(gym.Env):
         return obs[0], float(r[0]), terminated, truncated, info
 
     def render(self):
-        if self.render_mode != "rgb_array" or self._ep is None:
-            return None
-        if self._frames is None:
-            self._frames = Frames(self._ep.world, self._ep.sim.bodies)
-        return self._frames.draw(self._ep.step_)
+        return rgb_frame(self)
 
     # -- helpers ---------------------------------------------------------------------------
     def _info(self) -> dict[str, Any]:

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed
+from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed, rgb_frame
 from .observation import bounds_arrays
 
 
@@ -112,11 +112,7 @@ class NavParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def render(self):
-        if self.render_mode != "rgb_array" or self._ep is None:
-            return None
-        if self._frames is None:
-            self._frames = Frames(self._ep.world, self._ep.sim.bodies)
-        return self._frames.draw(self._ep.step_)
+        return rgb_frame(self)
 
     def close(self) -> None:
         pass
