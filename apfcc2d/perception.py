@@ -36,20 +36,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import wrap
+from .tracks import Tracks
 
-ALPHA = 0.5
-BETA = ALPHA**2 / (2 - ALPHA)
-TRACK_MEMORY = 1.0  # s
+TRACK_MEMORY = 2.0  # s
 NOISE_STREAM = 14
+BLIND_SPEED = 0.1  # m/s: the most an agent drives where its picture does not reach
 
 
 @dataclass
 class Perceived:
     """What the agents perceive this step, per pair of the neighbour search."""
 
-    seen: np.ndarray  # (p,) bool: the pair is perceived
-    q: np.ndarray  # (s, 2) perceived positions of the seen pairs' bodies
+    seen: np.ndarray  # (p,) bool: the pair is perceived (seen now, or remembered)
+    q: np.ndarray  # (s, 2) perceived positions of the perceived pairs' bodies
     v: np.ndarray  # (s, 2) perceived velocities
+    spread: np.ndarray  # (s,) 1-sigma uncertainty of each position (m)
+    age: np.ndarray  # (s,) seconds since the body was last seen (0: seen now)
 
 
 class Perception:
@@ -73,19 +75,32 @@ class Perception:
         self.rng = np.random.default_rng([seed, NOISE_STREAM])
         self.k = 0
         self._ring: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.keys = np.zeros(0, np.int64)
-        self.tx = np.zeros((0, 2))
-        self.tv = np.zeros((0, 2))
-        self.tlast = np.zeros(0, np.int64)
-        self.tcount = np.zeros(0, np.int64)
+        self.tracks = Tracks()
+        self.view = np.zeros(n)  # each agent's heading in its current picture
+        self.memory = int(round(TRACK_MEMORY / dt))
 
-    def uncertainty(self, agent: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """How much a perceived body is grown for the planner of ``agent`` (per seen pair):
-        two standard deviations of position noise, plus how far the body moves during the
-        latency. A planner then keeps clear of where the body may be, not only of where it
-        was seen. Zero under exact perception."""
+    def uncertainty(self, agent: np.ndarray, v: np.ndarray, spread: np.ndarray | None = None
+                    ) -> np.ndarray:
+        """How much a perceived body is grown for the planner of ``agent`` (per perceived
+        pair): two standard deviations of its position (``spread``, the track's; by default
+        the sensor's noise), plus how far the body moves during the latency. A planner then
+        keeps clear of where the body may be, not only of where it was seen. Zero under
+        exact perception."""
         lag = self.lag[agent] * self.dt * np.hypot(v[:, 0], v[:, 1])
-        return 2.0 * self.sigma[agent] + lag
+        return 2.0 * (self.sigma[agent] if spread is None else spread) + lag
+
+    def blind_limit(self, command: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Velocity commands (of agents ``rows``, those that move the way they are told)
+        that point outside the field of view of the agent's current picture, slowed to
+        BLIND_SPEED: a robot does not drive into what it has not seen. A holonomic agent
+        looks where it moves, so it creeps that way until its picture (latency later)
+        covers the new direction, then goes on at full speed. Call after ``perceive``."""
+        ang = np.arctan2(command[:, 1], command[:, 0])
+        blind = rows & ~self.full_fov & (np.abs(wrap(ang - self.view)) > self.half_fov)
+        speed = np.hypot(command[:, 0], command[:, 1])
+        scale = np.where(blind & (speed > BLIND_SPEED), BLIND_SPEED / np.maximum(speed, 1e-12),
+                         1.0)
+        return command * scale[:, None]
 
     @classmethod
     def of(cls, world, body_r: np.ndarray) -> Perception | None:
@@ -111,7 +126,9 @@ class Perception:
         (pos, vel (m, 2), heading (m,)); call once per step, in order."""
         self._remember(pos, vel, heading)
         rp, rv, rh = self._ring
-        slot = (np.maximum(self.k - self.lag, 0) % self.size)[pi]
+        lagged = np.maximum(self.k - self.lag, 0) % self.size
+        self.view = rh[lagged, np.arange(self.n)]
+        slot = lagged[pi]
         me, it = rp[slot, pi], rp[slot, pj]
         d = it - me
         D = np.hypot(d[:, 0], d[:, 1])
@@ -126,12 +143,14 @@ class Perception:
         z = it[seen]
         if (self.sigma[si] > 0).any():
             z = z + self.sigma[si][:, None] * self.rng.standard_normal(z.shape)
-        v = rv[slot[seen], sj]
-        if self.estimated.any():
-            est = self._track(si, sj, z, pos.shape[0])
-            v = np.where(self.estimated[si][:, None], est, v)
+        m = pos.shape[0]
+        x, v, P = self.tracks.update(si.astype(np.int64) * m + sj, z, self.sigma[si], self.dt,
+                                     self.k, self.memory, rv[slot[seen], sj],
+                                     ~self.estimated[si])
+        known, q, vq, spread, age = self._coast(pi, pj, seen, x, v, P, m)
+        q = q + vq * (self.lag[pi[known]] * self.dt)[:, None]  # latency compensation
         self.k += 1
-        return Perceived(seen, z, v)
+        return Perceived(known, q, vq, spread, age)
 
     @staticmethod
     def _occluded(pi: np.ndarray, bearing: np.ndarray, D: np.ndarray, r: np.ndarray,
@@ -154,38 +173,22 @@ class Perception:
         np.logical_or.at(out, a[cover], True)
         return out
 
-    def _track(self, si: np.ndarray, sj: np.ndarray, z: np.ndarray, m: int) -> np.ndarray:
-        """Alpha-beta velocity estimates of the seen pairs (one track per agent and body)."""
-        key = si.astype(np.int64) * m + sj
-        order = np.argsort(key, kind="stable")
-        key_s, z_s = key[order], z[order]
-        if len(self.keys):
-            at = np.minimum(np.searchsorted(self.keys, key_s), len(self.keys) - 1)
-            found = self.keys[at] == key_s
-            tx, tv, tc, tl = self.tx[at], self.tv[at], self.tcount[at], self.tlast[at]
-        else:
-            at = np.zeros(len(key_s), np.intp)
-            found = np.zeros(len(key_s), bool)
-            tx, tv, tc, tl = z_s, np.zeros_like(z_s), np.zeros(len(key_s), np.int64), at
-        x = np.where(found[:, None], tx, z_s)
-        v = np.where(found[:, None], tv, 0.0)
-        cnt = np.where(found, tc, 0)
-        gap = np.where(found, (self.k - tl) * self.dt, self.dt)[:, None]
-        pred = x + v * gap
-        resid = z_s - pred
-        x_new = np.where((cnt >= 2)[:, None], pred + ALPHA * resid, z_s)
-        v_new = np.where((cnt >= 2)[:, None], v + (BETA / gap) * resid,
-                         np.where((cnt == 1)[:, None], (z_s - x) / gap, 0.0))
-        keep = np.ones(len(self.keys), bool)
-        keep[at[found]] = False  # replaced by the updated ones
-        keep &= (self.k - self.tlast) * self.dt <= TRACK_MEMORY
-        keys = np.concatenate([self.keys[keep], key_s])
-        srt = np.argsort(keys, kind="stable")
-        self.keys = keys[srt]
-        self.tx = np.concatenate([self.tx[keep], x_new])[srt]
-        self.tv = np.concatenate([self.tv[keep], v_new])[srt]
-        self.tlast = np.concatenate([self.tlast[keep], np.full(len(key_s), self.k)])[srt]
-        self.tcount = np.concatenate([self.tcount[keep], cnt + 1])[srt]
-        out = np.empty_like(v_new)
-        out[order] = v_new
-        return out
+    def _coast(self, pi: np.ndarray, pj: np.ndarray, seen: np.ndarray, x: np.ndarray,
+               v: np.ndarray, P: np.ndarray, m: int) -> tuple[np.ndarray, ...]:
+        """The pairs perceived this step: the seen ones, and those out of sight (behind
+        the agent, hidden, out of range) whose track is at most TRACK_MEMORY old, coasting
+        on at their last velocity, as a tracker keeps a target it loses for a moment. An
+        agent that sidesteps or backs off then still knows who stood there a moment ago.
+        Returns (mask over the pairs, positions, velocities, position spreads (1 sigma),
+        ages in s)."""
+        at, found = self.tracks.find(pi.astype(np.int64) * m + pj)
+        age = np.where(found, (self.k - self.tracks.last[at]) * self.dt if found.any() else 0.0,
+                       0.0)
+        coast = ~seen & found & (age <= TRACK_MEMORY)
+        q, vq, pxx = np.zeros((len(pi), 2)), np.zeros((len(pi), 2)), np.zeros(len(pi))
+        q[seen], vq[seen], pxx[seen] = x, v, P[:, 0]
+        if coast.any():
+            q[coast], vq[coast], Pc = self.tracks.predicted(at[coast], age[coast])
+            pxx[coast] = Pc[:, 0]
+        known = seen | coast
+        return known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known]

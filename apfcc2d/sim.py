@@ -232,7 +232,7 @@ class Simulation(RouteFollowing):
             s, pi=s.pi[seen], pj=rows, dist=s.dist[seen], perceived=None,
             body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
             body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
-                                   + self.perception.uncertainty(s.pi[seen], p.v)]),
+                                   + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
             body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------

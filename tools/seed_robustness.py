@@ -3,6 +3,10 @@ numbers (jittered rings, the crowd, the junction) under other seeds and count th
 are not clean (an agent short of its goal, or any contact).
 
     python tools/seed_robustness.py [--seeds 12] [--worlds circle_32_jitter,crowd] [-j 2]
+        [--sensing noisy] [--kinematics unicycle]
+
+The seed also seeds the sensors' noise, so under ``--sensing noisy`` each seed is another
+draw of the noise too.
 """
 
 from __future__ import annotations
@@ -19,11 +23,18 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = "circle_8_jitter,circle_16_jitter,circle_32_jitter,circle_32,crowd,junction"
 
 
-def one(job: tuple[str, int]) -> tuple[str, int, int, int, int]:
-    name, seed = job
+def one(job: tuple[str, int, str | None, str | None]) -> tuple[str, int, int, int, int]:
+    from apfcc2d.world.robot import with_kinematics, with_sensing
+
+    name, seed, sensing, kinematics = job
     doc = json.loads((ROOT / "worlds" / f"{name}.json").read_text())
     doc["seed"] = seed
-    s = run(build(doc), None, video=False).metrics["summary"]
+    w = build(doc)
+    if sensing:
+        w = with_sensing(w, sensing)
+    if kinematics:
+        w = with_kinematics(w, kinematics)
+    s = run(w, None, video=False, trajectory=False, plots=False).metrics["summary"]
     return name, seed, s["arrived"], s["agents_total"], s["contacts"]
 
 
@@ -32,8 +43,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--worlds", default=DEFAULT)
     ap.add_argument("-j", type=int, default=2)
+    ap.add_argument("--sensing", default=None, help="a sensing preset (as run --sensing)")
+    ap.add_argument("--kinematics", default=None, help="as run --kinematics (its defaults)")
     a = ap.parse_args()
-    jobs = [(w, s) for w in a.worlds.split(",") for s in range(a.seeds)]
+    jobs = [(w, s, a.sensing, a.kinematics) for w in a.worlds.split(",") for s in range(a.seeds)]
     with ProcessPoolExecutor(a.j) as ex:
         res = list(ex.map(one, jobs))
     bad = [r for r in res if r[2] < r[3] or r[4] > 0]

@@ -1,0 +1,119 @@
+"""What a robot remembers of the bodies it has seen: one track per (agent, body), each a
+constant-velocity Kalman filter (pure numpy, vectorised over tracks).
+
+The model is the discrete white-noise-acceleration one of tracking texts (Bar-Shalom, Li
+and Kirubarajan, *Estimation with Applications to Tracking and Navigation*, ch. 6): state
+(position, velocity) per axis, the velocity changing by an unknown acceleration of spread
+``ACCEL`` m/s^2, positions measured with the agent's Gaussian noise sigma. Both axes share
+one covariance (the noise is isotropic), so a track stores (P_xx, P_xv, P_vv).
+
+Why a Kalman filter rather than fixed alpha-beta gains: the gains follow the noise, dt and
+the track's age (a new track trusts its few sightings little, an old one a lot), and the
+covariance says how far off the estimate may be, which the planners get as growth
+(``Perception.uncertainty``). With sigma = 0 the update is the two-point difference, exact
+for a body at constant velocity.
+
+    >>> import numpy as np
+    >>> t = Tracks()
+    >>> for k in range(3):
+    ...     _ = t.update(np.array([7]), np.array([[0.5 * k, 0.0]]), np.zeros(1), 0.1, k)
+    >>> t.v.round(6).tolist()
+    [[5.0, 0.0]]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ACCEL = 1.0  # m/s^2: how fast a tracked body may change its velocity (pedestrian-like)
+PRIOR_SPEED = 2.0  # m/s: the spread of a new track's velocity (its mean is 0)
+
+
+class Tracks:
+    """Kalman tracks keyed by int64 (agent * m + body), kept sorted by key."""
+
+    def __init__(self) -> None:
+        self.keys = np.zeros(0, np.int64)
+        self.x = np.zeros((0, 2))
+        self.v = np.zeros((0, 2))
+        self.P = np.zeros((0, 3))  # P_xx, P_xv, P_vv
+        self.last = np.zeros(0, np.int64)  # step of the last sighting
+
+    def find(self, key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each key's index among the tracks, and whether it has one."""
+        if not len(self.keys):
+            return np.zeros(len(key), np.intp), np.zeros(len(key), bool)
+        at = np.minimum(np.searchsorted(self.keys, key), len(self.keys) - 1)
+        return at, self.keys[at] == key
+
+    def predicted(self, at: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Tracks ``at`` carried ``gap`` seconds on: (x, v, P)."""
+        g = gap[:, None]
+        x = self.x[at] + self.v[at] * g
+        return x, self.v[at].copy(), predict_cov(self.P[at], gap)
+
+    def update(self, key: np.ndarray, z: np.ndarray, sigma: np.ndarray, dt: float, k: int,
+               memory_steps: int | None = None, v_true: np.ndarray | None = None,
+               told: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fold the sightings z (one per distinct key) taken at step k into their tracks
+        (new keys start one); drop tracks unseen for more than ``memory_steps``. Rows
+        ``told`` (bool) are told their velocity ``v_true`` instead of estimating it: the
+        track keeps z and v_true. Returns the updated (x, v, P) in the order of ``key``."""
+        order = np.argsort(key, kind="stable")
+        ks, zs, r = key[order], z[order], np.square(sigma[order])
+        at, found = self.find(ks)
+        gap = (k - _last(self, at)) * dt
+        x, v, P = _correct(*_prior(self, at, found, zs, r, gap), zs, r, gap, found)
+        if told is not None:
+            t = told[order][:, None]
+            x, v = np.where(t, zs, x), np.where(t, v_true[order], v)
+            P = np.where(t, np.stack([r, 0 * r, 0 * r], axis=1), P)
+        keep = np.ones(len(self.keys), bool)
+        keep[at[found]] = False  # replaced by the updated ones
+        if memory_steps is not None:
+            keep &= k - self.last <= memory_steps
+        srt = np.argsort(np.concatenate([self.keys[keep], ks]), kind="stable")
+        self.keys = np.concatenate([self.keys[keep], ks])[srt]
+        self.x = np.concatenate([self.x[keep], x])[srt]
+        self.v = np.concatenate([self.v[keep], v])[srt]
+        self.P = np.concatenate([self.P[keep], P])[srt]
+        self.last = np.concatenate([self.last[keep], np.full(len(ks), k)])[srt]
+        inv = np.empty_like(order)
+        inv[order] = np.arange(len(order))
+        return x[inv], v[inv], P[inv]
+
+
+def predict_cov(P: np.ndarray, gap: np.ndarray) -> np.ndarray:
+    """The covariance ``gap`` seconds on, with the acceleration noise of that interval."""
+    q = ACCEL**2
+    pxx, pxv, pvv = P[:, 0], P[:, 1], P[:, 2]
+    return np.stack([pxx + 2 * gap * pxv + gap**2 * pvv + q * gap**4 / 4,
+                     pxv + gap * pvv + q * gap**3 / 2, pvv + q * gap**2], axis=1)
+
+
+def _last(t: Tracks, at: np.ndarray) -> np.ndarray:
+    return t.last[at] if len(t.last) else np.zeros(len(at), np.int64)
+
+
+def _prior(t: Tracks, at, found, z, r, gap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Found tracks predicted to the sighting; new ones: at z, velocity 0 +- PRIOR_SPEED."""
+    new_P = np.stack([r, np.zeros_like(r), np.full_like(r, PRIOR_SPEED**2)], axis=1)
+    if not len(t.keys):
+        return z.copy(), np.zeros_like(z), new_P
+    x, v, P = t.predicted(at, np.where(found, gap, 0.0))
+    f = found[:, None]
+    return np.where(f, x, z), np.where(f, v, 0.0), np.where(f, P, new_P)
+
+
+def _correct(x, v, P, z, r, gap, found) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Kalman update of found tracks (with sigma = 0: z, and the two-point velocity)."""
+    s = P[:, 0] + r
+    exact = r <= 0
+    k1 = np.where(exact, 1.0, P[:, 0] / np.where(exact, 1.0, s))
+    k2 = np.where(exact, 1.0 / np.maximum(gap, 1e-12), P[:, 1] / np.where(exact, 1.0, s))
+    k2 = np.where(found, k2, 0.0)
+    k1 = np.where(found, k1, 0.0)  # a new track is its sighting already
+    e = z - x
+    P_new = np.stack([(1 - k1) * P[:, 0], (1 - k1) * P[:, 1], P[:, 2] - k2 * P[:, 1]], axis=1)
+    P_new = np.where((exact & found)[:, None], [0.0, 0.0, 0.0], P_new)
+    return x + k1[:, None] * e, v + k2[:, None] * e, P_new
