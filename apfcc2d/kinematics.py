@@ -64,12 +64,13 @@ class Limits:
     wheel_base: np.ndarray  # m (diff drive, bicycle)
     wheel_max: np.ndarray  # m/s (diff drive); inf otherwise
     steer_max: np.ndarray  # rad (bicycle); 0 otherwise
+    margin: np.ndarray  # m: the planner's extra room for tracking error; 0 for holonomic
 
     @classmethod
     def of(cls, world, max_speed: np.ndarray, radius: np.ndarray) -> Limits:
         n = len(world.agents)
         cols = {k: np.zeros(n) for k in ("v_max", "omega_max", "a_max", "gain", "wheel_base",
-                                          "wheel_max", "steer_max")}
+                                          "wheel_max", "steer_max", "margin")}
         model = np.zeros(n, np.intp)
         for i, a in enumerate(world.agents):  # set-up only
             b = a.kinematics or {"type": "holonomic"}
@@ -85,6 +86,7 @@ class Limits:
             cols["wheel_base"][i] = base
             cols["wheel_max"][i] = wmax if model[i] == DIFF_DRIVE else np.inf
             cols["steer_max"][i] = b.get("max_steering_angle", 0.0)
+            cols["margin"][i] = b.get("tracking_margin", 0.0)
         return cls(model, **cols)
 
     @property

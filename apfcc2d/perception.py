@@ -40,7 +40,7 @@ from .tracks import Tracks
 
 TRACK_MEMORY = 2.0  # s
 NOISE_STREAM = 14
-BLIND_SPEED = 0.1  # m/s: the most an agent drives where its picture does not reach
+SEE_SPEED = 0.2  # m/s: a body slower than this may be looking any way
 
 
 @dataclass
@@ -76,7 +76,6 @@ class Perception:
         self.k = 0
         self._ring: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.tracks = Tracks()
-        self.view = np.zeros(n)  # each agent's heading in its current picture
         self.memory = int(round(TRACK_MEMORY / dt))
 
     def uncertainty(self, agent: np.ndarray, v: np.ndarray, spread: np.ndarray | None = None
@@ -89,18 +88,17 @@ class Perception:
         lag = self.lag[agent] * self.dt * np.hypot(v[:, 0], v[:, 1])
         return 2.0 * (self.sigma[agent] if spread is None else spread) + lag
 
-    def blind_limit(self, command: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """Velocity commands (of agents ``rows``, those that move the way they are told)
-        that point outside the field of view of the agent's current picture, slowed to
-        BLIND_SPEED: a robot does not drive into what it has not seen. A holonomic agent
-        looks where it moves, so it creeps that way until its picture (latency later)
-        covers the new direction, then goes on at full speed. Call after ``perceive``."""
-        ang = np.arctan2(command[:, 1], command[:, 0])
-        blind = rows & ~self.full_fov & (np.abs(wrap(ang - self.view)) > self.half_fov)
-        speed = np.hypot(command[:, 0], command[:, 1])
-        scale = np.where(blind & (speed > BLIND_SPEED), BLIND_SPEED / np.maximum(speed, 1e-12),
-                         1.0)
-        return command * scale[:, None]
+    def seen_by_them(self, pi: np.ndarray, q_self: np.ndarray, q: np.ndarray,
+                     v: np.ndarray) -> np.ndarray:
+        """Per perceived pair: may the body (at q, moving at v, as perceived) see agent i
+        (at q_self)? Judged with i's own field of view about the body's direction of
+        motion; a standing body may look anywhere. An agent behind a moving one cannot
+        count on it to share the avoidance (the overtaker keeps clear, as at sea), so the
+        planners treat such a partner as one that does not plan."""
+        sp = np.hypot(v[:, 0], v[:, 1])
+        d = q_self - q
+        off = np.abs(wrap(np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(v[:, 1], v[:, 0])))
+        return self.full_fov[pi] | (sp <= SEE_SPEED) | (off <= self.half_fov[pi])
 
     @classmethod
     def of(cls, world, body_r: np.ndarray) -> Perception | None:
@@ -126,9 +124,7 @@ class Perception:
         (pos, vel (m, 2), heading (m,)); call once per step, in order."""
         self._remember(pos, vel, heading)
         rp, rv, rh = self._ring
-        lagged = np.maximum(self.k - self.lag, 0) % self.size
-        self.view = rh[lagged, np.arange(self.n)]
-        slot = lagged[pi]
+        slot = (np.maximum(self.k - self.lag, 0) % self.size)[pi]
         me, it = rp[slot, pi], rp[slot, pj]
         d = it - me
         D = np.hypot(d[:, 0], d[:, 1])

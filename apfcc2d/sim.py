@@ -177,8 +177,10 @@ class Simulation(RouteFollowing):
         h0[: self.n] = initial_heading(world, b.start[: self.n], b.goal)
         self.headings = HeadingTrack(h0, world.dt)
         self.steered = np.zeros(self.m, bool)
+        self.plan_radius = self.radius  # what planners avoid with: + a steered robot's margin
         if self.engine.drive is not None:
             self.steered[: self.n] = self.engine.steered
+            self.plan_radius = self.radius + self.engine.drive.margin
         self.perception = Perception.of(world, b.radius)
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
@@ -233,7 +235,8 @@ class Simulation(RouteFollowing):
             body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
             body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
                                    + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
-            body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]]]))
+            body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
+                                       .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]))
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
@@ -241,7 +244,7 @@ class Simulation(RouteFollowing):
         sel = slice(None) if idx is None else idx
         own = np.arange(self.n) if idx is None else idx
         inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
-                           goal=self.plan_goal[sel], radius=self.radius[sel],
+                           goal=self.plan_goal[sel], radius=self.plan_radius[sel],
                            max_speed=self.max_speed[sel],
                            body_q=s.pos if s.body_q is None else s.body_q,
                            body_v=s.vel if s.body_v is None else s.body_v,

@@ -19,11 +19,12 @@ _FOV = {"type": "number", "exclusiveMinimum": 0, "maximum": 360,
 #: each model's parameters and their defaults (None: derived from the agent, see below)
 KINEMATICS: dict[str, dict[str, Any]] = {
     "holonomic": {},
-    "unicycle": {"max_angular_speed": 2.0, "max_acceleration": 3.0, "turn_gain": 4.0},
+    "unicycle": {"max_angular_speed": 2.0, "max_acceleration": 3.0, "turn_gain": 4.0,
+                 "tracking_margin": 0.1},
     "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "max_acceleration": 3.0,
-                   "turn_gain": 4.0},
+                   "turn_gain": 4.0, "tracking_margin": 0.1},
     "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "max_acceleration": 3.0,
-                "turn_gain": 4.0},
+                "turn_gain": 4.0, "tracking_margin": 0.1},
 }
 KINEMATICS_DOC = {
     "max_angular_speed": "turn-rate limit (rad/s)",
@@ -32,6 +33,9 @@ KINEMATICS_DOC = {
     "wheel_base": "distance between the wheels / axles (m; null: the agent's diameter)",
     "max_wheel_speed": "wheel rim speed limit (m/s; null: the agent's max_speed)",
     "max_steering_angle": "front wheel steering limit (rad, below pi/2)",
+    "tracking_margin": "extra room (m) the planner keeps around the robot for the error of "
+                       "following its holonomic command by turning (as NH-ORCA's epsilon); "
+                       "larger is safer, but narrow gaps close",
 }
 
 
@@ -42,6 +46,8 @@ def kinematics_schema() -> dict[str, Any]:
         p = {"type": {"const": name}}
         for k in params:
             s = dict(_POS)
+            if k == "tracking_margin":
+                s = dict(_NONNEG)
             if k == "max_steering_angle":
                 s = {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": math.pi / 2}
             if KINEMATICS[name][k] is None:
