@@ -25,8 +25,10 @@ agents or pairs: only over memory blocks of about ``block`` pairs.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -178,23 +180,54 @@ def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     return np.r_[cuts, len(i)]
 
 
+def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
+                     p: Mapping[str, Any], guard: bool
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per agent with pairs in ``q`` (rows sorted by agent): the agent, its pairs' urgency
+    of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
+    hits (None without the guard), scored block by block."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+    rows, urg, hits = [], [], []
+    cuts = _blocks(q.i, p["block"])
+    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
+        sub = q.rows(slice(lo, up))
+        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
+        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
+        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
+        rows.append(sub.i[st])
+        urg.append(red.reduceat(u, st, axis=0))
+        if guard:
+            hits.append(np.logical_or.reduceat(hit, st, axis=0))
+    return np.concatenate(rows), np.concatenate(urg), (np.concatenate(hits) if guard else None)
+
+
+@cache
+def _fused_kernel() -> Callable[..., Any] | None:
+    """``escape_numba.pair_terms_numba`` if numba is installed (and APFCC2D_NUMBA is not
+    0): the same bits as the numpy path, about ten times faster."""
+    if os.environ.get("APFCC2D_NUMBA", "1") == "0":
+        return None
+    try:
+        from .escape_numba import pair_terms_numba
+    except ImportError:
+        return None
+    return pair_terms_numba
+
+
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cx, cy = cand[..., 0], cand[..., 1]
     cost = np.hypot(cx - v_apf[:, 0:1], cy - v_apf[:, 1:2])
     urg, bad = wall_costs(inp, cand, p, guard)
-    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
-    cuts = _blocks(q.i, p["block"]) if len(q.i) else np.zeros(1, np.intp)
-    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
-        sub = q.rows(slice(lo, up))
-        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
-        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
-        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
-        rows = sub.i[st]
-        urg[rows] = red(urg[rows], red.reduceat(u, st, axis=0))
+    if len(q.i):
+        fused = _fused_kernel()
+        rows, u, hit = (fused or pair_terms_numpy)(inp, cand, q, p, guard)
+        red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+        urg[rows] = red(urg[rows], u)
         if guard:
-            bad[rows] |= np.logical_or.reduceat(hit, st, axis=0)
+            bad[rows] |= hit
     return cost + float(p["w_ttc"]) * urg + GUARD_COST * bad
 
 
