@@ -25,24 +25,21 @@ INF = np.inf
 
 @nb.njit(cache=True)
 def _entry(a: float, b: float, cc: float, R: float, g: float, growth_on: bool) -> float:
-    """``escape._entry_time`` for one pair and candidate."""
+    """``escape._entry_time`` for one pair and candidate, as selects (no branches, so that
+    the loop over candidates vectorises; the discarded lanes may divide by zero)."""
     if not growth_on:
         disc = b * b - a * cc
-        if b > 0 and disc > 0:
-            return (b - np.sqrt(max(disc, 0.0))) / a
-        return INF
+        root = (b - np.sqrt(max(disc, 0.0))) / a
+        return root if (b > 0) & (disc > 0) else INF
     A = a - g * g
     B = b + R * g
     disc = B * B - A * cc
-    if abs(A) < 1e-9:
-        if not B > 0:
-            return INF
-        root = cc / max(2 * B, 1e-12)
-    else:
-        root = (B - np.sqrt(max(disc, 0.0))) / A
-        if A > 0 and not (B > 0 and disc > 0):
-            return INF
-    return root if root >= 0 else INF
+    sq = np.sqrt(max(disc, 0.0))
+    small = abs(A) < 1e-9
+    r_small = cc / max(2 * B, 1e-12)
+    root = r_small if small else (B - sq) / A
+    hit = (B > 0) if small else (((B > 0) & (disc > 0)) | (A <= 0))
+    return root if hit & (root >= 0) else INF
 
 
 @nb.njit(cache=True)
@@ -108,19 +105,53 @@ def _pairwise(col: np.ndarray, lo: int, n: int) -> float:
 
 
 @nb.njit(cache=True)
-def _reduce(buf: np.ndarray, m: int, use_sum: bool, out: np.ndarray) -> None:
-    """One agent's per-candidate aggregate of its m pairs' urgencies (rows of buf.T)."""
-    for k in range(buf.shape[0]):
-        col = buf[k]
-        if not use_sum:
-            s = col[0]
-            for r in range(1, m):
-                s = max(s, col[r])
-            out[k] = s
-        elif m == 1:
-            out[k] = col[0]
-        else:
-            out[k] = col[0] + _pairwise(col, 1, m - 1)
+def _pw_rows(buf: np.ndarray, lo: int, n: int, acc: np.ndarray, out: np.ndarray) -> None:
+    """out[k] = _pw_block(buf[:, k], lo, n) for every column k at once (n <= 128): the
+    same additions in the same order per column, vectorised across the candidates."""
+    K = buf.shape[1]
+    if n < 8:
+        out[:] = 0.0
+        for r in range(lo, lo + n):
+            for k in range(K):
+                out[k] += buf[r, k]
+        return
+    acc[:8] = buf[lo:lo + 8]
+    i = 8
+    while i < n - n % 8:
+        for j in range(8):
+            row, a = buf[lo + i + j], acc[j]
+            for k in range(K):
+                a[k] += row[k]
+        i += 8
+    for k in range(K):
+        out[k] = ((acc[0, k] + acc[1, k]) + (acc[2, k] + acc[3, k])) + (
+            (acc[4, k] + acc[5, k]) + (acc[6, k] + acc[7, k]))
+    for r in range(lo + i, lo + n):
+        for k in range(K):
+            out[k] += buf[r, k]
+
+
+@nb.njit(cache=True)
+def _reduce(buf: np.ndarray, m: int, use_sum: bool, acc: np.ndarray, out: np.ndarray
+            ) -> None:
+    """One agent's per-candidate aggregate of its m pairs' urgencies (the rows of buf):
+    the max, or as np.add.reduceat sums, the first row plus the pairwise sum of the rest."""
+    K = buf.shape[1]
+    out[:] = buf[0]
+    if m == 1:
+        return
+    if not use_sum:
+        for r in range(1, m):
+            for k in range(K):
+                out[k] = max(out[k], buf[r, k])
+    elif m - 1 <= 128:
+        rest = acc[8]
+        _pw_rows(buf, 1, m - 1, acc, rest)
+        for k in range(K):
+            out[k] += rest[k]
+    else:
+        for k in range(K):
+            out[k] += _pairwise(buf[:, k], 1, m - 1)
 
 
 @nb.njit(cache=True)
@@ -128,36 +159,34 @@ def _score(starts, agent, cx, cy, sp, pf, pb, growth_on, goal_aware, dt, use_sum
     """Per agent group [starts[g], starts[g+1]) of pairs: aggregated urgency and step-guard
     hits of each candidate. pf: (p, 12) float columns scale, ox, oy, d0, d1, R, D2, cc,
     touch^2, growth, 1/horizon, to_goal; pb: (p,) standing."""
-    ng, K = len(starts) - 1, cx.shape[1]
+    ng, K, guard = len(starts) - 1, cx.shape[1], dt > 0
     S = np.zeros((ng, K))
     H = np.zeros((ng, K), np.bool_)
     m_max = 1
     for g in range(ng):
         m_max = max(m_max, starts[g + 1] - starts[g])
-    buf = np.empty((K, m_max))
+    buf = np.empty((m_max, K))
+    acc = np.empty((9, K))  # _reduce's scratch
     for g in range(ng):
         lo, up, i = starts[g], starts[g + 1], agent[g]
         for r in range(lo, up):
             sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
             D2, cc, t2, gr, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
             aware = goal_aware and pb[r]
+            row, hits = buf[r - lo], H[g]
             for k in range(K):
                 wx = sc * cx[i, k] - ox
                 wy = sc * cy[i, k] - oy
                 a = max(wx * wx + wy * wy, 1e-12)
                 b = wx * d0 + wy * d1
                 ttc = _entry(a, b, cc, R, gr, growth_on)
-                if cc < 0 and b > 0:
-                    ttc = 0.0
-                if aware and ttc < INF and tg <= ttc * sp[i, k]:
-                    ttc = INF  # the goal comes first (escape.time_to_collision)
+                ttc = 0.0 if (cc < 0) & (b > 0) else ttc
+                ttc = INF if aware & (ttc < INF) & (tg <= ttc * sp[i, k]) else ttc
                 x = 1.0 / max(ttc, 1e-6) - ih
-                buf[k, r - lo] = x if x > 0.0 else 0.0
-                if dt > 0 and b > 0:
-                    t = min(max(b / a, 0.0), dt)
-                    if D2 - 2 * t * b + t * t * a < t2:
-                        H[g, k] = True
-        _reduce(buf, up - lo, use_sum, S[g])
+                row[k] = x if x > 0.0 else 0.0
+                t = min(max(b / a, 0.0), dt)  # the step guard
+                hits[k] |= guard & (b > 0) & (D2 - 2 * t * b + t * t * a < t2)
+        _reduce(buf, up - lo, use_sum, acc, S[g])
     return S, H
 
 
