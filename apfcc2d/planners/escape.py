@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Any
 
@@ -289,6 +289,21 @@ def first_best(cost: np.ndarray) -> np.ndarray:
     return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
 
 
+def hot_best(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, hot: np.ndarray,
+             p: Mapping[str, Any], guard: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The best candidate (index, velocity) of each hot agent, scored on their rows alone:
+    every row's costs are its own elementwise arithmetic, so the others' absence changes no
+    bit, and an agent that is not hot keeps v_apf (candidate 0, cost 0, the least)."""
+    h = np.flatnonzero(hot)
+    sub = replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
+                  max_speed=inp.max_speed[h], self_body=inp.self_body[h])
+    cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
+    qh = q.rows(hot[q.i])
+    qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+    best = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+    return best, cand[np.arange(len(h)), best]
+
+
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
                  j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
     """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
@@ -298,7 +313,6 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     order = np.argsort(i, kind="stable")  # rows by agent, for the per-agent reductions
     i, j, d = i[order], j[order], d[order]
     q = predict(inp, i, j, d, p, v_apf)
-    cand = candidates(inp, v_apf, int(p["headings"]), int(p["speeds"]))
     guard = bool(p["step_guard"]) and inp.dt > 0
     n_cones = n_inside = np.zeros(n, np.int64)
     best = np.zeros(n, np.intp)
@@ -310,9 +324,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     hot |= (w_urg[:, 0] > 0) | w_hit[:, 0]
     if not p["threat_only"]:
         hot[:] = True
+    v_star = v_apf.copy()  # candidate 0, the best of every agent not hot
     if hot.any():
-        best = first_best(candidate_costs(inp, cand, v_apf, q.rows(hot[i]), p, guard))
-    v_star = cand[np.arange(n), best]
+        h = np.flatnonzero(hot)
+        best[h], v_star[h] = hot_best(inp, v_apf, q, hot, p, guard)
     f_cc = np.where((best == 0)[:, None], 0.0, v_star - F)
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=n_cones, n_inside=n_inside)
