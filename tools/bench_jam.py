@@ -2,16 +2,19 @@
 packed 0.6 apart in a disc, each heading for the antipodal point, with and without
 max_neighbors.
 
-    python tools/bench_jam.py [--steps 30] [--profile] [--escape union|per_cone]
+    python tools/bench_jam.py [--steps 30] [--profile] [--escape union|per_cone] [--no-numba]
 
 ``--escape per_cone`` measures the paper's cone law at its earlier defaults (eta 1, d_rep 10,
 margin 0.5, sensing d_rep), for comparison with the union escape (the default).
+``--no-numba`` scores the union's candidates with the numpy path even if numba is installed
+(the same results, see ``planners/escape_numba.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import os
 import pstats
 import time
 
@@ -50,7 +53,10 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--escape", choices=("union", "per_cone"), default="union")
+    ap.add_argument("--no-numba", action="store_true", help="the union's numpy path")
     a = ap.parse_args()
+    if a.no_numba:
+        os.environ["APFCC2D_NUMBA"] = "0"  # read at the first union step
     pts = packed()
     for k in (None, 16, 10):
         sim = simulation(pts, k, a.escape)

@@ -202,9 +202,10 @@ def pair_terms_numba(inp: PlannerInput, cand: np.ndarray, q: Any, p: Mapping[str
                    1.0 / q.horizon, q.to_goal], axis=1)
     cx = np.ascontiguousarray(cand[..., 0])
     cy = np.ascontiguousarray(cand[..., 1])
-    sp = np.hypot(cx, cy) if p["goal_aware"] else cx
+    aware = bool(p["goal_aware"]) and bool(q.standing.any())  # else sp is never read
+    sp = np.hypot(cx, cy) if aware else cx
     dt = float(inp.dt) if guard else 0.0
     S, H = _score(np.r_[starts, len(q.i)], q.i[starts], cx, cy, sp, pf,
-                  np.ascontiguousarray(q.standing), growth > 0, bool(p["goal_aware"]), dt,
+                  np.ascontiguousarray(q.standing), growth > 0, aware, dt,
                   p["ttc_aggregate"] == "sum")
     return q.i[starts], S, (H if guard else None)
