@@ -25,8 +25,10 @@ agents or pairs: only over memory blocks of about ``block`` pairs.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -178,23 +180,54 @@ def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     return np.r_[cuts, len(i)]
 
 
+def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
+                     p: Mapping[str, Any], guard: bool
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per agent with pairs in ``q`` (rows sorted by agent): the agent, its pairs' urgency
+    of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
+    hits (None without the guard), scored block by block."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+    rows, urg, hits = [], [], []
+    cuts = _blocks(q.i, p["block"])
+    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
+        sub = q.rows(slice(lo, up))
+        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
+        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
+        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
+        rows.append(sub.i[st])
+        urg.append(red.reduceat(u, st, axis=0))
+        if guard:
+            hits.append(np.logical_or.reduceat(hit, st, axis=0))
+    return np.concatenate(rows), np.concatenate(urg), (np.concatenate(hits) if guard else None)
+
+
+@cache
+def _fused_kernel() -> Callable[..., Any] | None:
+    """``escape_numba.pair_terms_numba`` if numba is installed (and APFCC2D_NUMBA is not
+    0): the same bits as the numpy path, about ten times faster."""
+    if os.environ.get("APFCC2D_NUMBA", "1") == "0":
+        return None
+    try:
+        from .escape_numba import pair_terms_numba
+    except ImportError:
+        return None
+    return pair_terms_numba
+
+
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cx, cy = cand[..., 0], cand[..., 1]
     cost = np.hypot(cx - v_apf[:, 0:1], cy - v_apf[:, 1:2])
     urg, bad = wall_costs(inp, cand, p, guard)
-    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
-    cuts = _blocks(q.i, p["block"]) if len(q.i) else np.zeros(1, np.intp)
-    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
-        sub = q.rows(slice(lo, up))
-        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
-        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
-        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
-        rows = sub.i[st]
-        urg[rows] = red(urg[rows], red.reduceat(u, st, axis=0))
+    if len(q.i):
+        fused = _fused_kernel()
+        rows, u, hit = (fused or pair_terms_numpy)(inp, cand, q, p, guard)
+        red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+        urg[rows] = red(urg[rows], u)
         if guard:
-            bad[rows] |= np.logical_or.reduceat(hit, st, axis=0)
+            bad[rows] |= hit
     return cost + float(p["w_ttc"]) * urg + GUARD_COST * bad
 
 
@@ -256,6 +289,21 @@ def first_best(cost: np.ndarray) -> np.ndarray:
     return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
 
 
+def hot_best(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, hot: np.ndarray,
+             p: Mapping[str, Any], guard: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The best candidate (index, velocity) of each hot agent, scored on their rows alone:
+    every row's costs are its own elementwise arithmetic, so the others' absence changes no
+    bit, and an agent that is not hot keeps v_apf (candidate 0, cost 0, the least)."""
+    h = np.flatnonzero(hot)
+    sub = replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
+                  max_speed=inp.max_speed[h], self_body=inp.self_body[h])
+    cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
+    qh = q.rows(hot[q.i])
+    qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+    best = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+    return best, cand[np.arange(len(h)), best]
+
+
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
                  j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
     """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
@@ -265,7 +313,6 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     order = np.argsort(i, kind="stable")  # rows by agent, for the per-agent reductions
     i, j, d = i[order], j[order], d[order]
     q = predict(inp, i, j, d, p, v_apf)
-    cand = candidates(inp, v_apf, int(p["headings"]), int(p["speeds"]))
     guard = bool(p["step_guard"]) and inp.dt > 0
     n_cones = n_inside = np.zeros(n, np.int64)
     best = np.zeros(n, np.intp)
@@ -277,9 +324,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     hot |= (w_urg[:, 0] > 0) | w_hit[:, 0]
     if not p["threat_only"]:
         hot[:] = True
+    v_star = v_apf.copy()  # candidate 0, the best of every agent not hot
     if hot.any():
-        best = first_best(candidate_costs(inp, cand, v_apf, q.rows(hot[i]), p, guard))
-    v_star = cand[np.arange(n), best]
+        h = np.flatnonzero(hot)
+        best[h], v_star[h] = hot_best(inp, v_apf, q, hot, p, guard)
     f_cc = np.where((best == 0)[:, None], 0.0, v_star - F)
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=n_cones, n_inside=n_inside)
