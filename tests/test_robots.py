@@ -243,3 +243,73 @@ def test_perceived_bodies_are_grown_by_what_the_robot_does_not_know():
     p = Perception([cfg, None], 0.1, 0, np.full(3, 0.3))
     v = np.array([[3.0, 4.0], [3.0, 4.0]])
     assert p.uncertainty(np.array([0, 1]), v) == pytest.approx([0.1 + 0.2 * 5.0, 0.0])
+
+
+# -- tracks: memory, Kalman, latency compensation, reciprocity ---------------------------------
+
+def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped():
+    """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity for
+    TRACK_MEMORY seconds, with a spread that grows; then forgotten."""
+    from apfcc2d.perception import TRACK_MEMORY
+
+    p = _perception(fov=90.0)
+    v = np.array([[0.0, 0.0], [0.5, 0.0], [0, 0], [0, 0]])
+    got = []
+    for k in range(60):
+        heading = np.zeros(4) if k < 5 else np.full(4, np.pi)  # turns its back at step 5
+        pos = np.array([[0.0, 0.0], [3.0 + 0.05 * k, 0.0], [0, 0], [0, 0]])
+        got.append(p.perceive(pos, v, heading, np.zeros(1, np.intp), np.array([1])))
+    assert all(g.seen[0] and g.age[0] == 0 for g in got[:5])
+    memory = int(round(TRACK_MEMORY / 0.1))
+    coasted = got[5:5 + memory]
+    assert all(g.seen[0] for g in coasted)
+    want = [3.0 + 0.05 * k for k in range(5, 5 + memory)]
+    assert [g.q[0, 0] for g in coasted] == pytest.approx(want)
+    assert np.all(np.diff([g.spread[0] for g in coasted]) > 0)
+    assert not any(g.seen[0] for g in got[5 + memory:])
+
+
+def test_latency_is_compensated_along_the_perceived_velocity():
+    p = _perception(latency=0.3)
+    v = np.array([[0.0, 0.0], [1.0, 0.5], [0, 0], [0, 0]])
+    for k in range(10):
+        pos = np.array([[0.0, 0.0], [1.0, 2.0] + v[1] * 0.1 * k, [0, 0], [0, 0]])
+        got = p.perceive(pos, v, np.zeros(4), np.zeros(1, np.intp), np.array([1]))
+    assert got.q[0] == pytest.approx(pos[1])  # the picture is 3 steps old, carried forward
+
+
+def test_kalman_track_spread_shrinks_and_velocity_noise_is_small():
+    """A standing body seen with 5 cm noise at 20 Hz: after 2 s the velocity estimate's
+    spread is well under the 0.2 m/s that counts as standing, and the position spread is
+    below the sensor's."""
+    p = Perception([{"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.05,
+                     "velocity": "estimated", "latency": 0.0}], 0.05, 1, np.full(2, 0.3))
+    pos = np.array([[0.0, 0.0], [2.0, 0.0]])
+    speeds, spreads = [], []
+    for k in range(400):
+        g = p.perceive(pos, np.zeros((2, 2)), np.zeros(2), np.zeros(1, np.intp), np.array([1]))
+        if k >= 40:
+            speeds.append(np.hypot(*g.v[0]))
+            spreads.append(g.spread[0])
+    assert np.percentile(speeds, 95) < 0.2
+    assert max(spreads) < 0.05
+
+
+def test_an_agent_behind_a_moving_body_does_not_count_on_it():
+    p = _perception(fov=240.0)
+    q_self = np.zeros((3, 2))
+    q = np.array([[2.0, 0.0], [2.0, 0.0], [2.0, 0.0]])
+    v = np.array([[1.0, 0.0], [-1.0, 0.0], [0.05, 0.0]])  # away, toward me, standing
+    assert p.seen_by_them(np.zeros(3, np.intp), q_self, q, v).tolist() == [False, True, True]
+    full = _perception()
+    assert full.seen_by_them(np.zeros(3, np.intp), q_self, q, v).all()
+
+
+def test_steered_robots_plan_with_their_tracking_margin():
+    from apfcc2d.sim import Simulation
+
+    w = build({"name": "t", "agents": [
+        {"id": "a", "start": [0, 0], "goal": [5, 0], "radius": 0.4,
+         "kinematics": {"type": "unicycle", "tracking_margin": 0.15}},
+        {"id": "b", "start": [0, 3], "goal": [5, 3], "radius": 0.4}]})
+    assert Simulation(w).plan_radius.tolist() == pytest.approx([0.55, 0.4])
