@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import wrap
+from .lidar import Walls
 from .tracks import Tracks
 
 TRACK_MEMORY = 2.0  # s
@@ -119,7 +120,7 @@ class Perception:
         rp[s], rv[s], rh[s] = pos, vel, heading
 
     def perceive(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray, pi: np.ndarray,
-                 pj: np.ndarray) -> Perceived:
+                 pj: np.ndarray, walls: Walls | None = None) -> Perceived:
         """This step's perception of the pairs (pi, pj), from the true state of every body
         (pos, vel (m, 2), heading (m,)); call once per step, in order."""
         self._remember(pos, vel, heading)
@@ -135,6 +136,8 @@ class Perception:
         seen &= self.full_fov[pi] | (off <= self.half_fov[pi])
         if self.occlusion.any():
             seen &= ~self._occluded(pi, bearing, D, r_j, self.occlusion[pi] & (D > 0))
+            if walls is not None:
+                seen &= ~walled(pi, me, it, walls, self.occlusion[pi])
         si, sj = pi[seen], pj[seen]
         z = it[seen]
         if (self.sigma[si] > 0).any():
@@ -188,3 +191,24 @@ class Perception:
             pxx[coast] = Pc[:, 0]
         known = seen | coast
         return known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known]
+
+
+def walled(pi: np.ndarray, me: np.ndarray, it: np.ndarray, w: Walls, active: np.ndarray
+           ) -> np.ndarray:
+    """Per pair: the sight line from the agent's centre (me) to the body's (it) passes
+    within a wall capsule near the agent (its core nearer than the capsule's radius)."""
+    from .planners.shapes import segment_distance
+
+    out = np.zeros(len(pi), bool)
+    if not len(pi) or not len(w.ci):
+        return out
+    order = np.argsort(w.ci, kind="stable")
+    gi = w.ci[order]
+    start = np.searchsorted(gi, pi, side="left")
+    count = np.searchsorted(gi, pi, side="right") - start
+    count = np.where(active, count, 0)
+    p = np.repeat(np.arange(len(pi)), count)  # every (sight line, capsule near its agent)
+    c = w.cc[order[start[p] + (np.arange(len(p)) - np.repeat(np.cumsum(count) - count, count))]]
+    hit = segment_distance(me[p], it[p], w.a[c], w.b[c]) < w.r[c]
+    np.logical_or.at(out, p[hit], True)
+    return out

@@ -21,6 +21,7 @@ import numpy as np
 
 from .bodies import Bodies
 from .engine import Engine
+from .lidar import Walls
 from .metrics import RunMetrics, swept_gap
 from .motion import ObstacleMotion
 from .neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
@@ -184,6 +185,8 @@ class Simulation(RouteFollowing):
         self.perception = Perception.of(world, b.radius)
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
+        if self.lidar is not None and self.shapes is not None:
+            self.lidar_caps = CapsuleSearch(self.shapes, self.lidar.range)
 
     def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
         caps = self.shapes.place(pos, vel, self.engine.angles())
@@ -219,10 +222,14 @@ class Simulation(RouteFollowing):
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc)
+        walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
+                                                self.shapes.is_shape)
         if self.perception is not None:
-            s.perceived = self.perception.perceive(pos, vel, heading, pi, pj)
+            s.perceived = self.perception.perceive(pos, vel, heading, pi, pj, walls)
         if self.lidar is not None:
-            s.lidar = self.lidar.scan(pos, heading)
+            if walls is not None:  # the capsules within the lidar's range
+                walls = Walls(*self.lidar_caps.pairs(pos[:n], caps[0], caps[1]), *walls[2:])
+            s.lidar = self.lidar.scan(pos, heading, walls)
         return s
 
     def _perceived(self, s: Sensed) -> Sensed:

@@ -313,3 +313,43 @@ def test_steered_robots_plan_with_their_tracking_margin():
          "kinematics": {"type": "unicycle", "tracking_margin": 0.15}},
         {"id": "b", "start": [0, 3], "goal": [5, 3], "radius": 0.4}]})
     assert Simulation(w).plan_radius.tolist() == pytest.approx([0.55, 0.4])
+
+
+# -- walls: they block sight and lidar rays ----------------------------------------------------
+
+def _walled_world(occlusion: bool):
+    return build({"name": "t", "duration": 5, "sensing": {"occlusion": occlusion},
+                  "lidar": {"beams": 4, "fov": 360.0, "range": 10.0, "noise": 0.0},
+                  "agents": [{"id": "a", "start": [0, 0], "goal": [0, 5], "heading": 0.0},
+                             {"id": "b", "start": [4, 0], "goal": [4, 5]},
+                             {"id": "c", "start": [0, -3], "goal": [-1, -3]}],
+                  "obstacles": [{"id": "w", "shape": "polyline", "points": [[2, -1], [2, 1]],
+                                 "radius": 0.1}]})
+
+
+def test_a_wall_hides_the_body_behind_it_and_stops_the_lidar():
+    from apfcc2d.sim import Simulation
+
+    sim = Simulation(_walled_world(occlusion=True))
+    s = sim.sense()
+    seen = set(zip(s.pi[s.perceived.seen].tolist(), s.pj[s.perceived.seen].tolist(), strict=True))
+    assert (0, 1) not in seen and (1, 0) not in seen  # a and b, either side of the wall
+    assert (0, 2) in seen and (2, 0) in seen  # c is in the open
+    # beams of agent a (heading 0): -x, -y, +x, +y; the +x beam stops at the wall's face
+    assert s.lidar[0].tolist() == pytest.approx([10.0, 2.5, 1.9, 10.0])
+    s2 = Simulation(_walled_world(occlusion=False)).sense()
+    seen2 = set(zip(s2.pi[s2.perceived.seen].tolist(), s2.pj[s2.perceived.seen].tolist(),
+                    strict=True))
+    assert (0, 1) in seen2  # walls hide only under occlusion
+
+
+def test_ray_capsule_against_hand_worked_values():
+    from apfcc2d.lidar import ray_capsule
+
+    o = np.zeros((4, 2))
+    u = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]])
+    a = np.array([[3.0, -1.0], [-1.0, 2.0], [3.0, -1.0], [0.5, -1.0]])
+    b = np.array([[3.0, 1.0], [1.0, 2.0], [3.0, 1.0], [0.5, 1.0]])
+    r = np.array([0.5, 0.25, 0.5, 0.6])
+    # side face at x = 2.5; side face y = 1.75; pointing away: miss; inside: 0
+    assert ray_capsule(o, u, a, b, r).tolist() == pytest.approx([2.5, 1.75, np.inf, 0.0])
