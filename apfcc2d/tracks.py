@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 ACCEL = 1.0  # m/s^2: how fast a tracked body may change its velocity (pedestrian-like)
+MANEUVER_NIS = 9.21  # chi^2(2) at 99%: a sighting further off than this is a manoeuvre
 PRIOR_SPEED = 2.0  # m/s: the spread of a new track's velocity (its mean is 0)
 
 
@@ -63,7 +64,8 @@ class Tracks:
         ks, zs, r = key[order], z[order], np.square(sigma[order])
         at, found = self.find(ks)
         gap = (k - _last(self, at)) * dt
-        x, v, P = _correct(*_prior(self, at, found, zs, r, gap), zs, r, gap, found)
+        x, v, P = _prior(self, at, found, zs, r, gap)
+        x, v, P = _correct(x, v, _maneuver(x, P, zs, r, found), zs, r, gap, found)
         if told is not None:
             t = told[order][:, None]
             x, v = np.where(t, zs, x), np.where(t, v_true[order], v)
@@ -103,6 +105,20 @@ def _prior(t: Tracks, at, found, z, r, gap) -> tuple[np.ndarray, np.ndarray, np.
     x, v, P = t.predicted(at, np.where(found, gap, 0.0))
     f = found[:, None]
     return np.where(f, x, z), np.where(f, v, 0.0), np.where(f, P, new_P)
+
+
+def _maneuver(x: np.ndarray, P: np.ndarray, z: np.ndarray, r: np.ndarray, found: np.ndarray
+              ) -> np.ndarray:
+    """The prior covariance, inflated where the sighting is too far off it to be noise:
+    when the normalised innovation |z - x|^2 / S (chi^2 with 2 degrees of freedom for a
+    steady body) exceeds MANEUVER_NIS, the body has changed its velocity faster than ACCEL
+    allows, and the prior is scaled by NIS / 2 (its expected value), so the gains rise
+    and the track follows the manoeuvre within a few sightings instead of lagging it
+    (covariance matching; Bar-Shalom et al., ch. 11)."""
+    e = z - x
+    nis = np.einsum("ij,ij->i", e, e) / np.maximum(P[:, 0] + r, 1e-300)
+    scale = np.where(found & (r > 0) & (nis > MANEUVER_NIS), nis / 2.0, 1.0)
+    return P * scale[:, None]
 
 
 def _correct(x, v, P, z, r, gap, found) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
