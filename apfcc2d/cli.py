@@ -185,7 +185,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise UsageError(f"-o: {out}: the video is an MP4; name it *.mp4")
     opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
             if getattr(args, k) is not None}
-    for flag in ("show_cones", "show_forces", "trails"):
+    for flag in ("show_cones", "show_forces", "show_sensing", "trails"):
         if getattr(args, flag) is not None:
             opts[flag] = getattr(args, flag)
     try:

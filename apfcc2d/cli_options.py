@@ -45,7 +45,9 @@ def render_options(rd: argparse.ArgumentParser) -> None:
     rd.add_argument("--speed", type=float, help="simulated seconds per video second")
     rd.add_argument("--trail-seconds", type=float, help="trail length (simulated s)")
     for flag, what in (("cones", "each agent's active collision cones"),
-                       ("forces", "each agent's planner command")):
+                       ("forces", "each agent's planner command"),
+                       ("sensing", "fields of view, perceived bodies and lidar rays "
+                                   "(as recorded)")):
         g = rd.add_mutually_exclusive_group()
         g.add_argument(f"--show-{flag}", dest=f"show_{flag}", action="store_true",
                        default=None, help=f"draw {what}")

@@ -159,6 +159,32 @@ class LidarScans:
         return [self.name]
 
 
+class PerceivedBodies:
+    """perceived.parquet: per step, where each agent perceives the bodies it sees or
+    remembers (``sensing_io``), for worlds with sensing; ``apfcc2d render`` draws it."""
+
+    name = "perceived.parquet"
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / self.name
+        self.writer = None
+
+    def start(self, sim: Simulation) -> None:
+        from .sensing_io import PerceivedWriter
+
+        self.writer = PerceivedWriter(self.path) if sim.perception is not None else None
+
+    def record(self, step: Step) -> None:
+        if self.writer is not None:
+            self.writer.append(step.t, *step.seen)
+
+    def close(self, complete: bool = True) -> list[str]:
+        if self.writer is None:
+            return []
+        self.writer.close()
+        return [self.name]
+
+
 class Plots:
     """paths.png and forces.png, drawn from the trajectory file once it is closed (put
     this recorder after the trajectory's)."""
@@ -210,7 +236,7 @@ def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str,
         recs.append(WorldFile(out_dir))
         traj = Trajectory(out_dir, fmt) if fmt != "none" else None
         if traj is not None:
-            recs += [traj, StepInfo(out_dir), LidarScans(out_dir)]
+            recs += [traj, StepInfo(out_dir), LidarScans(out_dir), PerceivedBodies(out_dir)]
         if video:
             recs.append(Video(out_dir, label))
         if traj is not None and plots:

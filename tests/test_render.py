@@ -96,3 +96,30 @@ def test_render_refuses_what_it_cannot_draw(tmp_path, capsys):
     assert main(["render", str(run_dir), "--width", "3"]) == 2
     assert "render.width" in capsys.readouterr().err
     assert not (run_dir / "render.mp4").exists()
+
+
+SENSING_DOC = {**DOC, "name": "rs", "duration": 4,
+               "sensing": {"fov": 200, "position_noise": 0.05, "velocity": "estimated",
+                           "latency": 0.1, "occlusion": True},
+               "lidar": {"beams": 24, "range": 6.0, "noise": 0.02},
+               "agents": [dict(a, kinematics={"type": "unicycle"}) if a["id"] == "a" else a
+                          for a in DOC["agents"]],
+               "render": {**DOC["render"], "show_sensing": True}}
+
+
+def test_rerender_draws_the_recorded_sensing_as_the_live_video(tmp_path):
+    """Fields of view, perceived bodies and lidar rays come back from perceived.parquet
+    and lidar.parquet: the re-render equals the live frames."""
+    (tmp_path / "w.json").write_text(json.dumps(SENSING_DOC))
+    assert main(["run", str(tmp_path / "w.json"), "-o", str(tmp_path / "run"), "--quiet"]) == 0
+    run_dir = tmp_path / "run"
+    assert (run_dir / "perceived.parquet").is_file() and (run_dir / "lidar.parquet").is_file()
+    out = tmp_path / "again.mp4"
+    assert main(["render", str(run_dir), "-o", str(out), "--quiet"]) == 0
+    live, again = frames(run_dir / "video.mp4"), frames(out)
+    assert len(live) == len(again) > 0
+    for k, (a, b) in enumerate(zip(live, again, strict=True)):
+        assert np.array_equal(a, b), f"frame {k} differs"
+    plain = tmp_path / "plain.mp4"
+    assert main(["render", str(run_dir), "-o", str(plain), "--quiet", "--no-sensing"]) == 0
+    assert not all(np.array_equal(a, b) for a, b in zip(live, frames(plain), strict=True))

@@ -3,6 +3,9 @@ trajectory (Parquet or CSV) and steps.parquet (contacts and cones) rebuild each 
 ``FrameState``, and the same ``RunVideo`` / ``FrameDrawer`` as a live run draw it, at any
 size, frame rate, speed or with cones, without simulating again.
 
+lidar.parquet and perceived.parquet, where the run has them, give the lidar rays and the
+perceived bodies that ``render.show_sensing`` draws.
+
 From trajectory.parquet (float64) the rebuilt states are the live ones bit for bit, so a
 re-render with the world's own render options gives the live video's frames exactly. From
 trajectory.csv (9 significant digits) a body can land one pixel off now and then.
@@ -58,6 +61,7 @@ def states(run_dir: Path, world, bodies):
         raise RenderError(f"{run_dir}: no steps.parquet (the contacts and cones of each step)")
     n, m = bodies.n, bodies.m
     info = iter_step_info(steps)
+    lidar, seen = _sensed(Path(run_dir), n)
     cols = COLUMNS + (("heading",) if _has_heading(traj) else ())
     for k, row in enumerate(iter_steps(traj, m, cols)):
         got = next(info, None)
@@ -72,7 +76,27 @@ def states(run_dir: Path, world, bodies):
                          np.stack([row["vx"], row["vy"]], axis=1),
                          row["arrived"][:n].astype(bool),
                          np.stack([row["fx"][:n], row["fy"][:n]], axis=1),
-                         contacts, cone_i, cone_a, cone_b, row.get("heading"))
+                         contacts, cone_i, cone_a, cone_b, row.get("heading"),
+                         _at(lidar, t, "lidar.parquet"), _at(seen, t, "perceived.parquet"))
+
+
+def _sensed(run_dir: Path, n: int):
+    """Iterators over the run's lidar scans and perceived bodies (None: not recorded)."""
+    from ..sensing_io import iter_lidar, iter_perceived
+
+    lid, per = run_dir / "lidar.parquet", run_dir / "perceived.parquet"
+    return (iter_lidar(lid, n) if lid.is_file() else None,
+            iter_perceived(per) if per.is_file() else None)
+
+
+def _at(it, t: float, name: str):
+    """The next recorded item of ``it``, which must be of step time t."""
+    if it is None:
+        return None
+    got = next(it, None)
+    if got is None or abs(got[0] - t) > 1e-9 * max(1.0, abs(t)):
+        raise RenderError(f"{name} does not follow the trajectory at t = {t}")
+    return got[1]
 
 
 def _has_heading(traj: Path) -> bool:
