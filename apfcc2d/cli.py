@@ -288,7 +288,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     planners = _planner_list(args.planners)
     try:
         seeds = sweep.parse_seeds(args.seeds)
-        sets = sweep.parse_sets(args.set or [])
+        sets = {**sweep.parse_sets(args.set or []),
+                **sweep.parse_robot_sets(args.kinematics, args.sensing)}
     except sweep.SweepError as e:
         raise UsageError(str(e)) from None
     for w in args.worlds:

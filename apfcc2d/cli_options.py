@@ -68,6 +68,11 @@ def sweep_options(sw: argparse.ArgumentParser) -> None:
     sw.add_argument("--seeds", default="0", help="e.g. 0-99 or 1,2,5")
     sw.add_argument("--set", action="append", metavar="KEY=V1,V2",
                     help="sweep a value, e.g. planner.mu=0.5,1,2 (repeatable)")
+    sw.add_argument("--kinematics", metavar="MODELS",
+                    help="sweep the agents' model, e.g. holonomic,unicycle (each at its "
+                    "default limits, as run --kinematics)")
+    sw.add_argument("--sensing", metavar="PRESETS",
+                    help="sweep a perception preset, e.g. exact,noisy (as run --sensing)")
     sw.add_argument("-j", "--jobs", type=int, default=0, help="worker processes (default: cores)")
     sw.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or "
                     "'local' for an in-process cluster")

@@ -101,3 +101,21 @@ def test_resume_keeps_rows_of_other_sweeps_and_same_named_worlds_stay_apart(tmp_
                  "--quiet"]) == 0
     assert len(_rows(out2 / "results.csv")) == 2
     assert main(["sweep", str(a / "w.json"), str(a / "w.json"), "-o", str(out2)]) == 2
+
+
+def test_sweep_over_kinematics_and_sensing(tmp_path, capsys):
+    """--kinematics and --sensing are swept dimensions with their own columns; each row
+    runs its world under that model and preset."""
+    out = tmp_path / "sw"
+    assert main(["sweep", str(WORLDS / "head_on.json"), "--kinematics", "holonomic,unicycle",
+                 "--sensing", "exact,noisy", "-o", str(out), "-j", "1"]) == 0
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert sorted((r["kinematics"], r["sensing"]) for r in rows) == [
+        ("holonomic", "exact"), ("holonomic", "noisy"), ("unicycle", "exact"),
+        ("unicycle", "noisy")]
+    times = {(r["kinematics"], r["sensing"]): r["time_all_arrived"] for r in rows}
+    assert len(set(times.values())) == 4  # four different runs, not one repeated
+    capsys.readouterr()
+    assert main(["sweep", str(WORLDS / "head_on.json"), "--sensing", "blurry",
+                 "-o", str(tmp_path / "bad")]) == 2
+    assert "--sensing: unknown blurry" in capsys.readouterr().err

@@ -16,6 +16,7 @@ from .jobs import (
     SweepError,
     apply,
     jobs,
+    parse_robot_sets,
     parse_seeds,
     parse_sets,
     run_job,
@@ -25,6 +26,7 @@ from .run import SweepResult, check_sweep, run_sweep
 
 __all__ = [
     "METRIC_COLUMNS", "METRIC_FIELDS", "NA", "SweepError", "SweepResult", "apply",
-    "check_sweep", "execute", "jobs", "parse_seeds", "parse_sets", "plot_summary",
-    "read_results", "run_job", "run_sweep", "summarize", "write_results", "write_summary",
+    "check_sweep", "execute", "jobs", "parse_robot_sets", "parse_seeds", "parse_sets",
+    "plot_summary", "read_results", "run_job", "run_sweep", "summarize", "write_results",
+    "write_summary",
 ]

@@ -68,6 +68,36 @@ def parse_sets(items: Iterable[str]) -> dict[str, list[Any]]:
 
 
 NA = "n/a"
+ROBOT_KEYS = ("kinematics", "sensing")  # swept as whole presets, applied to the built world
+
+
+def parse_robot_sets(kinematics: str | None, sensing: str | None) -> dict[str, list[str]]:
+    """--kinematics holonomic,unicycle and --sensing exact,noisy to swept values."""
+    from ..world.robot import KINEMATICS, SENSING_PRESETS
+
+    out: dict[str, list[str]] = {}
+    for key, text, known in (("kinematics", kinematics, KINEMATICS),
+                             ("sensing", sensing, SENSING_PRESETS)):
+        if text is None:
+            continue
+        names = [v.strip() for v in text.split(",") if v.strip()]
+        bad = [v for v in names if v not in known]
+        if bad or not names:
+            raise SweepError(f"--{key}: unknown {', '.join(bad) or 'nothing'}; known: "
+                             f"{', '.join(known)}")
+        out[key] = names
+    return out
+
+
+def with_robots(world, values: dict[str, Any]):
+    """The built world under the job's swept kinematics model and sensing preset."""
+    from ..world.robot import with_kinematics, with_sensing
+
+    if values.get("kinematics", NA) != NA:
+        world = with_kinematics(world, values["kinematics"])
+    if values.get("sensing", NA) != NA:
+        world = with_sensing(world, values["sensing"])
+    return world
 
 
 def jobs(worlds: list[str], planners: list[str], seeds: list[int],
@@ -99,7 +129,7 @@ def apply(doc: dict[str, Any], planner: str, seed: int, values: dict[str, Any]
     for agent in doc.get("agents", []):
         agent.pop("planner", None)  # one planner per run: the swept one
     for key, v in values.items():
-        if v == NA:
+        if v == NA or key in ROBOT_KEYS:
             continue
         if key.startswith("planner."):
             doc["planner"][key.split(".", 1)[1]] = v
@@ -125,7 +155,8 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     try:
         doc = json.loads(Path(job["world"]).read_text()) if isinstance(job["world"], str) \
             else job["world"]
-        world = build(apply(doc, job["planner"], job["seed"], job["set"]), job["world"])
+        world = with_robots(build(apply(doc, job["planner"], job["seed"], job["set"]),
+                                  job["world"]), job["set"])
         if job.get("video"):
             with tempfile.TemporaryDirectory() as d:
                 res = run(world, Path(d), video=True, trajectory=False, plots=False)
