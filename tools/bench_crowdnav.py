@@ -38,6 +38,10 @@ SETS = [  # (label, seeds, generator changes)
     ("hold-out: circle radius 6, 15 humans", "0-499", {"humans": 15, "circle_radius": 6}),
     ("unicycle robot (2 rad/s), cases 0-499", "0-499",
      {"robot": {"kinematics": {"type": "unicycle", "max_angular_speed": 2.0}}}),
+    ("noisy robot (noise 0.05 m, estimated velocities, latency 0.25 s = one step, fov 240), "
+     "cases 0-499", "0-499",
+     {"robot": {"sensing": {"position_noise": 0.05, "velocity": "estimated", "latency": 0.25,
+                            "fov": 240.0}}}),
 ]
 PUBLISHED = [  # Chen, Liu, Kreiss, Alahi, "Crowd-Robot Interaction", ICRA 2019, invisible
     ("ORCA", 0.43, 0.57, 10.86), ("CADRL", 0.78, 0.22, 10.80),
