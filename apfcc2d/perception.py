@@ -13,14 +13,24 @@ body j) that the neighbour search found:
 - occlusion: j is hidden when one nearer disc k (centre nearer than j's) covers j's whole
   angular interval, |bearing_j - bearing_k| + asin(r_j / D_j) <= asin(r_k / D_k), tested
   over all pairs of pairs of each agent at once (several discs that together cover j, each
-  only in part, do not hide it); walls do not occlude;
+  only in part, do not hide it); and when the line between the centres passes through a
+  wall or shape (a capsule near the agent, ``walled``);
 - position noise: Gaussian, sigma ``position_noise``, drawn per pair from the run's
   generator, ``numpy.random.default_rng([seed, 14])``;
-- velocity: the true one (of capture time), or ``estimated`` by an alpha-beta filter per
-  (agent, body) track from the noisy positions: alpha = 0.5, beta = alpha^2 / (2 - alpha)
-  (Benedict-Bordner), a track starts at the first sighting with zero velocity and takes
-  the two-point difference at the second; a track unseen for TRACK_MEMORY seconds is
-  dropped.
+- tracks: every (agent, body) sighting updates a constant-velocity Kalman track
+  (``tracks``); ``estimated`` agents perceive its filtered position and velocity, the
+  others the sighting and the true velocity (of capture time);
+- memory: a body out of sight (behind the agent, hidden, beyond range) whose track is at
+  most TRACK_MEMORY old is still perceived, coasted on at its last velocity, its spread
+  growing as the filter predicts: a robot that turns away from a body still avoids it;
+- latency compensation: the picture is carried forward by the latency along each body's
+  perceived velocity, as a robot's tracker does before it plans.
+
+The planners see each perceived body grown by ``uncertainty`` (2 sigma of its track's
+position, plus its travel during the latency). Under a limited field of view an agent that
+a moving body cannot see (it is behind the body, outside the agent's own fov about the
+body's direction of motion) does not count on that body to share the avoidance
+(``seen_by_them``): the overtaker keeps clear.
 
 Each agent sees body j at its own noisy position, so the result is per pair. The planners
 get it as a *virtual body table*: the m true rows (an agent knows its own state exactly)

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -23,7 +24,31 @@ def page() -> str:
                          ("Obstacles (`obstacles[]`)", ObstacleSpec),
                          ("Video (`render`)", RenderSpec)):
         parts += [f"## {title}", "", markdown_table(block), ""]
-    return "\n".join(parts)
+    return "\n".join(parts + robot_blocks())
+
+
+def robot_blocks() -> list[str]:
+    """The keys of the kinematics, sensing and lidar blocks, from ``world.robot``."""
+    from apfcc2d.world import robot as r
+
+    out = ["## Kinematics (`agents[].kinematics`)", "",
+           "| type | key | default | meaning |", "|---|---|---|---|"]
+    for model, params in r.KINEMATICS.items():
+        if not params:
+            out.append(f"| `{model}` | - | - | any velocity up to max_speed (the default) |")
+        for key, default in params.items():
+            out.append(f"| `{model}` | `{key}` | `{json.dumps(default)}` | "
+                       f"{r.KINEMATICS_DOC[key]} |")
+    out += ["", "## Sensing (`sensing`, per agent `agents[].sensing`)", "",
+            "| key | default | meaning |", "|---|---|---|"]
+    for key, default in r.SENSING_DEFAULTS.items():
+        out.append(f"| `{key}` | `{json.dumps(default)}` | {r.SENSING_DOC[key]} |")
+    presets = ", ".join(f"`{k}`: `{json.dumps(v)}`" for k, v in r.SENSING_PRESETS.items())
+    out += ["", f"`apfcc2d run --sensing PRESET` presets: {presets}.", "",
+            "## Lidar (`lidar`)", "", "| key | default | meaning |", "|---|---|---|"]
+    out += [f"| `{k}` | `{json.dumps(v)}` | {r.LIDAR_DOC[k]} |"
+            for k, v in r.LIDAR_DEFAULTS.items()]
+    return out + [""]
 
 
 def main() -> int:

@@ -75,11 +75,13 @@ SENSING_DOC = {
     "range": "surface gap beyond which nothing is seen (m; null: the planner's own reach)",
     "fov": "field of view (degrees, in (0, 360]) centred on the heading (holonomic agents: "
            "on the direction of motion)",
-    "occlusion": "a body whose whole angular extent a nearer disc covers is not seen",
+    "occlusion": "a body whose whole angular extent a nearer disc covers, or that is behind "
+                 "a wall or shape, is not seen",
     "position_noise": "Gaussian sigma added to each seen body's position (m)",
-    "velocity": "\"true\" velocities, or \"estimated\" by an alpha-beta filter per seen body "
-                "from the noisy positions",
-    "latency": "the planner sees the world as it was this long ago (s, a multiple of dt)",
+    "velocity": "\"true\" velocities, or \"estimated\" by a constant-velocity Kalman filter "
+                "per seen body from the noisy positions",
+    "latency": "the planner sees the world as it was this long ago (s, a multiple of dt), "
+               "carried forward along the perceived velocities",
 }
 #: ``--sensing`` presets
 SENSING_PRESETS = {
