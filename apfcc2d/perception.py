@@ -87,7 +87,7 @@ class Perception:
         self.rng = np.random.default_rng([seed, NOISE_STREAM])
         self.k = 0
         self._ring: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.tracks = Tracks()
+        self.tracks = Tracks(dt)
         self.memory = int(round(TRACK_MEMORY / dt))
 
     def uncertainty(self, agent: np.ndarray, v: np.ndarray, spread: np.ndarray | None = None
@@ -154,7 +154,7 @@ class Perception:
         if (self.sigma[si] > 0).any():
             z = z + self.sigma[si][:, None] * self.rng.standard_normal(z.shape)
         m = pos.shape[0]
-        x, v, P = self.tracks.update(si.astype(np.int64) * m + sj, z, self.sigma[si], self.dt,
+        x, v, P = self.tracks.update(si.astype(np.int64) * m + sj, z, self.sigma[si],
                                      self.k, self.memory, rv[slot[seen], sj],
                                      ~self.estimated[si])
         known, q, vq, spread, age = self._coast(pi, pj, seen, x, v, P, m)

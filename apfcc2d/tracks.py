@@ -14,9 +14,9 @@ covariance says how far off the estimate may be, which the planners get as growt
 for a body at constant velocity.
 
     >>> import numpy as np
-    >>> t = Tracks()
+    >>> t = Tracks(dt=0.1)
     >>> for k in range(3):
-    ...     _ = t.update(np.array([7]), np.array([[0.5 * k, 0.0]]), np.zeros(1), 0.1, k)
+    ...     _ = t.update(np.array([7]), np.array([[0.5 * k, 0.0]]), np.zeros(1), k)
     >>> t.v.round(6).tolist()
     [[5.0, 0.0]]
 """
@@ -31,9 +31,11 @@ PRIOR_SPEED = 2.0  # m/s: the spread of a new track's velocity (its mean is 0)
 
 
 class Tracks:
-    """Kalman tracks keyed by int64 (agent * m + body), kept sorted by key."""
+    """Kalman tracks keyed by int64 (agent * m + body), kept sorted by key; sightings come
+    at whole steps of ``dt``."""
 
-    def __init__(self) -> None:
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
         self.keys = np.zeros(0, np.int64)
         self.x = np.zeros((0, 2))
         self.v = np.zeros((0, 2))
@@ -51,9 +53,9 @@ class Tracks:
         """Tracks ``at`` carried ``gap`` seconds on: (x, v, P)."""
         g = gap[:, None]
         x = self.x[at] + self.v[at] * g
-        return x, self.v[at].copy(), predict_cov(self.P[at], gap)
+        return x, self.v[at].copy(), predict_cov(self.P[at], gap, self.dt)
 
-    def update(self, key: np.ndarray, z: np.ndarray, sigma: np.ndarray, dt: float, k: int,
+    def update(self, key: np.ndarray, z: np.ndarray, sigma: np.ndarray, k: int,
                memory_steps: int | None = None, v_true: np.ndarray | None = None,
                told: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fold the sightings z (one per distinct key) taken at step k into their tracks
@@ -63,7 +65,7 @@ class Tracks:
         order = np.argsort(key, kind="stable")
         ks, zs, r = key[order], z[order], np.square(sigma[order])
         at, found = self.find(ks)
-        gap = (k - _last(self, at)) * dt
+        gap = (k - _last(self, at)) * self.dt
         x, v, P = _prior(self, at, found, zs, r, gap)
         x, v, P = _correct(x, v, _maneuver(x, P, zs, r, found), zs, r, gap, found)
         if told is not None:
@@ -85,12 +87,17 @@ class Tracks:
         return x[inv], v[inv], P[inv]
 
 
-def predict_cov(P: np.ndarray, gap: np.ndarray) -> np.ndarray:
-    """The covariance ``gap`` seconds on, with the acceleration noise of that interval."""
+def predict_cov(P: np.ndarray, gap: np.ndarray, dt: float) -> np.ndarray:
+    """The covariance ``gap`` seconds (k = gap / dt steps) on: the state moved by F^k, plus
+    the acceleration noise of each of the k steps carried to the end (the sum of F^i Q F^i'
+    in closed form), so a body predicted over a gap it was not seen in grows as it would
+    have step by step, not as if one acceleration had lasted the whole gap."""
     q = ACCEL**2
+    k = np.round(gap / dt)
     pxx, pxv, pvv = P[:, 0], P[:, 1], P[:, 2]
-    return np.stack([pxx + 2 * gap * pxv + gap**2 * pvv + q * gap**4 / 4,
-                     pxv + gap * pvv + q * gap**3 / 2, pvv + q * gap**2], axis=1)
+    q11 = q * dt**4 * (k / 4 + k * (k - 1) / 2 + (k - 1) * k * (2 * k - 1) / 6)
+    return np.stack([pxx + 2 * gap * pxv + gap**2 * pvv + q11,
+                     pxv + gap * pvv + q * dt**3 * k**2 / 2, pvv + q * dt**2 * k], axis=1)
 
 
 def _last(t: Tracks, at: np.ndarray) -> np.ndarray:
