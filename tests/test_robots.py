@@ -107,6 +107,8 @@ def test_holonomic_block_is_today():
      "agents[0].kinematics.max_angular_speed"),
     ({"kinematics": {"type": "diff_drive", "max_wheel_speed": -1}},
      "agents[0].kinematics.max_wheel_speed"),
+    ({"kinematics": {"type": "unicycle", "tracking_margin": -0.1}},
+     "agents[0].kinematics.tracking_margin"),
     ({"sensing": {"fov": 0}}, "agents[0].sensing.fov"),
     ({"sensing": {"fov": 361}}, "agents[0].sensing.fov"),
     ({"sensing": {"latency": 0.07}}, "agents[0].sensing.latency"),
