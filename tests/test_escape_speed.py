@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
 VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth": 0.0},
             {"step_guard": False}, {"reciprocal": False, "predict": "standing"},
-            {"horizon_standing": None, "block": 7}]
+            {"horizon_standing": None, "block": 7}, {"guard_reciprocal": "predicted"}]
 
 
 def packed(n: int = 120) -> dict:

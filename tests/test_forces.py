@@ -159,7 +159,8 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("variant", [{}, {"ttc_aggregate": "min", "reciprocal": False},
                                      {"margin_growth": 0.0, "goal_aware": False},
-                                     {"horizon_standing": None, "arrive": None, "headings": 12}])
+                                     {"horizon_standing": None, "arrive": None, "headings": 12},
+                                     {"guard_reciprocal": "predicted"}])
 def test_union_escape_matches_its_scalar_reference(seed, variant):
     """escape="union" (the default) against reference.union_agent, candidate by candidate."""
     info = get_planner("apfcc")

@@ -81,6 +81,16 @@ UNION_PARAMS: dict[str, Param] = {
                               "it"),
     "step_guard": Param(True, {"type": "boolean"}, "union: never a candidate that touches a "
                         "body within the next planner period"),
+    "guard_reciprocal": Param(
+        "half_gap", {"enum": ["half_gap", "predicted"]},
+        "union: the step guard against a partner that plans too. half_gap: the agent closes "
+        "in on it by at most half the surface gap per period (c . d_hat dt <= gap / 2), "
+        "whatever the partner's own choice; two agents that both keep to their half cannot "
+        "touch within the step (the line between the halves separates them), at any dt, and "
+        "standing still always qualifies; the price is that a follower closes a gap by at "
+        "most half per period (a stream keeps about max_speed * dt between surfaces). "
+        "predicted: the partner is predicted to do its half of the avoidance at constant "
+        "velocity, which at coarse periods lets both close the whole gap and touch"),
     "threat_only": Param(True, {"type": "boolean"}, "union: score candidates only for agents "
                          "whose APF command is in a cone (exact: the others keep it)"),
     "block": Param(4096, {"type": ["integer", "null"], "minimum": 1},

@@ -10,11 +10,15 @@ is found against every cone at once: it is the step that takes the APF command
 
     cost(c) = |c - v_apf|                                stay with what the field asks
             + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
-            + 1000 if c touches a body within dt         never into a body this step
+            + inf if c may touch a body within dt        never into a body this step
 
 ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
 on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
 is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014).
+The step guard checks a body's straight motion over dt; against a partner that plans too
+(``guard_reciprocal``), whose choice this step cannot be predicted, the agent keeps to its
+half of the surface gap instead, so two agents that both do cannot touch at any dt. The
+guard is strict (unless every candidate fails it): no urgency, however large, buys a touch.
 When v_apf lies in no cone within the horizon it is its own best candidate and F_CC = 0:
 away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
 zero), so an agent slows, waits or backs off when no full-speed way out exists.
@@ -35,8 +39,6 @@ import numpy as np
 
 from .base import PlannerInput, PlannerOutput, clip_norm
 from .geometry import collision_cones
-
-GUARD_COST = 1e3  # a candidate that touches a body within one planner period
 
 
 def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
@@ -61,6 +63,8 @@ class Prediction:
     parked: np.ndarray  # standing and not an agent: its disc does not grow
     horizon: np.ndarray
     to_goal: np.ndarray  # the agent's distance to its goal
+    half: np.ndarray  # the step guard keeps the agent to its half of the gap (a partner)
+    room: np.ndarray  # |d| (|d| - touch) / 2: c . d dt beyond it crosses the half gap
 
     def rows(self, sel) -> Prediction:
         return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
@@ -89,10 +93,13 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     h = float(p["horizon"])
     hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
     e = inp.goal[i] - inp.q[i]
+    touch = inp.radius[i] + inp.body_r[j]
+    D = np.hypot(d[:, 0], d[:, 1])
+    half = recip & (p["guard_reciprocal"] == "half_gap")
     return Prediction(i, d, np.where(recip, 2.0, 1.0),
                       vb + np.where(recip[:, None], inp.v[i], 0.0),
-                      inp.radius[i] + inp.body_r[j], standing, parked,
-                      np.where(parked, hs, h), np.hypot(e[:, 0], e[:, 1]))
+                      touch, standing, parked, np.where(parked, hs, h),
+                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * (D - touch))
 
 
 def _entry_time(a, b, cc, R, growth, parked):
@@ -141,7 +148,11 @@ def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[
         return ttc, None
     t = np.clip(b / a, 0.0, dt)
     gap2 = D2 - 2 * t * b + t * t * a
-    return ttc, (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+    hit = (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+    if q.half.any():  # ``guard_reciprocal``: a partner's own choice is not predicted
+        own = (cx * d[:, 0:1] + cy * d[:, 1:2]) * dt > q.room[:, None]
+        hit = np.where(q.half[:, None], own, hit)
+    return ttc, hit
 
 
 def heading_order(headings: int) -> np.ndarray:
@@ -228,7 +239,8 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
         urg[rows] = red(urg[rows], u)
         if guard:
             bad[rows] |= hit
-    return cost + float(p["w_ttc"]) * urg + GUARD_COST * bad
+    cost = cost + float(p["w_ttc"]) * urg
+    return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
 
 
 def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:

@@ -158,7 +158,7 @@ def _reduce(buf: np.ndarray, m: int, use_sum: bool, acc: np.ndarray, out: np.nda
 def _score(starts, agent, cx, cy, sp, pf, pb, growth_on, goal_aware, dt, use_sum):
     """Per agent group [starts[g], starts[g+1]) of pairs: aggregated urgency and step-guard
     hits of each candidate. pf: (p, 12) float columns scale, ox, oy, d0, d1, R, D2, cc,
-    touch^2, growth, 1/horizon, to_goal; pb: (p,) standing."""
+    touch^2, growth, 1/horizon, to_goal, half (0 or 1), room; pb: (p,) standing."""
     ng, K, guard = len(starts) - 1, cx.shape[1], dt > 0
     S = np.zeros((ng, K))
     H = np.zeros((ng, K), np.bool_)
@@ -172,6 +172,7 @@ def _score(starts, agent, cx, cy, sp, pf, pb, growth_on, goal_aware, dt, use_sum
         for r in range(lo, up):
             sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
             D2, cc, t2, gr, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
+            half, rm = pf[r, 12] > 0.0, pf[r, 13]
             aware = goal_aware and pb[r]
             row, hits = buf[r - lo], H[g]
             for k in range(K):
@@ -185,7 +186,9 @@ def _score(starts, agent, cx, cy, sp, pf, pb, growth_on, goal_aware, dt, use_sum
                 x = 1.0 / max(ttc, 1e-6) - ih
                 row[k] = x if x > 0.0 else 0.0
                 t = min(max(b / a, 0.0), dt)  # the step guard
-                hits[k] |= guard & (b > 0) & (D2 - 2 * t * b + t * t * a < t2)
+                seen = (b > 0) & (D2 - 2 * t * b + t * t * a < t2)
+                own = (cx[i, k] * d0 + cy[i, k] * d1) * dt > rm  # a partner: half the gap
+                hits[k] |= guard & (own if half else seen)
         _reduce(buf, up - lo, use_sum, acc, S[g])
     return S, H
 
@@ -199,7 +202,7 @@ def pair_terms_numba(inp: PlannerInput, cand: np.ndarray, q: Any, p: Mapping[str
     D2 = q.d[:, 0] ** 2 + q.d[:, 1] ** 2
     pf = np.stack([q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
                    D2 - R * R, q.touch ** 2, np.where(q.parked, 0.0, growth),
-                   1.0 / q.horizon, q.to_goal], axis=1)
+                   1.0 / q.horizon, q.to_goal, q.half.astype(float), q.room], axis=1)
     cx = np.ascontiguousarray(cand[..., 0])
     cy = np.ascontiguousarray(cand[..., 1])
     aware = bool(p["goal_aware"]) and bool(q.standing.any())  # else sp is never read

@@ -208,8 +208,9 @@ def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
 
 
 def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
-                    bounds, dt: float) -> float:
-    """|c - v_apf| + w_ttc * sum (1/ttc - 1/h)+ over bodies and walls + the step guard."""
+                    bounds, dt: float) -> tuple[float, bool]:
+    """|c - v_apf| + w_ttc * sum (1/ttc - 1/h)+ over bodies and walls, and the step
+    guard's verdict."""
     cost, urg, bad = math.dist(c, v_apf), 0.0, False
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
@@ -230,7 +231,12 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         b = w[0] * d[0] + w[1] * d[1]
         tt = min(max(b / a, 0.0), dt)
         gap2 = d[0] ** 2 + d[1] ** 2 - 2 * tt * b + tt * tt * a
-        bad = bad or (dt > 0 and p["step_guard"] and b > 0 and gap2 < (radius + r_o) ** 2)
+        if plans and p["reciprocal"] and p["guard_reciprocal"] == "half_gap":  # half the gap
+            D = math.hypot(*d)
+            hit = (c[0] * d[0] + c[1] * d[1]) * dt > 0.5 * D * (D - radius - r_o)
+        else:
+            hit = b > 0 and gap2 < (radius + r_o) ** 2
+        bad = bad or (dt > 0 and p["step_guard"] and hit)
     if bounds is not None and p["walls"]:
         (x0, y0), (x1, y1) = bounds
         for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),
@@ -243,7 +249,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
             hs = p["horizon_standing"] or p["horizon"]
             urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / hs))
             bad = bad or (dt > 0 and p["step_guard"] and toward * dt > gap)
-    return cost + p["w_ttc"] * urg + 1e3 * bad
+    return cost + p["w_ttc"] * urg, bad
 
 
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
@@ -271,6 +277,8 @@ def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, othe
         (math.cos(a0 + 2 * math.pi * k / H) * max_speed * lv / L,
          math.sin(a0 + 2 * math.pi * k / H) * max_speed * lv / L)
         for k in heading_steps(H) for lv in range(1, L + 1)]
-    costs = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt) for c in cands]
+    scored = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt) for c in cands]
+    strict = not all(bad for _, bad in scored)  # the guard excludes, unless it excludes all
+    costs = [math.inf if (bad and strict) else cost for cost, bad in scored]
     best = next(n for n, c in enumerate(costs) if c <= min(costs) + 1e-9)
     return cands[best]

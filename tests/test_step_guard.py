@@ -1,0 +1,61 @@
+"""The union escape's step guard: agents that plan cannot touch within one period, at any dt,
+whatever the others choose (``guard_reciprocal: "half_gap"``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from apfcc2d.planners import get_planner
+from apfcc2d.planners.base import PlannerInput, clip_norm
+
+
+def packed_agents(rng: np.random.Generator, n: int) -> PlannerInput:
+    """n agents of radius 1 dropped at random without overlap, gaps 0 to ~0.3 m common,
+    moving at random toward antipodal goals."""
+    q: list[np.ndarray] = []
+    while len(q) < n:
+        x = rng.uniform(-12, 12, 2)
+        if all(np.hypot(*(x - y)) > 2.0 + rng.uniform(0, 0.3) for y in q):
+            q.append(x)
+    pos = np.array(q)
+    v = rng.normal(0, 1.2, (n, 2))
+    r = np.ones(n)
+    ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    keep = ii != jj
+    return PlannerInput(pos, v, -pos + rng.normal(0, 1, (n, 2)), r, np.full(n, 2.0), pos, v,
+                        r, ii[keep], jj[keep], np.arange(n))
+
+
+def closest_gap(q: np.ndarray, c: np.ndarray, dt: float) -> float:
+    """Least surface gap (radius 1) of any pair moving straight at c over [0, dt]."""
+    d = q[None] - q[:, None]
+    w = c[None] - c[:, None]
+    t = np.clip(-np.einsum("ijc,ijc->ij", d, w) / np.maximum(
+        np.einsum("ijc,ijc->ij", w, w), 1e-12), 0.0, dt)
+    gap = np.hypot(*(d + t[..., None] * w).transpose(2, 0, 1)) - 2.0
+    np.fill_diagonal(gap, np.inf)
+    return float(gap.min())
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.25, 0.5])
+def test_partners_cannot_touch_within_the_step(dt: float) -> None:
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()}
+    for seed in range(40):
+        inp = packed_agents(np.random.default_rng(seed), 30)
+        inp.dt = dt
+        c = clip_norm(info.fn(inp, p).command, inp.max_speed)
+        assert closest_gap(inp.q, c, dt) >= -1e-9, seed
+
+
+def test_predicted_partners_can_touch_at_coarse_steps() -> None:
+    """The constant-velocity prediction of a partner is what lets agents touch at dt 0.5."""
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()} | {"guard_reciprocal": "predicted"}
+    gaps = []
+    for seed in range(40):
+        inp = packed_agents(np.random.default_rng(seed), 30)
+        inp.dt = 0.5
+        gaps.append(closest_gap(inp.q, clip_norm(info.fn(inp, p).command, inp.max_speed), 0.5))
+    assert min(gaps) < 0
