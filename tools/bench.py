@@ -4,6 +4,8 @@ points (dt 0.25, radius 1.5, max speed 2; ORCA: preferred speed 1, neighbour dis
 video; pyrvo runs ORCA on the identical starts and goals. Each measurement is its own
 process, so peak memory is that run's alone.
 
+Each row gives the median ms per step and the whole run's wall time (the sum of its steps).
+
     python tools/bench.py [-n 250,1000,5000] [--jitter 0.1] [--apfcc-dt 0.25,0.1]
                           [--max-time 250:2000,1000:4000,5000:150] [--skip-orca]
                           [--out docs/benchmarks.json] [--md docs/benchmarks_table.md]
@@ -93,7 +95,7 @@ def run_apfcc(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     return {"engine": f"apfcc2d dt {dt:g}", "n": n, "dt": dt, "steps": steps,
             "sim_time": steps * dt,
             "all_arrived": bool(s.arrived.all()), "arrived": int(s.arrived.sum()),
-            "ms_per_step": 1000 * float(np.median(times)),
+            "ms_per_step": 1000 * float(np.median(times)), "wall_s": float(np.sum(times)),
             "contacts": int(sim.engine.contact_kinds["agent"]),
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 
@@ -134,7 +136,8 @@ def run_orca(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
     return {"engine": "pyrvo ORCA dt 0.25", "n": n, "dt": DT, "steps": steps,
             "sim_time": steps * DT,
             "all_arrived": arrived == n, "arrived": arrived,
-            "ms_per_step": 1000 * float(np.median(times)), "contacts": None,
+            "ms_per_step": 1000 * float(np.median(times)), "wall_s": float(np.sum(times)),
+            "contacts": None,
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 
 
@@ -154,17 +157,17 @@ def measure(engine: str, n: int, jitter: float, max_time: float, dt: float = DT)
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| N | engine | ms/step (median) | ms per sim s | steps | sim s | arrived "
+    head = ("| N | engine | ms/step (median) | ms per sim s | steps | sim s | wall s | arrived "
             "| contacts (pymunk) | overlap begins | min gap | peak RSS MB |")
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         if "error" in r:
             lines.append(f"| {r['n']} | {r['engine']} | error: {r['error']} |||||||")
             continue
         lines.append(
             f"| {r['n']} | {r['engine']} | {r['ms_per_step']:.2f} | {r['ms_per_sim_s']:.1f} | "
-            f"{r['steps']} | "
-            f"{r['sim_time']:.0f} | {r['arrived']}/{r['n']}{'' if r['all_arrived'] else ' (cap)'}"
+            f"{r['steps']} | {r['sim_time']:.0f} | {r['wall_s']:.1f} | "
+            f"{r['arrived']}/{r['n']}{'' if r['all_arrived'] else ' (cap)'}"
             f" | {'-' if r['contacts'] is None else r['contacts']} | {r['overlap_begins']} | "
             f"{r['min_gap']:.3f} | {r['peak_rss_mb']:.0f} |")
     return "\n".join(lines)
@@ -198,13 +201,15 @@ def main() -> None:
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     by = {(r["n"], r["engine"]): r for r in rows if "error" not in r}
     same = f"apfcc2d dt {DT:g}"
-    ratios = {}
+    ratios, walls = {}, {}
     for n in sorted({r["n"] for r in rows}):
         ours, theirs = by.get((n, same)), by.get((n, "pyrvo ORCA dt 0.25"))
         if ours and theirs:
             ratios[n] = ours["ms_per_step"] / theirs["ms_per_step"]
+            walls[n] = ours["wall_s"] / theirs["wall_s"]
     text = table(rows)
-    text += "\n\n" + "\n".join(f"- N = {n}: apfcc2d / pyrvo ms per step (same dt) = {v:.2f}"
+    text += "\n\n" + "\n".join(f"- N = {n}: apfcc2d / pyrvo ms per step (same dt) = {v:.2f}, "
+                               f"whole run wall time = {walls[n]:.2f}"
                                for n, v in ratios.items())
     if (1000, same) in by and (5000, same) in by:
         g = by[(5000, same)]["ms_per_step"] / by[(1000, same)]["ms_per_step"]
@@ -213,7 +218,8 @@ def main() -> None:
     print(text)
     if a.out:
         Path(a.out).write_text(json.dumps({"machine": machine, "jitter": a.jitter,
-                                           "rows": rows, "ratios": ratios}, indent=2) + "\n")
+                                           "rows": rows, "ratios": ratios,
+                                           "wall_ratios": walls}, indent=2) + "\n")
     if a.md:
         Path(a.md).write_text(text + "\n")
 

@@ -172,13 +172,19 @@ def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
     n = inp.n
     sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
     base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
-    ang = (np.arctan2(base[:, 1], base[:, 0])[:, None]
-           + 2 * np.pi * heading_order(headings)[None, :] / headings)
+    bl = np.hypot(base[:, 0], base[:, 1])
+    u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
+    th = 2 * np.pi * heading_order(headings) / headings  # rotations of u: no trig per agent
+    ct, st = np.cos(th)[None, :], np.sin(th)[None, :]
+    ux, uy = u[:, 0:1], u[:, 1:2]
     lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
-    cx = (np.cos(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
-    cy = (np.sin(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
-    return np.concatenate([v_apf[:, None, :], np.zeros((n, 1, 2)),
-                           np.stack([cx, cy], axis=2)], axis=1)
+    buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous
+    buf[:, :, 0] = v_apf.T
+    buf[:, :, 1] = 0.0
+    for plane, unit in ((buf[0], ux * ct - uy * st), (buf[1], uy * ct + ux * st)):
+        np.multiply(unit[:, :, None], lev[:, None, :],  # the x and y planes, not agents
+                    out=plane[:, 2:].reshape(n, headings, speeds))
+    return buf.transpose(1, 2, 0)
 
 
 def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
@@ -230,16 +236,21 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                     p: Mapping[str, Any], guard: bool) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cx, cy = cand[..., 0], cand[..., 1]
-    cost = np.hypot(cx - v_apf[:, 0:1], cy - v_apf[:, 1:2])
+    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]
+    cost = np.sqrt(ex * ex + ey * ey)  # |c - v_apf| (np.hypot is several times slower)
+    walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):
         fused = _fused_kernel()
         rows, u, hit = (fused or pair_terms_numpy)(inp, cand, q, p, guard)
-        red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
-        urg[rows] = red(urg[rows], u)
-        if guard:
-            bad[rows] |= hit
-    cost = cost + float(p["w_ttc"]) * urg
+        if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
+            urg, bad = u, (hit if guard else bad)  # 0 + u and False | hit: the same bits
+        else:
+            red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+            urg[rows] = red(urg[rows], u)
+            if guard:
+                bad[rows] |= hit
+    cost += float(p["w_ttc"]) * urg
     return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
 
 
