@@ -10,11 +10,15 @@ is found against every cone at once: it is the step that takes the APF command
 
     cost(c) = |c - v_apf|                                stay with what the field asks
             + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
-            + 1000 if c touches a body within dt         never into a body this step
+            + inf if c may touch a body within dt        never into a body this step
 
 ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
 on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
 is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014).
+The step guard checks a body's straight motion over dt; against a partner that plans too
+(``guard_reciprocal``), whose choice this step cannot be predicted, the agent keeps to its
+half of the surface gap instead, so two agents that both do cannot touch at any dt. The
+guard is strict (unless every candidate fails it): no urgency, however large, buys a touch.
 When v_apf lies in no cone within the horizon it is its own best candidate and F_CC = 0:
 away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
 zero), so an agent slows, waits or backs off when no full-speed way out exists.
@@ -35,8 +39,6 @@ import numpy as np
 
 from .base import PlannerInput, PlannerOutput, clip_norm
 from .geometry import collision_cones
-
-GUARD_COST = 1e3  # a candidate that touches a body within one planner period
 
 
 def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
@@ -61,6 +63,8 @@ class Prediction:
     parked: np.ndarray  # standing and not an agent: its disc does not grow
     horizon: np.ndarray
     to_goal: np.ndarray  # the agent's distance to its goal
+    half: np.ndarray  # the step guard keeps the agent to its half of the gap (a partner)
+    room: np.ndarray  # |d| (|d| - touch) / 2: c . d dt beyond it crosses the half gap
 
     def rows(self, sel) -> Prediction:
         return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
@@ -89,10 +93,13 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     h = float(p["horizon"])
     hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
     e = inp.goal[i] - inp.q[i]
+    touch = inp.radius[i] + inp.body_r[j]
+    D = np.hypot(d[:, 0], d[:, 1])
+    half = recip & (p["guard_reciprocal"] == "half_gap")
     return Prediction(i, d, np.where(recip, 2.0, 1.0),
                       vb + np.where(recip[:, None], inp.v[i], 0.0),
-                      inp.radius[i] + inp.body_r[j], standing, parked,
-                      np.where(parked, hs, h), np.hypot(e[:, 0], e[:, 1]))
+                      touch, standing, parked, np.where(parked, hs, h),
+                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * (D - touch))
 
 
 def _entry_time(a, b, cc, R, growth, parked):
@@ -141,7 +148,11 @@ def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[
         return ttc, None
     t = np.clip(b / a, 0.0, dt)
     gap2 = D2 - 2 * t * b + t * t * a
-    return ttc, (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+    hit = (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+    if q.half.any():  # ``guard_reciprocal``: a partner's own choice is not predicted
+        own = (cx * d[:, 0:1] + cy * d[:, 1:2]) * dt > q.room[:, None]
+        hit = np.where(q.half[:, None], own, hit)
+    return ttc, hit
 
 
 def heading_order(headings: int) -> np.ndarray:
@@ -161,13 +172,19 @@ def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
     n = inp.n
     sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
     base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
-    ang = (np.arctan2(base[:, 1], base[:, 0])[:, None]
-           + 2 * np.pi * heading_order(headings)[None, :] / headings)
+    bl = np.hypot(base[:, 0], base[:, 1])
+    u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
+    th = 2 * np.pi * heading_order(headings) / headings  # rotations of u: no trig per agent
+    ct, st = np.cos(th)[None, :], np.sin(th)[None, :]
+    ux, uy = u[:, 0:1], u[:, 1:2]
     lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
-    cx = (np.cos(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
-    cy = (np.sin(ang)[:, :, None] * lev[:, None, :]).reshape(n, headings * speeds)
-    return np.concatenate([v_apf[:, None, :], np.zeros((n, 1, 2)),
-                           np.stack([cx, cy], axis=2)], axis=1)
+    buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous
+    buf[:, :, 0] = v_apf.T
+    buf[:, :, 1] = 0.0
+    for plane, unit in ((buf[0], ux * ct - uy * st), (buf[1], uy * ct + ux * st)):
+        np.multiply(unit[:, :, None], lev[:, None, :],  # the x and y planes, not agents
+                    out=plane[:, 2:].reshape(n, headings, speeds))
+    return buf.transpose(1, 2, 0)
 
 
 def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
@@ -219,16 +236,22 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                     p: Mapping[str, Any], guard: bool) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cx, cy = cand[..., 0], cand[..., 1]
-    cost = np.hypot(cx - v_apf[:, 0:1], cy - v_apf[:, 1:2])
+    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]
+    cost = np.sqrt(ex * ex + ey * ey)  # |c - v_apf| (np.hypot is several times slower)
+    walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):
         fused = _fused_kernel()
         rows, u, hit = (fused or pair_terms_numpy)(inp, cand, q, p, guard)
-        red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
-        urg[rows] = red(urg[rows], u)
-        if guard:
-            bad[rows] |= hit
-    return cost + float(p["w_ttc"]) * urg + GUARD_COST * bad
+        if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
+            urg, bad = u, (hit if guard else bad)  # 0 + u and False | hit: the same bits
+        else:
+            red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+            urg[rows] = red(urg[rows], u)
+            if guard:
+                bad[rows] |= hit
+    cost += float(p["w_ttc"]) * urg
+    return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
 
 
 def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
