@@ -86,8 +86,22 @@ def test_ttc_matches_reference(p, w, a, b, R):
     if math.isinf(r):
         # the reference's ternary search resolves "never" only up to grazing rays
         assert math.isinf(t) or ref._dist_at(p, w, a, b, t) == pytest.approx(R, abs=1e-6)
+    elif math.isinf(t):
+        # a ray that only grazes the capsule (closest approach exactly R, as hypothesis
+        # found: p (0, 0), w (5, 0), a (4.17, 0.5), b (0, 1), R 0.5) touches at one instant:
+        # either answer is right on that boundary
+        assert ref._dist_at(p, w, a, b, r) == pytest.approx(R, abs=1e-6)
     else:
         assert t == pytest.approx(r, abs=1e-5, rel=1e-6)
+
+
+def test_ttc_of_a_grazing_ray():
+    """The counterexample hypothesis found, kept as a plain test: grazing, not crossing."""
+    p, w, a, b, R = (0.0, 0.0), (5.0, 0.0), (4.172186358238356, 0.5), (0.0, 1.0), 0.5
+    t = capsule_ttc(one(p), one(w), one(a), one(b), R)[0]
+    assert math.isinf(t) or t == pytest.approx(ref.ttc(p, w, a, b, R), abs=1e-5)
+    assert capsule_ttc(one(p), one(w), one(a), one(b), R + 0.01)[0] == pytest.approx(
+        ref.ttc(p, w, a, b, R + 0.01), abs=1e-5)
 
 
 @settings(max_examples=40, deadline=None)
