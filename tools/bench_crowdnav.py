@@ -107,6 +107,8 @@ def main() -> int:
             for robot, opts in robots.items():
                 if n > 0 and robot != "apfcc (default)" and robot != "ORCA robot":
                     continue  # the hold-outs: the default planner and the check
+                if "sensing" in changes.get("robot", {}) and robot == "ORCA robot":
+                    continue  # the ORCA planner reads true states only (it refuses sensing)
                 r = sweep(world, seeds, opts, Path(d) / f"s{n}_{len(rows)}")
                 rows.append((label, robot, r))
                 print(" | ".join([label, robot, cell(r, "cn_swept"), cell(r, "cn")]),
