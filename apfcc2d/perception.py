@@ -51,7 +51,6 @@ from .tracks import Tracks
 
 TRACK_MEMORY = 2.0  # s
 NOISE_STREAM = 14
-COAST_SPREAD = 1.0  # a remembered body is dropped once 2 sigma of it exceeds this x its radius
 SEE_SPEED = 0.2  # m/s: a body slower than this may be looking any way
 
 
@@ -200,8 +199,6 @@ class Perception:
         if coast.any():
             q[coast], vq[coast], Pc = self.tracks.predicted(at[coast], age[coast])
             pxx[coast] = Pc[:, 0]
-            # a track that has grown vaguer than the body itself is dropped
-            coast &= 2.0 * np.sqrt(pxx) <= COAST_SPREAD * self.body_r[pj]
         known = seen | coast
         return known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known]
 

@@ -250,10 +250,9 @@ def test_perceived_bodies_are_grown_by_what_the_robot_does_not_know():
 # -- tracks: memory, Kalman, latency compensation, reciprocity ---------------------------------
 
 def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped():
-    """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity,
-    with a spread that grows, until two spreads exceed the body's radius (COAST_SPREAD)
-    or TRACK_MEMORY has passed; then forgotten."""
-    from apfcc2d.perception import COAST_SPREAD, TRACK_MEMORY
+    """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity for
+    TRACK_MEMORY seconds, with a spread that grows; then forgotten."""
+    from apfcc2d.perception import TRACK_MEMORY
 
     p = _perception(fov=90.0)
     v = np.array([[0.0, 0.0], [0.5, 0.0], [0, 0], [0, 0]])
@@ -263,14 +262,13 @@ def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped():
         pos = np.array([[0.0, 0.0], [3.0 + 0.05 * k, 0.0], [0, 0], [0, 0]])
         got.append(p.perceive(pos, v, heading, np.zeros(1, np.intp), np.array([1])))
     assert all(g.seen[0] and g.age[0] == 0 for g in got[:5])
-    coasted = [g for g in got[5:] if g.seen[0]]
-    n = len(coasted)
-    assert 5 <= n <= int(round(TRACK_MEMORY / 0.1))
-    assert all(g.seen[0] for g in got[5:5 + n])  # remembered without a gap, then dropped
-    want = [3.0 + 0.05 * k for k in range(5, 5 + n)]
+    memory = int(round(TRACK_MEMORY / 0.1))
+    coasted = got[5:5 + memory]
+    assert all(g.seen[0] for g in coasted)
+    want = [3.0 + 0.05 * k for k in range(5, 5 + memory)]
     assert [g.q[0, 0] for g in coasted] == pytest.approx(want)
-    spreads = [g.spread[0] for g in coasted]
-    assert np.all(np.diff(spreads) > 0) and 2 * spreads[-1] <= COAST_SPREAD * 0.5
+    assert np.all(np.diff([g.spread[0] for g in coasted]) > 0)
+    assert not any(g.seen[0] for g in got[5 + memory:])
 
 
 def test_latency_is_compensated_along_the_perceived_velocity():

@@ -59,3 +59,25 @@ def test_predicted_partners_can_touch_at_coarse_steps() -> None:
         inp.dt = 0.5
         gaps.append(closest_gap(inp.q, clip_norm(info.fn(inp, p).command, inp.max_speed), 0.5))
     assert min(gaps) < 0
+
+
+def test_a_partner_seen_overlapping_may_not_be_closed_on_but_may_be_left():
+    """A perceived partner can look overlapping (grown by its uncertainty). The half gap is
+    then 0, not negative: standing still and backing off pass the guard, closing does not,
+    so the guard never gives up on every candidate and lets the agent drive anywhere."""
+    from apfcc2d.planners.apfcc_params import APFCC_PARAMS
+    from apfcc2d.planners.escape import predict, time_to_collision
+
+    p = {k: v.default for k, v in APFCC_PARAMS.items()}
+    q = np.array([[0.0, 0.0]])
+    body_q = np.array([[0.0, 0.0], [1.9, 0.0]])  # surface gap -0.1 with radii 1
+    inp = PlannerInput(q, np.zeros((1, 2)), np.array([[5.0, 0.0]]), np.ones(1),
+                       np.full(1, 2.0), body_q, np.zeros((2, 2)), np.ones(2), np.array([0]),
+                       np.array([1]), np.arange(1), dt=0.1,
+                       body_agent=np.array([True, True]))
+    d = body_q[[1]] - q
+    pred = predict(inp, np.array([0]), np.array([1]), d, p, np.zeros((1, 2)))
+    assert pred.half[0] and pred.room[0] == 0.0
+    cx = np.array([[0.0, -1.0, 1.0]])  # stand, back off, close in
+    _, hit = time_to_collision(cx, np.zeros((1, 3)), pred, p, dt=0.1)
+    assert hit[0].tolist() == [False, False, True]

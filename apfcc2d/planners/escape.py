@@ -64,7 +64,8 @@ class Prediction:
     horizon: np.ndarray
     to_goal: np.ndarray  # the agent's distance to its goal
     half: np.ndarray  # the step guard keeps the agent to its half of the gap (a partner)
-    room: np.ndarray  # |d| (|d| - touch) / 2: c . d dt beyond it crosses the half gap
+    room: np.ndarray  # |d| max(|d| - touch, 0) / 2: c . d dt beyond it crosses the half gap
+    # (0 when the discs overlap, as a perceived, grown body may: then no closing at all)
 
     def rows(self, sel) -> Prediction:
         return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
@@ -99,7 +100,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     return Prediction(i, d, np.where(recip, 2.0, 1.0),
                       vb + np.where(recip[:, None], inp.v[i], 0.0),
                       touch, standing, parked, np.where(parked, hs, h),
-                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * (D - touch))
+                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0))
 
 
 def _entry_time(a, b, cc, R, growth, parked):
