@@ -8,8 +8,11 @@ body j) that the neighbour search found:
   past states (pose of the agent and of the bodies at capture time; before enough history
   exists, the state at t = 0);
 - range: the surface gap at capture time is at most ``range``;
-- fov: the bearing of j's centre is within fov / 2 of i's heading (steered agents: their
-  heading; holonomic agents: their direction of motion, ``kinematics.HeadingTrack``);
+- fov: the bearing of j's centre is within fov / 2 of where i's sensor points (steered
+  agents: their heading; holonomic agents: their direction of motion,
+  ``kinematics.HeadingTrack``; a holonomic agent that stands sweeps its view round at
+  ``scan_rate``: its heading says nothing then, and a robot parked facing a corner would
+  otherwise be blind to the room);
 - occlusion: j is hidden when one nearer disc k (centre nearer than j's) covers j's whole
   angular interval, |bearing_j - bearing_k| + asin(r_j / D_j) <= asin(r_k / D_k), tested
   over all pairs of pairs of each agent at once (several discs that together cover j, each
@@ -51,6 +54,7 @@ from .tracks import Tracks
 
 TRACK_MEMORY = 2.0  # s
 NOISE_STREAM = 14
+SCAN_SPEED = 0.05  # m/s: a holonomic agent slower than this stands, and scans
 SEE_SPEED = 0.2  # m/s: a body slower than this may be looking any way
 
 
@@ -69,10 +73,10 @@ class Perception:
     """One run's sensors: per-agent settings, the ring buffer of past states, the tracks."""
 
     def __init__(self, cfg: list[dict | None], dt: float, seed: int, body_r: np.ndarray,
-                 ring_size: int | None = None) -> None:
+                 ring_size: int | None = None, steered: np.ndarray | None = None) -> None:
         n = len(cfg)
         exact = {"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.0,
-                 "velocity": "true", "latency": 0.0}
+                 "velocity": "true", "latency": 0.0, "scan_rate": 0.0}
         c = [exact if b is None else b for b in cfg]
         self.n, self.dt, self.body_r = n, dt, body_r
         self.range = np.array([np.inf if b["range"] is None else b["range"] for b in c], float)
@@ -87,7 +91,22 @@ class Perception:
         self.k = 0
         self._ring: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.tracks = Tracks(dt)
+        self.scan = np.zeros(n)
+        self.scan_rate = np.array([b.get("scan_rate", 0.0) for b in c], float)
+        self.view = np.zeros(n)  # where each agent's sensor points this step
+        self.steered = np.zeros(n, bool) if steered is None else steered
         self.memory = int(round(TRACK_MEMORY / dt))
+
+    def _look(self, heading: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Where each sensor points (``view``): the heading, but a holonomic agent that
+        stands (its heading then says nothing) sweeps its view round at ``scan_rate``."""
+        n = self.n
+        still = ~self.steered & (np.hypot(vel[:n, 0], vel[:n, 1]) <= SCAN_SPEED)
+        self.scan = np.where(still, self.scan + self.scan_rate * self.dt, 0.0)
+        out = heading.copy()
+        out[:n] = wrap(out[:n] + self.scan)
+        self.view = out[:n].copy()
+        return out
 
     def uncertainty(self, agent: np.ndarray, v: np.ndarray, spread: np.ndarray | None = None
                     ) -> np.ndarray:
@@ -119,7 +138,9 @@ class Perception:
         cfg = [effective_sensing(world.sensing, a.sensing) for a in world.agents]
         if all(b is None for b in cfg):
             return None
-        return cls(cfg, world.dt, world.seed, body_r)
+        steered = np.array([a.kinematics is not None and a.kinematics.get("type") != "holonomic"
+                            for a in world.agents], bool)
+        return cls(cfg, world.dt, world.seed, body_r, steered=steered)
 
     def _remember(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray) -> None:
         if self._ring is None:
@@ -133,7 +154,7 @@ class Perception:
                  pj: np.ndarray, walls: Walls | None = None) -> Perceived:
         """This step's perception of the pairs (pi, pj), from the true state of every body
         (pos, vel (m, 2), heading (m,)); call once per step, in order."""
-        self._remember(pos, vel, heading)
+        self._remember(pos, vel, self._look(heading, vel))
         rp, rv, rh = self._ring
         slot = (np.maximum(self.k - self.lag, 0) % self.size)[pi]
         me, it = rp[slot, pi], rp[slot, pj]

@@ -126,7 +126,7 @@ class Video:
         o = step.out
         self.video.add(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
                                   step.contacts, o.cone_i, o.cone_a, o.cone_b, step.heading,
-                                  step.lidar, step.seen))
+                                  step.lidar, step.seen, step.view))
 
     def close(self, complete: bool = True) -> list[str]:
         self.info = self.video.close()
@@ -176,7 +176,7 @@ class PerceivedBodies:
 
     def record(self, step: Step) -> None:
         if self.writer is not None:
-            self.writer.append(step.t, *step.seen)
+            self.writer.append(step.t, *step.seen, step.view)
 
     def close(self, complete: bool = True) -> list[str]:
         if self.writer is None:

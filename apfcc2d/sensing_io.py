@@ -17,7 +17,8 @@ import pyarrow.parquet as pq
 from .trajectory import COMPRESSION, _tmp
 
 PERCEIVED_SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.list_(pa.int32())),
-                              ("x", pa.list_(pa.float64())), ("y", pa.list_(pa.float64()))])
+                              ("x", pa.list_(pa.float64())), ("y", pa.list_(pa.float64())),
+                              ("view", pa.list_(pa.float64()))])
 
 
 class PerceivedWriter:
@@ -31,11 +32,13 @@ class PerceivedWriter:
         self.t: list[float] = []
         self.agent: list[np.ndarray] = []
         self.q: list[np.ndarray] = []
+        self.view: list[np.ndarray] = []
 
-    def append(self, t: float, agent: np.ndarray, q: np.ndarray) -> None:
+    def append(self, t: float, agent: np.ndarray, q: np.ndarray, view: np.ndarray) -> None:
         self.t.append(t)
         self.agent.append(np.asarray(agent, np.int32))
         self.q.append(np.asarray(q, float).reshape(-1, 2))
+        self.view.append(np.asarray(view, float))
         if len(self.t) >= self.chunk_steps:
             self.flush()
 
@@ -48,10 +51,14 @@ class PerceivedWriter:
         def lists(v: np.ndarray) -> pa.ListArray:
             return pa.ListArray.from_arrays(off, pa.array(np.ascontiguousarray(v)))
 
+        n = len(self.view[0])
+        view = pa.ListArray.from_arrays(pa.array((np.arange(len(self.t) + 1) * n)
+                                                 .astype(np.int32)),
+                                        pa.array(np.concatenate(self.view)))
         cols = [pa.array(np.array(self.t, float)), lists(np.concatenate(self.agent)),
-                lists(q[:, 0]), lists(q[:, 1])]
+                lists(q[:, 0]), lists(q[:, 1]), view]
         self.writer.write_table(pa.Table.from_arrays(cols, schema=PERCEIVED_SCHEMA))
-        self.t, self.agent, self.q = [], [], []
+        self.t, self.agent, self.q, self.view = [], [], [], []
 
     def close(self) -> None:
         self.flush()
@@ -59,17 +66,21 @@ class PerceivedWriter:
         os.replace(self.tmp, self.path)
 
 
-def iter_perceived(path: Path) -> Iterator[tuple[float, tuple[np.ndarray, np.ndarray]]]:
-    """perceived.parquet step by step: t and (agents (k,), perceived positions (k, 2))."""
+def iter_perceived(path: Path) -> Iterator[tuple[float, tuple]]:
+    """perceived.parquet step by step: t and ((agents (k,), perceived positions (k, 2)),
+    where each sensor points (n,))."""
     for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
         t = batch.column("t").to_numpy()
         cols = {c: batch.column(c) for c in ("agent", "x", "y")}
         off = cols["agent"].offsets.to_numpy()
         flat = {c: v.flatten().to_numpy() for c, v in cols.items()}
+        view = batch.column("view")
+        n = len(view[0]) if len(view) else 0
+        views = view.flatten().to_numpy().reshape(len(t), n)
         for s in range(len(t)):
             sl = slice(off[s] - off[0], off[s + 1] - off[0])
-            yield float(t[s]), (flat["agent"][sl].astype(np.intp),
-                                np.stack([flat["x"][sl], flat["y"][sl]], axis=1))
+            yield float(t[s]), ((flat["agent"][sl].astype(np.intp),
+                                 np.stack([flat["x"][sl], flat["y"][sl]], axis=1)), views[s])
 
 
 def iter_lidar(path: Path, n: int) -> Iterator[tuple[float, np.ndarray]]:

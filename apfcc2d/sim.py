@@ -83,6 +83,7 @@ class Step:
     omega: np.ndarray | None = None  # (m,) turn rate (rad/s)
     lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
     seen: tuple[np.ndarray, np.ndarray] | None = None  # perceived (agent, position) pairs
+    view: np.ndarray | None = None  # (n,) where each agent's sensor points (perception)
 
 
 def check_runnable(world: World) -> None:
@@ -310,8 +311,9 @@ class Simulation(RouteFollowing):
         self.metrics.update_turns(s.pos[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
+        view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
-                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen)
+                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view)
 
     def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here."""

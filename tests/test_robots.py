@@ -355,3 +355,22 @@ def test_ray_capsule_against_hand_worked_values():
     r = np.array([0.5, 0.25, 0.5, 0.6])
     # side face at x = 2.5; side face y = 1.75; pointing away: miss; inside: 0
     assert ray_capsule(o, u, a, b, r).tolist() == pytest.approx([2.5, 1.75, np.inf, 0.0])
+
+
+def test_a_standing_holonomic_agent_scans_and_sees_what_is_behind_it():
+    """fov 90 facing +x, a body standing behind: a moving agent (looking where it goes)
+    never sees it; a standing one sweeps its view round at scan_rate and does, within the
+    half turn; with scan_rate 0 it keeps looking ahead."""
+    pos = np.array([[0.0, 0.0], [-3.0, 0.0], [0, 0], [0, 0]])
+
+    def seen_steps(rate: float, vel0: tuple[float, float]) -> list[int]:
+        p = _perception(fov=90.0, scan_rate=rate)
+        vel = np.zeros((4, 2))
+        vel[0] = vel0
+        return [k for k in range(40) if p.perceive(pos, vel, np.zeros(4), np.zeros(1, np.intp),
+                                                   np.array([1])).seen[0]]
+
+    first = seen_steps(1.5, (0.0, 0.0))
+    assert first and first[0] * 0.1 <= np.pi / 1.5 + 0.1
+    assert seen_steps(0.0, (0.0, 0.0)) == []
+    assert seen_steps(1.5, (1.0, 0.0)) == []

@@ -32,6 +32,7 @@ class FrameState:
     heading: np.ndarray | None = None  # (m,) rad: a tick from each agent's centre
     lidar: np.ndarray | None = None  # (n, beams) ranges
     seen: tuple[np.ndarray, np.ndarray] | None = None  # (agent, perceived position) pairs
+    view: np.ndarray | None = None  # (n,) where each sensor points (default: the heading)
 
 
 def _outline_at(o, pos, angle: float) -> np.ndarray:
@@ -172,7 +173,8 @@ class FrameDrawer:
                 if deg >= 360.0:
                     continue
                 r = int((rng if rng is not None else 3.0) * self.scale)
-                h = -np.degrees(s.heading[a])  # pixel y points down
+                look = s.heading if s.view is None else s.view
+                h = -np.degrees(look[a])  # pixel y points down
                 c = tuple(int(x) for x in self.colours[a])
                 cv2.ellipse(img, tuple(P[a]), (r, r), h, -deg / 2, deg / 2, c, 1, aa)
                 for side in (-deg / 2, deg / 2):

@@ -77,7 +77,8 @@ def states(run_dir: Path, world, bodies):
                          row["arrived"][:n].astype(bool),
                          np.stack([row["fx"][:n], row["fy"][:n]], axis=1),
                          contacts, cone_i, cone_a, cone_b, row.get("heading"),
-                         _at(lidar, t, "lidar.parquet"), _at(seen, t, "perceived.parquet"))
+                         _at(lidar, t, "lidar.parquet"),
+                         *(_at(seen, t, "perceived.parquet") or (None, None)))
 
 
 def _sensed(run_dir: Path, n: int):

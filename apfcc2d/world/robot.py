@@ -70,7 +70,8 @@ def kinematics_block(b: dict[str, Any] | None) -> dict[str, Any] | None:
 
 
 SENSING_DEFAULTS: dict[str, Any] = {"range": None, "fov": 360.0, "occlusion": False,
-                                    "position_noise": 0.0, "velocity": "true", "latency": 0.0}
+                                    "position_noise": 0.0, "velocity": "true", "latency": 0.0,
+                                    "scan_rate": 1.5}
 SENSING_DOC = {
     "range": "surface gap beyond which nothing is seen (m; null: the planner's own reach)",
     "fov": "field of view (degrees, in (0, 360]) centred on the heading (holonomic agents: "
@@ -82,6 +83,9 @@ SENSING_DOC = {
                 "per seen body from the noisy positions",
     "latency": "the planner sees the world as it was this long ago (s, a multiple of dt), "
                "carried forward along the perceived velocities",
+    "scan_rate": "a holonomic agent that stands (so has no direction of motion to look along) "
+                 "sweeps its field of view round at this rate (rad/s; 0: it keeps looking "
+                 "the way it last moved): nothing comes up on a waiting robot unseen",
 }
 #: ``--sensing`` presets
 SENSING_PRESETS = {
@@ -93,7 +97,8 @@ SENSING_PRESETS = {
 def sensing_schema() -> dict[str, Any]:
     props = {"range": {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": 1e6},
              "fov": _FOV, "occlusion": {"type": "boolean"}, "position_noise": _NONNEG,
-             "velocity": {"enum": ["true", "estimated"]}, "latency": _NONNEG}
+             "velocity": {"enum": ["true", "estimated"]}, "latency": _NONNEG,
+             "scan_rate": _NONNEG}
     return {"type": ["object", "null"], "additionalProperties": False,
             "properties": {k: dict(v, description=SENSING_DOC[k]) for k, v in props.items()}}
 
