@@ -233,7 +233,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         gap2 = d[0] ** 2 + d[1] ** 2 - 2 * tt * b + tt * tt * a
         if plans and p["reciprocal"] and p["guard_reciprocal"] == "half_gap":  # half the gap
             D = math.hypot(*d)
-            hit = (c[0] * d[0] + c[1] * d[1]) * dt > 0.5 * D * (D - radius - r_o)
+            hit = (c[0] * d[0] + c[1] * d[1]) * dt > 0.5 * D * max(D - radius - r_o, 0.0)
         else:
             hit = b > 0 and gap2 < (radius + r_o) ** 2
         bad = bad or (dt > 0 and p["step_guard"] and hit)
