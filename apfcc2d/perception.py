@@ -131,15 +131,15 @@ class Perception:
         return self.full_fov[pi] | (sp <= SEE_SPEED) | (off <= self.half_fov[pi])
 
     @classmethod
-    def of(cls, world, body_r: np.ndarray) -> Perception | None:
-        """The world's perception, or None when no agent senses (exact, as before)."""
+    def of(cls, world, body_r: np.ndarray, steered: np.ndarray | None = None
+           ) -> Perception | None:
+        """The world's perception, or None when no agent senses (exact, as before);
+        ``steered`` (n,) marks the agents with a heading of their own (they do not scan)."""
         from .world.robot import effective_sensing
 
         cfg = [effective_sensing(world.sensing, a.sensing) for a in world.agents]
         if all(b is None for b in cfg):
             return None
-        steered = np.array([a.kinematics is not None and a.kinematics.get("type") != "holonomic"
-                            for a in world.agents], bool)
         return cls(cfg, world.dt, world.seed, body_r, steered=steered)
 
     def _remember(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray) -> None:

@@ -133,56 +133,59 @@ class Video:
         return [self.path.name] if self.info["frames"] else []
 
 
-class LidarScans:
+class _SensorFile:
+    """A Parquet file that only worlds with that sensor write: ``name``, the writer made
+    by ``writer(sim)`` (None: nothing to write), and ``row(step)`` appended each step."""
+
+    name = ""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / self.name
+        self.writer = None
+
+    def start(self, sim: Simulation) -> None:
+        self.writer = self.make(sim)
+
+    def record(self, step: Step) -> None:
+        if self.writer is not None:
+            self.writer.append(step.t, *self.row(step))
+
+    def close(self, complete: bool = True) -> list[str]:
+        if self.writer is None:
+            return []
+        self.writer.close()
+        return [self.name]
+
+
+class LidarScans(_SensorFile):
     """lidar.parquet: per step and agent, ``t``, ``agent`` and the ``ranges`` of its beams
     (a list column, beams in order of angle from heading - fov/2), for worlds with a lidar."""
 
     name = "lidar.parquet"
 
-    def __init__(self, out_dir: Path) -> None:
-        self.path = out_dir / self.name
-        self.writer = None
-
-    def start(self, sim: Simulation) -> None:
+    def make(self, sim: Simulation):
         from .trajectory import LidarWriter
 
-        self.writer = LidarWriter(self.path) if sim.lidar is not None else None
+        return LidarWriter(self.path) if sim.lidar is not None else None
 
-    def record(self, step: Step) -> None:
-        if self.writer is not None:
-            self.writer.append(step.t, step.lidar)
-
-    def close(self, complete: bool = True) -> list[str]:
-        if self.writer is None:
-            return []
-        self.writer.close()
-        return [self.name]
+    def row(self, step: Step) -> tuple:
+        return (step.lidar,)
 
 
-class PerceivedBodies:
+class PerceivedBodies(_SensorFile):
     """perceived.parquet: per step, where each agent perceives the bodies it sees or
-    remembers (``sensing_io``), for worlds with sensing; ``apfcc2d render`` draws it."""
+    remembers and where its sensor points (``sensing_io``), for worlds with sensing;
+    ``apfcc2d render`` draws it."""
 
     name = "perceived.parquet"
 
-    def __init__(self, out_dir: Path) -> None:
-        self.path = out_dir / self.name
-        self.writer = None
-
-    def start(self, sim: Simulation) -> None:
+    def make(self, sim: Simulation):
         from .sensing_io import PerceivedWriter
 
-        self.writer = PerceivedWriter(self.path) if sim.perception is not None else None
+        return PerceivedWriter(self.path) if sim.perception is not None else None
 
-    def record(self, step: Step) -> None:
-        if self.writer is not None:
-            self.writer.append(step.t, *step.seen, step.view)
-
-    def close(self, complete: bool = True) -> list[str]:
-        if self.writer is None:
-            return []
-        self.writer.close()
-        return [self.name]
+    def row(self, step: Step) -> tuple:
+        return (*step.seen, step.view)
 
 
 class Plots:

@@ -183,7 +183,7 @@ class Simulation(RouteFollowing):
         if self.engine.drive is not None:
             self.steered[: self.n] = self.engine.steered
             self.plan_radius = self.radius + self.engine.drive.margin
-        self.perception = Perception.of(world, b.radius)
+        self.perception = Perception.of(world, b.radius, self.steered[: self.n])
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
         if self.lidar is not None and self.shapes is not None:
