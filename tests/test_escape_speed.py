@@ -1,4 +1,4 @@
-"""The union escape's fused numba kernel gives the numpy path's output bit for bit."""
+"""The union escape's fused numba kernel makes the numpy path's choices bit for bit."""
 
 from __future__ import annotations
 
@@ -34,24 +34,24 @@ def world(name: str) -> dict:
     return packed() if name == "jam" else json.loads((ROOT / "worlds" / f"{name}.json").read_text())
 
 
-def scored_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
-                 ) -> list[tuple]:
-    """The arguments of every ``candidate_costs`` call over ``steps`` steps of ``doc``,
-    after ``skip`` (every world's agents meet only after a while)."""
+def hot_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
+              ) -> list[tuple]:
+    """The arguments of every ``hot_best`` call over ``steps`` steps of ``doc``, after
+    ``skip`` (every world's agents meet only after a while)."""
     doc = {**doc, "planner": {**doc.get("planner", {"type": "apfcc"}), **params}}
     calls = []
-    real = escape.candidate_costs
+    real = escape.hot_best
 
-    def spy(inp, cand, v_apf, q, p, guard):
-        calls.append((inp, cand, v_apf, q, p, guard))
-        return real(inp, cand, v_apf, q, p, guard)
+    def spy(inp, v_apf, q, hot, p, guard):
+        calls.append((inp, v_apf, q, hot, p, guard))
+        return real(inp, v_apf, q, hot, p, guard)
 
     sim = Simulation(build(doc))
     for k in range(skip + steps):
         if k == skip:
-            monkeypatch.setattr(escape, "candidate_costs", spy)
+            monkeypatch.setattr(escape, "hot_best", spy)
         sim.advance(sim.observe())
-    return [c for c in calls if len(c[3].i)]
+    return [c for c in calls if len(c[2].i)]
 
 
 CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_circle",
@@ -59,31 +59,51 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
                                                     for name in ("jam", "crowd")]
 
 
+def numpy_choice(monkeypatch, args: tuple) -> tuple:
+    """hot_best by the numpy path, and the cones its choice lies in (``_draw_cones``'s)."""
+    inp, v_apf, q, hot, p, guard = args
+    with monkeypatch.context() as m:
+        m.setattr(escape, "_fused_kernel", lambda: None)
+        best, v, act = escape.hot_best(*args)
+    assert act is None
+    qh = q.rows(hot[q.i])
+    rows = np.flatnonzero(hot)
+    pos = np.searchsorted(rows, qh.i)
+    rate, _ = escape.collision_rate(v[pos, 0:1], v[pos, 1:2], qh, p)
+    return best, v, rate[:, 0] > 1.0 / qh.horizon
+
+
 @pytest.mark.parametrize(("name", "params"), CASES,
                          ids=[f"{n}-{','.join(v) or 'default'}" for n, v in CASES])
-def test_fused_kernel_is_bit_identical(name: str, params: dict, monkeypatch) -> None:
+def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypatch) -> None:
+    """Every threatened agent's choice, and the cones drawn, equal the numpy path's."""
     doc = world(name)
     skip = int(round(SKIP.get(name, 8.0) / doc["dt"]))  # until the agents meet
-    calls = scored_calls(doc, params, 8, monkeypatch, skip)
+    calls = hot_calls(doc, params, 8, monkeypatch, skip)
     assert calls
-    for inp, cand, _, q, p, guard in calls:
-        ref = escape.pair_terms_numpy(inp, cand, q, p, guard)
-        got = numba_kernel.pair_terms_numba(inp, cand, q, p, guard)
-        assert np.array_equal(ref[0], got[0])
-        assert np.array_equal(ref[1], got[1])  # bit for bit, not allclose
-        assert (ref[2] is None) == (got[2] is None)
-        assert ref[2] is None or np.array_equal(ref[2], got[2])
+    assert escape._fused_kernel() is numba_kernel.hot_best_numba
+    for args in calls:
+        best, v, act = escape.hot_best(*args)
+        ref = numpy_choice(monkeypatch, args)
+        assert np.array_equal(best, ref[0])
+        assert np.array_equal(v, ref[1])  # bit for bit, not allclose
+        assert np.array_equal(act, ref[2])
 
 
-def test_costs_equal_with_and_without_numba(monkeypatch) -> None:
-    costs = escape.candidate_costs
-    assert escape._fused_kernel() is numba_kernel.pair_terms_numba
-    for inp, cand, v_apf, q, p, guard in scored_calls(world("jam"), {}, 6, monkeypatch):
-        got = costs(inp, cand, v_apf, q, p, guard)
+def test_whole_run_equal_with_and_without_numba(monkeypatch) -> None:
+    """A jam run to the end the same, bit for bit, on both paths."""
+    out = []
+    for fused in (True, False):
         with monkeypatch.context() as m:
-            m.setattr(escape, "_fused_kernel", lambda: None)  # the numpy path
-            ref = costs(inp, cand, v_apf, q, p, guard)
-        assert np.array_equal(ref, got)
+            if not fused:
+                m.setattr(escape, "_fused_kernel", lambda: None)
+            sim = Simulation(build(packed(60)))
+            for _ in range(60):
+                step = sim.observe()
+                sim.advance(step)
+            out.append((step.pos.copy(), step.out.cone_a.copy(), sim.metrics.arrived.copy()))
+    for got, ref in zip(out[0], out[1], strict=True):
+        assert np.array_equal(got, ref)
 
 
 @pytest.mark.parametrize("m", [1, 2, 7, 8, 9, 15, 16, 17, 128, 129, 130, 300, 1025, 4099])
@@ -96,3 +116,6 @@ def test_pairwise_sum_matches_reduceat(m: int) -> None:
     assert np.array_equal(out, np.add.reduceat(u, [0], axis=0)[0])
     numba_kernel._reduce(u, m, False, np.empty((9, 5)), out)
     assert np.array_equal(out, u.max(axis=0))
+    col = u[:, 0].copy()
+    total = col[0] + (numba_kernel._pairwise(col, 1, m - 1) if m > 1 else 0.0)
+    assert total == np.add.reduceat(u, [0], axis=0)[0, 0]

@@ -66,7 +66,7 @@ def test_a_partner_seen_overlapping_may_not_be_closed_on_but_may_be_left():
     then 0, not negative: standing still and backing off pass the guard, closing does not,
     so the guard never gives up on every candidate and lets the agent drive anywhere."""
     from apfcc2d.planners.apfcc_params import APFCC_PARAMS
-    from apfcc2d.planners.escape import predict, time_to_collision
+    from apfcc2d.planners.escape import collision_rate, predict
 
     p = {k: v.default for k, v in APFCC_PARAMS.items()}
     q = np.array([[0.0, 0.0]])
@@ -79,5 +79,5 @@ def test_a_partner_seen_overlapping_may_not_be_closed_on_but_may_be_left():
     pred = predict(inp, np.array([0]), np.array([1]), d, p, np.zeros((1, 2)))
     assert pred.half[0] and pred.room[0] == 0.0
     cx = np.array([[0.0, -1.0, 1.0]])  # stand, back off, close in
-    _, hit = time_to_collision(cx, np.zeros((1, 3)), pred, p, dt=0.1)
+    _, hit = collision_rate(cx, np.zeros((1, 3)), pred, p, dt=0.1)
     assert hit[0].tolist() == [False, False, True]

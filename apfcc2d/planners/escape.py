@@ -127,11 +127,43 @@ def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
     return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
 
 
-def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
-                      dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
-    """(pairs, K): when each candidate (cx, cy) reaches the pair's enlarged disc, which
-    grows by ``margin_growth`` per second for moving bodies (inf: never); and, if dt > 0,
-    whether it touches the body within dt."""
+def _entry_rate(a, b, cc, R, g, icc):
+    """1 / the first t >= 0 with |d - w t| <= R + g t, for pairs outside the disc (cc > 0):
+    the smaller root of (a - g^2) t^2 - 2 (b + R g) t + cc is cc / (B + sqrt(disc)), so its
+    inverse is (B + sqrt(disc)) / cc, a product with icc = 1 / cc (per pair): no division
+    per candidate. 0: never."""
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    return np.where(((B > 0) & (disc > 0)) | (A < -1e-9), (B + sq) * icc, 0.0)
+
+
+def _inside_rate(a, b, cc, R, g):
+    """The rate of a pair within its enlarged disc (cc <= 0, rare): inf while closing, else
+    1 / ``_entry_time``."""
+    ttc = np.where(b > 0, 0.0, _entry_time(a, b, cc, R, g))
+    return np.where(ttc > 0, 1.0 / np.where(ttc > 0, ttc, 1.0), np.inf)
+
+
+def _entry_time(a, b, cc, R, g):
+    """First t >= 0 with |d - w t| <= R + g t: the roots of (a - g^2) t^2 - 2 (b + R g) t
+    + cc; inf if never."""
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    small = np.abs(A) < 1e-9
+    root = np.where(small, np.where(B > 0, cc / np.maximum(2 * B, 1e-12), np.inf),
+                    (B - sq) / np.where(small, 1.0, A))
+    hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
+    return np.where(hit & (root >= 0), root, np.inf)
+
+
+def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
+                   dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
+    """(pairs, K): 1 / the time at which each candidate (cx, cy) reaches the pair's
+    enlarged disc, which grows by ``margin_growth`` per second for moving bodies (0: never,
+    inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
+    inverse needs no division and orders the same: ttc < h is rate > 1 / h."""
     d = q.d
     wx = q.scale[:, None] * cx - q.offset[:, 0:1]
     wy = q.scale[:, None] * cy - q.offset[:, 1:2]
@@ -140,20 +172,29 @@ def time_to_collision(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[
     a = np.maximum(wx * wx + wy * wy, 1e-12)
     b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
     cc = D2 - R * R
-    ttc = _entry_time(a, b, cc, R, float(p["margin_growth"]), q.parked)
-    ttc = np.where((cc < 0) & (b > 0), 0.0, ttc)  # inside the margin and closing
+    g = np.where(q.parked, 0.0, float(p["margin_growth"]))[:, None]
+    out = cc[:, 0] > 0
+    rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
+    if not out.all():
+        rate = np.where(out[:, None], rate, _inside_rate(a, b, cc, R, g))
     if p["goal_aware"] and q.standing.any():  # the goal comes first: that cone is moot
-        reach = q.to_goal[:, None] <= distance_until(ttc, np.hypot(cx, cy))
-        ttc = np.where(q.standing[:, None] & reach, np.inf, ttc)
+        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
+        rate = np.where(q.standing[:, None] & moot, 0.0, rate)
     if dt <= 0:
-        return ttc, None
-    t = np.clip(b / a, 0.0, dt)
-    gap2 = D2 - 2 * t * b + t * t * a
-    hit = (gap2 < (q.touch ** 2)[:, None]) & (b > 0)
+        return rate, None
+    t2 = (q.touch ** 2)[:, None]
+    # the least gap within dt: at the closest approach b / a, or at dt if that lies beyond
+    end = D2 - 2 * dt * b + dt * dt * a < t2
+    hit = (b > 0) & np.where(b >= a * dt, end, (D2 - t2) * a < b * b)
     if q.half.any():  # ``guard_reciprocal``: a partner's own choice is not predicted
         own = (cx * d[:, 0:1] + cy * d[:, 1:2]) * dt > q.room[:, None]
         hit = np.where(q.half[:, None], own, hit)
-    return ttc, hit
+    return rate, hit
+
+
+def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
+    """1/ttc - 1/horizon where positive, 1/ttc capped at 1e6 (a collision now)."""
+    return np.maximum(0.0, np.minimum(rate, 1e6) - 1.0 / horizon[:, None])
 
 
 def heading_order(headings: int) -> np.ndarray:
@@ -165,18 +206,25 @@ def heading_order(headings: int) -> np.ndarray:
     return np.r_[0, steps]
 
 
-def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
-               ) -> np.ndarray:
-    """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
-    evenly from v_apf's direction (the goal's, for an agent the field leaves at rest), in
-    ``heading_order``."""
-    n = inp.n
+def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n, 2) unit of v_apf's direction (the goal's, for an agent the field leaves at rest)
+    and the cos and sin of the ``headings`` rotations from it, in ``heading_order``."""
     sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
     base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
     bl = np.hypot(base[:, 0], base[:, 1])
     u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
     th = 2 * np.pi * heading_order(headings) / headings  # rotations of u: no trig per agent
-    ct, st = np.cos(th)[None, :], np.sin(th)[None, :]
+    return u, np.cos(th), np.sin(th)
+
+
+def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
+               ) -> np.ndarray:
+    """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
+    evenly from v_apf's direction (``directions``)."""
+    n = inp.n
+    u, cos, sin = directions(inp, v_apf, headings)
+    ct, st = cos[None, :], sin[None, :]
     ux, uy = u[:, 0:1], u[:, 1:2]
     lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
     buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous
@@ -210,8 +258,8 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     cuts = _blocks(q.i, p["block"])
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
         sub = q.rows(slice(lo, up))
-        ttc, hit = time_to_collision(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
-        u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / sub.horizon[:, None])
+        rate, hit = collision_rate(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
+        u = urgency(rate, sub.horizon)
         st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
         rows.append(sub.i[st])
         urg.append(red.reduceat(u, st, axis=0))
@@ -222,15 +270,15 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
 
 @cache
 def _fused_kernel() -> Callable[..., Any] | None:
-    """``escape_numba.pair_terms_numba`` if numba is installed (and APFCC2D_NUMBA is not
-    0): the same bits as the numpy path, about ten times faster."""
+    """``escape_numba.hot_best_numba`` if numba is installed (and APFCC2D_NUMBA is not 0):
+    the same choices as the numpy path, many times faster."""
     if os.environ.get("APFCC2D_NUMBA", "1") == "0":
         return None
     try:
-        from .escape_numba import pair_terms_numba
+        from .escape_numba import hot_best_numba
     except ImportError:
         return None
-    return pair_terms_numba
+    return hot_best_numba
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
@@ -242,8 +290,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):
-        fused = _fused_kernel()
-        rows, u, hit = (fused or pair_terms_numpy)(inp, cand, q, p, guard)
+        rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard)
         if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
             urg, bad = u, (hit if guard else bad)  # 0 + u and False | hit: the same bits
         else:
@@ -288,17 +335,18 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
 
 
 def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],
-               guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pairs whose cone holds v_apf within the horizon (or that v_apf touches this step);
-    the cones counted per agent; the agents inside an enlarged disc. Only the threatened
-    agents need their candidates scored: the others keep v_apf (cost 0, the least)."""
-    ttc, hit = time_to_collision(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
-                                 inp.dt if guard else 0.0)
-    in_cone = ttc[:, 0] < q.horizon
+               guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs whose cone holds v_apf within the horizon (``in_cone``), and those v_apf
+    touches this step too (the threat); the cones counted per agent; the agents inside an
+    enlarged disc. Only the threatened agents need their candidates scored: the others keep
+    v_apf (cost 0, the least)."""
+    rate, hit = collision_rate(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
+                               inp.dt if guard else 0.0)
+    in_cone = rate[:, 0] > 1.0 / q.horizon
     R = q.touch + float(p["margin"])
     inside = np.einsum("pc,pc->p", q.d, q.d) <= R * R
     threat = in_cone | (hit[:, 0] if guard else False)
-    return threat, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
+    return threat, in_cone, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
         q.i[inside], minlength=inp.n)
 
 
@@ -314,18 +362,27 @@ def first_best(cost: np.ndarray) -> np.ndarray:
 
 
 def hot_best(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, hot: np.ndarray,
-             p: Mapping[str, Any], guard: bool) -> tuple[np.ndarray, np.ndarray]:
+             p: Mapping[str, Any], guard: bool
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The best candidate (index, velocity) of each hot agent, scored on their rows alone:
     every row's costs are its own elementwise arithmetic, so the others' absence changes no
-    bit, and an agent that is not hot keeps v_apf (candidate 0, cost 0, the least)."""
+    bit, and an agent that is not hot keeps v_apf (candidate 0, cost 0, the least). With
+    the fused kernel, also the hot rows' cones that the choice still lies in (else None)."""
     h = np.flatnonzero(hot)
     sub = replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
                   max_speed=inp.max_speed[h], self_body=inp.self_body[h])
-    cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
     qh = q.rows(hot[q.i])
     qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
-    best = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
-    return best, cand[np.arange(len(h)), best]
+    heads, speeds, fused = int(p["headings"]), int(p["speeds"]), _fused_kernel()
+    if fused is None:
+        cand = candidates(sub, v_apf[h], heads, speeds)
+        best = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+        return best, cand[np.arange(len(h)), best], None
+    walls = None
+    if inp.bounds is not None and p["walls"]:
+        walls = wall_costs(sub, candidates(sub, v_apf[h], heads, speeds), p, guard)
+    unit, ct, st = directions(sub, v_apf[h], heads)
+    return fused(sub, v_apf[h], unit, qh, walls, p, guard, ct, st)
 
 
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
@@ -341,8 +398,9 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     n_cones = n_inside = np.zeros(n, np.int64)
     best = np.zeros(n, np.intp)
     hot = np.zeros(n, bool)
+    act = np.zeros(0, bool)  # the cones v_star lies in: v_apf's, unless it changed
     if len(i):
-        threat, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
+        threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[i[threat]] = True
     w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
     hot |= (w_urg[:, 0] > 0) | w_hit[:, 0]
@@ -351,21 +409,27 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     v_star = v_apf.copy()  # candidate 0, the best of every agent not hot
     if hot.any():
         h = np.flatnonzero(hot)
-        best[h], v_star[h] = hot_best(inp, v_apf, q, hot, p, guard)
+        best[h], v_star[h], act_hot = hot_best(inp, v_apf, q, hot, p, guard)
+        if act_hot is None:
+            act = None
+        else:
+            act[hot[q.i]] = act_hot
     f_cc = np.where((best == 0)[:, None], 0.0, v_star - F)
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=n_cones, n_inside=n_inside)
-    _draw_cones(out, inp, v_star, q, j, p)
+    _draw_cones(out, inp, v_star, q, j, p, act)
     return out
 
 
 def _draw_cones(out: PlannerOutput, inp: PlannerInput, v_star: np.ndarray, q: Prediction,
-                j: np.ndarray, p: Mapping[str, Any]) -> None:
-    """The cones the chosen velocity still lies in, as tangent points for the video."""
+                j: np.ndarray, p: Mapping[str, Any], act: np.ndarray | None) -> None:
+    """The cones the chosen velocity still lies in (``act``, found here if None), as
+    tangent points for the video."""
     if not len(q.i):
         return
-    ttc, _ = time_to_collision(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
-    act = ttc[:, 0] < q.horizon
+    if act is None:
+        rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+        act = rate[:, 0] > 1.0 / q.horizon
     R = (q.touch + float(p["margin"]))[act]
     w = v_star[q.i[act]] - inp.body_v[j[act]]
     cones = collision_cones(q.d[act], w, R)

@@ -1,13 +1,22 @@
-"""The union escape's (pairs x candidates) scoring as one fused numba kernel.
+"""The union escape's choice for the threatened agents as one fused numba kernel.
 
-``escape.candidate_costs`` builds a dozen (pairs x K) numpy temporaries per block; this
-kernel computes each pair-candidate's time to collision, urgency and step-guard hit in
-registers and reduces them per agent at once. It repeats numpy's operations one by one, in
-the same order, without fast-math (no reassociation, no fused multiply-add), and sums each
-agent's urgencies in ``np.add.reduceat``'s order (the first row, plus numpy's pairwise sum of
-the rest), so its output is bit-identical to ``escape.pair_terms_numpy``'s
-(tests/test_escape_speed.py checks it). numba is optional (``pip install apfcc2d[fast]``):
-without it the numpy path runs, with the same results.
+``escape.hot_best`` scores every candidate of every threatened agent against all its pairs
+as (pairs x candidates) numpy arrays, then takes the best. This kernel does the same per
+agent, candidate by candidate, and stops early where the result cannot change:
+- a candidate's cost is at least its distance from v_apf (urgencies are >= 0), so one
+  whose distance already exceeds the best cost so far (+ ``escape.TIE``) is skipped, and
+  once a whole heading is that far away the headings after it (which turn further) are too;
+- a candidate's urgency summed over the pairs so far is a lower bound of its total, so its
+  pairs stop once that bound exceeds the best, or at the first step-guard hit;
+- when every candidate fails the guard (the numpy path then scores them all as they are),
+  a second pass scores them all in full.
+A skipped candidate's cost is above the least by more than TIE, so it could never have been
+chosen. Every cost that is computed repeats numpy's operations one by one, in the same order,
+without fast-math (no reassociation, no fused multiply-add), and sums an agent's urgencies in
+``np.add.reduceat``'s order (the first row, plus numpy's pairwise sum of the rest): the
+choices are bit-identical to the numpy path's (tests/test_escape_speed.py checks it). numba
+is optional (``pip install apfcc2d[fast]``): without it the numpy path runs, with the same
+results.
 """
 
 from __future__ import annotations
@@ -21,24 +30,21 @@ import numpy as np
 from .base import PlannerInput
 
 INF = np.inf
+TIE = 1e-9  # escape.TIE
+SAFE = 1.0 - 1e-10  # a sum of non-negatives rounds by less than this, in any order
 
 
 @nb.njit(cache=True)
-def _entry(a: float, b: float, cc: float, R: float, g: float, growth_on: bool) -> float:
-    """``escape._entry_time`` for one pair and candidate, as selects (no branches, so that
-    the loop over candidates vectorises; the discarded lanes may divide by zero)."""
-    if not growth_on:
-        disc = b * b - a * cc
-        root = (b - np.sqrt(max(disc, 0.0))) / a
-        return root if (b > 0) & (disc > 0) else INF
+def _entry_time(a: float, b: float, cc: float, R: float, g: float) -> float:
+    """``escape._entry_time`` for one pair and candidate (pairs within their disc only)."""
     A = a - g * g
     B = b + R * g
     disc = B * B - A * cc
     sq = np.sqrt(max(disc, 0.0))
     small = abs(A) < 1e-9
-    r_small = cc / max(2 * B, 1e-12)
+    r_small = cc / max(2 * B, 1e-12) if B > 0 else INF
     root = r_small if small else (B - sq) / A
-    hit = (B > 0) if small else (((B > 0) & (disc > 0)) | (A <= 0))
+    hit = (B > 0) if small else (((B > 0) & (disc > 0)) if A > 0 else True)
     return root if hit & (root >= 0) else INF
 
 
@@ -104,6 +110,7 @@ def _pairwise(col: np.ndarray, lo: int, n: int) -> float:
         top += 1
 
 
+
 @nb.njit(cache=True)
 def _pw_rows(buf: np.ndarray, lo: int, n: int, acc: np.ndarray, out: np.ndarray) -> None:
     """out[k] = _pw_block(buf[:, k], lo, n) for every column k at once (n <= 128): the
@@ -155,60 +162,255 @@ def _reduce(buf: np.ndarray, m: int, use_sum: bool, acc: np.ndarray, out: np.nda
 
 
 @nb.njit(cache=True)
-def _score(starts, agent, cx, cy, sp, pf, pb, growth_on, goal_aware, dt, use_sum):
-    """Per agent group [starts[g], starts[g+1]) of pairs: aggregated urgency and step-guard
-    hits of each candidate. pf: (p, 12) float columns scale, ox, oy, d0, d1, R, D2, cc,
-    touch^2, growth, 1/horizon, to_goal, half (0 or 1), room; pb: (p,) standing."""
-    ng, K, guard = len(starts) - 1, cx.shape[1], dt > 0
-    S = np.zeros((ng, K))
-    H = np.zeros((ng, K), np.bool_)
+def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt: float
+          ) -> tuple[float, bool, float]:
+    """Urgency, step-guard hit (dt > 0) and collision rate of candidate (x, y), speed sp,
+    against pair row r: ``escape.collision_rate`` and ``escape.urgency`` for one pair and
+    candidate."""
+    sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
+    D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
+    wx = sc * x - ox
+    wy = sc * y - oy
+    a = max(wx * wx + wy * wy, 1e-12)
+    b = wx * d0 + wy * d1
+    if cc > 0:
+        A = a - g * g
+        B = b + R * g
+        disc = B * B - A * cc
+        sq = np.sqrt(max(disc, 0.0))
+        rate = (B + sq) * pf[r, 15] if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+    else:
+        ttc = 0.0 if b > 0 else _entry_time(a, b, cc, R, g)
+        rate = 1.0 / ttc if ttc > 0 else INF
+    if aware and pf[r, 14] > 0.0 and rate > 0 and tg * rate <= sp:
+        rate = 0.0  # a standing body past the goal
+    u = min(rate, 1e6) - ih
+    hit = False
+    if dt > 0:
+        if pf[r, 12] > 0.0:  # a partner: keep to half the gap
+            hit = (x * d0 + y * d1) * dt > pf[r, 13]
+        else:
+            end = D2 - 2 * dt * b + dt * dt * a < t2
+            hit = (b > 0) & (end if b >= a * dt else (D2 - t2) * a < b * b)
+    return max(0.0, u), hit, rate
+
+
+@nb.njit(cache=True)
+def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.ndarray,
+          wu: float, wb: bool, cfg: np.ndarray, thr: float, col: np.ndarray
+          ) -> tuple[float, bool]:
+    """(cost, bad) of candidate (x, y) for the agent of pair rows lo..up; (INF, True) as
+    soon as it cannot beat ``thr`` or (cfg[4]: first pass) fails the guard. cfg: w_ttc,
+    sum (1) or max, walls, goal_aware, first pass, dt."""
+    w, use_sum, walls, aware, first, dt = (cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0,
+                                           cfg[4] > 0, cfg[5])
+    ex, ey = x - vx, y - vy
+    base = np.sqrt(ex * ex + ey * ey)
+    if base + w * wu > thr or (wb and first):
+        return INF, True
+    bad, s = wb, 0.0
+    sp = np.sqrt(x * x + y * y) if aware else 0.0
+    for r in range(lo, up):
+        u, hit, _ = _pair(r, x, y, sp, pf, aware, dt)
+        col[r - lo] = u
+        bad |= hit
+        if hit and first:
+            return INF, True
+        s = s + u if use_sum else max(s, u)
+        low = s * SAFE if use_sum else s
+        if base + w * ((wu + low) if (walls and use_sum) else max(wu, low)) > thr:
+            return INF, True
+    m = up - lo
+    agg = col[0] if m > 0 else 0.0
+    if m > 1:
+        if use_sum:
+            agg += _pairwise(col, 1, m - 1)
+        else:
+            for r in range(1, m):
+                agg = max(agg, col[r])
+    if m == 0:
+        urg = wu
+    elif walls:
+        urg = wu + agg if use_sum else max(wu, agg)
+    else:
+        urg = agg
+    return base + w * urg, bad
+
+
+@nb.njit(cache=True)
+def _candidate(k: int, vx: float, vy: float, ux: float, uy: float, ms: float,
+               ct: np.ndarray, st: np.ndarray, speeds: int) -> tuple[float, float]:
+    """Candidate k of ``escape.candidates``: v_apf, standing still, heading x speed."""
+    if k == 0:
+        return vx, vy
+    if k == 1:
+        return 0.0, 0.0
+    h, lv = (k - 2) // speeds, (k - 2) % speeds
+    lev = ms * ((lv + 1) / speeds)
+    return (ux * ct[h] - uy * st[h]) * lev, (uy * ct[h] + ux * st[h]) * lev
+
+
+@nb.njit(cache=True)
+def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
+                st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
+                base: np.ndarray) -> None:
+    """All of one agent's candidates (``_candidate``) and their distances from v_apf."""
+    X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
+    speeds = len(frac)
+    for h in range(len(ct)):
+        hx, hy = ux * ct[h] - uy * st[h], uy * ct[h] + ux * st[h]
+        for lv in range(speeds):
+            lev = ms * frac[lv]
+            X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
+    for k in range(len(X)):
+        ex, ey = X[k] - vx, Y[k] - vy
+        base[k] = np.sqrt(ex * ex + ey * ey)
+
+
+@nb.njit(cache=True)
+def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: int,
+          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray
+          ) -> None:
+    """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
+    guard hits or-ed into hits. A pair outside its disc (nearly all) takes ``_pair``'s
+    arithmetic as selects, with no division, so the loop over candidates vectorises."""
+    guard = dt > 0
+    for r in range(lo, up):
+        row = buf[r - lo]
+        if pf[r, 7] <= 0:  # within the enlarged disc: the slow path
+            for k in range(kc):
+                row[k], hit, _ = _pair(r, cx[k], cy[k], sp[k], pf, aware, dt)
+                hits[k] |= hit
+            continue
+        sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
+        D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
+        half, rm, icc, standing = pf[r, 12] > 0.0, pf[r, 13], pf[r, 15], aware and pf[r, 14] > 0
+        far_t2 = D2 - t2
+        for k in range(kc):
+            wx = sc * cx[k] - ox
+            wy = sc * cy[k] - oy
+            a = max(wx * wx + wy * wy, 1e-12)
+            b = wx * d0 + wy * d1
+            A = a - g * g
+            B = b + R * g
+            disc = B * B - A * cc
+            sq = np.sqrt(max(disc, 0.0))
+            rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+            rate = 0.0 if standing & (rate > 0) & (tg * rate <= sp[k]) else rate
+            row[k] = max(0.0, min(rate, 1e6) - ih)
+            end = D2 - 2 * dt * b + dt * dt * a < t2
+            seen = (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
+            own = (cx[k] * d0 + cy[k] * d1) * dt > rm
+            hits[k] |= guard & (own if half else seen)
+
+
+@nb.njit(cache=True)
+def _bound(a: int, lo: int, up: int, X, Y, vap, pf, wu, wb, cfg, col) -> float:
+    """The least cost of v_apf and of standing still that pass the guard (INF if neither
+    does): every candidate farther than that from v_apf can be skipped."""
+    T = INF
+    for k in range(2):
+        c, bad = _cost(X[k], Y[k], vap[a, 0], vap[a, 1], lo, up, pf, wu[a, k], wb[a, k],
+                       cfg, INF, col)
+        if not bad:
+            T = min(T, c)
+    return T
+
+
+@nb.njit(cache=True)
+def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
+    """``escape.first_best`` over the scored candidates: costs base + w urgency, INF for
+    a guard hit unless all hit; the first within TIE of the least."""
+    w, use_sum, walls = cfg[0], cfg[1] > 0, cfg[2] > 0
+    all_bad = True
+    for c in range(kc):
+        all_bad &= hits[c]
+    least = INF
+    for c in range(kc):
+        k = sel[c]
+        urg = ((wu_a[k] + S[c]) if use_sum else max(wu_a[k], S[c])) if walls else S[c]
+        S[c] = INF if (hits[c] and not all_bad) else base[k] + w * urg
+        least = min(least, S[c])
+    c = 0
+    while S[c] > least + TIE:
+        c += 1
+    return sel[c]
+
+
+@nb.njit(cache=True)
+def _choose(ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
+    """Per hot agent: its candidates, those that can still win (``_bound``) scored
+    against all its pairs at once, the first within TIE of the least cost, and ``act``:
+    its pairs whose cone the chosen velocity still lies in."""
+    n, K = vap.shape[0], wu.shape[1]
+    w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[5]
+    best = np.zeros(n, np.int64)
+    out = np.empty((n, 2))
+    X, Y, base = np.empty(K), np.empty(K), np.empty(K)
+    sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
+    S, hits = np.empty(K), np.empty(K, np.bool_)
     m_max = 1
-    for g in range(ng):
-        m_max = max(m_max, starts[g + 1] - starts[g])
-    buf = np.empty((m_max, K))
-    acc = np.empty((9, K))  # _reduce's scratch
-    for g in range(ng):
-        lo, up, i = starts[g], starts[g + 1], agent[g]
+    for a in range(n):
+        m_max = max(m_max, ptr[a + 1] - ptr[a])
+    flat, col, acc_flat = np.empty(m_max * K), np.empty(m_max), np.empty(9 * K)
+    frac = np.empty(speeds)
+    for lv in range(speeds):
+        frac[lv] = (lv + 1) / speeds
+    for a in range(n):
+        lo, up = ptr[a], ptr[a + 1]
+        _candidates(vap[a, 0], vap[a, 1], unit[a, 0], unit[a, 1], ms[a], ct, st, frac, X, Y,
+                    base)
+        T = _bound(a, lo, up, X, Y, vap, pf, wu, wb, cfg, col) + TIE
+        kc = 0
+        for k in range(K):
+            if base[k] + w * wu[a, k] <= T:
+                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[a, k]
+                sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
+                kc += 1
+        buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
+        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits)
+        if up > lo:
+            _reduce(buf, up - lo, use_sum, acc_flat[: 9 * kc].reshape((9, kc)), S[:kc])
+        else:
+            S[:kc] = 0.0
+        k = _select(kc, sel, base, S, hits, wu[a], cfg)
+        best[a], out[a, 0], out[a, 1] = k, X[k], Y[k]
+        speed = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
         for r in range(lo, up):
-            sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
-            D2, cc, t2, gr, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
-            half, rm = pf[r, 12] > 0.0, pf[r, 13]
-            aware = goal_aware and pb[r]
-            row, hits = buf[r - lo], H[g]
-            for k in range(K):
-                wx = sc * cx[i, k] - ox
-                wy = sc * cy[i, k] - oy
-                a = max(wx * wx + wy * wy, 1e-12)
-                b = wx * d0 + wy * d1
-                ttc = _entry(a, b, cc, R, gr, growth_on)
-                ttc = 0.0 if (cc < 0) & (b > 0) else ttc
-                ttc = INF if aware & (ttc < INF) & (tg <= ttc * sp[i, k]) else ttc
-                x = 1.0 / max(ttc, 1e-6) - ih
-                row[k] = x if x > 0.0 else 0.0
-                t = min(max(b / a, 0.0), dt)  # the step guard
-                seen = (b > 0) & (D2 - 2 * t * b + t * t * a < t2)
-                own = (cx[i, k] * d0 + cy[i, k] * d1) * dt > rm  # a partner: half the gap
-                hits[k] |= guard & (own if half else seen)
-        _reduce(buf, up - lo, use_sum, acc, S[g])
-    return S, H
+            act[r] = _pair(r, X[k], Y[k], speed, pf, aware, 0.0)[2] > pf[r, 10]
+    return best, out
 
 
-def pair_terms_numba(inp: PlannerInput, cand: np.ndarray, q: Any, p: Mapping[str, Any],
-                     guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``escape.pair_terms_numpy`` through the fused kernel (the same bits)."""
-    starts = np.flatnonzero(np.r_[True, q.i[1:] != q.i[:-1]])
+def pair_table(q: Any, p: Mapping[str, Any]) -> np.ndarray:
+    """(p, 16) per-pair columns: scale, offset x y, d x y, R, D2, cc = D2 - R^2, touch^2,
+    growth, 1/horizon, to_goal, half (0/1), room, standing (0/1), 1/cc (1 inside)."""
     growth = float(p["margin_growth"])
     R = q.touch + float(p["margin"])
     D2 = q.d[:, 0] ** 2 + q.d[:, 1] ** 2
-    pf = np.stack([q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
-                   D2 - R * R, q.touch ** 2, np.where(q.parked, 0.0, growth),
-                   1.0 / q.horizon, q.to_goal, q.half.astype(float), q.room], axis=1)
-    cx = np.ascontiguousarray(cand[..., 0])
-    cy = np.ascontiguousarray(cand[..., 1])
-    aware = bool(p["goal_aware"]) and bool(q.standing.any())  # else sp is never read
-    sp = np.hypot(cx, cy) if aware else cx
-    dt = float(inp.dt) if guard else 0.0
-    S, H = _score(np.r_[starts, len(q.i)], q.i[starts], cx, cy, sp, pf,
-                  np.ascontiguousarray(q.standing), growth > 0, aware, dt,
-                  p["ttc_aggregate"] == "sum")
-    return q.i[starts], S, (H if guard else None)
+    cc = D2 - R * R
+    return np.stack([q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
+                     cc, q.touch ** 2, np.where(q.parked, 0.0, growth),
+                     1.0 / q.horizon, q.to_goal, q.half.astype(float), q.room,
+                     q.standing.astype(float), 1.0 / np.where(cc > 0, cc, 1.0)], axis=1)
+
+
+def hot_best_numba(sub: PlannerInput, v_apf: np.ndarray, unit: np.ndarray, q: Any,
+                   walls: tuple[np.ndarray, np.ndarray] | None, p: Mapping[str, Any],
+                   guard: bool, ct: np.ndarray, st: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``escape.hot_best`` through the kernel for the hot agents of ``sub`` (q's rows are
+    theirs, sorted, ``q.i`` indexing them): best index, velocity, and each pair row's
+    active flag for the cones drawn."""
+    n, K = sub.n, 2 + len(ct) * int(p["speeds"])
+    ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(q.i, minlength=n), out=ptr[1:])
+    wu, wb = walls if walls is not None else (np.zeros((n, K)), np.zeros((n, K), bool))
+    aware = bool(p["goal_aware"]) and bool(q.standing.any())
+    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls is not None,
+                    aware, 1.0, float(sub.dt) if guard else 0.0])
+    act = np.zeros(len(q.i), bool)
+    best, v = _choose(ptr, np.ascontiguousarray(v_apf), np.ascontiguousarray(unit),
+                      np.ascontiguousarray(sub.max_speed, float), ct, st, int(p["speeds"]),
+                      pair_table(q, p), np.ascontiguousarray(wu), np.ascontiguousarray(wb),
+                      cfg, act)
+    return best, v, act
