@@ -1,9 +1,25 @@
-"""Neighbour search: which bodies each agent can see, from k-d trees rebuilt every step."""
+"""Neighbour search: which bodies each agent can see, from k-d trees rebuilt every step
+(or, with numba, a uniform grid: ``neighbours_numba``, the same pairs bit for bit)."""
 
 from __future__ import annotations
 
+import os
+from functools import cache
+
 import numpy as np
 from scipy.spatial import cKDTree
+
+
+@cache
+def _grid():
+    """``neighbours_numba.grid_pairs`` if numba is installed (and APFCC2D_NUMBA is not 0)."""
+    if os.environ.get("APFCC2D_NUMBA", "1") == "0":
+        return None
+    try:
+        from .neighbours_numba import grid_pairs
+    except ImportError:
+        return None
+    return grid_pairs
 
 
 def neighbour_pairs(
@@ -17,6 +33,9 @@ def neighbour_pairs(
     if agent_pos.shape[0] == 0 or body_pos.shape[0] < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
+    if (grid := _grid()) is not None and np.isfinite(agent_pos).all() \
+            and np.isfinite(body_pos).all():
+        return grid(agent_pos, body_pos, reach)
     sdm = cKDTree(agent_pos).sparse_distance_matrix(
         cKDTree(body_pos), reach, output_type="ndarray"
     )

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from apfcc2d.planners import escape
+from apfcc2d.planners.escape import Choice
 from apfcc2d.sim import Simulation
 from apfcc2d.world import build
 
@@ -34,24 +35,23 @@ def world(name: str) -> dict:
     return packed() if name == "jam" else json.loads((ROOT / "worlds" / f"{name}.json").read_text())
 
 
-def hot_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
-              ) -> list[tuple]:
-    """The arguments of every ``hot_best`` call over ``steps`` steps of ``doc``, after
-    ``skip`` (every world's agents meet only after a while)."""
+def choice_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
+                 ) -> list[tuple]:
+    """The arguments of every choice the union escape makes over ``steps`` steps of
+    ``doc``, after ``skip`` (every world's agents meet only after a while)."""
     doc = {**doc, "planner": {**doc.get("planner", {"type": "apfcc"}), **params}}
     calls = []
-    real = escape.hot_best
 
-    def spy(inp, v_apf, q, hot, p, guard):
-        calls.append((inp, v_apf, q, hot, p, guard))
-        return real(inp, v_apf, q, hot, p, guard)
+    def spy(*args):
+        calls.append(args)
+        return numba_kernel.choose_numba(*args)
 
     sim = Simulation(build(doc))
     for k in range(skip + steps):
         if k == skip:
-            monkeypatch.setattr(escape, "hot_best", spy)
+            monkeypatch.setattr(escape, "_fused_kernel", lambda: spy)
         sim.advance(sim.observe())
-    return [c for c in calls if len(c[2].i)]
+    return [c for c in calls if len(c[2])]
 
 
 CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_circle",
@@ -59,35 +59,20 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
                                                     for name in ("jam", "crowd")]
 
 
-def numpy_choice(monkeypatch, args: tuple) -> tuple:
-    """hot_best by the numpy path, and the cones its choice lies in (``_draw_cones``'s)."""
-    inp, v_apf, q, hot, p, guard = args
-    with monkeypatch.context() as m:
-        m.setattr(escape, "_fused_kernel", lambda: None)
-        best, v, act = escape.hot_best(*args)
-    assert act is None
-    qh = q.rows(hot[q.i])
-    rows = np.flatnonzero(hot)
-    pos = np.searchsorted(rows, qh.i)
-    rate, _ = escape.collision_rate(v[pos, 0:1], v[pos, 1:2], qh, p)
-    return best, v, rate[:, 0] > 1.0 / qh.horizon
-
-
 @pytest.mark.parametrize(("name", "params"), CASES,
                          ids=[f"{n}-{','.join(v) or 'default'}" for n, v in CASES])
 def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypatch) -> None:
-    """Every threatened agent's choice, and the cones drawn, equal the numpy path's."""
+    """Every agent's choice, its cone counts and the cones drawn equal the numpy path's."""
     doc = world(name)
     skip = int(round(SKIP.get(name, 8.0) / doc["dt"]))  # until the agents meet
-    calls = hot_calls(doc, params, 8, monkeypatch, skip)
+    calls = choice_calls(doc, params, 8, monkeypatch, skip)
     assert calls
-    assert escape._fused_kernel() is numba_kernel.hot_best_numba
+    assert name not in ("crowd", "door_crowd") or all(c[0].bounds is not None for c in calls)
     for args in calls:
-        best, v, act = escape.hot_best(*args)
-        ref = numpy_choice(monkeypatch, args)
-        assert np.array_equal(best, ref[0])
-        assert np.array_equal(v, ref[1])  # bit for bit, not allclose
-        assert np.array_equal(act, ref[2])
+        got = numba_kernel.choose_numba(*args)
+        ref = escape.choose_numpy(*args)
+        for field in Choice._fields:  # bit for bit, not allclose
+            assert np.array_equal(getattr(got, field), getattr(ref, field)), field
 
 
 def test_whole_run_equal_with_and_without_numba(monkeypatch) -> None:

@@ -33,7 +33,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from functools import cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -270,15 +270,15 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
 
 @cache
 def _fused_kernel() -> Callable[..., Any] | None:
-    """``escape_numba.hot_best_numba`` if numba is installed (and APFCC2D_NUMBA is not 0):
-    the same choices as the numpy path, many times faster."""
+    """``escape_numba.choose_numba`` if numba is installed (and APFCC2D_NUMBA is not 0):
+    ``choose_numpy``'s choices, bit for bit, many times faster."""
     if os.environ.get("APFCC2D_NUMBA", "1") == "0":
         return None
     try:
-        from .escape_numba import hot_best_numba
+        from .escape_numba import choose_numba
     except ImportError:
         return None
-    return hot_best_numba
+    return choose_numba
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
@@ -361,81 +361,79 @@ def first_best(cost: np.ndarray) -> np.ndarray:
     return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
 
 
-def hot_best(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, hot: np.ndarray,
-             p: Mapping[str, Any], guard: bool
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The best candidate (index, velocity) of each hot agent, scored on their rows alone:
-    every row's costs are its own elementwise arithmetic, so the others' absence changes no
-    bit, and an agent that is not hot keeps v_apf (candidate 0, cost 0, the least). With
-    the fused kernel, also the hot rows' cones that the choice still lies in (else None)."""
-    h = np.flatnonzero(hot)
-    sub = replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
-                  max_speed=inp.max_speed[h], self_body=inp.self_body[h])
-    qh = q.rows(hot[q.i])
-    qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
-    heads, speeds, fused = int(p["headings"]), int(p["speeds"]), _fused_kernel()
-    if fused is None:
-        cand = candidates(sub, v_apf[h], heads, speeds)
-        best = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
-        return best, cand[np.arange(len(h)), best], None
-    walls = None
-    if inp.bounds is not None and p["walls"]:
-        walls = wall_costs(sub, candidates(sub, v_apf[h], heads, speeds), p, guard)
-    unit, ct, st = directions(sub, v_apf[h], heads)
-    return fused(sub, v_apf[h], unit, qh, walls, p, guard, ct, st)
+class Choice(NamedTuple):
+    """The union escape's decision for every agent of a step."""
+
+    best: np.ndarray  # (n,) index of the chosen candidate (0: v_apf itself)
+    v_star: np.ndarray  # (n, 2) the chosen velocity
+    act: np.ndarray  # (p,) pairs whose cone v_star lies in within the horizon
+    R: np.ndarray  # (p,) each pair's enlarged radius
+    n_cones: np.ndarray  # (n,) cones holding v_apf within the horizon
+    n_inside: np.ndarray  # (n,) enlarged discs the agent is inside
+
+
+def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool
+             ) -> np.ndarray:
+    """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
+    ``threat_only``): they are scored even with no body near."""
+    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
+    hot = (w_urg[:, 0] > 0) | w_hit[:, 0]
+    return hot | (not p["threat_only"])
+
+
+def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:
+    """The agents h alone (their rows of the per-agent fields)."""
+    return replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
+                   max_speed=inp.max_speed[h], self_body=inp.self_body[h])
+
+
+def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
+    """Each hot agent's best candidate against the pairs (i, j, d) (rows sorted by agent),
+    scored on the hot agents' rows alone: every row's costs are its own elementwise
+    arithmetic, so the others' absence changes no bit, and an agent that is not hot keeps
+    v_apf (candidate 0, cost 0, the least)."""
+    n = inp.n
+    q = predict(inp, i, j, d, p, v_apf)
+    n_cones = n_inside = np.zeros(n, np.int64)
+    hot = wall_hot(inp, v_apf, p, guard)
+    if len(q.i):
+        threat, _, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
+        hot[q.i[threat]] = True
+    best, v_star = np.zeros(n, np.intp), v_apf.copy()
+    if hot.any():
+        h = np.flatnonzero(hot)
+        sub = hot_input(inp, h)
+        qh = q.rows(hot[q.i])
+        qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+        cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
+        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+        v_star[h] = cand[np.arange(len(h)), best[h]]
+    rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+    return Choice(best, v_star, rate[:, 0] > 1.0 / q.horizon, q.touch + float(p["margin"]),
+                  n_cones, n_inside)
 
 
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
                  j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
     """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
-    n = inp.n
     F = f_att + f_rep
     v_apf = clip_norm(F, inp.max_speed)
-    order = np.argsort(i, kind="stable")  # rows by agent, for the per-agent reductions
-    i, j, d = i[order], j[order], d[order]
-    q = predict(inp, i, j, d, p, v_apf)
+    if len(i) > 1 and (i[1:] < i[:-1]).any():  # rows by agent, for per-agent reductions
+        order = np.argsort(i, kind="stable")
+        i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
-    n_cones = n_inside = np.zeros(n, np.int64)
-    best = np.zeros(n, np.intp)
-    hot = np.zeros(n, bool)
-    act = np.zeros(0, bool)  # the cones v_star lies in: v_apf's, unless it changed
-    if len(i):
-        threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
-        hot[i[threat]] = True
-    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
-    hot |= (w_urg[:, 0] > 0) | w_hit[:, 0]
-    if not p["threat_only"]:
-        hot[:] = True
-    v_star = v_apf.copy()  # candidate 0, the best of every agent not hot
-    if hot.any():
-        h = np.flatnonzero(hot)
-        best[h], v_star[h], act_hot = hot_best(inp, v_apf, q, hot, p, guard)
-        if act_hot is None:
-            act = None
-        else:
-            act[hot[q.i]] = act_hot
-    f_cc = np.where((best == 0)[:, None], 0.0, v_star - F)
+    c = (_fused_kernel() or choose_numpy)(inp, v_apf, i, j, d, p, guard)
+    f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
-                        n_cones=n_cones, n_inside=n_inside)
-    _draw_cones(out, inp, v_star, q, j, p, act)
+                        n_cones=c.n_cones, n_inside=c.n_inside)
+    if c.act.any():  # the cones the chosen velocity still lies in, for the video
+        a, jj, R = i[c.act], j[c.act], c.R[c.act]
+        cones = collision_cones(d[c.act], c.v_star[a] - inp.body_v[jj], R)
+        out.cone_i = a
+        out.cone_a = inp.body_q[jj] + R[:, None] * cones.right
+        out.cone_b = inp.body_q[jj] + R[:, None] * cones.left
     return out
-
-
-def _draw_cones(out: PlannerOutput, inp: PlannerInput, v_star: np.ndarray, q: Prediction,
-                j: np.ndarray, p: Mapping[str, Any], act: np.ndarray | None) -> None:
-    """The cones the chosen velocity still lies in (``act``, found here if None), as
-    tangent points for the video."""
-    if not len(q.i):
-        return
-    if act is None:
-        rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
-        act = rate[:, 0] > 1.0 / q.horizon
-    R = (q.touch + float(p["margin"]))[act]
-    w = v_star[q.i[act]] - inp.body_v[j[act]]
-    cones = collision_cones(q.d[act], w, R)
-    out.cone_i = q.i[act]
-    out.cone_a = inp.body_q[j[act]] + R[:, None] * cones.right
-    out.cone_b = inp.body_q[j[act]] + R[:, None] * cones.left
 
 
 def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray

@@ -21,6 +21,7 @@ results.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -28,6 +29,15 @@ import numba as nb
 import numpy as np
 
 from .base import PlannerInput
+from .escape import (
+    Choice,
+    body_plans,
+    candidates,
+    directions,
+    hot_input,
+    wall_costs,
+    wall_hot,
+)
 
 INF = np.inf
 TIE = 1e-9  # escape.TIE
@@ -305,13 +315,13 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
 
 
 @nb.njit(cache=True)
-def _bound(a: int, lo: int, up: int, X, Y, vap, pf, wu, wb, cfg, col) -> float:
-    """The least cost of v_apf and of standing still that pass the guard (INF if neither
-    does): every candidate farther than that from v_apf can be skipped."""
+def _bound(lo: int, up: int, X, Y, pf, wu, wb, cfg, col) -> float:
+    """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
+    guard (INF if neither does): every candidate farther than that from v_apf can be
+    skipped."""
     T = INF
     for k in range(2):
-        c, bad = _cost(X[k], Y[k], vap[a, 0], vap[a, 1], lo, up, pf, wu[a, k], wb[a, k],
-                       cfg, INF, col)
+        c, bad = _cost(X[k], Y[k], X[0], Y[0], lo, up, pf, wu[k], wb[k], cfg, INF, col)
         if not bad:
             T = min(T, c)
     return T
@@ -338,11 +348,27 @@ def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
 
 
 @nb.njit(cache=True)
-def _choose(ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
-    """Per hot agent: its candidates, those that can still win (``_bound``) scored
-    against all its pairs at once, the first within TIE of the least cost, and ``act``:
-    its pairs whose cone the chosen velocity still lies in."""
-    n, K = vap.shape[0], wu.shape[1]
+def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """``escape.threatened`` per pair row: v_apf's cone holds within the horizon, and
+    that or a step-guard hit (the threat)."""
+    in_cone = np.zeros(len(i), np.bool_)
+    threat = np.zeros(len(i), np.bool_)
+    for r in range(len(i)):
+        x, y = vap[i[r], 0], vap[i[r], 1]
+        _, hit, rate = _pair(r, x, y, np.sqrt(x * x + y * y) if aware else 0.0, pf, aware,
+                             dt)
+        in_cone[r] = rate > pf[r, 10]
+        threat[r] = in_cone[r] | hit
+    return in_cone, threat
+
+
+@nb.njit(cache=True)
+def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
+    """Per hot agent (c-th of ``hot``): its candidates, those that can still win
+    (``_bound``) scored against all its pairs at once, the first within TIE of the least
+    cost, and ``act``: its pairs whose cone the chosen velocity still lies in."""
+    n, K = len(hot), wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[5]
     best = np.zeros(n, np.int64)
     out = np.empty((n, 2))
@@ -350,21 +376,22 @@ def _choose(ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
     m_max = 1
-    for a in range(n):
+    for a in hot:
         m_max = max(m_max, ptr[a + 1] - ptr[a])
     flat, col, acc_flat = np.empty(m_max * K), np.empty(m_max), np.empty(9 * K)
     frac = np.empty(speeds)
     for lv in range(speeds):
         frac[lv] = (lv + 1) / speeds
-    for a in range(n):
+    for c in range(n):
+        a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
-        _candidates(vap[a, 0], vap[a, 1], unit[a, 0], unit[a, 1], ms[a], ct, st, frac, X, Y,
+        _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
                     base)
-        T = _bound(a, lo, up, X, Y, vap, pf, wu, wb, cfg, col) + TIE
+        T = _bound(lo, up, X, Y, pf, wu[c], wb[c], cfg, col) + TIE
         kc = 0
         for k in range(K):
-            if base[k] + w * wu[a, k] <= T:
-                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[a, k]
+            if base[k] + w * wu[c, k] <= T:
+                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[c, k]
                 sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
                 kc += 1
         buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
@@ -373,44 +400,95 @@ def _choose(ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
             _reduce(buf, up - lo, use_sum, acc_flat[: 9 * kc].reshape((9, kc)), S[:kc])
         else:
             S[:kc] = 0.0
-        k = _select(kc, sel, base, S, hits, wu[a], cfg)
-        best[a], out[a, 0], out[a, 1] = k, X[k], Y[k]
+        k = _select(kc, sel, base, S, hits, wu[c], cfg)
+        best[c], out[c, 0], out[c, 1] = k, X[k], Y[k]
         speed = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
         for r in range(lo, up):
             act[r] = _pair(r, X[k], Y[k], speed, pf, aware, 0.0)[2] > pf[r, 10]
     return best, out
 
 
-def pair_table(q: Any, p: Mapping[str, Any]) -> np.ndarray:
-    """(p, 16) per-pair columns: scale, offset x y, d x y, R, D2, cc = D2 - R^2, touch^2,
-    growth, 1/horizon, to_goal, half (0/1), room, standing (0/1), 1/cc (1 inside)."""
-    growth = float(p["margin_growth"])
-    R = q.touch + float(p["margin"])
-    D2 = q.d[:, 0] ** 2 + q.d[:, 1] ** 2
-    cc = D2 - R * R
-    return np.stack([q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
-                     cc, q.touch ** 2, np.where(q.parked, 0.0, growth),
-                     1.0 / q.horizon, q.to_goal, q.half.astype(float), q.room,
-                     q.standing.astype(float), 1.0 / np.where(cc > 0, cc, 1.0)], axis=1)
+@nb.njit(cache=True)
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarray:
+    """(p, 16) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
+    D2, cc = D2 - R^2, touch^2, growth, 1/horizon, to_goal, half (0/1), room, standing
+    (0/1), 1/cc (1 inside). cfg: constant velocity, reciprocal, half gap, standing speed,
+    horizon, standing horizon, margin, margin growth."""
+    cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
+    h, hs, margin, growth = cfg[4], cfg[5], cfg[6], cfg[7]
+    pf = np.empty((len(i), 16))
+    for r in range(len(i)):
+        a, b = i[r], j[r]
+        vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
+        plan = plans[b]
+        recip = plan and rec
+        standing = math.hypot(vbx, vby) <= s_speed
+        parked = standing and not plan
+        touch = radius[a] + body_r[b]
+        D = math.hypot(d[r, 0], d[r, 1])
+        R = touch + margin
+        D2 = d[r, 0] ** 2 + d[r, 1] ** 2
+        cc = D2 - R * R
+        row = pf[r]
+        row[0] = 2.0 if recip else 1.0
+        row[1] = vbx + (v[a, 0] if recip else 0.0)
+        row[2] = vby + (v[a, 1] if recip else 0.0)
+        row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
+        row[8] = touch ** 2
+        row[9] = 0.0 if parked else growth
+        row[10] = 1.0 / (hs if parked else h)
+        row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
+        row[12] = 1.0 if (recip and hg) else 0.0
+        row[13] = 0.5 * D * max(D - touch, 0.0)
+        row[14] = 1.0 if standing else 0.0
+        row[15] = 1.0 / (cc if cc > 0 else 1.0)
+    return pf
 
 
-def hot_best_numba(sub: PlannerInput, v_apf: np.ndarray, unit: np.ndarray, q: Any,
-                   walls: tuple[np.ndarray, np.ndarray] | None, p: Mapping[str, Any],
-                   guard: bool, ct: np.ndarray, st: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``escape.hot_best`` through the kernel for the hot agents of ``sub`` (q's rows are
-    theirs, sorted, ``q.i`` indexing them): best index, velocity, and each pair row's
-    active flag for the cones drawn."""
-    n, K = sub.n, 2 + len(ct) * int(p["speeds"])
+def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+               p: Mapping[str, Any]) -> np.ndarray:
+    """``_table`` for the pairs (i, j, d) of ``inp``."""
+    h = float(p["horizon"])
+    hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
+    cfg = np.array([p["predict"] == "constant_velocity", bool(p["reciprocal"]),
+                    p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
+                    float(p["margin"]), float(p["margin_growth"])], float)
+    c = np.ascontiguousarray
+    return _table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
+                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
+                  c(body_plans(inp)), cfg)
+
+
+def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
+    """``escape.choose_numpy`` through the kernels (rows sorted by agent)."""
+    n = inp.n
+    pf = pair_table(inp, i, j, d, p)
+    aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
+    dt = float(inp.dt) if guard else 0.0
+    in_cone, threat = _threats(i, v_apf, pf, aware, dt)
+    n_cones = np.bincount(i[in_cone], minlength=n)
+    n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
+    hot = wall_hot(inp, v_apf, p, guard)
+    hot[i[threat]] = True
+    best, v_star = np.zeros(n, np.intp), v_apf.copy()
+    if not hot.any():
+        return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
+    h = np.flatnonzero(hot)
+    sub = hot_input(inp, h)
+    heads, speeds = int(p["headings"]), int(p["speeds"])
+    K = 2 + heads * speeds
+    walls = inp.bounds is not None and bool(p["walls"])
+    if walls:
+        wu, wb = wall_costs(sub, candidates(sub, v_apf[h], heads, speeds), p, guard)
+    else:
+        wu, wb = np.zeros((len(h), K)), np.zeros((len(h), K), bool)
+    unit, ct, st = directions(sub, v_apf[h], heads)
     ptr = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(q.i, minlength=n), out=ptr[1:])
-    wu, wb = walls if walls is not None else (np.zeros((n, K)), np.zeros((n, K), bool))
-    aware = bool(p["goal_aware"]) and bool(q.standing.any())
-    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls is not None,
-                    aware, 1.0, float(sub.dt) if guard else 0.0])
-    act = np.zeros(len(q.i), bool)
-    best, v = _choose(ptr, np.ascontiguousarray(v_apf), np.ascontiguousarray(unit),
-                      np.ascontiguousarray(sub.max_speed, float), ct, st, int(p["speeds"]),
-                      pair_table(q, p), np.ascontiguousarray(wu), np.ascontiguousarray(wb),
-                      cfg, act)
-    return best, v, act
+    np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
+    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, 1.0, dt])
+    best[h], v_star[h] = _choose(h, ptr, np.ascontiguousarray(v_apf), unit,
+                                 np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
+                                 pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
+                                 in_cone)
+    return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)

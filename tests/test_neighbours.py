@@ -1,0 +1,41 @@
+"""The neighbour search: the numba grid gives the k-d trees' pairs, order and distances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from apfcc2d import neighbours
+
+grid = pytest.importorskip("apfcc2d.neighbours_numba")
+
+
+def kd_pairs(monkeypatch, a: np.ndarray, b: np.ndarray, reach: float):
+    with monkeypatch.context() as m:
+        m.setattr(neighbours, "_grid", lambda: None)
+        return neighbours.neighbour_pairs(a, b, reach)
+
+
+@pytest.mark.parametrize("case", ["crowd", "ring", "sparse", "line", "subset", "coincident"])
+def test_grid_pairs_equal_kd_tree_pairs(case: str, monkeypatch) -> None:
+    rng = np.random.default_rng(len(case))
+    if case == "ring":
+        t = 2 * np.pi * np.arange(800) / 800
+        b = 640 * np.stack([np.cos(t), np.sin(t)], axis=1)
+    elif case == "sparse":
+        b = rng.uniform(-5000, 5000, (300, 2))
+    elif case == "line":
+        b = np.stack([np.arange(400) * 2.5, np.zeros(400)], axis=1)
+    elif case == "coincident":
+        b = np.repeat(rng.uniform(0, 20, (40, 2)), 3, axis=0)
+    else:
+        b = rng.uniform(0, 60, (700, 2))
+    a = b[: len(b) // 2] if case == "subset" else b
+    reach = 9.0
+    ref = kd_pairs(monkeypatch, a, b, reach)
+    got = grid.grid_pairs(a, b, reach)
+    assert len(ref[0]) > 0
+    for x, y in zip(got, ref, strict=True):
+        assert x.dtype == y.dtype
+        assert np.array_equal(x, y)  # bit for bit
+    assert neighbours._grid() is grid.grid_pairs  # the one the simulation uses
