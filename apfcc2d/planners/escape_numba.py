@@ -347,14 +347,14 @@ def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
     return sel[c]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: float
              ) -> tuple[np.ndarray, np.ndarray]:
     """``escape.threatened`` per pair row: v_apf's cone holds within the horizon, and
     that or a step-guard hit (the threat)."""
     in_cone = np.zeros(len(i), np.bool_)
     threat = np.zeros(len(i), np.bool_)
-    for r in range(len(i)):
+    for r in nb.prange(len(i)):
         x, y = vap[i[r], 0], vap[i[r], 1]
         _, hit, rate = _pair(r, x, y, np.sqrt(x * x + y * y) if aware else 0.0, pf, aware,
                              dt)
@@ -364,25 +364,22 @@ def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: fl
 
 
 @nb.njit(cache=True)
-def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
-    """Per hot agent (c-th of ``hot``): its candidates, those that can still win
-    (``_bound``) scored against all its pairs at once, the first within TIE of the least
-    cost, and ``act``: its pairs whose cone the chosen velocity still lies in."""
-    n, K = len(hot), wu.shape[1]
+def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act,
+                 best, out) -> None:
+    """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
+    K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[5]
-    best = np.zeros(n, np.int64)
-    out = np.empty((n, 2))
     X, Y, base = np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
     m_max = 1
-    for a in hot:
-        m_max = max(m_max, ptr[a + 1] - ptr[a])
+    for c in range(c0, c1):
+        m_max = max(m_max, ptr[hot[c] + 1] - ptr[hot[c]])
     flat, col, acc_flat = np.empty(m_max * K), np.empty(m_max), np.empty(9 * K)
     frac = np.empty(speeds)
     for lv in range(speeds):
         frac[lv] = (lv + 1) / speeds
-    for c in range(n):
+    for c in range(c0, c1):
         a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
@@ -405,10 +402,25 @@ def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act):
         speed = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
         for r in range(lo, up):
             act[r] = _pair(r, X[k], Y[k], speed, pf, aware, 0.0)[2] > pf[r, 10]
+
+
+@nb.njit(cache=True, parallel=True)
+def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts):
+    """Per hot agent (c-th of ``hot``): its candidates, those that can still win
+    (``_bound``) scored against all its pairs at once, the first within TIE of the least
+    cost, and ``act``: its pairs whose cone the chosen velocity still lies in. Agents are
+    independent: runs of them go to numba's threads (the same bits on any number)."""
+    n = len(hot)
+    best = np.zeros(n, np.int64)
+    out = np.empty((n, 2))
+    parts = min(n, parts)
+    for t in nb.prange(parts):
+        _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, unit, ms, ct, st,
+                     speeds, pf, wu, wb, cfg, act, best, out)
     return best, out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarray:
     """(p, 16) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon, to_goal, half (0/1), room, standing
@@ -417,7 +429,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarra
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth = cfg[4], cfg[5], cfg[6], cfg[7]
     pf = np.empty((len(i), 16))
-    for r in range(len(i)):
+    for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
         plan = plans[b]
@@ -490,5 +502,5 @@ def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     best[h], v_star[h] = _choose(h, ptr, np.ascontiguousarray(v_apf), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
-                                 in_cone)
+                                 in_cone, 4 * nb.get_num_threads())
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
