@@ -14,6 +14,7 @@ from apfcc2d.sim import Simulation
 from apfcc2d.world import build
 
 numba_kernel = pytest.importorskip("apfcc2d.planners.escape_numba")
+pairwise = pytest.importorskip("apfcc2d.planners.pairwise_numba")
 
 ROOT = Path(__file__).resolve().parents[1]
 SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
@@ -97,10 +98,10 @@ def test_pairwise_sum_matches_reduceat(m: int) -> None:
     rng = np.random.default_rng(m)
     u = rng.exponential(size=(m, 5)) * (rng.random((m, 5)) < 0.7)
     out = np.empty(5)
-    numba_kernel._reduce(u, m, True, np.empty((9, 5)), out)
+    pairwise._reduce(u, m, True, np.empty((9, 5)), out)
     assert np.array_equal(out, np.add.reduceat(u, [0], axis=0)[0])
-    numba_kernel._reduce(u, m, False, np.empty((9, 5)), out)
+    pairwise._reduce(u, m, False, np.empty((9, 5)), out)
     assert np.array_equal(out, u.max(axis=0))
     col = u[:, 0].copy()
-    total = col[0] + (numba_kernel._pairwise(col, 1, m - 1) if m > 1 else 0.0)
+    total = col[0] + (pairwise._pairwise(col, 1, m - 1) if m > 1 else 0.0)
     assert total == np.add.reduceat(u, [0], axis=0)[0, 0]

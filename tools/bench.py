@@ -32,6 +32,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 DT, RADIUS, MAX_SPEED, PREF_SPEED = 0.25, 1.5, 2.0, 1.0
+# Free flow: the first 100 simulated seconds, long before any two agents meet (at 2 m/s
+# an agent is 200 m along a ring of radius 800 m or more; ORCA's, at 1 m/s, 100 m)
+T_FREE = 100.0
+
+
+def free_flow_ms(times: list[float], dt: float) -> float:
+    """Median ms of the steps within T_FREE."""
+    k = max(1, int(round(T_FREE / dt)))
+    return 1000 * float(np.median(times[:k]))
 
 
 def ring(n: int, jitter: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -96,6 +105,7 @@ def run_apfcc(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
             "sim_time": steps * dt,
             "all_arrived": bool(s.arrived.all()), "arrived": int(s.arrived.sum()),
             "ms_per_step": 1000 * float(np.median(times)), "wall_s": float(np.sum(times)),
+            "ms_per_step_free": free_flow_ms(times, dt),
             "contacts": int(sim.engine.contact_kinds["agent"]),
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 
@@ -137,6 +147,7 @@ def run_orca(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
             "sim_time": steps * DT,
             "all_arrived": arrived == n, "arrived": arrived,
             "ms_per_step": 1000 * float(np.median(times)), "wall_s": float(np.sum(times)),
+            "ms_per_step_free": free_flow_ms(times, DT),
             "contacts": None,
             "overlap_begins": sep.overlap_begins, "min_gap": sep.min_gap}
 

@@ -38,6 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .base import PlannerInput, PlannerOutput, clip_norm
+from .escape_walls import wall_costs, wall_hot
 from .geometry import collision_cones
 
 
@@ -119,12 +120,6 @@ def _entry_time(a, b, cc, R, growth, parked):
                     (B - sq) / np.where(small, 1.0, A))
     hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
     return np.where(hit & (root >= 0), root, np.inf)
-
-
-def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
-    """How far an agent travels at ``speed`` before the collision (inf: none ahead)."""
-    finite = np.isfinite(ttc)
-    return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
 
 
 def _entry_rate(a, b, cc, R, g, icc):
@@ -302,38 +297,6 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
 
 
-def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 4) surface gaps to the bounds' four sides and (4, 2) their inward normals."""
-    lo, hi = inp.bounds
-    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
-                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - inp.radius[:, None]
-    return gaps, np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-
-
-def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """(n, K) urgency and step-guard hits of the candidates against the bounds, which stand
-    (horizon ``horizon_standing``): an escape must not drive the agent into a wall."""
-    if inp.bounds is None or not p["walls"]:
-        z = np.zeros(cand.shape[:2])
-        return z, z.astype(bool)
-    gaps, inward = wall_gaps(inp)
-    toward = -np.einsum("nkc,wc->nkw", cand, inward)  # speed toward each wall
-    room = gaps[:, None, :] - float(p["margin"])
-    ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
-    if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
-        e = inp.goal - inp.q
-        to_goal = np.hypot(e[:, 0], e[:, 1])[:, None, None]
-        travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
-        parked = to_goal <= 0.5 * inp.radius[:, None, None]  # there: walls count again
-        ttc = np.where((to_goal <= travel) & ~parked, np.inf, ttc)
-    hs = float(p["horizon"] if p["horizon_standing"] is None else p["horizon_standing"])
-    u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / hs)
-    urg = u.sum(axis=2) if p["ttc_aggregate"] == "sum" else u.max(axis=2)
-    hit = (toward * inp.dt > gaps[:, None, :]).any(axis=2) if guard else np.zeros_like(urg, bool)
-    return urg, hit
-
-
 def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],
                guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pairs whose cone holds v_apf within the horizon (``in_cone``), and those v_apf
@@ -370,15 +333,6 @@ class Choice(NamedTuple):
     R: np.ndarray  # (p,) each pair's enlarged radius
     n_cones: np.ndarray  # (n,) cones holding v_apf within the horizon
     n_inside: np.ndarray  # (n,) enlarged discs the agent is inside
-
-
-def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool
-             ) -> np.ndarray:
-    """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
-    ``threat_only``): they are scored even with no body near."""
-    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
-    hot = (w_urg[:, 0] > 0) | w_hit[:, 0]
-    return hot | (not p["threat_only"])
 
 
 def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:

@@ -1,22 +1,21 @@
-"""The union escape's choice for the threatened agents as one fused numba kernel.
+"""The union escape's choice (``escape.choose_numpy``) as fused numba kernels, bit for bit.
 
-``escape.hot_best`` scores every candidate of every threatened agent against all its pairs
-as (pairs x candidates) numpy arrays, then takes the best. This kernel does the same per
-agent, candidate by candidate, and stops early where the result cannot change:
-- a candidate's cost is at least its distance from v_apf (urgencies are >= 0), so one
-  whose distance already exceeds the best cost so far (+ ``escape.TIE``) is skipped, and
-  once a whole heading is that far away the headings after it (which turn further) are too;
-- a candidate's urgency summed over the pairs so far is a lower bound of its total, so its
-  pairs stop once that bound exceeds the best, or at the first step-guard hit;
-- when every candidate fails the guard (the numpy path then scores them all as they are),
-  a second pass scores them all in full.
-A skipped candidate's cost is above the least by more than TIE, so it could never have been
-chosen. Every cost that is computed repeats numpy's operations one by one, in the same order,
-without fast-math (no reassociation, no fused multiply-add), and sums an agent's urgencies in
-``np.add.reduceat``'s order (the first row, plus numpy's pairwise sum of the rest): the
-choices are bit-identical to the numpy path's (tests/test_escape_speed.py checks it). numba
-is optional (``pip install apfcc2d[fast]``): without it the numpy path runs, with the same
-results.
+Per step: the pair table (``escape.predict`` per pair, one pass), each pair's threat (does
+v_apf enter its cone within the horizon, or touch within the step), then per threatened
+agent its candidates, scored against all of its pairs in one pass that vectorises across
+the candidates, and the first within ``escape.TIE`` of the least cost. Two things keep the
+work down without changing any choice:
+- a candidate costs at least its distance from v_apf (urgencies are >= 0), so once v_apf
+  and standing still are scored (``_bound``), every candidate farther from v_apf than the
+  better of them plus TIE is skipped: it can never be within TIE of the least;
+- ``escape.collision_rate``'s form, 1 / ttc = (B + sqrt(disc)) / cc with 1 / cc per pair,
+  needs one square root and no division per pair and candidate.
+Every value that is computed repeats numpy's operations one by one, in the same order,
+without fast-math (no reassociation, no fused multiply-add), and an agent's urgencies are
+summed in ``np.add.reduceat``'s order (``pairwise_numba``), so the choices, counts and cones
+equal the numpy path's (tests/test_escape_speed.py checks them). Hot agents are independent:
+runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number).
+numba is optional (``pip install apfcc2d[fast]``): without it the numpy path runs.
 """
 
 from __future__ import annotations
@@ -29,19 +28,12 @@ import numba as nb
 import numpy as np
 
 from .base import PlannerInput
-from .escape import (
-    Choice,
-    body_plans,
-    candidates,
-    directions,
-    hot_input,
-    wall_costs,
-    wall_hot,
-)
+from .escape import Choice, body_plans, candidates, directions, hot_input
+from .escape_walls import wall_costs, wall_hot
+from .pairwise_numba import _pairwise, _reduce
 
 INF = np.inf
 TIE = 1e-9  # escape.TIE
-SAFE = 1.0 - 1e-10  # a sum of non-negatives rounds by less than this, in any order
 
 
 @nb.njit(cache=True)
@@ -56,119 +48,6 @@ def _entry_time(a: float, b: float, cc: float, R: float, g: float) -> float:
     root = r_small if small else (B - sq) / A
     hit = (B > 0) if small else (((B > 0) & (disc > 0)) if A > 0 else True)
     return root if hit & (root >= 0) else INF
-
-
-@nb.njit(cache=True)
-def _pw_block(col: np.ndarray, lo: int, n: int) -> float:
-    """numpy's pairwise_sum of col[lo:lo + n] for n <= 128: 8 accumulators, in order."""
-    if n < 8:
-        res = 0.0
-        for r in range(lo, lo + n):
-            res += col[r]
-        return res
-    r0, r1, r2, r3 = col[lo], col[lo + 1], col[lo + 2], col[lo + 3]
-    r4, r5, r6, r7 = col[lo + 4], col[lo + 5], col[lo + 6], col[lo + 7]
-    i = 8
-    while i < n - n % 8:
-        b = lo + i
-        r0 += col[b]
-        r1 += col[b + 1]
-        r2 += col[b + 2]
-        r3 += col[b + 3]
-        r4 += col[b + 4]
-        r5 += col[b + 5]
-        r6 += col[b + 6]
-        r7 += col[b + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for r in range(lo + i, lo + n):
-        res += col[r]
-    return res
-
-
-@nb.njit(cache=True)
-def _pairwise(col: np.ndarray, lo: int, n: int) -> float:
-    """numpy's pairwise_sum of col[lo:lo + n]: above 128 it halves (to a multiple of 8)
-    and adds the halves' sums. The recursion runs on an explicit stack: numba cannot load
-    a cached recursive function."""
-    if n <= 128:
-        return _pw_block(col, lo, n)
-    s_lo = np.empty(64, np.int64)
-    s_n = np.empty(64, np.int64)
-    s_left = np.empty(64)  # the left half's sum, once known
-    s_stage = np.zeros(64, np.int64)  # 0: split me, 1: left half pending, 2: right half
-    top, s_lo[0], s_n[0] = 0, lo, n
-    while True:
-        if s_n[top] > 128 and s_stage[top] == 0:
-            n2 = s_n[top] // 2
-            n2 -= n2 % 8
-            s_stage[top] = 1
-            s_lo[top + 1], s_n[top + 1], s_stage[top + 1] = s_lo[top], n2, 0
-            top += 1
-            continue
-        v = _pw_block(col, s_lo[top], s_n[top])
-        top -= 1
-        while top >= 0 and s_stage[top] == 2:  # a right half done: finish its parent
-            v = s_left[top] + v
-            top -= 1
-        if top < 0:
-            return v
-        s_left[top], s_stage[top] = v, 2  # a left half done: now the right half
-        n2 = s_n[top] // 2
-        n2 -= n2 % 8
-        s_lo[top + 1], s_n[top + 1], s_stage[top + 1] = s_lo[top] + n2, s_n[top] - n2, 0
-        top += 1
-
-
-
-@nb.njit(cache=True)
-def _pw_rows(buf: np.ndarray, lo: int, n: int, acc: np.ndarray, out: np.ndarray) -> None:
-    """out[k] = _pw_block(buf[:, k], lo, n) for every column k at once (n <= 128): the
-    same additions in the same order per column, vectorised across the candidates."""
-    K = buf.shape[1]
-    if n < 8:
-        out[:] = 0.0
-        for r in range(lo, lo + n):
-            for k in range(K):
-                out[k] += buf[r, k]
-        return
-    acc[:8] = buf[lo:lo + 8]
-    i = 8
-    while i < n - n % 8:
-        for j in range(8):
-            row, a = buf[lo + i + j], acc[j]
-            for k in range(K):
-                a[k] += row[k]
-        i += 8
-    for k in range(K):
-        out[k] = ((acc[0, k] + acc[1, k]) + (acc[2, k] + acc[3, k])) + (
-            (acc[4, k] + acc[5, k]) + (acc[6, k] + acc[7, k]))
-    for r in range(lo + i, lo + n):
-        for k in range(K):
-            out[k] += buf[r, k]
-
-
-@nb.njit(cache=True)
-def _reduce(buf: np.ndarray, m: int, use_sum: bool, acc: np.ndarray, out: np.ndarray
-            ) -> None:
-    """One agent's per-candidate aggregate of its m pairs' urgencies (the rows of buf):
-    the max, or as np.add.reduceat sums, the first row plus the pairwise sum of the rest."""
-    K = buf.shape[1]
-    out[:] = buf[0]
-    if m == 1:
-        return
-    if not use_sum:
-        for r in range(1, m):
-            for k in range(K):
-                out[k] = max(out[k], buf[r, k])
-    elif m - 1 <= 128:
-        rest = acc[8]
-        _pw_rows(buf, 1, m - 1, acc, rest)
-        for k in range(K):
-            out[k] += rest[k]
-    else:
-        for k in range(K):
-            out[k] += _pairwise(buf[:, k], 1, m - 1)
 
 
 @nb.njit(cache=True)
@@ -207,29 +86,19 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
 
 @nb.njit(cache=True)
 def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.ndarray,
-          wu: float, wb: bool, cfg: np.ndarray, thr: float, col: np.ndarray
-          ) -> tuple[float, bool]:
-    """(cost, bad) of candidate (x, y) for the agent of pair rows lo..up; (INF, True) as
-    soon as it cannot beat ``thr`` or (cfg[4]: first pass) fails the guard. cfg: w_ttc,
-    sum (1) or max, walls, goal_aware, first pass, dt."""
-    w, use_sum, walls, aware, first, dt = (cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0,
-                                           cfg[4] > 0, cfg[5])
-    ex, ey = x - vx, y - vy
-    base = np.sqrt(ex * ex + ey * ey)
-    if base + w * wu > thr or (wb and first):
+          wu: float, wb: bool, cfg: np.ndarray, col: np.ndarray) -> tuple[float, bool]:
+    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up, as
+    ``escape.candidate_costs`` scores it; (INF, True) if it fails the step guard. cfg:
+    w_ttc, sum (1) or max, walls, goal_aware, (unused), dt."""
+    w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[5]
+    if wb:
         return INF, True
-    bad, s = wb, 0.0
     sp = np.sqrt(x * x + y * y) if aware else 0.0
     for r in range(lo, up):
         u, hit, _ = _pair(r, x, y, sp, pf, aware, dt)
+        if hit:
+            return INF, True
         col[r - lo] = u
-        bad |= hit
-        if hit and first:
-            return INF, True
-        s = s + u if use_sum else max(s, u)
-        low = s * SAFE if use_sum else s
-        if base + w * ((wu + low) if (walls and use_sum) else max(wu, low)) > thr:
-            return INF, True
     m = up - lo
     agg = col[0] if m > 0 else 0.0
     if m > 1:
@@ -244,27 +113,16 @@ def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.nda
         urg = wu + agg if use_sum else max(wu, agg)
     else:
         urg = agg
-    return base + w * urg, bad
-
-
-@nb.njit(cache=True)
-def _candidate(k: int, vx: float, vy: float, ux: float, uy: float, ms: float,
-               ct: np.ndarray, st: np.ndarray, speeds: int) -> tuple[float, float]:
-    """Candidate k of ``escape.candidates``: v_apf, standing still, heading x speed."""
-    if k == 0:
-        return vx, vy
-    if k == 1:
-        return 0.0, 0.0
-    h, lv = (k - 2) // speeds, (k - 2) % speeds
-    lev = ms * ((lv + 1) / speeds)
-    return (ux * ct[h] - uy * st[h]) * lev, (uy * ct[h] + ux * st[h]) * lev
+    ex, ey = x - vx, y - vy
+    return np.sqrt(ex * ex + ey * ey) + w * urg, False
 
 
 @nb.njit(cache=True)
 def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
                 st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
                 base: np.ndarray) -> None:
-    """All of one agent's candidates (``_candidate``) and their distances from v_apf."""
+    """All of one agent's candidates (``escape.candidates``'s, in its order) and their
+    distances from v_apf."""
     X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
     speeds = len(frac)
     for h in range(len(ct)):
@@ -321,7 +179,7 @@ def _bound(lo: int, up: int, X, Y, pf, wu, wb, cfg, col) -> float:
     skipped."""
     T = INF
     for k in range(2):
-        c, bad = _cost(X[k], Y[k], X[0], Y[0], lo, up, pf, wu[k], wb[k], cfg, INF, col)
+        c, bad = _cost(X[k], Y[k], X[0], Y[0], lo, up, pf, wu[k], wb[k], cfg, col)
         if not bad:
             T = min(T, c)
     return T
