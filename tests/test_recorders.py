@@ -39,3 +39,30 @@ def test_default_recorders_write_their_files(base_doc, tmp_path):
     res = run(build(base_doc), tmp_path / "n", video=False, trajectory="none")
     assert res.files == ["world.json", "metrics.json"]
 
+
+
+def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, monkeypatch):
+    """Beyond MAX_ROWS the plots read every k-th step of the Parquet file (streamed); a
+    CSV that large is not plotted."""
+    import numpy as np
+
+    from apfcc2d.render import plots
+    from apfcc2d.trajectory import count_rows, read_numeric
+
+    res = run(build(base_doc), tmp_path / "r", video=False)
+    path = tmp_path / "r" / "trajectory.parquet"
+    rows = count_rows(path)
+    m = len(build(base_doc).agents) + len(build(base_doc).obstacles)
+    sub = plots.every_kth_step(path, m, 3)
+    full = read_numeric(path)
+    steps = np.unique(full["t"])
+    assert np.array_equal(np.unique(sub["t"]), steps[::3])
+    assert np.array_equal(sub["x"], full["x"][(np.arange(rows) // m) % 3 == 0])
+    monkeypatch.setattr(plots, "MAX_ROWS", rows // 3)
+    (tmp_path / "r" / "paths.png").unlink()
+    assert plots.plot_run(path, tmp_path / "r", build(base_doc)) == ["paths.png", "forces.png"]
+    assert (tmp_path / "r" / "paths.png").stat().st_size > 0
+    run(build(base_doc), tmp_path / "c", video=False, trajectory="csv")
+    assert plots.plot_run(tmp_path / "c" / "trajectory.csv", tmp_path / "c",
+                          build(base_doc)) == []
+    assert res.files[-1] == "metrics.json"

@@ -1,6 +1,7 @@
 """Sweeps on the process pool and on Dask, resuming, failed runs, and report.html."""
 
 import csv
+import os
 import shutil
 import subprocess
 import sys
@@ -119,3 +120,17 @@ def test_sweep_over_kinematics_and_sensing(tmp_path, capsys):
     assert main(["sweep", str(WORLDS / "head_on.json"), "--sensing", "blurry",
                  "-o", str(tmp_path / "bad")]) == 2
     assert "--sensing: unknown blurry" in capsys.readouterr().err
+
+
+def test_pool_workers_run_numba_on_one_thread(monkeypatch) -> None:
+    """Each worker of a -j pool keeps numba to one thread (the pool fills the cores), but
+    a NUMBA_NUM_THREADS the user set is kept."""
+    from apfcc2d.sweep.execute import one_thread
+
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")  # recorded, so the test leaves no trace
+    monkeypatch.delenv("NUMBA_NUM_THREADS")
+    one_thread()
+    assert os.environ["NUMBA_NUM_THREADS"] == "1"
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")
+    one_thread()
+    assert os.environ["NUMBA_NUM_THREADS"] == "3"

@@ -8,7 +8,13 @@ Each row gives the median ms per step and the whole run's wall time (the sum of 
 
     python tools/bench.py [-n 250,1000,5000] [--jitter 0.1] [--apfcc-dt 0.25,0.1]
                           [--max-time 250:2000,1000:4000,5000:150] [--skip-orca]
-                          [--out docs/benchmarks.json] [--md docs/benchmarks_table.md]
+                          [--cli 1000] [--out docs/benchmarks.json]
+                          [--md docs/benchmarks_table.md]
+
+``--cli N`` adds the ring of N agents as a user pays it (``tools/bench_cli.py``): the whole
+``apfcc2d run --no-video`` process with the default recording, on numba's default threads
+and on one, and the median step in free flow with that recording, beside pyrvo's row of
+the same N (0: none).
 
 ORCA plans with a 10 s horizon at dt 0.25; a reactive force law needs a shorter period, so
 apfcc2d is measured at each period of --apfcc-dt (0.25 is the same as ORCA's).
@@ -184,6 +190,31 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def cli_rows(n: int, cap: float, orca: dict) -> dict:
+    """The CLI runs of ``bench_cli`` for N = n (default threads, then one) and the free-flow
+    step with recording, as rows and a markdown table beside pyrvo's ``orca`` row."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    import bench_cli
+
+    runs = [bench_cli.run_cli(n, DT, cap, threads) for threads in (0, 1)]
+    free = bench_cli.free_flow_recorded(n, DT)
+    lines = [f"`apfcc2d run --no-video` on the ring of {n}, recording on (the whole process; "
+             f"pyrvo: {orca['wall_s']:.1f} s of stepping):", "",
+             "| numba threads | wall s | / pyrvo | sim s | arrived | contacts | "
+             "trajectory.parquet MB | steps.parquet MB | peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        mb = r["outputs_mb"]
+        lines.append(f"| {r['threads']} | {r['wall_s']:.1f} | {r['wall_s'] / orca['wall_s']:.2f}"
+                     f" | {r['sim_time']:.0f} | {r['arrived']}/{n} | {r['contacts']} | "
+                     f"{mb.get('trajectory.parquet', 0):.1f} | {mb.get('steps.parquet', 0):.1f}"
+                     f" | {r['peak_rss_mb']:.0f} |")
+    lines += ["", f"- free flow (the first {T_FREE:g} s), median ms per step with that "
+              f"recording: {free:.2f}, pyrvo {orca['ms_per_step_free']:.2f} (ratio "
+              f"{free / orca['ms_per_step_free']:.2f})"]
+    return {"runs": runs, "free_flow_ms_recorded": free, "markdown": "\n".join(lines)}
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         child(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]),
@@ -196,6 +227,7 @@ def main() -> None:
                     help="simulated seconds at most, per N")
     ap.add_argument("--apfcc-dt", default="0.25,0.1")
     ap.add_argument("--skip-orca", action="store_true")
+    ap.add_argument("--cli", type=int, default=1000, help="N for the CLI rows (0: none)")
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     ap.add_argument("--md", default=None, help="write the markdown table here")
     a = ap.parse_args()
@@ -225,12 +257,17 @@ def main() -> None:
     if (1000, same) in by and (5000, same) in by:
         g = by[(5000, same)]["ms_per_step"] / by[(1000, same)]["ms_per_step"]
         text += f"\n- growth: apfcc2d ms/step at 5000 over 1000 = {g:.2f} (N log N would be 5.6)"
+    cli = None
+    if a.cli and (a.cli, "pyrvo ORCA dt 0.25") in by:
+        cli = cli_rows(a.cli, caps.get(a.cli, 500.0), by[(a.cli, "pyrvo ORCA dt 0.25")])
+        text += "\n\n" + cli["markdown"]
     machine = f"{platform.processor() or platform.machine()}, {platform.python_version()}"
     print(text)
     if a.out:
         Path(a.out).write_text(json.dumps({"machine": machine, "jitter": a.jitter,
                                            "rows": rows, "ratios": ratios,
-                                           "wall_ratios": walls}, indent=2) + "\n")
+                                           "wall_ratios": walls, "cli": cli},
+                                          indent=2) + "\n")
     if a.md:
         Path(a.md).write_text(text + "\n")
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -54,14 +53,18 @@ def run_cli(n: int, dt: float, max_time: float, threads: int = 0) -> dict:
                        capture_output=True, env=env)
         path.write_text(json.dumps(world(n, dt, max_time)))
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "apfcc2d", "run", str(path), "--no-video",
-                        "-o", str(Path(d) / "run"), "--quiet"], check=True, cwd=ROOT,
-                       capture_output=True, env=env)
+        proc = subprocess.Popen([sys.executable, "-m", "apfcc2d", "run", str(path),
+                                 "--no-video", "-o", str(Path(d) / "run"), "--quiet"],
+                                cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak memory
         wall = time.perf_counter() - t0
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise RuntimeError(f"apfcc2d run failed with status {status}")
         m = json.loads((Path(d) / "run" / "metrics.json").read_text())
         sizes = {p.name: round(p.stat().st_size / 1e6, 1) for p in (Path(d) / "run").iterdir()}
     s = m["summary"]
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    rss = usage.ru_maxrss / 1024
     return {"engine": f"apfcc2d run --no-video, dt {dt:g}", "threads": threads or "default",
             "wall_s": wall, "sim_time": m["t_end"], "arrived": s["arrived"],
             "contacts": s["contacts"], "outputs_mb": sizes, "peak_rss_mb": rss}

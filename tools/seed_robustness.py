@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from apfcc2d.runner import run
+from apfcc2d.sweep.execute import one_thread
 from apfcc2d.world import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +48,7 @@ def main() -> None:
     ap.add_argument("--kinematics", default=None, help="as run --kinematics (its defaults)")
     a = ap.parse_args()
     jobs = [(w, s, a.sensing, a.kinematics) for w in a.worlds.split(",") for s in range(a.seeds)]
-    with ProcessPoolExecutor(a.j) as ex:
+    with ProcessPoolExecutor(a.j, initializer=one_thread) as ex:
         res = list(ex.map(one, jobs))
     bad = [r for r in res if r[2] < r[3] or r[4] > 0]
     for name in a.worlds.split(","):

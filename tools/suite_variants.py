@@ -15,6 +15,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from apfcc2d.sweep.execute import one_thread
+
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("holonomic", "unicycle", "noisy")
 
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(w, v) for w in worlds for v in VARIANTS]
     res: dict[tuple[str, str], dict] = {}
     if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
+        with ProcessPoolExecutor(args.jobs, initializer=one_thread) as ex:
             for path, v, r in ex.map(one, jobs):
                 res[path, v] = r
     else:

@@ -24,7 +24,9 @@ away from everybody the planner is the APF. Braking is part of the set (slower s
 zero), so an agent slows, waits or backs off when no full-speed way out exists.
 
 Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
-agents or pairs: only over memory blocks of about ``block`` pairs.
+agents or pairs: only over memory blocks of about ``block`` pairs. With numba installed the
+same choice runs as fused kernels (``escape_numba.choose_numba``, bit for bit this
+module's ``choose_numpy``).
 """
 
 from __future__ import annotations
@@ -102,24 +104,6 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                       vb + np.where(recip[:, None], inp.v[i], 0.0),
                       touch, standing, parked, np.where(parked, hs, h),
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0))
-
-
-def _entry_time(a, b, cc, R, growth, parked):
-    """First t >= 0 with |d - w t| <= R + g t (g = 0 for parked bodies): the roots of
-    (a - g^2) t^2 - 2 (b + R g) t + cc; inf if never."""
-    if growth <= 0:
-        disc = b * b - a * cc
-        hit = (b > 0) & (disc > 0)
-        return np.where(hit, (b - np.sqrt(np.maximum(disc, 0))) / a, np.inf)
-    g = np.where(parked, 0.0, growth)[:, None]
-    A, B = a - g * g, b + R * g
-    disc = B * B - A * cc
-    sq = np.sqrt(np.maximum(disc, 0.0))
-    small = np.abs(A) < 1e-9
-    root = np.where(small, np.where(B > 0, cc / np.maximum(2 * B, 1e-12), np.inf),
-                    (B - sq) / np.where(small, 1.0, A))
-    hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
-    return np.where(hit & (root >= 0), root, np.inf)
 
 
 def _entry_rate(a, b, cc, R, g, icc):

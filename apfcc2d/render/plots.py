@@ -10,7 +10,11 @@ import numpy as np
 from ..outputs import atomic_write_bytes_from
 from ..world import World
 
-MAX_ROWS = 2_000_000  # beyond this the trajectory is too large to plot whole; plots are skipped
+# Beyond this many rows a trajectory is too large to plot whole: the plots then draw every
+# k-th step of a Parquet file, streamed, so that about this many rows are read into memory
+# (a CSV that large is skipped: it is the format for small runs)
+MAX_ROWS = 2_000_000
+PLOT_COLUMNS = ("t", "body", "x", "y", "fx", "fy")
 
 
 def load_trajectory(path: Path) -> dict[str, np.ndarray]:
@@ -26,6 +30,22 @@ def load_trajectory(path: Path) -> dict[str, np.ndarray]:
     return {cols[c]: data[:, k] for k, c in enumerate(use)}
 
 
+def every_kth_step(path: Path, m: int, k: int) -> dict[str, np.ndarray]:
+    """``PLOT_COLUMNS`` of every k-th step of trajectory.parquet (m rows a step), read batch
+    by batch: memory holds the kept rows only."""
+    import pyarrow.parquet as pq
+
+    parts: dict[str, list[np.ndarray]] = {c: [] for c in PLOT_COLUMNS}
+    at = 0
+    for batch in pq.ParquetFile(path).iter_batches(batch_size=64 * m,
+                                                    columns=list(PLOT_COLUMNS)):
+        keep = ((at + np.arange(batch.num_rows)) // m) % k == 0
+        at += batch.num_rows
+        for c in PLOT_COLUMNS:
+            parts[c].append(batch.column(c).to_numpy()[keep])
+    return {c: np.concatenate(v) for c, v in parts.items()}
+
+
 def _mpl():
     import matplotlib
 
@@ -38,12 +58,14 @@ def _mpl():
 def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
     """paths.png and forces.png for a finished run from its trajectory (Parquet or CSV);
     returns the names written."""
-    from ..trajectory import count_rows
+    from ..trajectory import count_rows, is_parquet
 
     rows = count_rows(path)
-    if rows > MAX_ROWS or rows <= 0:
+    if rows <= 0 or (rows > MAX_ROWS and not is_parquet(path)):
         return []
-    tr = load_trajectory(path)
+    m = len(world.agents) + len(world.obstacles)
+    tr = load_trajectory(path) if rows <= MAX_ROWS else every_kth_step(
+        path, m, -(-rows // MAX_ROWS))
     plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)

@@ -4,6 +4,7 @@ cluster (``--scheduler``; the ``dask`` extra)."""
 from __future__ import annotations
 
 import multiprocessing
+import os
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -26,10 +27,18 @@ def execute(todo: list[dict[str, Any]], workers: int, scheduler: str | None,
             on_row(run_job(job))
         return
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                             initializer=one_thread) as pool:
         futures = [pool.submit(run_job, job) for job in todo]
         for fut in as_completed(futures):
             on_row(fut.result())
+
+
+def one_thread() -> None:
+    """A pool worker is one of many that keep the cores busy: its numba kernels run on one
+    thread (unless NUMBA_NUM_THREADS says otherwise), not one per core each. Set before
+    numba loads: the kernels are imported only when a run first needs them."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
 def _execute_dask(todo, scheduler: str, on_row) -> None:
