@@ -10,10 +10,12 @@ import numpy as np
 from ..outputs import atomic_write_bytes_from
 from ..world import World
 
-# Beyond this many rows a trajectory is too large to plot whole: the plots then draw every
-# k-th step of a Parquet file, streamed, so that about this many rows are read into memory
-# (a CSV that large is skipped: it is the format for small runs)
+# Beyond MAX_ROWS rows a trajectory is too large to plot whole: the plots then draw every
+# k-th step of a Parquet file, streamed, about PLOT_ROWS rows in all (some 500 points a path
+# for 1000 bodies, more than a 770-pixel figure shows); a CSV that large is skipped (it is
+# the format for small runs)
 MAX_ROWS = 2_000_000
+PLOT_ROWS = 500_000
 PLOT_COLUMNS = ("t", "body", "x", "y", "fx", "fy")
 
 
@@ -31,18 +33,20 @@ def load_trajectory(path: Path) -> dict[str, np.ndarray]:
 
 
 def every_kth_step(path: Path, m: int, k: int) -> dict[str, np.ndarray]:
-    """``PLOT_COLUMNS`` of every k-th step of trajectory.parquet (m rows a step), read batch
-    by batch: memory holds the kept rows only."""
+    """``PLOT_COLUMNS`` of every k-th step of trajectory.parquet (m rows a step), read row
+    group by row group: memory holds one group and the kept rows (``iter_batches`` held
+    twice as much here)."""
     import pyarrow.parquet as pq
 
+    pf = pq.ParquetFile(path, pre_buffer=False)
     parts: dict[str, list[np.ndarray]] = {c: [] for c in PLOT_COLUMNS}
     at = 0
-    for batch in pq.ParquetFile(path).iter_batches(batch_size=64 * m,
-                                                    columns=list(PLOT_COLUMNS)):
-        keep = ((at + np.arange(batch.num_rows)) // m) % k == 0
-        at += batch.num_rows
+    for g in range(pf.num_row_groups):
+        group = pf.read_row_group(g, columns=list(PLOT_COLUMNS))
+        keep = ((at + np.arange(group.num_rows)) // m) % k == 0
+        at += group.num_rows
         for c in PLOT_COLUMNS:
-            parts[c].append(batch.column(c).to_numpy()[keep])
+            parts[c].append(group.column(c).to_numpy()[keep])
     return {c: np.concatenate(v) for c, v in parts.items()}
 
 
@@ -65,7 +69,7 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
         return []
     m = len(world.agents) + len(world.obstacles)
     tr = load_trajectory(path) if rows <= MAX_ROWS else every_kth_step(
-        path, m, -(-rows // MAX_ROWS))
+        path, m, -(-rows // PLOT_ROWS))
     plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)
