@@ -89,8 +89,8 @@ def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.nda
           wu: float, wb: bool, cfg: np.ndarray, col: np.ndarray) -> tuple[float, bool]:
     """(cost, False) of candidate (x, y) for the agent of pair rows lo..up, as
     ``escape.candidate_costs`` scores it; (INF, True) if it fails the step guard. cfg:
-    w_ttc, sum (1) or max, walls, goal_aware, (unused), dt."""
-    w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[5]
+    w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no guard)."""
+    w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
     if wb:
         return INF, True
     sp = np.sqrt(x * x + y * y) if aware else 0.0
@@ -226,7 +226,7 @@ def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cf
                  best, out) -> None:
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
-    w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[5]
+    w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
     X, Y, base = np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
@@ -356,7 +356,7 @@ def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     unit, ct, st = directions(sub, v_apf[h], heads)
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
-    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, 1.0, dt])
+    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt])
     best[h], v_star[h] = _choose(h, ptr, np.ascontiguousarray(v_apf), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
