@@ -107,14 +107,17 @@ def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.nda
         else:
             for r in range(1, m):
                 agg = max(agg, col[r])
-    if m == 0:
-        urg = wu
-    elif walls:
-        urg = wu + agg if use_sum else max(wu, agg)
-    else:
-        urg = agg
     ex, ey = x - vx, y - vy
-    return np.sqrt(ex * ex + ey * ey) + w * urg, False
+    return np.sqrt(ex * ex + ey * ey) + w * _merged(wu, agg, use_sum, walls), False
+
+
+@nb.njit(cache=True)
+def _merged(wu: float, agg: float, use_sum: bool, walls: bool) -> float:
+    """The walls' urgency wu and the pairs' agg combined as ``escape.candidate_costs``
+    merges them (0 + wu = wu for an agent without pairs, the same bits)."""
+    if not walls:
+        return agg
+    return wu + agg if use_sum else max(wu, agg)
 
 
 @nb.njit(cache=True)
@@ -196,7 +199,7 @@ def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
     least = INF
     for c in range(kc):
         k = sel[c]
-        urg = ((wu_a[k] + S[c]) if use_sum else max(wu_a[k], S[c])) if walls else S[c]
+        urg = _merged(wu_a[k], S[c], use_sum, walls)
         S[c] = INF if (hits[c] and not all_bad) else base[k] + w * urg
         least = min(least, S[c])
     c = 0
