@@ -1,5 +1,5 @@
 import sys
 
-from .cli import main
+from apfcc2d.apps.cli import main
 
 sys.exit(main())

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from apfcc2d.behaviors import behavior_names, get_behavior, register_behavior
-from apfcc2d.runner import run
-from apfcc2d.sim import Simulation
+from apfcc2d.recording.runner import run
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import WorldError, build
 
 
@@ -115,7 +115,7 @@ def test_behavior_refusals_name_the_field():
 def test_orca_pedestrians_without_pyrvo_are_refused_with_the_install_command(monkeypatch):
     import sys
 
-    from apfcc2d.cli import main
+    from apfcc2d.apps.cli import main
 
     monkeypatch.setitem(sys.modules, "pyrvo", None)
     with pytest.raises(WorldError, match=r"behavior.type: .*pip install 'apfcc2d\[orca\]'"):

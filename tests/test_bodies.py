@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from apfcc2d.bodies import Bodies
-from apfcc2d.engine import Engine
+from apfcc2d.sim.engine import Engine
 from apfcc2d.world import build
+from apfcc2d.world.bodies import Bodies
 
 
 def test_table_follows_the_world_agents_first(base_doc):

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from apfcc2d.cli import main
+from apfcc2d.apps.cli import main
 from apfcc2d.render.video import expected_frames
 from tests.conftest import WORLDS, count_frames, probe
 

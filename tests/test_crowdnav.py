@@ -49,7 +49,7 @@ def test_a_short_crowdnav_sweep_with_the_default_planner(tmp_path):
     collision rules, on time (the full 500 is tools/bench_crowdnav.py)."""
     import csv
 
-    from apfcc2d.cli import main
+    from apfcc2d.apps.cli import main
     from tests.conftest import WORLDS
 
     out = tmp_path / "cn"

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from apfcc2d.sim import Simulation
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 from tests.conftest import WORLDS, cli_process
 

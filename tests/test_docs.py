@@ -29,7 +29,7 @@ def test_docstring_examples_run():
     import doctest
     import importlib
 
-    for name in ("apfcc2d.bodies", "apfcc2d.world.spec", "apfcc2d.planners.check"):
+    for name in ("apfcc2d.world.bodies", "apfcc2d.world.spec", "apfcc2d.planners.check"):
         mod = importlib.import_module(name)
         result = doctest.testmod(mod)
         assert result.failed == 0 and result.attempted > 0, name

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from apfcc2d.engine import Engine
-from apfcc2d.motion import ObstacleMotion
-from apfcc2d.runner import run
+from apfcc2d.recording.runner import run
+from apfcc2d.sim.engine import Engine
+from apfcc2d.sim.motion import ObstacleMotion
 from apfcc2d.world import build
 
 
@@ -103,7 +103,7 @@ def test_commands_reach_the_right_bodies_when_pymunk_reorders_them(base_doc):
 
 
 def test_touching_agents_under_velocity_control_stop_not_bounce(base_doc):
-    from apfcc2d.engine import Engine
+    from apfcc2d.sim.engine import Engine
 
     base_doc["agents"] = [{"id": "a", "start": [-0.5, 0], "goal": [5, 0]},
                           {"id": "b", "start": [0.51, 0], "goal": [-5, 0]}]

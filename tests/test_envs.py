@@ -11,7 +11,7 @@ pytest.importorskip("pettingzoo")
 from conftest import WORLDS  # noqa: E402
 
 import apfcc2d.envs as E  # noqa: E402
-from apfcc2d.runner import run  # noqa: E402
+from apfcc2d.recording.runner import run  # noqa: E402
 from apfcc2d.world import build, load  # noqa: E402
 
 CROSSING = str(WORLDS / "crossing.json")

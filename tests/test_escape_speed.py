@@ -8,13 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcc2d.planners import escape
-from apfcc2d.planners.escape import Choice
-from apfcc2d.sim import Simulation
+from apfcc2d.planners.escape import numpy_path as escape
+from apfcc2d.planners.escape import union
+from apfcc2d.planners.escape.common import Choice
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
-numba_kernel = pytest.importorskip("apfcc2d.planners.escape_numba")
-pairwise = pytest.importorskip("apfcc2d.planners.pairwise_numba")
+numba_kernel = pytest.importorskip("apfcc2d.planners.escape.numba_path")
+pairwise = pytest.importorskip("apfcc2d.planners.escape.numba_sums")
 
 ROOT = Path(__file__).resolve().parents[1]
 SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
@@ -50,7 +51,7 @@ def choice_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
     sim = Simulation(build(doc))
     for k in range(skip + steps):
         if k == skip:
-            monkeypatch.setattr(escape, "_fused_kernel", lambda: spy)
+            monkeypatch.setattr(union, "_fused_kernel", lambda: spy)
         sim.advance(sim.observe())
     return [c for c in calls if len(c[2])]
 
@@ -82,7 +83,7 @@ def test_whole_run_equal_with_and_without_numba(monkeypatch) -> None:
     for fused in (True, False):
         with monkeypatch.context() as m:
             if not fused:
-                m.setattr(escape, "_fused_kernel", lambda: None)
+                m.setattr(union, "_fused_kernel", lambda: None)
             sim = Simulation(build(packed(60)))
             for _ in range(60):
                 step = sim.observe()

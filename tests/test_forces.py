@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from apfcc2d.planners import PlannerInput, clip_norm, get_planner
-from apfcc2d.planners import reference as ref
+from apfcc2d.planners.cones import collision_cones
 from apfcc2d.planners.fields import attraction, repulsion_magnitude
-from apfcc2d.planners.geometry import collision_cones
+from tests import reference_forces as ref
 
 
 def test_attraction_near_and_far_by_hand():

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from apfcc2d.sim import Simulation
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import WorldError, build, parse
 from tests.conftest import WORLDS, cli_process
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from apfcc2d.generate import expand
 from apfcc2d.world import WorldError, build, schema
+from apfcc2d.world.generate import expand
 
 
 def test_circle_generator_is_antipodal_and_seeded():

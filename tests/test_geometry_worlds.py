@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import shapely
 
-from apfcc2d.engine import Engine
-from apfcc2d.planners.shapes import virtual_discs, with_virtual_discs
-from apfcc2d.sim import Simulation
+from apfcc2d.planners.capsules import virtual_discs, with_virtual_discs
+from apfcc2d.sim.engine import Engine
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import WorldError, build, load
-from apfcc2d.world.geometry import static_geometry
+from apfcc2d.world.outlines import static_geometry
 from apfcc2d.world.routes import route_clearance
 
 AGENT = {"id": "a", "start": [-6, 0], "goal": [6, 0]}
@@ -176,7 +176,7 @@ def test_an_agent_goes_round_a_wall():
     doc = world([WALL | {"points": [[0, -3], [0, 3]], "radius": 0.1}],
                 agents=[{"id": "a", "start": [-6, 0], "goal": [6, 0], "route": "visibility"}],
                 duration=40)
-    from apfcc2d.runner import run
+    from apfcc2d.recording.runner import run
 
     r = run(build(doc), None, video=False, trajectory=False, plots=False)
     assert r.metrics["summary"]["arrived"] == 1
@@ -204,7 +204,7 @@ def test_a_wall_of_many_pieces_pushes_as_one():
 def test_capsule_terms_equal_the_disc_law_on_virtual_discs():
     from apfcc2d.planners import get_planner
     from apfcc2d.planners.apfcc import pair_repulsion, seen_pairs
-    from apfcc2d.planners.shapes import capsule_terms, virtual_cone_edges
+    from apfcc2d.planners.capsules import capsule_terms, virtual_cone_edges
 
     w = build(world([WALL | {"points": [[-3, 1.5], [3, 1.5]]}],
                     agents=[{"id": "a", "start": [1, 0], "goal": [6, 0]}]))

@@ -4,7 +4,7 @@ the summary and the expect checks."""
 import numpy as np
 import pytest
 
-from apfcc2d.metrics import RunMetrics, accumulated_force, check_expect, force_terms
+from apfcc2d.metrics.run_metrics import RunMetrics, accumulated_force, check_expect, force_terms
 
 
 def test_force_terms_by_hand():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from apfcc2d.sim import Simulation
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apfcc2d import neighbours
+from apfcc2d.sim import neighbours
 
-grid = pytest.importorskip("apfcc2d.neighbours_numba")
+grid = pytest.importorskip("apfcc2d.sim.neighbour_grid")
 
 
 def kd_pairs(monkeypatch, a: np.ndarray, b: np.ndarray, reach: float):

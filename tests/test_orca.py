@@ -6,12 +6,12 @@ import sys
 import numpy as np
 import pytest
 
-from apfcc2d.cli import main
+from apfcc2d.apps.cli import main
 from apfcc2d.planners import get_planner
-from apfcc2d.planners import reference as ref
-from apfcc2d.runner import run
-from apfcc2d.sim import Simulation
+from apfcc2d.recording.runner import run
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import WorldError, build, load, with_planner
+from tests import reference_forces as ref
 from tests.conftest import WORLDS
 
 

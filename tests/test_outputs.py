@@ -7,7 +7,7 @@ from tests.conftest import WORLDS
 
 
 def test_force_never_deletes_a_folder_that_is_not_a_run(tmp_path, capsys):
-    from apfcc2d.cli import main
+    from apfcc2d.apps.cli import main
 
     mine = tmp_path / "notes"
     mine.mkdir()
@@ -19,7 +19,7 @@ def test_force_never_deletes_a_folder_that_is_not_a_run(tmp_path, capsys):
 
 
 def test_force_keeps_the_old_run_when_the_new_one_is_refused(tmp_path, monkeypatch):
-    from apfcc2d.cli import main
+    from apfcc2d.apps.cli import main
 
     out = tmp_path / "r"
     assert main(["run", str(WORLDS / "head_on.json"), "-o", str(out), "--no-video",
@@ -34,7 +34,7 @@ def test_force_keeps_the_old_run_when_the_new_one_is_refused(tmp_path, monkeypat
 
 
 def test_nan_is_written_as_null(tmp_path):
-    from apfcc2d.outputs import write_json
+    from apfcc2d.runfiles.outputs import write_json
 
     write_json(tmp_path / "m.json", {"a": float("nan"), "b": [1.0, float("inf")]})
     assert json.loads((tmp_path / "m.json").read_text()) == {"a": None, "b": [1.0, None]}

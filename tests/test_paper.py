@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from apfcc2d.cli import main
-from apfcc2d.metrics import accumulated_force
-from apfcc2d.paper import FIGURES, FORCE_FIGURES, VIDEOS
-from apfcc2d.render.plots import load_trajectory
-from apfcc2d.runner import run
+from apfcc2d.apps.cli import main
+from apfcc2d.apps.paper import FIGURES, FORCE_FIGURES, VIDEOS
+from apfcc2d.metrics.run_metrics import accumulated_force
+from apfcc2d.recording.runner import run
+from apfcc2d.runfiles.trajectory import load_trajectory
 from apfcc2d.world import load, with_params, with_planner
 from tests.conftest import WORLDS
 

@@ -12,7 +12,7 @@ from apfcc2d.planners import (
     planner_names,
     register_planner,
 )
-from apfcc2d.planners import base as planner_base
+from apfcc2d.planners import contract as planner_base
 
 
 @pytest.mark.parametrize("name", planner_names())

@@ -1,6 +1,6 @@
 """Recorders: the loop hands every step to each, in order; the default ones write the files."""
 
-from apfcc2d.runner import run
+from apfcc2d.recording.runner import run
 from apfcc2d.world import build
 
 
@@ -47,13 +47,13 @@ def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, m
     import numpy as np
 
     from apfcc2d.render import plots
-    from apfcc2d.trajectory import count_rows, read_numeric
+    from apfcc2d.runfiles.trajectory import count_rows, every_kth_step, read_numeric
 
     res = run(build(base_doc), tmp_path / "r", video=False)
     path = tmp_path / "r" / "trajectory.parquet"
     rows = count_rows(path)
     m = len(build(base_doc).agents) + len(build(base_doc).obstacles)
-    sub = plots.every_kth_step(path, m, 3)
+    sub = every_kth_step(path, m, 3, plots.PLOT_COLUMNS)
     full = read_numeric(path)
     steps = np.unique(full["t"])
     assert np.array_equal(np.unique(sub["t"]), steps[::3])

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from apfcc2d.cli import main
+from apfcc2d.apps.cli import main
 from apfcc2d.render.video import expected_frames
 
 # Under contact the parked agent's planner command reaches ~1e9, whose force arrow's pixel

@@ -9,12 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from apfcc2d.cli import main
+from apfcc2d.apps.cli import main
 from tests.conftest import WORLDS
 
 
 def test_report_refuses_a_foreign_metrics_file(tmp_path):
-    from apfcc2d.cli import main
+    from apfcc2d.apps.cli import main
 
     (tmp_path / "metrics.json").write_text("{}")
     assert main(["report", str(tmp_path)]) == 2

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from apfcc2d import kinematics as km
-from apfcc2d.lidar import Lidar
-from apfcc2d.perception import Perception
-from apfcc2d.runner import run
+from apfcc2d.recording.runner import run
+from apfcc2d.sim import kinematics as km
+from apfcc2d.sim.sensors.lidar import Lidar
+from apfcc2d.sim.sensors.perception import Perception
 from apfcc2d.world import WorldError, build
 
 
@@ -252,7 +252,7 @@ def test_perceived_bodies_are_grown_by_what_the_robot_does_not_know():
 def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped():
     """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity for
     TRACK_MEMORY seconds, with a spread that grows; then forgotten."""
-    from apfcc2d.perception import TRACK_MEMORY
+    from apfcc2d.sim.sensors.perception import TRACK_MEMORY
 
     p = _perception(fov=90.0)
     v = np.array([[0.0, 0.0], [0.5, 0.0], [0, 0], [0, 0]])
@@ -308,7 +308,7 @@ def test_an_agent_behind_a_moving_body_does_not_count_on_it():
 
 
 def test_steered_robots_plan_with_their_tracking_margin():
-    from apfcc2d.sim import Simulation
+    from apfcc2d.sim.simulation import Simulation
 
     w = build({"name": "t", "agents": [
         {"id": "a", "start": [0, 0], "goal": [5, 0], "radius": 0.4,
@@ -330,7 +330,7 @@ def _walled_world(occlusion: bool):
 
 
 def test_a_wall_hides_the_body_behind_it_and_stops_the_lidar():
-    from apfcc2d.sim import Simulation
+    from apfcc2d.sim.simulation import Simulation
 
     sim = Simulation(_walled_world(occlusion=True))
     s = sim.sense()
@@ -346,7 +346,7 @@ def test_a_wall_hides_the_body_behind_it_and_stops_the_lidar():
 
 
 def test_ray_capsule_against_hand_worked_values():
-    from apfcc2d.lidar import ray_capsule
+    from apfcc2d.sim.sensors.lidar import ray_capsule
 
     o = np.zeros((4, 2))
     u = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]])

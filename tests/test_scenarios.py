@@ -4,9 +4,9 @@ import json
 
 import numpy as np
 
-from apfcc2d.cli import main
-from apfcc2d.runner import run
-from apfcc2d.sim import Simulation
+from apfcc2d.apps.cli import main
+from apfcc2d.recording.runner import run
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import load, with_planner
 from tests.conftest import WORLDS
 

@@ -8,13 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from apfcc2d.planners import shapes_reference as ref
-from apfcc2d.planners.shapes import (
+from apfcc2d.planners.capsules import (
     capsule_cones,
     capsule_ttc,
     closest_points,
     segment_distance,
 )
+from tests import reference_capsules as ref
 
 coord = st.floats(-10, 10, allow_nan=False)
 pt = st.tuples(coord, coord)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from apfcc2d.planners import get_planner
-from apfcc2d.planners.base import PlannerInput, clip_norm
+from apfcc2d.planners.contract import PlannerInput, clip_norm
 
 
 def packed_agents(rng: np.random.Generator, n: int) -> PlannerInput:
@@ -66,7 +66,8 @@ def test_a_partner_seen_overlapping_may_not_be_closed_on_but_may_be_left():
     then 0, not negative: standing still and backing off pass the guard, closing does not,
     so the guard never gives up on every candidate and lets the agent drive anywhere."""
     from apfcc2d.planners.apfcc_params import APFCC_PARAMS
-    from apfcc2d.planners.escape import collision_rate, predict
+    from apfcc2d.planners.escape.common import predict
+    from apfcc2d.planners.escape.numpy_path import collision_rate
 
     p = {k: v.default for k, v in APFCC_PARAMS.items()}
     q = np.array([[0.0, 0.0]])

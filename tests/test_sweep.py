@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from apfcc2d.cli import main
-from apfcc2d.sweep import jobs, parse_seeds, parse_sets, run_job
+from apfcc2d.apps.cli import main
+from apfcc2d.apps.sweep import jobs, parse_seeds, parse_sets, run_job
 from tests.conftest import WORLDS
 
 SMALL = [str(WORLDS / "paper_smoothness.json"), str(WORLDS / "head_on.json")]
@@ -125,7 +125,7 @@ def test_sweep_over_kinematics_and_sensing(tmp_path, capsys):
 def test_pool_workers_run_numba_on_one_thread(monkeypatch) -> None:
     """Each worker of a -j pool keeps numba to one thread (the pool fills the cores), but
     a NUMBA_NUM_THREADS the user set is kept."""
-    from apfcc2d.sweep.execute import one_thread
+    from apfcc2d.apps.sweep.execute import one_thread
 
     monkeypatch.setenv("NUMBA_NUM_THREADS", "2")  # recorded, so the test leaves no trace
     monkeypatch.delenv("NUMBA_NUM_THREADS")

@@ -6,10 +6,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from apfcc2d.outputs import TrajectoryWriter
-from apfcc2d.render.plots import load_trajectory
-from apfcc2d.runner import run
-from apfcc2d.trajectory import ParquetTrajectoryWriter, iter_step_info, iter_steps
+from apfcc2d.recording.runner import run
+from apfcc2d.runfiles.outputs import TrajectoryWriter
+from apfcc2d.runfiles.trajectory import (
+    ParquetTrajectoryWriter,
+    iter_step_info,
+    iter_steps,
+    load_trajectory,
+)
 from apfcc2d.world import build, load
 from tests.conftest import WORLDS
 
@@ -86,7 +90,7 @@ class StopAt:
 
 
 def test_an_interrupted_run_leaves_valid_parquet(base_doc, tmp_path):
-    from apfcc2d.recorders import default_recorders
+    from apfcc2d.recording.recorders import default_recorders
 
     out = tmp_path / "r"
     out.mkdir()
@@ -119,7 +123,7 @@ class Cones:
 
 
 def test_steps_file_holds_each_steps_contacts_and_cones(tmp_path):
-    from apfcc2d.recorders import StepInfo
+    from apfcc2d.recording.recorders import StepInfo
 
     world = load(WORLDS / "crossing.json")
     live, rec = Cones(), StepInfo(tmp_path)

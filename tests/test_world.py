@@ -6,7 +6,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from apfcc2d.cli import main
+from apfcc2d.apps.cli import main
 from apfcc2d.world import AGENT_DEFAULTS, WorldError, build, load, parse, schema
 
 

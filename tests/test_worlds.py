@@ -2,7 +2,7 @@
 
 import pytest
 
-from apfcc2d.runner import run
+from apfcc2d.recording.runner import run
 from apfcc2d.world import load
 from tests.conftest import WORLDS
 

@@ -82,7 +82,7 @@ class Separation:
 
 
 def run_apfcc(n: int, jitter: float, max_time: float, dt: float = DT) -> dict:
-    from apfcc2d.sim import Simulation
+    from apfcc2d.sim.simulation import Simulation
     from apfcc2d.world import build
 
     start, goal = ring(n, jitter)

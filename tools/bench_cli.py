@@ -89,8 +89,8 @@ class StepTimer:
 def free_flow_recorded(n: int, dt: float) -> float:
     """Median ms per step over the first T_FREE simulated seconds of the ring, run as
     ``apfcc2d run --no-video`` runs it (the default recorders, into a temporary folder)."""
-    from apfcc2d.recorders import default_recorders
-    from apfcc2d.runner import run
+    from apfcc2d.recording.recorders import default_recorders
+    from apfcc2d.recording.runner import run
     from apfcc2d.world import build
 
     timer = StepTimer()

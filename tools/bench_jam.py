@@ -7,7 +7,7 @@ max_neighbors.
 ``--escape per_cone`` measures the paper's cone law at its earlier defaults (eta 1, d_rep 10,
 margin 0.5, sensing d_rep), for comparison with the union escape (the default).
 ``--no-numba`` scores the union's candidates with the numpy path even if numba is installed
-(the same results, see ``planners/escape_numba.py``).
+(the same results, see ``planners/escape/numba_path.py``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from apfcc2d.sim import Simulation
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
 

@@ -1,4 +1,4 @@
-"""Lidar ray casting: the vectorised numpy ray-circle test (``apfcc2d.lidar``) against
+"""Lidar ray casting: the vectorised numpy ray-circle test (``apfcc2d.sim.sensors.lidar``) against
 pymunk segment queries on the same space, on worlds/circle_32.json (32 agents, 36 beams).
 
     python tools/bench_lidar.py
@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pymunk
 
-from apfcc2d.engine import Engine
-from apfcc2d.lidar import Lidar
+from apfcc2d.sim.engine import Engine
+from apfcc2d.sim.sensors.lidar import Lidar
 from apfcc2d.world import load
 
 ROOT = Path(__file__).resolve().parents[1]

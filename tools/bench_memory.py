@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
 import json, resource, sys
 from pathlib import Path
-from apfcc2d.runner import run
+from apfcc2d.recording.runner import run
 from apfcc2d.world import build
 doc = json.loads(Path(sys.argv[1]).read_text())
 res = run(build(doc), Path(sys.argv[2]), video=sys.argv[3] == "1", plots=False)

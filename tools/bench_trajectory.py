@@ -17,10 +17,10 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-from apfcc2d.outputs import TrajectoryWriter
-from apfcc2d.render.plots import load_trajectory, plot_run
-from apfcc2d.runner import run
-from apfcc2d.trajectory import ParquetTrajectoryWriter, StepsWriter
+from apfcc2d.recording.runner import run
+from apfcc2d.render.plots import plot_run
+from apfcc2d.runfiles.outputs import TrajectoryWriter
+from apfcc2d.runfiles.trajectory import ParquetTrajectoryWriter, StepsWriter, load_trajectory
 from apfcc2d.world import build
 
 

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from apfcc2d.sim import Simulation
+from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
 

@@ -16,8 +16,8 @@ import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from apfcc2d.runner import run
-from apfcc2d.sweep.execute import one_thread
+from apfcc2d.apps.sweep.execute import one_thread
+from apfcc2d.recording.runner import run
 from apfcc2d.world import build
 
 ROOT = Path(__file__).resolve().parents[1]

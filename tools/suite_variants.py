@@ -15,15 +15,15 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from apfcc2d.sweep.execute import one_thread
+from apfcc2d.apps.sweep.execute import one_thread
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("holonomic", "unicycle", "noisy")
 
 
 def one(job: tuple[str, str]) -> tuple[str, str, dict]:
-    from apfcc2d.runner import run
-    from apfcc2d.sim import check_runnable
+    from apfcc2d.recording.runner import run
+    from apfcc2d.sim.simulation import check_runnable
     from apfcc2d.world import WorldError, load
     from apfcc2d.world.robot import with_kinematics, with_sensing
 

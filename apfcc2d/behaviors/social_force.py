@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..planners.base import Param
-from .base import Crowd, preferred_velocity, register_behavior
+from apfcc2d.behaviors.crowd import Crowd, preferred_velocity, register_behavior
+from apfcc2d.planners.contract import Param
 
 _POS = {"type": "number", "exclusiveMinimum": 0}
 SF_PARAMS: dict[str, Param] = {

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from .core import Reward
-from .nav import NavEnv
-from .observation import OWN, SLOT, field_names, obs_size, planner_input
-from .policy import PlannerPolicy
+from apfcc2d.envs.core import Reward
+from apfcc2d.envs.nav import NavEnv
+from apfcc2d.envs.observation import OWN, SLOT, field_names, obs_size, planner_input
+from apfcc2d.envs.parallel import NavParallelEnv
+from apfcc2d.envs.policy import PlannerPolicy
 
 ENV_ID = "apfcc2d/Nav-v0"
 
@@ -26,8 +27,6 @@ if ENV_ID not in gym.registry:
 def parallel_env(world, **kwargs):
     """A PettingZoo ParallelEnv in which every agent of ``world`` is driven by the learner
     (the same observation, action and reward per agent as ``NavEnv``)."""
-    from .parallel import NavParallelEnv
-
     return NavParallelEnv(world, **kwargs)
 
 

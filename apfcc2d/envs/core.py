@@ -17,10 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from ..metrics import summarize
-from ..sim import Simulation, Step
-from ..world import World, build, parse
-from .observation import ObservationBuilder
+from apfcc2d.envs.observation import ObservationBuilder
+from apfcc2d.metrics.run_metrics import summarize
+from apfcc2d.render.frame import FrameDrawer, FrameState
+from apfcc2d.sim.simulation import Simulation, Step
+from apfcc2d.world import World, build, parse
 
 
 @dataclass(frozen=True)
@@ -144,16 +145,12 @@ class Frames:
     """RGB frames as the run's video draws them (``FrameDrawer.draw`` of the state)."""
 
     def __init__(self, world: World, bodies) -> None:
-        from ..render.frame import FrameDrawer
-
         r = world.render
         w, h = r.width + r.width % 2, r.height + r.height % 2
         self.drawer = FrameDrawer(world, w, h, "", bodies)
         self.show_cones, self.show_forces = r.show_cones, r.show_forces
 
     def draw(self, step: Step) -> np.ndarray:
-        from ..render.frame import FrameState
-
         o = step.out
         img = self.drawer.draw(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
                                           step.contacts, o.cone_i, o.cone_a, o.cone_b),

@@ -10,8 +10,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed, rgb_frame
-from .observation import bounds_arrays, field_names
+from apfcc2d.envs.core import (
+    Episode,
+    Frames,
+    Reward,
+    Worlds,
+    action_limits,
+    episode_seed,
+    rgb_frame,
+)
+from apfcc2d.envs.observation import bounds_arrays, field_names
 
 
 class NavEnv(gym.Env):

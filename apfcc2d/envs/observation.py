@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from apfcc2d.planners import PlannerInput
+
 OWN = ("goal_dx", "goal_dy", "vx", "vy", "radius", "max_speed", "max_force",
        "goal_tolerance", "force_control", "world_velocities",
        "bounded", "wall_xmin", "wall_xmax", "wall_ymin", "wall_ymax")
@@ -158,8 +160,6 @@ def planner_input(obs: np.ndarray, dt: float = 0.0):
     long as the slots hold every body the planner would see (k at least the bodies within
     its sensing range) and bodies never coincide (the tie-break of coincident centres
     uses body order, which the observation drops)."""
-    from ..planners import PlannerInput
-
     obs = np.atleast_2d(np.asarray(obs, float))
     a = obs.shape[0]
     k = slots_of(obs.shape[1])

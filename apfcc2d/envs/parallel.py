@@ -9,8 +9,16 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from .core import Episode, Frames, Reward, Worlds, action_limits, episode_seed, rgb_frame
-from .observation import bounds_arrays
+from apfcc2d.envs.core import (
+    Episode,
+    Frames,
+    Reward,
+    Worlds,
+    action_limits,
+    episode_seed,
+    rgb_frame,
+)
+from apfcc2d.envs.observation import bounds_arrays
 
 
 class NavParallelEnv(ParallelEnv):

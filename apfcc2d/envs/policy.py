@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ..planners import get_planner
-from .observation import BOUNDED, OWN, planner_input
+from apfcc2d.envs.observation import BOUNDED, OWN, planner_input
+from apfcc2d.planners import get_planner
 
 
 class PlannerPolicy:

@@ -1,8 +1,9 @@
 """Planners: pure functions of arrays. Importing this package registers the built-ins."""
 
-from . import apfcc as _builtin  # noqa: F401  (registers "apf" and "apfcc")
-from . import orca as _orca  # noqa: F401  (registers "orca"; needs pyrvo only when used)
-from .base import (
+from apfcc2d.planners import apfcc as _builtin  # noqa: F401  (registers "apf" and "apfcc")
+from apfcc2d.planners import orca_baseline as _orca  # noqa: F401  (registers "orca"; needs pyrvo only when used)
+from apfcc2d.planners.check import PlannerCheckError, check_planner
+from apfcc2d.planners.contract import (
     DEFAULT_SENSING,
     Param,
     PlannerInfo,
@@ -14,7 +15,6 @@ from .base import (
     register_planner,
     sensing_range,
 )
-from .check import PlannerCheckError, check_planner
 
 __all__ = [
     "DEFAULT_SENSING",

@@ -30,17 +30,17 @@ from typing import Any
 
 import numpy as np
 
-from .apfcc_params import APF_PARAMS, APFCC_PARAMS
-from .base import (
+from apfcc2d.planners.apfcc_params import APF_PARAMS, APFCC_PARAMS
+from apfcc2d.planners.cones import COINCIDENT, Cones, collision_cones
+from apfcc2d.planners.contract import (
     PlannerInput,
     PlannerOutput,
     clip_norm,
     register_planner,
     sensing_range,
 )
-from .escape import arrive_attraction, closing_pairs, union_escape
-from .fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
-from .geometry import COINCIDENT, Cones, collision_cones
+from apfcc2d.planners.escape import arrive_attraction, closing_pairs, union_escape
+from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
 
 
 @dataclass

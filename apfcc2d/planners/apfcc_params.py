@@ -3,7 +3,7 @@ trades off (``apfcc2d planners`` lists them)."""
 
 from __future__ import annotations
 
-from .base import Param
+from apfcc2d.planners.contract import Param
 
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}

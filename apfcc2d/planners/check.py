@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import PlannerInput, PlannerOutput, get_planner
+from apfcc2d.planners.contract import PlannerInput, PlannerOutput, get_planner
 
 
 class PlannerCheckError(AssertionError):

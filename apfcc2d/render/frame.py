@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..bodies import Bodies
-from ..world import World
+from apfcc2d.world import World
+from apfcc2d.world.bodies import Bodies
+from apfcc2d.world.robot import effective_sensing, lidar_offsets
 
 BG = (250, 250, 250)
 OBSTACLE = (150, 150, 150)
@@ -141,17 +142,13 @@ class FrameDrawer:
     def _sensing_geometry(world: World):
         """Per agent (fov degrees, range m or None) and the lidar's beam offsets, for
         render.show_sensing."""
-        from ..world.robot import effective_sensing
-
         fov = []
         for a in world.agents:
             b = effective_sensing(world.sensing, a.sensing) or {"fov": 360.0, "range": None}
             fov.append((float(b["fov"]), b["range"]))
         lid = None
         if world.lidar is not None:
-            from ..lidar import Lidar
-
-            lid = Lidar(world.lidar, np.ones(1), 0, None, 0)
+            lid = lidar_offsets(world.lidar)
         return fov, lid
 
     def _draw_sensing(self, img: np.ndarray, s: FrameState, P: np.ndarray) -> None:
@@ -159,7 +156,7 @@ class FrameDrawer:
         aa, n = cv2.LINE_AA, self.n
         fov, lid = self.sensing
         if s.lidar is not None and lid is not None and s.heading is not None:
-            ang = lid.angles(s.heading[:n])
+            ang = s.heading[:n, None] + lid[None, :]
             ends = s.pos[:n, None, :] + s.lidar[:, :, None] * np.stack(
                 [np.cos(ang), np.sin(ang)], axis=2)
             E = self.px(ends.reshape(-1, 2)).reshape(n, -1, 2)

@@ -7,8 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..outputs import atomic_write_bytes_from
-from ..world import World
+from apfcc2d.metrics.run_metrics import force_series
+from apfcc2d.render.frame import palette
+from apfcc2d.runfiles.outputs import atomic_write_bytes_from
+from apfcc2d.runfiles.trajectory import count_rows, every_kth_step, is_parquet, load_trajectory
+from apfcc2d.world import World
+from apfcc2d.world.outlines import shape_geometry
 
 # Beyond MAX_ROWS rows a trajectory is too large to plot whole: the plots then draw every
 # k-th step of a Parquet file, streamed, about PLOT_ROWS rows in all (some 500 points a path
@@ -17,37 +21,6 @@ from ..world import World
 MAX_ROWS = 2_000_000
 PLOT_ROWS = 500_000
 PLOT_COLUMNS = ("t", "body", "x", "y", "fx", "fy")
-
-
-def load_trajectory(path: Path) -> dict[str, np.ndarray]:
-    """The numeric columns of trajectory.parquet or trajectory.csv, by name (id and kind
-    left out)."""
-    from ..trajectory import is_parquet, read_numeric
-
-    if is_parquet(path):
-        return read_numeric(path)
-    cols = Path(path).open().readline().strip().split(",")
-    use = [i for i, c in enumerate(cols) if c not in ("id", "kind")]
-    data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=use, ndmin=2)
-    return {cols[c]: data[:, k] for k, c in enumerate(use)}
-
-
-def every_kth_step(path: Path, m: int, k: int) -> dict[str, np.ndarray]:
-    """``PLOT_COLUMNS`` of every k-th step of trajectory.parquet (m rows a step), read row
-    group by row group: memory holds one group and the kept rows (``iter_batches`` held
-    twice as much here)."""
-    import pyarrow.parquet as pq
-
-    pf = pq.ParquetFile(path, pre_buffer=False)
-    parts: dict[str, list[np.ndarray]] = {c: [] for c in PLOT_COLUMNS}
-    at = 0
-    for g in range(pf.num_row_groups):
-        group = pf.read_row_group(g, columns=list(PLOT_COLUMNS))
-        keep = ((at + np.arange(group.num_rows)) // m) % k == 0
-        at += group.num_rows
-        for c in PLOT_COLUMNS:
-            parts[c].append(group.column(c).to_numpy()[keep])
-    return {c: np.concatenate(v) for c, v in parts.items()}
 
 
 def _mpl():
@@ -62,18 +35,15 @@ def _mpl():
 def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
     """paths.png and forces.png for a finished run from its trajectory (Parquet or CSV);
     returns the names written."""
-    from ..trajectory import count_rows, is_parquet
-
     rows = count_rows(path)
     if rows <= 0 or (rows > MAX_ROWS and not is_parquet(path)):
         return []
     m = len(world.agents) + len(world.obstacles)
     tr = load_trajectory(path) if rows <= MAX_ROWS else every_kth_step(
-        path, m, -(-rows // PLOT_ROWS))
+        path, m, -(-rows // PLOT_ROWS), PLOT_COLUMNS)
     plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)
-    from .frame import palette
 
     colours = palette(n)[:, ::-1] / 255.0  # BGR to RGB
     fig, ax = plt.subplots(figsize=(7, 7))
@@ -141,7 +111,6 @@ def _patch(plt, o):
     """An obstacle's patch at t = 0: a circle, a polygon, or a polyline's thick outline."""
     if o.shape == "circle":
         return plt.Circle(o.position, o.radius)
-    from ..world.geometry import shape_geometry
 
     g = shape_geometry(o)
     if o.shape == "polyline" and g.geom_type != "Polygon":
@@ -186,8 +155,6 @@ def paper_paths(path: Path, world: World, paths: dict[str, np.ndarray], planner:
 def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], dt: float,
                  planner: str, mass: float = 1.0) -> None:
     """Figures 6-7: m|a|, m R omega^2 and their sum against time, one panel per reading."""
-    from ..metrics import force_series
-
     plt = _mpl()
     fig, axes = plt.subplots(len(series), 1, figsize=(7, 2.6 * len(series)), squeeze=False)
     for ax, (reading, (t, xy)) in zip(axes[:, 0], series.items(), strict=True):

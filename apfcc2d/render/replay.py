@@ -18,7 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from ..world import WorldError, build, parse
+from apfcc2d.render.frame import FrameState
+from apfcc2d.render.video import RunVideo
+from apfcc2d.runfiles.sensed import iter_lidar, iter_perceived
+from apfcc2d.runfiles.trajectory import is_parquet, iter_step_info, iter_steps, trajectory_path
+from apfcc2d.world import WorldError, build, parse
+from apfcc2d.world.bodies import Bodies
 
 COLUMNS = ("t", "x", "y", "vx", "vy", "fx", "fy", "arrived")
 RENDER_KEYS = ("width", "height", "fps", "speed", "trails", "trail_seconds", "show_cones",
@@ -49,9 +54,6 @@ def world_of(run_dir: Path, render: dict[str, Any] | None = None):
 
 def states(run_dir: Path, world, bodies):
     """Every recorded step of the run as a FrameState, in order (streamed)."""
-    from ..trajectory import iter_step_info, iter_steps, trajectory_path
-    from .frame import FrameState
-
     traj = trajectory_path(run_dir)
     if traj is None:
         raise RenderError(f"{run_dir}: no trajectory.parquet or trajectory.csv (the run was "
@@ -83,8 +85,6 @@ def states(run_dir: Path, world, bodies):
 
 def _sensed(run_dir: Path, n: int):
     """Iterators over the run's lidar scans and perceived bodies (None: not recorded)."""
-    from ..sensing_io import iter_lidar, iter_perceived
-
     lid, per = run_dir / "lidar.parquet", run_dir / "perceived.parquet"
     return (iter_lidar(lid, n) if lid.is_file() else None,
             iter_perceived(per) if per.is_file() else None)
@@ -102,8 +102,6 @@ def _at(it, t: float, name: str):
 
 def _has_heading(traj: Path) -> bool:
     """Runs recorded before headings were columns have none to draw."""
-    from ..trajectory import is_parquet
-
     if is_parquet(traj):
         import pyarrow.parquet as pq
 
@@ -115,9 +113,6 @@ def render_run(run_dir: Path, out: Path, render: dict[str, Any] | None = None,
                label: str = "") -> dict[str, Any]:
     """Draw the run in ``run_dir`` to the MP4 ``out``; returns the video's description
     (file, frames, fps, codec, width, height, t_end)."""
-    from ..bodies import Bodies
-    from .video import RunVideo
-
     world = world_of(run_dir, render)
     bodies = Bodies.of(world)
     video = RunVideo(Path(out), world, label, bodies)

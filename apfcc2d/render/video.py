@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from apfcc2d.render.frame import FrameDrawer
+
 
 class VideoWriter:
     def __init__(self, path: str | Path, width: int, height: int, fps: int) -> None:
@@ -77,8 +79,6 @@ class RunVideo:
     k * speed / fps (the latest recorded state at or before it), with fading trails."""
 
     def __init__(self, path: Path, world, label: str = "", bodies=None) -> None:
-        from .frame import FrameDrawer
-
         r = world.render
         w, h = r.width + r.width % 2, r.height + r.height % 2  # yuv420p needs even sizes
         self.drawer = FrameDrawer(world, w, h, label, bodies)

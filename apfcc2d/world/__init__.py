@@ -4,11 +4,11 @@
 A refused file raises ``WorldError`` whose text is one line, ``field.path: problem``.
 """
 
-from .build import build, document, load, planner_spec, with_params, with_planner
-from .checks import MAX_BODIES, MAX_STEPS, TRAIL_BUDGET
-from .errors import WorldError, parse
-from .schema import schema
-from .spec import LIMIT, AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World
+from apfcc2d.world.build import build, document, load, planner_spec, with_params, with_planner
+from apfcc2d.world.checks import MAX_BODIES, MAX_STEPS, TRAIL_BUDGET
+from apfcc2d.world.errors import WorldError, parse
+from apfcc2d.world.schema import schema
+from apfcc2d.world.spec import LIMIT, AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World
 
 AGENT_DEFAULTS = AgentSpec.defaults()
 

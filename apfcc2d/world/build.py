@@ -8,13 +8,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .. import generate
-from ..planners import get_planner
-from .checks import check_semantics, with_substeps
-from .errors import WorldError, parse
-from .geometry import check_shape, map_polygons, static_geometry
-from .schema import check_schema
-from .spec import AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World, vec
+from apfcc2d.planners import get_planner
+from apfcc2d.world import generate
+from apfcc2d.world.checks import check_semantics, with_substeps
+from apfcc2d.world.errors import WorldError, parse
+from apfcc2d.world.outlines import check_shape, map_polygons, static_geometry
+from apfcc2d.world.routes import visibility_route
+from apfcc2d.world.schema import check_schema
+from apfcc2d.world.spec import AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World, vec
 
 DEFAULT_PLANNER = "apfcc"
 
@@ -112,8 +113,6 @@ def build(doc: dict[str, Any], source: str = "") -> World:
 
 def _route_of(w: World, n: int, a: AgentSpec, geoms: list) -> tuple:
     """The points an agent steers through, its goal last."""
-    from .routes import visibility_route
-
     if a.route == "visibility":
         if a.waypoints is not None:
             raise WorldError(f"agents[{n}].route: give either route or waypoints, not both")

@@ -8,9 +8,11 @@ import math
 
 import numpy as np
 
-from .errors import WorldError
-from .geometry import check_shape_overlaps
-from .spec import World
+from apfcc2d.behaviors import get_behavior
+from apfcc2d.world.errors import WorldError
+from apfcc2d.world.outlines import check_shape_overlaps
+from apfcc2d.world.robot import check_robots
+from apfcc2d.world.spec import World
 
 MAX_STEPS = 10**8
 MAX_BODIES = 100_000
@@ -76,7 +78,6 @@ def check_semantics(w: World) -> None:
         ):
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
     check_overlaps(w)
-    from .robot import check_robots
 
     check_robots(w)
     check_shape_overlaps(w)
@@ -124,8 +125,6 @@ def check_overlaps(w: World) -> None:
 def _top_speed(o) -> float:
     """The fastest an obstacle moves: its script's speed, or its behaviour's limit."""
     if o.behavior is not None:
-        from ..behaviors import get_behavior
-
         return get_behavior(o.behavior["type"]).top_speed(o.behavior)
     turn = abs(o.angular_velocity) * max((math.hypot(*p) for p in o.outline), default=0.0)
     return max(o.speed if o.waypoints else 0.0, math.hypot(*o.velocity)) + turn

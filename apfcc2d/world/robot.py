@@ -9,7 +9,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import WorldError
+import numpy as np
+
+from apfcc2d.world.errors import WorldError
 
 _POS = {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6}
 _NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
@@ -184,3 +186,15 @@ def with_sensing(w, preset: str):
         block = {**block, "latency": k * w.dt}
     agents = tuple(dataclasses.replace(a, sensing=None) for a in w.agents)
     return dataclasses.replace(w, agents=agents, sensing=block, notes=tuple(notes))
+
+
+def lidar_offsets(cfg: dict) -> np.ndarray:
+    """(beams,) each ray's angle from the heading: evenly round a full circle, else from
+    one edge of the field of view to the other (one beam: straight ahead)."""
+    beams = int(cfg["beams"])
+    fov = np.radians(float(cfg["fov"]))
+    if cfg["fov"] >= 360.0:
+        return -np.pi + fov * np.arange(beams) / beams
+    if beams == 1:
+        return np.zeros(1)
+    return np.linspace(-fov / 2, fov / 2, beams)

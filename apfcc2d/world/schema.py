@@ -7,37 +7,9 @@ from typing import Any
 
 import jsonschema
 
-from .. import generate
-from ..planners import get_planner, planner_names
-from .errors import WorldError, first_error
-from .spec import World
-
-
-def planner_schema() -> dict[str, Any]:
-    """``planner`` blocks: ``type`` names a registered planner, its parameters sit beside it."""
-    branches = []
-    union: dict[str, Any] = {}
-    for name in planner_names():
-        info = get_planner(name)
-        props = {"type": {"const": name}}
-        props.update({k: dict(p.schema, description=p.doc) for k, p in info.params.items()})
-        union.update({k: v for k, v in props.items() if k != "type"})
-        branches.append(
-            {
-                "if": {"required": ["type"], "properties": {"type": {"const": name}}},
-                "then": {"properties": props, "additionalProperties": False},
-            }
-        )
-    # No type: the planner is inherited (an agent's block); its keys are checked against
-    # that planner once it is known.
-    branches.append({"if": {"not": {"required": ["type"]}},
-                     "then": {"properties": union, "additionalProperties": False}})
-    return {
-        "type": "object",
-        "properties": {"type": {"enum": planner_names()}},
-        "allOf": branches,
-        "description": "planner.type names a registered planner; its parameters sit beside it",
-    }
+from apfcc2d.world import generate
+from apfcc2d.world.errors import WorldError, first_error
+from apfcc2d.world.spec import World
 
 
 def schema() -> dict[str, Any]:

@@ -17,6 +17,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from apfcc2d.behaviors import behavior_schema, with_defaults
+from apfcc2d.planners import get_planner, planner_names
+from apfcc2d.world import robot
+
 LIMIT = 1e6  # |coordinates|, sizes, speeds, forces: beyond this a world is a typo
 NUM = {"type": "number", "minimum": -LIMIT, "maximum": LIMIT}
 POS = {"type": "number", "exclusiveMinimum": 0, "maximum": LIMIT}
@@ -144,18 +148,18 @@ class AgentSpec(Block):
     max_force: float = spec(5.0, POS, "force limit under force control (N)", float)
     goal_tolerance: float = spec(0.25, POS, "within this distance of its goal an agent has "
                                  "arrived (m)", float)
-    planner: PlannerSpec = spec(schema=lambda: _planner_schema(),
+    planner: PlannerSpec = spec(schema=lambda: planner_schema(),
                                 doc="overrides the world's planner block for this agent")
     heading: float | None = spec(None, {"type": ["number", "null"], "minimum": -LIMIT,
                                         "maximum": LIMIT},
                                  "initial heading (rad; null: facing the goal)", _opt_float)
     kinematics: dict[str, Any] | None = spec(
-        None, lambda: _robot().kinematics_schema(), "how the robot moves: `{\"type\": "
+        None, lambda: robot.kinematics_schema(), "how the robot moves: `{\"type\": "
         "\"holonomic\" | \"unicycle\" | \"diff_drive\" | \"bicycle\", ...}` (null: "
-        "holonomic)", lambda b: _robot().kinematics_block(b))
+        "holonomic)", lambda b: robot.kinematics_block(b))
     sensing: dict[str, Any] | None = spec(
-        None, lambda: _robot().sensing_schema(), "overrides keys of the world's sensing block "
-        "for this agent", lambda b: _robot().sensing_block(b))
+        None, lambda: robot.sensing_schema(), "overrides keys of the world's sensing block "
+        "for this agent", lambda b: robot.sensing_block(b))
     waypoints: tuple[tuple[float, float], ...] | None = spec(
         None, {"type": ["array", "null"], "items": VEC, "minItems": 1},
         "a route to follow on the way to the goal (the goal is its last point)", _points)
@@ -199,9 +203,9 @@ class ObstacleSpec(Block):
     loop: bool = spec(False, FLAG, "after the last waypoint, go back to the first", bool)
     bounce: bool = spec(False, FLAG, "reflect the velocity off the world's bounds", bool)
     behavior: dict[str, Any] | None = spec(
-        None, lambda: _behavior_schema(), "a reactive pedestrian instead of a scripted motion: "
+        None, behavior_schema, "a reactive pedestrian instead of a scripted motion: "
         "`{\"type\": \"orca\" | \"social_force\", \"goal\": [x, y], ...}`",
-        lambda b: None if b is None else _behavior_defaults(b))
+        lambda b: None if b is None else with_defaults(b))
     color: str | None = spec(None, {"type": ["string", "null"], "pattern": "^#[0-9a-fA-F]{6}$",
                                     "x-pattern-text": "must be a colour like #ff8800"},
                              "fill colour in the video, #rrggbb (null: grey)", lambda c: c)
@@ -283,7 +287,7 @@ class World(Block):
     map: dict[str, Any] | None = spec(
         None, MAP_SCHEMA, "an occupancy image, `{image, resolution, origin}`: its dark pixels "
         "become static polygons at load time", lambda m: None if m is None else dict(m))
-    planner: PlannerSpec | None = spec(None, lambda: _planner_schema(),
+    planner: PlannerSpec | None = spec(None, lambda: planner_schema(),
                                        "the planner of every agent: `type` and its parameters")
     agents: tuple[AgentSpec, ...] = spec(
         (), lambda: {"type": "array", "items": AgentSpec.object_schema()}, "the robots")
@@ -293,13 +297,13 @@ class World(Block):
     render: RenderSpec = spec(RenderSpec(), lambda: RenderSpec.object_schema(), "the video")
     expect: dict[str, Any] = spec(None, EXPECT_SCHEMA, "what a run of this world must show")
     sensing: dict[str, Any] | None = spec(
-        None, lambda: _robot().sensing_schema(), "what the agents perceive: `range`, `fov`, "
+        None, lambda: robot.sensing_schema(), "what the agents perceive: `range`, `fov`, "
         "`occlusion`, `position_noise`, `velocity`, `latency` (null: everything, exactly)",
-        lambda b: _robot().sensing_block(b))
+        lambda b: robot.sensing_block(b))
     lidar: dict[str, Any] | None = spec(
-        None, lambda: _robot().lidar_schema(), "a ray-cast range sensor on every agent, "
+        None, lambda: robot.lidar_schema(), "a ray-cast range sensor on every agent, "
         "recorded to lidar.parquet: `beams`, `fov`, `range`, `noise` (null: none)",
-        lambda b: _robot().lidar_block(b))
+        lambda b: robot.lidar_block(b))
     notes: tuple[str, ...] = spec((), from_file=False)
     source: str = spec("", from_file=False)
 
@@ -310,25 +314,28 @@ class World(Block):
         return int(math.ceil(self.duration / self.dt - 1e-9))
 
 
-def _robot():
-    from . import robot
-
-    return robot
-
-
-def _behavior_schema() -> dict[str, Any]:
-    from ..behaviors import behavior_schema
-
-    return behavior_schema()
-
-
-def _behavior_defaults(block: dict[str, Any]) -> dict[str, Any]:
-    from ..behaviors import with_defaults
-
-    return with_defaults(block)
-
-
-def _planner_schema() -> dict[str, Any]:
-    from .schema import planner_schema
-
-    return planner_schema()
+def planner_schema() -> dict[str, Any]:
+    """``planner`` blocks: ``type`` names a registered planner, its parameters sit beside it."""
+    branches = []
+    union: dict[str, Any] = {}
+    for name in planner_names():
+        info = get_planner(name)
+        props = {"type": {"const": name}}
+        props.update({k: dict(p.schema, description=p.doc) for k, p in info.params.items()})
+        union.update({k: v for k, v in props.items() if k != "type"})
+        branches.append(
+            {
+                "if": {"required": ["type"], "properties": {"type": {"const": name}}},
+                "then": {"properties": props, "additionalProperties": False},
+            }
+        )
+    # No type: the planner is inherited (an agent's block); its keys are checked against
+    # that planner once it is known.
+    branches.append({"if": {"not": {"required": ["type"]}},
+                     "then": {"properties": union, "additionalProperties": False}})
+    return {
+        "type": "object",
+        "properties": {"type": {"enum": planner_names()}},
+        "allOf": branches,
+        "description": "planner.type names a registered planner; its parameters sit beside it",
+    }

@@ -1,0 +1,374 @@
+"""Command line: argument parsing, output folders, progress, summary, exit codes.
+
+Exit status: 0 the world's expectations hold, 1 they do not, 2 bad input (one line on
+stderr naming the file, field and problem), 130 / 143 interrupted by SIGINT / SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from apfcc2d import __version__
+from apfcc2d.apps import compare, sweep
+from apfcc2d.apps.cli_options import (
+    EXIT_INPUT,
+    Parser,
+    StopFlag,
+    output_options,
+    render_options,
+    robot_options,
+    sweep_options,
+)
+from apfcc2d.apps.paper import run_paper
+from apfcc2d.apps.report import ReportError, write_report
+from apfcc2d.apps.tables import format_table, summary_text
+from apfcc2d.planners import get_planner, planner_names
+from apfcc2d.recording.runner import run
+from apfcc2d.render.replay import RenderError, render_run
+from apfcc2d.runfiles.outputs import OutputError, choose_out_dir
+from apfcc2d.sim.simulation import check_runnable
+from apfcc2d.world import WorldError, load, schema, with_planner
+from apfcc2d.world.robot import with_kinematics, with_sensing
+
+EXIT_OK, EXIT_EXPECT = 0, 1
+
+
+class UsageError(Exception):
+    pass
+
+
+def _err(msg: str) -> None:
+    print(f"apfcc2d: {msg}", file=sys.stderr)
+
+
+def _load(path: str):
+    try:
+        return load(path)
+    except WorldError as e:
+        raise UsageError(f"{path}: {e}") from None
+
+
+def _planner_list(text: str) -> list[str]:
+    """--planners apf,apfcc to names, each one registered."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    for p in names:
+        try:
+            get_planner(p)
+        except KeyError as e:
+            raise UsageError(f"--planners: {e.args[0]}") from None
+    if not names:
+        raise UsageError("--planners: names no planner")
+    return names
+
+
+def _out_dir(wanted: Path, force: bool) -> Path:
+    """The output folder: ``wanted``, or a new numbered one beside it (said on stdout)."""
+    try:
+        out = choose_out_dir(wanted, force=force)
+    except OutputError as e:
+        raise UsageError(str(e)) from None
+    if out != wanted:
+        print(f"{wanted} holds an earlier run: wrote {out} instead (--force replaces it)")
+    return out
+
+
+def _say_running(quiet: bool):
+    """A progress callback that names each run on stderr (silent with --quiet)."""
+    def say(what: str) -> None:
+        if not quiet:
+            print(f"running {what}", file=sys.stderr)
+
+    return say
+
+
+def _world_for_run(args: argparse.Namespace):
+    """The world to run: loaded, with --planner applied, and runnable (or UsageError)."""
+    world = _load(args.world)
+    if args.planner:
+        try:
+            get_planner(args.planner)
+        except KeyError as e:
+            raise UsageError(f"--planner: {e.args[0]}") from None
+        world = with_planner(world, args.planner)
+    world = _robot_overrides(world, args)
+    try:
+        check_runnable(world)
+    except WorldError as e:
+        raise UsageError(f"{args.world}: {e}") from None
+    return world
+
+
+def _robot_overrides(world, args: argparse.Namespace):
+    """--kinematics and --sensing, applied as --planner is."""
+    try:
+        if getattr(args, "kinematics", None):
+            world = with_kinematics(world, args.kinematics)
+        if getattr(args, "sensing", None):
+            world = with_sensing(world, args.sensing)
+    except WorldError as e:
+        raise UsageError(f"--{str(e).split('.')[0].split(':')[0]}: {e}") from None
+    return world
+
+
+def _time_bar(quiet: bool, world):
+    """A progress bar in simulated seconds on a terminal (None otherwise), and its callback."""
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(world.duration, 6), unit="s", desc=world.name,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
+               "[{elapsed}<{remaining}]", leave=False)
+
+    def progress(t: float) -> None:
+        bar.n = min(t, bar.total)
+        bar.refresh() if int(t / world.dt) % 20 == 0 else None
+
+    return bar, progress
+
+
+def _report_run(m: dict[str, Any], files: list[str], out_dir: Path, quiet: bool,
+                signum: int) -> int:
+    """Print a finished run's outcome; its exit status."""
+    if signum and not m["interrupted"]:  # a signal after the last step: files complete
+        _err(f"interrupted by signal {signum} after the run; its files are complete in "
+             f"{out_dir}")
+        return 128 + signum
+    if m["interrupted"]:
+        _err(f"interrupted by signal {m['signal']} at t = {m['t_end']:.2f} s; the results so "
+             f"far are in {out_dir}: {', '.join(files)}")
+        return 128 + int(m["signal"])
+    if not quiet:
+        print(summary_text(m))
+    for note in m["notes"]:
+        print(f"note: {note}")
+    print(f"wrote {out_dir}: {', '.join(files)}")
+    failed = [c for c in m["expect"]["checks"] if not c["ok"]]
+    for c in failed:
+        print(f"expectation failed: {c['key']}: wanted {c['want']}, got {c['got']}")
+    return EXIT_EXPECT if failed else EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    world = _world_for_run(args)
+    out_dir = _out_dir(Path(args.output) if args.output else Path("runs") / world.name,
+                       args.force)
+    bar, progress = _time_bar(args.quiet, world)
+    with StopFlag() as stop:
+        try:  # run() refuses what only a run can find (a missing extra) before writing
+            result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop,
+                         trajectory=args.trajectory)
+        except WorldError as e:
+            raise UsageError(f"{args.world}: {e}") from None
+    if bar is not None:
+        bar.close()
+    return _report_run(result.metrics, result.files, out_dir, args.quiet, stop.signum)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise UsageError(f"{run_dir}: not a folder")
+    out = Path(args.output) if args.output else run_dir / "render.mp4"
+    if out.suffix.lower() != ".mp4":
+        raise UsageError(f"-o: {out}: the video is an MP4; name it *.mp4")
+    opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
+            if getattr(args, k) is not None}
+    for flag in ("show_cones", "show_forces", "show_sensing", "trails"):
+        if getattr(args, flag) is not None:
+            opts[flag] = getattr(args, flag)
+    try:
+        info = render_run(run_dir, out, opts, args.label or "")
+    except RenderError as e:
+        raise UsageError(str(e)) from None
+    if not args.quiet:
+        print(f"wrote {out}: {info['frames']} frames, {info['width']}x{info['height']} at "
+              f"{info['fps']} fps, up to t = {info['t_end']:g} s")
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for path in args.worlds:
+        try:
+            w = _load(path)
+        except UsageError as e:
+            _err(str(e))
+            bad += 1
+            continue
+        print(f"{path}: ok ({len(w.agents)} agents, {len(w.obstacles)} obstacles, "
+              f"{w.steps} steps of {w.dt:g} s, {w.substeps} substep(s))")
+    return EXIT_INPUT if bad else EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(schema(), indent=2))
+    return EXIT_OK
+
+
+def cmd_planners(args: argparse.Namespace) -> int:
+    for name in planner_names():
+        info = get_planner(name)
+        print(f"{name}: {info.doc}")
+        for k, p in info.params.items():
+            print(f"    {k} = {json.dumps(p.default)}: {p.doc}")
+    return EXIT_OK
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    worlds = Path(args.worlds)
+    for name in ("paper_local_minimum.json", "paper_smoothness.json"):
+        if not (worlds / name).is_file():
+            raise UsageError(f"--worlds: {worlds / name} not found (run from the checkout, "
+                             "or point --worlds at its worlds/ folder)")
+        _load(str(worlds / name))
+    out_dir = _out_dir(Path(args.output), args.force)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    res = run_paper(out_dir, worlds, _say_running(args.quiet))
+    p = res["table"]["paper"]
+    rows = [["paper", p["E_apf"], p["E_apfcc"], p["ratio"]]]
+    for reading, s in res["table"]["smoothness"].items():
+        rows.append([reading, s["E_apf"], s["E_apfcc"], s["ratio"]])
+    print(format_table(["reading", "E_APF", "E_APF-CC", "ratio"], rows))
+    print(f"wrote {out_dir}: {', '.join(res['files'])}")
+    return EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    planners = _planner_list(args.planners)
+    worlds = [_robot_overrides(_load(w), args) for w in args.worlds]
+
+
+    for w in worlds:
+        for p in planners:
+            try:
+                check_runnable(with_planner(w, p))
+            except WorldError as e:
+                raise UsageError(f"--planners {p}: {e}") from None
+    rows = compare.compare(worlds, planners, _say_running(args.quiet))
+    cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
+            "time_all_arrived", "path_length", "E"]
+    print(format_table(["world", "planner", "success", "arrived", "contacts", "min clear",
+                        "time [s]", "length", "E"],
+                       [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
+                         for c in cols] for r in rows]))
+    out_dir = _out_dir(Path(args.output), args.force)
+    files = compare.write(rows, out_dir)
+    print(f"wrote {out_dir}: {', '.join(files)}")
+    return EXIT_OK
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+
+    planners = _planner_list(args.planners)
+    try:
+        seeds = sweep.parse_seeds(args.seeds)
+        sets = {**sweep.parse_sets(args.set or []),
+                **sweep.parse_robot_sets(args.kinematics, args.sensing)}
+    except sweep.SweepError as e:
+        raise UsageError(str(e)) from None
+    for w in args.worlds:
+        _load(w)
+    if args.jobs < 0:
+        raise UsageError("-j: must be >= 0 (0: one per core)")
+    workers = args.jobs or os.cpu_count() or 1
+    bars = []
+
+    def start(total: int, done: int) -> None:
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            bars.append(tqdm(total=total, initial=done, unit="run", desc="sweep"))
+
+    try:
+        sweep.check_sweep(args.worlds, planners, seeds, sets, args.scheduler)
+        res = sweep.run_sweep(Path(args.output), args.worlds, planners, seeds, sets, workers,
+                              args.scheduler, args.video, on_start=start,
+                              on_row=lambda row: [b.update(1) for b in bars])
+    except sweep.SweepError as e:
+        raise UsageError(str(e)) from None
+    for b in bars:
+        b.close()
+    cols = [c for c in res.summary[0] if not c.endswith("_sd")] if res.summary else []
+    print(format_table(cols, [[r[c] for c in cols] for r in res.summary]))
+    where = f"Dask {args.scheduler}" if args.scheduler else f"{workers} process(es)"
+    print(f"{res.ran} runs in {res.wall:.1f} s on {where}; {res.errors} failed; "
+          f"wrote {args.output}: {', '.join(res.files)}")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    try:
+        path = write_report(Path(args.folder))
+    except ReportError as e:
+        raise UsageError(str(e)) from None
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"apfcc2d {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    r = sub.add_parser("run", help="run a world: video, metrics, trajectory, plots")
+    r.add_argument("world")
+    output_options(r, None, "output folder (default runs/<world name>)")
+    r.add_argument("--planner", help="plan every agent with this planner")
+    robot_options(r)
+    r.add_argument("--no-video", action="store_true", help="skip the MP4")
+    r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
+                   help="trajectory file format (default parquet; csv for small runs; none "
+                   "for no trajectory, plots or later render)")
+    r.set_defaults(fn=cmd_run)
+    rd = sub.add_parser("render", help="draw a recorded run's video again, from its files")
+    render_options(rd)
+    rd.set_defaults(fn=cmd_render)
+    v = sub.add_parser("validate", help="check world files")
+    v.add_argument("worlds", nargs="+")
+    v.set_defaults(fn=cmd_validate)
+    s = sub.add_parser("schema", help="print the JSON Schema of the world format")
+    s.set_defaults(fn=cmd_schema)
+    pa = sub.add_parser("paper", help="reproduce the seed paper's experiments: report, figures")
+    output_options(pa, "runs/paper")
+    pa.add_argument("--worlds", default="worlds", help="folder with the paper_*.json worlds")
+    pa.set_defaults(fn=cmd_paper)
+    c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
+    c.add_argument("worlds", nargs="+")
+    c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
+    robot_options(c)
+    output_options(c, "runs/compare")
+    c.set_defaults(fn=cmd_compare)
+    sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")
+    sweep_options(sw)
+    sw.set_defaults(fn=cmd_sweep)
+    rp = sub.add_parser("report", help="one self-contained report.html for a run or sweep folder")
+    rp.add_argument("folder")
+    rp.set_defaults(fn=cmd_report)
+    pl = sub.add_parser("planners", help="list planners and their parameters")
+    pl.set_defaults(fn=cmd_planners)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.fn(args))
+    except UsageError as e:
+        _err(str(e))
+        return EXIT_INPUT
+    except BrokenPipeError:  # the reader went away (`apfcc2d planners | head`): no traceback
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

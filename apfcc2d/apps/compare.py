@@ -1,0 +1,73 @@
+"""Run worlds with several planners and tabulate the same metrics side by side."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from apfcc2d.recording.runner import run
+from apfcc2d.runfiles.outputs import atomic_write_text
+from apfcc2d.world import World, with_planner
+
+COLUMNS = ["world", "planner", "success", "arrived", "agents", "stuck", "contacts",
+           "min_clearance", "time_all_arrived", "mean_time_to_goal", "path_length", "E",
+           "expect_ok"]
+
+
+def row(world: World, planner: str, metrics: dict[str, Any]) -> dict[str, Any]:
+    s = metrics["summary"]
+    return {"world": world.name, "planner": planner, "success": s["success"],
+            "arrived": s["arrived"], "agents": s["agents_total"], "stuck": s["stuck"],
+            "contacts": s["contacts"], "min_clearance": s["min_clearance"],
+            "time_all_arrived": s["time_all_arrived"],
+            "mean_time_to_goal": s["mean_time_to_goal"],
+            "path_length": s["total_path_length"], "E": s["E_total"],
+            "expect_ok": metrics["expect"]["ok"]}
+
+
+def compare(worlds: Sequence[World], planners: Sequence[str],
+            progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    rows = []
+    for w in worlds:
+        for p in planners:
+            if progress:
+                progress(f"{w.name} / {p}")
+            m = run(with_planner(w, p), None, video=False).metrics
+            rows.append(row(w, p, m))
+    return rows
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.2f}"
+    return str(v)
+
+
+def to_csv(rows: list[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r[k] is None else r[k]) for k in COLUMNS})
+    return buf.getvalue()
+
+
+def to_markdown(rows: list[dict[str, Any]]) -> str:
+    head = "| " + " | ".join(COLUMNS) + " |"
+    sep = "|" + "---|" * len(COLUMNS)
+    body = ["| " + " | ".join(_cell(r[k]) for k in COLUMNS) + " |" for r in rows]
+    return "\n".join([head, sep, *body]) + "\n"
+
+
+def write(rows: list[dict[str, Any]], out_dir: Path) -> list[str]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out_dir / "compare.csv", to_csv(rows))
+    atomic_write_text(out_dir / "compare.md", to_markdown(rows))
+    return ["compare.csv", "compare.md"]

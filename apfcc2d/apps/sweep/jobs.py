@@ -1,0 +1,179 @@
+"""Sweep jobs: the cross product of worlds x planners x seeds x swept values, and one run
+of one job in a worker (never raising: an error becomes the row's ``error``)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import tempfile
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from apfcc2d.planners import get_planner
+from apfcc2d.recording.runner import run
+from apfcc2d.world import build
+from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, with_sensing
+
+METRIC_COLUMNS = ["success", "arrived", "agents_total", "stuck", "timeout", "contacts",
+                  "collision_free", "swept_collision_free", "min_clearance",
+                  "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
+                  "discomfort_frequency", "steps", "t_end"]
+
+
+class SweepError(ValueError):
+    """Bad sweep arguments; the message names the option."""
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-99', '3', '1,4,7' or '0-4,10' to a sorted list of seeds."""
+    seeds: set[int] = set()
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                a, b = (int(x) for x in part.split("-", 1))
+                if b < a:
+                    raise ValueError
+                seeds.update(range(a, b + 1))
+            elif part:
+                seeds.add(int(part))
+    except ValueError:
+        raise SweepError(f"--seeds: {text!r} is not like 0-99 or 1,2,5") from None
+    if not seeds or min(seeds) < 0:
+        raise SweepError(f"--seeds: {text!r} names no seed >= 0")
+    return sorted(seeds)
+
+
+def _value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_sets(items: Iterable[str]) -> dict[str, list[Any]]:
+    """['planner.mu=0.5,1,2', 'dt=0.05,0.1'] to {'planner.mu': [0.5, 1, 2], ...}."""
+    out: dict[str, list[Any]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not values.strip() or "" in key.split("."):
+            raise SweepError(f"--set: {item!r} is not like planner.mu=0.5,1,2")
+        if key.split(".")[0] in ("seed", "name", "agents", "obstacles", "generate"):
+            raise SweepError(f"--set: {key} cannot be swept this way")
+        vals = [_value(v.strip()) for v in values.split(",")]
+        for v in vals:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise SweepError(f"--set: {key}: {v} is not a finite number")
+        out[key] = vals
+    return out
+
+
+NA = "n/a"
+ROBOT_KEYS = ("kinematics", "sensing")  # swept as whole presets, applied to the built world
+
+
+def parse_robot_sets(kinematics: str | None, sensing: str | None) -> dict[str, list[str]]:
+    """--kinematics holonomic,unicycle and --sensing exact,noisy to swept values."""
+    out: dict[str, list[str]] = {}
+    for key, text, known in (("kinematics", kinematics, KINEMATICS),
+                             ("sensing", sensing, SENSING_PRESETS)):
+        if text is None:
+            continue
+        names = [v.strip() for v in text.split(",") if v.strip()]
+        bad = [v for v in names if v not in known]
+        if bad or not names:
+            raise SweepError(f"--{key}: unknown {', '.join(bad) or 'nothing'}; known: "
+                             f"{', '.join(known)}")
+        out[key] = names
+    return out
+
+
+def with_robots(world, values: dict[str, Any]):
+    """The built world under the job's swept kinematics model and sensing preset."""
+    if values.get("kinematics", NA) != NA:
+        world = with_kinematics(world, values["kinematics"])
+    if values.get("sensing", NA) != NA:
+        world = with_sensing(world, values["sensing"])
+    return world
+
+
+def jobs(worlds: list[str], planners: list[str], seeds: list[int],
+         sets: dict[str, list[Any]], video: bool = False) -> list[dict[str, Any]]:
+    """The cross product. A swept planner parameter applies to the planners that have it;
+    for the others its column says n/a and the run is not repeated."""
+    out = []
+    for p in planners:
+        params = get_planner(p).params
+        own = {k: v if not k.startswith("planner.") or k.split(".", 1)[1] in params else [NA]
+               for k, v in sets.items()}
+        for w, s, combo in itertools.product(worlds, seeds, itertools.product(*own.values())):
+            values = dict(zip(own, combo, strict=True))
+            key = json.dumps([str(Path(w).resolve()), p, s, values], sort_keys=True)
+            out.append({"world": w, "planner": p, "seed": s, "set": values, "key": key,
+                        "video": video})
+    return out
+
+
+def apply(doc: dict[str, Any], planner: str, seed: int, values: dict[str, Any]
+          ) -> dict[str, Any]:
+    """A world document with the job's planner, seed and swept values set."""
+    doc = json.loads(json.dumps(doc))
+    doc["seed"] = seed
+    doc["planner"] = {**({} if doc.get("planner", {}).get("type", "apfcc") != planner
+                         else doc.get("planner", {})), "type": planner}
+    for agent in doc.get("agents", []):
+        agent.pop("planner", None)  # one planner per run: the swept one
+    for key, v in values.items():
+        if v == NA or key in ROBOT_KEYS:
+            continue
+        if key.startswith("planner."):
+            doc["planner"][key.split(".", 1)[1]] = v
+        else:
+            node = doc
+            parts = key.split(".")
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise SweepError(f"--set: {key}: {part} is not an object in the world")
+            node[parts[-1]] = v
+    return doc
+
+
+def run_job(job: dict[str, Any]) -> dict[str, Any]:
+    """One run, in a worker. Never raises: an error becomes the row's ``error``."""
+    row: dict[str, Any] = {"world": Path(job["world"]).stem, "planner": job["planner"],
+                           "seed": job["seed"], **job["set"], "key": job["key"]}
+    t0 = time.perf_counter()
+    try:
+        doc = json.loads(Path(job["world"]).read_text()) if isinstance(job["world"], str) \
+            else job["world"]
+        world = with_robots(build(apply(doc, job["planner"], job["seed"], job["set"]),
+                                  job["world"]), job["set"])
+        if job.get("video"):
+            with tempfile.TemporaryDirectory() as d:
+                res = run(world, Path(d), video=True, trajectory=False, plots=False)
+                v = Path(d) / "video.mp4"
+                row["_video"] = v.read_bytes() if v.exists() else None
+        else:
+            res = run(world, None, video=False)
+        m = res.metrics
+        row.update({k: m["summary"].get(k, m.get(k)) for k in METRIC_COLUMNS})
+        row["expect_ok"] = m["expect"]["ok"]
+        row["error"] = ""
+    except Exception as e:  # a failed run is a row, never a lost sweep
+        row["error"] = f"{type(e).__name__}: {e}".replace("\n", " ")
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+METRIC_FIELDS = {"world", "planner", "seed", *METRIC_COLUMNS, "expect_ok", "error", "wall_s",
+                 "key", "video"}
+
+
+def _columns(set_keys: list[str]) -> list[str]:
+    return ["world", "planner", "seed", *set_keys, *METRIC_COLUMNS, "expect_ok", "error",
+            "wall_s", "video", "key"]

@@ -1,0 +1,165 @@
+"""results.csv (rewritten atomically per finished row), and the per-planner summary:
+summary.csv, summary.md and plots."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from apfcc2d.apps.sweep.jobs import _columns
+from apfcc2d.runfiles.outputs import atomic_write_bytes_from, atomic_write_text
+
+
+def read_results(path: Path) -> list[dict[str, str]]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def write_results(path: Path, rows: list[dict[str, Any]], set_keys: list[str]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, _columns(set_keys), extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in _columns(set_keys)})
+    atomic_write_text(path, buf.getvalue())
+
+
+def _num(rows: list[dict[str, Any]], key: str) -> list[float]:
+    out = []
+    for r in rows:
+        v = r.get(key)
+        if v in (None, "", "None"):
+            continue
+        try:
+            x = float(v)
+        except ValueError:
+            continue
+        if math.isfinite(x):
+            out.append(x)
+    return out
+
+
+def _truth(v: Any) -> bool:
+    return v is True or str(v) == "True"
+
+
+def _crowdnav_rates(ok: list[dict[str, Any]]) -> dict[str, Any]:
+    """CrowdNav's metrics: an episode succeeds when every agent arrives with no collision,
+    collides when any contact happens, and times out otherwise; time is the mean over
+    successes; discomfort the share of steps with a gap under 0.2 m. ``cn_*`` counts
+    pymunk contacts, ``cn_swept_*`` CrowdNav's own rule (the swept segment of each step)."""
+    out: dict[str, Any] = {}
+    for tag, free_col in (("cn", "collision_free"), ("cn_swept", "swept_collision_free")):
+        free = [_truth(r.get(free_col)) for r in ok]
+        succ = [f and _truth(r["success"]) for r, f in zip(ok, free, strict=True)]
+        k = len(ok) or 1
+        times = _num([r for r, s_ in zip(ok, succ, strict=True) if s_], "time_all_arrived")
+        out[f"{tag}_success"] = sum(succ) / k if ok else None
+        out[f"{tag}_collision"] = sum(not f for f in free) / k if ok else None
+        out[f"{tag}_timeout"] = (len(ok) - sum(succ) - sum(not f for f in free)) / k \
+            if ok else None
+        out[f"{tag}_time"] = sum(times) / len(times) if times else None
+    disc = _num(ok, "discomfort_frequency")
+    out["discomfort"] = sum(disc) / len(disc) if disc else None
+    return out
+
+
+def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str, Any]]:
+    """Per planner and swept value: success and collision rate, mean and spread."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["planner"], *(str(r.get(k)) for k in set_keys)), []).append(r)
+    out = []
+    for key, rs in sorted(groups.items()):
+        ok = [r for r in rs if not r.get("error")]
+        row: dict[str, Any] = {"planner": key[0], **dict(zip(set_keys, key[1:], strict=True)),
+                               "runs": len(rs), "errors": len(rs) - len(ok)}
+        row["success_rate"] = sum(_truth(r["success"]) for r in ok) / len(ok) if ok else None
+        row["collision_rate"] = (sum(not _truth(r["collision_free"]) for r in ok) / len(ok)
+                                 if ok else None)
+        row.update(_crowdnav_rates(ok))
+        for name, col in (("time", "time_all_arrived"), ("clearance", "min_clearance"),
+                          ("E", "E_total")):
+            xs = _num(ok, col)
+            mean = sum(xs) / len(xs) if xs else None
+            sd = (math.sqrt(sum((x - mean) ** 2 for x in xs) / (len(xs) - 1))
+                  if len(xs) > 1 else (0.0 if xs else None))
+            row[f"{name}_mean"], row[f"{name}_sd"] = mean, sd
+        out.append(row)
+    return out
+
+
+def _cell(v: Any) -> str:
+    if v is None or v == "":
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def write_summary(out_dir: Path, summary: list[dict[str, Any]]) -> list[str]:
+    cols = list(summary[0]) if summary else ["planner"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, cols, lineterminator="\n")
+    w.writeheader()
+    for r in summary:
+        w.writerow({k: "" if r.get(k) is None else r[k] for k in cols})
+    atomic_write_text(out_dir / "summary.csv", buf.getvalue())
+    md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    md += ["| " + " | ".join(_cell(r.get(k)) for k in cols) + " |" for r in summary]
+    atomic_write_text(out_dir / "summary.md", "\n".join(md) + "\n")
+    return ["summary.csv", "summary.md"]
+
+
+def plot_summary(out_dir: Path, summary: list[dict[str, Any]], set_keys: list[str]
+                 ) -> list[str]:
+    """Success, collision rate, time, clearance and E against each swept parameter."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = []
+    panels = [("success_rate", None), ("collision_rate", None), ("time_mean", "time_sd"),
+              ("clearance_mean", "clearance_sd"), ("E_mean", "E_sd")]
+    axes_keys = set_keys or [None]
+    for key in axes_keys:
+        fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.2))
+        for ax, (col, sd) in zip(axes, panels, strict=True):
+            for planner in sorted({r["planner"] for r in summary}):
+                rs = [r for r in summary if r["planner"] == planner]
+                if key is None:
+                    xs = [planner]
+                else:
+                    rs = sorted(rs, key=lambda r: _sortable(r[key]))
+                    xs = [str(r[key]) for r in rs]
+                ys = [r[col] if r[col] is not None else math.nan for r in rs]
+                err = [r[sd] if sd and r[sd] is not None else 0.0 for r in rs]
+                if key is None:
+                    ax.bar(xs, ys, yerr=err if sd else None, label=planner)
+                else:
+                    ax.errorbar(xs, ys, yerr=err if sd else None, marker="o", capsize=3,
+                                label=planner)
+            ax.set_title(col.replace("_", " "), fontsize=9)
+            ax.set_xlabel(key or "planner")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        name = f"sweep_{(key or 'planners').replace('.', '_')}.png"
+        atomic_write_bytes_from(out_dir / name,
+                                lambda f, fig=fig: fig.savefig(f, format="png", dpi=100))
+        plt.close(fig)
+        names.append(name)
+    return names
+
+
+def _sortable(v: Any):
+    try:
+        return (0, float(v))
+    except (TypeError, ValueError):
+        return (1, str(v))

@@ -1,0 +1,138 @@
+"""Obstacle behaviours: pedestrians that react, registered by name (as planners are).
+
+A behaviour drives every obstacle whose ``behavior`` block names it, in one vectorised call
+per step. It sees the bodies its ``sees`` setting allows: ``obstacles`` (other obstacles
+only: CrowdNav's invisible-robot setting) or ``all`` (agents too). Like every moving
+obstacle, a pedestrian is a kinematic body: it pushes what it walks into, and every touch is
+a contact.
+
+>>> sorted(behavior_names())
+['orca', 'social_force']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from apfcc2d.planners.contract import Param
+
+
+@dataclass
+class Crowd:
+    """What a behaviour's controller gets each step (all arrays in body order)."""
+
+    pos: np.ndarray  # (m, 2) every body
+    vel: np.ndarray  # (m, 2)
+    radius: np.ndarray  # (m,)
+    n: int  # agents are bodies 0..n-1
+    members: np.ndarray  # (k,) body indices of the pedestrians of this behaviour
+    goal: np.ndarray  # (k, 2) each member's current goal
+    dt: float
+
+
+#: a controller returns the members' velocities for this step, (k, 2)
+Controller = Callable[[Crowd], np.ndarray]
+
+
+@dataclass(frozen=True)
+class BehaviorInfo:
+    name: str
+    params: Mapping[str, Param]
+    doc: str
+    #: make(params of each member, member body indices, radii) -> controller for one run
+    make: Callable[[list[Mapping[str, Any]], np.ndarray, np.ndarray], Controller]
+    #: the fastest a member with these params can move (for the substep policy)
+    top_speed: Callable[[Mapping[str, Any]], float]
+    #: parameters that must be equal for members to share one controller
+    shared: tuple[str, ...] = ("sees",)
+
+
+_REGISTRY: dict[str, BehaviorInfo] = {}
+
+COMMON: dict[str, Param] = {
+    "goal": Param(None, {"type": ["array", "null"], "items": {"type": "number"},
+                         "minItems": 2, "maxItems": 2},
+                  "where the pedestrian walks (with `goals`: the first of them)"),
+    "goals": Param(None, {"type": ["array", "null"], "minItems": 1,
+                          "items": {"type": "array", "items": {"type": "number"},
+                                    "minItems": 2, "maxItems": 2}},
+                   "several goals in turn; with `loop` it starts over after the last"),
+    "loop": Param(False, {"type": "boolean"}, "after the last goal, go back to the first"),
+    "preferred_speed": Param(1.0, {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6},
+                             "walking speed (m/s); within this many metres of its goal a "
+                             "pedestrian slows down as CrowdNav's do (speed = distance)"),
+    "sees": Param("obstacles", {"enum": ["obstacles", "all"]},
+                  "what it avoids: other obstacles only (the robot is invisible to it, as in "
+                  "CrowdNav's default), or agents too"),
+    "goal_tolerance": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                            "a goal counts as reached within this distance (null: the "
+                            "pedestrian's radius, as CrowdNav)"),
+}
+
+
+def register_behavior(name: str, params: Mapping[str, Param], doc: str, make,
+                      top_speed=None, shared: tuple[str, ...] = ("sees",),
+                      replace: bool = False) -> BehaviorInfo:
+    """Make ``name`` usable as ``behavior.type``; a taken name is refused unless replaced.
+
+    ``make(params, members, radii)`` returns the controller of one group of pedestrians
+    whose ``shared`` parameters are equal; it is called once per run and group."""
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"behavior {name!r} is already registered (pass replace=True to "
+                         "replace it)")
+    info = BehaviorInfo(name, {**COMMON, **params}, doc, make,
+                        top_speed or (lambda p: float(p["preferred_speed"])), tuple(shared))
+    _REGISTRY[name] = info
+    return info
+
+
+def get_behavior(name: str) -> BehaviorInfo:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown behavior {name!r}; known: {', '.join(sorted(_REGISTRY))}"
+                       ) from None
+
+
+def behavior_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def behavior_schema() -> dict[str, Any]:
+    """JSON Schema of a ``behavior`` block: a registered type and its parameters."""
+    branches = []
+    for name in behavior_names():
+        props = {"type": {"const": name}}
+        props.update({k: dict(p.schema, description=p.doc)
+                      for k, p in get_behavior(name).params.items()})
+        branches.append({"if": {"properties": {"type": {"const": name}}},
+                         "then": {"properties": props, "additionalProperties": False}})
+    return {"type": "object", "required": ["type"],
+            "properties": {"type": {"enum": behavior_names()}}, "allOf": branches,
+            "description": "a reactive pedestrian: `type` names a registered behaviour"}
+
+
+def with_defaults(block: Mapping[str, Any]) -> dict[str, Any]:
+    """A behavior block with every parameter of its type filled in."""
+    info = get_behavior(block["type"])
+    return {"type": info.name, **{k: p.default for k, p in info.params.items()},
+            **{k: v for k, v in block.items() if k != "type"}}
+
+
+def goal_list(p: Mapping[str, Any]) -> list[tuple[float, float]]:
+    """The goals of a behavior block, in order (``goal`` first, then ``goals``)."""
+    out = [tuple(map(float, p["goal"]))] if p.get("goal") is not None else []
+    return out + [tuple(map(float, g)) for g in (p.get("goals") or [])]
+
+
+def preferred_velocity(pos: np.ndarray, goal: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """Toward the goal at ``speed``, and slower within ``speed`` metres of it (speed =
+    distance): CrowdNav's humans' rule, so a pedestrian settles on its goal and stands."""
+    to = goal - pos
+    dist = np.hypot(to[:, 0], to[:, 1])
+    scale = np.where(dist > speed, speed / np.maximum(dist, 1e-12), 1.0)
+    return to * scale[:, None]

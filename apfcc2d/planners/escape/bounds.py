@@ -1,0 +1,59 @@
+"""The world's bounds in the union escape: they stand, so a candidate is scored against them
+as against a standing body (horizon ``horizon_standing``), and the step guard keeps it off
+them."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from apfcc2d.planners.contract import PlannerInput
+
+
+def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """How far an agent travels at ``speed`` before the collision (inf: none ahead)."""
+    finite = np.isfinite(ttc)
+    return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
+
+
+def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 4) surface gaps to the bounds' four sides and (4, 2) their inward normals."""
+    lo, hi = inp.bounds
+    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
+                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - inp.radius[:, None]
+    return gaps, np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(n, K) urgency and step-guard hits of the candidates against the bounds, which stand
+    (horizon ``horizon_standing``): an escape must not drive the agent into a wall."""
+    if inp.bounds is None or not p["walls"]:
+        z = np.zeros(cand.shape[:2])
+        return z, z.astype(bool)
+    gaps, inward = wall_gaps(inp)
+    toward = -np.einsum("nkc,wc->nkw", cand, inward)  # speed toward each wall
+    room = gaps[:, None, :] - float(p["margin"])
+    ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
+    if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
+        e = inp.goal - inp.q
+        to_goal = np.hypot(e[:, 0], e[:, 1])[:, None, None]
+        travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
+        parked = to_goal <= 0.5 * inp.radius[:, None, None]  # there: walls count again
+        ttc = np.where((to_goal <= travel) & ~parked, np.inf, ttc)
+    hs = float(p["horizon"] if p["horizon_standing"] is None else p["horizon_standing"])
+    u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / hs)
+    urg = u.sum(axis=2) if p["ttc_aggregate"] == "sum" else u.max(axis=2)
+    hit = (toward * inp.dt > gaps[:, None, :]).any(axis=2) if guard else np.zeros_like(urg, bool)
+    return urg, hit
+
+
+def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool
+             ) -> np.ndarray:
+    """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
+    ``threat_only``): they are scored even with no body near."""
+    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
+    hot = (w_urg[:, 0] > 0) | w_hit[:, 0]
+    return hot | (not p["threat_only"])

@@ -1,0 +1,125 @@
+"""What both back ends of the union escape share: the per-pair prediction, the candidate
+set and its order, the tie tolerance and the shape of a choice.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from apfcc2d.planners.contract import PlannerInput
+
+
+@dataclass
+class Prediction:
+    """Per pair, what the candidates' time to collision needs (rows sorted by agent)."""
+
+    i: np.ndarray  # agent
+    d: np.ndarray  # (p, 2) agent -> body
+    scale: np.ndarray  # 2 for a reciprocal partner (it does half), else 1
+    offset: np.ndarray  # (p, 2) w = scale * c - offset
+    touch: np.ndarray  # radius sum
+    standing: np.ndarray
+    parked: np.ndarray  # standing and not an agent: its disc does not grow
+    horizon: np.ndarray
+    to_goal: np.ndarray  # the agent's distance to its goal
+    half: np.ndarray  # the step guard keeps the agent to its half of the gap (a partner)
+    room: np.ndarray  # |d| max(|d| - touch, 0) / 2: c . d dt beyond it crosses the half gap
+    # (0 when the discs overlap, as a perceived, grown body may: then no closing at all)
+
+    def rows(self, sel) -> Prediction:
+        return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
+
+
+def body_plans(inp: PlannerInput) -> np.ndarray:
+    """(m,) bool: bodies that plan (agents), which share the avoidance (RVO)."""
+    if inp.body_agent is not None:
+        return inp.body_agent
+    plans = np.zeros(len(inp.body_q), bool)
+    plans[inp.self_body] = True
+    return plans
+
+
+def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+            p: Mapping[str, Any], v_apf: np.ndarray) -> Prediction:
+    """Constant-velocity predictions of the seen bodies, with the reciprocity and horizons
+    that ``reciprocal``, ``horizon`` and ``horizon_standing`` ask for. A reciprocal pair's
+    apex is (v_apf + v_j) / 2, RVO's with the agent's APF command for its own velocity: a
+    choice that does not feed on the agent's own last choice cannot flip every step."""
+    vb = inp.body_v[j] if p["predict"] == "constant_velocity" else np.zeros_like(d)
+    plans = body_plans(inp)[j]
+    recip = plans if p["reciprocal"] else np.zeros(len(i), bool)
+    standing = np.hypot(vb[:, 0], vb[:, 1]) <= float(p["standing_speed"])
+    parked = standing & ~plans  # a slow agent in a jam is planning, not parked
+    h = float(p["horizon"])
+    hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
+    e = inp.goal[i] - inp.q[i]
+    touch = inp.radius[i] + inp.body_r[j]
+    D = np.hypot(d[:, 0], d[:, 1])
+    half = recip & (p["guard_reciprocal"] == "half_gap")
+    return Prediction(i, d, np.where(recip, 2.0, 1.0),
+                      vb + np.where(recip[:, None], inp.v[i], 0.0),
+                      touch, standing, parked, np.where(parked, hs, h),
+                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0))
+
+
+def heading_order(headings: int) -> np.ndarray:
+    """Steps of 2 pi / headings from the APF direction, 0, -1, +1, -2, +2, ...: among equal
+    costs the smaller turn wins, and the right-hand one (clockwise) before the left. This is
+    the deterministic tie-break of exactly symmetric meetings: pass on the right."""
+    k = np.arange(1, headings)
+    steps = np.where(k % 2 == 1, -(k + 1) // 2, k // 2)
+    return np.r_[0, steps]
+
+
+def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n, 2) unit of v_apf's direction (the goal's, for an agent the field leaves at rest)
+    and the cos and sin of the ``headings`` rotations from it, in ``heading_order``."""
+    sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
+    base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
+    bl = np.hypot(base[:, 0], base[:, 1])
+    u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
+    th = 2 * np.pi * heading_order(headings) / headings  # rotations of u: no trig per agent
+    return u, np.cos(th), np.sin(th)
+
+
+def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
+               ) -> np.ndarray:
+    """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
+    evenly from v_apf's direction (``directions``)."""
+    n = inp.n
+    u, cos, sin = directions(inp, v_apf, headings)
+    ct, st = cos[None, :], sin[None, :]
+    ux, uy = u[:, 0:1], u[:, 1:2]
+    lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
+    buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous
+    buf[:, :, 0] = v_apf.T
+    buf[:, :, 1] = 0.0
+    for plane, unit in ((buf[0], ux * ct - uy * st), (buf[1], uy * ct + ux * st)):
+        np.multiply(unit[:, :, None], lev[:, None, :],  # the x and y planes, not agents
+                    out=plane[:, 2:].reshape(n, headings, speeds))
+    return buf.transpose(1, 2, 0)
+
+
+TIE = 1e-9  # costs this close are a tie, whatever the rounding of each agent's own frame
+
+
+class Choice(NamedTuple):
+    """The union escape's decision for every agent of a step."""
+
+    best: np.ndarray  # (n,) index of the chosen candidate (0: v_apf itself)
+    v_star: np.ndarray  # (n, 2) the chosen velocity
+    act: np.ndarray  # (p,) pairs whose cone v_star lies in within the horizon
+    R: np.ndarray  # (p,) each pair's enlarged radius
+    n_cones: np.ndarray  # (n,) cones holding v_apf within the horizon
+    n_inside: np.ndarray  # (n,) enlarged discs the agent is inside
+
+
+def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:
+    """The agents h alone (their rows of the per-agent fields)."""
+    return replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
+                   max_speed=inp.max_speed[h], self_body=inp.self_body[h])

@@ -1,0 +1,373 @@
+"""The union escape's choice (``escape.choose_numpy``) as fused numba kernels, bit for bit.
+
+Per step: the pair table (``escape.predict`` per pair, one pass), each pair's threat (does
+v_apf enter its cone within the horizon, or touch within the step), then per threatened
+agent its candidates, scored against all of its pairs in one pass that vectorises across
+the candidates, and the first within ``escape.TIE`` of the least cost. Two things keep the
+work down without changing any choice:
+- a candidate costs at least its distance from v_apf (urgencies are >= 0), so once v_apf
+  and standing still are scored (``_bound``), every candidate farther from v_apf than the
+  better of them plus TIE is skipped: it can never be within TIE of the least;
+- ``escape.collision_rate``'s form, 1 / ttc = (B + sqrt(disc)) / cc with 1 / cc per pair,
+  needs one square root and no division per pair and candidate.
+Every value that is computed repeats numpy's operations one by one, in the same order,
+without fast-math (no reassociation, no fused multiply-add), and an agent's urgencies are
+summed in ``np.add.reduceat``'s order (``pairwise_numba``), so the choices, counts and cones
+equal the numpy path's (tests/test_escape_speed.py checks them). Hot agents are independent:
+runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number).
+numba is optional (``pip install apfcc2d[fast]``): without it the numpy path runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from apfcc2d.planners.contract import PlannerInput
+from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
+from apfcc2d.planners.escape.common import (
+    TIE,
+    Choice,
+    body_plans,
+    candidates,
+    directions,
+    hot_input,
+)
+from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
+
+INF = np.inf
+
+
+@nb.njit(cache=True)
+def _entry_time(a: float, b: float, cc: float, R: float, g: float) -> float:
+    """``escape._entry_time`` for one pair and candidate (pairs within their disc only)."""
+    A = a - g * g
+    B = b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(max(disc, 0.0))
+    small = abs(A) < 1e-9
+    r_small = cc / max(2 * B, 1e-12) if B > 0 else INF
+    root = r_small if small else (B - sq) / A
+    hit = (B > 0) if small else (((B > 0) & (disc > 0)) if A > 0 else True)
+    return root if hit & (root >= 0) else INF
+
+
+@nb.njit(cache=True)
+def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt: float
+          ) -> tuple[float, bool, float]:
+    """Urgency, step-guard hit (dt > 0) and collision rate of candidate (x, y), speed sp,
+    against pair row r: ``escape.collision_rate`` and ``escape.urgency`` for one pair and
+    candidate."""
+    sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
+    D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
+    wx = sc * x - ox
+    wy = sc * y - oy
+    a = max(wx * wx + wy * wy, 1e-12)
+    b = wx * d0 + wy * d1
+    if cc > 0:
+        A = a - g * g
+        B = b + R * g
+        disc = B * B - A * cc
+        sq = np.sqrt(max(disc, 0.0))
+        rate = (B + sq) * pf[r, 15] if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+    else:
+        ttc = 0.0 if b > 0 else _entry_time(a, b, cc, R, g)
+        rate = 1.0 / ttc if ttc > 0 else INF
+    if aware and pf[r, 14] > 0.0 and rate > 0 and tg * rate <= sp:
+        rate = 0.0  # a standing body past the goal
+    u = min(rate, 1e6) - ih
+    hit = False
+    if dt > 0:
+        if pf[r, 12] > 0.0:  # a partner: keep to half the gap
+            hit = (x * d0 + y * d1) * dt > pf[r, 13]
+        else:
+            end = D2 - 2 * dt * b + dt * dt * a < t2
+            hit = (b > 0) & (end if b >= a * dt else (D2 - t2) * a < b * b)
+    return max(0.0, u), hit, rate
+
+
+@nb.njit(cache=True)
+def _cost(x: float, y: float, vx: float, vy: float, lo: int, up: int, pf: np.ndarray,
+          wu: float, wb: bool, cfg: np.ndarray, col: np.ndarray) -> tuple[float, bool]:
+    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up, as
+    ``escape.candidate_costs`` scores it; (INF, True) if it fails the step guard. cfg:
+    w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no guard)."""
+    w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
+    if wb:
+        return INF, True
+    sp = np.sqrt(x * x + y * y) if aware else 0.0
+    for r in range(lo, up):
+        u, hit, _ = _pair(r, x, y, sp, pf, aware, dt)
+        if hit:
+            return INF, True
+        col[r - lo] = u
+    m = up - lo
+    agg = col[0] if m > 0 else 0.0
+    if m > 1:
+        if use_sum:
+            agg += _pairwise(col, 1, m - 1)
+        else:
+            for r in range(1, m):
+                agg = max(agg, col[r])
+    ex, ey = x - vx, y - vy
+    return np.sqrt(ex * ex + ey * ey) + w * _merged(wu, agg, use_sum, walls), False
+
+
+@nb.njit(cache=True)
+def _merged(wu: float, agg: float, use_sum: bool, walls: bool) -> float:
+    """The walls' urgency wu and the pairs' agg combined as ``escape.candidate_costs``
+    merges them (0 + wu = wu for an agent without pairs, the same bits)."""
+    if not walls:
+        return agg
+    return wu + agg if use_sum else max(wu, agg)
+
+
+@nb.njit(cache=True)
+def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
+                st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
+                base: np.ndarray) -> None:
+    """All of one agent's candidates (``escape.candidates``'s, in its order) and their
+    distances from v_apf."""
+    X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
+    speeds = len(frac)
+    for h in range(len(ct)):
+        hx, hy = ux * ct[h] - uy * st[h], uy * ct[h] + ux * st[h]
+        for lv in range(speeds):
+            lev = ms * frac[lv]
+            X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
+    for k in range(len(X)):
+        ex, ey = X[k] - vx, Y[k] - vy
+        base[k] = np.sqrt(ex * ex + ey * ey)
+
+
+@nb.njit(cache=True)
+def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: int,
+          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray
+          ) -> None:
+    """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
+    guard hits or-ed into hits. A pair outside its disc (nearly all) takes ``_pair``'s
+    arithmetic as selects, with no division, so the loop over candidates vectorises."""
+    guard = dt > 0
+    for r in range(lo, up):
+        row = buf[r - lo]
+        if pf[r, 7] <= 0:  # within the enlarged disc: the slow path
+            for k in range(kc):
+                row[k], hit, _ = _pair(r, cx[k], cy[k], sp[k], pf, aware, dt)
+                hits[k] |= hit
+            continue
+        sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
+        D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
+        half, rm, icc, standing = pf[r, 12] > 0.0, pf[r, 13], pf[r, 15], aware and pf[r, 14] > 0
+        far_t2 = D2 - t2
+        for k in range(kc):
+            wx = sc * cx[k] - ox
+            wy = sc * cy[k] - oy
+            a = max(wx * wx + wy * wy, 1e-12)
+            b = wx * d0 + wy * d1
+            A = a - g * g
+            B = b + R * g
+            disc = B * B - A * cc
+            sq = np.sqrt(max(disc, 0.0))
+            rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+            rate = 0.0 if standing & (rate > 0) & (tg * rate <= sp[k]) else rate
+            row[k] = max(0.0, min(rate, 1e6) - ih)
+            end = D2 - 2 * dt * b + dt * dt * a < t2
+            seen = (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
+            own = (cx[k] * d0 + cy[k] * d1) * dt > rm
+            hits[k] |= guard & (own if half else seen)
+
+
+@nb.njit(cache=True)
+def _bound(lo: int, up: int, X, Y, pf, wu, wb, cfg, col) -> float:
+    """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
+    guard (INF if neither does): every candidate farther than that from v_apf can be
+    skipped."""
+    T = INF
+    for k in range(2):
+        c, bad = _cost(X[k], Y[k], X[0], Y[0], lo, up, pf, wu[k], wb[k], cfg, col)
+        if not bad:
+            T = min(T, c)
+    return T
+
+
+@nb.njit(cache=True)
+def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
+    """``escape.first_best`` over the scored candidates: costs base + w urgency, INF for
+    a guard hit unless all hit; the first within TIE of the least."""
+    w, use_sum, walls = cfg[0], cfg[1] > 0, cfg[2] > 0
+    all_bad = True
+    for c in range(kc):
+        all_bad &= hits[c]
+    least = INF
+    for c in range(kc):
+        k = sel[c]
+        urg = _merged(wu_a[k], S[c], use_sum, walls)
+        S[c] = INF if (hits[c] and not all_bad) else base[k] + w * urg
+        least = min(least, S[c])
+    c = 0
+    while S[c] > least + TIE:
+        c += 1
+    return sel[c]
+
+
+@nb.njit(cache=True, parallel=True)
+def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """``escape.threatened`` per pair row: v_apf's cone holds within the horizon, and
+    that or a step-guard hit (the threat)."""
+    in_cone = np.zeros(len(i), np.bool_)
+    threat = np.zeros(len(i), np.bool_)
+    for r in nb.prange(len(i)):
+        x, y = vap[i[r], 0], vap[i[r], 1]
+        _, hit, rate = _pair(r, x, y, np.sqrt(x * x + y * y) if aware else 0.0, pf, aware,
+                             dt)
+        in_cone[r] = rate > pf[r, 10]
+        threat[r] = in_cone[r] | hit
+    return in_cone, threat
+
+
+@nb.njit(cache=True)
+def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act,
+                 best, out) -> None:
+    """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
+    K = wu.shape[1]
+    w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
+    X, Y, base = np.empty(K), np.empty(K), np.empty(K)
+    sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
+    S, hits = np.empty(K), np.empty(K, np.bool_)
+    m_max = 1
+    for c in range(c0, c1):
+        m_max = max(m_max, ptr[hot[c] + 1] - ptr[hot[c]])
+    flat, col, acc_flat = np.empty(m_max * K), np.empty(m_max), np.empty(9 * K)
+    frac = np.empty(speeds)
+    for lv in range(speeds):
+        frac[lv] = (lv + 1) / speeds
+    for c in range(c0, c1):
+        a = hot[c]
+        lo, up = ptr[a], ptr[a + 1]
+        _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
+                    base)
+        T = _bound(lo, up, X, Y, pf, wu[c], wb[c], cfg, col) + TIE
+        kc = 0
+        for k in range(K):
+            if base[k] + w * wu[c, k] <= T:
+                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[c, k]
+                sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
+                kc += 1
+        buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
+        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits)
+        if up > lo:
+            _reduce(buf, up - lo, use_sum, acc_flat[: 9 * kc].reshape((9, kc)), S[:kc])
+        else:
+            S[:kc] = 0.0
+        k = _select(kc, sel, base, S, hits, wu[c], cfg)
+        best[c], out[c, 0], out[c, 1] = k, X[k], Y[k]
+        speed = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
+        for r in range(lo, up):
+            act[r] = _pair(r, X[k], Y[k], speed, pf, aware, 0.0)[2] > pf[r, 10]
+
+
+@nb.njit(cache=True, parallel=True)
+def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts):
+    """Per hot agent (c-th of ``hot``): its candidates, those that can still win
+    (``_bound``) scored against all its pairs at once, the first within TIE of the least
+    cost, and ``act``: its pairs whose cone the chosen velocity still lies in. Agents are
+    independent: runs of them go to numba's threads (the same bits on any number)."""
+    n = len(hot)
+    best = np.zeros(n, np.int64)
+    out = np.empty((n, 2))
+    parts = min(n, parts)
+    for t in nb.prange(parts):
+        _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, unit, ms, ct, st,
+                     speeds, pf, wu, wb, cfg, act, best, out)
+    return best, out
+
+
+@nb.njit(cache=True, parallel=True)
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarray:
+    """(p, 16) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
+    D2, cc = D2 - R^2, touch^2, growth, 1/horizon, to_goal, half (0/1), room, standing
+    (0/1), 1/cc (1 inside). cfg: constant velocity, reciprocal, half gap, standing speed,
+    horizon, standing horizon, margin, margin growth."""
+    cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
+    h, hs, margin, growth = cfg[4], cfg[5], cfg[6], cfg[7]
+    pf = np.empty((len(i), 16))
+    for r in nb.prange(len(i)):
+        a, b = i[r], j[r]
+        vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
+        plan = plans[b]
+        recip = plan and rec
+        standing = math.hypot(vbx, vby) <= s_speed
+        parked = standing and not plan
+        touch = radius[a] + body_r[b]
+        D = math.hypot(d[r, 0], d[r, 1])
+        R = touch + margin
+        D2 = d[r, 0] ** 2 + d[r, 1] ** 2
+        cc = D2 - R * R
+        row = pf[r]
+        row[0] = 2.0 if recip else 1.0
+        row[1] = vbx + (v[a, 0] if recip else 0.0)
+        row[2] = vby + (v[a, 1] if recip else 0.0)
+        row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
+        row[8] = touch ** 2
+        row[9] = 0.0 if parked else growth
+        row[10] = 1.0 / (hs if parked else h)
+        row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
+        row[12] = 1.0 if (recip and hg) else 0.0
+        row[13] = 0.5 * D * max(D - touch, 0.0)
+        row[14] = 1.0 if standing else 0.0
+        row[15] = 1.0 / (cc if cc > 0 else 1.0)
+    return pf
+
+
+def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+               p: Mapping[str, Any]) -> np.ndarray:
+    """``_table`` for the pairs (i, j, d) of ``inp``."""
+    h = float(p["horizon"])
+    hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
+    cfg = np.array([p["predict"] == "constant_velocity", bool(p["reciprocal"]),
+                    p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
+                    float(p["margin"]), float(p["margin_growth"])], float)
+    c = np.ascontiguousarray
+    return _table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
+                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
+                  c(body_plans(inp)), cfg)
+
+
+def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
+    """``escape.choose_numpy`` through the kernels (rows sorted by agent)."""
+    n = inp.n
+    pf = pair_table(inp, i, j, d, p)
+    aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
+    dt = float(inp.dt) if guard else 0.0
+    in_cone, threat = _threats(i, v_apf, pf, aware, dt)
+    n_cones = np.bincount(i[in_cone], minlength=n)
+    n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
+    hot = wall_hot(inp, v_apf, p, guard)
+    hot[i[threat]] = True
+    best, v_star = np.zeros(n, np.intp), v_apf.copy()
+    if not hot.any():
+        return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
+    h = np.flatnonzero(hot)
+    sub = hot_input(inp, h)
+    heads, speeds = int(p["headings"]), int(p["speeds"])
+    K = 2 + heads * speeds
+    walls = inp.bounds is not None and bool(p["walls"])
+    if walls:
+        wu, wb = wall_costs(sub, candidates(sub, v_apf[h], heads, speeds), p, guard)
+    else:
+        wu, wb = np.zeros((len(h), K)), np.zeros((len(h), K), bool)
+    unit, ct, st = directions(sub, v_apf[h], heads)
+    ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
+    cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt])
+    best[h], v_star[h] = _choose(h, ptr, np.ascontiguousarray(v_apf), unit,
+                                 np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
+                                 pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
+                                 in_cone, 4 * nb.get_num_threads())
+    return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)

@@ -1,0 +1,188 @@
+"""The union escape's choice in numpy (``choose_numpy``): the reference back end, always
+available; ``numba_path`` gives the same bits as fused kernels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from apfcc2d.planners.contract import PlannerInput
+from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
+from apfcc2d.planners.escape.common import TIE, Choice, Prediction, candidates, hot_input, predict
+
+
+def _entry_rate(a, b, cc, R, g, icc):
+    """1 / the first t >= 0 with |d - w t| <= R + g t, for pairs outside the disc (cc > 0):
+    the smaller root of (a - g^2) t^2 - 2 (b + R g) t + cc is cc / (B + sqrt(disc)), so its
+    inverse is (B + sqrt(disc)) / cc, a product with icc = 1 / cc (per pair): no division
+    per candidate. 0: never."""
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    return np.where(((B > 0) & (disc > 0)) | (A < -1e-9), (B + sq) * icc, 0.0)
+
+
+def _inside_rate(a, b, cc, R, g):
+    """The rate of a pair within its enlarged disc (cc <= 0, rare): inf while closing, else
+    1 / ``_entry_time``."""
+    ttc = np.where(b > 0, 0.0, _entry_time(a, b, cc, R, g))
+    return np.where(ttc > 0, 1.0 / np.where(ttc > 0, ttc, 1.0), np.inf)
+
+
+def _entry_time(a, b, cc, R, g):
+    """First t >= 0 with |d - w t| <= R + g t: the roots of (a - g^2) t^2 - 2 (b + R g) t
+    + cc; inf if never."""
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    small = np.abs(A) < 1e-9
+    root = np.where(small, np.where(B > 0, cc / np.maximum(2 * B, 1e-12), np.inf),
+                    (B - sq) / np.where(small, 1.0, A))
+    hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
+    return np.where(hit & (root >= 0), root, np.inf)
+
+
+def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
+                   dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
+    """(pairs, K): 1 / the time at which each candidate (cx, cy) reaches the pair's
+    enlarged disc, which grows by ``margin_growth`` per second for moving bodies (0: never,
+    inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
+    inverse needs no division and orders the same: ttc < h is rate > 1 / h."""
+    d = q.d
+    wx = q.scale[:, None] * cx - q.offset[:, 0:1]
+    wy = q.scale[:, None] * cy - q.offset[:, 1:2]
+    R = (q.touch + float(p["margin"]))[:, None]
+    D2 = (d[:, 0] ** 2 + d[:, 1] ** 2)[:, None]
+    a = np.maximum(wx * wx + wy * wy, 1e-12)
+    b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
+    cc = D2 - R * R
+    g = np.where(q.parked, 0.0, float(p["margin_growth"]))[:, None]
+    out = cc[:, 0] > 0
+    rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
+    if not out.all():
+        rate = np.where(out[:, None], rate, _inside_rate(a, b, cc, R, g))
+    if p["goal_aware"] and q.standing.any():  # the goal comes first: that cone is moot
+        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
+        rate = np.where(q.standing[:, None] & moot, 0.0, rate)
+    if dt <= 0:
+        return rate, None
+    t2 = (q.touch ** 2)[:, None]
+    # the least gap within dt: at the closest approach b / a, or at dt if that lies beyond
+    end = D2 - 2 * dt * b + dt * dt * a < t2
+    hit = (b > 0) & np.where(b >= a * dt, end, (D2 - t2) * a < b * b)
+    if q.half.any():  # ``guard_reciprocal``: a partner's own choice is not predicted
+        own = (cx * d[:, 0:1] + cy * d[:, 1:2]) * dt > q.room[:, None]
+        hit = np.where(q.half[:, None], own, hit)
+    return rate, hit
+
+
+def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
+    """1/ttc - 1/horizon where positive, 1/ttc capped at 1e6 (a collision now)."""
+    return np.maximum(0.0, np.minimum(rate, 1e6) - 1.0 / horizon[:, None])
+
+
+def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
+    """Cut points of the (sorted) pair rows into blocks of whole agents, ~block rows each:
+    the (pairs x K) temporaries stay small (memory blocking only: the same result)."""
+    starts = np.flatnonzero(np.r_[True, i[1:] != i[:-1]])
+    size = int(block) if block else len(i)
+    at = np.searchsorted(starts, np.arange(0, len(i), size))  # first agent at or past
+    cuts = np.unique(starts[at[at < len(starts)]])
+    return np.r_[cuts, len(i)]
+
+
+def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
+                     p: Mapping[str, Any], guard: bool
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per agent with pairs in ``q`` (rows sorted by agent): the agent, its pairs' urgency
+    of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
+    hits (None without the guard), scored block by block."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+    rows, urg, hits = [], [], []
+    cuts = _blocks(q.i, p["block"])
+    for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
+        sub = q.rows(slice(lo, up))
+        rate, hit = collision_rate(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
+        u = urgency(rate, sub.horizon)
+        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
+        rows.append(sub.i[st])
+        urg.append(red.reduceat(u, st, axis=0))
+        if guard:
+            hits.append(np.logical_or.reduceat(hit, st, axis=0))
+    return np.concatenate(rows), np.concatenate(urg), (np.concatenate(hits) if guard else None)
+
+
+def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
+                    p: Mapping[str, Any], guard: bool) -> np.ndarray:
+    """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]
+    cost = np.sqrt(ex * ex + ey * ey)  # |c - v_apf| (np.hypot is several times slower)
+    walls = inp.bounds is not None and bool(p["walls"])
+    urg, bad = wall_costs(inp, cand, p, guard)
+    if len(q.i):
+        rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard)
+        if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
+            urg, bad = u, (hit if guard else bad)  # 0 + u and False | hit: the same bits
+        else:
+            red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
+            urg[rows] = red(urg[rows], u)
+            if guard:
+                bad[rows] |= hit
+    cost += float(p["w_ttc"]) * urg
+    return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
+
+
+def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],
+               guard: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs whose cone holds v_apf within the horizon (``in_cone``), and those v_apf
+    touches this step too (the threat); the cones counted per agent; the agents inside an
+    enlarged disc. Only the threatened agents need their candidates scored: the others keep
+    v_apf (cost 0, the least)."""
+    rate, hit = collision_rate(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
+                               inp.dt if guard else 0.0)
+    in_cone = rate[:, 0] > 1.0 / q.horizon
+    R = q.touch + float(p["margin"])
+    inside = np.einsum("pc,pc->p", q.d, q.d) <= R * R
+    threat = in_cone | (hit[:, 0] if guard else False)
+    return threat, in_cone, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
+        q.i[inside], minlength=inp.n)
+
+
+def first_best(cost: np.ndarray) -> np.ndarray:
+    """Per row, the first candidate within TIE of the least cost. A symmetric meeting gives
+    both agents the same costs up to rounding; comparing with a tolerance lets the order
+    (``heading_order``: right first) decide for both alike, so they pass on the right
+    instead of dodging to the same side and back every step."""
+    return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
+
+
+def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
+    """Each hot agent's best candidate against the pairs (i, j, d) (rows sorted by agent),
+    scored on the hot agents' rows alone: every row's costs are its own elementwise
+    arithmetic, so the others' absence changes no bit, and an agent that is not hot keeps
+    v_apf (candidate 0, cost 0, the least)."""
+    n = inp.n
+    q = predict(inp, i, j, d, p, v_apf)
+    n_cones = n_inside = np.zeros(n, np.int64)
+    hot = wall_hot(inp, v_apf, p, guard)
+    if len(q.i):
+        threat, _, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
+        hot[q.i[threat]] = True
+    best, v_star = np.zeros(n, np.intp), v_apf.copy()
+    if hot.any():
+        h = np.flatnonzero(hot)
+        sub = hot_input(inp, h)
+        qh = q.rows(hot[q.i])
+        qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+        cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
+        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+        v_star[h] = cand[np.arange(len(h)), best[h]]
+    rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+    return Choice(best, v_star, rate[:, 0] > 1.0 / q.horizon, q.touch + float(p["margin"]),
+                  n_cones, n_inside)

@@ -1,0 +1,88 @@
+"""APF-CC's cone force chosen against the union of all cones (``escape: "union"``).
+
+The paper's F_CC adds one tangent-normal push per cone. With several cones at once (a
+crowd) those pushes can steer the command into a third cone or cancel out, and a constant
+push of size mu cannot brake. Here the fusion stays ``F = F_att + F_rep + F_CC``, but F_CC
+is found against every cone at once: it is the step that takes the APF command
+``v_apf = clip(F_att + F_rep, max_speed)`` to the best velocity of a fixed candidate set
+(``headings`` x ``speeds`` around v_apf, v_apf itself, and standing still), scored as one
+(pairs x candidates) array:
+
+    cost(c) = |c - v_apf|                                stay with what the field asks
+            + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
+            + inf if c may touch a body within dt        never into a body this step
+
+ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
+on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
+is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014).
+The step guard checks a body's straight motion over dt; against a partner that plans too
+(``guard_reciprocal``), whose choice this step cannot be predicted, the agent keeps to its
+half of the surface gap instead, so two agents that both do cannot touch at any dt. The
+guard is strict (unless every candidate fails it): no urgency, however large, buys a touch.
+When v_apf lies in no cone within the horizon it is its own best candidate and F_CC = 0:
+away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
+zero), so an agent slows, waits or backs off when no full-speed way out exists.
+
+Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
+agents or pairs: only over memory blocks of about ``block`` pairs. With numba installed the
+same choice runs as fused kernels (``escape_numba.choose_numba``, bit for bit this
+module's ``choose_numpy``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from apfcc2d import fastpath
+from apfcc2d.planners.cones import collision_cones
+from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
+from apfcc2d.planners.escape.numpy_path import choose_numpy
+
+
+def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
+    """``arrive``: attraction as a speed profile, max_speed toward the goal, ramping to 0
+    only within ``arrive`` metres (eq. 5's -k e crawls over its last few metres)."""
+    e = inp.goal - inp.q
+    dist = np.hypot(e[:, 0], e[:, 1])
+    s = inp.max_speed * np.minimum(1.0, dist / arrive)
+    return e * (s / np.maximum(dist, 1e-12))[:, None]
+
+
+@cache
+def _fused_kernel() -> Callable[..., Any] | None:
+    """``numba_path.choose_numba`` where ``fastpath`` allows it: ``choose_numpy``'s
+    choices, bit for bit, many times faster."""
+    return fastpath.kernel("apfcc2d.planners.escape.numba_path", "choose_numba")
+
+
+def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
+                 j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
+    """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
+    F = f_att + f_rep
+    v_apf = clip_norm(F, inp.max_speed)
+    if len(i) > 1 and (i[1:] < i[:-1]).any():  # rows by agent, for per-agent reductions
+        order = np.argsort(i, kind="stable")
+        i, j, d = i[order], j[order], d[order]
+    guard = bool(p["step_guard"]) and inp.dt > 0
+    c = (_fused_kernel() or choose_numpy)(inp, v_apf, i, j, d, p, guard)
+    f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
+    out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
+                        n_cones=c.n_cones, n_inside=c.n_inside)
+    if c.act.any():  # the cones the chosen velocity still lies in, for the video
+        a, jj, R = i[c.act], j[c.act], c.R[c.act]
+        cones = collision_cones(d[c.act], c.v_star[a] - inp.body_v[jj], R)
+        out.cone_i = a
+        out.cone_a = inp.body_q[jj] + R[:, None] * cones.right
+        out.cone_b = inp.body_q[jj] + R[:, None] * cones.left
+    return out
+
+
+def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
+                  ) -> np.ndarray:
+    """``rep_closing_only``: pairs the agent still closes in on; a body passing by or
+    moving away does not deflect it."""
+    return np.einsum("pc,pc->p", inp.v[i] - inp.body_v[j], d) > 0

@@ -1,0 +1,137 @@
+"""ORCA (RVO2) as a baseline planner, through the ``pyrvo`` bindings (extra ``[orca]``).
+
+The planner runs inside apfcc2d's pymunk engine like any other: each step it hands every
+body's position and velocity to an RVO2 simulator, lets ORCA choose new velocities, and
+returns the agents' ones as velocity commands. Obstacles enter RVO2 as agents that keep
+their own velocity (RVO2 has no moving obstacles), so ORCA assumes they share the effort of
+avoiding: a weaker guarantee against non-reactive obstacles than against other agents.
+Static polygons and polylines enter RVO2 as obstacles (segments); moving ones are not seen.
+
+pyrvo exchanges one agent per call, so this planner loops over bodies in Python every step;
+that cost is pyrvo's and is what the benchmark measures for it too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from apfcc2d.planners.contract import Param, PlannerInput, PlannerOutput, register_planner
+
+ORCA_PARAMS: dict[str, Param] = {
+    "neighbor_dist": Param(15.0, {"type": "number", "exclusiveMinimum": 0},
+                           "how far ORCA looks for neighbours"),
+    "max_neighbors": Param(10, {"type": ["integer", "null"], "minimum": 1},
+                           "how many neighbours ORCA considers (null: 10)"),
+    "time_horizon": Param(10.0, {"type": "number", "exclusiveMinimum": 0},
+                          "ORCA's time horizon against other agents (s)"),
+    "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                        "preferred speed toward the goal (null: the agent's max_speed)"),
+}
+
+
+def available() -> bool:
+    try:
+        import pyrvo  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _make(params: Mapping[str, Any]):
+    try:
+        import pyrvo
+    except ImportError:
+        raise RuntimeError("planner 'orca' needs pyrvo: pip install 'apfcc2d[orca]'") from None
+    state: dict[str, Any] = {}
+
+    def orca(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
+        # RVO2 agents: every real body but polygons and polylines (virtual discs, appended
+        # for disc planners, are left out: static shapes enter RVO2 as obstacles instead)
+        m = len(inp.body_q) if inp.body_capsule is None else int(
+            np.count_nonzero(inp.body_capsule < 0))
+        n = inp.n
+        if inp.body_is_shape is None:
+            rows = np.arange(m)
+        else:
+            rows = np.flatnonzero(~inp.body_is_shape[:m])
+        rvo = np.full(m, -1, np.intp)
+        rvo[rows] = np.arange(len(rows))
+        own = np.zeros(m, bool)
+        own[inp.self_body] = True
+        if "sim" not in state:
+            state["sim"] = _build(pyrvo, inp, p, rows, rvo, own)
+        sim = state["sim"]
+        to_goal = inp.goal - inp.q
+        dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
+        pref = inp.max_speed if p["pref_speed"] is None else np.minimum(
+            float(p["pref_speed"]), inp.max_speed)
+        dt = float(inp.dt or 0.1)
+        speed = np.minimum(pref, dist / dt)
+        v_pref = np.zeros((m, 2))
+        v_pref[~own] = inp.body_v[:m][~own]
+        v_pref[inp.self_body] = to_goal * (speed / np.maximum(dist, 1e-12))[:, None]
+        for b in rows:  # pyrvo has no batch interface
+            k = int(rvo[b])
+            sim.set_agent_position(k, (float(inp.body_q[b, 0]), float(inp.body_q[b, 1])))
+            sim.set_agent_velocity(k, (float(inp.body_v[b, 0]), float(inp.body_v[b, 1])))
+            sim.set_agent_pref_velocity(k, (float(v_pref[b, 0]), float(v_pref[b, 1])))
+        sim.do_step()
+        cmd = np.array([sim.get_agent_velocity(int(rvo[b])).to_tuple() for b in inp.self_body],
+                       float).reshape(n, 2)
+        out = PlannerOutput.zeros(n)
+        out.command = cmd
+        out.f_att = v_pref[inp.self_body]
+        return out
+
+    return orca
+
+
+def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo: np.ndarray,
+           own: np.ndarray):
+    """The RVO2 simulator of one run: an agent per body row, static shapes as obstacles."""
+    sim = pyrvo.RVOSimulator()
+    sim.set_time_step(float(inp.dt or 0.1))
+    vmax = float(inp.max_speed.max())
+    sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"] or 10),
+                           float(p["time_horizon"]), float(p["time_horizon"]),
+                           float(inp.body_r[rows].max()), vmax)
+    for b in rows:  # once per run
+        sim.add_agent(tuple(inp.body_q[b]))
+        sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b]))
+    for a in range(inp.n):
+        sim.set_agent_max_speed(int(rvo[inp.self_body[a]]), float(inp.max_speed[a]))
+    for b in rows[~own[rows]]:
+        speed = float(np.hypot(*inp.body_v[b]))
+        sim.set_agent_max_speed(int(rvo[b]), max(speed, 1e-6))
+    if _add_static_capsules(sim, inp):
+        sim.process_obstacles()
+    return sim
+
+def _add_static_capsules(sim, inp: PlannerInput) -> bool:
+    """The capsules that stand still at the first step (walls, polygons, the map) as RVO2
+    obstacles: a segment, or the rectangle of a thick one, counter-clockwise. Moving and
+    turning shapes are not seen by ORCA (RVO2 has no moving obstacles)."""
+    if inp.cap_a is None or len(inp.cap_a) == 0:
+        return False
+    still = ~(np.any(inp.cap_va != 0, axis=1) | np.any(inp.cap_vb != 0, axis=1))
+    for a, b, r in zip(inp.cap_a[still], inp.cap_b[still], inp.cap_r[still], strict=True):
+        d = b - a
+        L = float(np.hypot(*d))
+        if L == 0:
+            continue
+        if r <= 0:
+            sim.add_obstacle([tuple(map(float, a)), tuple(map(float, b))])
+            continue
+        u = d / L * r
+        nrm = np.array([-u[1], u[0]])
+        quad = [a - u - nrm, b + u - nrm, b + u + nrm, a - u + nrm]  # counter-clockwise
+        sim.add_obstacle([tuple(map(float, q)) for q in quad])
+    return bool(still.any())
+
+
+register_planner("orca", None, ORCA_PARAMS,
+                 "ORCA (RVO2) through pyrvo, as a velocity command (extra [orca])",
+                 output="velocity", factory=_make)

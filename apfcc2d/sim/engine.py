@@ -1,0 +1,352 @@
+"""The one module that touches pymunk: bodies, contacts, batch state I/O, control modes.
+
+Agents are dynamic circles (infinite moment: they slide, never spin), obstacles kinematic
+circles whose velocity the motion model sets every step, bounds static walls. Polygons
+(split into convex parts) and polylines (segments, radius = half the thickness) are
+kinematic bodies when they move or turn (the angular velocity is set once: a kinematic
+body keeps it), static bodies otherwise. Every moving body's state goes in and out through
+``pymunk.batch`` in one call each way; static bodies are not in the batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from apfcc2d.sim import kinematics as km
+from apfcc2d.world import World
+from apfcc2d.world.bodies import Bodies
+
+AGENT, OBSTACLE, WALL = 1, 2, 3
+_READ = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_WRITE_VF = pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
+_WRITE_F = pb.BodyFields.FORCE
+_WRITE_P = pb.BodyFields.POSITION
+_ARB = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.NORMAL
+        | pb.ArbiterFields.CONTACT_COUNT)
+
+
+class Engine:
+    """A pymunk space built from a world; bodies are ordered agents first, then obstacles."""
+
+    def __init__(self, world: World, bodies: Bodies | None = None) -> None:
+        self.world = world
+        bodies = bodies if bodies is not None else Bodies.of(world)
+        self.n = len(world.agents)
+        self.k = len(world.obstacles)
+        self.m = self.n + self.k
+        self.dt = world.dt
+        self.substeps = world.substeps
+        self.control = world.control
+        self.space = pymunk.Space()
+        self.space.iterations = 20
+        # A spatial hash, not chipmunk's default bounding-box tree: measured here, a step of
+        # 5000 circles takes 0.55 ms with it and 37 ms with the tree.
+        circ = bodies.radius[np.array(bodies.shapes) == "circle"]
+        cell = 2.0 * float(np.sort(circ)[len(circ) // 2])
+        self.space.use_spatial_hash(cell, max(1000, 10 * bodies.m))
+        self._bodies: list[pymunk.Body] = []  # strong references: shapes keep weak ones
+        self._rows: list[int] = []  # the body row of each of _bodies (those in the batch)
+        self._static: list[pymunk.Body] = []
+        self._static_rows: list[int] = []
+        self._turning: list[tuple[int, pymunk.Body]] = []
+        self._index: dict[pymunk.Shape, int] = {}
+        self.angle0 = np.zeros(self.m)
+        self._add_bodies(bodies)
+        if world.bounds is not None:
+            self._add_walls(world.bounds)
+        self.mass, self.max_speed, self.max_force = (bodies.mass, bodies.max_speed,
+                                                     bodies.max_force)
+        #: contact begin events per agent, and per kind of partner
+        self.contacts = np.zeros(self.n, np.int64)
+        self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
+        for other, kind in ((AGENT, "agent"), (OBSTACLE, "obstacle"), (WALL, "wall")):
+            self.space.on_collision(AGENT, other, begin=self._begin, data=kind)
+        self._batch_buffers()
+        r = bodies.radius[: self.n]
+        if world.bounds is not None:
+            self._lo = np.array(world.bounds[0]) + r[:, None]
+            self._hi = np.array(world.bounds[1]) - r[:, None]
+        else:
+            self._lo = self._hi = None
+        self.drive = None  # kinematic models (``kinematics``): None when all are holonomic
+        if any(a.kinematics is not None and a.kinematics["type"] != "holonomic"
+               for a in world.agents):
+            self._init_drive(bodies)
+        self.read()
+
+    def _add_bodies(self, bodies: Bodies) -> None:
+        """Agents as dynamic circles that never spin, obstacles as kinematic circles."""
+        obstacles = self.world.obstacles
+        for k in range(bodies.m):  # set-up only
+            if k >= self.n and obstacles[k - self.n].shape != "circle":
+                self._add_shape(k, obstacles[k - self.n])
+                continue
+            if k < self.n:
+                b = pymunk.Body(float(bodies.mass[k]), float("inf"))
+            else:
+                b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            b.position = tuple(bodies.start[k])
+            self._add(b, float(bodies.radius[k]), AGENT if k < self.n else OBSTACLE)
+
+    def _add_shape(self, row: int, o) -> None:
+        """A polygon (convex parts) or polyline (segments) on its own body."""
+        kind = pymunk.Body.KINEMATIC if o.moves else pymunk.Body.STATIC
+        b = pymunk.Body(body_type=kind)
+        b.position = tuple(o.position)
+        b.angle = float(o.angle)
+        self.angle0[row] = o.angle
+        if o.angular_velocity:
+            b.angular_velocity = float(o.angular_velocity)
+            self._turning.append((row, b))
+        r = float(o.radius or 0.0)
+        if o.shape == "polygon":
+            shapes = [pymunk.Poly(b, part, radius=r) for part in convex_parts(o.vertices)]
+        else:
+            pts = list(o.points)
+            shapes = [pymunk.Segment(b, p, q, r) for p, q in zip(pts, pts[1:], strict=False)
+                      if p != q]
+        for sh in shapes:
+            sh.collision_type = OBSTACLE
+            sh.friction = sh.elasticity = 0.0
+            self._index[sh] = row
+        self.space.add(b, *shapes)
+        if o.moves:
+            self._rows.append(row)
+            self._bodies.append(b)
+        else:
+            self._static.append(b)
+            self._static_rows.append(row)
+
+    def angles(self) -> np.ndarray:
+        """The angle of every body now (turning shapes read from pymunk; the rest fixed)."""
+        out = self.angle0.copy()
+        for row, b in self._turning:
+            out[row] = b.angle
+        return out
+
+    def _add_walls(self, bounds) -> None:
+        (x0, y0), (x1, y1) = bounds
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
+            seg = pymunk.Segment(self.space.static_body, p, q, 0.0)
+            seg.collision_type = WALL
+            seg.friction = seg.elasticity = 0.0
+            self.space.add(seg)
+
+    def _batch_buffers(self) -> None:
+        """pymunk.batch buffers for reading and writing every body, allocated once."""
+        self._rbuf = pb.Buffer()
+        ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
+        mb = len(self._bodies)
+        self._order_ids = ids
+        self._perm = np.arange(mb)
+        #: body rows in the batch (all of them unless some shapes are static)
+        self._dyn = slice(None) if mb == self.m else np.array(self._rows, np.intp)
+        self.pos = np.zeros((self.m, 2))
+        self.vel = np.zeros((self.m, 2))
+        for row, b in zip(self._static_rows, self._static, strict=True):
+            self.pos[row] = tuple(b.position)
+        self._wvf = np.zeros((mb, 4))
+        self._wf = np.zeros((mb, 2))
+        self._bvf, self._bf = pb.Buffer(), pb.Buffer()
+        self._bvf.set_float_buf(self._wvf)
+        self._bf.set_float_buf(self._wf)
+        self._native_ids = np.zeros(0, np.uint64)
+        self._sorted_ids = np.sort(ids)
+        self._sorted_to_body = np.argsort(ids, kind="stable")
+        if mb != self.m:
+            self._sorted_to_body = np.array(self._rows, np.intp)[self._sorted_to_body]
+        self._abuf = pb.Buffer()
+        self._wp = np.zeros((mb, 2))
+        self._bp = pb.Buffer()
+        self._bp.set_float_buf(self._wp)
+
+    def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
+        shape = pymunk.Circle(body, radius)
+        shape.collision_type = ctype
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        self.space.add(body, shape)
+        row = len(self._rows) + len(self._static)  # bodies are added in row order
+        self._index[shape] = row
+        self._rows.append(row)
+        self._bodies.append(body)
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
+        for shape in arbiter.shapes:
+            if shape.collision_type == AGENT:
+                self.contacts[self._index[shape]] += 1
+        self.contact_kinds[kind] += 1
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities of all bodies, in world order (agents, then obstacles)."""
+        self._rbuf.clear()
+        pb.get_space_bodies(self.space, _READ, self._rbuf)
+        ids = np.frombuffer(self._rbuf.int_buf(), dtype=np.uint64)
+        f = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64).reshape(-1, 4)
+        if not np.array_equal(ids, self._native_ids):  # native order changed: re-match ids
+            where = {int(v): r for r, v in enumerate(ids)}
+            # _perm[k]: the native row of our body k (rows follow pymunk's own order)
+            self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
+            self._native_ids = ids.copy()
+        self.pos[self._dyn] = f[self._perm, 0:2]
+        self.vel[self._dyn] = f[self._perm, 2:4]
+        if self._lo is not None:
+            self._keep_inside()
+        return self.pos, self.vel
+
+    def _keep_inside(self) -> None:
+        """A kinematic obstacle pushes with unlimited force and can squeeze an agent through
+        a wall; put any agent that left the bounds back on them (rare: one batch write)."""
+        a = self.pos[: self.n]
+        inside = np.clip(a, self._lo, self._hi)
+        if np.array_equal(inside, a):
+            return
+        self.pos[: self.n] = inside
+        self._wp[self._perm] = self.pos[self._dyn]
+        pb.set_space_bodies(self.space, _WRITE_P, self._bp)
+
+    def _body_index(self, ids: np.ndarray) -> np.ndarray:
+        """Body index of each pymunk body id, -1 for bodies that are not ours (walls)."""
+        at = np.minimum(np.searchsorted(self._sorted_ids, ids), len(self._sorted_ids) - 1)
+        return np.where(self._sorted_ids[at] == ids, self._sorted_to_body[at], -1)
+
+    def respect_contacts(self, v: np.ndarray) -> np.ndarray:
+        """Under velocity control, drop the part of each agent's commanded velocity that
+        drives it into a body it touches. Chipmunk integrates positions before it solves
+        contacts, so an overwritten velocity would otherwise push an agent deeper every step.
+        ``v`` (m, 2) holds the velocities about to be written; agents' rows are changed."""
+        self._abuf.clear()
+        pb.get_space_arbiters(self.space, _ARB, self._abuf)
+        ints = np.frombuffer(self._abuf.int_buf(), dtype=np.uint64).reshape(-1, 3)
+        if ints.shape[0] == 0:
+            return v
+        normal = np.frombuffer(self._abuf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        touching = ints[:, 2] > 0
+        a = self._body_index(ints[touching, 0])
+        b = self._body_index(ints[touching, 1])
+        nrm = normal[touching]
+        out = v.copy()
+        for me, other, sign in ((a, b, 1.0), (b, a, -1.0)):  # A's side, then B's side
+            agent = (me >= 0) & (me < self.n)
+            if not agent.any():
+                continue
+            mi, oi, n_ = me[agent], other[agent], sign * nrm[agent]  # n_ points at the partner
+            v_other = np.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
+            approach = np.einsum("ij,ij->i", v[mi] - v_other, n_)
+            # two agents share the correction; against an obstacle or wall an agent takes it all
+            share = np.where((oi >= 0) & (oi < self.n), 0.5, 1.0)
+            corr = -(share * np.maximum(approach, 0.0))[:, None] * n_
+            np.add.at(out, mi, corr)
+        return out
+
+    def agent_velocity(self, command: np.ndarray) -> np.ndarray:
+        """Velocity of each agent for the coming step: the command clipped to max_speed."""
+        speed = np.hypot(command[:, 0], command[:, 1])
+        scale = np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-300))
+        return command * scale[:, None]
+
+    def agent_force(self, command: np.ndarray) -> np.ndarray:
+        """Force on each agent under force control: the command clipped to max_force, plus
+        drag, reduced where needed so that the speed after the step stays <= max_speed."""
+        v = self.vel[: self.n]
+        mag = np.hypot(command[:, 0], command[:, 1])
+        f = command * np.minimum(1.0, self.max_force / np.maximum(mag, 1e-300))[:, None]
+        f = f - (self.world.drag * self.mass)[:, None] * v
+        v_next = v + f * (self.dt / self.mass)[:, None]
+        s = np.hypot(v_next[:, 0], v_next[:, 1])
+        over = s > self.max_speed
+        capped = v_next * (self.max_speed / np.maximum(s, 1e-300))[:, None]
+        f_cap = (capped - v) * (self.mass / self.dt)[:, None]
+        return np.where(over[:, None], f_cap, f)
+
+    def step(self, command: np.ndarray, obstacle_velocity: np.ndarray,
+             velocity_output: np.ndarray | None = None) -> np.ndarray:
+        """Apply the agents' commands and the obstacles' velocities, advance one dt.
+
+        ``velocity_output`` (n,) bool: these agents' commands are velocities even under force
+        control (then the force that reaches it in one step, within max_force, is applied).
+        Returns the force applied to each agent (zero under velocity control).
+        """
+        n = self.n
+        vel = self._wvf[:, 0:2]
+        frc = self._wvf[:, 2:4]
+        ordered_v = self.vel.copy()
+        ordered_v[n:] = obstacle_velocity
+        ordered_f = np.zeros((self.m, 2))
+        if self.control == "velocity":
+            ordered_v[:n] = self.agent_velocity(command)
+            ordered_v = self.respect_contacts(ordered_v)
+        else:
+            cmd = command
+            if velocity_output is not None and velocity_output.any():
+                want = self.agent_velocity(command)
+                reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
+                cmd = np.where(velocity_output[:, None], reach, command)
+            ordered_f[:n] = self.agent_force(cmd)
+        if self.drive is not None:
+            self._steer(command, velocity_output, ordered_v, ordered_f)
+        vel[self._perm] = ordered_v[self._dyn]
+        frc[self._perm] = ordered_f[self._dyn]
+        sub = self.dt / self.substeps
+        pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
+        self.space.step(sub)
+        for _ in range(self.substeps - 1):
+            self._wf[self._perm] = ordered_f[self._dyn]  # pymunk clears forces every step
+            pb.set_space_bodies(self.space, _WRITE_F, self._bf)
+            self.space.step(sub)
+        return ordered_f[:n]
+
+    # -- kinematic models (see sim/kinematics.py) -------------------------------------------------
+    def _init_drive(self, bodies: Bodies) -> None:
+        """Heading, forward speed and turn rate of every agent, kept here in numpy: bodies
+        keep their infinite moment (frictionless circles take no torque, and a heading
+        integrated here is exact, vectorised and independent of the contact solver)."""
+        self.drive = km.Limits.of(self.world, bodies.max_speed, bodies.radius[: self.n])
+        self.steered = self.drive.steered
+        self.heading = km.initial_heading(self.world, bodies.start[: self.n], bodies.goal)
+        self.speed = np.zeros(self.n)
+        self.omega = np.zeros(self.n)
+
+    def _steer(self, command: np.ndarray, velocity_output: np.ndarray | None,
+               ordered_v: np.ndarray, ordered_f: np.ndarray) -> None:
+        """Steered agents' rows of the step's velocities (and zero force): the command
+        mapped by ``kinematics.drive``; their heading advances by omega dt."""
+        n, k = self.n, self.steered
+        if self.control == "velocity":
+            u = self.agent_velocity(command)
+        else:
+            u = self.agent_velocity(km.force_to_velocity(
+                command, self.vel[:n], self.mass, self.max_force, self.world.drag, self.dt))
+            if velocity_output is not None and velocity_output.any():
+                u = np.where(velocity_output[:, None], self.agent_velocity(command), u)
+        s, w = km.drive(u, self.heading, self.speed, self.dt, self.drive)
+        v = km.chord_velocity(s, self.heading, w, self.dt)
+        ordered_v[:n][k] = v[k]
+        ordered_f[:n][k] = 0.0
+        ordered_v[:n][k] = self.respect_contacts(ordered_v)[:n][k]
+        self.speed = np.where(k, s, 0.0)
+        self.omega = np.where(k, w, 0.0)
+        self.heading = np.where(k, km.wrap(self.heading + w * self.dt), self.heading)
+
+
+def convex_parts(vertices) -> list[list[tuple[float, float]]]:
+    """A simple polygon as convex parts (pymunk.autogeometry.convex_decomposition on the
+    counter-clockwise ring; a triangulation by shapely if that fails)."""
+    import shapely
+    from pymunk.autogeometry import convex_decomposition
+
+    poly = shapely.geometry.polygon.orient(shapely.Polygon(vertices), 1.0)
+    ring = [tuple(map(float, p)) for p in poly.exterior.coords]
+    try:
+        parts = convex_decomposition(ring, 0.0)
+        parts = [[(v.x, v.y) for v in part[:-1]] for part in parts]
+        area = sum(shapely.Polygon(p).area for p in parts if len(p) >= 3)
+        if abs(area - poly.area) <= 1e-6 * max(1.0, poly.area):
+            return parts
+    except (AssertionError, ValueError):
+        pass
+    tris = shapely.constrained_delaunay_triangles(poly)
+    return [list(t.exterior.coords)[:-1] for t in tris.geoms]

@@ -1,0 +1,134 @@
+"""How obstacles move: static, constant velocity, waypoints, bouncing inside the bounds, or
+as reactive pedestrians (``behaviors``).
+
+Pure numpy over all obstacles at once (pyrvo's ORCA aside); the engine integrates the
+positions (obstacles are kinematic bodies), this module only says each step which velocity
+each obstacle has.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from apfcc2d.behaviors import Crowd, get_behavior, goal_list
+from apfcc2d.world import World
+from apfcc2d.world.bodies import Bodies
+
+
+class ObstacleMotion:
+    def __init__(self, world: World, bodies: Bodies | None = None) -> None:
+        bodies = bodies if bodies is not None else Bodies.of(world)
+        obs = world.obstacles
+        k = len(obs)
+        self.k = k
+        self.radius = bodies.radius[bodies.n:]
+        if any(o.shape != "circle" for o in obs):  # a shape bounces by its reach
+            self.radius = self.radius.copy()
+            for n, o in enumerate(obs):
+                if o.shape != "circle":
+                    self.radius[n] = max(math.hypot(*p) for p in o.outline) + (o.radius or 0)
+        self.vel = np.array([o.velocity for o in obs], float).reshape(k, 2)
+        self.bounce = np.array([o.bounce for o in obs], bool).reshape(k)
+        self.has_wp = np.array([o.waypoints is not None for o in obs], bool).reshape(k)
+        nw = max([len(o.waypoints) for o in obs if o.waypoints] or [1])
+        self.wp = np.zeros((k, nw, 2))
+        self.nwp = np.ones(k, np.intp)
+        for n, o in enumerate(obs):  # once, at set-up
+            if o.waypoints:
+                self.wp[n, : len(o.waypoints)] = o.waypoints
+                self.nwp[n] = len(o.waypoints)
+        self.speed = np.array([o.speed for o in obs], float).reshape(k)
+        self.loop = np.array([o.loop for o in obs], bool).reshape(k)
+        # Start at the first waypoint unless a position was given: then head for waypoint 0.
+        at_first = np.array(
+            [o.waypoints is not None and tuple(o.position) == tuple(o.waypoints[0]) for o in obs],
+            bool,
+        ).reshape(k)
+        self.target = np.where(at_first, 1 % self.nwp, 0).astype(np.intp)
+        self.done = np.zeros(k, bool)
+        if world.bounds is not None:
+            self.lo = np.array(world.bounds[0], float)
+            self.hi = np.array(world.bounds[1], float)
+        else:
+            self.lo = self.hi = None
+        self.rows = np.arange(k)
+        self.n = bodies.n
+        self.all_radius = bodies.radius
+        self.pedestrians = _pedestrian_groups(world, bodies)
+
+    def velocities(self, pos: np.ndarray, dt: float, body_pos: np.ndarray | None = None,
+                   body_vel: np.ndarray | None = None) -> np.ndarray:
+        """Velocities for this step, given the obstacles' positions at its start (and every
+        body's position and velocity, which pedestrians need)."""
+        v = self._scripted(pos, dt)
+        for g in self.pedestrians:
+            v[g.rows] = g.step(body_pos, body_vel, self.all_radius, self.n, dt)
+        return v
+
+    def _scripted(self, pos: np.ndarray, dt: float) -> np.ndarray:
+        v = self.vel.copy()
+        if self.has_wp.any():
+            tgt = self.wp[self.rows, self.target]
+            to = tgt - pos
+            dist = np.hypot(to[:, 0], to[:, 1])
+            step = self.speed * dt
+            reach = self.has_wp & ~self.done & (dist <= step + 1e-12)
+            heading = to * (self.speed / np.maximum(dist, 1e-300))[:, None]
+            wv = np.where(reach[:, None], to / dt, heading)
+            wv[self.done] = 0.0
+            last = self.target == self.nwp - 1
+            self.done |= reach & last & ~self.loop
+            self.target = np.where(reach & ~(last & ~self.loop), (self.target + 1) % self.nwp,
+                                   self.target)
+            v = np.where(self.has_wp[:, None], wv, v)
+        if self.lo is not None and self.bounce.any():
+            nxt = pos + v * dt
+            r = self.radius[:, None]
+            low = (nxt - r < self.lo) & (v < 0)
+            high = (nxt + r > self.hi) & (v > 0)
+            flip = (low | high) & self.bounce[:, None]
+            self.vel = np.where(flip, -self.vel, self.vel)
+            v = np.where(flip, -v, v)
+        return v
+
+
+class _PedestrianGroup:
+    """Pedestrians that share one behaviour controller, and their goals in turn."""
+
+    def __init__(self, name: str, rows: np.ndarray, n: int, params: list, radius: np.ndarray):
+        info = get_behavior(name)
+        self.rows, self.members = rows, n + rows
+        self.control = info.make(params, self.members, radius)
+        goals = [goal_list(p) for p in params]
+        self.goals = np.zeros((len(rows), max(len(g) for g in goals), 2))
+        for r, g in enumerate(goals):  # set-up only
+            self.goals[r, : len(g)] = g
+        self.count = np.array([len(g) for g in goals])
+        self.loop = np.array([bool(p["loop"]) for p in params])
+        self.tol = np.array([radius[r] if p["goal_tolerance"] is None else p["goal_tolerance"]
+                             for r, p in zip(self.members, params, strict=True)], float)
+        self.at = np.zeros(len(rows), np.intp)
+
+    def step(self, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, n: int,
+             dt: float) -> np.ndarray:
+        goal = self.goals[np.arange(len(self.rows)), self.at]
+        reached = np.hypot(*(pos[self.members] - goal).T) < self.tol
+        more = (self.at + 1 < self.count) | self.loop
+        self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
+        goal = self.goals[np.arange(len(self.rows)), self.at]
+        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt))
+
+
+def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
+    """One group per behaviour type and value of its shared parameters (set-up only)."""
+    keys: dict[tuple, list[int]] = {}
+    for k, o in enumerate(world.obstacles):
+        if o.behavior is not None:
+            b = o.behavior
+            shared = tuple(b[s] for s in get_behavior(b["type"]).shared)
+            keys.setdefault((b["type"], shared), []).append(k)
+    return [_PedestrianGroup(key[0], np.array(rows, np.intp), bodies.n,
+                             [world.obstacles[r].behavior for r in rows], bodies.radius)
+            for key, rows in keys.items()]

@@ -1,0 +1,72 @@
+"""Neighbour search: which bodies each agent can see, from k-d trees rebuilt every step
+(or, with numba, a uniform grid: ``neighbour_grid``, the same pairs bit for bit)."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from apfcc2d import fastpath
+
+
+@cache
+def _grid():
+    """``neighbour_grid.grid_pairs`` where ``fastpath`` allows it (the same pairs)."""
+    return fastpath.kernel("apfcc2d.sim.neighbour_grid", "grid_pairs")
+
+
+def neighbour_pairs(
+    agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (agent i, body j, centre distance) with distance <= reach, i != j.
+
+    Agents are bodies 0..n-1, so an agent's own body is dropped. Pairs come sorted by
+    (i, j): sums over pairs then add up in the same order on every run.
+    """
+    if agent_pos.shape[0] == 0 or body_pos.shape[0] < 2:
+        e = np.zeros(0, np.intp)
+        return e, e, np.zeros(0)
+    if (grid := _grid()) is not None and np.isfinite(agent_pos).all() \
+            and np.isfinite(body_pos).all():
+        return grid(agent_pos, body_pos, reach)
+    sdm = cKDTree(agent_pos).sparse_distance_matrix(
+        cKDTree(body_pos), reach, output_type="ndarray"
+    )
+    i = sdm["i"].astype(np.intp)
+    j = sdm["j"].astype(np.intp)
+    keep = i != j
+    order = np.argsort(i[keep] * body_pos.shape[0] + j[keep], kind="stable")
+    return i[keep][order], j[keep][order], sdm["v"][keep][order]
+
+
+def nearest_pairs(
+    agent_pos: np.ndarray, body_pos: np.ndarray, reach: float, k: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Like neighbour_pairs, but at most the k nearest bodies of each agent (as ORCA's
+    max_neighbors): in a dense crowd the far ones push almost nothing and cost the most.
+    Pairs come sorted by agent, then by distance."""
+    n, m = agent_pos.shape[0], body_pos.shape[0]
+    if n == 0 or m < 2:
+        e = np.zeros(0, np.intp)
+        return e, e, np.zeros(0)
+    kk = min(k + 1, m)  # +1: the agent's own body is its nearest
+    dist, j = cKDTree(body_pos).query(agent_pos, k=kk, distance_upper_bound=reach)
+    dist, j = dist.reshape(n, kk), j.reshape(n, kk)
+    i = np.repeat(np.arange(n), kk).reshape(n, kk)
+    keep = np.isfinite(dist) & (j != i)
+    # at most k others per agent (the own body may sit anywhere among coincident ones)
+    keep &= np.cumsum(keep, axis=1) <= k
+    return i[keep].astype(np.intp), j[keep].astype(np.intp), dist[keep]
+
+
+def nearest_per_agent(i: np.ndarray, dist: np.ndarray, k: int) -> np.ndarray:
+    """Mask of the pairs that are among each agent's k nearest (for a planner group whose
+    own max_neighbors is below the one the shared search used)."""
+    order = np.lexsort((dist, i))
+    si = i[order]
+    first = np.searchsorted(si, si, side="left")
+    keep = np.zeros(len(i), bool)
+    keep[order] = (np.arange(len(i)) - first) < k
+    return keep

@@ -1,0 +1,88 @@
+"""Following a route: agents with waypoints (or a visibility route) steer toward their
+current point, which moves on when near or when the next point is in sight. A mixin of
+``sim.Simulation`` (it reads the simulation's arrays); arrival is at the final goal."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from apfcc2d.planners.capsules import closest_points, segment_distance
+from apfcc2d.world import World
+
+
+class RouteFollowing:
+    """The waypoint phase of ``Simulation.sense``."""
+
+    def _routes(self, world: World) -> None:
+        """Agents with waypoints or a route steer toward their current point (the planner's
+        goal); arrival is at the final goal."""
+        self.plan_goal = self.goal
+        self.has_route = np.array([len(a.path) > 0 for a in world.agents], bool)
+        if not self.has_route.any():
+            return
+        L = max(len(a.path) for a in world.agents)
+        self.route = np.repeat(self.goal[:, None, :], L, axis=1)
+        for i, a in enumerate(world.agents):  # set-up only
+            if a.path:
+                self.route[i, : len(a.path)] = a.path
+        self.route_len = np.array([max(1, len(a.path)) for a in world.agents], np.intp)
+        # length of the route from each of its points to the goal
+        seg = np.hypot(*np.diff(self.route, axis=1).transpose(2, 0, 1))
+        self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
+                                          np.zeros((self.n, 1))], axis=1)
+        self.route_at = np.zeros(self.n, np.intp)
+        self.plan_goal = self.route[:, 0].copy()
+        self.waypoint_tol = self.radius + 0.5
+        # the next point is in sight when the line to it keeps the route's clearance
+        self.sight_r = self.radius + np.array([a.clearance for a in world.agents])
+        b = self.bodies
+        self._static_circles = self.n + np.flatnonzero(~b.moves & ~b.is_shape[self.n:])
+
+    def _advance_waypoints(self, pos: np.ndarray) -> None:
+        """Move on to the next point when within ``waypoint_tol`` of the current one, or
+        when the next one is in sight (no static capsule within the agent's radius of the
+        straight line to it)."""
+        rows = np.arange(self.n)
+        for _ in range(2):  # at most two points per step
+            more = self.has_route & (self.route_at + 1 < self.route_len)
+            if not more.any():
+                break
+            cur = self.route[rows, self.route_at]
+            near = np.hypot(*(pos - cur).T) < self.waypoint_tol
+            nxt = self.route[rows, np.minimum(self.route_at + 1, self.route_len - 1)]
+            seen = np.zeros(self.n, bool)
+            cand = np.flatnonzero(more & ~near)
+            if len(cand):
+                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.sight_r[cand])
+            step = more & (near | seen)
+            if not step.any():
+                break
+            self.route_at = self.route_at + step
+        # The planner's goal: toward the current point, as far away as the goal is along
+        # the route (an attraction that fades near every waypoint would stall the agent
+        # before each door); the goal itself once it is the current point.
+        wp = self.route[rows, self.route_at]
+        e = wp - pos
+        d = np.hypot(e[:, 0], e[:, 1])
+        far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
+        last = self.route_at + 1 >= self.route_len
+        self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
+
+    def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """The straight line p -> q keeps r (the agent's radius + its route clearance) from
+        every static capsule and static circle."""
+        k = len(p)
+        blocked = np.zeros(k, bool)
+        sh = self.shapes
+        if sh is not None and sh.static.any():
+            caps = np.flatnonzero(sh.static)
+            a, b = self._static_caps
+            ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
+            d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+            np.logical_or.at(blocked, ii, d <= 0.0)
+        circ = self._static_circles
+        if len(circ):
+            ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
+            _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
+            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.0)
+        return ~blocked

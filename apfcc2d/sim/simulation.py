@@ -1,0 +1,351 @@
+"""The step loop: sense -> plan -> act, as three named phases (the shape of RVO2's step).
+
+- ``sense``: the engine's state, the obstacles' velocities for this step, arrivals, and
+  the neighbour pairs within each agent's reach;
+- ``plan``: one vectorised planner call per planner group (agents that share a planner
+  configuration, normally one group), and the run's metrics;
+- ``act``: the commands go to the engine, which advances one dt.
+
+No Python loop over agents or pairs runs per step. ``run`` (in ``runner``) drives this loop
+and hands each step to the recorders.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
+from apfcc2d.planners import PlannerInput, PlannerOutput, get_planner, sensing_range
+from apfcc2d.planners.capsules import closest_points, with_virtual_discs
+from apfcc2d.sim.capsule_table import CapsuleSearch, Shapes
+from apfcc2d.sim.engine import Engine
+from apfcc2d.sim.kinematics import HeadingTrack, initial_heading
+from apfcc2d.sim.motion import ObstacleMotion
+from apfcc2d.sim.neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
+from apfcc2d.sim.route_follow import RouteFollowing
+from apfcc2d.sim.sensors.lidar import Lidar, Walls
+from apfcc2d.sim.sensors.perception import Perception
+from apfcc2d.world import World, WorldError
+from apfcc2d.world.bodies import Bodies
+from apfcc2d.world.robot import effective_sensing
+
+
+@dataclass
+class _Group:
+    name: str
+    fn: Callable[[PlannerInput, Any], PlannerOutput]
+    params: dict[str, Any]
+    idx: np.ndarray
+    velocity_output: bool
+
+
+@dataclass
+class Sensed:
+    """What ``sense`` found: every body's state and the pairs each agent sees."""
+
+    pos: np.ndarray  # (m, 2)
+    vel: np.ndarray  # (m, 2): obstacles' rows are their velocities for this step
+    obstacle_velocity: np.ndarray  # (m - n, 2)
+    goal_dist: np.ndarray  # (n,)
+    pi: np.ndarray  # (p,) agent of each pair
+    pj: np.ndarray  # (p,) body of each pair
+    dist: np.ndarray  # (p,) centre distance
+    heading: np.ndarray | None = None  # (m,) rad (``kinematics.HeadingTrack``)
+    omega: np.ndarray | None = None  # (m,) turn rate (rad/s)
+    perceived: Any = None  # ``perception.Perceived``, None under exact perception
+    lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
+    body_q: np.ndarray | None = None  # the planners' body table, if not pos/vel/body_r
+    body_v: np.ndarray | None = None
+    body_r: np.ndarray | None = None
+    body_plans: np.ndarray | None = None  # which rows of that table plan (agents)
+    # polygons and polylines (None in a world of circles): capsules (a, b, va, vb) in world
+    # coordinates, and the (agent, capsule) pairs within reach
+    caps: tuple[np.ndarray, ...] | None = None
+    ci: np.ndarray | None = None
+    cc: np.ndarray | None = None
+
+
+@dataclass
+class Step:
+    """One recorded step: the state at time t and the plan made from it."""
+
+    k: int
+    t: float
+    pos: np.ndarray  # (m, 2)
+    vel: np.ndarray  # (m, 2)
+    obstacle_velocity: np.ndarray  # (m - n, 2)
+    arrived: np.ndarray  # (n,) bool
+    out: PlannerOutput
+    contacts: int  # contact begin events so far, all agents
+    heading: np.ndarray | None = None  # (m,) rad
+    omega: np.ndarray | None = None  # (m,) turn rate (rad/s)
+    lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
+    seen: tuple[np.ndarray, np.ndarray] | None = None  # perceived (agent, position) pairs
+    view: np.ndarray | None = None  # (n,) where each agent's sensor points (perception)
+
+
+def check_runnable(world: World) -> None:
+    """Refuse (WorldError) what only building the planners finds, e.g. a missing extra,
+    before anything is written or replaced."""
+    for spec in {a.planner.key: a.planner for a in world.agents}.values():
+        _make_planner(spec.type, spec.params)
+    _motion(world, Bodies.of(world))
+
+    for n, a in enumerate(world.agents):
+        if a.planner.type == "orca" and effective_sensing(world.sensing, a.sensing):
+            raise WorldError(f"agents[{n}].sensing: planner 'orca' reads every body, not the "
+                             "perceived pairs; it cannot run with sensing")
+
+
+def _motion(world: World, bodies: Bodies) -> ObstacleMotion:
+    try:
+        return ObstacleMotion(world, bodies)
+    except RuntimeError as e:  # a pedestrian behaviour's optional dependency is missing
+        k = next((k for k, o in enumerate(world.obstacles)
+                  if o.behavior is not None and f"'{o.behavior['type']}'" in str(e)), 0)
+        raise WorldError(f"obstacles[{k}].behavior.type: {e}") from None
+
+
+def _make_planner(ptype: str, params: dict[str, Any]):
+    try:
+        return get_planner(ptype).make(params)
+    except RuntimeError as e:  # e.g. an optional dependency is missing
+        raise WorldError(f"planner.type: {e}") from None
+
+
+def _groups(world: World) -> list[_Group]:
+    """Agents grouped by planner configuration, in order of first appearance."""
+    members: dict[str, list[int]] = {}
+    for i, a in enumerate(world.agents):  # set-up only
+        members.setdefault(a.planner.key, []).append(i)
+    out = []
+    for idx in members.values():
+        spec = world.agents[idx[0]].planner
+        info = get_planner(spec.type)
+        out.append(_Group(spec.type, _make_planner(spec.type, spec.params), spec.params,
+                          np.array(idx, np.intp), info.output_for(spec.params) == "velocity"))
+    return out
+
+
+class Simulation(RouteFollowing):
+    """One run of a world; ``observe`` + ``advance`` is one step, ``runner.run`` does all."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.bodies = b = Bodies.of(world)
+        self.engine = Engine(world, b)
+        self.motion = _motion(world, b)
+        self.n, self.m = b.n, b.m
+        self.goal, self.radius, self.max_speed = b.goal, b.radius[: b.n], b.max_speed
+        self.tol, self.body_r = b.goal_tolerance, b.radius
+        self.groups = _groups(world)
+        self.group_of = np.zeros(self.n, np.intp)
+        self.local = np.zeros(self.n, np.intp)
+        self.velocity_output = np.zeros(self.n, bool)
+        for g, grp in enumerate(self.groups):
+            self.group_of[grp.idx] = g
+            self.local[grp.idx] = np.arange(len(grp.idx))
+            self.velocity_output[grp.idx] = grp.velocity_output
+        sensing = max(sensing_range(g.params) for g in self.groups)
+        self.reach = sensing + float(self.body_r.max()) * 2
+        caps = [g.params.get("max_neighbors") for g in self.groups]
+        self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
+        self.bounds = None if world.bounds is None else np.array(world.bounds, float)
+        self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
+        self.shapes = Shapes.of(world, b)
+        if self.shapes is not None:  # walls and polygons: capsules, searched on their own
+            self.not_shape = ~b.is_shape
+            self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
+        self._routes(world)
+        self.arrived = np.zeros(self.n, bool)
+        self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
+                                  world.stuck_progress)
+        self.k = 0
+        self.t = 0.0
+        self._prev_pos: np.ndarray | None = None
+        self._robots(world, b)
+
+    def _robots(self, world: World, b: Bodies) -> None:
+        """Headings of every body, perception and lidar (``kinematics``, ``perception``,
+        ``lidar``); under exact perception and no lidar nothing here changes a run."""
+        h0 = np.zeros(self.m)
+        h0[: self.n] = initial_heading(world, b.start[: self.n], b.goal)
+        self.headings = HeadingTrack(h0, world.dt)
+        self.steered = np.zeros(self.m, bool)
+        self.plan_radius = self.radius  # what planners avoid with: + a steered robot's margin
+        if self.engine.drive is not None:
+            self.steered[: self.n] = self.engine.steered
+            self.plan_radius = self.radius + self.engine.drive.margin
+        self.perception = Perception.of(world, b.radius, self.steered[: self.n])
+        self.lidar = (None if world.lidar is None else
+                      Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
+        if self.lidar is not None and self.shapes is not None:
+            self.lidar_caps = CapsuleSearch(self.shapes, self.lidar.range)
+
+    def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
+        caps = self.shapes.place(pos, vel, self.engine.angles())
+        if not hasattr(self, "_static_caps"):
+            self._static_caps = caps[:2]
+        return caps
+
+    # -- phase 1 ---------------------------------------------------------------------------
+    def sense(self) -> Sensed:
+        """Read the world at the current time; latch arrivals; find the neighbour pairs."""
+        n = self.n
+        pos, vel = self.engine.read()
+        pos, vel = pos.copy(), vel.copy()  # the engine's buffers change on the next read
+        obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
+        vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
+        gd = np.hypot(*(pos[:n] - self.goal).T)
+        self.arrived |= gd <= self.tol
+        if self.max_neighbors is None:
+            pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
+        else:
+            pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
+        caps = ci = cc = None
+        if self.shapes is not None:
+            keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
+            pi, pj, dist = pi[keep], pj[keep], dist[keep]
+            caps = self._place_shapes(pos, vel)
+        if self.has_route.any():
+            self._advance_waypoints(pos[:n])
+        if caps is not None:
+            ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
+        eng_h = np.zeros(self.m)
+        if self.engine.drive is not None:
+            eng_h[: n] = self.engine.heading
+        heading, omega = self.headings.update(vel, self.steered, eng_h)
+        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc)
+        walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
+                                                self.shapes.is_shape)
+        if self.perception is not None:
+            s.perceived = self.perception.perceive(pos, vel, heading, pi, pj, walls)
+        if self.lidar is not None:
+            if walls is not None:  # the capsules within the lidar's range
+                walls = Walls(*self.lidar_caps.pairs(pos[:n], caps[0], caps[1]), *walls[2:])
+            s.lidar = self.lidar.scan(pos, heading, walls)
+        return s
+
+    def _perceived(self, s: Sensed) -> Sensed:
+        """The planners' view under perception: the seen pairs, each with its own row of a
+        virtual body table after the m true rows (``perception``)."""
+        p, seen = s.perceived, s.perceived.seen
+        rows = self.m + np.arange(int(seen.sum()), dtype=np.intp)
+        return dataclasses.replace(
+            s, pi=s.pi[seen], pj=rows, dist=s.dist[seen], perceived=None,
+            body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
+            body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
+                                   + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
+            body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
+                                       .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]))
+
+    # -- phase 2 ---------------------------------------------------------------------------
+    def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
+               pj: np.ndarray) -> PlannerInput:
+        sel = slice(None) if idx is None else idx
+        own = np.arange(self.n) if idx is None else idx
+        inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
+                           goal=self.plan_goal[sel], radius=self.plan_radius[sel],
+                           max_speed=self.max_speed[sel],
+                           body_q=s.pos if s.body_q is None else s.body_q,
+                           body_v=s.vel if s.body_v is None else s.body_v,
+                           body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
+                           pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
+                           body_agent=self.plans if s.body_plans is None else s.body_plans)
+        if s.caps is None:
+            return inp
+        # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
+        # virtual disc, so every disc-based planner avoids them unchanged.
+        ci, cc = s.ci, s.cc
+        if idx is not None:
+            mask = self.group_of[ci] == self.group_of[idx[0]]
+            ci, cc = self.local[ci[mask]], cc[mask]
+        a, b, va, vb = s.caps
+        sh = self.shapes
+        inp.cap_a, inp.cap_b, inp.cap_r, inp.cap_va, inp.cap_vb = a, b, sh.radius, va, vb
+        inp.cap_own_b, inp.cap_prev, inp.cap_pair_i, inp.cap_pair_c = sh.own_b, sh.prev, ci, cc
+        inp.body_is_shape = sh.is_shape
+        return with_virtual_discs(inp)
+
+    def plan(self, s: Sensed) -> PlannerOutput:
+        """Every agent's command: one vectorised call per planner group."""
+        if s.perceived is not None:
+            s = self._perceived(s)
+        if len(self.groups) == 1:
+            g = self.groups[0]
+            return g.fn(self._input(s, None, s.pi, s.pj), g.params)
+        out = PlannerOutput.zeros(self.n)
+        parts = []
+        for gi, g in enumerate(self.groups):  # one vectorised call per planner group
+            mask = self.group_of[s.pi] == gi
+            cap = g.params.get("max_neighbors")
+            if cap is not None and (self.max_neighbors is None or cap < self.max_neighbors):
+                mask &= nearest_per_agent(s.pi, s.dist, int(cap))
+            o = g.fn(self._input(s, g.idx, self.local[s.pi[mask]], s.pj[mask]), g.params)
+            out.put(g.idx, o)
+            parts.append((g.idx, o))
+        out.cone_i = np.concatenate([idx[o.cone_i] for idx, o in parts])
+        out.cone_a = np.concatenate([o.cone_a for _, o in parts])
+        out.cone_b = np.concatenate([o.cone_b for _, o in parts])
+        return out
+
+    def observe(self) -> Step:
+        """Sense and plan at the current time, and account the step in the metrics."""
+        s = self.sense()
+        out = self.plan(s)
+        n = self.n
+        clearance = np.full(n, np.inf)
+        touch = self.radius[s.pi] + self.body_r[s.pj]
+        np.minimum.at(clearance, s.pi, s.dist - touch)
+        if s.caps is not None and len(s.ci):
+            np.minimum.at(clearance, s.ci, self._cap_gaps(s))
+        self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
+                            out.n_cones, out.n_inside)
+        self.metrics.update_turns(s.pos[:n], s.omega[:n])
+        self._account_gaps(s, touch, clearance)
+        seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
+        view = None if self.perception is None else self.perception.view.copy()
+        return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
+                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view)
+
+    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
+        """Discomfort and CrowdNav's swept collisions over the step that led here."""
+        swept = np.full(self.n, np.inf)
+        if self._prev_pos is not None:
+            prev = self._prev_pos
+            # only pairs that could have met: the gap now, less the most any two bodies
+            # moved toward each other this step (the others cannot be collisions)
+            step = np.hypot(*(s.pos - prev).T).max() if len(prev) else 0.0
+            c = s.dist - touch < 2.0 * step
+            pi, pj = s.pi[c], s.pj[c]
+            gap = swept_gap(prev[pj] - prev[pi], s.pos[pj] - s.pos[pi], touch[c])
+            np.minimum.at(swept, pi, gap)
+            if s.caps is not None and len(s.ci):  # capsules: the gap now
+                np.minimum.at(swept, s.ci, self._cap_gaps(s))
+        self.metrics.update_gaps(clearance, swept)
+        self._prev_pos = s.pos
+
+    def _cap_gaps(self, s: Sensed) -> np.ndarray:
+        """Surface gap of each (agent, capsule) pair."""
+        a, b = s.caps[0][s.cc], s.caps[1][s.cc]
+        _, _, d = closest_points(s.pos[s.ci], a, b)
+        return d - self.radius[s.ci] - self.shapes.radius[s.cc]
+
+    # -- phase 3 ---------------------------------------------------------------------------
+    def advance(self, step: Step, command: np.ndarray | None = None) -> np.ndarray:
+        """Act: apply the step's commands (or ``command``, e.g. a learner's) and advance
+        one dt. Returns the force applied to each agent (zero under velocity control)."""
+        cmd = step.out.command if command is None else command
+        applied = self.engine.step(cmd, step.obstacle_velocity, self.velocity_output)
+        self.k += 1
+        self.t = self.k * self.world.dt
+        return applied
+
+    @property
+    def done(self) -> bool:
+        return bool(self.world.stop_when_arrived and self.arrived.all())

@@ -1,0 +1,284 @@
+"""Scalar reference of the force laws, one agent and one obstacle at a time, written to
+read like the paper's equations (with the corrections of docs/paper.md). Slow on purpose: the
+tests check the vectorised planners against it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+Vec = tuple[float, float]
+
+
+def f_att(q: Vec, q_g: Vec, k: float, d_att: float) -> Vec:
+    """Eq. (5), far branch with the minus sign the paper drops."""
+    ex, ey = q[0] - q_g[0], q[1] - q_g[1]
+    dist = math.hypot(ex, ey)
+    if dist <= d_att:
+        return (-k * ex, -k * ey)
+    return (-d_att * k * ex / dist, -d_att * k * ey / dist)
+
+
+def f_rep(q: Vec, q_o: Vec, rho: float, eta: float, d_rep: float, eps: float,
+          fallback: Vec = (1.0, 0.0)) -> Vec:
+    """Eq. (4) for a given rho (centre distance or surface gap)."""
+    if rho >= d_rep:
+        return (0.0, 0.0)
+    r = max(rho, eps)
+    mag = eta * (1.0 / r - 1.0 / d_rep) * (1.0 / r**2)
+    dx, dy = q[0] - q_o[0], q[1] - q_o[1]
+    D = math.hypot(dx, dy)
+    ux, uy = (dx / D, dy / D) if D > 1e-12 else fallback
+    return (mag * ux, mag * uy)
+
+
+def cone(q: Vec, q_o: Vec, w: Vec, R: float) -> tuple[str, Vec | None]:
+    """Section 2.2 and eq. (6): ('inside', u), ('in', q_CC) or ('out', None)."""
+    dx, dy = q_o[0] - q[0], q_o[1] - q[1]
+    D = math.hypot(dx, dy)
+    if D <= R:
+        return "inside", None
+    wn = math.hypot(*w)
+    if wn == 0:
+        return "out", None
+    angle = math.acos(max(-1.0, min(1.0, (w[0] * dx + w[1] * dy) / (wn * D))))
+    if not angle < math.asin(R / D):
+        return "out", None
+    beta = math.acos(R / D)
+    ux, uy = -dx / D, -dy / D  # (q - q_o)/D
+    # w to the left of the line of sight -> left tangent point (rotate u by -beta);
+    # on the line or to its right -> right tangent point (rotate by +beta): keep right.
+    side = -1.0 if (dx * w[1] - dy * w[0]) > 0 else 1.0
+    b = side * beta
+    tx = q_o[0] + R * (ux * math.cos(b) - uy * math.sin(b))
+    ty = q_o[1] + R * (ux * math.sin(b) + uy * math.cos(b))
+    return "in", (tx, ty)
+
+
+def f_cc(q: Vec, q_o: Vec, w: Vec, R: float, mu: float) -> Vec:
+    """Eq. (6), sign corrected: mu (q_CC - q_o)/|q_CC - q_o|; radial push when inside."""
+    kind, q_cc = cone(q, q_o, w, R)
+    if kind == "out":
+        return (0.0, 0.0)
+    if kind == "inside":
+        dx, dy = q[0] - q_o[0], q[1] - q_o[1]
+        if w[0] * -dx + w[1] * -dy <= 0:  # no longer closing in: no push
+            return (0.0, 0.0)
+        D = math.hypot(dx, dy)
+        return (mu * dx / D, mu * dy / D) if D > 1e-12 else (mu, 0.0)
+    nx, ny = q_cc[0] - q_o[0], q_cc[1] - q_o[1]
+    n = math.hypot(nx, ny)
+    return (mu * nx / n, mu * ny / n)
+
+
+def _seen(q: Vec, radius: float, others, sensing: float):
+    return [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o in others
+            if math.dist(q, q_o) - radius - r_o < sensing]
+
+
+def _walls(q: Vec, radius: float, bounds, sensing: float, p: Mapping[str, Any]) -> Vec:
+    """The four sides of the bounds, each repelling with eq. (4)."""
+    r = radius if p["repulsion"] == "surface" else 0.0
+    (x0, y0), (x1, y1) = bounds
+    fx = fy = 0.0
+    for gap, ex, ey in ((q[0] - x0 - r, 1, 0), (x1 - q[0] - r, -1, 0),
+                        (q[1] - y0 - r, 0, 1), (y1 - q[1] - r, 0, -1)):
+        if gap < sensing and gap < p["d_rep"]:
+            g = max(gap, p["eps"])
+            mag = p["eta"] * (1.0 / g - 1.0 / p["d_rep"]) / g**2
+            fx += mag * ex
+            fy += mag * ey
+    return (fx, fy)
+
+
+def _goal_fade(q: Vec, goal: Vec, fa: Vec, fr: list[float], fade: float) -> list[float]:
+    dist = math.dist(q, goal)
+    gx, gy = (goal[0] - q[0]) / max(dist, 1e-12), (goal[1] - q[1]) / max(dist, 1e-12)
+    back = min(0.0, fr[0] * gx + fr[1] * gy)
+    fr = [fr[0] - back * gx, fr[1] - back * gy]
+    cap = math.hypot(*fa) / max(1.0 - dist / fade, 1e-12)
+    mag = math.hypot(*fr)
+    return [fr[0] * cap / mag, fr[1] * cap / mag] if mag > cap else fr
+
+
+def apf_agent(q: Vec, goal: Vec, radius: float, seen, p: Mapping[str, Any],
+              bounds=None) -> Vec:
+    """Eq. (2): attraction plus the repulsion of every seen body (and the walls)."""
+    fa = f_att(q, goal, p["k"], p["d_att"])
+    fr = [0.0, 0.0]
+    for q_o, _, r_o, D in seen:
+        rho = D if p["repulsion"] == "center" else D - radius - r_o
+        x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
+        fr[0] += x
+        fr[1] += y
+    if p.get("walls", True) and bounds is not None:
+        wx, wy = _walls(q, radius, bounds, _sensing(p), p)
+        fr = [fr[0] + wx, fr[1] + wy]
+    if p.get("goal_fade") is not None and math.dist(q, goal) < p["goal_fade"]:
+        fr = _goal_fade(q, goal, fa, fr, p["goal_fade"])
+    return (fa[0] + fr[0], fa[1] + fr[1])
+
+
+def _sensing(p: Mapping[str, Any]) -> float:
+    return p["d_rep"] if p["sensing_range"] is None else p["sensing_range"]
+
+
+def _cone_scale(q: Vec, goal: Vec, q_o: Vec, v_o: Vec, w: Vec, R: float, kind: str,
+                p: Mapping[str, Any]) -> float | None:
+    """The factor on mu of one cone (urgency, horizon fade, rim); None: the cone is dropped."""
+    scale = 10.0 if (kind == "inside" and p.get("urgency") is not None) else 1.0
+    if kind != "in":
+        return scale
+    # entry time onto the enlarged disc along w
+    dx, dy = q_o[0] - q[0], q_o[1] - q[1]
+    a = w[0] ** 2 + w[1] ** 2
+    b = w[0] * dx + w[1] * dy
+    t = (b - math.sqrt(max(0.0, b * b - a * (dx * dx + dy * dy - R * R)))) / a
+    if p["ttc_horizon"] is not None and t > p["ttc_horizon"]:
+        return None
+    if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"] and \
+            math.dist(q, goal) <= t * math.sqrt(a):
+        return None
+    if p.get("urgency") is not None:
+        scale = min(10.0, max(1.0, p["urgency"] / max(t, 1e-9)))
+    if p["ttc_horizon"] is not None:
+        h = p["ttc_horizon"]
+        scale *= min(1.0, max(0.0, (h - t) / (0.25 * h)))
+    if p.get("rim", 0) > 0:
+        D = math.hypot(dx, dy)
+        ang = math.acos(max(-1.0, min(1.0, b / (math.sqrt(a) * D))))
+        scale *= min(1.0, max(0.0, (1.0 - ang / math.asin(R / D)) / p["rim"]))
+    return scale
+
+
+def apfcc_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float,
+                others: Sequence[tuple[Vec, Vec, float]], p: Mapping[str, Any],
+                use_cones: bool = True, bounds=None) -> Vec:
+    """Eq. (7) for one agent: others are (position, velocity, radius) of every body;
+    bounds ((x0, y0), (x1, y1)) are walls that repel like bodies."""
+    seen = _seen(q, radius, others, _sensing(p))
+    F = apf_agent(q, goal, radius, seen, p, bounds)
+    if not use_cones:
+        return F
+    speed = math.hypot(*F)
+    s = min(1.0, max_speed / speed) if speed > 0 else 1.0
+    v_pref = (F[0] * s, F[1] * s)
+    if p["cone_velocity"] == "velocity" and math.hypot(*v) > 1e-9:
+        v_pref = v
+    fc = [0.0, 0.0]
+    for q_o, v_o, r_o, _ in seen:
+        w = (v_pref[0] - v_o[0], v_pref[1] - v_o[1])
+        R = radius + r_o + p["margin"]
+        if p["goal_aware"] and math.hypot(*v_o) <= p["standing_speed"]:
+            R = min(R, max(radius + r_o, math.dist(goal, q_o)))
+        kind, _ = cone(q, q_o, w, R)
+        scale = _cone_scale(q, goal, q_o, v_o, w, R, kind, p)
+        if scale is None:
+            continue
+        x, y = f_cc(q, q_o, w, R, p["mu"] * scale)
+        fc[0] += x
+        fc[1] += y
+    return (F[0] + fc[0], F[1] + fc[1])
+
+
+# ---- APF-CC with the union escape (planners/escape/), one agent, candidate by candidate --------
+
+def heading_steps(h: int) -> list[int]:
+    """0, -1, +1, -2, +2, ...: right before left, small turns first."""
+    return [0] + [-(k + 1) // 2 if k % 2 else k // 2 for k in range(1, h)]
+
+
+def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
+    """First t >= 0 with |d - w t| <= R + g t (the enlarged disc growing by g per second)."""
+    a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
+    b = w[0] * d[0] + w[1] * d[1]
+    cc = d[0] ** 2 + d[1] ** 2 - R * R
+    if cc < 0 and b > 0:
+        return 0.0
+    A, B = a - g * g, b + R * g
+    disc = B * B - A * cc
+    if abs(A) < 1e-9:
+        t = cc / max(2 * B, 1e-12) if B > 0 else math.inf
+    elif A > 0:
+        t = (B - math.sqrt(disc)) / A if (B > 0 and disc > 0) else math.inf
+    else:
+        t = (B - math.sqrt(max(disc, 0.0))) / A
+    return t if t >= 0 else math.inf
+
+
+def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
+                    bounds, dt: float) -> tuple[float, bool]:
+    """|c - v_apf| + w_ttc * sum (1/ttc - 1/h)+ over bodies and walls, and the step
+    guard's verdict."""
+    cost, urg, bad = math.dist(c, v_apf), 0.0, False
+    to_goal = math.dist(q, goal)
+    add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
+    for q_o, v_o, r_o, plans in seen:
+        d = (q_o[0] - q[0], q_o[1] - q[1])
+        off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
+        s = 2.0 if (plans and p["reciprocal"]) else 1.0
+        w = (s * c[0] - off[0], s * c[1] - off[1])
+        standing = math.hypot(*v_o) <= p["standing_speed"]
+        parked = standing and not plans
+        g = 0.0 if parked else p["margin_growth"]
+        t = entry_time(d, w, radius + r_o + p["margin"], g)
+        if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
+            t = math.inf
+        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
+        urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
+        a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
+        b = w[0] * d[0] + w[1] * d[1]
+        tt = min(max(b / a, 0.0), dt)
+        gap2 = d[0] ** 2 + d[1] ** 2 - 2 * tt * b + tt * tt * a
+        if plans and p["reciprocal"] and p["guard_reciprocal"] == "half_gap":  # half the gap
+            D = math.hypot(*d)
+            hit = (c[0] * d[0] + c[1] * d[1]) * dt > 0.5 * D * max(D - radius - r_o, 0.0)
+        else:
+            hit = b > 0 and gap2 < (radius + r_o) ** 2
+        bad = bad or (dt > 0 and p["step_guard"] and hit)
+    if bounds is not None and p["walls"]:
+        (x0, y0), (x1, y1) = bounds
+        for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),
+                            (q[1] - y0 - radius, -c[1]), (y1 - q[1] - radius, c[1])):
+            t = max(gap - p["margin"], 0.0) / max(toward, 1e-12) if toward > 0 else math.inf
+            parked_here = to_goal <= 0.5 * radius
+            if p["goal_aware"] and math.isfinite(t) and to_goal <= t * math.hypot(*c) \
+                    and not parked_here:
+                t = math.inf
+            hs = p["horizon_standing"] or p["horizon"]
+            urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / hs))
+            bad = bad or (dt > 0 and p["step_guard"] and toward * dt > gap)
+    return cost + p["w_ttc"] * urg, bad
+
+
+def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
+                p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
+    """The union escape's command for one agent; others are (position, velocity, radius,
+    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
+    seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
+            if math.dist(q, q_o) - radius - r_o < _sensing(p)]
+    closing = [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o, _ in seen
+               if (v[0] - v_o[0]) * (q_o[0] - q[0]) + (v[1] - v_o[1]) * (q_o[1] - q[1]) > 0]
+    F = apf_agent(q, goal, radius, closing, p, bounds)
+    fa = f_att(q, goal, p["k"], p["d_att"])
+    if p["arrive"] is not None:
+        e = (goal[0] - q[0], goal[1] - q[1])
+        dist = math.hypot(*e)
+        s = max_speed * min(1.0, dist / p["arrive"]) / max(dist, 1e-12)
+        F = (F[0] - fa[0] + e[0] * s, F[1] - fa[1] + e[1] * s)
+    sp = math.hypot(*F)
+    k = min(1.0, max_speed / sp) if sp > 0 else 1.0
+    v_apf = (F[0] * k, F[1] * k)
+    base = v_apf if math.hypot(*v_apf) > 1e-9 else (goal[0] - q[0], goal[1] - q[1])
+    a0 = math.atan2(base[1], base[0])
+    H, L = p["headings"], p["speeds"]
+    cands = [v_apf, (0.0, 0.0)] + [
+        (math.cos(a0 + 2 * math.pi * k / H) * max_speed * lv / L,
+         math.sin(a0 + 2 * math.pi * k / H) * max_speed * lv / L)
+        for k in heading_steps(H) for lv in range(1, L + 1)]
+    scored = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt) for c in cands]
+    strict = not all(bad for _, bad in scored)  # the guard excludes, unless it excludes all
+    costs = [math.inf if (bad and strict) else cost for cost, bad in scored]
+    best = next(n for n, c in enumerate(costs) if c <= min(costs) + 1e-9)
+    return cands[best]
