@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -264,7 +265,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import os
 
 
     planners = _planner_list(args.planners)
@@ -364,7 +364,6 @@ def main(argv: list[str] | None = None) -> int:
         _err(str(e))
         return EXIT_INPUT
     except BrokenPipeError:  # the reader went away (`apfcc2d planners | head`): no traceback
-        import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK

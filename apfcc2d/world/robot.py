@@ -6,6 +6,7 @@ here for their schemas and conversions.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -156,7 +157,6 @@ def check_robots(w) -> None:
 def with_kinematics(w, kind: str, **params: Any):
     """The same world with every agent on the model ``kind`` (its defaults, updated by
     ``params``), as ``run --kinematics`` does. Headings are left as the world gives them."""
-    import dataclasses
 
     if kind not in KINEMATICS:
         raise WorldError(f"kinematics.type: unknown kinematics type '{kind}'; known: "
@@ -171,7 +171,6 @@ def with_sensing(w, preset: str):
     the world's and the agents' sensing blocks. A preset latency that is not a multiple of
     the world's dt is rounded to the nearest multiple (at least one step), and a note says
     so."""
-    import dataclasses
 
     if preset not in SENSING_PRESETS:
         raise WorldError(f"sensing: unknown preset '{preset}'; known: "

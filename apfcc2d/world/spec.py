@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -309,7 +310,6 @@ class World(Block):
 
     @property
     def steps(self) -> int:
-        import math
 
         return int(math.ceil(self.duration / self.dt - 1e-9))
 

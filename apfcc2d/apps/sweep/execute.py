@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -72,7 +73,6 @@ def _execute_dask(todo, scheduler: str, on_row) -> None:
 
 def _upload_package(client) -> None:
     """Ship this apfcc2d to a remote cluster's workers (they need its dependencies)."""
-    import shutil
 
 
     pkg = Path(apfcc2d.__file__).parent
