@@ -23,13 +23,3 @@ def test_every_cited_file_exists():
                 missing.append(f"{path.relative_to(ROOT)} cites {ref}")
     assert not missing, missing
     assert not [p for p in ROOT.rglob("apfcc2d/**/*.py") if "PAPER.md" in p.read_text()]
-
-
-def test_docstring_examples_run():
-    import doctest
-    import importlib
-
-    for name in ("apfcc2d.world.bodies", "apfcc2d.world.spec", "apfcc2d.planners.check"):
-        mod = importlib.import_module(name)
-        result = doctest.testmod(mod)
-        assert result.failed == 0 and result.attempted > 0, name

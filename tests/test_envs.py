@@ -157,11 +157,10 @@ def test_render_is_the_video_frame():
     w, s = load(CROSSING), env.unwrapped._ep.step_
     drawer = FrameDrawer(w, w.render.width + w.render.width % 2,
                          w.render.height + w.render.height % 2, "")
-    o = s.out
-    bgr = drawer.draw(FrameState(s.t, s.pos, s.vel, s.arrived, o.command, s.contacts,
-                                 o.cone_i, o.cone_a, o.cone_b), None, w.render.show_cones,
-                      w.render.show_forces)
+    bgr = drawer.draw(FrameState.of(s), None, w.render.show_cones, w.render.show_forces)
     assert frame.dtype == np.uint8 and np.array_equal(frame, bgr[..., ::-1])
+    # the video's frame shows headings too (the env's frame once dropped them)
+    assert s.heading is not None and FrameState.of(s).heading is s.heading
 
 
 def test_observation_layout():

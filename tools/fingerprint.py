@@ -13,6 +13,7 @@ same lines produced the same bits.
 from __future__ import annotations
 
 import argparse
+import csv
 import hashlib
 import json
 import shutil
@@ -37,9 +38,12 @@ def digest(path: Path) -> str:
 def run_world(world: Path, out: Path) -> list[str]:
     """One world through the CLI; a line per output file."""
     dest = out / "worlds" / world.stem
-    cmd = [sys.executable, "-m", "apfcc2d", "run", str(world), "-o", str(dest), "--no-video",
-           "--quiet", "--force"]
-    subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
+    shutil.rmtree(dest, ignore_errors=True)
+    cmd = [sys.executable, "-m", "apfcc2d", "run", str(world.relative_to(ROOT)), "-o",
+           str(dest), "--no-video", "--quiet"]
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    if not (dest / "metrics.json").exists():
+        return [f"{world.stem} FAILED {(r.stderr.strip().splitlines() or ['?'])[-1]}"]
     names = ["metrics.json", *RUN_FILES]
     return [f"{world.stem} {n} {digest(dest / n)}" for n in names if (dest / n).exists()]
 
@@ -55,14 +59,12 @@ def run_cmd(label: str, args: list[str], out: Path, files: list[str]) -> list[st
 
 
 def sweep_rows(path: Path) -> str:
-    """results.csv without its wall-time column, as a digest (rows sorted)."""
+    """results.csv without its wall-time and job-key columns, as a digest (rows sorted)."""
     if not path.exists():
         return "missing"
-    lines = path.read_text().splitlines()
-    head = lines[0].split(",")
-    keep = [i for i, h in enumerate(head) if "wall" not in h]
-    rows = sorted(",".join(r.split(",")[i] for i in keep) for r in lines[1:])
-    text = "\n".join([",".join(head[i] for i in keep), *rows])
+    rows = list(csv.reader(path.open(newline="")))
+    keep = [i for i, h in enumerate(rows[0]) if "wall" not in h and h != "key"]
+    text = "\n".join(sorted(",".join(r[i] for i in keep) for r in rows[1:]))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import plugins
 from apfcc2d.planners.contract import Param
 
 
@@ -90,15 +91,39 @@ def register_behavior(name: str, params: Mapping[str, Param], doc: str, make,
     return info
 
 
+PLUGINS = "apfcc2d.behaviors"  # the entry-point group of other packages' behaviours
+
+
+def _adopt(name: str, obj: Any) -> None:
+    """A plugin that did not register itself: a ``BehaviorInfo``, or a ``make`` factory
+    with ``params`` (and a docstring) as attributes."""
+    if isinstance(obj, BehaviorInfo):
+        _REGISTRY[name] = obj
+        return
+    if not callable(obj):
+        raise TypeError(f"{obj!r} is neither a behaviour factory nor a BehaviorInfo")
+    register_behavior(name, getattr(obj, "params", {}),
+                      (obj.__doc__ or "").strip().split("\n")[0], obj)
+
+
+def _plugins() -> None:
+    plugins.load_group(PLUGINS, _REGISTRY, _adopt)
+
+
 def get_behavior(name: str) -> BehaviorInfo:
+    """The behaviour registered as ``name`` (built-in, registered in Python, or a plugin)."""
+    if name not in _REGISTRY:
+        _plugins()
     try:
         return _REGISTRY[name]
     except KeyError:
         raise KeyError(f"unknown behavior {name!r}; known: {', '.join(sorted(_REGISTRY))}"
-                       ) from None
+                       f"{plugins.broken_note(PLUGINS, name)}") from None
 
 
 def behavior_names() -> list[str]:
+    """Every registered behaviour name, installed plugins included."""
+    _plugins()
     return sorted(_REGISTRY)
 
 

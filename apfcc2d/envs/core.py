@@ -107,14 +107,14 @@ class Episode:
     def advance(self, idx: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Act with ``actions`` (len(idx), 2) for agents idx, the planner's command for the
         rest; sense and plan the next step. Returns each agent's new contacts."""
-        before = self.sim.engine.contacts.copy()
+        before = self.sim.contacts.copy()
         cmd = self.step_.out.command.copy()
         if len(idx):
             cmd[idx] = np.asarray(actions, float).reshape(len(idx), 2)
         self.sim.advance(self.step_, cmd)
         self.step_ = self.sim.observe()
         self.t_end = self.step_.t
-        return self.sim.engine.contacts - before
+        return self.sim.contacts - before
 
     def rewards(self, idx: np.ndarray, new_contacts: np.ndarray, gap: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -137,8 +137,8 @@ class Episode:
 
     def summary(self) -> dict[str, Any]:
         """metrics.json's summary of the episode so far (``metrics.summarize``)."""
-        e = self.sim.engine
-        return summarize(self.ids, self.sim.metrics, e.contacts, e.contact_kinds)
+        sim = self.sim
+        return summarize(self.ids, sim.metrics, sim.contacts, sim.contact_kinds)
 
 
 class Frames:
@@ -151,10 +151,8 @@ class Frames:
         self.show_cones, self.show_forces = r.show_cones, r.show_forces
 
     def draw(self, step: Step) -> np.ndarray:
-        o = step.out
-        img = self.drawer.draw(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
-                                          step.contacts, o.cone_i, o.cone_a, o.cone_b),
-                               None, self.show_cones, self.show_forces)
+        img = self.drawer.draw(FrameState.of(step), None, self.show_cones,
+                               self.show_forces)
         return np.ascontiguousarray(img[..., ::-1])
 
 

@@ -134,7 +134,7 @@ class NavEnv(gym.Env):
         ep = self._ep
         return {"t": ep.step_.t, "seed": self.world_seed,
                 "planner_action": ep.planner_action(self._idx)[0],
-                "contacts": int(ep.sim.engine.contacts[self.agent_index])}
+                "contacts": int(ep.sim.contacts[self.agent_index])}
 
     @property
     def simulation(self):

@@ -270,8 +270,8 @@ def run_document(sim, ended_by: str, signum: int | None, t_end: float,
                  video: dict[str, Any] | None, wall: float) -> dict[str, Any]:
     """metrics.json of a finished run of ``sim`` (a ``sim.Simulation``)."""
     world = sim.world
-    summary = summarize([a.id for a in world.agents], sim.metrics, sim.engine.contacts,
-                        sim.engine.contact_kinds)
+    summary = summarize([a.id for a in world.agents], sim.metrics, sim.contacts,
+                        sim.contact_kinds)
     return {
         "world": world.name,
         "source": world.source,
@@ -279,8 +279,7 @@ def run_document(sim, ended_by: str, signum: int | None, t_end: float,
         "dt": world.dt,
         "seed": world.seed,
         "substeps": world.substeps,
-        "planners": [{"type": g.name, "agents": len(g.idx), "params": g.params}
-                     for g in sim.groups],
+        "planners": sim.planner_groups(),
         "notes": list(world.notes),
         "steps": sim.k,
         "t_end": t_end,

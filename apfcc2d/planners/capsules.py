@@ -19,7 +19,8 @@ relative to the capsule.
 - ``virtual_cone_edges``: for the pairs of a virtual-disc input, the capsule's true cone (its
   angular hull) to use instead of the disc's where a planner asks for cone tangents.
 
-Scalar references (slow, by bisection on the convex distance along a ray): ``shapes_reference``.
+Scalar references (slow, by bisection on the convex distance along a ray):
+``tests/reference_capsules.py``.
 """
 
 from __future__ import annotations

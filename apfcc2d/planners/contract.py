@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import plugins
+
 
 @dataclass
 class PlannerInput:
@@ -151,14 +153,40 @@ def register_planner(
     return info
 
 
+PLUGINS = "apfcc2d.planners"  # the entry-point group of other packages' planners
+
+
+def _adopt(name: str, obj: Any) -> None:
+    """A plugin's planner function that did not register itself: register it under its
+    entry point's name, with its ``params``, ``output`` and docstring if it has them."""
+    if isinstance(obj, PlannerInfo):
+        _REGISTRY[name] = obj
+        return
+    if not callable(obj):
+        raise TypeError(f"{obj!r} is neither a planner function nor a PlannerInfo")
+    doc = (obj.__doc__ or "").strip().split("\n")[0]
+    register_planner(name, obj, getattr(obj, "params", None), doc,
+                     getattr(obj, "output", "force"))
+
+
+def _plugins() -> None:
+    plugins.load_group(PLUGINS, _REGISTRY, _adopt)
+
+
 def get_planner(name: str) -> PlannerInfo:
+    """The planner registered as ``name`` (built-in, registered in Python, or a plugin)."""
+    if name not in _REGISTRY:
+        _plugins()
     try:
         return _REGISTRY[name]
     except KeyError:
-        raise KeyError(f"unknown planner {name!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+        raise KeyError(f"unknown planner {name!r}; known: {', '.join(sorted(_REGISTRY))}"
+                       f"{plugins.broken_note(PLUGINS, name)}") from None
 
 
 def planner_names() -> list[str]:
+    """Every registered planner name, installed plugins included."""
+    _plugins()
     return sorted(_REGISTRY)
 
 

@@ -118,10 +118,7 @@ class Video:
         self.video = RunVideo(self.path, sim.world, self.label, sim.bodies)
 
     def record(self, step: Step) -> None:
-        o = step.out
-        self.video.add(FrameState(step.t, step.pos, step.vel, step.arrived, o.command,
-                                  step.contacts, o.cone_i, o.cone_a, o.cone_b, step.heading,
-                                  step.lidar, step.seen, step.view))
+        self.video.add(FrameState.of(step))
 
     def close(self, complete: bool = True) -> list[str]:
         self.info = self.video.close()
@@ -167,7 +164,7 @@ class LidarScans(_SensorFile):
 
 class PerceivedBodies(_SensorFile):
     """perceived.parquet: per step, where each agent perceives the bodies it sees or
-    remembers and where its sensor points (``sensing_io``), for worlds with sensing;
+    remembers and where its sensor points (``runfiles.sensed``), for worlds with sensing;
     ``apfcc2d render`` draws it."""
 
     name = "perceived.parquet"

@@ -35,6 +35,15 @@ class FrameState:
     seen: tuple[np.ndarray, np.ndarray] | None = None  # (agent, perceived position) pairs
     view: np.ndarray | None = None  # (n,) where each sensor points (default: the heading)
 
+    @classmethod
+    def of(cls, step) -> FrameState:
+        """The frame of a simulation step (``sim.Step``, read by its fields: the renderer
+        knows nothing of the simulation). The one place a step becomes a frame."""
+        o = step.out
+        return cls(step.t, step.pos, step.vel, step.arrived, o.command, step.contacts,
+                   o.cone_i, o.cone_a, o.cone_b, step.heading, step.lidar, step.seen,
+                   step.view)
+
 
 def _outline_at(o, pos, angle: float) -> np.ndarray:
     """A shape obstacle's vertices or points in world coordinates at this pose."""

@@ -346,6 +346,28 @@ class Simulation(RouteFollowing):
         self.t = self.k * self.world.dt
         return applied
 
+    def step(self, command: np.ndarray | None = None) -> Step:
+        """One whole step (RVO2's doStep): observe, then advance. Returns the step observed,
+        the state before the move and the plan that made it."""
+        s = self.observe()
+        self.advance(s, command)
+        return s
+
+    @property
+    def contacts(self) -> np.ndarray:
+        """(n,) contact begin events of each agent so far (the engine's live counts)."""
+        return self.engine.contacts
+
+    @property
+    def contact_kinds(self) -> dict[str, int]:
+        """Contact begin events so far by what the agent touched: agent, obstacle, wall."""
+        return self.engine.contact_kinds
+
+    def planner_groups(self) -> list[dict[str, Any]]:
+        """Each planner group as metrics.json lists it: type, agent count, parameters."""
+        return [{"type": g.name, "agents": len(g.idx), "params": g.params}
+                for g in self.groups]
+
     @property
     def done(self) -> bool:
         return bool(self.world.stop_when_arrived and self.arrived.all())

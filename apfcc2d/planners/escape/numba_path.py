@@ -12,7 +12,7 @@ work down without changing any choice:
   needs one square root and no division per pair and candidate.
 Every value that is computed repeats numpy's operations one by one, in the same order,
 without fast-math (no reassociation, no fused multiply-add), and an agent's urgencies are
-summed in ``np.add.reduceat``'s order (``pairwise_numba``), so the choices, counts and cones
+summed in ``np.add.reduceat``'s order (``numba_sums``), so the choices, counts and cones
 equal the numpy path's (tests/test_escape_speed.py checks them). Hot agents are independent:
 runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number).
 numba is optional (``pip install apfcc2d[fast]``): without it the numpy path runs.

@@ -25,8 +25,8 @@ zero), so an agent slows, waits or backs off when no full-speed way out exists.
 
 Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
 agents or pairs: only over memory blocks of about ``block`` pairs. With numba installed the
-same choice runs as fused kernels (``escape_numba.choose_numba``, bit for bit this
-module's ``choose_numpy``).
+same choice runs as fused kernels (``numba_path.choose_numba``, bit for bit
+``numpy_path.choose_numpy``).
 """
 
 from __future__ import annotations

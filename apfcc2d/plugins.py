@@ -1,0 +1,58 @@
+"""Planners and pedestrian behaviours from other installed packages, found through entry
+points (as pytest finds its plugins): groups ``apfcc2d.planners`` and ``apfcc2d.behaviors``.
+
+A package declares, in its pyproject.toml,
+
+    [project.entry-points."apfcc2d.planners"]
+    straight = "mypkg:straight"
+
+and ``straight`` is then a planner name everywhere (world files, ``--planner``, ``sweep``,
+``compare``). The object named is loaded on first need. Importing it may register the
+name itself (``register_planner("straight", ...)``); otherwise a callable is registered
+under the entry point's name by the registry's ``adopt`` hook. A plugin that fails to load
+is named in one line on stderr and left out; the built-ins and the other plugins still work.
+
+>>> sorted(load_group("apfcc2d.no_such_group", {}, lambda name, obj: None))
+[]
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping
+from importlib.metadata import entry_points
+from typing import Any
+
+#: group -> {name: the one-line reason it was not loaded}
+BROKEN: dict[str, dict[str, str]] = {}
+_LOADED: set[str] = set()
+
+
+def load_group(group: str, registry: Mapping[str, Any],
+               adopt: Callable[[str, Any], None]) -> list[str]:
+    """Load the group's entry points once per process; returns the names loaded now."""
+    if group in _LOADED:
+        return []
+    _LOADED.add(group)
+    done = []
+    for ep in entry_points(group=group):
+        if ep.name in registry:
+            continue  # a built-in or an earlier plugin keeps its name
+        try:
+            obj = ep.load()
+            if ep.name not in registry:
+                adopt(ep.name, obj)
+        except Exception as e:  # a broken plugin must not stop the others
+            why = f"{type(e).__name__}: {e}".splitlines()[0]
+            BROKEN.setdefault(group, {})[ep.name] = why
+            sys.stderr.write(f"apfcc2d: plugin {ep.name!r} ({group} = {ep.value}) not "
+                             f"loaded: {why}\n")
+            continue
+        done.append(ep.name)
+    return done
+
+
+def broken_note(group: str, name: str) -> str:
+    """`` (plugin ... failed: ...)`` for an unknown name that is a broken plugin, else ""."""
+    why = BROKEN.get(group, {}).get(name)
+    return f" (its plugin failed to load: {why})" if why else ""
