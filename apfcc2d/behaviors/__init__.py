@@ -6,6 +6,7 @@ from apfcc2d.behaviors import social_force as _sf  # noqa: F401  (registers "soc
 from apfcc2d.behaviors.crowd import (
     BehaviorInfo,
     Crowd,
+    Walls,
     behavior_names,
     behavior_schema,
     get_behavior,
@@ -15,5 +16,5 @@ from apfcc2d.behaviors.crowd import (
     with_defaults,
 )
 
-__all__ = ["BehaviorInfo", "Crowd", "behavior_names", "behavior_schema", "get_behavior",
+__all__ = ["BehaviorInfo", "Crowd", "Walls", "behavior_names", "behavior_schema", "get_behavior",
            "goal_list", "preferred_velocity", "register_behavior", "with_defaults"]

@@ -13,13 +13,45 @@ a contact.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from apfcc2d import plugins
+from apfcc2d.planners.capsules import closest_points
 from apfcc2d.planners.contract import Param
+
+
+@dataclass(frozen=True)
+class Walls:
+    """The static geometry pedestrians see, as capsules (segment a-b grown by r): every
+    standing wall, polygon edge and polyline piece, and the world's bounds (the same
+    capsules the planners see). ``owners``: the body rows seen through these capsules
+    instead of as discs."""
+
+    a: np.ndarray  # (c, 2)
+    b: np.ndarray  # (c, 2)
+    r: np.ndarray  # (c,)
+    owners: np.ndarray  # (s,) int
+
+    @classmethod
+    def none(cls) -> Walls:
+        z = np.zeros((0, 2))
+        return cls(z, z.copy(), np.zeros(0), np.zeros(0, np.intp))
+
+    def __len__(self) -> int:
+        return len(self.r)
+
+    def gaps(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every (point, capsule) pair: point row, capsule, the unit vector from the
+        capsule to the point, and the distance from the point to the capsule's surface."""
+        k, c = len(q), len(self)
+        i, w = np.repeat(np.arange(k), c), np.tile(np.arange(c), k)
+        near, _, dist = closest_points(q[i], self.a[w], self.b[w])
+        e = q[i] - near
+        unit = e / np.maximum(dist, 1e-12)[:, None]
+        return i, w, unit, dist - self.r[w]
 
 
 @dataclass
@@ -33,6 +65,7 @@ class Crowd:
     members: np.ndarray  # (k,) body indices of the pedestrians of this behaviour
     goal: np.ndarray  # (k, 2) each member's current goal
     dt: float
+    walls: Walls = field(default_factory=Walls.none)  # the static geometry
 
 
 #: a controller returns the members' velocities for this step, (k, 2)
@@ -63,6 +96,12 @@ COMMON: dict[str, Param] = {
                                     "minItems": 2, "maxItems": 2}},
                    "several goals in turn; with `loop` it starts over after the last"),
     "loop": Param(False, {"type": "boolean"}, "after the last goal, go back to the first"),
+    "route": Param(None, {"enum": [None, "visibility"]},
+                   "`visibility`: walk to each goal by the shortest route around the static "
+                   "geometry (the robots' route), so a goal behind a wall is reached through "
+                   "its door; null: straight at it"),
+    "clearance": Param(0.2, {"type": "number", "minimum": 0, "maximum": 1e6},
+                       "gap a `visibility` route keeps from the geometry (m)"),
     "preferred_speed": Param(1.0, {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6},
                              "walking speed (m/s); within this many metres of its goal a "
                              "pedestrian slows down as CrowdNav's do (speed = distance)"),

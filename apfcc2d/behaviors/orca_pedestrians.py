@@ -6,7 +6,8 @@ keeps its current velocity, and ORCA's new velocities are read back. An ORCA age
 depends only on its own preferred velocity and its neighbours' positions and velocities, so
 one shared simulator gives what CrowdNav's one-simulator-per-human gives. As in CrowdNav,
 the radius given to RVO2 is the body's radius + 0.01 and the preferred velocity points at the
-goal, slowing within a metre of it.
+goal, slowing within a metre of it. The static geometry (``Crowd.walls``) enters as RVO2's
+static obstacles, as the ``orca`` planner's does.
 
 pyrvo exchanges one agent per call: this loops over pedestrians in Python (pyrvo's cost).
 """
@@ -20,6 +21,7 @@ import numpy as np
 
 from apfcc2d.behaviors.crowd import Crowd, preferred_velocity, register_behavior
 from apfcc2d.planners.contract import Param
+from apfcc2d.planners.orca_baseline import add_capsule_obstacles
 
 ORCA_PARAMS: dict[str, Param] = {
     "neighbor_dist": Param(10.0, {"type": "number", "exclusiveMinimum": 0},
@@ -51,7 +53,7 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
         sim.set_agent_defaults(float(p0["neighbor_dist"]), int(p0["max_neighbors"]),
                                float(p0["time_horizon"]), float(p0["time_horizon_obst"]),
                                0.31, float(speed.max()))
-        others = np.setdiff1d(np.arange(len(c.pos)), c.members)
+        others = np.setdiff1d(np.arange(len(c.pos)), np.union1d(c.members, c.walls.owners))
         if p0["sees"] != "all":
             others = others[others >= c.n]  # the agents are invisible to them
         order = np.concatenate([c.members, others]).astype(np.intp)
@@ -59,6 +61,9 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
             sim.add_agent(tuple(map(float, c.pos[b])))
             sim.set_agent_radius(row, float(c.radius[b]) + 0.01)
             sim.set_agent_max_speed(row, float(speed[row]) if row < len(speed) else 1e6)
+        if len(c.walls):  # RVO2's static obstacles: walls, polygons, polylines, bounds
+            add_capsule_obstacles(sim, c.walls.a, c.walls.b, c.walls.r)
+            sim.process_obstacles()
         state.update(sim=sim, order=order, k=len(c.members))
 
     def step(c: Crowd) -> np.ndarray:

@@ -6,12 +6,15 @@ Each step a pedestrian alpha accelerates by
     (v_pref e_alpha - v_alpha) / tau                      driving term, tau = 0.5 s
   + sum_beta w(f) f_ab,  f_ab = -grad_r V0 exp(-b / sigma)  other moving bodies
   + sum_B -grad_r U0 exp(-d_aB / R)                        standing bodies (their border)
+  + sum_W -grad_r U0 exp(-d_aW / R)                        walls, polygons, polylines, bounds
 
 with 2b = sqrt((|r| + |r - v_b dt_b e_b|)^2 - (v_b dt_b)^2), r = r_alpha - r_beta (the
 ellipse of the paper), V0 = 2.1 m^2/s^2, sigma = 0.3 m, dt_b = 2 s, U0 = 10 m^2/s^2,
 R = 0.2 m, and w = 1 inside the half-angle of sight phi = 100 deg, c = 0.5 outside. The
 new speed is capped at 1.3 v_pref, as in the paper. The gradient of V is taken by central
-differences (as PySocialForce does). Pure numpy: no Python loop over pedestrians or pairs.
+differences (as PySocialForce does); the walls' term, d_aW the distance to the nearest
+point of a capsule (``Crowd.walls``), exactly. Pure numpy: no Python loop over pedestrians
+or pairs.
 """
 
 from __future__ import annotations
@@ -69,8 +72,22 @@ def _pairs(c: Crowd, p: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     keep = j != c.members[i]
     if p["sees"] != "all":
         keep &= j >= c.n
+    if len(c.walls.owners):  # walls and polygons are seen as their capsules, not as discs
+        keep &= ~np.isin(j, c.walls.owners)
     order = np.lexsort((j[keep], i[keep]))  # a fixed order: the same sums every run
     return i[keep][order], j[keep][order]
+
+
+def _wall_force(q: np.ndarray, c: Crowd, U0: float, R: float, cutoff: float) -> np.ndarray:
+    """(k, 2) the border term -grad U0 exp(-d_aB / R) of every capsule within the cutoff,
+    d_aB the distance to its nearest point (the paper's f_aB, exact: U0/R e^(-d/R) along
+    the normal), summed per pedestrian."""
+    i, _, unit, d = c.walls.gaps(q)
+    near = d < cutoff
+    f = unit[near] * (U0 / R * np.exp(-d[near] / R))[:, None]
+    k = len(q)
+    return np.stack([np.bincount(i[near], weights=f[:, 0], minlength=k),
+                     np.bincount(i[near], weights=f[:, 1], minlength=k)], axis=1)
 
 
 def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarray):
@@ -100,6 +117,8 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
         f *= np.where(ahead, 1.0, float(p["behind"]))[:, None]
         acc[:, 0] += np.bincount(i, weights=f[:, 0], minlength=k)
         acc[:, 1] += np.bincount(i, weights=f[:, 1], minlength=k)
+        if len(c.walls):
+            acc += _wall_force(q, c, U0, R, float(p["cutoff"]))
         new = v + acc * c.dt
         top = 1.3 * speed
         sp = np.hypot(new[:, 0], new[:, 1])

@@ -268,7 +268,16 @@ def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, A
 
 def run_document(sim, ended_by: str, signum: int | None, t_end: float,
                  video: dict[str, Any] | None, wall: float) -> dict[str, Any]:
-    """metrics.json of a finished run of ``sim`` (a ``sim.Simulation``)."""
+    """metrics.json of a finished run of ``sim`` (a ``sim.Simulation``); worlds with
+    pedestrians among walls add ``pedestrian_wall_gap`` (their smallest gap to a wall)."""
+    doc = _run_document(sim, ended_by, signum, t_end, video, wall)
+    if (gap := sim.pedestrian_wall_gap) is not None:
+        doc["pedestrian_wall_gap"] = gap
+    return doc
+
+
+def _run_document(sim, ended_by: str, signum: int | None, t_end: float,
+                  video: dict[str, Any] | None, wall: float) -> dict[str, Any]:
     world = sim.world
     summary = summarize([a.id for a in world.agents], sim.metrics, sim.contacts,
                         sim.contact_kinds)

@@ -117,19 +117,25 @@ def _add_static_capsules(sim, inp: PlannerInput) -> bool:
     if inp.cap_a is None or len(inp.cap_a) == 0:
         return False
     still = ~(np.any(inp.cap_va != 0, axis=1) | np.any(inp.cap_vb != 0, axis=1))
-    for a, b, r in zip(inp.cap_a[still], inp.cap_b[still], inp.cap_r[still], strict=True):
-        d = b - a
+    add_capsule_obstacles(sim, inp.cap_a[still], inp.cap_b[still], inp.cap_r[still])
+    return bool(still.any())
+
+
+def add_capsule_obstacles(sim, a: np.ndarray, b: np.ndarray, r: np.ndarray) -> None:
+    """Capsules as RVO2 obstacles of a pyrvo simulator: a segment, or the rectangle of a
+    thick one, counter-clockwise (set-up only: pyrvo takes one obstacle per call)."""
+    for pa, pb, pr in zip(a, b, r, strict=True):
+        d = pb - pa
         L = float(np.hypot(*d))
         if L == 0:
             continue
-        if r <= 0:
-            sim.add_obstacle([tuple(map(float, a)), tuple(map(float, b))])
+        if pr <= 0:
+            sim.add_obstacle([tuple(map(float, pa)), tuple(map(float, pb))])
             continue
-        u = d / L * r
+        u = d / L * pr
         nrm = np.array([-u[1], u[0]])
-        quad = [a - u - nrm, b + u - nrm, b + u + nrm, a - u + nrm]  # counter-clockwise
+        quad = [pa - u - nrm, pb + u - nrm, pb + u + nrm, pa - u + nrm]  # counter-clockwise
         sim.add_obstacle([tuple(map(float, q)) for q in quad])
-    return bool(still.any())
 
 
 register_planner("orca", None, ORCA_PARAMS,

@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from apfcc2d.behaviors import Crowd, get_behavior, goal_list
+from apfcc2d.behaviors import Crowd, Walls, get_behavior, goal_list
+from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
 
@@ -57,6 +58,9 @@ class ObstacleMotion:
         self.n = bodies.n
         self.all_radius = bodies.radius
         self.pedestrians = _pedestrian_groups(world, bodies)
+        self.walls = static_walls(world, bodies) if self.pedestrians else Walls.none()
+        #: the smallest surface gap between a pedestrian and a wall so far (m; < 0: inside)
+        self.wall_gap = np.inf
 
     def velocities(self, pos: np.ndarray, dt: float, body_pos: np.ndarray | None = None,
                    body_vel: np.ndarray | None = None) -> np.ndarray:
@@ -64,8 +68,16 @@ class ObstacleMotion:
         body's position and velocity, which pedestrians need)."""
         v = self._scripted(pos, dt)
         for g in self.pedestrians:
-            v[g.rows] = g.step(body_pos, body_vel, self.all_radius, self.n, dt)
+            v[g.rows] = g.step(body_pos, body_vel, self.all_radius, self.n, dt, self.walls)
+            if len(self.walls):
+                self._account_gap(body_pos[g.members], self.all_radius[g.members])
         return v
+
+    def _account_gap(self, q: np.ndarray, radius: np.ndarray) -> None:
+        """The pedestrians' smallest gap to the walls now (for metrics.json)."""
+        i, _, _, gap = self.walls.gaps(q)
+        if len(gap):
+            self.wall_gap = min(self.wall_gap, float(np.min(gap - radius[i])))
 
     def _scripted(self, pos: np.ndarray, dt: float) -> np.ndarray:
         v = self.vel.copy()
@@ -112,13 +124,13 @@ class _PedestrianGroup:
         self.at = np.zeros(len(rows), np.intp)
 
     def step(self, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, n: int,
-             dt: float) -> np.ndarray:
+             dt: float, walls: Walls) -> np.ndarray:
         goal = self.goals[np.arange(len(self.rows)), self.at]
         reached = np.hypot(*(pos[self.members] - goal).T) < self.tol
         more = (self.at + 1 < self.count) | self.loop
         self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
         goal = self.goals[np.arange(len(self.rows)), self.at]
-        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt))
+        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt, walls))
 
 
 def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
@@ -132,3 +144,22 @@ def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
     return [_PedestrianGroup(key[0], np.array(rows, np.intp), bodies.n,
                              [world.obstacles[r].behavior for r in rows], bodies.radius)
             for key, rows in keys.items()]
+
+
+def static_walls(world: World, bodies: Bodies) -> Walls:
+    """The capsules of every obstacle that never moves, where it stands, and the world's
+    bounds as four segments: what pedestrians see of the geometry (set-up only)."""
+    a, b, r, owners = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros(0)], np.zeros(0, np.intp)
+    shapes = Shapes.of(world, bodies)
+    if shapes is not None and shapes.static.any():
+        st = shapes.static
+        ca, cb, _, _ = shapes.place(bodies.start, np.zeros_like(bodies.start), shapes.angle0)
+        a, b, r = [ca[st]], [cb[st]], [shapes.radius[st]]
+        owners = np.unique(shapes.body[st])
+    if world.bounds is not None:
+        (x0, y0), (x1, y1) = world.bounds
+        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+        a.append(box)
+        b.append(np.roll(box, -1, axis=0))
+        r.append(np.zeros(4))
+    return Walls(np.concatenate(a), np.concatenate(b), np.concatenate(r), owners)

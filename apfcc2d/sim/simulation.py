@@ -363,6 +363,13 @@ class Simulation(RouteFollowing):
         """Contact begin events so far by what the agent touched: agent, obstacle, wall."""
         return self.engine.contact_kinds
 
+    @property
+    def pedestrian_wall_gap(self) -> float | None:
+        """The smallest surface gap between a pedestrian and a wall, bound or standing shape
+        so far (m; negative: that deep inside); None in a world without both."""
+        m = self.motion
+        return m.wall_gap if m.pedestrians and len(m.walls) else None
+
     def planner_groups(self) -> list[dict[str, Any]]:
         """Each planner group as metrics.json lists it: type, agent count, parameters."""
         return [{"type": g.name, "agents": len(g.idx), "params": g.params}

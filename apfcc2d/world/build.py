@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from apfcc2d.behaviors import goal_list
 from apfcc2d.planners import get_planner
 from apfcc2d.world import generate
 from apfcc2d.world.checks import check_semantics, with_substeps
@@ -130,14 +131,38 @@ def _route_of(w: World, n: int, a: AgentSpec, geoms: list) -> tuple:
 
 
 def with_routes(w: World) -> World:
-    """Each agent's ``path``: its waypoints then its goal, or its visibility route."""
-    if not any(a.route or a.waypoints for a in w.agents):
+    """Each agent's ``path``: its waypoints then its goal, or its visibility route; each
+    pedestrian with ``route: visibility``: its goals through the route's corners."""
+    walkers = [n for n, o in enumerate(w.obstacles)
+               if o.behavior is not None and o.behavior.get("route") == "visibility"]
+    if not walkers and not any(a.route or a.waypoints for a in w.agents):
         return w
     geoms = static_geometry(w)
     agents = tuple(dataclasses.replace(a, path=_route_of(w, n, a, geoms))
                    for n, a in enumerate(w.agents))
-    return dataclasses.replace(w, agents=agents)
+    obstacles = list(w.obstacles)
+    for n in walkers:
+        obstacles[n] = _walker_route(w, n, obstacles[n], geoms)
+    return dataclasses.replace(w, agents=agents, obstacles=tuple(obstacles))
 
+
+def _walker_route(w: World, n: int, o: ObstacleSpec, geoms: list) -> ObstacleSpec:
+    """A pedestrian's goals replaced by the visibility route through them; the route is
+    then off, so the run folder's world.json re-runs the same."""
+    b = o.behavior
+    if b["loop"]:
+        raise WorldError(f"obstacles[{n}].behavior.route: a visibility route does not loop; "
+                         "list the goals of the round trip instead")
+    goals = goal_list(b)
+    points: list[tuple[float, float]] = []
+    for k, (start, goal) in enumerate(zip([tuple(o.position), *goals], goals, strict=False)):
+        route = visibility_route(start, goal, geoms, w.bounds, o.radius, float(b["clearance"]))
+        if route is None:
+            raise WorldError(f"obstacles[{n}].behavior.route: no route to goal {k + 1} with "
+                             f"clearance {float(b['clearance']):g}")
+        points += [tuple(map(float, q)) for q in route]
+    walk = {**b, "goal": None, "goals": [list(q) for q in points], "route": None}
+    return dataclasses.replace(o, behavior=walk)
 
 def load(path: str | Path) -> World:
     """Read and validate a world file."""
