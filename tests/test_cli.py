@@ -50,7 +50,9 @@ def test_second_run_never_overwrites_and_force_replaces(tmp_path, monkeypatch, c
     assert (tmp_path / "runs/head_on-2/metrics.json").exists()
     (tmp_path / "runs/head_on/stale.txt").write_text("old")
     assert main(["run", world, "--no-video", "--quiet", "--force"]) == 0
-    assert not (tmp_path / "runs/head_on/stale.txt").exists()
+    assert (tmp_path / "runs/head_on/stale.txt").read_text() == "old"  # not apfcc2d's
+    marker = json.loads((tmp_path / "runs/head_on/.apfcc2d-run").read_text())
+    assert marker["kind"] == "run" and "metrics.json" in marker["files"]
     assert not (tmp_path / "runs/head_on-3").exists()
 
 

@@ -29,7 +29,7 @@ def test_a_signal_stops_the_run_cleanly(tmp_path, sig, code, fmt):
     m = json.loads((out / "metrics.json").read_text())
     assert m["interrupted"] is True and m["signal"] == int(sig)
     assert 0 < m["t_end"] < 90
-    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [".apfcc2d-run"]
     frames = expected_frames(m["t_end"], 30, 1.0)
     assert m["video"]["frames"] == frames
     assert "h264" in probe(out / "video.mp4")

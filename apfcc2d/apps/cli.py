@@ -17,9 +17,11 @@ from apfcc2d import __version__
 from apfcc2d.apps import compare, sweep
 from apfcc2d.apps.cli_options import (
     EXIT_INPUT,
+    Interrupted,
     Parser,
     StopFlag,
     output_options,
+    raise_on_signals,
     render_options,
     robot_options,
     sweep_options,
@@ -30,7 +32,14 @@ from apfcc2d.apps.tables import format_table, summary_text
 from apfcc2d.planners import get_planner, planner_names
 from apfcc2d.recording.runner import run
 from apfcc2d.render.replay import RenderError, render_run
-from apfcc2d.runfiles.outputs import OutputError, choose_out_dir
+from apfcc2d.runfiles.outputs import (
+    OutputError,
+    choose_out_dir,
+    claim_resumable,
+    read_marker,
+    release_locks,
+    remove_partials,
+)
 from apfcc2d.sim.simulation import check_runnable
 from apfcc2d.world import WorldError, load, schema, with_planner
 from apfcc2d.world.robot import with_kinematics, with_sensing
@@ -66,14 +75,19 @@ def _planner_list(text: str) -> list[str]:
     return names
 
 
-def _out_dir(wanted: Path, force: bool) -> Path:
-    """The output folder: ``wanted``, or a new numbered one beside it (said on stdout)."""
+def _out_dir(wanted: Path, force: bool, kind: str, keep: list[str] | tuple = ()) -> Path:
+    """The output folder, claimed: ``wanted``, or a new numbered one beside it (said on
+    stdout). ``keep``: the inputs, whose folder --force never replaces."""
     try:
-        out = choose_out_dir(wanted, force=force)
+        out = choose_out_dir(wanted, force=force, kind=kind,
+                             keep=tuple(Path(k) for k in keep))
     except OutputError as e:
         raise UsageError(str(e)) from None
-    if out != wanted:
-        print(f"{wanted} holds an earlier run: wrote {out} instead (--force replaces it)")
+    if os.path.abspath(out) != os.path.abspath(wanted):
+        what = ("holds an earlier run" if read_marker(wanted) is not None else
+                "holds files apfcc2d did not write")
+        print(f"{wanted} {what}: wrote {out} instead"
+              + (" (--force replaces it)" if what.startswith("holds an") else ""))
     return out
 
 
@@ -157,7 +171,7 @@ def _report_run(m: dict[str, Any], files: list[str], out_dir: Path, quiet: bool,
 def cmd_run(args: argparse.Namespace) -> int:
     world = _world_for_run(args)
     out_dir = _out_dir(Path(args.output) if args.output else Path("runs") / world.name,
-                       args.force)
+                       args.force, "run", [args.world])
     bar, progress = _time_bar(args.quiet, world)
     with StopFlag() as stop:
         try:  # run() refuses what only a run can find (a missing extra) before writing
@@ -227,8 +241,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
             raise UsageError(f"--worlds: {worlds / name} not found (run from the checkout, "
                              "or point --worlds at its worlds/ folder)")
         _load(str(worlds / name))
-    out_dir = _out_dir(Path(args.output), args.force)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = _out_dir(Path(args.output), args.force, "paper", [str(worlds)])
 
     res = run_paper(out_dir, worlds, _say_running(args.quiet))
     p = res["table"]["paper"]
@@ -251,6 +264,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 check_runnable(with_planner(w, p))
             except WorldError as e:
                 raise UsageError(f"--planners {p}: {e}") from None
+    out_dir = _out_dir(Path(args.output), args.force, "compare", args.worlds)
     rows = compare.compare(worlds, planners, _say_running(args.quiet))
     cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
             "time_all_arrived", "path_length", "E"]
@@ -258,7 +272,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
                         "time [s]", "length", "E"],
                        [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
                          for c in cols] for r in rows]))
-    out_dir = _out_dir(Path(args.output), args.force)
     files = compare.write(rows, out_dir)
     print(f"wrote {out_dir}: {', '.join(files)}")
     return EXIT_OK
@@ -289,10 +302,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         sweep.check_sweep(args.worlds, planners, seeds, sets, args.scheduler)
+        claim_resumable(Path(args.output), "sweep", "results.csv")
         res = sweep.run_sweep(Path(args.output), args.worlds, planners, seeds, sets, workers,
                               args.scheduler, args.video, on_start=start,
                               on_row=lambda row: [b.update(1) for b in bars])
-    except sweep.SweepError as e:
+    except (sweep.SweepError, OutputError) as e:
         raise UsageError(str(e)) from None
     for b in bars:
         b.close()
@@ -356,10 +370,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _os_problem(e: OSError) -> str:
+    """An OSError as ``path: problem`` (the path as given, the system's words)."""
+    where = e.filename if e.filename is not None else "(output)"
+    return f"{where}: {e.strerror or type(e).__name__}"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.fn(args))
+        with raise_on_signals():
+            return int(args.fn(args))
     except UsageError as e:
         _err(str(e))
         return EXIT_INPUT
@@ -367,6 +388,18 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as e:  # a full disk, a read-only folder, a name too long: one line
+        remove_partials()
+        _err(_os_problem(e))
+        return EXIT_INPUT
+    except (Interrupted, KeyboardInterrupt) as e:  # before or between the step loops
+        remove_partials()
+        signum = e.signum if isinstance(e, Interrupted) else 2
+        _err(f"interrupted by signal {signum} before the run's files were complete; no "
+             "half-written file is left")
+        return 128 + signum
+    finally:
+        release_locks()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,7 +4,9 @@ overrides, and the longer option sets of ``render`` and ``sweep``."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
+from collections.abc import Iterator
 from typing import Any
 
 from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS
@@ -81,18 +83,47 @@ def sweep_options(sw: argparse.ArgumentParser) -> None:
                     force=False)
 
 
+class Interrupted(BaseException):
+    """SIGTERM (or SIGINT) outside the step loop: the command stops where it is."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise(signum, frame) -> None:
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def raise_on_signals() -> Iterator[None]:
+    """SIGTERM and SIGINT raise Interrupted (loading, building, writing a table), so a long
+    phase outside the step loop stops at once instead of running on."""
+    old = {sig: signal.signal(sig, _raise) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
 class StopFlag:
     """SIGINT and SIGTERM set a flag that the step loop polls, so a signal never lands in
-    the middle of writing a file; a second signal exits at once."""
+    the middle of writing a file; a second signal exits at once. Until the loop first polls
+    (the world and its physics are still being built) a signal raises Interrupted."""
 
     def __init__(self) -> None:
         self.signum = 0
+        self.polled = False
         self._old: dict[int, Any] = {}
 
     def __call__(self) -> int:
+        self.polled = True
         return self.signum
 
     def _handle(self, signum, frame) -> None:
+        if not self.polled:
+            raise Interrupted(signum)
         if self.signum:
             raise SystemExit(128 + signum)
         self.signum = signum

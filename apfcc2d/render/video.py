@@ -9,13 +9,13 @@ play in browsers, and the writer says so.
 from __future__ import annotations
 
 import math
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from apfcc2d.render.frame import FrameDrawer
+from apfcc2d.runfiles.outputs import commit
 
 
 class VideoWriter:
@@ -69,7 +69,7 @@ class VideoWriter:
             self._cv.release()
             self._cv = None
         if self.frames and self.tmp.exists():
-            os.replace(self.tmp, self.path)
+            commit(self.tmp, self.path)
         elif self.tmp.exists():
             self.tmp.unlink()
 

@@ -6,7 +6,6 @@ and lidar rays (``render.show_sensing``) exactly as the live video did.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from apfcc2d.runfiles.outputs import commit
 from apfcc2d.runfiles.trajectory import COMPRESSION, part_path
 
 PERCEIVED_SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.list_(pa.int32())),
@@ -63,7 +63,7 @@ class PerceivedWriter:
     def close(self) -> None:
         self.flush()
         self.writer.close()
-        os.replace(self.tmp, self.path)
+        commit(self.tmp, self.path)
 
 
 def iter_perceived(path: Path) -> Iterator[tuple[float, tuple]]:
@@ -128,4 +128,4 @@ class LidarWriter:
     def close(self) -> None:
         self.flush()
         self.writer.close()
-        os.replace(self.tmp, self.path)
+        commit(self.tmp, self.path)

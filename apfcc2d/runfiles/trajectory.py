@@ -16,7 +16,6 @@ signal or Ctrl-C) writes the Parquet footer, so a file with its final name is al
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -24,7 +23,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from apfcc2d.runfiles.outputs import StepBuffer
+from apfcc2d.runfiles.outputs import StepBuffer, commit
 
 COMPRESSION = "zstd"
 # Floats as byte streams (each byte of a float64 beside the same byte of its neighbours):
@@ -85,7 +84,7 @@ class ParquetTrajectoryWriter(StepBuffer):
     def close(self) -> None:
         self.flush()
         self.writer.close()
-        os.replace(self.tmp, self.path)
+        commit(self.tmp, self.path)
 
 
 class StepsWriter:
@@ -137,7 +136,7 @@ class StepsWriter:
     def close(self) -> None:
         self.flush()
         self.writer.close()
-        os.replace(self.tmp, self.path)
+        commit(self.tmp, self.path)
 
 
 # -- reading ----------------------------------------------------------------------------------
