@@ -3,10 +3,20 @@ no traceback, nothing that existed before lost or changed, no hang past a signal
 
 import fcntl
 import json
+import math
 import os
+import signal
+import struct
+import time
+import zlib
 from pathlib import Path
 
+import cv2
+import numpy as np
+import pytest
+
 from apfcc2d.apps.cli import main
+from tests.conftest import cli_process
 
 TINY = {"name": "tiny", "dt": 0.1, "duration": 1.0,
         "bounds": {"min": [-5, -5], "max": [5, 5]},
@@ -145,3 +155,96 @@ def test_a_second_writer_into_a_locked_folder_is_refused(tmp_path, capsys):
     finally:
         os.close(fd)
     assert run_quiet(world, "-o", str(out), "--force") == 0
+
+
+# -- 3. geometry that would hang or crash the physics ----------------------------------------
+
+def validate(capsys, tmp_path: Path, doc: dict, *words: str) -> None:
+    """``validate`` refuses ``doc`` in one line holding ``words``, in well under a second."""
+    p = tmp_path / "w.json"
+    p.write_text(json.dumps(doc))
+    t0 = time.perf_counter()
+    refused(capsys, main(["validate", str(p)]), str(p), *words)
+    assert time.perf_counter() - t0 < 5
+
+
+def square(half: float) -> list:
+    return [[-half, -half], [half, -half], [half, half], [-half, half]]
+
+
+def test_huge_and_many_vertex_shapes_are_refused_before_the_physics(tmp_path, capsys):
+    big = {**TINY, "bounds": None,
+           "obstacles": [{"id": "p", "shape": "polygon", "position": [0, 50],
+                          "vertices": square(2e5)}]}
+    validate(capsys, tmp_path, big, "obstacles[0]", "too large")
+    moving = {**TINY, "bounds": None,
+              "obstacles": [{"id": "p", "shape": "polyline", "position": [0, 50],
+                             "points": [[-3e3, 0], [3e3, 0]], "velocity": [0.1, 0]}]}
+    validate(capsys, tmp_path, moving, "obstacles[0]", "a step")
+    ring = [[10 * math.cos(a), 10 * math.sin(a)] for a in
+            np.linspace(0, 2 * math.pi, 6000, endpoint=False)]
+    many = {**TINY, "obstacles": [{"id": "p", "shape": "polygon", "position": [0, 30],
+                                   "vertices": ring}], "bounds": None}
+    validate(capsys, tmp_path, many, "obstacles[0].vertices", "at most")
+
+
+def png_header(width: int, height: int) -> bytes:
+    """A PNG's signature and IHDR chunk claiming ``width`` x ``height``, no pixels."""
+    body = b"IHDR" + struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + struct.pack(">I", 13) + body
+            + struct.pack(">I", zlib.crc32(body)))
+
+
+def test_maps_are_sized_from_the_header_and_specks_are_counted(tmp_path, capsys):
+    (tmp_path / "huge.png").write_bytes(png_header(100_000, 100_000) + b"\0" * 64)
+    doc = {**TINY, "bounds": None, "map": {"image": "huge.png", "resolution": 0.1}}
+    validate(capsys, tmp_path, doc, "map.image", "100000 x 100000")
+    img = np.full((200, 200), 255, np.uint8)
+    img[2::4, 2::4] = 0  # 2500 isolated specks
+    cv2.imwrite(str(tmp_path / "specks.png"), img)
+    doc["map"]["image"] = "specks.png"
+    doc["map"]["origin"] = [100, 100]
+    validate(capsys, tmp_path, doc, "map.image", "specks")
+
+
+CROWD = {**TINY, "bounds": {"min": [-300, -300], "max": [300, 300]},
+         "generate": {"type": "crowd", "n": 2000, "radius": [0.1, 0.1], "clear": 0.5}}
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_sigterm_while_the_world_is_built_ends_at_once(tmp_path, command):
+    world = tmp_path / "crowd.json"
+    world.write_text(json.dumps(CROWD))
+    out = tmp_path / "out"
+    args = [command, str(world)] + (["-o", str(out), "--no-video"] if command == "run" else [])
+    p = cli_process(*args, cwd=tmp_path)
+    time.sleep(1.5)  # imported, and placing the crowd (several seconds)
+    assert p.poll() is None
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=10)
+    assert time.perf_counter() - t0 < 2, err
+    assert p.returncode == 143, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists() or [q.name for q in out.iterdir()] in ([], [".apfcc2d-run"])
+
+
+# -- 4. sizes checked before allocating -------------------------------------------------------
+
+def test_counts_are_refused_before_anything_is_made(tmp_path, capsys):
+    validate(capsys, tmp_path, {**TINY, "sensing": {"latency": 1e6}}, "sensing.latency", "MB")
+    rooms = {**TINY, "generate": {"type": "rooms", "rows": 100000, "cols": 100000,
+                                  "size": [5, 5]}}
+    validate(capsys, tmp_path, rooms, "generate[0]", "rows x cols")
+    blocks = {**TINY, "generate": [{"type": "wall", "from": [0, 0], "to": [6e4, 0],
+                                    "radius": 0.5, "spacing": 1.0}] * 3}
+    validate(capsys, tmp_path, blocks, "generate[1]", "bodies in all")
+    agents = [{"id": f"a{k}", "start": [k, 0], "goal": [k, 1]} for k in range(100_001)]
+    validate(capsys, tmp_path, {**TINY, "agents": agents}, "agents", "100000 bodies")
+
+
+def test_a_sweep_of_ten_million_seeds_is_refused_from_the_count(tmp_path, capsys):
+    t0 = time.perf_counter()
+    refused(capsys, main(["sweep", tiny(tmp_path), "--seeds", "0-10000000", "-o",
+                          str(tmp_path / "s")]), "--seeds", "more than")
+    assert time.perf_counter() - t0 < 2 and not (tmp_path / "s").exists()

@@ -12,6 +12,7 @@ from apfcc2d.planners import get_planner
 from apfcc2d.world import generate
 from apfcc2d.world.checks import check_semantics, with_substeps
 from apfcc2d.world.errors import WorldError, parse
+from apfcc2d.world.limits import MAX_BODIES, MAX_WORLD_BYTES
 from apfcc2d.world.outlines import check_shape, map_polygons, static_geometry
 from apfcc2d.world.routes import visibility_route
 from apfcc2d.world.schema import check_schema
@@ -81,6 +82,9 @@ def _check_behavior(o: dict[str, Any], path: str) -> None:
 def build(doc: dict[str, Any], source: str = "") -> World:
     """A validated document to a World, with every default filled in and every generator
     expanded (from the world's seed)."""
+    listed = [len(doc.get(k)) for k in ("agents", "obstacles") if isinstance(doc.get(k), list)]
+    if sum(listed) > MAX_BODIES:
+        raise WorldError(f"agents: more than {MAX_BODIES} bodies in all")
     check_schema(doc)
     try:
         doc = generate.expand(doc)
@@ -143,6 +147,9 @@ def load(path: str | Path) -> World:
     """Read and validate a world file."""
     p = Path(path)
     try:
+        if p.is_file() and p.stat().st_size > MAX_WORLD_BYTES:
+            raise WorldError(f"(file): larger than {MAX_WORLD_BYTES // 2**20} MB; not a world "
+                             "file")
         raw = p.read_bytes()
     except OSError as e:
         raise WorldError(f"(file): cannot read: {e.strerror or e}") from None

@@ -10,12 +10,12 @@ import numpy as np
 
 from apfcc2d.behaviors import get_behavior
 from apfcc2d.world.errors import WorldError
+from apfcc2d.world.limits import MAX_BODIES, MAX_WORLD_VERTICES, check_physics_cost
 from apfcc2d.world.outlines import check_shape_overlaps
 from apfcc2d.world.robot import check_robots
 from apfcc2d.world.spec import World
 
 MAX_STEPS = 10**8
-MAX_BODIES = 100_000
 TRAIL_BUDGET = 32_000_000  # trail samples x agents held for the video (16 bytes each)
 
 
@@ -34,6 +34,9 @@ def check_sizes(w: World) -> None:
     for n, o in enumerate(w.obstacles):
         if o.shape == "circle" and o.radius < 1e-3:
             raise WorldError(f"obstacles[{n}].radius: must be >= 0.001")
+    if sum(len(o.outline) for o in w.obstacles if o.shape != "circle") > MAX_WORLD_VERTICES:
+        raise WorldError(f"obstacles: more than {MAX_WORLD_VERTICES} shape points in all")
+    check_physics_cost(w)
     r = w.render
     samples = (r.trail_seconds * r.fps / r.speed) * len(w.agents)
     if r.trails and samples > TRAIL_BUDGET:

@@ -13,11 +13,11 @@ import numpy as np
 
 from apfcc2d.world import crowdnav
 from apfcc2d.world.crowdnav import SCHEMA
+from apfcc2d.world.limits import MAX_BODIES, MAX_CROWD, MAX_GENERATED
 
 _NUM = {"type": "number", "minimum": -1e6, "maximum": 1e6}
 _POS = {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6}
 _NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
-MAX_GENERATED = 100_000
 _RANGE = {"type": "array", "items": _POS, "minItems": 2, "maxItems": 2}
 _VEC = {"type": "array", "items": _NUM, "minItems": 2, "maxItems": 2}
 _COUNT = {"type": "integer", "minimum": 1, "maximum": 100000}
@@ -267,6 +267,42 @@ _BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall
 _MAKES_AGENTS = ("circle", "streams", "crowdnav")
 
 
+def _count(g: dict[str, Any]) -> tuple[str, float]:
+    """How many bodies a block will add, from its counts alone, and the fields saying so."""
+    t = g["type"]
+    if t in ("rooms", "shelves"):
+        rows, cols = int(g["rows"]), int(g["cols"])
+        walls = (rows + 1) * cols + (cols + 1) * rows
+        return "rows x cols", float(rows * cols if t == "shelves" else 2 * walls)
+    if t == "streams":
+        return "streams x per_stream", float(g["streams"]) * float(g["per_stream"])
+    if t == "wall":
+        gap = float(g.get("spacing", 1.6 * float(g.get("radius", 0.5))))
+        return "spacing", math.dist(g["from"], g["to"]) / gap + 1
+    if t == "crowdnav":
+        return "humans", float(g.get("humans", 5)) + 1
+    return "n", float(g["n"])
+
+
+def check_counts(doc: dict[str, Any], blocks: list[dict[str, Any]]) -> None:
+    """Refuse blocks (and their sum with the listed bodies) too large to make, before any
+    is made (GeneratorError naming the block and field)."""
+    total = len(doc.get("agents") or []) + len(doc.get("obstacles") or [])
+    for n, g in enumerate(blocks):
+        what, count = _count(g)
+        if not math.isfinite(count) or count > MAX_GENERATED:
+            noun = "agents" if g["type"] in _MAKES_AGENTS else "obstacles"
+            raise GeneratorError(f"generate[{n}]: {what}: more than {MAX_GENERATED} {noun}"
+                                 if what != "spacing" else f"generate[{n}]: spacing: the "
+                                 f"wall would hold more than {MAX_GENERATED} obstacles")
+        if g["type"] == "crowd" and count > MAX_CROWD:
+            raise GeneratorError(f"generate[{n}].n: a crowd of more than {MAX_CROWD} "
+                                 "obstacles (each is placed clear of all before it)")
+        total += count
+        if total > MAX_BODIES:
+            raise GeneratorError(f"generate[{n}]: more than {MAX_BODIES} bodies in all")
+
+
 def expand(doc: dict[str, Any]) -> dict[str, Any]:
     """The document with every generator block expanded (and the blocks removed)."""
     blocks = doc.get("generate")
@@ -274,6 +310,7 @@ def expand(doc: dict[str, Any]) -> dict[str, Any]:
         blocks = [blocks]
     if not blocks:
         return {k: v for k, v in doc.items() if k != "generate"}
+    check_counts(doc, blocks)
     out = {k: v for k, v in doc.items() if k != "generate"}
     out["agents"] = list(doc.get("agents", []))
     out["obstacles"] = list(doc.get("obstacles", []))

@@ -8,12 +8,14 @@ Everything here runs once, while a world is built; the per-step geometry is in
 from __future__ import annotations
 
 import math
+import struct
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from apfcc2d.world.errors import WorldError
+from apfcc2d.world.limits import MAX_MAP_LOOPS, MAX_MAP_PIXELS, MAX_VERTICES
 
 
 def rotate(pts, angle: float) -> np.ndarray:
@@ -60,6 +62,9 @@ def check_shape(o: dict[str, Any], shape: str, path: str) -> None:
     if pts is None:
         raise WorldError(f"{path}: missing required key '{key}' (a {shape})")
     need = 3 if shape == "polygon" else 2
+    if len(pts) > MAX_VERTICES:
+        raise WorldError(f"{path}.{key}: {len(pts)} points; at most {MAX_VERTICES} in one "
+                         "shape")
     if len(pts) < need:
         raise WorldError(f"{path}.{key}: a {shape} needs at least {need} points")
     if shape == "polygon":
@@ -92,6 +97,7 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
         path = base / path
     if not path.is_file():
         raise WorldError(f"map.image: no such file: {path}")
+    _check_image_size(path)
     img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise WorldError(f"map.image: cannot read {path} as an image")
@@ -103,6 +109,7 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
     occ[1:-1, 1:-1] = (img.astype(np.float32) / 255.0 < thr)
     if not occ.any():
         return []
+    _check_loops(occ)
 
     def sample(p) -> float:
         return float(occ[int(round(p[1])), int(round(p[0]))])
@@ -126,6 +133,41 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
         ring = np.asarray(piece.exterior.coords)[:-1]
         out.append([[float(x), float(y)] for x, y in ring])
     return out
+
+
+def _check_image_size(path: Path) -> None:
+    """The image's size from its header, before a pixel is decoded (a PNG of a few KB may
+    claim 100000 x 100000)."""
+    from PIL import Image, UnidentifiedImageError
+
+    with open(path, "rb") as f:
+        head = f.read(24)
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        w, h = struct.unpack(">II", head[16:24])
+    else:
+        bomb, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None  # the size is checked here
+        try:
+            with Image.open(path) as im:
+                w, h = im.size
+        except (UnidentifiedImageError, OSError, ValueError):
+            raise WorldError(f"map.image: cannot read {path} as an image") from None
+        finally:
+            Image.MAX_IMAGE_PIXELS = bomb
+    if w * h > MAX_MAP_PIXELS:
+        raise WorldError(f"map.image: {w} x {h} pixels; at most {MAX_MAP_PIXELS} (lower the "
+                         "image's resolution and raise map.resolution)")
+
+
+def _check_loops(occ: np.ndarray) -> None:
+    """Refuse a map of many separate specks or holes: tracing them costs their square."""
+    import cv2
+
+    mask = occ.astype(np.uint8)
+    loops = cv2.connectedComponents(mask, connectivity=4)[0] - 1
+    loops += cv2.connectedComponents(1 - mask, connectivity=4)[0] - 2  # holes, not outside
+    if loops > MAX_MAP_LOOPS:
+        raise WorldError(f"map.image: {loops} separate specks and holes; at most "
+                         f"{MAX_MAP_LOOPS} (clean the image)")
 
 
 def _polygons(g) -> list:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.world.errors import WorldError
+from apfcc2d.world.limits import check_latency
 
 _POS = {"type": "number", "exclusiveMinimum": 0, "maximum": 1e6}
 _NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
@@ -146,12 +147,16 @@ def latency_steps(latency: float, dt: float, path: str) -> int:
 
 
 def check_robots(w) -> None:
-    """What the schema cannot say about the robot blocks (called by ``checks``)."""
+    """What the schema cannot say about the robot blocks (called by ``checks``); a latency
+    is bounded by the memory its ring of past pictures takes."""
+    m = len(w.agents) + len(w.obstacles)
     if w.sensing is not None:
-        latency_steps(float(w.sensing.get("latency", 0.0)), w.dt, "sensing")
+        lat = float(w.sensing.get("latency", 0.0))
+        check_latency(latency_steps(lat, w.dt, "sensing"), m, "sensing", lat)
     for n, a in enumerate(w.agents):
         if a.sensing is not None and "latency" in a.sensing:
-            latency_steps(float(a.sensing["latency"]), w.dt, f"agents[{n}].sensing")
+            lat, path = float(a.sensing["latency"]), f"agents[{n}].sensing"
+            check_latency(latency_steps(lat, w.dt, path), m, path, lat)
 
 
 def with_kinematics(w, kind: str, **params: Any):

@@ -15,6 +15,7 @@ from typing import Any
 from apfcc2d.planners import get_planner
 from apfcc2d.recording.runner import run
 from apfcc2d.world import build
+from apfcc2d.world.limits import MAX_JOBS, MAX_SEEDS
 from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, with_sensing
 
 METRIC_COLUMNS = ["success", "arrived", "agents_total", "stuck", "timeout", "contacts",
@@ -37,9 +38,15 @@ def parse_seeds(text: str) -> list[int]:
                 a, b = (int(x) for x in part.split("-", 1))
                 if b < a:
                     raise ValueError
+                if b - a + 1 + len(seeds) > MAX_SEEDS:  # counted before a list is made
+                    raise SweepError(f"--seeds: {text!r} names more than {MAX_SEEDS} seeds")
                 seeds.update(range(a, b + 1))
             elif part:
                 seeds.add(int(part))
+                if len(seeds) > MAX_SEEDS:
+                    raise SweepError(f"--seeds: names more than {MAX_SEEDS} seeds")
+    except SweepError:
+        raise
     except ValueError:
         raise SweepError(f"--seeds: {text!r} is not like 0-99 or 1,2,5") from None
     if not seeds or min(seeds) < 0:
@@ -104,7 +111,12 @@ def with_robots(world, values: dict[str, Any]):
 def jobs(worlds: list[str], planners: list[str], seeds: list[int],
          sets: dict[str, list[Any]], video: bool = False) -> list[dict[str, Any]]:
     """The cross product. A swept planner parameter applies to the planners that have it;
-    for the others its column says n/a and the run is not repeated."""
+    for the others its column says n/a and the run is not repeated. Refused (SweepError)
+    from the counts alone if the product is too large to hold."""
+    count = len(worlds) * len(planners) * len(seeds) * math.prod(len(v) for v in sets.values())
+    if count > MAX_JOBS:
+        raise SweepError(f"--seeds, --set: {count} runs (worlds x planners x seeds x values); "
+                         f"at most {MAX_JOBS}")
     out = []
     for p in planners:
         params = get_planner(p).params

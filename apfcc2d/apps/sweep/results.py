@@ -9,15 +9,28 @@ import math
 from pathlib import Path
 from typing import Any
 
-from apfcc2d.apps.sweep.jobs import _columns
+from apfcc2d.apps.sweep.jobs import SweepError, _columns
 from apfcc2d.runfiles.outputs import atomic_write_bytes_from, atomic_write_text
 
 
 def read_results(path: Path) -> list[dict[str, str]]:
+    """The rows of an earlier results.csv (SweepError if it is not one apfcc2d wrote)."""
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    if path.is_symlink() or not path.is_file():
+        raise SweepError(f"{path}: not a regular file")
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise SweepError(f"{path}: not a results.csv apfcc2d wrote ({e})") from None
+    if rows and not {"key", "world", "planner", "seed"} <= set(rows[0]):
+        raise SweepError(f"{path}: not a results.csv apfcc2d wrote (no key, world, planner "
+                         "and seed columns)")
+    if any(None in r or not isinstance(r.get("key"), str) for r in rows):
+        raise SweepError(f"{path}: not a results.csv apfcc2d wrote (a row has the wrong "
+                         "number of cells)")
+    return rows
 
 
 def write_results(path: Path, rows: list[dict[str, Any]], set_keys: list[str]) -> None:
