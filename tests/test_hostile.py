@@ -248,3 +248,30 @@ def test_a_sweep_of_ten_million_seeds_is_refused_from_the_count(tmp_path, capsys
     refused(capsys, main(["sweep", tiny(tmp_path), "--seeds", "0-10000000", "-o",
                           str(tmp_path / "s")]), "--seeds", "more than")
     assert time.perf_counter() - t0 < 2 and not (tmp_path / "s").exists()
+
+
+# -- 7. silent misbehaviour ------------------------------------------------------------------
+
+def test_a_key_given_twice_is_refused_naming_it(tmp_path, capsys):
+    p = tmp_path / "w.json"
+    text = json.dumps(TINY)
+    p.write_text(text[:-1] + ', "agents": [{"id": "b", "start": [0, 1], "goal": [1, 1]}]}')
+    refused(capsys, main(["validate", str(p)]), "agents", "twice")
+    p.write_text(text.replace('"id": "a"', '"id": "a", "id": "b"'))
+    refused(capsys, main(["validate", str(p)]), "id", "twice")
+
+
+@pytest.mark.parametrize("bad", ["a,b", 'a"b', "a\x1b[31mred", "a\ud800", "a\nb", "a\\b"])
+def test_ids_that_would_break_csv_or_the_terminal_are_refused(tmp_path, capsys, bad):
+    agents = [{"id": bad, "start": [-1, 0], "goal": [1, 0]}]
+    p = tmp_path / "w.json"
+    p.write_text(json.dumps({**TINY, "agents": agents}))  # ensure_ascii: \ud800 survives
+    err = refused(capsys, main(["validate", str(p)]), "agents[0].id", "may not hold")
+    assert "\x1b" not in err
+
+
+def test_no_escape_from_a_file_reaches_the_terminal(tmp_path, capsys):
+    p = tmp_path / "w.json"
+    p.write_text(json.dumps({**TINY, "\x1b[2Jzap": 1}))
+    err = refused(capsys, main(["validate", str(p)]), "unknown key")
+    assert "\x1b" not in err and "\\x1b[2Jzap" in err

@@ -42,6 +42,7 @@ from apfcc2d.runfiles.outputs import (
 )
 from apfcc2d.sim.simulation import check_runnable
 from apfcc2d.world import WorldError, load, schema, with_planner
+from apfcc2d.world.errors import safe_text
 from apfcc2d.world.robot import with_kinematics, with_sensing
 
 EXIT_OK, EXIT_EXPECT = 0, 1
@@ -52,7 +53,8 @@ class UsageError(Exception):
 
 
 def _err(msg: str) -> None:
-    print(f"apfcc2d: {msg}", file=sys.stderr)
+    """One line on stderr; nothing from a file reaches the terminal raw (no escapes)."""
+    print(f"apfcc2d: {safe_text(msg, limit=1000)}", file=sys.stderr)
 
 
 def _load(path: str):

@@ -18,10 +18,20 @@ class WorldError(ValueError):
     """A world file that cannot be run; the message names the field and the problem."""
 
 
+def safe_text(s: str, limit: int = 80) -> str:
+    """Text from a file, fit for one terminal line: control characters, ANSI escapes and
+    lone surrogates escaped, long text cut."""
+    out = "".join(c if c.isprintable() and not 0xD800 <= ord(c) <= 0xDFFF
+                  else c.encode("unicode_escape", "backslashreplace").decode("ascii")
+                  for c in str(s))
+    return out if len(out) <= limit else out[: limit - 3] + "..."
+
+
 def path_text(parts) -> str:
     """``['agents', 2, 'radius']`` as ``agents[2].radius``."""
     out = ""
     for p in parts:
+        p = p if isinstance(p, int) else safe_text(p)
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
     return out or "(top level)"
 
@@ -37,7 +47,7 @@ def _unknown_key(err: jsonschema.ValidationError) -> str:
     k = extra[0] if extra else "?"
     close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
-    return f"unknown key '{k}'{hint}"
+    return f"unknown key '{safe_text(k)}'{hint}"
 
 
 def describe(err: jsonschema.ValidationError) -> str:
@@ -100,6 +110,20 @@ def nonfinite(node: Any, path: list) -> str | None:
     return None
 
 
+class DuplicateKey(ValueError):
+    pass
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object whose keys are unique (a second "agents" would silently win)."""
+    doc: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in doc:
+            raise DuplicateKey(k)
+        doc[k] = v
+    return doc
+
+
 def parse(text: str) -> dict[str, Any]:
     """JSON text to a dict, or a WorldError that says where the syntax broke."""
     if not text.strip():
@@ -107,7 +131,9 @@ def parse(text: str) -> dict[str, Any]:
     if "\x00" in text:
         raise WorldError("(top level): not a text file")
     try:
-        doc = json.loads(text)
+        doc = json.loads(text, object_pairs_hook=_no_duplicates)
+    except DuplicateKey as e:
+        raise WorldError(f"{safe_text(e.args[0])}: the key is given twice in one object") from None
     except json.JSONDecodeError as e:
         raise WorldError(f"line {e.lineno} column {e.colno}: invalid JSON: {e.msg}") from None
     except RecursionError:

@@ -27,7 +27,10 @@ NUM = {"type": "number", "minimum": -LIMIT, "maximum": LIMIT}
 POS = {"type": "number", "exclusiveMinimum": 0, "maximum": LIMIT}
 NONNEG = {"type": "number", "minimum": 0, "maximum": LIMIT}
 VEC = {"type": "array", "items": NUM, "minItems": 2, "maxItems": 2}
-ID = {"type": "string", "minLength": 1}
+ID = {"type": "string", "minLength": 1, "maxLength": 200,
+      "pattern": "^[^,\"'\\\\\\x00-\\x1f\\x7f-\\x9f\\ud800-\\udfff]+$",
+      "x-pattern-text": "may not hold commas, quotes, backslashes or control characters "
+                        "(it is written to CSV files and printed)"}
 FLAG = {"type": "boolean"}
 _REQUIRED = object()
 
