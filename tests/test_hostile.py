@@ -1,6 +1,7 @@
 """Hostile input and faults (issue 21): one line naming the field, file or argument, exit 2,
 no traceback, nothing that existed before lost or changed, no hang past a signal."""
 
+import base64
 import fcntl
 import json
 import math
@@ -275,3 +276,33 @@ def test_no_escape_from_a_file_reaches_the_terminal(tmp_path, capsys):
     p.write_text(json.dumps({**TINY, "\x1b[2Jzap": 1}))
     err = refused(capsys, main(["validate", str(p)]), "unknown key")
     assert "\x1b" not in err and "\\x1b[2Jzap" in err
+
+
+# -- 5. report trusts nothing ------------------------------------------------------------------
+
+def test_report_embeds_no_link_escapes_every_string_and_checks_numbers(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run_quiet(tiny(tmp_path), "-o", str(out)) == 0
+    secret = tmp_path / "secret.txt"
+    secret.write_bytes(b"TOP-SECRET-PASSWORD")
+    (out / "zz.png").symlink_to(secret)
+    m = json.loads((out / "metrics.json").read_text())
+    m.update(world="<script>alert(1)</script>", control="<img src=x onerror=alert(2)>",
+             ended_by="</p><script>x</script>", video={"frames": 10, "fps": 0})
+    m["summary"]["agents"][0]["id"] = "<b onmouseover=alert(3)>"
+    (out / "metrics.json").write_text(json.dumps(m))
+    (out / "video.mp4").write_bytes(b"\0" * 16)
+    assert main(["report", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    assert base64.b64encode(secret.read_bytes()).decode()[:16] not in page
+    assert "<script>alert" not in page and "<img src=x" not in page and "<b on" not in page
+    assert 'data-expected-duration="?"' in page
+    (out / "metrics.json").unlink()
+    (out / "metrics.json").symlink_to(secret)
+    refused(capsys, main(["report", str(out)]), "metrics.json", "not a regular file")
+
+
+def test_report_on_a_binary_results_csv_is_one_line(tmp_path, capsys):
+    (tmp_path / "results.csv").write_bytes(b"\x89PNG\0\xff\xfe" * 100)
+    refused(capsys, main(["report", str(tmp_path)]), "results.csv")
+    assert not (tmp_path / "report.html").exists()

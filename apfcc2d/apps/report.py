@@ -11,6 +11,7 @@ import base64
 import csv
 import html
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,33 @@ for (const v of document.querySelectorAll('video')) {
 """
 
 
+def regular(folder: Path, name: str) -> Path | None:
+    """``folder/name`` if it is a regular file really inside ``folder`` (no symbolic link
+    anywhere on the way); None otherwise: a report embeds nothing from elsewhere."""
+    p = folder / name
+    if p.is_symlink() or not p.is_file():
+        return None
+    return p if p.resolve().parent == folder.resolve() else None
+
+
+def _files(folder: Path, pattern: str) -> list[Path]:
+    """The regular files of ``folder`` matching ``pattern``, sorted (links left out)."""
+    if folder.is_symlink() or not folder.is_dir():
+        return []
+    return [p for p in sorted(folder.glob(pattern)) if regular(folder, p.name)]
+
+
+def _duration(v: Any) -> float | None:
+    """A video's expected duration from metrics.json, if its numbers make sense."""
+    if not isinstance(v, dict):
+        return None
+    frames, fps = v.get("frames"), v.get("fps")
+    ok = (isinstance(frames, int) and not isinstance(frames, bool) and frames > 0
+          and isinstance(fps, (int, float)) and not isinstance(fps, bool)
+          and math.isfinite(fps) and fps > 0)
+    return frames / fps if ok else None
+
+
 def _esc(x: Any) -> str:
     if x is None or x == "":
         return "-"
@@ -86,13 +114,13 @@ def _page(title: str, body: list[str]) -> str:
 
 
 def _run_body(folder: Path) -> tuple[str, list[str]]:
-    m = json.loads((folder / "metrics.json").read_text())
+    m = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
     s = m["summary"]
     title = f"apfcc2d run: {m['world']}"
     body = [f"<h1>{html.escape(title)}</h1>",
-            f"<p>{html.escape(m.get('source', ''))}: control {m['control']}, dt {m['dt']}, "
-            f"seed {m['seed']}, ended by {m['ended_by']}"
-            + (" (interrupted)" if m.get("interrupted") else "") + "</p>"]
+            f"<p>{_esc(m.get('source', ''))}: control {_esc(m['control'])}, dt "
+            f"{_esc(m['dt'])}, seed {_esc(m['seed'])}, ended by {_esc(m['ended_by'])}"
+            + (" (interrupted)" if m.get("interrupted") is True else "") + "</p>"]
     world_rows = [[k, s[k]] for k in ("agents_total", "arrived", "stuck", "timeout", "success",
                                       "contacts", "min_clearance", "time_all_arrived",
                                       "mean_time_to_goal", "total_path_length", "E_total")]
@@ -105,37 +133,44 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
     cols = ["id", "status", "time_to_goal", "path_length", "min_clearance", "contacts", "E"]
     body += ["<h2>Agents</h2>",
              _table(cols, [[a[c] for c in cols] for a in s["agents"]], "agents")]
-    if (folder / "video.mp4").exists():
-        v = m.get("video") or {}
-        expected = v["frames"] / v["fps"] if v.get("frames") else None
-        body += ["<h2>Video</h2>", _video(folder / "video.mp4", "video-0", expected)]
-    if (folder / "render.mp4").exists():  # drawn afterwards by apfcc2d render
+    if regular(folder, "video.mp4"):
+        body += ["<h2>Video</h2>",
+                 _video(folder / "video.mp4", "video-0", _duration(m.get("video")))]
+    if regular(folder, "render.mp4"):  # drawn afterwards by apfcc2d render
         body += ["<h2>Video (apfcc2d render)</h2>",
                  _video(folder / "render.mp4", "video-render", None)]
-    for png in sorted(folder.glob("*.png")):
+    for png in _files(folder, "*.png"):
         body += [f"<h2>{html.escape(png.stem)}</h2>", _img(png)]
     return title, body
 
 
 def _csv(path: Path) -> tuple[list[str], list[list[str]]]:
-    with open(path, newline="") as f:
-        r = list(csv.reader(f))
-    return (r[0], r[1:]) if r else ([], [])
+    """A CSV file's header and rows, every row as long as the header (ReportError if it is
+    not a text CSV)."""
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            r = list(csv.reader(f))
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise ReportError(f"{path}: not a CSV file apfcc2d wrote ({e})") from None
+    if not r:
+        return [], []
+    width = len(r[0])
+    return r[0], [(row + [""] * width)[:width] for row in r[1:]]
 
 
 def _sweep_body(folder: Path) -> tuple[str, list[str]]:
     title = f"apfcc2d sweep: {folder.name}"
     body = [f"<h1>{html.escape(title)}</h1>"]
-    if (folder / "summary.csv").exists():
+    if regular(folder, "summary.csv"):
         h, rows = _csv(folder / "summary.csv")
         body += ["<h2>Summary</h2>", _table(h, rows, "summary")]
-    for png in sorted(folder.glob("*.png")):
+    for png in _files(folder, "*.png"):
         body += [f"<h2>{html.escape(png.stem)}</h2>", _img(png)]
     h, rows = _csv(folder / "results.csv")
     keep = [i for i, c in enumerate(h) if c != "key"]
     body += [f"<h2>Runs ({len(rows)})</h2>",
              _table([h[i] for i in keep], [[r[i] for i in keep] for r in rows], "results")]
-    videos = sorted((folder / "videos").glob("*.mp4")) if (folder / "videos").exists() else []
+    videos = _files(folder / "videos", "*.mp4")
     if videos:
         body.append("<h2>Videos</h2>")
         for k, v in enumerate(videos):
@@ -147,14 +182,23 @@ def write_report(folder: Path) -> Path:
     """Write folder/report.html and return its path."""
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder")
+    for name in ("metrics.json", "results.csv"):
+        p = folder / name
+        if (p.exists() or p.is_symlink()) and regular(folder, name) is None:
+            raise ReportError(f"{p}: not a regular file in the folder (a link or a device); "
+                              "not reading it")
     if (folder / "metrics.json").exists():
         try:
             title, body = _run_body(folder)
-        except (KeyError, TypeError, ValueError) as e:
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
             raise ReportError(f"{folder}/metrics.json: not an apfcc2d run's metrics "
                               f"({type(e).__name__}: {e})") from None
     elif (folder / "results.csv").exists():
-        title, body = _sweep_body(folder)
+        try:
+            title, body = _sweep_body(folder)
+        except (KeyError, TypeError, IndexError) as e:
+            raise ReportError(f"{folder}/results.csv: not an apfcc2d sweep's results "
+                              f"({type(e).__name__}: {e})") from None
     else:
         raise ReportError(f"{folder}: neither a run folder (metrics.json) nor a sweep folder "
                           "(results.csv)")
