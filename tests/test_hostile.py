@@ -306,3 +306,43 @@ def test_report_on_a_binary_results_csv_is_one_line(tmp_path, capsys):
     (tmp_path / "results.csv").write_bytes(b"\x89PNG\0\xff\xfe" * 100)
     refused(capsys, main(["report", str(tmp_path)]), "results.csv")
     assert not (tmp_path / "report.html").exists()
+
+
+# -- 8. the Gymnasium env checks its arguments up front ---------------------------------------
+
+def test_the_env_checks_agent_k_and_actions_before_the_physics():
+    from apfcc2d.envs.nav import NavEnv
+
+    doc = {**TINY, "agents": [{"id": "a", "start": [-1, 0], "goal": [1, 0]},
+                              {"id": "b", "start": [-1, 2], "goal": [1, 2]}]}
+    for agent, exc in ((99, ValueError), (-1, ValueError), (True, TypeError),
+                       (1.7, TypeError), ("zz", ValueError), (None, TypeError)):
+        with pytest.raises(exc, match="agent"):
+            NavEnv(doc, agent=agent)
+    for k, exc in ((-1, ValueError), (2.5, TypeError), (False, TypeError)):
+        with pytest.raises(exc, match="k"):
+            NavEnv(doc, k=k)
+    env = NavEnv(doc, agent=1)
+    env.reset(seed=0)
+    for bad, exc in (([float("nan"), 0], ValueError), ([1, 2, 3], ValueError),
+                     ("go", TypeError), ([[1, 2], [3, 4]], ValueError),
+                     (["a", "b"], TypeError), ([np.inf, 0], ValueError)):
+        with pytest.raises(exc, match="action"):
+            env.step(bad)
+    obs, r, term, trunc, info = env.step(np.zeros(2))  # still usable
+    assert np.isfinite(obs).all() and info["t"] > 0
+
+
+def test_the_parallel_env_names_the_agent_of_a_bad_action():
+    from apfcc2d.envs.parallel import NavParallelEnv
+
+    doc = {**TINY, "agents": [{"id": "a", "start": [-1, 0], "goal": [1, 0]},
+                              {"id": "b", "start": [-1, 2], "goal": [1, 2]}]}
+    env = NavParallelEnv(doc)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="no action for agent 'b'"):
+        env.step({"a": np.zeros(2)})
+    with pytest.raises(ValueError, match=r"actions\['b'\]"):
+        env.step({"a": np.zeros(2), "b": [np.nan, 0.0]})
+    obs, *_ = env.step({"a": np.zeros(2), "b": np.zeros(2)})
+    assert set(obs) == {"a", "b"}

@@ -77,6 +77,51 @@ class Worlds:
         return w
 
 
+def check_agent(agent: Any, ids: list[str], world_name: str) -> int:
+    """An agent given by id or by index, as its index (ValueError/TypeError naming
+    ``agent``): an index must be a plain int in range, not a bool, float or negative."""
+    if isinstance(agent, str):
+        if agent not in ids:
+            raise ValueError(f"agent: no agent {agent!r} in world {world_name!r}; agents: "
+                             f"{', '.join(ids[:20])}")
+        return ids.index(agent)
+    if isinstance(agent, (bool, np.bool_)) or not isinstance(agent, (int, np.integer)):
+        raise TypeError(f"agent: must be an agent id (str) or an index (int), not "
+                        f"{type(agent).__name__} {agent!r}")
+    if not 0 <= int(agent) < len(ids):
+        raise ValueError(f"agent: index {int(agent)} is not in 0..{len(ids) - 1} (the world "
+                         f"has {len(ids)} agents)")
+    return int(agent)
+
+
+def check_count(k: Any, name: str = "k") -> int:
+    """A non-negative int argument (ValueError/TypeError naming it)."""
+    if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
+        raise TypeError(f"{name}: must be an int, not {type(k).__name__} {k!r}")
+    if k < 0:
+        raise ValueError(f"{name}: must be >= 0, not {int(k)}")
+    return int(k)
+
+
+def check_action(action: Any, name: str = "action") -> np.ndarray:
+    """An action as a float (2,) array, checked before the physics step so a bad one leaves
+    the episode as it was (ValueError/TypeError naming ``name``)."""
+    if isinstance(action, (str, bytes)):
+        raise TypeError(f"{name}: must be 2 numbers, not {type(action).__name__}")
+    try:
+        a = np.asarray(action)
+    except (ValueError, TypeError):
+        raise TypeError(f"{name}: must be 2 numbers") from None
+    if a.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: must be 2 numbers, not an array of {a.dtype}")
+    if a.size != 2 or a.ndim not in (1, 2) or (a.ndim == 2 and 1 not in a.shape):
+        raise ValueError(f"{name}: must have shape (2,), not {a.shape}")
+    a = a.astype(float).reshape(2)
+    if not np.isfinite(a).all():
+        raise ValueError(f"{name}: must be finite, not {a.tolist()}")
+    return a
+
+
 def action_limits(world: World) -> np.ndarray:
     """Per agent: the limit of each action component (max_speed or max_force)."""
     key = "max_speed" if world.control == "velocity" else "max_force"

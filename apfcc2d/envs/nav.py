@@ -16,6 +16,9 @@ from apfcc2d.envs.core import (
     Reward,
     Worlds,
     action_limits,
+    check_action,
+    check_agent,
+    check_count,
     episode_seed,
     rgb_frame,
 )
@@ -58,14 +61,9 @@ class NavEnv(gym.Env):
         self.worlds = Worlds(world)
         w = self.worlds.base
         ids = [a.id for a in w.agents]
-        if isinstance(agent, str):
-            if agent not in ids:
-                raise ValueError(f"no agent {agent!r} in world {w.name!r}; agents: "
-                                 f"{', '.join(ids[:20])}")
-            agent = ids.index(agent)
-        self.agent_index = int(agent)
+        self.agent_index = check_agent(agent, ids, w.name)
         self.agent_id = ids[self.agent_index]
-        self.k = int(k)
+        self.k = check_count(k)
         self.sense_range = sense_range
         if layout not in ("nearest", "bodies"):
             raise ValueError("layout must be 'nearest' or 'bodies'")
@@ -104,7 +102,7 @@ class NavEnv(gym.Env):
         ep = self._ep
         if ep is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, float).reshape(1, 2)
+        a = check_action(action).reshape(1, 2)
         new = ep.advance(self._idx, a)
         obs, gap = ep.observe(self._idx)
         r, arrived, collided = ep.rewards(self._idx, new, gap)

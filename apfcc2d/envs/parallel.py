@@ -15,6 +15,8 @@ from apfcc2d.envs.core import (
     Reward,
     Worlds,
     action_limits,
+    check_action,
+    check_count,
     episode_seed,
     rgb_frame,
 )
@@ -47,7 +49,7 @@ class NavParallelEnv(ParallelEnv):
         w = self.worlds.base
         self.possible_agents = [a.id for a in w.agents]
         self.agents: list[str] = []
-        self.k, self.sense_range, self.layout = int(k), sense_range, layout
+        self.k, self.sense_range, self.layout = check_count(k), sense_range, layout
         self.terminate_on_collision = terminate_on_collision
         self.render_mode = render_mode
         self.reward_spec = Reward(success, collision, discomfort_dist, discomfort_factor,
@@ -94,8 +96,13 @@ class NavParallelEnv(ParallelEnv):
         live = list(self.agents)
         idx = np.array([self._index[a] for a in live], np.intp)
         act = np.zeros((len(live), 2))
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions: must be a dict of agent id to action, not "
+                            f"{type(actions).__name__}")
         for n, a in enumerate(live):  # one dict lookup per agent: the API's own shape
-            act[n] = np.asarray(actions[a], float).reshape(2)
+            if a not in actions:
+                raise ValueError(f"actions: no action for agent {a!r}")
+            act[n] = check_action(actions[a], f"actions[{a!r}]")
         new = ep.advance(idx, act)
         obs, gap = ep.observe(idx)
         r, arrived, collided = ep.rewards(idx, new, gap)
