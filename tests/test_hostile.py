@@ -2,6 +2,7 @@
 no traceback, nothing that existed before lost or changed, no hang past a signal."""
 
 import base64
+import errno
 import fcntl
 import json
 import math
@@ -346,3 +347,47 @@ def test_the_parallel_env_names_the_agent_of_a_bad_action():
         env.step({"a": np.zeros(2), "b": [np.nan, 0.0]})
     obs, *_ = env.step({"a": np.zeros(2), "b": np.zeros(2)})
     assert set(obs) == {"a", "b"}
+
+
+# -- 6. one line where a traceback was ----------------------------------------------------------
+
+def test_a_name_too_long_and_a_full_disk_are_one_line(tmp_path, capsys, monkeypatch):
+    world = tiny(tmp_path)
+    refused(capsys, run_quiet(world, "-o", str(tmp_path / ("x" * 300))), "too long")
+    out = tmp_path / "full"
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("apfcc2d.runfiles.outputs.os.fsync", full)
+    refused(capsys, main(["run", world, "-o", str(out), "--quiet", "--no-video"]),
+            str(out), "No space left")
+    assert not [p for p in out.rglob("*") if ".part" in p.name]
+
+
+def test_render_of_broken_run_files_is_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", tiny(tmp_path), "-o", str(out), "--no-video", "--quiet"]) == 0
+    refused(capsys, main(["render", str(out), "--speed", "nan"]), "--speed", "finite")
+    refused(capsys, main(["render", str(out), "-o", str(tmp_path / "no" / "v.mp4")]),
+            "does not exist")
+    traj = out / "trajectory.parquet"
+    traj.write_bytes(traj.read_bytes()[: traj.stat().st_size // 2])
+    refused(capsys, main(["render", str(out)]), str(out))
+    world = out / "world.json"
+    world.write_text(world.read_text()[:40])
+    refused(capsys, main(["render", str(out)]), "world.json")
+    assert not [p for p in out.iterdir() if ".part" in p.name or p.suffix == ".mp4"]
+
+
+def test_sweep_on_a_binary_or_foreign_results_csv_is_one_line(tmp_path, capsys):
+    world = tiny(tmp_path)
+    for name, data in (("bin", b"\x00\xff\xfe garbage \x00" * 50),
+                       ("foreign", b"name,score\nann,3\n")):
+        out = tmp_path / name
+        out.mkdir()
+        (out / "results.csv").write_bytes(data)
+        refused(capsys, main(["sweep", world, "-o", str(out), "--quiet", "-j", "1"]),
+                "results.csv")
+        assert (out / "results.csv").read_bytes() == data
+        assert [p.name for p in out.iterdir()] == ["results.csv"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -33,6 +34,7 @@ from apfcc2d.planners import get_planner, planner_names
 from apfcc2d.recording.runner import run
 from apfcc2d.render.replay import RenderError, render_run
 from apfcc2d.runfiles.outputs import (
+    CLAIMED,
     OutputError,
     choose_out_dir,
     claim_resumable,
@@ -193,8 +195,15 @@ def cmd_render(args: argparse.Namespace) -> int:
     out = Path(args.output) if args.output else run_dir / "render.mp4"
     if out.suffix.lower() != ".mp4":
         raise UsageError(f"-o: {out}: the video is an MP4; name it *.mp4")
+    if not out.parent.is_dir():
+        raise UsageError(f"-o: {out}: the folder {out.parent} does not exist")
+    if out.is_dir():
+        raise UsageError(f"-o: {out}: is a folder")
     opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
             if getattr(args, k) is not None}
+    for k, v in opts.items():
+        if not math.isfinite(v) or v <= 0:
+            raise UsageError(f"--{k.replace('_', '-')}: must be a finite number > 0, not {v}")
     for flag in ("show_cones", "show_forces", "show_sensing", "trails"):
         if getattr(args, flag) is not None:
             opts[flag] = getattr(args, flag)
@@ -202,6 +211,9 @@ def cmd_render(args: argparse.Namespace) -> int:
         info = render_run(run_dir, out, opts, args.label or "")
     except RenderError as e:
         raise UsageError(str(e)) from None
+    except (ValueError, KeyError, IndexError) as e:  # a truncated or foreign Parquet file
+        why = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise UsageError(f"{run_dir}: cannot read the run's files ({why})") from None
     if not args.quiet:
         print(f"wrote {out}: {info['frames']} frames, {info['width']}x{info['height']} at "
               f"{info['fps']} fps, up to t = {info['t_end']:g} s")
@@ -304,7 +316,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         sweep.check_sweep(args.worlds, planners, seeds, sets, args.scheduler)
-        claim_resumable(Path(args.output), "sweep", "results.csv")
+        out = Path(args.output)
+        if out.is_dir() and not out.is_symlink():
+            sweep.read_results(out / "results.csv")  # an earlier sweep's, before marking it
+        claim_resumable(out, "sweep", "results.csv")
         res = sweep.run_sweep(Path(args.output), args.worlds, planners, seeds, sets, workers,
                               args.scheduler, args.video, on_start=start,
                               on_row=lambda row: [b.update(1) for b in bars])
@@ -372,9 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _os_problem(e: OSError) -> str:
-    """An OSError as ``path: problem`` (the path as given, the system's words)."""
-    where = e.filename if e.filename is not None else "(output)"
+def _os_problem(e: OSError, folder: Path | None) -> str:
+    """An OSError as ``path: problem`` (the path as given, or the output folder being
+    written; the system's words)."""
+    where = e.filename if e.filename is not None else (folder or "(output)")
     return f"{where}: {e.strerror or type(e).__name__}"
 
 
@@ -391,8 +407,9 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except OSError as e:  # a full disk, a read-only folder, a name too long: one line
+        where = CLAIMED[-1] if CLAIMED else None
         remove_partials()
-        _err(_os_problem(e))
+        _err(_os_problem(e, where))
         return EXIT_INPUT
     except (Interrupted, KeyboardInterrupt) as e:  # before or between the step loops
         remove_partials()

@@ -41,7 +41,10 @@ def world_of(run_dir: Path, render: dict[str, Any] | None = None):
     if not path.is_file():
         raise RenderError(f"{run_dir}: no world.json (not a run folder, or written by an "
                           "apfcc2d without it)")
-    doc = parse(path.read_text(encoding="utf-8"))
+    try:
+        doc = parse(path.read_text(encoding="utf-8"))
+    except (WorldError, UnicodeDecodeError) as e:
+        raise RenderError(f"{path}: {e}") from None
     unknown = set(render or {}) - set(RENDER_KEYS)
     if unknown:
         raise RenderError(f"render options: unknown {', '.join(sorted(unknown))}")
