@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 
 from apfcc2d.apps.cli import main
+from apfcc2d.envs.nav import NavEnv
+from apfcc2d.envs.parallel import NavParallelEnv
 from tests.conftest import cli_process
 
 TINY = {"name": "tiny", "dt": 0.1, "duration": 1.0,
@@ -312,8 +314,6 @@ def test_report_on_a_binary_results_csv_is_one_line(tmp_path, capsys):
 # -- 8. the Gymnasium env checks its arguments up front ---------------------------------------
 
 def test_the_env_checks_agent_k_and_actions_before_the_physics():
-    from apfcc2d.envs.nav import NavEnv
-
     doc = {**TINY, "agents": [{"id": "a", "start": [-1, 0], "goal": [1, 0]},
                               {"id": "b", "start": [-1, 2], "goal": [1, 2]}]}
     for agent, exc in ((99, ValueError), (-1, ValueError), (True, TypeError),
@@ -335,8 +335,6 @@ def test_the_env_checks_agent_k_and_actions_before_the_physics():
 
 
 def test_the_parallel_env_names_the_agent_of_a_bad_action():
-    from apfcc2d.envs.parallel import NavParallelEnv
-
     doc = {**TINY, "agents": [{"id": "a", "start": [-1, 0], "goal": [1, 0]},
                               {"id": "b", "start": [-1, 2], "goal": [1, 2]}]}
     env = NavParallelEnv(doc)
