@@ -389,3 +389,20 @@ def test_sweep_on_a_binary_or_foreign_results_csv_is_one_line(tmp_path, capsys):
                 "results.csv")
         assert (out / "results.csv").read_bytes() == data
         assert [p.name for p in out.iterdir()] == ["results.csv"]
+
+
+def test_sigterm_stops_a_sweep_at_once_with_its_finished_rows(tmp_path):
+    world = tiny(tmp_path, duration=20.0)
+    out = tmp_path / "s"
+    p = cli_process("sweep", world, "--seeds", "0-400", "-j", "2", "-o", str(out), "--quiet",
+                    cwd=tmp_path)
+    deadline = time.time() + 30
+    while not (out / "results.csv").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=20)
+    assert time.perf_counter() - t0 < 2 and p.returncode == 143, err
+    assert "Traceback" not in err
+    rows = (out / "results.csv").read_text().splitlines()
+    assert 1 < len(rows) < 402 and not [q for q in out.iterdir() if ".part" in q.name]

@@ -414,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     except (Interrupted, KeyboardInterrupt) as e:  # before or between the step loops
         remove_partials()
         signum = e.signum if isinstance(e, Interrupted) else 2
-        _err(f"interrupted by signal {signum} before the run's files were complete; no "
+        _err(f"interrupted by signal {signum}; every file written is complete, no "
              "half-written file is left")
         return 128 + signum
     finally:

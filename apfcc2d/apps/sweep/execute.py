@@ -29,11 +29,22 @@ def execute(todo: list[dict[str, Any]], workers: int, scheduler: str | None,
             on_row(run_job(job))
         return
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                             initializer=one_thread) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=one_thread)
+    try:
         futures = [pool.submit(run_job, job) for job in todo]
         for fut in as_completed(futures):
             on_row(fut.result())
+    except BaseException:  # a signal or an error: stop now, not after every queued job
+        _stop(pool)
+        raise
+    pool.shutdown()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and end the workers at once (their rows are not written)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def one_thread() -> None:
