@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
+from apfcc2d.planners import Capsules
 from apfcc2d.planners.capsules import virtual_discs, with_virtual_discs
 from apfcc2d.sim.engine import Engine
 from apfcc2d.sim.simulation import Simulation
@@ -145,7 +146,7 @@ def test_virtual_discs_stand_in_for_capsules():
     vd = virtual_discs(inp)
     hits = np.isclose(vd.q, [1.0, 2.0]).all(axis=1)
     assert hits.sum() == 1 and vd.gap[hits][0] == pytest.approx(math.sqrt(5) - 0.5)
-    assert with_virtual_discs(inp.__class__(**{**inp.__dict__, "cap_pair_i": None})
+    assert with_virtual_discs(inp.__class__(**{**inp.__dict__, "caps": Capsules.none()})
                               ).body_q is inp.body_q
 
 

@@ -5,6 +5,7 @@ from apfcc2d.planners import orca_baseline as _orca  # noqa: F401  (registers "o
 from apfcc2d.planners.check import PlannerCheckError, check_planner
 from apfcc2d.planners.contract import (
     DEFAULT_SENSING,
+    Capsules,
     Param,
     PlannerInfo,
     PlannerInput,
@@ -17,6 +18,7 @@ from apfcc2d.planners.contract import (
 )
 
 __all__ = [
+    "Capsules",
     "DEFAULT_SENSING",
     "Param",
     "PlannerCheckError",

@@ -185,23 +185,21 @@ def virtual_discs(inp: PlannerInput) -> VirtualDiscs:
     always; its start vertex only where the previous piece also ends nearest there (a
     corner, seen once) or where the outline starts; its end vertex only where the outline
     ends."""
-    i, k = inp.cap_pair_i, inp.cap_pair_c
-    a, b = inp.cap_a[k], inp.cap_b[k]
+    caps = inp.caps
+    i, k = caps.pair_i, caps.pair_c
+    a, b = caps.a[k], caps.b[k]
     c, t, dist = closest_points(inp.q[i], a, b)
-    keep = ((t > 0.0) & (t < 1.0)) | ((t == 1.0) & inp.cap_own_b[k])
-    if inp.cap_prev is None:
-        keep |= t == 0.0
-    else:
-        C = len(inp.cap_a)
-        key = i * C + k  # pairs are sorted by (agent, capsule)
-        prev = inp.cap_prev[k]
-        want = i * C + np.maximum(prev, 0)
-        at = np.minimum(np.searchsorted(key, want), len(key) - 1)
-        t_prev = np.where((key[at] == want) & (prev >= 0), t[at], np.nan)
-        keep |= (t == 0.0) & ((prev < 0) | (t_prev == 1.0))
+    keep = ((t > 0.0) & (t < 1.0)) | ((t == 1.0) & caps.own_b[k])
+    C = len(caps)
+    key = i * C + k  # pairs are sorted by (agent, capsule)
+    prev = caps.prev[k]
+    want = i * C + np.maximum(prev, 0)
+    at = np.minimum(np.searchsorted(key, want), len(key) - 1)
+    t_prev = np.where((key[at] == want) & (prev >= 0), t[at], np.nan)
+    keep |= (t == 0.0) & ((prev < 0) | (t_prev == 1.0))
     i, k, c, t, dist = i[keep], k[keep], c[keep], t[keep], dist[keep]
-    v = inp.cap_va[k] + t[:, None] * (inp.cap_vb[k] - inp.cap_va[k])
-    r = inp.cap_r[k]
+    v = caps.va[k] + t[:, None] * (caps.vb[k] - caps.va[k])
+    r = caps.r[k]
     return VirtualDiscs(i, k, c, v, r, dist - inp.radius[i] - r)
 
 
@@ -210,7 +208,7 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
     the body arrays, and a pair (agent, that body) appended to the pair arrays: any
     disc-based planner (repulsion and cones) then avoids walls and polygons unchanged.
     Unchanged when ``inp`` has no capsule pairs."""
-    if inp.cap_pair_i is None or len(inp.cap_pair_i) == 0:
+    if len(inp.caps.pair_i) == 0:
         return inp
     vd = virtual_discs(inp)
     m = len(inp.body_q)
@@ -258,8 +256,9 @@ def virtual_cone_edges(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.nd
     else:
         cap = inp.body_capsule[j]
         virtual = cap >= 0
-    a = np.where(virtual[:, None], inp.cap_a[np.maximum(cap, 0)] if inp.cap_a is not None
-                 else 0.0, inp.body_q[j])
-    b = np.where(virtual[:, None], inp.cap_b[np.maximum(cap, 0)] if inp.cap_b is not None
-                 else 0.0, inp.body_q[j])
+    caps = inp.caps
+    a = np.where(virtual[:, None], caps.a[np.maximum(cap, 0)] if len(caps) else 0.0,
+                 inp.body_q[j])
+    b = np.where(virtual[:, None], caps.b[np.maximum(cap, 0)] if len(caps) else 0.0,
+                 inp.body_q[j])
     return virtual, capsule_cones(inp.q[i], a, b, R, w)

@@ -16,6 +16,32 @@ import numpy as np
 from apfcc2d import plugins
 
 
+@dataclass(frozen=True)
+class Capsules:
+    """Polygons and polylines as capsules in world coordinates this step
+    (``planners.capsules``): segment a-b grown by r, the endpoints' velocities (omega x r
+    included), and the (agent, capsule) pairs within sensing range. Always present: a world
+    of circles has none (``Capsules.none()``), so planners test ``len``, never None."""
+
+    a: np.ndarray  # (c, 2)
+    b: np.ndarray  # (c, 2)
+    r: np.ndarray  # (c,)
+    va: np.ndarray  # (c, 2)
+    vb: np.ndarray  # (c, 2)
+    own_b: np.ndarray  # (c,) bool: endpoint b is no other capsule's a
+    prev: np.ndarray  # (c,) the capsule ending where this one starts, or -1
+    pair_i: np.ndarray  # (pc,) agent (index into this call's agents)
+    pair_c: np.ndarray  # (pc,) capsule
+
+    @classmethod
+    def none(cls) -> Capsules:
+        z2, z = np.zeros((0, 2)), np.zeros(0, np.intp)
+        return cls(z2, z2, np.zeros(0), z2, z2, np.zeros(0, bool), z, z, z)
+
+    def __len__(self) -> int:
+        return len(self.r)
+
+
 @dataclass
 class PlannerInput:
     """Everything a planner may know about one step, for a group of n agents.
@@ -41,18 +67,8 @@ class PlannerInput:
     #: (m,) bool: bodies that plan too (agents), so they share the avoidance; None: the
     #: agents of this call
     body_agent: np.ndarray | None = None
-    # Polygons and polylines as capsules in world coordinates this step (``planners.shapes``;
-    # None in a world of circles): endpoints, radius, endpoint velocities (omega x r
-    # included), and the (agent, capsule) pairs within sensing range.
-    cap_a: np.ndarray | None = None  # (c, 2)
-    cap_b: np.ndarray | None = None  # (c, 2)
-    cap_r: np.ndarray | None = None  # (c,)
-    cap_va: np.ndarray | None = None  # (c, 2)
-    cap_vb: np.ndarray | None = None  # (c, 2)
-    cap_own_b: np.ndarray | None = None  # (c,) bool: endpoint b is no other capsule's a
-    cap_prev: np.ndarray | None = None  # (c,) the capsule ending where this one starts, or -1
-    cap_pair_i: np.ndarray | None = None  # (pc,) agent (index into this call's agents)
-    cap_pair_c: np.ndarray | None = None  # (pc,) capsule
+    #: polygons and polylines as capsules this step (empty in a world of circles)
+    caps: Capsules = field(default_factory=lambda: Capsules.none())
     #: (m',) for bodies appended as virtual discs (``shapes.with_virtual_discs``): the
     #: capsule each stands for; -1 for real bodies. None: no virtual discs.
     body_capsule: np.ndarray | None = None

@@ -114,10 +114,11 @@ def _add_static_capsules(sim, inp: PlannerInput) -> bool:
     """The capsules that stand still at the first step (walls, polygons, the map) as RVO2
     obstacles: a segment, or the rectangle of a thick one, counter-clockwise. Moving and
     turning shapes are not seen by ORCA (RVO2 has no moving obstacles)."""
-    if inp.cap_a is None or len(inp.cap_a) == 0:
+    caps = inp.caps
+    if len(caps) == 0:
         return False
-    still = ~(np.any(inp.cap_va != 0, axis=1) | np.any(inp.cap_vb != 0, axis=1))
-    add_capsule_obstacles(sim, inp.cap_a[still], inp.cap_b[still], inp.cap_r[still])
+    still = ~(np.any(caps.va != 0, axis=1) | np.any(caps.vb != 0, axis=1))
+    add_capsule_obstacles(sim, caps.a[still], caps.b[still], caps.r[still])
     return bool(still.any())
 
 

@@ -1,25 +1,37 @@
 """Following a route: agents with waypoints (or a visibility route) steer toward their
-current point, which moves on when near or when the next point is in sight. A mixin of
-``sim.Simulation`` (it reads the simulation's arrays); arrival is at the final goal."""
+current point, which moves on when near or when the next point is in sight. A component
+every ``Simulation`` has (``sim.routes``; without routes the planner's goal is the goal);
+arrival is at the final goal."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from apfcc2d.planners.capsules import closest_points, segment_distance
+from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
+from apfcc2d.world.bodies import Bodies
 
 
-class RouteFollowing:
-    """The waypoint phase of ``Simulation.sense``."""
+class Routes:
+    """The waypoint phase of ``Simulation.sense``: ``plan_goal`` is each agent's goal for
+    the planner this step."""
 
-    def _routes(self, world: World) -> None:
+    def __init__(self, world: World, bodies: Bodies, shapes: Shapes | None) -> None:
         """Agents with waypoints or a route steer toward their current point (the planner's
         goal); arrival is at the final goal."""
+        self.n, self.goal, self.radius = bodies.n, bodies.goal, bodies.radius[: bodies.n]
+        self.bodies, self.body_r, self.shapes = bodies, bodies.radius, shapes
+        #: the static capsules' endpoints where they stand (set at the first placement)
+        self.static_caps: tuple[np.ndarray, np.ndarray] | None = None
         self.plan_goal = self.goal
         self.has_route = np.array([len(a.path) > 0 for a in world.agents], bool)
-        if not self.has_route.any():
-            return
+        self.active = bool(self.has_route.any())
+        if self.active:
+            self._set_up(world)
+
+    def _set_up(self, world: World) -> None:
+        """The route table: points, lengths, the route still to go from each point."""
         L = max(len(a.path) for a in world.agents)
         self.route = np.repeat(self.goal[:, None, :], L, axis=1)
         for i, a in enumerate(world.agents):  # set-up only
@@ -38,7 +50,7 @@ class RouteFollowing:
         b = self.bodies
         self._static_circles = self.n + np.flatnonzero(~b.moves & ~b.is_shape[self.n:])
 
-    def _advance_waypoints(self, pos: np.ndarray) -> None:
+    def advance(self, pos: np.ndarray) -> None:
         """Move on to the next point when within ``waypoint_tol`` of the current one, or
         when the next one is in sight (no static capsule within the agent's radius of the
         straight line to it)."""
@@ -76,7 +88,7 @@ class RouteFollowing:
         sh = self.shapes
         if sh is not None and sh.static.any():
             caps = np.flatnonzero(sh.static)
-            a, b = self._static_caps
+            a, b = self.static_caps
             ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
             d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
             np.logical_or.at(blocked, ii, d <= 0.0)

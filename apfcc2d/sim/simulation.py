@@ -20,14 +20,14 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
-from apfcc2d.planners import PlannerInput, PlannerOutput, get_planner, sensing_range
+from apfcc2d.planners import Capsules, PlannerInput, PlannerOutput, get_planner, sensing_range
 from apfcc2d.planners.capsules import closest_points, with_virtual_discs
 from apfcc2d.sim.capsule_table import CapsuleSearch, Shapes
 from apfcc2d.sim.engine import Engine
 from apfcc2d.sim.kinematics import HeadingTrack, initial_heading
 from apfcc2d.sim.motion import ObstacleMotion
 from apfcc2d.sim.neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
-from apfcc2d.sim.route_follow import RouteFollowing
+from apfcc2d.sim.route_follow import Routes
 from apfcc2d.sim.sensors.lidar import Lidar, Walls
 from apfcc2d.sim.sensors.perception import Perception
 from apfcc2d.world import World, WorldError
@@ -132,7 +132,7 @@ def _groups(world: World) -> list[_Group]:
     return out
 
 
-class Simulation(RouteFollowing):
+class Simulation:
     """One run of a world; ``observe`` + ``advance`` is one step, ``runner.run`` does all."""
 
     def __init__(self, world: World) -> None:
@@ -158,10 +158,11 @@ class Simulation(RouteFollowing):
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
         self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
         self.shapes = Shapes.of(world, b)
+        self.not_shape, self.cap_search = None, None  # set in worlds with shapes
         if self.shapes is not None:  # walls and polygons: capsules, searched on their own
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
-        self._routes(world)
+        self.routes = Routes(world, b, self.shapes)
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -184,13 +185,14 @@ class Simulation(RouteFollowing):
         self.perception = Perception.of(world, b.radius, self.steered[: self.n])
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
+        self.lidar_caps = None  # the capsules within the lidar's range, in worlds with both
         if self.lidar is not None and self.shapes is not None:
             self.lidar_caps = CapsuleSearch(self.shapes, self.lidar.range)
 
     def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
         caps = self.shapes.place(pos, vel, self.engine.angles())
-        if not hasattr(self, "_static_caps"):
-            self._static_caps = caps[:2]
+        if self.routes.static_caps is None:
+            self.routes.static_caps = caps[:2]
         return caps
 
     # -- phase 1 ---------------------------------------------------------------------------
@@ -212,8 +214,8 @@ class Simulation(RouteFollowing):
             keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
             pi, pj, dist = pi[keep], pj[keep], dist[keep]
             caps = self._place_shapes(pos, vel)
-        if self.has_route.any():
-            self._advance_waypoints(pos[:n])
+        if self.routes.active:
+            self.routes.advance(pos[:n])
         if caps is not None:
             ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
@@ -250,7 +252,7 @@ class Simulation(RouteFollowing):
         sel = slice(None) if idx is None else idx
         own = np.arange(self.n) if idx is None else idx
         inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
-                           goal=self.plan_goal[sel], radius=self.plan_radius[sel],
+                           goal=self.routes.plan_goal[sel], radius=self.plan_radius[sel],
                            max_speed=self.max_speed[sel],
                            body_q=s.pos if s.body_q is None else s.body_q,
                            body_v=s.vel if s.body_v is None else s.body_v,
@@ -267,8 +269,7 @@ class Simulation(RouteFollowing):
             ci, cc = self.local[ci[mask]], cc[mask]
         a, b, va, vb = s.caps
         sh = self.shapes
-        inp.cap_a, inp.cap_b, inp.cap_r, inp.cap_va, inp.cap_vb = a, b, sh.radius, va, vb
-        inp.cap_own_b, inp.cap_prev, inp.cap_pair_i, inp.cap_pair_c = sh.own_b, sh.prev, ci, cc
+        inp.caps = Capsules(a, b, sh.radius, va, vb, sh.own_b, sh.prev, ci, cc)
         inp.body_is_shape = sh.is_shape
         return with_virtual_discs(inp)
 
