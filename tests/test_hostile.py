@@ -406,3 +406,13 @@ def test_sigterm_stops_a_sweep_at_once_with_its_finished_rows(tmp_path):
     assert "Traceback" not in err
     rows = (out / "results.csv").read_text().splitlines()
     assert 1 < len(rows) < 402 and not [q for q in out.iterdir() if ".part" in q.name]
+
+
+@pytest.mark.parametrize("where", ["description", "map"])
+def test_a_lone_surrogate_anywhere_is_one_line(tmp_path, capsys, where):
+    doc = ({**TINY, "description": "x\ud800"} if where == "description" else
+           {**TINY, "map": {"image": "m\udc00.png", "resolution": 0.1}})
+    p = tmp_path / "w.json"
+    p.write_text(json.dumps(doc))
+    refused(capsys, run_quiet(str(p), "-o", str(tmp_path / "out")), where, "surrogate")
+    assert not (tmp_path / "out").exists()

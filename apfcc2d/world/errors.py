@@ -97,10 +97,20 @@ def first_error(errors: list[jsonschema.ValidationError]) -> str:
     return f"{path_text(err.absolute_path)}: {describe(err)}"
 
 
+def _surrogate(s: str) -> bool:
+    return any(0xD800 <= ord(c) <= 0xDFFF for c in s)
+
+
 def nonfinite(node: Any, path: list) -> str | None:
-    """Path of the first NaN or infinity in a parsed document (JSON itself has neither)."""
+    """Path of the first NaN or infinity in a parsed document (JSON itself has neither),
+    or of the first text holding a lone surrogate (no file or terminal can take it)."""
     if isinstance(node, float) and not math.isfinite(node):
         return f"{path_text(path)}: must be a finite number, not {node}"
+    if isinstance(node, str) and _surrogate(node):
+        return f"{path_text(path)}: holds a lone surrogate (not valid Unicode text)"
+    if isinstance(node, dict) and any(_surrogate(k) for k in node):
+        k = next(k for k in node if _surrogate(k))
+        return f"{path_text([*path, k])}: a key holding a lone surrogate"
     items = node.items() if isinstance(node, dict) else (
         enumerate(node) if isinstance(node, list) else ())
     for k, v in items:
