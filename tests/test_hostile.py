@@ -270,7 +270,8 @@ def test_ids_that_would_break_csv_or_the_terminal_are_refused(tmp_path, capsys, 
     agents = [{"id": bad, "start": [-1, 0], "goal": [1, 0]}]
     p = tmp_path / "w.json"
     p.write_text(json.dumps({**TINY, "agents": agents}))  # ensure_ascii: \ud800 survives
-    err = refused(capsys, main(["validate", str(p)]), "agents[0].id", "may not hold")
+    err = refused(capsys, main(["validate", str(p)]), "agents[0].id")
+    assert "may not hold" in err or "surrogate" in err
     assert "\x1b" not in err
 
 
