@@ -417,3 +417,7 @@ def test_a_lone_surrogate_anywhere_is_one_line(tmp_path, capsys, where):
     p.write_text(json.dumps(doc))
     refused(capsys, run_quiet(str(p), "-o", str(tmp_path / "out")), where, "surrogate")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_world_file_that_never_ends_is_read_only_to_the_limit(capsys):
+    refused(capsys, main(["validate", "/dev/zero"]), "/dev/zero", "larger than")

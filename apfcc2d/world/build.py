@@ -147,12 +147,12 @@ def load(path: str | Path) -> World:
     """Read and validate a world file."""
     p = Path(path)
     try:
-        if p.is_file() and p.stat().st_size > MAX_WORLD_BYTES:
-            raise WorldError(f"(file): larger than {MAX_WORLD_BYTES // 2**20} MB; not a world "
-                             "file")
-        raw = p.read_bytes()
+        with open(p, "rb") as f:  # at most the limit, whatever the file (/dev/zero)
+            raw = f.read(MAX_WORLD_BYTES + 1)
     except OSError as e:
         raise WorldError(f"(file): cannot read: {e.strerror or e}") from None
+    if len(raw) > MAX_WORLD_BYTES:
+        raise WorldError(f"(file): larger than {MAX_WORLD_BYTES // 2**20} MB; not a world file")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
