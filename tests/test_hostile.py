@@ -20,6 +20,7 @@ import pytest
 from apfcc2d.apps.cli import main
 from apfcc2d.envs.nav import NavEnv
 from apfcc2d.envs.parallel import NavParallelEnv
+from apfcc2d.runfiles.outputs import atomic_write_text, choose_out_dir, release_locks
 from tests.conftest import cli_process
 
 TINY = {"name": "tiny", "dt": 0.1, "duration": 1.0,
@@ -421,3 +422,18 @@ def test_a_lone_surrogate_anywhere_is_one_line(tmp_path, capsys, where):
 
 def test_a_world_file_that_never_ends_is_read_only_to_the_limit(capsys):
     refused(capsys, main(["validate", "/dev/zero"]), "/dev/zero", "larger than")
+
+
+def test_force_clears_nested_outputs_but_keeps_what_was_added(tmp_path):
+    out = choose_out_dir(tmp_path / "paper", kind="paper")
+    (out / "runs" / "a").mkdir(parents=True)
+    atomic_write_text(out / "runs" / "a" / "metrics.json", "{}")
+    atomic_write_text(out / "report.md", "# r")
+    (out / "runs" / "b").mkdir()
+    (out / "runs" / "b" / "mine.txt").write_text("mine")
+    (out / "runs" / "a" / ".metrics.json.part").write_text("half")
+    release_locks()
+    assert choose_out_dir(out, force=True, kind="paper") == out
+    release_locks()
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
+        ".apfcc2d-run", "runs", "runs/b", "runs/b/mine.txt"]

@@ -130,7 +130,10 @@ def _clear(folder: Path, doc: dict[str, Any]) -> None:
         p = _inside_without_links(folder, rel) if _safe_rel(rel) else None
         if p is None:
             continue
-        dirs.add(p.parent)
+        d = p.parent
+        while d != folder and folder in d.parents:  # every folder on the way, not only the last
+            dirs.add(d)
+            d = d.parent
         if p.is_symlink() or p.is_file():
             p.unlink()
     for d in {folder, *dirs}:
