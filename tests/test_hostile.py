@@ -322,7 +322,8 @@ def test_the_env_checks_agent_k_and_actions_before_the_physics():
                        (1.7, TypeError), ("zz", ValueError), (None, TypeError)):
         with pytest.raises(exc, match="agent"):
             NavEnv(doc, agent=agent)
-    for k, exc in ((-1, ValueError), (2.5, TypeError), (False, TypeError)):
+    for k, exc in ((-1, ValueError), (2.5, TypeError), (False, TypeError),
+                   (10**12, ValueError)):
         with pytest.raises(exc, match="k"):
             NavEnv(doc, k=k)
     env = NavEnv(doc, agent=1)
@@ -437,3 +438,12 @@ def test_force_clears_nested_outputs_but_keeps_what_was_added(tmp_path):
     release_locks()
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
         ".apfcc2d-run", "runs", "runs/b", "runs/b/mine.txt"]
+
+
+def test_a_folder_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):
+    def refuse(self, *a, **k):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)  # a read-only parent (the tests run as root)
+    out = tmp_path / "ro" / "out"
+    refused(capsys, run_quiet(tiny(tmp_path), "-o", str(out)), str(out), "Permission denied")

@@ -21,7 +21,7 @@ from apfcc2d.envs.observation import ObservationBuilder
 from apfcc2d.metrics.run_metrics import summarize
 from apfcc2d.render.frame import FrameDrawer, FrameState
 from apfcc2d.sim.simulation import Simulation, Step
-from apfcc2d.world import World, build, parse
+from apfcc2d.world import MAX_BODIES, World, build, parse
 
 
 @dataclass(frozen=True)
@@ -95,11 +95,12 @@ def check_agent(agent: Any, ids: list[str], world_name: str) -> int:
 
 
 def check_count(k: Any, name: str = "k") -> int:
-    """A non-negative int argument (ValueError/TypeError naming it)."""
+    """A non-negative int argument, at most a world's bodies (ValueError/TypeError naming
+    it): the observation's size grows with it."""
     if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
         raise TypeError(f"{name}: must be an int, not {type(k).__name__} {k!r}")
-    if k < 0:
-        raise ValueError(f"{name}: must be >= 0, not {int(k)}")
+    if not 0 <= k <= MAX_BODIES:
+        raise ValueError(f"{name}: must be in 0..{MAX_BODIES}, not {int(k)}")
     return int(k)
 
 
