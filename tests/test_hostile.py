@@ -447,3 +447,12 @@ def test_a_folder_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr(Path, "mkdir", refuse)  # a read-only parent (the tests run as root)
     out = tmp_path / "ro" / "out"
     refused(capsys, run_quiet(tiny(tmp_path), "-o", str(out)), str(out), "Permission denied")
+
+
+def test_render_never_replaces_a_file_apfcc2d_did_not_write(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", tiny(tmp_path), "-o", str(out), "--no-video", "--quiet"]) == 0
+    mine = tmp_path / "holiday.mp4"
+    mine.write_bytes(b"my video")
+    refused(capsys, main(["render", str(out), "-o", str(mine), "--quiet"]), "did not write")
+    assert mine.read_bytes() == b"my video"

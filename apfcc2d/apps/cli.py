@@ -38,9 +38,11 @@ from apfcc2d.runfiles.outputs import (
     OutputError,
     choose_out_dir,
     claim_resumable,
+    lock_dir,
     read_marker,
     release_locks,
     remove_partials,
+    written_here,
 )
 from apfcc2d.sim.simulation import check_runnable
 from apfcc2d.world import WorldError, load, schema, with_planner
@@ -199,6 +201,14 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise UsageError(f"-o: {out}: the folder {out.parent} does not exist")
     if out.is_dir():
         raise UsageError(f"-o: {out}: is a folder")
+    if (out.exists() or out.is_symlink()) and not written_here(out):
+        raise UsageError(f"-o: {out}: exists and apfcc2d did not write it; not replacing it "
+                         "(remove it or choose another name)")
+    try:
+        if read_marker(out.parent) is not None:
+            lock_dir(out.parent)  # no two renders into one run folder at once
+    except OutputError as e:
+        raise UsageError(str(e)) from None
     opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
             if getattr(args, k) is not None}
     for k, v in opts.items():

@@ -104,6 +104,14 @@ def record_written(path: Path) -> None:
         _write_marker(marker.parent, doc)
 
 
+def written_here(path: Path) -> bool:
+    """Whether the marker of the folder holding ``path`` lists it (apfcc2d wrote it)."""
+    marker = _marker_of(path)
+    doc = read_marker(marker.parent) if marker is not None else None
+    return doc is not None and (
+        os.path.relpath(path, marker.parent).replace(os.sep, "/") in doc["files"])
+
+
 def _safe_rel(rel: Any) -> bool:
     """A marker entry that names a file strictly inside its folder."""
     if not isinstance(rel, str) or not rel or "\x00" in rel or "\\" in rel:
