@@ -20,6 +20,7 @@ import pytest
 from apfcc2d.apps.cli import main
 from apfcc2d.envs.nav import NavEnv
 from apfcc2d.envs.parallel import NavParallelEnv
+from apfcc2d.runfiles.outputs import atomic_write_text, choose_out_dir, release_locks
 from tests.conftest import cli_process
 
 TINY = {"name": "tiny", "dt": 0.1, "duration": 1.0,
@@ -270,7 +271,8 @@ def test_ids_that_would_break_csv_or_the_terminal_are_refused(tmp_path, capsys, 
     agents = [{"id": bad, "start": [-1, 0], "goal": [1, 0]}]
     p = tmp_path / "w.json"
     p.write_text(json.dumps({**TINY, "agents": agents}))  # ensure_ascii: \ud800 survives
-    err = refused(capsys, main(["validate", str(p)]), "agents[0].id", "may not hold")
+    err = refused(capsys, main(["validate", str(p)]), "agents[0].id")
+    assert "may not hold" in err or "surrogate" in err
     assert "\x1b" not in err
 
 
@@ -320,7 +322,8 @@ def test_the_env_checks_agent_k_and_actions_before_the_physics():
                        (1.7, TypeError), ("zz", ValueError), (None, TypeError)):
         with pytest.raises(exc, match="agent"):
             NavEnv(doc, agent=agent)
-    for k, exc in ((-1, ValueError), (2.5, TypeError), (False, TypeError)):
+    for k, exc in ((-1, ValueError), (2.5, TypeError), (False, TypeError),
+                   (10**12, ValueError)):
         with pytest.raises(exc, match="k"):
             NavEnv(doc, k=k)
     env = NavEnv(doc, agent=1)
@@ -406,3 +409,50 @@ def test_sigterm_stops_a_sweep_at_once_with_its_finished_rows(tmp_path):
     assert "Traceback" not in err
     rows = (out / "results.csv").read_text().splitlines()
     assert 1 < len(rows) < 402 and not [q for q in out.iterdir() if ".part" in q.name]
+
+
+@pytest.mark.parametrize("where", ["description", "map"])
+def test_a_lone_surrogate_anywhere_is_one_line(tmp_path, capsys, where):
+    doc = ({**TINY, "description": "x\ud800"} if where == "description" else
+           {**TINY, "map": {"image": "m\udc00.png", "resolution": 0.1}})
+    p = tmp_path / "w.json"
+    p.write_text(json.dumps(doc))
+    refused(capsys, run_quiet(str(p), "-o", str(tmp_path / "out")), where, "surrogate")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_world_file_that_never_ends_is_read_only_to_the_limit(capsys):
+    refused(capsys, main(["validate", "/dev/zero"]), "/dev/zero", "larger than")
+
+
+def test_force_clears_nested_outputs_but_keeps_what_was_added(tmp_path):
+    out = choose_out_dir(tmp_path / "paper", kind="paper")
+    (out / "runs" / "a").mkdir(parents=True)
+    atomic_write_text(out / "runs" / "a" / "metrics.json", "{}")
+    atomic_write_text(out / "report.md", "# r")
+    (out / "runs" / "b").mkdir()
+    (out / "runs" / "b" / "mine.txt").write_text("mine")
+    (out / "runs" / "a" / ".metrics.json.part").write_text("half")
+    release_locks()
+    assert choose_out_dir(out, force=True, kind="paper") == out
+    release_locks()
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
+        ".apfcc2d-run", "runs", "runs/b", "runs/b/mine.txt"]
+
+
+def test_a_folder_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):
+    def refuse(self, *a, **k):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)  # a read-only parent (the tests run as root)
+    out = tmp_path / "ro" / "out"
+    refused(capsys, run_quiet(tiny(tmp_path), "-o", str(out)), str(out), "Permission denied")
+
+
+def test_render_never_replaces_a_file_apfcc2d_did_not_write(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", tiny(tmp_path), "-o", str(out), "--no-video", "--quiet"]) == 0
+    mine = tmp_path / "holiday.mp4"
+    mine.write_bytes(b"my video")
+    refused(capsys, main(["render", str(out), "-o", str(mine), "--quiet"]), "did not write")
+    assert mine.read_bytes() == b"my video"

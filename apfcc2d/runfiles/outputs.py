@@ -104,6 +104,14 @@ def record_written(path: Path) -> None:
         _write_marker(marker.parent, doc)
 
 
+def written_here(path: Path) -> bool:
+    """Whether the marker of the folder holding ``path`` lists it (apfcc2d wrote it)."""
+    marker = _marker_of(path)
+    doc = read_marker(marker.parent) if marker is not None else None
+    return doc is not None and (
+        os.path.relpath(path, marker.parent).replace(os.sep, "/") in doc["files"])
+
+
 def _safe_rel(rel: Any) -> bool:
     """A marker entry that names a file strictly inside its folder."""
     if not isinstance(rel, str) or not rel or "\x00" in rel or "\\" in rel:
@@ -130,7 +138,10 @@ def _clear(folder: Path, doc: dict[str, Any]) -> None:
         p = _inside_without_links(folder, rel) if _safe_rel(rel) else None
         if p is None:
             continue
-        dirs.add(p.parent)
+        d = p.parent
+        while d != folder and folder in d.parents:  # every folder on the way, not only the last
+            dirs.add(d)
+            d = d.parent
         if p.is_symlink() or p.is_file():
             p.unlink()
     for d in {folder, *dirs}:
