@@ -216,6 +216,18 @@ CROWD = {**TINY, "bounds": {"min": [-300, -300], "max": [300, 300]},
          "generate": {"type": "crowd", "n": 2000, "radius": [0.1, 0.1], "clear": 0.5}}
 
 
+def wait_for_sigterm_handler(p, limit: float = 60.0) -> None:
+    """Until the process catches SIGTERM (its handler installed: /proc's SigCgt mask)."""
+    deadline = time.time() + limit
+    while time.time() < deadline and p.poll() is None:
+        status = Path(f"/proc/{p.pid}/status").read_text()
+        caught = int(next(x for x in status.splitlines() if x.startswith("SigCgt:")).split()[1],
+                     16)
+        if caught >> (signal.SIGTERM - 1) & 1:
+            return
+        time.sleep(0.02)
+
+
 @pytest.mark.parametrize("command", ["validate", "run"])
 def test_sigterm_while_the_world_is_built_ends_at_once(tmp_path, command):
     world = tmp_path / "crowd.json"
@@ -223,7 +235,8 @@ def test_sigterm_while_the_world_is_built_ends_at_once(tmp_path, command):
     out = tmp_path / "out"
     args = [command, str(world)] + (["-o", str(out), "--no-video"] if command == "run" else [])
     p = cli_process(*args, cwd=tmp_path)
-    time.sleep(1.5)  # imported, and placing the crowd (several seconds)
+    wait_for_sigterm_handler(p)  # imported (slow on a busy machine): now it builds
+    time.sleep(0.5)  # placing the crowd takes several seconds
     assert p.poll() is None
     t0 = time.perf_counter()
     p.send_signal(signal.SIGTERM)
