@@ -23,7 +23,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from apfcc2d.behaviors.crowd import Crowd, preferred_velocity, register_behavior
 from apfcc2d.planners.contract import Param
@@ -65,6 +64,8 @@ def _grad(fn, r: np.ndarray) -> np.ndarray:
 
 def _pairs(c: Crowd, p: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """(member row, body) pairs within the cutoff, self excluded, agents only if seen."""
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     q = c.pos[c.members]
     reach = float(p["cutoff"]) + 2 * float(c.radius.max())
     sdm = cKDTree(q).sparse_distance_matrix(cKDTree(c.pos), reach, output_type="ndarray")

@@ -12,9 +12,12 @@ polyline's last piece).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 from apfcc2d.planners.capsules import closest_points
 from apfcc2d.world import World
@@ -138,6 +141,8 @@ class CapsuleSearch:
     def pairs(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
         """(agent, capsule) candidates, sorted by (agent, capsule), unique."""
+        from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
         ask = self.reach + self.max_r + 0.5 * self.spacing
         found = []
         srows = np.flatnonzero(self.static_rows)
@@ -159,5 +164,7 @@ class CapsuleSearch:
 
 
 def _tree_pairs(q: np.ndarray, tree: cKDTree, r: float, cap: np.ndarray):
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     sdm = cKDTree(q).sparse_distance_matrix(tree, r, output_type="ndarray")
     return sdm["i"].astype(np.intp), cap[sdm["j"]]

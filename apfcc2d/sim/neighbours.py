@@ -6,7 +6,6 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from apfcc2d import fastpath
 
@@ -25,6 +24,8 @@ def neighbour_pairs(
     Agents are bodies 0..n-1, so an agent's own body is dropped. Pairs come sorted by
     (i, j): sums over pairs then add up in the same order on every run.
     """
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     if agent_pos.shape[0] == 0 or body_pos.shape[0] < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
@@ -47,6 +48,8 @@ def nearest_pairs(
     """Like neighbour_pairs, but at most the k nearest bodies of each agent (as ORCA's
     max_neighbors): in a dense crowd the far ones push almost nothing and cost the most.
     Pairs come sorted by agent, then by distance."""
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     n, m = agent_pos.shape[0], body_pos.shape[0]
     if n == 0 or m < 2:
         e = np.zeros(0, np.intp)
