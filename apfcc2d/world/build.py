@@ -16,7 +16,7 @@ from apfcc2d.world.errors import WorldError, parse
 from apfcc2d.world.limits import MAX_BODIES, MAX_WORLD_BYTES
 from apfcc2d.world.outlines import check_shape, map_polygons, static_geometry
 from apfcc2d.world.routes import visibility_route
-from apfcc2d.world.schema import check_schema
+from apfcc2d.world.schema import check_schema, schema_problems
 from apfcc2d.world.spec import AgentSpec, ObstacleSpec, PlannerSpec, RenderSpec, World, vec
 
 DEFAULT_PLANNER = "apfcc"
@@ -80,12 +80,17 @@ def _check_behavior(o: dict[str, Any], path: str) -> None:
         raise WorldError(f"{path}.behavior: needs a goal (or goals)")
 
 
-def build(doc: dict[str, Any], source: str = "") -> World:
-    """A validated document to a World, with every default filled in and every generator
-    expanded (from the world's seed)."""
+def _check_count(doc: dict[str, Any]) -> None:
+    """Too many bodies listed is refused before the schema walks every one of them."""
     listed = [len(doc.get(k)) for k in ("agents", "obstacles") if isinstance(doc.get(k), list)]
     if sum(listed) > MAX_BODIES:
         raise WorldError(f"agents: more than {MAX_BODIES} bodies in all")
+
+
+def build(doc: dict[str, Any], source: str = "") -> World:
+    """A validated document to a World, with every default filled in and every generator
+    expanded (from the world's seed)."""
+    _check_count(doc)
     check_schema(doc)
     try:
         doc = generate.expand(doc)
@@ -168,9 +173,8 @@ def _walker_route(w: World, n: int, o: ObstacleSpec, geoms: list) -> ObstacleSpe
     walk = {**b, "goal": None, "goals": [list(q) for q in points], "route": None}
     return dataclasses.replace(o, behavior=walk)
 
-def load(path: str | Path) -> World:
-    """Read and validate a world file."""
-    p = Path(path)
+def _read_text(p: Path) -> str:
+    """A world file's text (WorldError: too large, unreadable, not UTF-8)."""
     try:
         if p.is_file() and p.stat().st_size > MAX_WORLD_BYTES:
             raise WorldError(f"(file): larger than {MAX_WORLD_BYTES // 2**20} MB; not a world "
@@ -179,10 +183,31 @@ def load(path: str | Path) -> World:
     except OSError as e:
         raise WorldError(f"(file): cannot read: {e.strerror or e}") from None
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError:
         raise WorldError("(top level): not a UTF-8 text file") from None
-    return build(parse(text), source=str(p))
+
+
+def load(path: str | Path) -> World:
+    """Read and validate a world file."""
+    p = Path(path)
+    return build(parse(_read_text(p)), source=str(p))
+
+
+def problems(path: str | Path) -> tuple[World | None, list[str]]:
+    """A world file checked for every problem at once (``apfcc2d validate``): the world
+    and no line, or None and one line per schema error (or the one line that stopped
+    reading or building it)."""
+    p = Path(path)
+    try:
+        doc = parse(_read_text(p))
+        _check_count(doc)
+        found = schema_problems(doc)
+        if found:
+            return None, found
+        return build(doc, source=str(p)), []
+    except WorldError as e:
+        return None, [str(e)]
 
 
 def _swap_planners(w: World, swap) -> World:

@@ -41,10 +41,10 @@ _TYPE_NAMES = {"number": "a number", "integer": "an integer", "string": "a strin
                "null": "null"}
 
 
-def _unknown_key(err: jsonschema.ValidationError) -> str:
+def _unknown_key(err: jsonschema.ValidationError, k: str | None = None) -> str:
     allowed = list(err.schema.get("properties", {}))
     extra = [k for k in err.instance if k not in allowed]
-    k = extra[0] if extra else "?"
+    k = k if k is not None else (extra[0] if extra else "?")
     close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return f"unknown key '{safe_text(k)}'{hint}"
@@ -95,6 +95,42 @@ def first_error(errors: list[jsonschema.ValidationError]) -> str:
 
     err = sorted(flat, key=rank)[0]
     return f"{path_text(err.absolute_path)}: {describe(err)}"
+
+
+def _path_order(line_path: tuple) -> list[tuple[int, Any]]:
+    """Document order of a field path (list indices as numbers, so [2] before [10])."""
+    return [(0, p) if isinstance(p, int) else (1, str(p)) for p in line_path]
+
+
+def every_error(errors: list[jsonschema.ValidationError]) -> list[str]:
+    """One line per problem of a document, in document order, so that a file with two typos
+    is mended in one round: each unknown key its own line, each other error its most
+    specific part; a missing key that an unknown key's suggestion names is left out (one
+    typo, one line)."""
+    found: list[tuple[tuple, str]] = []
+    suggested: set[tuple[tuple, str]] = set()
+    for e in errors:
+        where = tuple(e.absolute_path)
+        if e.validator == "additionalProperties" and isinstance(e.instance, dict):
+            allowed = e.schema.get("properties", {})
+            for k in [k for k in e.instance if k not in allowed]:
+                found.append((where, f"{path_text(where)}: {_unknown_key(e, k)}"))
+                close = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.6)
+                suggested.update((where, c) for c in close)
+            continue
+        if e.validator == "required" and isinstance(e.instance, dict):
+            for k in [k for k in e.validator_value if k not in e.instance]:
+                found.append((where, f"{path_text(where)}: missing required key '{k}'"))
+            continue
+        found.append((where, first_error([e])))
+    lines: list[tuple[tuple, str]] = []
+    for where, line in found:
+        missing = line.rsplit("missing required key '", 1)
+        if len(missing) == 2 and (where, missing[1][:-1]) in suggested:
+            continue
+        if (where, line) not in lines:
+            lines.append((where, line))
+    return [line for _, line in sorted(lines, key=lambda x: _path_order(x[0]))]
 
 
 def nonfinite(node: Any, path: list) -> str | None:

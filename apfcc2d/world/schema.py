@@ -8,7 +8,7 @@ from typing import Any
 import jsonschema
 
 from apfcc2d.world import generate
-from apfcc2d.world.errors import WorldError, first_error
+from apfcc2d.world.errors import WorldError, every_error, first_error
 from apfcc2d.world.spec import World
 
 
@@ -24,3 +24,9 @@ def check_schema(doc: dict[str, Any]) -> None:
     errors = list(jsonschema.Draft202012Validator(schema()).iter_errors(doc))
     if errors:
         raise WorldError(first_error(errors))
+
+
+def schema_problems(doc: dict[str, Any]) -> list[str]:
+    """Every way the document breaks the schema, one line each (``validate`` shows them
+    all; a run stops at the first)."""
+    return every_error(list(jsonschema.Draft202012Validator(schema()).iter_errors(doc)))
