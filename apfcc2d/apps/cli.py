@@ -29,7 +29,7 @@ from apfcc2d.apps.cli_options import (
 )
 from apfcc2d.apps.paper import run_paper
 from apfcc2d.apps.report import ReportError, write_report
-from apfcc2d.apps.tables import format_table, summary_text
+from apfcc2d.apps.tables import count, format_table, summary_text
 from apfcc2d.planners import get_planner, planner_names
 from apfcc2d.recording.runner import run
 from apfcc2d.render.replay import RenderError, render_run
@@ -44,6 +44,7 @@ from apfcc2d.runfiles.outputs import (
 )
 from apfcc2d.sim.simulation import check_runnable
 from apfcc2d.world import WorldError, load, schema, with_planner
+from apfcc2d.world.build import problems
 from apfcc2d.world.errors import safe_text
 from apfcc2d.world.robot import with_kinematics, with_sensing
 
@@ -141,13 +142,24 @@ def _time_bar(quiet: bool, world):
 
     bar = tqdm(total=round(world.duration, 6), unit="s", desc=world.name,
                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
-               "[{elapsed}<{remaining}]", leave=False)
+               "[{elapsed}<{remaining}]")
 
     def progress(t: float) -> None:
         bar.n = min(t, bar.total)
         bar.refresh() if int(t / world.dt) % 20 == 0 else None
 
     return bar, progress
+
+
+def _finish_bar(bar, m: dict[str, Any]) -> None:
+    """The bar counts to the world's duration, but a run ends as soon as every agent has
+    arrived: a finished run's bar ends at 100% of the time it took, not stopped at 30%."""
+    if bar is None:
+        return
+    if not m["interrupted"]:
+        bar.total = bar.n = m["t_end"]
+        bar.refresh()
+    bar.close()
 
 
 def _report_run(m: dict[str, Any], files: list[str], out_dir: Path, quiet: bool,
@@ -183,8 +195,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                          trajectory=args.trajectory)
         except WorldError as e:
             raise UsageError(f"{args.world}: {e}") from None
-    if bar is not None:
-        bar.close()
+    _finish_bar(bar, result.metrics)
     return _report_run(result.metrics, result.files, out_dir, args.quiet, stop.signum)
 
 
@@ -221,16 +232,18 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    """Each file: ok with its sizes, or every problem found, one line each."""
     bad = 0
     for path in args.worlds:
-        try:
-            w = _load(path)
-        except UsageError as e:
-            _err(str(e))
+        w, found = problems(path)
+        for line in found:
+            _err(f"{path}: {line}")
+        if w is None:
             bad += 1
             continue
-        print(f"{path}: ok ({len(w.agents)} agents, {len(w.obstacles)} obstacles, "
-              f"{w.steps} steps of {w.dt:g} s, {w.substeps} substep(s))")
+        print(f"{path}: ok ({count(len(w.agents), 'agent')}, "
+              f"{count(len(w.obstacles), 'obstacle')}, {count(w.steps, 'step')} of "
+              f"{w.dt:g} s, {count(w.substeps, 'substep')})")
     return EXIT_INPUT if bad else EXIT_OK
 
 
@@ -262,7 +275,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     rows = [["paper", p["E_apf"], p["E_apfcc"], p["ratio"]]]
     for reading, s in res["table"]["smoothness"].items():
         rows.append([reading, s["E_apf"], s["E_apfcc"], s["ratio"]])
-    print(format_table(["reading", "E_APF", "E_APF-CC", "ratio"], rows))
+    if not args.quiet:
+        print(format_table(["reading", "E_APF", "E_APF-CC", "ratio"], rows))
     print(f"wrote {out_dir}: {', '.join(res['files'])}")
     return EXIT_OK
 
@@ -282,10 +296,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     rows = compare.compare(worlds, planners, _say_running(args.quiet))
     cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
             "time_all_arrived", "path_length", "E"]
-    print(format_table(["world", "planner", "success", "arrived", "contacts", "min clear",
-                        "time [s]", "length", "E"],
-                       [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
-                         for c in cols] for r in rows]))
+    if not args.quiet:
+        print(format_table(["world", "planner", "success", "arrived", "contacts", "min clear",
+                            "time [s]", "length", "E"],
+                           [[r[c] if c != "arrived" else f"{r['arrived']}/{r['agents']}"
+                             for c in cols] for r in rows]))
     files = compare.write(rows, out_dir)
     print(f"wrote {out_dir}: {', '.join(files)}")
     return EXIT_OK
@@ -316,6 +331,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         sweep.check_sweep(args.worlds, planners, seeds, sets, args.scheduler)
+        for w in sweep.seedless(args.worlds, planners, seeds, sets):
+            print(f"note: {w} uses no randomness (no generator, no noise): its "
+                  f"{len(seeds)} seeds are {len(seeds)} identical runs")
         out = Path(args.output)
         if out.is_dir() and not out.is_symlink():
             sweep.read_results(out / "results.csv")  # an earlier sweep's, before marking it
@@ -328,9 +346,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for b in bars:
         b.close()
     cols = [c for c in res.summary[0] if not c.endswith("_sd")] if res.summary else []
-    print(format_table(cols, [[r[c] for c in cols] for r in res.summary]))
+    if not args.quiet:
+        print(format_table(cols, [[r[c] for c in cols] for r in res.summary]))
     where = f"Dask {args.scheduler}" if args.scheduler else f"{workers} process(es)"
-    print(f"{res.ran} runs in {res.wall:.1f} s on {where}; {res.errors} failed; "
+    print(f"{count(res.ran, 'run')} in {res.wall:.1f} s on {where}; {res.errors} failed; "
           f"wrote {args.output}: {', '.join(res.files)}")
     return EXIT_OK
 
@@ -344,46 +363,95 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+DESCRIPTION = """\
+apfcc2d simulates robots that avoid each other, moving obstacles, walls and pedestrians
+with the fused artificial potential field + collision cone method (APF-CC), in a pymunk
+2D world, and writes each run to a folder: an H.264 video, metrics.json, the trajectory
+and plots. Start with: apfcc2d run worlds/crossing.json"""
+
+EPILOG = """\
+exit status: 0 done (a run: the world's expectations hold), 1 a run's expectations fail,
+2 bad input (one line on stderr naming the file, field and problem), 130 / 143
+interrupted by SIGINT / SIGTERM. 'apfcc2d COMMAND --help' describes each command."""
+
+COMMANDS = {  # name: (one line for the list, the command's own description)
+    "run": ("run a world: video, metrics, trajectory, plots",
+            "Simulate one world file and write its run folder: video.mp4, metrics.json, "
+            "trajectory.parquet, steps.parquet, world.json, paths.png and forces.png. Exit 1 "
+            "if the world's expect block does not hold."),
+    "render": ("draw a recorded run's video again, from its files",
+               "Draw a run folder's video again from its recorded files, without simulating: "
+               "at another size, frame rate or speed, or with cones, forces or sensing."),
+    "validate": ("check world files",
+                 "Check world files against the format; every problem of a file is one line, "
+                 "FILE: field.path: problem. Exit 2 if any file is refused."),
+    "schema": ("print the JSON Schema of the world format",
+               "Print the JSON Schema of the world format (with every registered planner's "
+               "parameters)."),
+    "paper": ("reproduce the seed paper's experiments: report, figures",
+              "Run the seed paper's local-minimum and smoothness experiments with APF and "
+              "APF-CC under both readings of the repulsion distance; write report.md, "
+              "Figures 2-7 and two videos."),
+    "compare": ("run worlds with several planners; table, CSV, markdown",
+                "Run every world with every planner (no video) and set them side by side: a "
+                "table, compare.csv and compare.md."),
+    "sweep": ("many runs: worlds x planners x seeds x values",
+              "Run worlds x planners x seeds x swept values in parallel; write results.csv "
+              "(one row per run, resumable), summary.csv, summary.md and plots."),
+    "report": ("one self-contained report.html for a run or sweep folder",
+               "Write report.html into a run or sweep folder: one self-contained page."),
+    "planners": ("list planners and their parameters",
+                 "List the registered planners, each parameter with its default."),
+}
+
+
+def _command(sub, name: str):
+    """A subcommand's parser, with its one line and its description."""
+    short, long = COMMANDS[name]
+    return sub.add_parser(name, help=short, description=long)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = Parser(prog="apfcc2d", description=__doc__.splitlines()[0])
+    """The whole command line; every level's --help says what it does, with defaults."""
+    p = Parser(prog="apfcc2d", description=DESCRIPTION, epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"apfcc2d {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
-    r = sub.add_parser("run", help="run a world: video, metrics, trajectory, plots")
-    r.add_argument("world")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser,
+                           metavar="COMMAND")
+    r = _command(sub, "run")
+    r.add_argument("world", metavar="WORLD", help="the world file (JSON; see docs/world-format.md)")
     output_options(r, None, "output folder (default runs/<world name>)")
-    r.add_argument("--planner", help="plan every agent with this planner")
+    r.add_argument("--planner", help="plan every agent with this planner (default: as the "
+                   "world says; see 'apfcc2d planners')")
     robot_options(r)
     r.add_argument("--no-video", action="store_true", help="skip the MP4")
     r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
-                   help="trajectory file format (default parquet; csv for small runs; none "
-                   "for no trajectory, plots or later render)")
+                   help="trajectory file format (csv for small runs; none for no "
+                   "trajectory, plots or later render)")
     r.set_defaults(fn=cmd_run)
-    rd = sub.add_parser("render", help="draw a recorded run's video again, from its files")
+    rd = _command(sub, "render")
     render_options(rd)
     rd.set_defaults(fn=cmd_render)
-    v = sub.add_parser("validate", help="check world files")
-    v.add_argument("worlds", nargs="+")
+    v = _command(sub, "validate")
+    v.add_argument("worlds", nargs="+", metavar="WORLD", help="world files to check")
     v.set_defaults(fn=cmd_validate)
-    s = sub.add_parser("schema", help="print the JSON Schema of the world format")
-    s.set_defaults(fn=cmd_schema)
-    pa = sub.add_parser("paper", help="reproduce the seed paper's experiments: report, figures")
+    _command(sub, "schema").set_defaults(fn=cmd_schema)
+    pa = _command(sub, "paper")
     output_options(pa, "runs/paper")
     pa.add_argument("--worlds", default="worlds", help="folder with the paper_*.json worlds")
     pa.set_defaults(fn=cmd_paper)
-    c = sub.add_parser("compare", help="run worlds with several planners; table, CSV, markdown")
-    c.add_argument("worlds", nargs="+")
+    c = _command(sub, "compare")
+    c.add_argument("worlds", nargs="+", metavar="WORLD", help="world files to compare")
     c.add_argument("--planners", default="apf,apfcc", help="comma-separated planner names")
     robot_options(c)
     output_options(c, "runs/compare")
     c.set_defaults(fn=cmd_compare)
-    sw = sub.add_parser("sweep", help="many runs: worlds x planners x seeds x values")
+    sw = _command(sub, "sweep")
     sweep_options(sw)
     sw.set_defaults(fn=cmd_sweep)
-    rp = sub.add_parser("report", help="one self-contained report.html for a run or sweep folder")
-    rp.add_argument("folder")
+    rp = _command(sub, "report")
+    rp.add_argument("folder", help="a run folder or a sweep folder")
     rp.set_defaults(fn=cmd_report)
-    pl = sub.add_parser("planners", help="list planners and their parameters")
-    pl.set_defaults(fn=cmd_planners)
+    _command(sub, "planners").set_defaults(fn=cmd_planners)
     return p
 
 

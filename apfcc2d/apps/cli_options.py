@@ -14,7 +14,26 @@ from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS
 EXIT_INPUT = 2
 
 
+class Formatter(argparse.HelpFormatter):
+    """Help that shows each option's default (unless its text already says it, or it has
+    none to show)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if ("default" in text or d in (None, False, argparse.SUPPRESS)
+                or isinstance(d, bool) or not action.option_strings):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) and help that shows defaults."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", Formatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # argparse's own errors: one line, exit 2
         self.exit(EXIT_INPUT, f"apfcc2d: {message} (see --help)\n")
 
@@ -24,7 +43,8 @@ def output_options(p: argparse.ArgumentParser, default: str | None,
     """-o, --quiet and --force, the same on every command that writes a folder (a sweep
     resumes into its folder, so it has no --force)."""
     p.add_argument("-o", "--output", default=default, help=help)
-    p.add_argument("--quiet", action="store_true", help="no progress or table")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress and no table: only the files written and any problem")
     if force:
         p.add_argument("--force", action="store_true", help="replace an existing output folder")
 
@@ -39,7 +59,8 @@ def robot_options(p: argparse.ArgumentParser) -> None:
 
 def render_options(rd: argparse.ArgumentParser) -> None:
     """The options of ``apfcc2d render``: the world's render block, overridden."""
-    rd.add_argument("run_dir", metavar="RUN_DIR")
+    rd.add_argument("run_dir", metavar="RUN_DIR",
+                    help="a run folder (world.json, trajectory.parquet or .csv, steps.parquet)")
     rd.add_argument("-o", "--output", help="the MP4 to write (default RUN_DIR/render.mp4)")
     rd.add_argument("--width", type=int, help="pixels (default: the world's render.width)")
     rd.add_argument("--height", type=int, help="pixels (default: the world's render.height)")
@@ -65,7 +86,8 @@ def render_options(rd: argparse.ArgumentParser) -> None:
 
 def sweep_options(sw: argparse.ArgumentParser) -> None:
     """The options of ``apfcc2d sweep``."""
-    sw.add_argument("worlds", nargs="+")
+    sw.add_argument("worlds", nargs="+", metavar="WORLD",
+                    help="world files (JSON); every one runs under every combination")
     sw.add_argument("--planners", default="apfcc", help="comma-separated planner names")
     sw.add_argument("--seeds", default="0", help="e.g. 0-99 or 1,2,5")
     sw.add_argument("--set", action="append", metavar="KEY=V1,V2",
@@ -75,7 +97,8 @@ def sweep_options(sw: argparse.ArgumentParser) -> None:
                     "default limits, as run --kinematics)")
     sw.add_argument("--sensing", metavar="PRESETS",
                     help="sweep a perception preset, e.g. exact,noisy (as run --sensing)")
-    sw.add_argument("-j", "--jobs", type=int, default=0, help="worker processes (default: cores)")
+    sw.add_argument("-j", "--jobs", type=int, default=0,
+                    help="worker processes (default 0: one per core)")
     sw.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or "
                     "'local' for an in-process cluster")
     sw.add_argument("--video", action="store_true", help="keep every run's video")

@@ -14,6 +14,11 @@ def _fmt(x: Any, digits: int = 2) -> str:
     return str(x)
 
 
+def count(n: int, noun: str) -> str:
+    """``1 agent``, ``2 agents``: a count with its noun in the right number."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def format_table(headers: list[str], rows: list[list[Any]]) -> str:
     cells = [[_fmt(c) for c in r] for r in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)

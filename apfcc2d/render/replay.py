@@ -55,8 +55,9 @@ def world_of(run_dir: Path, render: dict[str, Any] | None = None):
         raise RenderError(f"{path}: {e}") from None
 
 
-def states(run_dir: Path, world, bodies):
-    """Every recorded step of the run as a FrameState, in order (streamed)."""
+def recorded_files(run_dir: Path) -> tuple[Path, Path]:
+    """The trajectory and steps.parquet a render reads, or RenderError naming the one that
+    is missing (asked before a video is opened, so nothing else is printed first)."""
     traj = trajectory_path(run_dir)
     if traj is None:
         raise RenderError(f"{run_dir}: no trajectory.parquet or trajectory.csv (the run was "
@@ -64,6 +65,12 @@ def states(run_dir: Path, world, bodies):
     steps = Path(run_dir) / "steps.parquet"
     if not steps.is_file():
         raise RenderError(f"{run_dir}: no steps.parquet (the contacts and cones of each step)")
+    return traj, steps
+
+
+def states(run_dir: Path, world, bodies):
+    """Every recorded step of the run as a FrameState, in order (streamed)."""
+    traj, steps = recorded_files(run_dir)
     n, m = bodies.n, bodies.m
     info = iter_step_info(steps)
     lidar, seen = _sensed(Path(run_dir), n)
@@ -117,6 +124,7 @@ def render_run(run_dir: Path, out: Path, render: dict[str, Any] | None = None,
     """Draw the run in ``run_dir`` to the MP4 ``out``; returns the video's description
     (file, frames, fps, codec, width, height, t_end)."""
     world = world_of(run_dir, render)
+    recorded_files(run_dir)
     bodies = Bodies.of(world)
     video = RunVideo(Path(out), world, label, bodies)
     t_end = None

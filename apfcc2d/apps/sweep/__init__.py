@@ -28,11 +28,11 @@ from apfcc2d.apps.sweep.results import (
     write_results,
     write_summary,
 )
-from apfcc2d.apps.sweep.run import SweepResult, check_sweep, run_sweep
+from apfcc2d.apps.sweep.run import SweepResult, check_sweep, run_sweep, seedless
 
 __all__ = [
     "METRIC_COLUMNS", "METRIC_FIELDS", "NA", "SweepError", "SweepResult", "apply",
     "check_sweep", "execute", "jobs", "parse_robot_sets", "parse_seeds", "parse_sets",
-    "plot_summary", "read_results", "run_job", "run_sweep", "summarize", "write_results",
-    "write_summary",
+    "plot_summary", "read_results", "run_job", "run_sweep", "seedless", "summarize",
+    "write_results", "write_summary",
 ]

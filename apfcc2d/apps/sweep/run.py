@@ -3,6 +3,7 @@ run the rest, keep every row, then summarise."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -12,7 +13,14 @@ from pathlib import Path
 from typing import Any
 
 from apfcc2d.apps.sweep.execute import execute
-from apfcc2d.apps.sweep.jobs import METRIC_FIELDS, SweepError, apply, jobs
+from apfcc2d.apps.sweep.jobs import (
+    METRIC_FIELDS,
+    ROBOT_KEYS,
+    SweepError,
+    apply,
+    jobs,
+    with_robots,
+)
 from apfcc2d.apps.sweep.results import (
     plot_summary,
     read_results,
@@ -53,6 +61,35 @@ def check_sweep(worlds: list[str], planners: list[str], seeds: list[int],
                                        job["planner"], job["seed"], job["set"])))
         except (WorldError, SweepError) as e:
             raise SweepError(f"--set {json.dumps(job['set'])} on {job['world']}: {e}") from None
+
+
+def _noisy(world) -> bool:
+    """Whether a built world draws random numbers while it runs: position noise in any
+    sensing block, or lidar noise."""
+    blocks = [world.sensing, *(a.sensing for a in world.agents)]
+    return (any(b and b.get("position_noise", 0) > 0 for b in blocks)
+            or bool(world.lidar and world.lidar.get("noise", 0) > 0))
+
+
+def seedless(worlds: list[str], planners: list[str], seeds: list[int],
+             sets: dict[str, list[Any]]) -> list[str]:
+    """The worlds whose runs cannot depend on the seed (nothing generated from it, no
+    noise), so that sweeping seeds repeats one run: the CLI says so rather than let a
+    user read n identical runs as n samples."""
+    if len(seeds) < 2:
+        return []
+    robots = {k: v for k, v in sets.items() if k in ROBOT_KEYS}
+    out = []
+    for w in worlds:
+        doc = json.loads(Path(w).read_text())
+        same = True
+        for job in jobs([w], planners[:1], [seeds[0]], robots):
+            a, b = (with_robots(build(apply(doc, job["planner"], s, job["set"]), w), job["set"])
+                    for s in seeds[:2])
+            same = same and not _noisy(a) and dataclasses.replace(a, seed=b.seed) == b
+        if same:
+            out.append(w)
+    return out
 
 
 def _save_video(out: Path, row: dict[str, Any], set_keys: list[str]) -> None:
