@@ -56,6 +56,6 @@ def test_a_short_crowdnav_sweep_with_the_default_planner(tmp_path):
     assert main(["sweep", str(WORLDS / "crowdnav_circle.json"), "--seeds", "0-4", "-j", "1",
                  "-o", str(out), "--quiet"]) == 0
     (row,) = list(csv.DictReader(open(out / "summary.csv", newline="")))
-    assert float(row["cn_success"]) == 1.0 and float(row["cn_swept_success"]) == 1.0
-    assert float(row["cn_collision"]) == 0.0 and float(row["cn_swept_collision"]) == 0.0
-    assert float(row["cn_time"]) < 12.0
+    assert float(row["success_rate"]) == 1.0 and float(row["crowdnav_success_rate"]) == 1.0
+    assert float(row["collision_rate"]) == 0.0 and float(row["crowdnav_collision_rate"]) == 0.0
+    assert float(row["success_time_mean"]) < 12.0

@@ -49,7 +49,7 @@ def test_clearance_keeps_the_minimum():
 
 
 def test_expect_checks_say_what_failed():
-    summary = {"success": True, "collision_free": False, "time_all_arrived": 12.0,
+    summary = {"success": False, "all_arrived": True, "collision_free": False, "time_all_arrived": 12.0,
                "min_clearance": 0.05}
     r = check_expect({"reach_goal": True, "collision_free": True, "max_time": 10,
                       "min_clearance": 0.0}, summary)

@@ -62,8 +62,8 @@ def test_stuck_detection_fires_on_the_trap_with_apf():
 def test_compare_writes_table_csv_and_markdown(tmp_path, capsys):
     out = tmp_path / "cmp"
     worlds = [str(WORLDS / "head_on.json"), str(WORLDS / "paper_local_minimum.json")]
-    assert main(["compare", *worlds, "--planners", "apf,apfcc", "-o", str(out), "--quiet"]) == 0
-    text = capsys.readouterr().out
+    assert main(["compare", *worlds, "--planners", "apf,apfcc", "-o", str(out)]) == 0
+    text = capsys.readouterr().out  # the table (--quiet leaves it out)
     assert "head_on" in text and "paper_local_minimum" in text
     csv = (out / "compare.csv").read_text().splitlines()
     assert csv[0].startswith("world,planner,success")

@@ -69,20 +69,22 @@ def sweep(world: Path, seeds: str, robot: list[str], out: Path) -> dict:
     return {**row, "wall": time.perf_counter() - t0}
 
 
-def cell(row: dict, tag: str) -> str:
-    f = {k: (float(row[k]) if row[k] not in ("", None) else None)
-         for k in (f"{tag}_success", f"{tag}_collision", f"{tag}_timeout", f"{tag}_time")}
-    t = f[f"{tag}_time"]
-    return (f"{f[f'{tag}_success']:.3f} / {f[f'{tag}_collision']:.3f} / "
-            f"{f[f'{tag}_timeout']:.3f} / {'-' if t is None else f'{t:.2f} s'}")
+def cell(row: dict, rule: str) -> str:
+    """success / collision / timeout / time of summary.csv's columns under one rule
+    (``crowdnav_``: CrowdNav's swept rule; ``""``: pymunk's contacts)."""
+    names = [f"{rule}{k}" for k in ("success_rate", "collision_rate", "timeout_rate",
+                                    "success_time_mean")]
+    f = [float(row[k]) if row[k] not in ("", None) else None for k in names]
+    t = f[3]
+    return f"{f[0]:.3f} / {f[1]:.3f} / {f[2]:.3f} / {'-' if t is None else f'{t:.2f} s'}"
 
 
 def table(rows: list[tuple[str, str, dict]]) -> list[str]:
     out = ["| cases | robot | CrowdNav's rule: success / collision / timeout / time | "
            "pymunk contacts: the same | discomfort | wall |", "|---|---|---|---|---|---|"]
     for label, robot, r in rows:
-        out.append(f"| {label} | {robot} | {cell(r, 'cn_swept')} | {cell(r, 'cn')} | "
-                   f"{float(r['discomfort']):.3f} | {r['wall']:.0f} s |")
+        out.append(f"| {label} | {robot} | {cell(r, 'crowdnav_')} | {cell(r, '')} | "
+                   f"{float(r['discomfort_frequency_mean']):.3f} | {r['wall']:.0f} s |")
     return out
 
 
@@ -111,7 +113,7 @@ def main() -> int:
                     continue  # the ORCA planner reads true states only (it refuses sensing)
                 r = sweep(world, seeds, opts, Path(d) / f"s{n}_{len(rows)}")
                 rows.append((label, robot, r))
-                print(" | ".join([label, robot, cell(r, "cn_swept"), cell(r, "cn")]),
+                print(" | ".join([label, robot, cell(r, "crowdnav_"), cell(r, "")]),
                       flush=True)
     lines = table(rows)
     if not a.quick:

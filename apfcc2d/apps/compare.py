@@ -17,6 +17,24 @@ COLUMNS = ["world", "planner", "success", "arrived", "agents", "stuck", "contact
            "expect_ok"]
 
 
+COLUMN_DOCS = {  # compare.csv, one row per world and planner
+    "world": "the world's name",
+    "planner": "the planner every agent used",
+    "success": "every agent arrived and nothing ever touched (no contact)",
+    "arrived": "how many agents reached their goal",
+    "agents": "how many agents the world has",
+    "stuck": "agents not arrived that made no progress toward their goal over the last "
+             "stuck window",
+    "contacts": "contact begins between an agent and anything (pymunk)",
+    "min_clearance": "the smallest surface gap of any agent to any body or wall (m)",
+    "time_all_arrived": "time when the last agent arrived (s); empty unless all arrived",
+    "mean_time_to_goal": "mean arrival time over the agents that arrived (s)",
+    "path_length": "summed path length of the agents up to their first arrival (m)",
+    "E": "summed accumulated force E of the agents (the paper's eq. 9)",
+    "expect_ok": "the world's expect block holds (with this planner)",
+}
+
+
 def row(world: World, planner: str, metrics: dict[str, Any]) -> dict[str, Any]:
     s = metrics["summary"]
     return {"world": world.name, "planner": planner, "success": s["success"],

@@ -121,7 +121,7 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
             f"<p>{_esc(m.get('source', ''))}: control {_esc(m['control'])}, dt "
             f"{_esc(m['dt'])}, seed {_esc(m['seed'])}, ended by {_esc(m['ended_by'])}"
             + (" (interrupted)" if m.get("interrupted") is True else "") + "</p>"]
-    world_rows = [[k, s[k]] for k in ("agents_total", "arrived", "stuck", "timeout", "success",
+    world_rows = [[k, s.get(k)] for k in ("agents_total", "arrived", "stuck", "timeout", "success",
                                       "contacts", "min_clearance", "time_all_arrived",
                                       "mean_time_to_goal", "total_path_length", "E_total")]
     body += ["<h2>World</h2>", _table(["metric", "value"], world_rows, "world")]

@@ -226,7 +226,9 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
         "arrived": arrived,
         "stuck": int(sum(s == "stuck" for s in status)),
         "timeout": int(sum(s == "timeout" for s in status)),
-        "success": arrived == len(ids),
+        # success, as CrowdNav counts it: every agent arrived and nothing ever touched
+        "success": arrived == len(ids) and int(contacts.sum()) == 0,
+        "all_arrived": arrived == len(ids),
         "contacts": int(contact_kinds["agent"] + contact_kinds["obstacle"]
                         + contact_kinds["wall"]),
         "contacts_by_kind": dict(contact_kinds),
@@ -237,7 +239,7 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
         "total_path_length": float(metrics.length.sum()),
         "discomfort_frequency": (float(metrics.discomfort_steps.sum() / metrics.steps.sum())
                                  if metrics.steps.sum() else None),
-        "swept_collision_free": int(metrics.swept_collisions.sum()) == 0,
+        "crowdnav_collision_free": int(metrics.swept_collisions.sum()) == 0,
         "E_total": float(metrics.E.sum()),
         "agents": agents,
     }
@@ -251,7 +253,7 @@ def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, A
         checks.append({"key": key, "want": want, "got": got, "ok": bool(ok)})
 
     if "reach_goal" in expect:
-        got = summary["success"]
+        got = summary["all_arrived"]
         add("reach_goal", expect["reach_goal"], got, got == expect["reach_goal"])
     if "collision_free" in expect:
         got = summary["collision_free"]

@@ -18,8 +18,8 @@ from apfcc2d.world import build
 from apfcc2d.world.limits import MAX_JOBS, MAX_SEEDS
 from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, with_sensing
 
-METRIC_COLUMNS = ["success", "arrived", "agents_total", "stuck", "timeout", "contacts",
-                  "collision_free", "swept_collision_free", "min_clearance",
+METRIC_COLUMNS = ["success", "all_arrived", "arrived", "agents_total", "stuck", "timeout",
+                  "contacts", "collision_free", "crowdnav_collision_free", "min_clearance",
                   "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
                   "discomfort_frequency", "steps", "t_end"]
 
@@ -184,6 +184,43 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
 
 METRIC_FIELDS = {"world", "planner", "seed", *METRIC_COLUMNS, "expect_ok", "error", "wall_s",
                  "key", "video"}
+
+
+RESULT_COLUMNS = {  # results.csv, one row per run: what each column holds
+    "world": "the world file's name without .json",
+    "planner": "the planner every agent used",
+    "seed": "the world's seed (generators, sensing and lidar noise draw from it)",
+    "KEY": "one column per swept value (`--set KEY=...`, `kinematics`, `sensing`); `n/a` "
+           "where the planner has no such parameter",
+    "success": "every agent arrived and nothing ever touched (no contact): CrowdNav's success",
+    "all_arrived": "every agent reached its goal, contacts or not",
+    "arrived": "how many agents reached their goal",
+    "agents_total": "how many agents the world has",
+    "stuck": "agents not arrived that made no progress toward their goal over the last "
+             "stuck window (the world's `stuck_window`)",
+    "timeout": "agents not arrived, still making progress when the run ended",
+    "contacts": "contact begins between an agent and anything (agent, obstacle, wall), from "
+                "pymunk",
+    "collision_free": "no contact in the whole run (pymunk's contacts)",
+    "crowdnav_collision_free": "no collision by CrowdNav's rule: no agent's straight-line "
+                               "motion over a step comes closer than touching",
+    "min_clearance": "the smallest surface gap of any agent to any body or wall (m); below 0 "
+                     "an overlap",
+    "time_all_arrived": "time when the last agent arrived (s); empty unless all arrived",
+    "mean_time_to_goal": "mean arrival time over the agents that arrived (s)",
+    "total_path_length": "summed path length of the agents up to their first arrival (m)",
+    "E_total": "summed accumulated force E of the agents (the paper's eq. 9)",
+    "discomfort_frequency": "share of agent-steps with a surface gap under 0.2 m "
+                            "(CrowdNav's discomfort)",
+    "steps": "steps simulated",
+    "t_end": "simulated time when the run ended (s)",
+    "expect_ok": "the world's expect block holds",
+    "error": "why the run failed (empty: it ran); a failed run is retried on resume",
+    "wall_s": "wall-clock time of the run (s)",
+    "video": "the run's video under videos/ (with --video)",
+    "key": "the run's identity (world path, planner, seed, values): a resumed sweep skips "
+           "keys already finished",
+}
 
 
 def _columns(set_keys: list[str]) -> list[str]:

@@ -30,7 +30,22 @@ def read_results(path: Path) -> list[dict[str, str]]:
     if any(None in r or not isinstance(r.get("key"), str) for r in rows):
         raise SweepError(f"{path}: not a results.csv apfcc2d wrote (a row has the wrong "
                          "number of cells)")
-    return rows
+    return [_upgraded(r) for r in rows]
+
+
+def _upgraded(row: dict[str, str]) -> dict[str, str]:
+    """A row of a results.csv written before success meant "arrived without collision"
+    (apfcc2d 0.1.0 before issue 24: ``success`` meant all arrived, ``swept_collision_free``
+    was CrowdNav's rule) in today's columns, so a resumed sweep summarises old and new rows
+    alike."""
+    if "all_arrived" in row or "success" not in row:
+        return row
+    row = dict(row)
+    row["all_arrived"] = row["success"]
+    if row["success"] != "":
+        row["success"] = str(_truth(row["success"]) and _truth(row.get("collision_free")))
+    row["crowdnav_collision_free"] = row.pop("swept_collision_free", "")
+    return row
 
 
 def write_results(path: Path, rows: list[dict[str, Any]], set_keys: list[str]) -> None:
@@ -61,29 +76,50 @@ def _truth(v: Any) -> bool:
     return v is True or str(v) == "True"
 
 
-def _crowdnav_rates(ok: list[dict[str, Any]]) -> dict[str, Any]:
-    """CrowdNav's metrics: an episode succeeds when every agent arrives with no collision,
-    collides when any contact happens, and times out otherwise; time is the mean over
-    successes; discomfort the share of steps with a gap under 0.2 m. ``cn_*`` counts
-    pymunk contacts, ``cn_swept_*`` CrowdNav's own rule (the swept segment of each step)."""
-    out: dict[str, Any] = {}
-    for tag, free_col in (("cn", "collision_free"), ("cn_swept", "swept_collision_free")):
-        free = [_truth(r.get(free_col)) for r in ok]
-        succ = [f and _truth(r["success"]) for r, f in zip(ok, free, strict=True)]
-        k = len(ok) or 1
-        times = _num([r for r, s_ in zip(ok, succ, strict=True) if s_], "time_all_arrived")
-        out[f"{tag}_success"] = sum(succ) / k if ok else None
-        out[f"{tag}_collision"] = sum(not f for f in free) / k if ok else None
-        out[f"{tag}_timeout"] = (len(ok) - sum(succ) - sum(not f for f in free)) / k \
-            if ok else None
-        out[f"{tag}_time"] = sum(times) / len(times) if times else None
-    disc = _num(ok, "discomfort_frequency")
-    out["discomfort"] = sum(disc) / len(disc) if disc else None
-    return out
+def _outcome_rates(ok: list[dict[str, Any]], free_col: str, prefix: str) -> dict[str, Any]:
+    """CrowdNav's three outcomes of a run under one collision rule: success (every agent
+    arrived, no collision), collision (any), timeout (the rest); and the mean time of the
+    successes."""
+    free = [_truth(r.get(free_col)) for r in ok]
+    succ = [f and _truth(r.get("all_arrived")) for r, f in zip(ok, free, strict=True)]
+    k = len(ok)
+    times = _num([r for r, s_ in zip(ok, succ, strict=True) if s_], "time_all_arrived")
+    return {f"{prefix}success_rate": sum(succ) / k if k else None,
+            f"{prefix}collision_rate": sum(not f for f in free) / k if k else None,
+            f"{prefix}timeout_rate": (k - sum(succ) - sum(not f for f in free)) / k if k else None,
+            f"{prefix}success_time_mean": sum(times) / len(times) if times else None}
+
+
+SUMMARY_COLUMNS = {  # summary.csv, one row per planner and swept value
+    "planner": "the planner",
+    "KEY": "one column per swept value, as in results.csv",
+    "runs": "runs in the group (seeds)",
+    "errors": "runs that failed (left out of every rate and mean)",
+    "success_rate": "share of runs where every agent arrived and nothing touched (pymunk's "
+                    "contacts)",
+    "collision_rate": "share of runs with any contact",
+    "timeout_rate": "share of runs without contact in which not every agent arrived",
+    "success_time_mean": "mean time_all_arrived over the successful runs (s): CrowdNav's time",
+    "all_arrived_rate": "share of runs where every agent arrived, contacts or not",
+    "crowdnav_success_rate": "success_rate under CrowdNav's collision rule "
+                             "(crowdnav_collision_free) instead of pymunk's contacts",
+    "crowdnav_collision_rate": "collision_rate under CrowdNav's rule",
+    "crowdnav_timeout_rate": "timeout_rate under CrowdNav's rule",
+    "crowdnav_success_time_mean": "success_time_mean under CrowdNav's rule (s)",
+    "discomfort_frequency_mean": "mean of the runs' discomfort_frequency",
+    "time_all_arrived_mean": "mean time_all_arrived over the runs where all arrived (s)",
+    "time_all_arrived_sd": "its standard deviation (s)",
+    "min_clearance_mean": "mean of the runs' min_clearance (m)",
+    "min_clearance_sd": "its standard deviation (m)",
+    "E_total_mean": "mean of the runs' E_total",
+    "E_total_sd": "its standard deviation",
+}
 
 
 def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str, Any]]:
-    """Per planner and swept value: success and collision rate, mean and spread."""
+    """Per planner and swept value: the outcomes under pymunk's contacts and under
+    CrowdNav's rule, the share of runs where all arrived, and mean and spread of time,
+    clearance and E (the columns of docs/outputs.md)."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["planner"], *(str(r.get(k)) for k in set_keys)), []).append(r)
@@ -92,17 +128,18 @@ def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str,
         ok = [r for r in rs if not r.get("error")]
         row: dict[str, Any] = {"planner": key[0], **dict(zip(set_keys, key[1:], strict=True)),
                                "runs": len(rs), "errors": len(rs) - len(ok)}
-        row["success_rate"] = sum(_truth(r["success"]) for r in ok) / len(ok) if ok else None
-        row["collision_rate"] = (sum(not _truth(r["collision_free"]) for r in ok) / len(ok)
-                                 if ok else None)
-        row.update(_crowdnav_rates(ok))
-        for name, col in (("time", "time_all_arrived"), ("clearance", "min_clearance"),
-                          ("E", "E_total")):
+        row.update(_outcome_rates(ok, "collision_free", ""))
+        row["all_arrived_rate"] = (sum(_truth(r.get("all_arrived")) for r in ok) / len(ok)
+                                   if ok else None)
+        row.update(_outcome_rates(ok, "crowdnav_collision_free", "crowdnav_"))
+        disc = _num(ok, "discomfort_frequency")
+        row["discomfort_frequency_mean"] = sum(disc) / len(disc) if disc else None
+        for col in ("time_all_arrived", "min_clearance", "E_total"):
             xs = _num(ok, col)
             mean = sum(xs) / len(xs) if xs else None
             sd = (math.sqrt(sum((x - mean) ** 2 for x in xs) / (len(xs) - 1))
                   if len(xs) > 1 else (0.0 if xs else None))
-            row[f"{name}_mean"], row[f"{name}_sd"] = mean, sd
+            row[f"{col}_mean"], row[f"{col}_sd"] = mean, sd
         out.append(row)
     return out
 
@@ -129,6 +166,13 @@ def write_summary(out_dir: Path, summary: list[dict[str, Any]]) -> list[str]:
     return ["summary.csv", "summary.md"]
 
 
+PANEL_TITLES = {"success_rate": "success rate (all arrived, no contact)",
+                "collision_rate": "collision rate (any contact)",
+                "time_all_arrived_mean": "time all arrived [s], mean and sd",
+                "min_clearance_mean": "min clearance [m], mean and sd",
+                "E_total_mean": "E total, mean and sd"}
+
+
 def plot_summary(out_dir: Path, summary: list[dict[str, Any]], set_keys: list[str]
                  ) -> list[str]:
     """Success, collision rate, time, clearance and E against each swept parameter."""
@@ -138,8 +182,9 @@ def plot_summary(out_dir: Path, summary: list[dict[str, Any]], set_keys: list[st
     import matplotlib.pyplot as plt
 
     names = []
-    panels = [("success_rate", None), ("collision_rate", None), ("time_mean", "time_sd"),
-              ("clearance_mean", "clearance_sd"), ("E_mean", "E_sd")]
+    panels = [("success_rate", None), ("collision_rate", None),
+              ("time_all_arrived_mean", "time_all_arrived_sd"),
+              ("min_clearance_mean", "min_clearance_sd"), ("E_total_mean", "E_total_sd")]
     axes_keys = set_keys or [None]
     for key in axes_keys:
         fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.2))
@@ -158,7 +203,7 @@ def plot_summary(out_dir: Path, summary: list[dict[str, Any]], set_keys: list[st
                 else:
                     ax.errorbar(xs, ys, yerr=err if sd else None, marker="o", capsize=3,
                                 label=planner)
-            ax.set_title(col.replace("_", " "), fontsize=9)
+            ax.set_title(PANEL_TITLES[col], fontsize=9)
             ax.set_xlabel(key or "planner")
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7)
