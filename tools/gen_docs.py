@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from apfcc2d.world.spec import AgentSpec, ObstacleSpec, RenderSpec, World, markdown_table
 
@@ -58,8 +59,125 @@ def page() -> str:
     for title, block in (("World (top level)", World), ("Agents (`agents[]`)", AgentSpec),
                          ("Obstacles (`obstacles[]`)", ObstacleSpec),
                          ("Video (`render`)", RenderSpec)):
-        parts += [f"## {title}", "", markdown_table(block), ""]
-    return "\n".join(parts + robot_blocks())
+        parts += [f"## {title}", "", markdown_table(block), "", *example(title), ""]
+    return "\n".join(parts + robot_blocks() + sub_blocks() + generators())
+
+
+def _json_block(doc: dict[str, Any]) -> list[str]:
+    """A world file as a fenced JSON block (the tests load every one)."""
+    return ["```json", json.dumps(doc), "```"]
+
+
+def _world(**more: Any) -> dict[str, Any]:
+    """A small world with one agent, and ``more`` keys on top."""
+    return {"name": "example", "duration": 20, "bounds": {"min": [-10, -10], "max": [10, 10]},
+            "agents": [{"id": "a", "start": [-6, 0], "goal": [6, 0]}], **more}
+
+
+SECTION_EXAMPLES = {
+    "World (top level)": _world(dt=0.05, seed=3, planner={"type": "apfcc", "mu": 1.0},
+                                expect={"reach_goal": True, "collision_free": True}),
+    "Agents (`agents[]`)": _world(agents=[
+        {"id": "a", "start": [-6, 0], "goal": [6, 0], "radius": 0.4, "max_speed": 1.2},
+        {"id": "b", "start": [6, 2], "goal": [-6, 2], "planner": {"type": "apf"},
+         "kinematics": {"type": "unicycle"}, "waypoints": [[0, 5]]}]),
+    "Obstacles (`obstacles[]`)": _world(obstacles=[
+        {"id": "disc", "position": [0, -3], "radius": 1.0, "velocity": [0, 0.5],
+         "bounce": True, "color": "#3366cc"},
+        {"id": "box", "shape": "polygon", "position": [0, 4],
+         "vertices": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]]},
+        {"id": "cart", "radius": 0.6, "waypoints": [[-4, 7], [4, 7]], "loop": True},
+        {"id": "walker", "position": [5, -5], "radius": 0.3,
+         "behavior": {"type": "orca", "goal": [-5, 5], "sees": "all"}}]),
+    "Video (`render`)": _world(render={"width": 640, "height": 360, "fps": 20,
+                                       "show_cones": True, "trail_seconds": 4}),
+}
+
+
+def example(title: str) -> list[str]:
+    """A section's example world."""
+    return ["Example:", "", *_json_block(SECTION_EXAMPLES[title])]
+
+
+def _schema_rows(props: dict[str, Any], required: list[str], defaults: dict[str, Any]
+                 ) -> list[str]:
+    """Rows of key | required | default | meaning from a block's JSON Schema."""
+    rows = ["| key | required | default | meaning |", "|---|---|---|---|"]
+    for k, p in props.items():
+        need = k in required
+        d = "-" if need else (f"`{json.dumps(defaults[k])}`" if k in defaults else "none")
+        rows.append(f"| `{k}` | {'yes' if need else 'no'} | {d} | "
+                    f"{p.get('description', '')} |")
+    return rows
+
+
+def sub_blocks() -> list[str]:
+    """The ``expect``, ``map``, ``bounds`` and ``behavior`` blocks."""
+    from apfcc2d.behaviors import behavior_names, get_behavior
+    from apfcc2d.world.spec import BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA
+
+    out = ["## Expectations (`expect`)", "",
+           "Checked after every run (`apfcc2d run` exits 1 if one fails); each key is "
+           "optional, and a key left out is not checked.", "",
+           *_schema_rows(EXPECT_SCHEMA["properties"], [], {}), "", "Example:", "",
+           *_json_block(_world(expect={"reach_goal": True, "collision_free": True,
+                                       "max_time": 15, "min_clearance": 0.1})), "",
+           "## Bounds (`bounds`)", "", "Walls around the world; agents and obstacles stay "
+           "inside.", "",
+           *_schema_rows({"min": {"description": "lower-left corner [x, y] (m)"},
+                          "max": {"description": "upper-right corner [x, y] (m)"}},
+                         BOUNDS_SCHEMA["required"], {}), "",
+           "## Map (`map`)", "", *_schema_rows(MAP_SCHEMA["properties"],
+                                               MAP_SCHEMA["required"],
+                                               {"origin": [0.0, 0.0], "threshold": 0.5}),
+           "", "Example (the repository's office plan, relative to `worlds/`):", "",
+           *_json_block({"name": "map_example", "duration": 5, "map": {
+               "image": "../maps/office.png", "resolution": 0.05, "origin": [0, 0]},
+               "agents": [{"id": "a", "start": [3, 3], "goal": [4, 3]}]}), "",
+           "## Pedestrians (`obstacles[].behavior`)", "",
+           "An obstacle with a `behavior` block walks by itself toward its goal(s), "
+           "reacting to the bodies it sees. `type` names a registered behaviour; the keys "
+           "below sit beside it (`goal` to `goal_tolerance` are common to every type).", ""]
+    for name in behavior_names():
+        info = get_behavior(name)
+        out += [f"### `{name}`: {info.doc}", "", "| key | default | meaning |",
+                "|---|---|---|"]
+        out += [f"| `{k}` | `{json.dumps(p.default)}` | {p.doc} |"
+                for k, p in info.params.items()]
+        out += ["", "Example:", "", *_json_block(_world(obstacles=[
+            {"id": "p", "position": [5, 0.5], "radius": 0.3,
+             "behavior": {"type": name, "goals": [[-5, 0.5], [5, 0.5]], "loop": True}}])), ""]
+    return out
+
+
+def generators() -> list[str]:
+    """The ``generate`` key and every generator type's parameters."""
+    from apfcc2d.world.gen_docs import EXAMPLES, PARAMS, Said
+    from apfcc2d.world.generate import GENERATORS, schema
+
+    schema()  # registers crowdnav's block
+    out = ["## Generators (`generate`)", "",
+           "`generate` is one generator block or a list of them, expanded when the file is "
+           "loaded: each adds agents or obstacles from the world's `seed` (the same file "
+           "always gives the same world). `type` names the generator; agents' blocks are "
+           "expanded before obstacles' whatever their order, so a crowd keeps clear of every "
+           "agent.", ""]
+    for kind, g in GENERATORS.items():
+        out += [f"### `{kind}`: {g['description']}", "",
+                "| key | required | default | meaning |", "|---|---|---|---|"]
+        for k, (d, meaning) in PARAMS[kind].items():
+            need = k in g["required"]
+            text = "-" if need else (str(d) if isinstance(d, Said) else f"`{json.dumps(d)}`")
+            out.append(f"| `{k}` | {'yes' if need else 'no'} | {text} | {meaning} |")
+        doc = (_world(generate=EXAMPLES[kind]) if kind != "crowdnav" else
+               {"name": "example", "dt": 0.25, "duration": 25, "generate": EXAMPLES[kind]})
+        if kind in ("circle", "streams", "crowdnav"):
+            doc.pop("agents", None)
+            doc["bounds"] = None if kind == "crowdnav" else {"min": [-20, -20],
+                                                             "max": [20, 20]}
+            doc = {k: v for k, v in doc.items() if v is not None}
+        out += ["", "Example:", "", *_json_block(doc), ""]
+    return out
 
 
 def robot_blocks() -> list[str]:

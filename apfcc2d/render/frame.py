@@ -53,7 +53,7 @@ def _outline_at(o, pos, angle: float) -> np.ndarray:
 
 
 def fill_colours(world: World) -> list[tuple[int, int, int]]:
-    """Each obstacle's BGR fill: its ``color``, else grey (bluish when it moves)."""
+    """Each obstacle's BGR fill: its ``color``, else grey (reddish brown when it moves)."""
     out = []
     for o in world.obstacles:
         if o.color is None:

@@ -65,10 +65,12 @@ def _points(w):
 
 def spec(default: Any = _REQUIRED, schema: dict[str, Any] | Callable[[], dict] | None = None,
          doc: str = "", convert: Callable[[Any], Any] | None = None,
-         from_file: bool = True) -> Any:
+         from_file: bool = True, default_doc: str = "") -> Any:
     """One field of the format. ``convert`` turns the JSON value into the field's value
-    (None: the builder fills it itself); ``from_file`` False marks derived fields."""
-    md = {"schema": schema, "doc": doc, "convert": convert, "from_file": from_file}
+    (None: the builder fills it itself); ``from_file`` False marks derived fields;
+    ``default_doc`` says in words what an optional field the builder fills defaults to."""
+    md = {"schema": schema, "doc": doc, "convert": convert, "from_file": from_file,
+          "default_doc": default_doc}
     if default is _REQUIRED:
         return field(metadata=md)
     return field(default=default, metadata=md)
@@ -111,19 +113,25 @@ def _as_json(v: Any) -> Any:
     return json.loads(json.dumps(v))
 
 
-def _default_text(f: dataclasses.Field) -> str:
-    if f.default is dataclasses.MISSING:
-        return "required"
-    if f.metadata["convert"] is None:
-        return "see below" if f.name in ("agents", "obstacles", "render") else "-"
+def _default_text(block: type[Block], f: dataclasses.Field) -> str:
+    """What a file that leaves the key out gets: required keys have none."""
+    if f.name in block.REQUIRED:
+        return "-"
+    if f.metadata.get("default_doc"):
+        return f.metadata["default_doc"]
+    if f.default is dataclasses.MISSING or f.metadata["convert"] is None:
+        return "see below"
     return f"`{json.dumps(_as_json(f.default))}`"
 
 
 def markdown_table(block: type[Block]) -> str:
-    """The docs table of one block: key, default, meaning (read off the declarations)."""
-    rows = ["| key | default | meaning |", "|---|---|---|"]
+    """The docs table of one block: key, required, default, meaning (read off the
+    declarations)."""
+    rows = ["| key | required | default | meaning |", "|---|---|---|---|"]
     for f in block.file_fields():
-        rows.append(f"| `{f.name}` | {_default_text(f)} | {f.metadata['doc']} |")
+        need = "yes" if f.name in block.REQUIRED else "no"
+        rows.append(f"| `{f.name}` | {need} | {_default_text(block, f)} | "
+                    f"{f.metadata['doc']} |")
     return "\n".join(rows)
 
 
@@ -153,7 +161,8 @@ class AgentSpec(Block):
     goal_tolerance: float = spec(0.25, POS, "within this distance of its goal an agent has "
                                  "arrived (m)", float)
     planner: PlannerSpec = spec(schema=lambda: planner_schema(),
-                                doc="overrides the world's planner block for this agent")
+                                doc="overrides the world's planner block for this agent",
+                                default_doc="the world's `planner`")
     heading: float | None = spec(None, {"type": ["number", "null"], "minimum": -LIMIT,
                                         "maximum": LIMIT},
                                  "initial heading (rad; null: facing the goal)", _opt_float)
@@ -195,8 +204,9 @@ class ObstacleSpec(Block):
     angle: float = spec(0.0, NUM, "initial rotation about `position` (rad)", float)
     angular_velocity: float = spec(0.0, NUM, "constant turning rate about `position` (rad/s)",
                                    float)
-    position: tuple[float, float] = spec(schema=VEC, doc="start position (default: the first "
-                                         "waypoint; [0, 0] for a polygon or polyline)")
+    position: tuple[float, float] = spec(
+        schema=VEC, doc="start position [x, y] (m); a circle without waypoints must give it",
+        default_doc="the first waypoint; `[0, 0]` for a polygon or polyline")
     velocity: tuple[float, float] = spec((0.0, 0.0), VEC, "constant velocity (m/s); zero: "
                                          "static", vec)
     waypoints: tuple[tuple[float, float], ...] | None = spec(
@@ -212,7 +222,8 @@ class ObstacleSpec(Block):
         lambda b: None if b is None else with_defaults(b))
     color: str | None = spec(None, {"type": ["string", "null"], "pattern": "^#[0-9a-fA-F]{6}$",
                                     "x-pattern-text": "must be a colour like #ff8800"},
-                             "fill colour in the video, #rrggbb (null: grey)", lambda c: c)
+                             "fill colour in the video, #rrggbb (null: grey if it stands, reddish "
+                             "brown if it moves)", lambda c: c)
 
     @property
     def moves(self) -> bool:
@@ -283,7 +294,8 @@ class World(Block):
     drag: float = spec(1.0, NONNEG, "linear drag (1/s) under force control: damps the goal "
                        "spring", float)
     substeps: int | None = spec(None, {"type": ["integer", "null"], "minimum": 1, "maximum": 64},
-                                "physics steps per dt (null: as many as tunnelling needs)")
+                                "physics steps per dt (null: as many as tunnelling needs)",
+                                default_doc="`null`")
     stop_when_arrived: bool = spec(True, FLAG, "end the run once every agent has arrived", bool)
     stuck_window: float = spec(10.0, POS, "an agent with no progress for this long is stuck (s)",
                                float)
@@ -292,14 +304,16 @@ class World(Block):
         None, MAP_SCHEMA, "an occupancy image, `{image, resolution, origin}`: its dark pixels "
         "become static polygons at load time", lambda m: None if m is None else dict(m))
     planner: PlannerSpec | None = spec(None, lambda: planner_schema(),
-                                       "the planner of every agent: `type` and its parameters")
+                                       "the planner of every agent: `type` and its parameters",
+                                       default_doc='`{"type": "apfcc"}` at its defaults')
     agents: tuple[AgentSpec, ...] = spec(
         (), lambda: {"type": "array", "items": AgentSpec.object_schema()}, "the robots")
     obstacles: tuple[ObstacleSpec, ...] = spec(
         (), lambda: {"type": "array", "items": ObstacleSpec.object_schema()},
         "bodies that move by a script, not a planner")
     render: RenderSpec = spec(RenderSpec(), lambda: RenderSpec.object_schema(), "the video")
-    expect: dict[str, Any] = spec(None, EXPECT_SCHEMA, "what a run of this world must show")
+    expect: dict[str, Any] = spec(None, EXPECT_SCHEMA, "what a run of this world must show "
+                                  "(keys below)", default_doc="`{}`: nothing checked")
     sensing: dict[str, Any] | None = spec(
         None, lambda: robot.sensing_schema(), "what the agents perceive: `range`, `fov`, "
         "`occlusion`, `position_noise`, `velocity`, `latency` (null: everything, exactly)",
