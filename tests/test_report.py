@@ -66,3 +66,33 @@ def test_report_video_plays_in_a_real_browser(tmp_path):
     assert ready >= 2, status
     assert duration == pytest.approx(expected, abs=0.05)
     assert Path(run_dir / "report.html").stat().st_size > 10000
+
+
+def test_a_sweep_report_reads_clean_sorted_rounded_and_fits_1280_px(tmp_path):
+    """No debug text, numbers to 4 digits, runs sorted, plots, and no wider than a 1280 px
+    window in Chromium (the page's scroll width, read from a copy with one line added)."""
+    assert CHROMIUM, "headless Chromium is missing: bash tools/test-deps.sh installs it"
+    out = tmp_path / "s"
+    assert main(["sweep", *SMALL, "--planners", "apf,apfcc", "--seeds", "0-1", "--set",
+                 "planner.mu=0.5,1", "-j", "2", "-o", str(out), "--quiet"]) == 0
+    assert main(["report", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    text = re.sub(r"<(script|style)>.*?</\1>|<[^>]+>", " ", page, flags=re.S)
+    assert "readyState" not in text and "expected" not in text
+    cells = re.findall(r"<td>(-?[0-9.]+)(?:e[-+]\d+)?</td>", page)
+    assert cells and all(len(c.replace("-", "").replace(".", "").lstrip("0")) <= 4
+                         for c in cells), [c for c in cells if len(c) > 7]
+    assert page.count("data:image/png;base64,") >= 1
+    runs = page.split('<table class="results">')[1].split("</table>")[0]
+    keys = [tuple(re.findall(r"<td>(.*?)</td>", r)[:3]) for r in runs.split("<tr>")[2:]]
+    assert keys == sorted(keys, key=lambda k: (k[0], k[1], int(k[2]))) and len(keys) == 12
+    probe = tmp_path / "probe.html"
+    probe.write_text(page.replace("</body>", "<script>document.body.dataset.width = "
+                                  "document.documentElement.scrollWidth;</script></body>"))
+    with tempfile.TemporaryDirectory() as profile:
+        r = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                            "--no-first-run", f"--user-data-dir={profile}",
+                            "--window-size=1280,900", "--dump-dom", probe.as_uri()],
+                           capture_output=True, text=True, timeout=120)
+    width = int(re.search(r'data-width="(\d+)"', r.stdout).group(1))
+    assert width <= 1280, width

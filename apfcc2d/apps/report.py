@@ -1,8 +1,11 @@
 """One self-contained report.html for a run folder or a sweep folder.
 
 Everything is inside the file: tables, plots and videos as data URIs, so it can be mailed
-or archived alone. A few lines of script write each video's state under it once the browser
-has loaded it (ready state and duration): a reader sees at once that the video plays.
+or archived alone. Numbers are rounded to 4 significant digits, a sweep's runs are sorted
+by world, planner, seed and values, and the page fits a 1280 px window. A few lines of
+script record each video's state on its element once the browser has loaded it (ready
+state and duration, as data attributes the tests read); a reader sees words only when a
+video cannot play.
 """
 
 from __future__ import annotations
@@ -24,8 +27,10 @@ class ReportError(ValueError):
 
 CSS = """
 body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:13px}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f0f0f0}
+table{border-collapse:collapse;margin:1em 0;font-size:12px}
+th,td{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f0f0f0}
+th{max-width:6.5em;overflow-wrap:break-word;vertical-align:bottom}
+.scroll{max-width:100%;overflow-x:auto}
 td:first-child,th:first-child{text-align:left}
 img{max-width:100%;border:1px solid #ddd;margin:.5em 0}
 video{max-width:100%;border:1px solid #ddd;display:block}
@@ -36,16 +41,14 @@ SCRIPT = """
 for (const v of document.querySelectorAll('video')) {
   const s = document.getElementById(v.id + '-status');
   const show = () => {
-    s.textContent = 'readyState ' + v.readyState + ', duration ' +
-      (isFinite(v.duration) ? v.duration.toFixed(3) : '?') + ' s (expected ' +
-      v.dataset.expectedDuration + ' s)';
     s.dataset.readyState = v.readyState;
     s.dataset.duration = v.duration;
   };
   v.addEventListener('loadedmetadata', show);
   v.addEventListener('loadeddata', show);
   v.addEventListener('canplay', show);
-  v.addEventListener('error', () => { s.textContent = 'error: ' + (v.error && v.error.code);
+  v.addEventListener('error', () => { s.textContent = 'this browser cannot play the video ' +
+                                      '(media error ' + (v.error && v.error.code) + ')';
                                       s.dataset.error = v.error && v.error.code; });
   show();
 }
@@ -79,19 +82,36 @@ def _duration(v: Any) -> float | None:
     return frames / fps if ok else None
 
 
+def _number(x: Any) -> float | None:
+    """A float, or a CSV cell that holds one (not an int, a bool or text)."""
+    if isinstance(x, float):
+        return x
+    if isinstance(x, str) and any(c in x for c in ".eE") and x.strip() not in ("", "-"):
+        try:
+            return float(x)
+        except ValueError:
+            return None
+    return None
+
+
 def _esc(x: Any) -> str:
+    """A cell as HTML: empty as '-', numbers to 4 significant digits (a CSV's
+    10.681818181818182 reads 10.68), text escaped."""
     if x is None or x == "":
         return "-"
-    if isinstance(x, float):
-        return f"{x:.4g}"
+    v = _number(x)
+    if v is not None and math.isfinite(v):
+        return f"{v:.4g}"
     return html.escape(str(x))
 
 
 def _table(headers: list[str], rows: list[list[Any]], cls: str = "") -> str:
-    out = [f'<table class="{cls}"><tr>' + "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    """A table that scrolls inside its own box if it is still wider than the page."""
+    out = [f'<div class="scroll"><table class="{cls}"><tr>'
+           + "".join(f"<th>{html.escape(h.replace('_', ' '))}</th>" for h in headers)
            + "</tr>"]
     out += ["<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in r) + "</tr>" for r in rows]
-    return "\n".join(out) + "</table>"
+    return "\n".join(out) + "</table></div>"
 
 
 def _img(path: Path) -> str:
@@ -104,13 +124,22 @@ def _video(path: Path, vid: str, expected: float | None) -> str:
     exp = "?" if expected is None else f"{expected:.3f}"
     return (f'<video id="{vid}" controls muted playsinline preload="auto" '
             f'data-expected-duration="{exp}" src="data:video/mp4;base64,{data}"></video>'
-            f'<div class="video-status" id="{vid}-status">not loaded yet</div>')
+            f'<div class="video-status" id="{vid}-status"></div>')
 
 
 def _page(title: str, body: list[str]) -> str:
     return ("<!doctype html><html><head><meta charset='utf-8'>"
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
             + "\n".join(body) + f"<script>{SCRIPT}</script></body></html>\n")
+
+
+WORLD_ROWS = (("agents_total", "agents"), ("arrived", "arrived"), ("stuck", "stuck"),
+              ("timeout", "timed out"), ("all_arrived", "all arrived"),
+              ("contacts", "contacts"), ("success", "success (all arrived, no contact)"),
+              ("min_clearance", "min clearance [m]"),
+              ("time_all_arrived", "time all arrived [s]"),
+              ("mean_time_to_goal", "mean time to goal [s]"),
+              ("total_path_length", "total path length [m]"), ("E_total", "E total"))
 
 
 def _run_body(folder: Path) -> tuple[str, list[str]]:
@@ -121,9 +150,7 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
             f"<p>{_esc(m.get('source', ''))}: control {_esc(m['control'])}, dt "
             f"{_esc(m['dt'])}, seed {_esc(m['seed'])}, ended by {_esc(m['ended_by'])}"
             + (" (interrupted)" if m.get("interrupted") is True else "") + "</p>"]
-    world_rows = [[k, s.get(k)] for k in ("agents_total", "arrived", "stuck", "timeout", "success",
-                                      "contacts", "min_clearance", "time_all_arrived",
-                                      "mean_time_to_goal", "total_path_length", "E_total")]
+    world_rows = [[label, s.get(k)] for k, label in WORLD_ROWS]
     body += ["<h2>World</h2>", _table(["metric", "value"], world_rows, "world")]
     checks = m["expect"]["checks"]
     if checks:
@@ -131,8 +158,10 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
                  _table(["key", "want", "got", "ok"],
                         [[c["key"], c["want"], c["got"], c["ok"]] for c in checks], "expect")]
     cols = ["id", "status", "time_to_goal", "path_length", "min_clearance", "contacts", "E"]
+    heads = ["id", "status", "time to goal [s]", "path length [m]", "min clearance [m]",
+             "contacts", "E"]
     body += ["<h2>Agents</h2>",
-             _table(cols, [[a[c] for c in cols] for a in s["agents"]], "agents")]
+             _table(heads, [[a[c] for c in cols] for a in s["agents"]], "agents")]
     if regular(folder, "video.mp4"):
         body += ["<h2>Video</h2>",
                  _video(folder / "video.mp4", "video-0", _duration(m.get("video")))]
@@ -158,6 +187,28 @@ def _csv(path: Path) -> tuple[list[str], list[list[str]]]:
     return r[0], [(row + [""] * width)[:width] for row in r[1:]]
 
 
+def _sort_key(cell: str) -> tuple[int, float, str]:
+    """Numbers in numeric order (seed 2 before 10), text after them."""
+    try:
+        return (0, float(cell), "")
+    except ValueError:
+        return (1, 0.0, cell)
+
+
+def _sorted_runs(header: list[str], rows: list[list[str]]) -> list[list[str]]:
+    """A sweep's runs by world, planner, seed, then the swept values (results.csv keeps
+    them in the order they finished)."""
+    first = [c for c in ("world", "planner", "seed") if c in header]
+    cols = [header.index(c) for c in first]
+    ends = {"success", "all_arrived"}
+    swept = []
+    for i in range(header.index("seed") + 1 if "seed" in header else 0, len(header)):
+        if header[i] in ends:
+            break
+        swept.append(i)
+    return sorted(rows, key=lambda r: [_sort_key(r[i]) for i in cols + swept])
+
+
 def _sweep_body(folder: Path) -> tuple[str, list[str]]:
     title = f"apfcc2d sweep: {folder.name}"
     body = [f"<h1>{html.escape(title)}</h1>"]
@@ -167,7 +218,10 @@ def _sweep_body(folder: Path) -> tuple[str, list[str]]:
     for png in _files(folder, "*.png"):
         body += [f"<h2>{html.escape(png.stem)}</h2>", _img(png)]
     h, rows = _csv(folder / "results.csv")
-    keep = [i for i, c in enumerate(h) if c != "key"]
+    rows = _sorted_runs(h, rows)
+    # the run's identity and bookkeeping stay in results.csv; an error column only if any
+    keep = [i for i, c in enumerate(h) if c not in ("key", "video", "wall_s", "steps")
+            and (c != "error" or any(r[i] for r in rows))]
     body += [f"<h2>Runs ({len(rows)})</h2>",
              _table([h[i] for i in keep], [[r[i] for i in keep] for r in rows], "results")]
     videos = _files(folder / "videos", "*.mp4")

@@ -53,22 +53,39 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
-    ax.set_title(f"{world.name}: paths")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{world.name}: paths (o start, x goal; grey: obstacles at t = 0, dotted: their "
+                 "tracks)", fontsize=9)
     if n <= 12:
         ax.legend(fontsize=7, loc="best")
     names = [_save(fig, out_dir / "paths.png", plt)]
     fig, ax = plt.subplots(figsize=(8, 4))
+    _commands(ax, tr, body, world, colours)
+    names.append(_save(fig, out_dir / "forces.png", plt))
+    return names
+
+
+def _commands(ax, tr, body, world: World, colours: np.ndarray) -> None:
+    """|planner command| of the first 12 agents against time, in its unit (m/s under
+    velocity control, N under force control), with the limit it is clipped to: the
+    planner may ask for more than the body is allowed, and the plot says so."""
+    n = len(world.agents)
+    force = world.control == "force"
     for a, ag in enumerate(world.agents[:12]):
         sel = body == a
         mag = np.hypot(tr["fx"][sel], tr["fy"][sel])
         ax.plot(tr["t"][sel], mag, color=colours[a], lw=1, label=ag.id)
+    limits = {a.max_force if force else a.max_speed for a in world.agents[:12]}
+    if len(limits) == 1:
+        ax.axhline(limits.pop(), color="0.3", lw=0.8, ls="--",
+                   label=f"{'max_force' if force else 'max_speed'} (clipped above)")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("|planner command|")
-    ax.set_title(f"{world.name}: force against time")
+    ax.set_ylabel("|planner command| [N]" if force else "|planner command| [m/s]")
+    ax.set_title(f"{world.name}: the planner's command before clipping, against time",
+                 fontsize=9)
     if n <= 12:
         ax.legend(fontsize=7, loc="best")
-    names.append(_save(fig, out_dir / "forces.png", plt))
-    return names
 
 
 def _tracks(tr: dict[str, np.ndarray], body: np.ndarray, ids: np.ndarray) -> list[np.ndarray]:
