@@ -123,3 +123,17 @@ def test_rerender_draws_the_recorded_sensing_as_the_live_video(tmp_path):
     plain = tmp_path / "plain.mp4"
     assert main(["render", str(run_dir), "-o", str(plain), "--quiet", "--no-sensing"]) == 0
     assert not all(np.array_equal(a, b) for a, b in zip(live, frames(plain), strict=True))
+
+
+def test_every_frame_has_a_legend_of_the_worlds_kinds_and_a_scale_bar():
+    from apfcc2d.render.frame import FrameDrawer, _nice_length
+    from apfcc2d.world import build, load
+    from tests.conftest import WORLDS
+
+    assert [_nice_length(x) for x in (0.7, 1.0, 3.9, 7.0, 18.0)] == [0.5, 1.0, 2.0, 5.0, 10.0]
+    walkers = FrameDrawer(load(WORLDS / "pedestrians_corridor.json"), 1280, 720)
+    assert walkers.legend == ["robot", "goal", "obstacle", "pedestrian"]
+    d = FrameDrawer(build(DOC), 480, 360)
+    assert d.legend == ["robot", "goal", "obstacle", "moving obstacle"]
+    band = d.base[:52, 240:]  # too narrow for one line: the legend's own line, drawn
+    assert (band != band[0, 0]).any()

@@ -14,6 +14,7 @@ from apfcc2d.world.robot import effective_sensing, lidar_offsets
 BG = (250, 250, 250)
 OBSTACLE = (150, 150, 150)
 OBSTACLE_MOVING = (120, 120, 170)
+PEDESTRIAN = (60, 160, 230)  # BGR: orange, so a walker is told from a scripted obstacle
 INK = (40, 40, 40)
 
 
@@ -53,15 +54,44 @@ def _outline_at(o, pos, angle: float) -> np.ndarray:
 
 
 def fill_colours(world: World) -> list[tuple[int, int, int]]:
-    """Each obstacle's BGR fill: its ``color``, else grey (reddish brown when it moves)."""
+    """Each obstacle's BGR fill: its ``color``, else orange for a pedestrian, grey (reddish
+    brown when it moves) for the rest."""
     out = []
     for o in world.obstacles:
-        if o.color is None:
+        if o.color is None and o.behavior is not None:
+            out.append(PEDESTRIAN)
+        elif o.color is None:
             out.append(OBSTACLE_MOVING if o.moves else OBSTACLE)
         else:
             r, g, b = (int(o.color[k:k + 2], 16) for k in (1, 3, 5))
             out.append((b, g, r))
     return out
+
+
+LEGEND_FONT = cv2.FONT_HERSHEY_SIMPLEX
+SCALE_BAR = 140  # pixels of the legend line kept for the scale bar and its length
+
+
+def _goal_mark(img: np.ndarray, p: tuple[int, int], colour, r: int) -> None:
+    """A goal: a ring with a cross in the robot's colour (a target, not a body)."""
+    cv2.circle(img, p, r, colour, 1, cv2.LINE_AA)
+    cv2.drawMarker(img, p, colour, cv2.MARKER_CROSS, 2 * r, 1)
+
+
+def _pedestrian_mark(img: np.ndarray, p: tuple[int, int], r: int, colour) -> None:
+    """A pedestrian: its disc with a dark centre dot, unlike a scripted obstacle's."""
+    cv2.circle(img, p, r, colour, -1, cv2.LINE_AA)
+    cv2.circle(img, p, r, INK, 1, cv2.LINE_AA)
+    cv2.circle(img, p, max(1, r // 3), INK, -1, cv2.LINE_AA)
+
+
+def _nice_length(target: float) -> float:
+    """A round length (1, 2 or 5 times a power of ten) at most ``target`` metres, for the
+    scale bar."""
+    if not np.isfinite(target) or target <= 0:
+        return 1.0
+    k = 10.0 ** np.floor(np.log10(target))
+    return float(max(m * k for m in (1, 2, 5) if m * k <= target))
 
 
 def palette(n: int) -> np.ndarray:
@@ -98,7 +128,10 @@ class FrameDrawer:
         self.lo, self.hi = lo, hi
         self.bounded = world.bounds is not None
         self.sensing = self._sensing_geometry(world)
-        top = 30  # room for the status line
+        self.pedestrians = np.array([o.behavior is not None for o in world.obstacles], bool)
+        self.legend = self._legend_items(world)
+        # room for the status line, and a second line for the legend if it does not fit
+        top = 30 if self._legend_width() + 420 <= width else 52
         pad = 12
         sx = (width - 2 * pad) / (hi[0] - lo[0])
         sy = (height - 2 * pad - top) / (hi[1] - lo[1])
@@ -109,6 +142,7 @@ class FrameDrawer:
         if self.bounded:
             a, b = self.px(lo[None])[0], self.px(hi[None])[0]
             cv2.rectangle(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
+        self._draw_key(top)
         # What never moves is drawn once: goals, static obstacles.
         self.rad = np.maximum(1, np.rint(self.radius * self.scale)).astype(int)
         self.obstacles = world.obstacles
@@ -122,13 +156,64 @@ class FrameDrawer:
         self.trail_lut = (bg + (self.colours[None, :, :] - bg) * fades[:, None, None]
                           ).astype(np.uint8)
 
+    def _legend_items(self, world: World) -> list[str]:
+        """The kinds of body this world has, in the legend's order."""
+        items = ["robot", "goal"]
+        if any(not o.moves for o in world.obstacles):
+            items.append("obstacle")
+        if any(o.moves and o.behavior is None for o in world.obstacles):
+            items.append("moving obstacle")
+        if self.pedestrians.any():
+            items.append("pedestrian")
+        return items
+
+    def _legend_width(self) -> int:
+        """Pixels the legend takes: the scale bar, then a mark and a word per item."""
+        return SCALE_BAR + sum(22 + cv2.getTextSize(t, LEGEND_FONT, 0.45, 1)[0][0] + 12
+                               for t in self.legend)
+
+    def _scale_bar(self, img: np.ndarray, x: int, y: int) -> None:
+        """A bar of a round length (at most 80 px) with its length in metres."""
+        metres = _nice_length(80.0 / self.scale)
+        length = max(1, int(round(metres * self.scale)))
+        aa = cv2.LINE_AA
+        cv2.line(img, (x, y - 4), (x + length, y - 4), INK, 2, aa)
+        for xe in (x, x + length):
+            cv2.line(img, (xe, y - 9), (xe, y + 1), INK, 1, aa)
+        cv2.putText(img, f"{metres:g} m", (x + length + 5, y), LEGEND_FONT, 0.45, INK, 1, aa)
+
+    def _draw_key(self, top: int) -> None:
+        """A scale bar and the legend (top right) in the base image, so a reader can read
+        distances and tell robots, obstacles, pedestrians and goals apart."""
+        img, aa = self.base, cv2.LINE_AA
+        x = max(10, self.w - 10 - self._legend_width())
+        y = 18 if top == 30 else 42
+        self._scale_bar(img, x, y)
+        x += SCALE_BAR
+        marks = {"robot": lambda p: (cv2.circle(img, p, 6, self._robot_colour(), -1, aa),
+                                     cv2.circle(img, p, 6, INK, 1, aa)),
+                 "goal": lambda p: _goal_mark(img, p, self._robot_colour(), 6),
+                 "obstacle": lambda p: (cv2.circle(img, p, 6, OBSTACLE, -1, aa),
+                                        cv2.circle(img, p, 6, INK, 1, aa)),
+                 "moving obstacle": lambda p: (cv2.circle(img, p, 6, OBSTACLE_MOVING, -1, aa),
+                                               cv2.circle(img, p, 6, INK, 1, aa)),
+                 "pedestrian": lambda p: _pedestrian_mark(img, p, 6, PEDESTRIAN)}
+        for t in self.legend:
+            marks[t]((x + 7, y - 4))
+            cv2.putText(img, t, (x + 18, y), LEGEND_FONT, 0.45, INK, 1, aa)
+            x += 22 + cv2.getTextSize(t, LEGEND_FONT, 0.45, 1)[0][0] + 12
+
+    def _robot_colour(self) -> tuple[int, int, int]:
+        """The first robot's colour, for the legend's robot and goal."""
+        return tuple(int(x) for x in self.colours[0]) if self.n else INK
+
     def _draw_static(self, world: World) -> None:
         """What never moves, drawn once into the base image: goals, routes, static shapes
         and static circles."""
         G = self.px(self.goal)
         for a in range(self.n):
             c = tuple(int(x) for x in self.colours[a])
-            cv2.drawMarker(self.base, tuple(G[a]), c, cv2.MARKER_CROSS, max(8, int(self.rad[a])), 2)
+            _goal_mark(self.base, tuple(G[a]), c, max(4, int(self.rad[a])))
         n = self.n
         for a, ag in enumerate(world.agents):  # routes: thin polylines
             if ag.path:
@@ -225,6 +310,8 @@ class FrameDrawer:
             if ob.shape != "circle":  # turning ones at their angle at time t
                 self._shape(img, ob, s.pos[o], ob.angle + ob.angular_velocity * s.t,
                             self.fill[o - n])
+            elif self.pedestrians[o - n]:
+                _pedestrian_mark(img, tuple(P[o]), int(rad[o]), self.fill[o - n])
             else:
                 cv2.circle(img, tuple(P[o]), int(rad[o]), self.fill[o - n], -1, aa)
                 cv2.circle(img, tuple(P[o]), int(rad[o]), INK, 1, aa)
