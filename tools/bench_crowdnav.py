@@ -130,7 +130,13 @@ def write_page(lines: list[str]) -> None:
     head = text.split("<!-- generated -->")[0] if "<!-- generated -->" in text else text
     PAGE.write_text(head + "<!-- generated -->\n\n## Published (CrowdNav test set)\n\n"
                     + "\n".join(pub) + "\n\n## Measured here\n\n`python tools/bench_crowdnav.py`"
-                    " (2-core machine):\n\n" + "\n".join(lines) + "\n")
+                    f" at commit {_commit()} (2-core machine):\n\n" + "\n".join(lines) + "\n")
+
+
+def _commit() -> str:
+    """The commit measured, so the page says which code its numbers belong to."""
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                          capture_output=True, text=True).stdout.strip() or "unknown"
 
 
 if __name__ == "__main__":

@@ -1,11 +1,15 @@
-"""Write the README's scenario-suite table from what the code measures now.
+"""Write the README's scenario-suite table and its corner_goals seed sentence from what the
+code measures now.
 
 Runs ``apfcc2d compare worlds/*.json --planners apfcc,apf,orca`` (no video) and writes the
-table between the README's ``<!-- world-table -->`` markers, with the commit it measured.
+table between the README's ``<!-- world-table -->`` markers, and a sweep of
+``corner_goals`` over 12 seeds under both escapes for the sentence between
+``<!-- corner-seeds -->`` markers, each with the commit it measured.
 ``tests/test_readme.py`` re-runs the cheap worlds and fails when a cell no longer matches.
 
-    python tools/gen_readme_tables.py          # measure and rewrite the table
-    python tools/gen_readme_tables.py --check  # exit 1 if the table's rows are not every world
+    python tools/gen_readme_tables.py               # measure and rewrite both
+    python tools/gen_readme_tables.py --only seeds  # only the seed sentence
+    python tools/gen_readme_tables.py --check       # exit 1 if a row or marker is missing
 """
 
 from __future__ import annotations
@@ -106,25 +110,70 @@ def readme_cells(text: str) -> dict[str, list[str]]:
     return out
 
 
+SEEDS_BEGIN, SEEDS_END = "<!-- corner-seeds -->", "<!-- /corner-seeds -->"
+
+
+def seeds_sentence(results_csv: Path, commit: str) -> str:
+    """How many of corner_goals' seeds each escape ran clean, and the contacts of the rest."""
+    by: dict[str, list[int]] = {}
+    with open(results_csv, newline="") as f:
+        for r in csv.DictReader(f):
+            by.setdefault(r["planner.escape"], []).append((int(r["seed"]), int(r["contacts"])))
+    union = [c for _, c in sorted(by["union"])]
+    cone = [c for _, c in sorted(by["per_cone"])]
+    rest = [c for c in union if c]
+    return (f"{SEEDS_BEGIN}Over {len(union)} seeds of `corner_goals` (`apfcc2d sweep "
+            f"worlds/corner_goals.json --seeds 0-{len(union) - 1} --set "
+            f"planner.escape=union,per_cone`, `python tools/gen_readme_tables.py` at commit "
+            f"{commit}) the default planner was clean in {union.count(0)}"
+            + (f" (the others: {', '.join(map(str, rest))} contacts, parked agents caught in "
+               "a corner by obstacles)" if rest else "")
+            + f"; the per-cone law was clean in {cone.count(0)}, with up to {max(cone)} "
+            f"contacts.{SEEDS_END}")
+
+
+def _between(text: str, begin: str, end: str, new: str) -> str:
+    """``text`` with what lies from ``begin`` to ``end`` replaced by ``new``."""
+    head, rest = text.split(begin, 1)
+    return head + new + rest.split(end, 1)[1]
+
+
+def measure_seeds(commit: str) -> str:
+    """The corner_goals sweep, as the README's sentence."""
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([sys.executable, "-m", "apfcc2d", "sweep",
+                        str(ROOT / "worlds" / "corner_goals.json"), "--seeds", "0-11",
+                        "--set", "planner.escape=union,per_cone", "-j", "2", "-o", f"{d}/s",
+                        "--quiet"], cwd=ROOT, check=True, capture_output=True)
+        return seeds_sentence(Path(d) / "s" / "results.csv", commit)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only check the table covers "
-                    "every world of worlds/")
+                    "every world of worlds/ and the seed sentence is there")
+    ap.add_argument("--only", choices=("table", "seeds"), help="measure one part only")
     a = ap.parse_args()
     worlds = sorted((ROOT / "worlds").glob("*.json"))
+    text = README.read_text()
     if a.check:
-        got = set(readme_cells(README.read_text()))
-        return 0 if got == {w.stem for w in worlds} == set(LABELS) else 1
+        got = set(readme_cells(text))
+        ok = got == {w.stem for w in worlds} == set(LABELS) and SEEDS_BEGIN in text
+        return 0 if ok else 1
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip() or "unknown"
+    if a.only != "table":
+        sentence = measure_seeds(commit)
+        README.write_text(_between(README.read_text(), SEEDS_BEGIN, SEEDS_END, sentence))
+        print(sentence)
+    if a.only == "seeds":
+        return 0
     with tempfile.TemporaryDirectory() as d:
         subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
                         "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
                        cwd=ROOT, check=True)
         cells = rows_of(Path(d) / "c" / "compare.csv")
-    text = README.read_text()
-    head, rest = text.split(BEGIN, 1)
-    README.write_text(head + table(cells, commit) + rest.split(END, 1)[1])
+    README.write_text(_between(README.read_text(), BEGIN, END, table(cells, commit)))
     print(table(cells, commit))
     return 0
 
