@@ -125,6 +125,10 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
                                       "contacts", "min_clearance", "time_all_arrived",
                                       "mean_time_to_goal", "total_path_length", "E_total")]
     body += ["<h2>World</h2>", _table(["metric", "value"], world_rows, "world")]
+    social = s.get("social")  # older run folders have none
+    if isinstance(social, dict) and social:
+        body += ["<h2>Social (docs/social-metrics.md)</h2>",
+                 _table(["metric", "value"], [[k, v] for k, v in social.items()], "social")]
     checks = m["expect"]["checks"]
     if checks:
         body += ["<h2>Expectations</h2>",

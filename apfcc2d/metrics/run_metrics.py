@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.metrics.social import SocialMetrics, run_totals
+
 _STILL = 1e-9  # speed below which a heading is undefined
 DISCOMFORT = 0.2  # m: a surface gap under this is a "discomfort" step (CrowdNav's number)
 
@@ -91,6 +93,8 @@ class RunMetrics:
         self.jerk_steps = np.zeros(n, np.int64)
         self._hist: np.ndarray | None = None  # (3, n, 2): the last three positions
         self._dir: np.ndarray | None = None
+        #: social-navigation measures (``social``), set by the simulation; None: not kept
+        self.social: SocialMetrics | None = None
 
     def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
         """Take the agents' positions and turn rates (after ``update`` of the same step)."""
@@ -218,6 +222,9 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
             "jerk_rms": (float(np.sqrt(metrics.jerk_sq[n] / metrics.jerk_steps[n]))
                          if metrics.jerk_steps[n] else None),
         })
+        if metrics.social is not None:
+            agents[-1].update(metrics.social.agent(n, float(metrics.length[n]),
+                                                   bool(metrics.arrived[n])))
     arrived = int(metrics.arrived.sum())
     times = metrics.arrival_time[metrics.arrived]
     clearance = metrics.min_clearance
@@ -239,6 +246,7 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
                                  if metrics.steps.sum() else None),
         "swept_collision_free": int(metrics.swept_collisions.sum()) == 0,
         "E_total": float(metrics.E.sum()),
+        **({"social": run_totals(agents)} if metrics.social is not None else {}),
         "agents": agents,
     }
 

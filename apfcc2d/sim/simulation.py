@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
+from apfcc2d.metrics.social import SocialMetrics
 from apfcc2d.planners import PlannerInput, PlannerOutput, get_planner, sensing_range
 from apfcc2d.planners.capsules import closest_points, with_virtual_discs
 from apfcc2d.sim.capsule_table import CapsuleSearch, Shapes
@@ -169,6 +170,17 @@ class Simulation(RouteFollowing):
         self.t = 0.0
         self._prev_pos: np.ndarray | None = None
         self._robots(world, b)
+        self._social(b)
+
+    def _social(self, b: Bodies) -> None:
+        """The social measures' accumulator: persons are the pedestrians (``behavior``)."""
+        members = [g.members for g in self.motion.pedestrians]
+        self.persons = (np.concatenate(members).astype(np.intp) if members
+                        else np.zeros(0, np.intp))
+        rng = None if self.perception is None else self.perception.range
+        self.metrics.social = SocialMetrics(self.n, self.world.dt, self.radius, self.persons,
+                                            self.body_r[self.persons], rng, b.start[: self.n],
+                                            self.goal)
 
     def _robots(self, world: World, b: Bodies) -> None:
         """Headings of every body, perception and lidar (``kinematics``, ``perception``,
@@ -308,6 +320,10 @@ class Simulation(RouteFollowing):
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(s.pos[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
+        m = self.metrics
+        m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], self.goal,
+                        s.pos[self.persons], ~m.arrived | (m.arrival_time == m.t),
+                        ~m.arrived & (m.t - m.last_progress >= m.stuck_window))
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,

@@ -22,6 +22,10 @@ METRIC_COLUMNS = ["success", "arrived", "agents_total", "stuck", "timeout", "con
                   "collision_free", "swept_collision_free", "min_clearance",
                   "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
                   "discomfort_frequency", "steps", "t_end"]
+#: the run's social measures (metrics.json ``summary.social``, docs/social-metrics.md)
+SOCIAL_COLUMNS = ["intimate_time", "personal_time", "social_time", "intrusion_steps",
+                  "intrusion_time_ratio", "social_distance", "path_irregularity",
+                  "path_efficiency", "time_not_moving", "deadlocks"]
 
 
 class SweepError(ValueError):
@@ -174,6 +178,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
             res = run(world, None, video=False)
         m = res.metrics
         row.update({k: m["summary"].get(k, m.get(k)) for k in METRIC_COLUMNS})
+        row.update({k: m["summary"].get("social", {}).get(k) for k in SOCIAL_COLUMNS})
         row["expect_ok"] = m["expect"]["ok"]
         row["error"] = ""
     except Exception as e:  # a failed run is a row, never a lost sweep
@@ -182,10 +187,11 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-METRIC_FIELDS = {"world", "planner", "seed", *METRIC_COLUMNS, "expect_ok", "error", "wall_s",
-                 "key", "video"}
+METRIC_FIELDS = {"world", "planner", "seed", *METRIC_COLUMNS, *SOCIAL_COLUMNS, "expect_ok",
+                 "error", "wall_s", "key", "video"}
 
 
 def _columns(set_keys: list[str]) -> list[str]:
-    return ["world", "planner", "seed", *set_keys, *METRIC_COLUMNS, "expect_ok", "error",
+    return ["world", "planner", "seed", *set_keys, *METRIC_COLUMNS, *SOCIAL_COLUMNS,
+            "expect_ok", "error",
             "wall_s", "video", "key"]

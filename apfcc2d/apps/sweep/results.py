@@ -82,6 +82,26 @@ def _crowdnav_rates(ok: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def _social(ok: list[dict[str, Any]]) -> dict[str, Any]:
+    """The social measures over runs (docs/social-metrics.md), as CrowdNav++'s evaluation
+    pools them: ITR the mean of the runs' ratios, SD the mean over every intrusion step of
+    every run; zone times, time not moving, irregularity and efficiency the runs' means;
+    deadlocks the share of runs with one."""
+    out: dict[str, Any] = {}
+    for key in ("intimate_time", "personal_time", "social_time", "intrusion_time_ratio",
+                "path_irregularity", "path_efficiency", "time_not_moving"):
+        xs = _num(ok, key)
+        out[key] = sum(xs) / len(xs) if xs else None
+    pairs = [(float(r["social_distance"]), float(r["intrusion_steps"])) for r in ok
+             if r.get("social_distance") not in (None, "", "None")
+             and r.get("intrusion_steps") not in (None, "", "None")]
+    n = sum(c for _, c in pairs)
+    out["social_distance"] = sum(d * c for d, c in pairs) / n if n else None
+    dl = _num(ok, "deadlocks")
+    out["deadlock_rate"] = sum(x > 0 for x in dl) / len(dl) if dl else None
+    return out
+
+
 def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str, Any]]:
     """Per planner and swept value: success and collision rate, mean and spread."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
@@ -96,6 +116,7 @@ def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str,
         row["collision_rate"] = (sum(not _truth(r["collision_free"]) for r in ok) / len(ok)
                                  if ok else None)
         row.update(_crowdnav_rates(ok))
+        row.update(_social(ok))
         for name, col in (("time", "time_all_arrived"), ("clearance", "min_clearance"),
                           ("E", "E_total")):
             xs = _num(ok, col)

@@ -1,0 +1,183 @@
+"""Social-navigation measures, accumulated step by step from arrays (docs/social-metrics.md).
+
+Each is defined as the benchmark that reports it defines it in its code:
+
+- **Proxemic zones** (HuNavSim, robotics-upo/hunav_sim,
+  ``hunav_evaluator/hunav_evaluator/hunav_metrics.py``, ``space_intrusions`` and
+  ``indicator_function``): each step the robot is in the zone of its *closest* person by
+  *surface* distance (centre distance minus both radii, clipped at 0): intimate < 0.45 m,
+  personal [0.45, 1.2), social [1.2, 3.6). HuNavSim reports the share of steps; here the
+  time (s, steps x dt) and the share.
+- **Intrusion time ratio and social distance** (CrowdNav++, Shuijing725/
+  CrowdNav_Prediction_AttnGraph, ``crowd_sim/envs/crowd_sim_var_num.py``, ``calc_reward``
+  with ``danger_zone='future'`` and ``calc_human_future_traj('truth')``, counted in
+  ``rl/evaluation.py``): a step is an intrusion when the robot's position is within
+  robot radius + 0.3 m (``config.humans.radius``, whatever the person's own radius) of
+  where a person it sees (surface gap within its sensor range) truly is in any of the next
+  5 steps of 0.25 s (1.25 s); ITR = intrusion steps / steps; SD = the smallest of those
+  centre distances, averaged over intrusion steps. Our future is the recorded one: each step
+  is judged ``horizon`` seconds later (the last steps of a run with the future it had).
+- **Path irregularity** (SocNavBench, CMU-TBD/SocNavBench, ``metrics/cost_functions.py``,
+  ``path_irregularity``): the mean over steps of the angle between the robot's heading and
+  the ray to its goal (rad). SocNavBench's docstring and paper define it so; its code takes
+  the angle between the ray and the robot's *position vector*, which we take to be a slip.
+- **Path efficiency** (SEAN 2.0; SocNavBench's ``path_length_ratio`` is its inverse): the
+  straight-line distance from start to goal over the path length travelled up to arrival
+  (1 = straight; None for an agent that did not arrive).
+- **Time not moving** (HuNavSim, ``time_not_moving``): time with linear speed < 0.01 m/s and
+  turn rate < 0.02 rad/s.
+- **Deadlock** (navground's and issue 22's: no progress for a set time while not arrived):
+  time spent in one (RunMetrics' ``stuck_window`` / ``stuck_progress``), and whether any.
+
+Everything counts the steps of an agent up to its arrival (as path length does). "Person":
+an obstacle with a ``behavior`` (a pedestrian), as CrowdNav++ counts its humans.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+ZONES = (("intimate", 0.0, 0.45), ("personal", 0.45, 1.2), ("social", 1.2, 3.6))  # HuNavSim
+ITR_MARGIN = 0.3  # m: CrowdNav++'s config.humans.radius, added to the robot's radius
+ITR_HORIZON = 1.25  # s: CrowdNav++'s predict_steps (5) x time_step (0.25)
+STILL_SPEED, STILL_TURN = 0.01, 0.02  # HuNavSim's time_not_moving thresholds (m/s, rad/s)
+
+
+def _pairs(a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """(row of a, row of b) pairs with centres within reach, in a fixed order."""
+    if not len(a) or not len(b):
+        z = np.zeros(0, np.intp)
+        return z, z.copy()
+    sdm = cKDTree(a).sparse_distance_matrix(cKDTree(b), reach, output_type="ndarray")
+    i, j = sdm["i"].astype(np.intp), sdm["j"].astype(np.intp)
+    order = np.lexsort((j, i))
+    return i[order], j[order]
+
+
+class SocialMetrics:
+    """Per-agent social accumulators for one run: n agents, persons at body rows ``persons``."""
+
+    def __init__(self, n: int, dt: float, radius: np.ndarray, persons: np.ndarray,
+                 person_radius: np.ndarray, sense_range: np.ndarray | None = None,
+                 start: np.ndarray | None = None, goal: np.ndarray | None = None) -> None:
+        self.n, self.dt = n, float(dt)
+        self.radius = np.asarray(radius, float)
+        self.persons = np.asarray(persons, np.intp)
+        self.person_radius = np.asarray(person_radius, float)
+        self.range = np.full(n, np.inf) if sense_range is None else np.asarray(sense_range, float)
+        self.straight = (np.full(n, np.nan) if start is None or goal is None
+                         else np.hypot(*(np.asarray(goal) - np.asarray(start)).T))
+        self.zone_steps = np.zeros((len(ZONES), n), np.int64)
+        self.steps = np.zeros(n, np.int64)
+        self.intrusions = np.zeros(n, np.int64)
+        self.intrusion_dist = np.zeros(n)
+        self.irregularity = np.zeros(n)
+        self.not_moving = np.zeros(n, np.int64)
+        self.deadlock_steps = np.zeros(n, np.int64)
+        self.k_future = max(1, int(round(ITR_HORIZON / self.dt)))
+        # the last k steps, not yet judged: (agents' positions, persons' positions, going)
+        self._past: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.finished = False
+
+    def update(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray, omega: np.ndarray,
+               goal: np.ndarray, person_pos: np.ndarray, going: np.ndarray,
+               stalled: np.ndarray) -> None:
+        """One step: the agents' state (n rows), the persons' positions (p rows), which agents
+        count this step (not arrived before it) and which are in a deadlock now."""
+        g = going.astype(np.int64)
+        self.steps += g
+        # proxemic zones by the surface gap to the closest person (HuNavSim)
+        pr = self.person_radius
+        reach = ZONES[-1][2] + float(self.radius.max(initial=0.0)) + float(pr.max(initial=0.0))
+        i, j = _pairs(pos, person_pos, reach)
+        gap = np.full(self.n, np.inf)
+        if len(i):
+            d = np.hypot(*(pos[i] - person_pos[j]).T) - self.radius[i] - pr[j]
+            np.minimum.at(gap, i, np.maximum(d, 0.0))
+        for z, (_, lo, hi) in enumerate(ZONES):
+            self.zone_steps[z] += g * ((gap >= lo) & (gap < hi))
+        # path irregularity: heading against the ray to the goal (SocNavBench)
+        ray = goal - pos
+        ang = np.abs((np.arctan2(ray[:, 1], ray[:, 0]) - heading + np.pi) % (2 * np.pi) - np.pi)
+        self.irregularity += np.where(going, ang, 0.0)
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
+        self.deadlock_steps += g * stalled
+        # intrusions are judged once the future they look at has been recorded (CrowdNav++)
+        self._past.append((pos.copy(), person_pos.copy(), going.copy()))
+        if len(self._past) > self.k_future:
+            self._intrusion(self._past[0], [p for _, p, _ in self._past[1:]])
+            self._past.pop(0)
+
+    def _intrusion(self, then: tuple[np.ndarray, np.ndarray, np.ndarray],
+                   future: list[np.ndarray]) -> None:
+        q, seen_at, going = then
+        if not len(future) or not len(seen_at):
+            return
+        zone = self.radius + ITR_MARGIN
+        best = np.full(self.n, np.inf)
+        for fut in future:  # the next k steps (five in CrowdNav++), not a loop over agents
+            i, j = _pairs(q, fut, float(zone.max()))
+            d = np.hypot(*(q[i] - fut[j]).T)
+            gap_then = np.hypot(*(q[i] - seen_at[j]).T) - self.radius[i] - self.person_radius[j]
+            hit = (d < zone[i]) & (gap_then <= self.range[i])
+            np.minimum.at(best, i[hit], d[hit])
+        hit = going & np.isfinite(best)
+        self.intrusions += hit
+        self.intrusion_dist += np.where(hit, best, 0.0)
+
+    def finish(self) -> None:
+        """Judge the last steps with the future they had (once, at the end of a run)."""
+        if self.finished:
+            return
+        self.finished = True
+        while self._past:
+            then = self._past.pop(0)
+            self._intrusion(then, [p for _, p, _ in self._past])
+
+    def agent(self, k: int, length: float, arrived: bool) -> dict[str, Any]:
+        """The per-agent numbers of metrics.json."""
+        self.finish()
+        steps = int(self.steps[k])
+        out: dict[str, Any] = {}
+        for z, (name, _, _) in enumerate(ZONES):
+            out[f"{name}_time"] = float(self.zone_steps[z, k] * self.dt)
+            out[f"{name}_share"] = float(self.zone_steps[z, k] / steps) if steps else None
+        out["intrusion_steps"] = int(self.intrusions[k])
+        out["intrusion_time_ratio"] = float(self.intrusions[k] / steps) if steps else None
+        out["social_distance"] = (float(self.intrusion_dist[k] / self.intrusions[k])
+                                  if self.intrusions[k] else None)
+        out["path_irregularity"] = float(self.irregularity[k] / steps) if steps else None
+        straight = self.straight[k]
+        out["path_efficiency"] = (float(straight / length) if arrived and length > 0
+                                  and np.isfinite(straight) else None)
+        out["time_not_moving"] = float(self.not_moving[k] * self.dt)
+        out["deadlock_time"] = float(self.deadlock_steps[k] * self.dt)
+        out["deadlock"] = bool(self.deadlock_steps[k] > 0)
+        return out
+
+
+def run_totals(agents: list[dict[str, Any]]) -> dict[str, Any]:
+    """The per-run social numbers: times summed, ITR the agents' mean, SD over all their
+    intrusion steps, path irregularity and efficiency the agents' means."""
+    if not agents:
+        return {}
+    out: dict[str, Any] = {}
+    for name, _, _ in ZONES:
+        out[f"{name}_time"] = float(sum(a[f"{name}_time"] for a in agents))
+    itr = [a["intrusion_time_ratio"] for a in agents if a["intrusion_time_ratio"] is not None]
+    out["intrusion_steps"] = int(sum(a["intrusion_steps"] for a in agents))
+    out["intrusion_time_ratio"] = float(np.mean(itr)) if itr else None
+    sd = [(a["social_distance"], a["intrusion_steps"]) for a in agents
+          if a["social_distance"] is not None]
+    out["social_distance"] = (float(sum(d * c for d, c in sd) / sum(c for _, c in sd))
+                              if sd else None)
+    for key in ("path_irregularity", "path_efficiency"):
+        xs = [a[key] for a in agents if a[key] is not None]
+        out[key] = float(np.mean(xs)) if xs else None
+    out["time_not_moving"] = float(sum(a["time_not_moving"] for a in agents))
+    out["deadlocks"] = int(sum(a["deadlock"] for a in agents))
+    return out
