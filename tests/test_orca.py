@@ -1,6 +1,7 @@
 """The ORCA baseline (extra [orca]) inside the same engine, and the vectorised planner
 against the scalar reference on a world of a few hundred agents."""
 
+import json
 import sys
 
 import numpy as np
@@ -31,6 +32,34 @@ def test_compare_sets_orca_beside_apf_and_apfcc(tmp_path, capsys):
                  "-o", str(out), "--quiet"]) == 0
     rows = (out / "compare.csv").read_text().splitlines()[1:]
     assert [r.split(",")[1] for r in rows] == ["apf", "apfcc", "orca"]
+
+
+def _orca_crossing(**params):
+    doc = json.loads((WORLDS / "crossing.json").read_text())
+    doc["planner"] = {"type": "orca", **params}
+    for a in doc["agents"]:
+        a.pop("planner", None)
+    return run(build(doc), None).metrics["summary"]
+
+
+def test_orca_parameters_defaults_are_rvo2s_and_a_margin_keeps_clearance():
+    pytest.importorskip("pyrvo")
+    base = _orca_crossing()
+    # the documented defaults, spelled out, are the defaults: the same run, bit for bit
+    same = _orca_crossing(neighbor_dist=15.0, max_neighbors=10, time_horizon=10.0,
+                          time_horizon_obst=10.0, safety_margin=0.0)
+    assert same["agents"] == base["agents"]
+    wide = _orca_crossing(safety_margin=0.3)
+    assert wide["min_clearance"] > base["min_clearance"] + 0.1
+
+
+@pytest.mark.parametrize("key,value", [("safety_margin", -0.1), ("time_horizon_obst", 0),
+                                       ("max_neighbors", 0), ("neighbor_dist", "far")])
+def test_orca_parameter_refusals_name_the_field(base_doc, key, value):
+    base_doc["planner"] = {"type": "orca", key: value}
+    with pytest.raises(WorldError, match=rf"planner.{key}") as e:
+        build(base_doc)
+    assert "\n" not in str(e.value)
 
 
 def test_orca_without_pyrvo_is_a_clear_refusal(monkeypatch, base_doc):

@@ -20,13 +20,22 @@ import numpy as np
 
 from apfcc2d.planners.contract import Param, PlannerInput, PlannerOutput, register_planner
 
-ORCA_PARAMS: dict[str, Param] = {
+ORCA_PARAMS: dict[str, Param] = {  # defaults: RVO2's examples (Circle: 15, 10, 10, 10)
     "neighbor_dist": Param(15.0, {"type": "number", "exclusiveMinimum": 0},
-                           "how far ORCA looks for neighbours"),
+                           "how far ORCA looks for neighbours, centre to centre (m; RVO2's "
+                           "neighborDist)"),
     "max_neighbors": Param(10, {"type": ["integer", "null"], "minimum": 1},
-                           "how many neighbours ORCA considers (null: 10)"),
+                           "how many neighbours ORCA considers, nearest first (null: 10; "
+                           "RVO2's maxNeighbors)"),
     "time_horizon": Param(10.0, {"type": "number", "exclusiveMinimum": 0},
-                          "ORCA's time horizon against other agents (s)"),
+                          "ORCA's time horizon against other bodies (s; RVO2's timeHorizon)"),
+    "time_horizon_obst": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                               "ORCA's time horizon against static obstacles (s; RVO2's "
+                               "timeHorizonObst; null: time_horizon)"),
+    "safety_margin": Param(0.0, {"type": "number", "minimum": 0, "maximum": 1e3},
+                           "extra clearance (m): the robot enters RVO2 with radius + this, "
+                           "so ORCA keeps it from every body (navground's safety_margin, "
+                           "CrowdNav++'s safety_space 0.15; RVO2 itself: 0)"),
     "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                         "preferred speed toward the goal (null: the agent's max_speed)"),
 }
@@ -95,12 +104,15 @@ def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo
     sim = pyrvo.RVOSimulator()
     sim.set_time_step(float(inp.dt or 0.1))
     vmax = float(inp.max_speed.max())
+    th_obst = p.get("time_horizon_obst")
     sim.set_agent_defaults(float(p["neighbor_dist"]), int(p["max_neighbors"] or 10),
-                           float(p["time_horizon"]), float(p["time_horizon"]),
+                           float(p["time_horizon"]),
+                           float(p["time_horizon"] if th_obst is None else th_obst),
                            float(inp.body_r[rows].max()), vmax)
+    margin = np.where(own, float(p.get("safety_margin") or 0.0), 0.0)
     for b in rows:  # once per run
         sim.add_agent(tuple(inp.body_q[b]))
-        sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b]))
+        sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b] + margin[b]))
     for a in range(inp.n):
         sim.set_agent_max_speed(int(rvo[inp.self_body[a]]), float(inp.max_speed[a]))
     for b in rows[~own[rows]]:
