@@ -129,3 +129,53 @@ def test_a_duplicate_behavior_is_refused():
     with pytest.raises(ValueError, match="already registered"):
         register_behavior("orca", {}, "again", info.make)
     assert get_behavior("orca") is info and behavior_names() == ["orca", "social_force"]
+
+
+def _renewing(new_goal, kind="social_force", seed=0, steps=150):
+    doc = {"name": "renew", "dt": 0.1, "duration": 30, "seed": seed,
+           "stop_when_arrived": False,
+           "agents": [{"id": "r", "start": [20, 20], "goal": [20, 20.05],
+                       "planner": {"type": "apf", "k": 0.0, "eta": 0.0}}],
+           "obstacles": [{"id": "h", "radius": 0.3, "position": [0, 0],
+                          "behavior": {"type": kind, "goal": [1, 0], "new_goal": new_goal}}]}
+    sim = Simulation(build(doc))
+    goals = []
+    for _ in range(steps):
+        sim.step()
+        goals.append(sim.motion.pedestrians[0].goals[0, 0].copy())
+    return np.unique(np.array(goals), axis=0)
+
+
+@pytest.mark.parametrize("kind", ["orca", "social_force"])
+def test_new_goal_on_arrival_in_a_region_drawn_from_the_seed(kind):
+    goals = _renewing({"region": {"min": [2, 2], "max": [4, 3]}}, kind)
+    assert len(goals) >= 3  # its first goal, then new ones each time it arrives
+    new = goals[~np.all(goals == [1.0, 0.0], axis=1)]
+    assert ((new >= [2, 2]) & (new <= [4, 3])).all()
+    again = _renewing({"region": {"min": [2, 2], "max": [4, 3]}}, kind)
+    assert np.array_equal(goals, again)  # the run's seed decides
+    other = _renewing({"region": {"min": [2, 2], "max": [4, 3]}}, kind, seed=1)
+    assert not np.array_equal(goals, other)
+
+
+def test_new_goal_crowdnav_pp_is_on_its_circle_clear_of_the_others():
+    goals = _renewing("crowdnav_pp", steps=30)
+    new = goals[~np.all(goals == [1.0, 0.0], axis=1)]
+    assert len(new) == 1
+    r = np.hypot(*new.T)  # on the 6 sqrt 2 circle, noise (U - 0.5) x 1 m/s in each axis
+    assert (np.abs(r - 6 * 2 ** 0.5) <= 0.5 * 2 ** 0.5 + 1e-9).all()
+
+
+@pytest.mark.parametrize("value,msg", [
+    ("somewhere", "obstacles[0].behavior.new_goal"),
+    ({"region": {"min": [0, 0]}}, "obstacles[0].behavior.new_goal"),
+    ({"circle": {"radius": -1}}, "obstacles[0].behavior.new_goal"),
+    ({"region": {"min": [0, 0], "max": [1, 1]}, "circle": {"radius": 1}},
+     "obstacles[0].behavior.new_goal"),
+])
+def test_new_goal_refusals_name_the_field(value, msg):
+    d = _ring("social_force", n=1)
+    d["obstacles"][0]["behavior"]["new_goal"] = value
+    with pytest.raises(WorldError, match=msg.replace("[", r"\[").replace("]", r"\]")) as e:
+        build(d)
+    assert "\n" not in str(e.value)

@@ -87,6 +87,26 @@ class BehaviorInfo:
 
 _REGISTRY: dict[str, BehaviorInfo] = {}
 
+_PT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+_NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
+_NEW_GOAL = {"anyOf": [
+    {"type": "null"}, {"enum": ["crowdnav_pp"]},
+    {"type": "object", "additionalProperties": False, "minProperties": 1,
+     "oneOf": [{"required": ["region"]}, {"required": ["circle"]}],
+     "properties": {
+         "region": {"type": "object", "required": ["min", "max"], "additionalProperties": False,
+                    "properties": {"min": _PT, "max": _PT}},
+         "circle": {"type": "object", "required": ["radius"], "additionalProperties": False,
+                    "properties": {"center": _PT, "noise": _NONNEG,
+                                   "radius": {"type": "number", "exclusiveMinimum": 0,
+                                              "maximum": 1e6}}},
+         "clearance": _NONNEG}}]}
+#: CrowdNav++'s new goal on arrival (crowd_sim.py, update_human_goal): a point on its circle
+#: (config.sim.circle_radius 6 sqrt 2) with noise (U - 0.5) x v_pref, clear of the robot and
+#: every other human (start and goal) by both radii + discomfort_dist 0.25
+CROWDNAV_PP_GOAL = {"circle": {"center": [0.0, 0.0], "radius": 6.0 * 2 ** 0.5, "noise": 1.0},
+                    "clearance": 0.25}
+
 COMMON: dict[str, Param] = {
     "goal": Param(None, {"type": ["array", "null"], "items": {"type": "number"},
                          "minItems": 2, "maxItems": 2},
@@ -111,6 +131,15 @@ COMMON: dict[str, Param] = {
     "goal_tolerance": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                             "a goal counts as reached within this distance (null: the "
                             "pedestrian's radius, as CrowdNav)"),
+    "new_goal": Param(None, _NEW_GOAL, "on reaching its last goal (without `loop`) the pedestrian "
+                      "takes a new one, drawn from the run's seed: `{\"region\": {\"min\": "
+                      "[x, y], \"max\": [x, y]}}` uniform in a box, `{\"circle\": "
+                      "{\"center\": [x, y], \"radius\": r, \"noise\": s}}` at a uniform "
+                      "angle on a circle plus a square noise of side s x preferred_speed, "
+                      "each redrawn until it keeps radius + radius + `clearance` (m, default 0) "
+                      "from every body and every goal of its group; `\"crowdnav_pp\"`: "
+                      "CrowdNav++'s rule (update_human_goal: circle of radius 6 sqrt 2 about "
+                      "the origin, noise 1, clearance 0.25); null: it stands"),
 }
 
 

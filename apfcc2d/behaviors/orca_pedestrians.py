@@ -33,6 +33,9 @@ ORCA_PARAMS: dict[str, Param] = {
                           "safer but makes pedestrians swerve earlier"),
     "time_horizon_obst": Param(5.0, {"type": "number", "exclusiveMinimum": 0},
                                "time horizon against static obstacles, s (CrowdNav: 5)"),
+    "safety_space": Param(0.0, {"type": "number", "minimum": 0, "maximum": 1e3},
+                          "added to every radius RVO2 is given (m): radius + 0.01 + this "
+                          "(CrowdNav: 0; CrowdNav++: 0.15, its config.orca.safety_space)"),
 }
 
 
@@ -45,6 +48,7 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
     state: dict[str, Any] = {}
     p0 = params[0]
     speed = np.array([float(p["preferred_speed"]) for p in params])
+    pad = float(p0.get("safety_space") or 0.0)
 
     def build(c: Crowd) -> None:
         """One RVO2 agent per member, then one per other body it sees (set-up only)."""
@@ -59,7 +63,7 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
         order = np.concatenate([c.members, others]).astype(np.intp)
         for row, b in enumerate(order):
             sim.add_agent(tuple(map(float, c.pos[b])))
-            sim.set_agent_radius(row, float(c.radius[b]) + 0.01)
+            sim.set_agent_radius(row, float(c.radius[b]) + 0.01 + pad)
             sim.set_agent_max_speed(row, float(speed[row]) if row < len(speed) else 1e6)
         if len(c.walls):  # RVO2's static obstacles: walls, polygons, polylines, bounds
             add_capsule_obstacles(sim, c.walls.a, c.walls.b, c.walls.r)
@@ -84,7 +88,8 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
 
 
 #: parameters that must be equal for pedestrians to share one controller
-SHARED = ("neighbor_dist", "max_neighbors", "time_horizon", "time_horizon_obst", "sees")
+SHARED = ("neighbor_dist", "max_neighbors", "time_horizon", "time_horizon_obst", "safety_space",
+          "sees")
 
 
 register_behavior("orca", ORCA_PARAMS, "ORCA (RVO2) pedestrians through pyrvo, CrowdNav's "

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from apfcc2d.behaviors import Crowd, Walls, get_behavior, goal_list
+from apfcc2d.behaviors.crowd import CROWDNAV_PP_GOAL
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
@@ -109,7 +110,8 @@ class ObstacleMotion:
 class _PedestrianGroup:
     """Pedestrians that share one behaviour controller, and their goals in turn."""
 
-    def __init__(self, name: str, rows: np.ndarray, n: int, params: list, radius: np.ndarray):
+    def __init__(self, name: str, rows: np.ndarray, n: int, params: list, radius: np.ndarray,
+                 seed: int = 0):
         info = get_behavior(name)
         self.rows, self.members = rows, n + rows
         self.control = info.make(params, self.members, radius)
@@ -122,15 +124,79 @@ class _PedestrianGroup:
         self.tol = np.array([radius[r] if p["goal_tolerance"] is None else p["goal_tolerance"]
                              for r, p in zip(self.members, params, strict=True)], float)
         self.at = np.zeros(len(rows), np.intp)
+        self._new_goals(params, seed)
+
+    def _new_goals(self, params: list, seed: int) -> None:
+        """Each member's ``new_goal`` rule as arrays (set-up only): kind 0 none, 1 region,
+        2 circle; box lo/hi, circle centre/radius/noise, clearance."""
+        k = len(self.rows)
+        self.ng_kind = np.zeros(k, np.intp)
+        self.ng_lo, self.ng_hi, self.ng_c = np.zeros((k, 2)), np.zeros((k, 2)), np.zeros((k, 2))
+        self.ng_r, self.ng_noise, self.ng_clear = np.zeros(k), np.zeros(k), np.zeros(k)
+        self.ng_speed = np.array([float(p["preferred_speed"]) for p in params])
+        for r, p in enumerate(params):
+            ng = CROWDNAV_PP_GOAL if p.get("new_goal") == "crowdnav_pp" else p.get("new_goal")
+            if not ng:
+                continue
+            self.ng_clear[r] = float(ng.get("clearance", 0.0))
+            if "region" in ng:
+                self.ng_kind[r] = 1
+                self.ng_lo[r], self.ng_hi[r] = ng["region"]["min"], ng["region"]["max"]
+            else:
+                self.ng_kind[r] = 2
+                c = ng["circle"]
+                self.ng_c[r] = c.get("center", (0.0, 0.0))
+                self.ng_r[r], self.ng_noise[r] = c["radius"], c.get("noise", 0.0)
+        # the run's own stream: the world's seed and this group's first body
+        self.rng = np.random.default_rng([int(seed), int(self.members[0]) if k else 0, 27])
 
     def step(self, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, n: int,
              dt: float, walls: Walls) -> np.ndarray:
-        goal = self.goals[np.arange(len(self.rows)), self.at]
+        rows = np.arange(len(self.rows))
+        goal = self.goals[rows, self.at]
         reached = np.hypot(*(pos[self.members] - goal).T) < self.tol
         more = (self.at + 1 < self.count) | self.loop
         self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
-        goal = self.goals[np.arange(len(self.rows)), self.at]
+        renew = reached & ~more & (self.ng_kind > 0)
+        if renew.any():
+            self.goals[rows[renew], self.at[renew]] = self._draw(np.flatnonzero(renew), pos,
+                                                                 radius)
+        goal = self.goals[rows, self.at]
         return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt, walls))
+
+    def _draw(self, who: np.ndarray, pos: np.ndarray, radius: np.ndarray,
+              batch: int = 8, rounds: int = 100) -> np.ndarray:
+        """New goals for members ``who`` by their rules, each the first of a batch of draws
+        that keeps both radii + clearance from every other body and every other member's
+        goal (redrawn up to ``rounds`` times, then the last draw). Arrays, no member loop."""
+        out = np.zeros((len(who), 2))
+        todo = np.arange(len(who))
+        goals = self.goals[np.arange(len(self.rows)), self.at]
+        others = np.concatenate([pos, goals])  # (m + k, 2)
+        r_other = np.concatenate([radius, radius[self.members]])
+        me = np.concatenate([self.members[who][:, None],
+                             (len(pos) + who)[:, None]], axis=1)  # the member's own rows
+        for _ in range(rounds):
+            w = who[todo]
+            u = self.rng.random((len(w), batch, 4))
+            box = self.ng_lo[w, None] + u[..., :2] * (self.ng_hi[w] - self.ng_lo[w])[:, None]
+            ang = u[..., 2] * 2 * np.pi
+            noise = (u[..., :2] - 0.5) * (self.ng_noise[w] * self.ng_speed[w])[:, None, None]
+            ring = (self.ng_c[w, None] + self.ng_r[w, None, None]
+                    * np.stack([np.cos(ang), np.sin(ang)], -1) + noise)
+            cand = np.where((self.ng_kind[w] == 1)[:, None, None], box, ring)  # (t, b, 2)
+            d = np.hypot(*(cand[:, :, None] - others[None, None]).transpose(3, 0, 1, 2))
+            need = radius[self.members[w]][:, None, None] + r_other + self.ng_clear[w, None, None]
+            own = np.zeros((len(w), 1, len(others)), bool)
+            own[np.arange(len(w)), 0, me[todo, 0]] = True
+            own[np.arange(len(w)), 0, me[todo, 1]] = True
+            ok = ((d >= need) | own).all(axis=2)  # (t, b)
+            first = np.argmax(ok, axis=1)
+            out[todo] = cand[np.arange(len(w)), first]
+            todo = todo[~ok.any(axis=1)]
+            if not len(todo):
+                break
+        return out
 
 
 def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
@@ -142,7 +208,8 @@ def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
             shared = tuple(b[s] for s in get_behavior(b["type"]).shared)
             keys.setdefault((b["type"], shared), []).append(k)
     return [_PedestrianGroup(key[0], np.array(rows, np.intp), bodies.n,
-                             [world.obstacles[r].behavior for r in rows], bodies.radius)
+                             [world.obstacles[r].behavior for r in rows], bodies.radius,
+                             world.seed)
             for key, rows in keys.items()]
 
 
