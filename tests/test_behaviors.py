@@ -131,13 +131,14 @@ def test_a_duplicate_behavior_is_refused():
     assert get_behavior("orca") is info and behavior_names() == ["orca", "social_force"]
 
 
-def _renewing(new_goal, kind="social_force", seed=0, steps=150):
+def _renewing(new_goal, kind="social_force", seed=0, steps=150, goal_change=None, goal=(1, 0)):
     doc = {"name": "renew", "dt": 0.1, "duration": 30, "seed": seed,
            "stop_when_arrived": False,
            "agents": [{"id": "r", "start": [20, 20], "goal": [20, 20.05],
                        "planner": {"type": "apf", "k": 0.0, "eta": 0.0}}],
            "obstacles": [{"id": "h", "radius": 0.3, "position": [0, 0],
-                          "behavior": {"type": kind, "goal": [1, 0], "new_goal": new_goal}}]}
+                          "behavior": {"type": kind, "goal": list(goal), "new_goal": new_goal,
+                                       "goal_change": goal_change}}]}
     sim = Simulation(build(doc))
     goals = []
     for _ in range(steps):
@@ -179,3 +180,13 @@ def test_new_goal_refusals_name_the_field(value, msg):
     with pytest.raises(WorldError, match=msg.replace("[", r"\[").replace("]", r"\]")) as e:
         build(d)
     assert "\n" not in str(e.value)
+
+
+def test_goal_change_midway_every_so_often():
+    # a goal 50 m away is never reached; every 1 s (chance 1) it takes a new one anyway
+    goals = _renewing({"region": {"min": [2, 2], "max": [4, 3]}}, steps=35, goal=(50, 0),
+                      goal_change={"every": 1.0, "chance": 1.0})
+    assert len(goals) == 1 + 3  # t = 1, 2, 3 s
+    never = _renewing({"region": {"min": [2, 2], "max": [4, 3]}}, steps=35, goal=(50, 0),
+                      goal_change={"every": 1.0, "chance": 0.0})
+    assert len(never) == 1

@@ -118,12 +118,13 @@ def test_crowdnav_pp_cases_draw_as_crowdnav_pp(case):
         b = o.behavior
         assert b["goal"] == pytest.approx([-o.position[0], -o.position[1]])
         assert b["type"] == "orca" and b["sees"] == "obstacles" and b["new_goal"] == "crowdnav_pp"
+        assert b["goal_change"] == {"every": 5.0, "chance": 0.5}
         assert b["neighbor_dist"] == pytest.approx(PP_NEIGHBOR_DIST[case], abs=1e-9)
         assert (b["max_neighbors"], b["time_horizon"], b["safety_space"]) == (19, 5.0, 0.15)
 
 
 def test_crowdnav_pp_without_randomised_humans_is_its_orca_no_rand_setting():
-    w = _pp(0, randomize=False, sensor_range=None, new_goal=False)
+    w = _pp(0, randomize=False, sensor_range=None, new_goal=False, goal_change=False)
     assert [*w.agents[0].start, *w.agents[0].goal] == pytest.approx(PP_NORAND_ROBOT, abs=1e-9)
     got = np.array([[*o.position, o.radius, o.behavior["preferred_speed"]]
                     for o in w.obstacles[:3]])

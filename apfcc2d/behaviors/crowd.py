@@ -140,6 +140,17 @@ COMMON: dict[str, Param] = {
                       "from every body and every goal of its group; `\"crowdnav_pp\"`: "
                       "CrowdNav++'s rule (update_human_goal: circle of radius 6 sqrt 2 about "
                       "the origin, noise 1, clearance 0.25); null: it stands"),
+    "goal_change": Param(None, {"type": ["object", "null"], "required": ["every", "chance"],
+                                "additionalProperties": False,
+                                "properties": {"every": {"type": "number",
+                                                         "exclusiveMinimum": 0,
+                                                         "maximum": 1e6},
+                                               "chance": {"type": "number", "minimum": 0,
+                                                          "maximum": 1}}},
+                         "`{\"every\": s, \"chance\": p}`: every s seconds, with chance "
+                         "p, the pedestrian takes a new goal by its `new_goal` rule before "
+                         "reaching the one it has (CrowdNav++'s random_goal_changing: every "
+                         "5 s, chance 0.5); null: never"),
 }
 
 

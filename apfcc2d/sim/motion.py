@@ -147,6 +147,10 @@ class _PedestrianGroup:
                 c = ng["circle"]
                 self.ng_c[r] = c.get("center", (0.0, 0.0))
                 self.ng_r[r], self.ng_noise[r] = c["radius"], c.get("noise", 0.0)
+        gc = [p.get("goal_change") for p in params]
+        self.gc_every = np.array([0.0 if g is None else float(g["every"]) for g in gc])
+        self.gc_chance = np.array([0.0 if g is None else float(g["chance"]) for g in gc])
+        self.k = 0  # steps taken
         # the run's own stream: the world's seed and this group's first body
         self.rng = np.random.default_rng([int(seed), int(self.members[0]) if k else 0, 27])
 
@@ -158,6 +162,13 @@ class _PedestrianGroup:
         more = (self.at + 1 < self.count) | self.loop
         self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
         renew = reached & ~more & (self.ng_kind > 0)
+        if self.gc_every.any() and self.k > 0:  # CrowdNav++'s goal changes midway
+            t = self.k * dt
+            due = (self.gc_every > 0) & (np.abs(t - np.round(t / np.maximum(
+                self.gc_every, 1e-12)) * self.gc_every) < 1e-9 * np.maximum(1.0, t))
+            if due.any():
+                renew |= due & (self.ng_kind > 0) & (self.rng.random(len(due)) <= self.gc_chance)
+        self.k += 1
         if renew.any():
             self.goals[rows[renew], self.at[renew]] = self._draw(np.flatnonzero(renew), pos,
                                                                  radius)

@@ -49,6 +49,8 @@ SCHEMA = {
                          "surface gap (m; null: all, exactly)"},
         "new_goal": {"type": "boolean", "description": "crowdnav_pp: humans take a new "
                      "goal on arrival (CrowdNav++'s end_goal_changing)"},
+        "goal_change": {"type": "boolean", "description": "crowdnav_pp: every 5 s each "
+                        "human takes a new goal with chance 0.5 (its random_goal_changing)"},
     },
 }
 DEFAULTS = {"scenario": "circle_crossing", "humans": 5, "circle_radius": 4.0,
@@ -62,7 +64,7 @@ PP_DEFAULTS = {"humans": 20, "circle_radius": 6.0 * 2 ** 0.5, "arena_size": 6.0,
                "discomfort_dist": 0.25, "human_radius": 0.3, "human_speed": 1.0,
                "robot_radius": 0.3, "robot_speed": 1.0, "behavior": "orca",
                "sees": "obstacles", "case_offset": 1000 + 425, "randomize": True,
-               "sensor_range": 5.0, "new_goal": True}
+               "sensor_range": 5.0, "new_goal": True, "goal_change": True}
 PP_ROBOT_TRAVEL = 8.0  # m: its robot's start and goal are at least this far apart
 
 
@@ -158,8 +160,10 @@ def _generate_pp(block: dict[str, Any], seed: int) -> dict[str, list[dict[str, A
     for i, (start, goal, radius, speed, _) in enumerate(drawn):
         beh = {"type": g["behavior"], "goal": [float(goal[0]), float(goal[1])],
                "preferred_speed": speed, "sees": g["sees"]}
-        if g["new_goal"]:
+        if g["new_goal"] or g["goal_change"]:
             beh["new_goal"] = "crowdnav_pp"
+        if g["goal_change"]:
+            beh["goal_change"] = {"every": 5.0, "chance": 0.5}
         if g["behavior"] == "orca":
             beh.update(orca)
         humans.append({"id": f"human_{i}", "radius": float(radius),
