@@ -2,6 +2,7 @@
 
     python tools/bench_crowdnav.py              # everything: writes docs/crowdnav.md
     python tools/bench_crowdnav.py --quick      # 100 cases per row (a look, not the table)
+    python tools/bench_crowdnav.py --protocol crowdnav_pp [--cases 250]   # CrowdNav++'s test
 
 Each row is an ``apfcc2d sweep`` of ``worlds/crowdnav_circle.json`` (or a variant of it:
 another case range, scenario, crowd size, circle) with one robot planner. CrowdNav's metrics
@@ -49,6 +50,23 @@ PUBLISHED = [  # Chen, Liu, Kreiss, Alahi, "Crowd-Robot Interaction", ICRA 2019,
     ("LM-SARL", 1.00, 0.00, 10.46)]
 
 
+# CrowdNav++ (Liu et al., ICRA 2023; Shuijing725/CrowdNav_Prediction_AttnGraph): its test set,
+# the randomised setting (crowd_nav/configs/config.py), 500 episodes of which its evaluation
+# (rl/evaluation.py, a vector env that resets twice per episode) runs cases 0, 2, ..., 498
+# twice: the collision episodes k and k + 250 of its ORCA log are the same (0/250, 3/253, ...)
+PP_PUBLISHED = [  # (method, success, collision, time, path length, ITR %, SD, source)
+    ("ORCA (paper; its log)", 0.69, 0.29, 14.77, 17.67, 19.61, 0.38,
+     "trained_models/ORCA_no_rand/test/test_00000.pt.log"),
+    ("CrowdNav++ (paper, as issue 27 quotes it)", 0.92, 0.07, 15.42, None, None, None,
+     "Liu et al. 2023"),
+    ("GST_predictor_rand (its released model, log)", 0.88, 0.12, 14.14, 20.08, 8.35, 0.41,
+     "trained_models/GST_predictor_rand/test/test_41665.pt.log")]
+PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
+           "planner.time_horizon=5", "--set", "planner.time_horizon_obst=5", "--set",
+           "planner.max_neighbors=20", "--set", "planner.safety_margin=0.32"]
+PP_START, PP_END = "<!-- crowdnav_pp -->", "<!-- /crowdnav_pp -->"
+
+
 def world_variant(changes: dict, folder: Path, extra: dict | None = None) -> Path:
     doc = json.loads(WORLD.read_text())
     doc["generate"] = {**doc["generate"], **changes}
@@ -59,14 +77,94 @@ def world_variant(changes: dict, folder: Path, extra: dict | None = None) -> Pat
     return path
 
 
-def sweep(world: Path, seeds: str, robot: list[str], out: Path) -> dict:
+def sweep(world: Path, seeds: str, robot: list[str], out: Path, jobs: int = 2) -> dict:
     cmd = [sys.executable, "-m", "apfcc2d", "sweep", str(world), "--seeds", seeds, *robot,
-           "-o", str(out), "--quiet", "-j", "2"]
+           "-o", str(out), "--quiet", "-j", str(jobs)]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
     with open(out / "summary.csv", newline="") as f:
         row = next(csv.DictReader(f))
-    return {**row, "wall": time.perf_counter() - t0}
+    with open(out / "results.csv", newline="") as f:
+        paths = [float(r["total_path_length"]) for r in csv.DictReader(f) if not r["error"]]
+    return {**row, "path": sum(paths) / len(paths) if paths else None,
+            "wall": time.perf_counter() - t0}
+
+
+def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
+    """CrowdNav++'s test: its published episodes' cases 0, 2, ... (``cases`` of them) with
+    the default planner and our ORCA robot (CrowdNav++'s ORCA, crowd_nav/policy/orca.py:
+    every radius + 0.01 + safety_space 0.15 in its RVO2 simulator, robot's and humans', so
+    the robot's safety_margin is 2 x 0.16; horizons 5 s, 20 neighbours; it sees the humans
+    within its 5 m sensor range, here neighbor_dist 5.7 m centre to centre, since the orca
+    planner reads true states only)."""
+    sets = [(f"its episodes' cases 0, 2, ..., {2 * cases - 2}",
+             ",".join(str(2 * k) for k in range(cases)))]
+    if distinct:
+        sets.append((f"distinct cases 0-{distinct - 1}", f"0-{distinct - 1}"))
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        base = {"protocol": "crowdnav_pp", "humans": 20, "scenario": "circle_crossing"}
+        for label, seeds in sets:
+            for robot, opts, changes in (
+                    ("apfcc (default)", ["--planners", "apfcc"], {}),
+                    ("ORCA robot", PP_ORCA, {"sensor_range": None})):
+                world = world_variant({**base, **changes}, Path(d), {"duration": 49})
+                r = sweep(world, seeds, opts, Path(d) / f"pp_{len(rows)}", jobs)
+                rows.append((label, robot, r))
+                print(" | ".join([label, robot, pp_cells(r)]), flush=True)
+    lines = pp_table(rows, cases, distinct)
+    print("\n".join(lines))
+    if write:
+        text = PAGE.read_text()
+        block = f"{PP_START}\n" + "\n".join(lines) + f"\n{PP_END}"
+        if PP_START in text:
+            text = text.split(PP_START)[0] + block + text.split(PP_END, 1)[1]
+        else:
+            text = text.replace("<!-- generated -->", block + "\n\n<!-- generated -->")
+        PAGE.write_text(text)
+    return 0
+
+
+def _f(row: dict, key: str) -> float | None:
+    v = row.get(key)
+    return None if v in (None, "") else float(v)
+
+
+def pp_cells(r: dict) -> str:
+    def fmt(x, spec):
+        return "-" if x is None else format(x, spec)
+    t, itr, sd = _f(r, "cn_swept_time"), _f(r, "intrusion_time_ratio"), _f(r, "social_distance")
+    return " | ".join([fmt(_f(r, "cn_swept_success"), ".3f"),
+                       fmt(_f(r, "cn_swept_collision"), ".3f"),
+                       fmt(_f(r, "cn_swept_timeout"), ".3f"),
+                       "-" if t is None else f"{t:.2f} s", fmt(r["path"], ".2f"),
+                       "-" if itr is None else f"{100 * itr:.2f}%", fmt(sd, ".2f"),
+                       f"{_f(r, 'cn_success'):.3f} / {_f(r, 'cn_collision'):.3f}",
+                       f"{r['wall']:.0f} s"])
+
+
+def pp_table(rows: list[tuple[str, str, dict]], cases: int, distinct: int) -> list[str]:
+    head = ("| cases | robot | success | collision | timeout | time | path length | ITR | SD | "
+            "pymunk contacts: success / collision | wall |")
+    out = ["## CrowdNav++'s test (20 humans, randomised, new goals, 5 m sensor range)", "",
+           "Published (Liu et al., ICRA 2023, and the logs in its repository):", "",
+           "| method | success | collision | time | path length | ITR | SD | source |",
+           "|---|---|---|---|---|---|---|---|"]
+    for m, s_, c, t, pl, itr, sd, src in PP_PUBLISHED:
+        out.append(f"| {m} | {s_:.2f} | {c:.2f} | {t:.2f} s | "
+                   f"{'-' if pl is None else f'{pl:.2f}'} | "
+                   f"{'-' if itr is None else f'{itr:.2f}%'} | "
+                   f"{'-' if sd is None else f'{sd:.2f}'} | {src} |")
+    cmd = f"--cases {cases}" + (f" --distinct {distinct}" if distinct else "")
+    which = "all" if cases == 250 else f"the first {cases} of the"
+    out += ["", f"Measured here, `python tools/bench_crowdnav.py --protocol crowdnav_pp "
+            f"{cmd}` (2-core machine shared with other work; cases 0, 2, ...: {which} 250 "
+            "distinct cases of its published episodes; success / collision / timeout / time "
+            "by CrowdNav's swept rule, path length over all runs up to arrival or the end, "
+            "ITR and SD as docs/social-metrics.md):", "",
+            head, "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out += [f"| {label} | {robot} | {pp_cells(r)} |" for label, robot, r in rows]
+    return out
 
 
 def cell(row: dict, tag: str) -> str:
@@ -89,10 +187,25 @@ def table(rows: list[tuple[str, str, dict]]) -> list[str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="100 cases per row, no page")
+    ap.add_argument("--protocol", choices=["crowdnav", "crowdnav_pp"], default="crowdnav",
+                    help="crowdnav_pp: CrowdNav++'s test instead (its own table and page part)")
+    ap.add_argument("--cases", type=int, default=250,
+                    help="crowdnav_pp: how many of its published episodes' distinct cases "
+                    "(0, 2, ...; 250 is all of them)")
+    ap.add_argument("--distinct", type=int, default=0,
+                    help="crowdnav_pp: also this many distinct cases 0, 1, ... (e.g. 500)")
+    ap.add_argument("-j", "--jobs", type=int, default=2, help="sweep workers")
+    ap.add_argument("--no-page", action="store_true", help="print only")
     ap.add_argument("--extra-robot", action="append", default=[],
                     help="NAME=sweep options for one more robot row, e.g. "
                     "'unicycle=--planners apfcc --set kinematics=...'")
     a = ap.parse_args()
+    if a.protocol == "crowdnav_pp":
+        if not 1 <= a.cases <= 250:
+            ap.error("--cases: from 1 to 250 (its published episodes are 250 distinct cases)")
+        if not 0 <= a.distinct <= 500:
+            ap.error("--distinct: from 0 to 500 (its test set is cases 0-499)")
+        return pp_main(a.cases, a.jobs, not a.no_page, a.distinct)
     robots = dict(ROBOTS)
     for spec in a.extra_robot:
         name, _, opts = spec.partition("=")

@@ -89,18 +89,19 @@ _REGISTRY: dict[str, BehaviorInfo] = {}
 
 _PT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
 _NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
-_NEW_GOAL = {"anyOf": [
-    {"type": "null"}, {"enum": ["crowdnav_pp"]},
-    {"type": "object", "additionalProperties": False, "minProperties": 1,
-     "oneOf": [{"required": ["region"]}, {"required": ["circle"]}],
-     "properties": {
-         "region": {"type": "object", "required": ["min", "max"], "additionalProperties": False,
-                    "properties": {"min": _PT, "max": _PT}},
-         "circle": {"type": "object", "required": ["radius"], "additionalProperties": False,
-                    "properties": {"center": _PT, "noise": _NONNEG,
-                                   "radius": {"type": "number", "exclusiveMinimum": 0,
-                                              "maximum": 1e6}}},
-         "clearance": _NONNEG}}]}
+_NEW_GOAL = {"type": ["object", "string", "null"], "allOf": [
+    {"if": {"type": "string"}, "then": {"enum": ["crowdnav_pp"]}},
+    {"if": {"type": "object"}, "then": {
+        "additionalProperties": False, "minProperties": 1,
+        "oneOf": [{"required": ["region"]}, {"required": ["circle"]}],
+        "properties": {
+            "region": {"type": "object", "required": ["min", "max"],
+                       "additionalProperties": False, "properties": {"min": _PT, "max": _PT}},
+            "circle": {"type": "object", "required": ["radius"], "additionalProperties": False,
+                       "properties": {"center": _PT, "noise": _NONNEG,
+                                      "radius": {"type": "number", "exclusiveMinimum": 0,
+                                                 "maximum": 1e6}}},
+            "clearance": _NONNEG}}}]}
 #: CrowdNav++'s new goal on arrival (crowd_sim.py, update_human_goal): a point on its circle
 #: (config.sim.circle_radius 6 sqrt 2) with noise (U - 0.5) x v_pref, clear of the robot and
 #: every other human (start and goal) by both radii + discomfort_dist 0.25
