@@ -152,6 +152,10 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
             + (" (interrupted)" if m.get("interrupted") is True else "") + "</p>"]
     world_rows = [[label, s.get(k)] for k, label in WORLD_ROWS]
     body += ["<h2>World</h2>", _table(["metric", "value"], world_rows, "world")]
+    social = s.get("social")  # older run folders have none
+    if isinstance(social, dict) and social:
+        body += ["<h2>Social (docs/social-metrics.md)</h2>",
+                 _table(["metric", "value"], [[k, v] for k, v in social.items()], "social")]
     checks = m["expect"]["checks"]
     if checks:
         body += ["<h2>Expectations</h2>",

@@ -87,7 +87,19 @@ PARAMS: dict[str, dict[str, tuple[Any, str]]] = {
         "case_offset": (CROWDNAV_DEFAULTS["case_offset"],
                         "case k is drawn from seed case_offset + the world's seed"),
         "robot": ({}, "more fields of the robot agent (e.g. its kinematics), checked as an "
-                  "agent's")},
+                  "agent's"),
+        "protocol": ("crowdnav", "`crowdnav`: CrowdNav's test (ICRA 2019); `crowdnav_pp`: "
+                     "CrowdNav++'s (ICRA 2023), whose defaults replace the ones above"),
+        "randomize": (Said("true under crowdnav_pp"), "crowdnav_pp: each human's radius "
+                      "U(0.3, 0.5), speed U(0.5, 1.5) and ORCA neighbour distance U(5, 10)"),
+        "arena_size": (Said("6 under crowdnav_pp"), "crowdnav_pp: half the side of the "
+                       "square new goals are drawn in (m)"),
+        "sensor_range": (Said("5 under crowdnav_pp"), "crowdnav_pp: the robot senses bodies "
+                         "within this surface gap (m; null: all, exactly)"),
+        "new_goal": (Said("true under crowdnav_pp"), "crowdnav_pp: humans take a new goal "
+                     "on arrival"),
+        "goal_change": (Said("true under crowdnav_pp"), "crowdnav_pp: every 5 s each human "
+                        "takes a new goal with chance 0.5")},
 }
 
 EXAMPLES: dict[str, dict[str, Any]] = {

@@ -116,6 +116,26 @@ SUMMARY_COLUMNS = {  # summary.csv, one row per planner and swept value
 }
 
 
+def _social(ok: list[dict[str, Any]]) -> dict[str, Any]:
+    """The social measures over runs (docs/social-metrics.md), as CrowdNav++'s evaluation
+    pools them: ITR the mean of the runs' ratios, SD the mean over every intrusion step of
+    every run; zone times, time not moving, irregularity and efficiency the runs' means;
+    deadlocks the share of runs with one."""
+    out: dict[str, Any] = {}
+    for key in ("intimate_time", "personal_time", "social_time", "intrusion_time_ratio",
+                "path_irregularity", "path_efficiency", "time_not_moving"):
+        xs = _num(ok, key)
+        out[key] = sum(xs) / len(xs) if xs else None
+    pairs = [(float(r["social_distance"]), float(r["intrusion_steps"])) for r in ok
+             if r.get("social_distance") not in (None, "", "None")
+             and r.get("intrusion_steps") not in (None, "", "None")]
+    n = sum(c for _, c in pairs)
+    out["social_distance"] = sum(d * c for d, c in pairs) / n if n else None
+    dl = _num(ok, "deadlocks")
+    out["deadlock_rate"] = sum(x > 0 for x in dl) / len(dl) if dl else None
+    return out
+
+
 def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str, Any]]:
     """Per planner and swept value: the outcomes under pymunk's contacts and under
     CrowdNav's rule, the share of runs where all arrived, and mean and spread of time,
@@ -134,6 +154,7 @@ def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str,
         row.update(_outcome_rates(ok, "crowdnav_collision_free", "crowdnav_"))
         disc = _num(ok, "discomfort_frequency")
         row["discomfort_frequency_mean"] = sum(disc) / len(disc) if disc else None
+        row.update(_social(ok))
         for col in ("time_all_arrived", "min_clearance", "E_total"):
             xs = _num(ok, col)
             mean = sum(xs) / len(xs) if xs else None
