@@ -219,6 +219,20 @@ RESULT_COLUMNS = {  # results.csv, one row per run: what each column holds
                             "(CrowdNav's discomfort)",
     "steps": "steps simulated",
     "t_end": "simulated time when the run ended (s)",
+    "intimate_time": "time a robot spent within 0.45 m of a person (s; HuNavSim; "
+                     "docs/social-metrics.md)",
+    "personal_time": "time within 0.45-1.2 m of a person (s; HuNavSim)",
+    "social_time": "time within 1.2-3.6 m of a person (s; HuNavSim)",
+    "intrusion_steps": "steps in which a robot intruded on a person's future path "
+                       "(CrowdNav++)",
+    "intrusion_time_ratio": "intrusion steps over all steps (CrowdNav++'s ITR)",
+    "social_distance": "mean distance to the intruded person during intrusions (m; "
+                       "CrowdNav++'s SD)",
+    "path_irregularity": "mean angle between heading and the goal direction (rad; "
+                         "SocNavBench)",
+    "path_efficiency": "straight-line distance over path length (SEAN)",
+    "time_not_moving": "time a robot stood still before arriving (s; HuNavSim)",
+    "deadlocks": "deadlocked time: no progress for the stuck window while not arrived (s)",
     "expect_ok": "the world's expect block holds",
     "error": "why the run failed (empty: it ran); a failed run is retried on resume",
     "wall_s": "wall-clock time of the run (s)",
