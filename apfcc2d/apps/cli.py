@@ -156,7 +156,7 @@ def _finish_bar(bar, m: dict[str, Any]) -> None:
     arrived: a finished run's bar ends at 100% of the time it took, not stopped at 30%."""
     if bar is None:
         return
-    if not m["interrupted"]:
+    if not m["interrupted"] and m["t_end"] > 0:
         bar.total = bar.n = m["t_end"]
         bar.refresh()
     bar.close()
