@@ -83,7 +83,7 @@ def test_e_by_hand():
 
 def test_paper_command_writes_report_figures_and_videos(tmp_path, capsys):
     out = tmp_path / "paper"
-    assert main(["paper", "-o", str(out), "--worlds", str(WORLDS), "--quiet"]) == 0
+    assert main(["paper", "-o", str(out), "--worlds", str(WORLDS)]) == 0  # the table (--quiet leaves it out)
     for name in ["report.md", "paper.json", *FIGURES.values(), *FORCE_FIGURES.values(),
                  *VIDEOS.values()]:
         assert (out / name).stat().st_size > 1000, name
