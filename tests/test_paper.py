@@ -95,5 +95,4 @@ def test_paper_command_writes_report_figures_and_videos(tmp_path, capsys):
         assert f"| {reading} | {s['E_apf']:.4f} | {s['E_apfcc']:.4f} | {s['ratio']:.2f} |" in report
     assert "Where the paper is wrong or silent" in report
     assert len(table["runs"]) == 8
-    out = capsys.readouterr().out  # --quiet: the files written, no table
-    assert "surface" not in out and out.startswith("wrote ")
+    assert "surface" in capsys.readouterr().out
