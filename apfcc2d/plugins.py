@@ -56,3 +56,23 @@ def broken_note(group: str, name: str) -> str:
     """`` (plugin ... failed: ...)`` for an unknown name that is a broken plugin, else ""."""
     why = BROKEN.get(group, {}).get(name)
     return f" (its plugin failed to load: {why})" if why else ""
+
+
+def lookup(group: str, registry: Mapping[str, Any], adopt: Callable[[str, Any], None],
+           name: str, kind: str) -> Any:
+    """``registry[name]``, loading the group's plugins first if it is missing; a KeyError
+    naming the known entries (and a broken plugin of that name) otherwise."""
+    if name not in registry:
+        load_group(group, registry, adopt)
+    try:
+        return registry[name]
+    except KeyError:
+        raise KeyError(f"unknown {kind} {name!r}; known: {', '.join(sorted(registry))}"
+                       f"{broken_note(group, name)}") from None
+
+
+def names(group: str, registry: Mapping[str, Any], adopt: Callable[[str, Any], None]
+          ) -> list[str]:
+    """Every registered name, the group's plugins loaded."""
+    load_group(group, registry, adopt)
+    return sorted(registry)

@@ -186,25 +186,14 @@ def _adopt(name: str, obj: Any) -> None:
                       (obj.__doc__ or "").strip().split("\n")[0], obj)
 
 
-def _plugins() -> None:
-    plugins.load_group(PLUGINS, _REGISTRY, _adopt)
-
-
 def get_behavior(name: str) -> BehaviorInfo:
-    """The behaviour registered as ``name`` (built-in, registered in Python, or a plugin)."""
-    if name not in _REGISTRY:
-        _plugins()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise KeyError(f"unknown behavior {name!r}; known: {', '.join(sorted(_REGISTRY))}"
-                       f"{plugins.broken_note(PLUGINS, name)}") from None
+    """The behavior registered as ``name`` (built-in, registered in Python, or a plugin)."""
+    return plugins.lookup(PLUGINS, _REGISTRY, _adopt, name, "behavior")
 
 
 def behavior_names() -> list[str]:
-    """Every registered behaviour name, installed plugins included."""
-    _plugins()
-    return sorted(_REGISTRY)
+    """Every registered behavior name, installed plugins included."""
+    return plugins.names(PLUGINS, _REGISTRY, _adopt)
 
 
 def behavior_schema() -> dict[str, Any]:

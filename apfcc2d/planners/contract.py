@@ -185,25 +185,14 @@ def _adopt(name: str, obj: Any) -> None:
                      getattr(obj, "output", "force"))
 
 
-def _plugins() -> None:
-    plugins.load_group(PLUGINS, _REGISTRY, _adopt)
-
-
 def get_planner(name: str) -> PlannerInfo:
     """The planner registered as ``name`` (built-in, registered in Python, or a plugin)."""
-    if name not in _REGISTRY:
-        _plugins()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise KeyError(f"unknown planner {name!r}; known: {', '.join(sorted(_REGISTRY))}"
-                       f"{plugins.broken_note(PLUGINS, name)}") from None
+    return plugins.lookup(PLUGINS, _REGISTRY, _adopt, name, "planner")
 
 
 def planner_names() -> list[str]:
     """Every registered planner name, installed plugins included."""
-    _plugins()
-    return sorted(_REGISTRY)
+    return plugins.names(PLUGINS, _REGISTRY, _adopt)
 
 
 DEFAULT_SENSING = 10.0  # m, for planners that name no range of their own
