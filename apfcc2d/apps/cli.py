@@ -30,6 +30,7 @@ from apfcc2d.apps.cli_options import (
 from apfcc2d.apps.paper import run_paper
 from apfcc2d.apps.report import ReportError, write_report
 from apfcc2d.apps.tables import count, format_table, summary_text
+from apfcc2d.apps.view import BUDGET_MB, ViewError, write_view
 from apfcc2d.planners import get_planner, planner_names
 from apfcc2d.recording.runner import run
 from apfcc2d.render.replay import RenderError, render_run
@@ -201,13 +202,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     return _report_run(result.metrics, result.files, out_dir, args.quiet, stop.signum)
 
 
-def cmd_render(args: argparse.Namespace) -> int:
-    run_dir = Path(args.run_dir)
+def _output_file(run_dir: Path, output: str | None, default: str, what: str) -> Path:
+    """The file a command writes from a run folder (``-o``, else RUN_DIR/default), checked
+    and its folder locked: never a file apfcc2d did not write."""
     if not run_dir.is_dir():
         raise UsageError(f"{run_dir}: not a folder")
-    out = Path(args.output) if args.output else run_dir / "render.mp4"
-    if out.suffix.lower() != ".mp4":
-        raise UsageError(f"-o: {out}: the video is an MP4; name it *.mp4")
+    out = Path(output) if output else run_dir / default
+    suffix = Path(default).suffix
+    if out.suffix.lower() != suffix:
+        raise UsageError(f"-o: {out}: the {what}; name it *{suffix}")
     if not out.parent.is_dir():
         raise UsageError(f"-o: {out}: the folder {out.parent} does not exist")
     if out.is_dir():
@@ -217,9 +220,15 @@ def cmd_render(args: argparse.Namespace) -> int:
                          "(remove it or choose another name)")
     try:
         if read_marker(out.parent) is not None:
-            lock_dir(out.parent)  # no two renders into one run folder at once
+            lock_dir(out.parent)  # no two commands writing one run folder at once
     except OutputError as e:
         raise UsageError(str(e)) from None
+    return out
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    run_dir = Path(args.run_dir)
+    out = _output_file(run_dir, args.output, "render.mp4", "video is an MP4")
     opts = {k: getattr(args, k) for k in ("width", "height", "fps", "speed", "trail_seconds")
             if getattr(args, k) is not None}
     for k, v in opts.items():
@@ -238,6 +247,26 @@ def cmd_render(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"wrote {out}: {info['frames']} frames, {info['width']}x{info['height']} at "
               f"{info['fps']} fps, up to t = {info['t_end']:g} s")
+    return EXIT_OK
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    run_dir = Path(args.run_dir)
+    out = _output_file(run_dir, args.output, "view.html", "viewer is an HTML page")
+    if not math.isfinite(args.budget_mb) or args.budget_mb <= 0:
+        raise UsageError(f"--budget-mb: must be a finite number > 0, not {args.budget_mb}")
+    try:
+        info = write_view(run_dir, out, args.budget_mb)
+    except ViewError as e:
+        raise UsageError(str(e)) from None
+    except (ValueError, KeyError, IndexError) as e:  # a truncated or foreign Parquet file
+        why = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise UsageError(f"{run_dir}: cannot read the run's files ({why})") from None
+    kept = ("every step" if info["stride"] == 1 else
+            f"every {info['stride']}th of {info['steps']} steps")
+    if not args.quiet:
+        print(f"{info['frames']} frames ({kept}), {info['bytes'] / 1e6:.1f} MB")
+    print(f"wrote {out}")
     return EXIT_OK
 
 
@@ -392,6 +421,13 @@ COMMANDS = {  # name: (one line for the list, the command's own description)
     "render": ("draw a recorded run's video again, from its files",
                "Draw a run folder's video again from its recorded files, without simulating: "
                "at another size, frame rate or speed, or with cones, forces or sensing."),
+    "view": ("replay a recorded run in the browser: one self-contained HTML page",
+             "Write RUN_DIR/view.html, one page that replays the run from its recorded files "
+             "in any browser, from file:// (no server, no network): play, pause, speed, a "
+             "time slider and frame stepping; click a body to follow it and read its id, "
+             "speed, goal, cones, APF terms and command; trails, cones, sensing and lidar; "
+             "its clearance and speed over time. A long or large run keeps every k-th step "
+             "(the page says so)."),
     "validate": ("check world files",
                  "Check world files against the format; every problem of a file is one line, "
                  "FILE: field.path: problem. Exit 2 if any file is refused."),
@@ -441,6 +477,15 @@ def build_parser() -> argparse.ArgumentParser:
     rd = _command(sub, "render")
     render_options(rd)
     rd.set_defaults(fn=cmd_render)
+    vw = _command(sub, "view")
+    vw.add_argument("run_dir", metavar="RUN_DIR",
+                    help="a run folder (world.json, trajectory.parquet or .csv, steps.parquet)")
+    vw.add_argument("-o", "--output", help="the page to write (default RUN_DIR/view.html)")
+    vw.add_argument("--budget-mb", type=float, default=BUDGET_MB,
+                    help="MB of recorded arrays the page keeps before compression; a run "
+                    "that needs more keeps every k-th step")
+    vw.add_argument("--quiet", action="store_true", help="print only the file written")
+    vw.set_defaults(fn=cmd_view)
     v = _command(sub, "validate")
     v.add_argument("worlds", nargs="+", metavar="WORLD", help="world files to check")
     v.set_defaults(fn=cmd_validate)

@@ -18,7 +18,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from apfcc2d.runfiles.outputs import atomic_write_text
+from apfcc2d.apps.view import ViewError, write_view
+from apfcc2d.runfiles.outputs import atomic_write_text, written_here
 
 
 class ReportError(ValueError):
@@ -166,6 +167,7 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
              "contacts", "E"]
     body += ["<h2>Agents</h2>",
              _table(heads, [[a[c] for c in cols] for a in s["agents"]], "agents")]
+    body += _viewer(folder)
     if regular(folder, "video.mp4"):
         body += ["<h2>Video</h2>",
                  _video(folder / "video.mp4", "video-0", _duration(m.get("video")))]
@@ -175,6 +177,28 @@ def _run_body(folder: Path) -> tuple[str, list[str]]:
     for png in _files(folder, "*.png"):
         body += [f"<h2>{html.escape(png.stem)}</h2>", _img(png)]
     return title, body
+
+
+def _viewer(folder: Path) -> list[str]:
+    """A link to the run's viewer page, written beside the report (apfcc2d view), or why
+    there is none."""
+    page = folder / "view.html"
+    why = None
+    if (page.exists() or page.is_symlink()) and not written_here(page):
+        why = "view.html here was not written by apfcc2d; not replacing it"
+    else:
+        try:
+            write_view(folder, page)
+        except ViewError as e:
+            why = str(e)
+        except (ValueError, KeyError, IndexError, OSError) as e:  # a foreign or cut file
+            why = f"cannot read the run's files ({type(e).__name__}: {e})"
+    if why is not None:
+        return ["<h2>Viewer</h2>", f'<p class="no-viewer">no viewer: {html.escape(why)}</p>']
+    return ["<h2>Viewer</h2>",
+            '<p><a id="viewer-link" href="view.html">view.html</a>: the run replayed in the '
+            "browser (play, scrub, step; click a body for its speed, goal, cones, APF terms "
+            "and command, and its clearance and speed over time).</p>"]
 
 
 def _csv(path: Path) -> tuple[list[str], list[list[str]]]:
