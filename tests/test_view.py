@@ -141,7 +141,7 @@ def test_a_page_over_budget_keeps_every_kth_step_and_says_so(run_dir, browser):
     meta = page.evaluate("window.viewer.meta")
     k = meta["stride"]
     assert k > 1 and len(meta["times"]) == len(range(0, len(tr["t"]), k))
-    assert f"every {k}th of the run's {len(tr['t'])} steps" in page.inner_text("#notes")
+    assert f"one step in {k} of the run's {len(tr['t'])}" in page.inner_text("#notes")
     page.locator("#slider").fill("2")
     drawn = page.evaluate("window.viewer.drawn")
     assert drawn["t"] == tr["t"][2 * k, 0]

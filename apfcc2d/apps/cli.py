@@ -263,7 +263,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         why = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise UsageError(f"{run_dir}: cannot read the run's files ({why})") from None
     kept = ("every step" if info["stride"] == 1 else
-            f"every {info['stride']}th of {info['steps']} steps")
+            f"one step in {info['stride']} of {info['steps']}")
     if not args.quiet:
         print(f"{info['frames']} frames ({kept}), {info['bytes'] / 1e6:.1f} MB")
     print(f"wrote {out}")

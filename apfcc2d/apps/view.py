@@ -189,14 +189,15 @@ def _notes(world, k: int, j: dict[str, int], steps: int, budget_mb: float,
     dt = world.dt
     out = []
     if k > 1:
-        out.append(f"Frames: every {k}th of the run's {steps} steps (one frame per {k * dt:g} "
-                   f"s) so that the page's data stay within {budget_mb:g} MB; the slider, "
-                   "stepping and the plot move by kept frames.")
+        out.append(f"Frames: one step in {k} of the run's {steps} (one frame per "
+                   f"{k * dt:g} s) so that the page's data stay within {budget_mb:g} MB; the "
+                   "slider, stepping and the plot move by kept frames; while it plays, bodies "
+                   "move on straight lines between them.")
     what = {"detail": "The planner's terms and command", "cones": "Cones",
             "sensed": "Perceived bodies, fields of view and lidar"}
     for key, text in what.items():
         if j[key] > 1:
-            out.append(f"{text}: every {k * j[key]}th step; between them the page shows the "
+            out.append(f"{text}: one step in {k * j[key]}; between them the page shows the "
                        "last kept one and says at what time.")
     if not recorded["heading"]:
         out.append("Headings: not recorded (a run older than the heading column).")
