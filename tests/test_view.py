@@ -168,3 +168,21 @@ def test_view_refuses_what_it_cannot_replay(tmp_path, run_dir, capsys):
     (tmp_path / "view.html").unlink()
     assert main(["view", str(tmp_path)]) == 2
     assert "no trajectory" in capsys.readouterr().err
+
+
+def test_the_benchmark_page_says_what_bench_viewer_last_recorded():
+    """docs/benchmarks.md's viewer section is tools/bench_viewer.py's last record, which
+    names the commit it measured (the measurement itself is costly: a 1000-agent run)."""
+    import importlib.util
+
+    from tests.conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("bench_viewer",
+                                                  ROOT / "tools" / "bench_viewer.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rec = json.loads(bench.RECORD.read_text())
+    assert len(rec["commit"]) >= 7 and rec["commit"] != "unknown"
+    page = bench.PAGE.read_text()
+    assert bench.section(rec) in page
+    assert rec["agents"] == 1000 and len(rec["open_ms"]) >= 3
