@@ -66,6 +66,7 @@ def open_page(browser, path):
     page.wait_for_function("window.viewer.ready === true || window.viewer.error", timeout=30000)
     assert page.evaluate("window.viewer.error || null") is None
     assert not errors, errors
+    page.js_errors = errors  # filled by any later error: each test asserts it stays empty
     return page
 
 
@@ -130,6 +131,7 @@ def test_a_click_on_a_body_shows_its_recorded_values(run_dir, browser):
     assert page.inner_text("#p-id") == "cart"
     page.locator("#fwd").click()
     assert float(page.get_attribute("#p-t", "data-value")) == tr["t"][k + 1, 0]
+    assert not page.js_errors, page.js_errors
     page.close()
 
 
@@ -186,3 +188,24 @@ def test_the_benchmark_page_says_what_bench_viewer_last_recorded():
     page = bench.PAGE.read_text()
     assert bench.section(rec) in page
     assert rec["agents"] == 1000 and len(rec["open_ms"]) >= 3
+
+
+def test_a_sensing_run_draws_its_fields_of_view_perceived_bodies_and_lidar(tmp_path, browser):
+    doc = {**WORLD, "name": "view_sensing", "duration": 2.0, "seed": 3,
+           "sensing": {"position_noise": 0.05, "fov": 240}, "lidar": {"beams": 8}}
+    (tmp_path / "w.json").write_text(json.dumps(doc))
+    run_dir = tmp_path / "run"
+    assert main(["run", str(tmp_path / "w.json"), "--no-video", "-o", str(run_dir),
+                 "--quiet"]) == 0
+    assert main(["view", str(run_dir), "--quiet"]) == 0
+    page = open_page(browser, run_dir / "view.html")
+    assert page.evaluate("window.viewer.meta.recorded") == {"heading": True, "perceived": True,
+                                                           "lidar": True}
+    page.locator("#t-sensing").check()
+    page.locator("#t-lidar").check()
+    page.locator("#slider").fill("10")
+    drawn = page.evaluate("window.viewer.drawn")
+    np.testing.assert_allclose(drawn["x"], recorded(run_dir)["x"][10], atol=1e-5)
+    assert "Sensing: not recorded" not in page.inner_text("#notes")
+    assert not page.js_errors, page.js_errors
+    page.close()
