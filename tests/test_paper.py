@@ -96,3 +96,22 @@ def test_paper_command_writes_report_figures_and_videos(tmp_path, capsys):
     assert "Where the paper is wrong or silent" in report
     assert len(table["runs"]) == 8
     assert "surface" in capsys.readouterr().out
+
+
+def test_the_readmes_paper_numbers_are_what_the_code_gives():
+    """The README's E table and its sentence on the surface reading, from the runs
+    themselves (the same runs `apfcc2d paper` makes): a change in the code that moves them
+    fails here, not silently in the README."""
+    from tests.conftest import ROOT
+
+    readme = (ROOT / "README.md").read_text()
+    for reading, label in (("surface", "`surface`"), ("center", "`center` (literal)")):
+        e_apf = _run("smoothness", "apf", reading)["summary"]["agents"][0]["E"]
+        e_cc = _run("smoothness", "apfcc", reading)["summary"]["agents"][0]["E"]
+        assert f"| {label} | {e_apf:.4f} | {e_cc:.4f} | {e_apf / e_cc:.2f} |" in readme
+    m = _run("local_minimum", "apf")
+    trapped = m["summary"]["agents"][0]["final_goal_distance"]
+    cc = _run("local_minimum", "apfcc")
+    steps = round(cc["summary"]["agents"][0]["time_to_goal"] / cc["dt"])
+    words = " ".join(readme.split())  # the sentence wraps where the README's lines do
+    assert f"APF is trapped {trapped:.1f} from the goal, APF-CC arrives in {steps} steps" in words
