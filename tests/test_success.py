@@ -10,6 +10,7 @@ from apfcc2d.apps.compare import COLUMN_DOCS, COLUMNS
 from apfcc2d.apps.sweep import summarize
 from apfcc2d.apps.sweep.jobs import RESULT_COLUMNS
 from apfcc2d.apps.sweep.results import SUMMARY_COLUMNS
+from apfcc2d.metrics import keys
 from tests.conftest import WORLDS
 
 CROWDNAV = str(WORLDS / "crowdnav_circle.json")  # case 0: apf arrives through contacts
@@ -23,7 +24,12 @@ def _rows(path):
 def test_a_run_that_arrives_through_contacts_is_no_success(tmp_path, capsys):
     assert main(["run", CROWDNAV, "--planner", "apf", "-o", str(tmp_path / "r"), "--no-video",
                  "--trajectory", "none", "--quiet"]) == 1  # expects no contact
-    s = json.loads((tmp_path / "r" / "metrics.json").read_text())["summary"]
+    doc = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    s = doc["summary"]
+    # every key of metrics.json is declared (and so in docs/outputs.md), and no more
+    assert set(doc) == set(keys.DOCUMENT) - {"pedestrian_wall_gap"}
+    assert set(s) == set(keys.SUMMARY)
+    assert all(set(a) == set(keys.AGENT) for a in s["agents"])
     assert s["all_arrived"] and s["arrived"] == 1 and s["contacts"] > 0
     assert s["success"] is False and s["collision_free"] is False
     assert main(["compare", CROWDNAV, "--planners", "apf,apfcc", "-o", str(tmp_path / "c"),
