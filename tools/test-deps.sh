@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # What the tests need beyond Python packages: headless Chromium (Debian package chromium)
-# for the browser test of the HTML report. Installs it with apt-get if it is missing.
+# for the browser tests of the HTML report and of the viewer (Playwright, from the test
+# extra, drives this Chromium by its path and downloads no browser of its own). Installs it
+# with apt-get if it is missing.
 set -euo pipefail
 if command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; then
   exit 0
