@@ -30,8 +30,12 @@ _ARB = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFiel
 class Engine:
     """A pymunk space built from a world; bodies are ordered agents first, then obstacles."""
 
-    def __init__(self, world: World, bodies: Bodies | None = None) -> None:
+    def __init__(self, world: World, bodies: Bodies | None = None,
+                 layers: np.ndarray | None = None) -> None:
+        """``layers`` (m,) int in 0..31, optional: bodies collide only with bodies of their
+        own layer and with the bounds (the copies of a batch share one space this way)."""
         self.world = world
+        self._layers = layers
         bodies = bodies if bodies is not None else Bodies.of(world)
         self.n = len(world.agents)
         self.k = len(world.obstacles)
@@ -164,15 +168,55 @@ class Engine:
         self._bp.set_float_buf(self._wp)
 
     def _add(self, body: pymunk.Body, radius: float, ctype: int) -> None:
+        row = len(self._rows) + len(self._static)  # bodies are added in row order
+        shape = self._circle(body, radius, ctype, row)
+        self.space.add(body, shape)
+        self._index[shape] = row
+        self._rows.append(row)
+        self._bodies.append(body)
+
+    def _circle(self, body: pymunk.Body, radius: float, ctype: int, row: int) -> pymunk.Circle:
         shape = pymunk.Circle(body, radius)
         shape.collision_type = ctype
         shape.friction = 0.0
         shape.elasticity = 0.0
-        self.space.add(body, shape)
-        row = len(self._rows) + len(self._static)  # bodies are added in row order
-        self._index[shape] = row
-        self._rows.append(row)
-        self._bodies.append(body)
+        if self._layers is not None:
+            bit = 1 << int(self._layers[row])
+            shape.filter = pymunk.ShapeFilter(categories=bit, mask=bit)
+        return shape
+
+    def replace_bodies(self, rows: np.ndarray, start: np.ndarray, radius: np.ndarray,
+                       mass: np.ndarray) -> None:
+        """New circle bodies at body ``rows`` (a batch copy's next episode): at rest, with no
+        contact history, no pending position correction and no contacts counted, as a new
+        Engine would hold them. ``mass`` is used for agents' rows. Set-up of an episode,
+        a loop over the rows replaced (worlds of circles, every body in the batch)."""
+        for row, p, r, ms in zip(rows.tolist(), start.tolist(), radius.tolist(),
+                                 mass.tolist(), strict=True):
+            old = self._bodies[row]
+            for sh in old.shapes:
+                del self._index[sh]
+            self.space.remove(old, *old.shapes)
+            agent = row < self.n
+            b = (pymunk.Body(float(ms), float("inf")) if agent
+                 else pymunk.Body(body_type=pymunk.Body.KINEMATIC))
+            b.position = tuple(p)
+            shape = self._circle(b, float(r), AGENT if agent else OBSTACLE, row)
+            self.space.add(b, shape)
+            self._index[shape] = row
+            self._bodies[row] = b
+            if agent:
+                self.mass[row] = ms
+                self.contacts[row] = 0
+                if self._lo is not None:
+                    self._lo[row] = np.array(self.world.bounds[0]) + r
+                    self._hi[row] = np.array(self.world.bounds[1]) - r
+            self.pos[row], self.vel[row] = p, (0.0, 0.0)
+        ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
+        self._order_ids = ids
+        self._sorted_ids = np.sort(ids)
+        self._sorted_to_body = np.argsort(ids, kind="stable")
+        self._native_ids = np.zeros(0, np.uint64)  # re-match on the next read
 
     def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
         for shape in arbiter.shapes:
