@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import fastpath
 from apfcc2d.behaviors import Crowd, Walls
 from apfcc2d.behaviors.crowd import preferred_velocity
 from apfcc2d.planners import PlannerInput, get_planner
@@ -224,7 +225,7 @@ class BatchSimulation:
         q = self.pos[:, : self.n]
         dx = self.pos[:, None, :, 0] - q[:, :, None, 0]
         dy = self.pos[:, None, :, 1] - q[:, :, None, 1]
-        near = np.sqrt(dx * dx + dy * dy) <= self.reach[:, None, None]
+        near = dx * dx + dy * dy <= (self.reach * self.reach)[:, None, None]
         near[:, np.arange(self.n), np.arange(self.n)] = False
         c, i, j = np.nonzero(near)
         return c * self.n + i, c * self.m + j
@@ -326,15 +327,16 @@ class Pedestrians:
 
 
 class BatchOrca:
-    """ORCA pedestrians of every copy: one RVO2 simulator per copy, built as the
-    ``orca`` behaviour builds its one (``behaviors.orca_pedestrians``), so each copy gets
-    the lone run's numbers; one loop feeds every copy's pedestrians."""
+    """ORCA pedestrians of every copy, each copy's as the ``orca`` behaviour's one RVO2
+    simulator computes them (``behaviors.orca_pedestrians``): with numba and without
+    walls, all copies in one call of ``behaviors.orca_kernel`` (pyrvo's numbers bit for
+    bit); else one pyrvo simulator per copy, fed by one loop over every pedestrian."""
 
     def __init__(self, K: int) -> None:
         self.sims: list[Any] = [None] * K
-        self.order: list[Any] = [None] * K
         self.spec: list[Any] = [None] * K
         self.speed = np.zeros((K, 0))
+        self.kernel = fastpath.kernel("apfcc2d.behaviors.orca_kernel", "orca_velocities")
 
     def reset(self, c: int, params: list, radius: np.ndarray, walls: Walls) -> None:
         speed = np.array([float(p["preferred_speed"]) for p in params])
@@ -343,8 +345,16 @@ class BatchOrca:
         self.speed[c] = speed
         self.sims[c], self.spec[c] = None, (params[0], radius, walls)
 
+    def _order(self, c: int, m: int, members: np.ndarray, n: int) -> np.ndarray:
+        """The bodies of copy c's simulator: the members, then every other body they see."""
+        p0, _, walls = self.spec[c]
+        others = np.setdiff1d(np.arange(m), np.union1d(members, walls.owners))
+        if p0["sees"] != "all":
+            others = others[others >= n]
+        return np.concatenate([members, others]).astype(np.intp)
+
     def _build(self, c: int, pos: np.ndarray, members: np.ndarray, n: int, dt: float) -> None:
-        """Copy c's simulator, as ``orca_pedestrians._make``'s ``build``."""
+        """Copy c's pyrvo simulator, as ``orca_pedestrians._make``'s ``build``."""
         import pyrvo
 
         p0, radius, walls = self.spec[c]
@@ -355,30 +365,27 @@ class BatchOrca:
         sim.set_agent_defaults(float(p0["neighbor_dist"]), int(p0["max_neighbors"]),
                                float(p0["time_horizon"]), float(p0["time_horizon_obst"]),
                                0.31, float(speed.max()))
-        others = np.setdiff1d(np.arange(len(pos)), np.union1d(members, walls.owners))
-        if p0["sees"] != "all":
-            others = others[others >= n]
-        order = np.concatenate([members, others]).astype(np.intp)
-        for row, b in enumerate(order):  # set-up of an episode
+        for row, b in enumerate(self._order(c, len(pos), members, n)):  # episode set-up
             sim.add_agent(tuple(map(float, pos[b])))
             sim.set_agent_radius(row, float(radius[b]) + 0.01 + pad)
             sim.set_agent_max_speed(row, float(speed[row]) if row < len(speed) else 1e6)
         if len(walls):
             add_capsule_obstacles(sim, walls.a, walls.b, walls.r)
             sim.process_obstacles()
-        self.sims[c], self.order[c] = sim, order
+        self.sims[c] = sim
 
     def step(self, pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, members: np.ndarray,
              n: int, dt: float) -> np.ndarray:
         K, r = goal.shape[:2]
-        for c in [c for c in range(K) if self.sims[c] is None]:  # new episodes only
-            self._build(c, pos[c], members, n, dt)
+        order = self._order(0, pos.shape[1], members, n)  # one structure: every copy's
         pref = preferred_velocity(pos[:, members].reshape(-1, 2), goal.reshape(-1, 2),
                                   self.speed.ravel()).reshape(K, r, 2)
-        order = self.order[0]  # the same in every copy (one structure)
-        P = pos[:, order].tolist()
-        V = vel[:, order].tolist()
-        W = np.concatenate([pref, vel[:, order[r:]]], axis=1).tolist()
+        want = np.concatenate([pref, vel[:, order[r:]]], axis=1)
+        if self.kernel is not None and not any(len(s[2]) for s in self.spec):
+            return self._kernel(pos[:, order], vel[:, order], want, order, r, dt)
+        for c in [c for c in range(K) if self.sims[c] is None]:  # new episodes only
+            self._build(c, pos[c], members, n, dt)
+        P, V, W = pos[:, order].tolist(), vel[:, order].tolist(), want.tolist()
         rows = range(len(order))
         out = []
         for sim, p, v, w in zip(self.sims, P, V, W, strict=True):  # pyrvo: one agent a call
@@ -389,3 +396,16 @@ class BatchOrca:
             sim.do_step()
             out.extend(sim.get_agent_velocity(row).to_tuple() for row in range(r))
         return np.array(out, float).reshape(K, r, 2)
+
+    def _kernel(self, pos: np.ndarray, vel: np.ndarray, want: np.ndarray, order: np.ndarray,
+                r: int, dt: float) -> np.ndarray:
+        K, A = pos.shape[:2]
+        p0 = self.spec[0][0]
+        pad = float(p0.get("safety_space") or 0.0)
+        radius = np.stack([s[1][order] for s in self.spec]) + 0.01 + pad
+        top = np.concatenate([self.speed, np.full((K, A - r), 1e6)], axis=1)
+        out = self.kernel(pos.reshape(-1, 2), vel.reshape(-1, 2), want.reshape(-1, 2),
+                          radius.ravel(), top.ravel(), np.arange(K + 1) * A, r,
+                          float(p0["neighbor_dist"]), int(p0["max_neighbors"]),
+                          float(p0["time_horizon"]), float(dt))
+        return out.reshape(K, r, 2)
