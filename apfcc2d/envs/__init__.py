@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from apfcc2d.envs.batch import BatchNavEnv
 from apfcc2d.envs.core import Reward
 from apfcc2d.envs.nav import NavEnv
 from apfcc2d.envs.observation import OWN, SLOT, field_names, obs_size, planner_input
@@ -30,5 +31,5 @@ def parallel_env(world, **kwargs):
     return NavParallelEnv(world, **kwargs)
 
 
-__all__ = ["ENV_ID", "OWN", "SLOT", "NavEnv", "PlannerPolicy", "Reward", "field_names",
+__all__ = ["ENV_ID", "OWN", "SLOT", "BatchNavEnv", "NavEnv", "PlannerPolicy", "Reward", "field_names",
            "obs_size", "parallel_env", "planner_input"]

@@ -336,6 +336,9 @@ class BatchOrca:
         self.sims: list[Any] = [None] * K
         self.spec: list[Any] = [None] * K
         self.speed = np.zeros((K, 0))
+        self.radius = np.zeros((K, 0))  # radii as RVO2 is given them, in simulator order
+        self.walls = np.zeros(K, bool)  # copies whose pedestrians see walls
+        self.order: np.ndarray | None = None
         self.kernel = fastpath.kernel("apfcc2d.behaviors.orca_kernel", "orca_velocities")
 
     def reset(self, c: int, params: list, radius: np.ndarray, walls: Walls) -> None:
@@ -344,6 +347,17 @@ class BatchOrca:
             self.speed = np.zeros((len(self.sims), len(speed)))
         self.speed[c] = speed
         self.sims[c], self.spec[c] = None, (params[0], radius, walls)
+        self.walls[c] = len(walls) > 0
+        if self.order is not None:
+            self.radius[c] = radius[self.order] + 0.01 + self._pad()
+
+    def _pad(self) -> float:
+        return float(self.spec[0][0].get("safety_space") or 0.0)
+
+    def _radii(self, m: int, members: np.ndarray, n: int) -> None:
+        """The simulators' body order (one structure: every copy's) and their radii."""
+        self.order = order = self._order(0, m, members, n)
+        self.radius = np.stack([s[1][order] for s in self.spec]) + 0.01 + self._pad()
 
     def _order(self, c: int, m: int, members: np.ndarray, n: int) -> np.ndarray:
         """The bodies of copy c's simulator: the members, then every other body they see."""
@@ -377,11 +391,13 @@ class BatchOrca:
     def step(self, pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, members: np.ndarray,
              n: int, dt: float) -> np.ndarray:
         K, r = goal.shape[:2]
-        order = self._order(0, pos.shape[1], members, n)  # one structure: every copy's
+        if self.order is None:  # the first step
+            self._radii(pos.shape[1], members, n)
+        order = self.order
         pref = preferred_velocity(pos[:, members].reshape(-1, 2), goal.reshape(-1, 2),
                                   self.speed.ravel()).reshape(K, r, 2)
         want = np.concatenate([pref, vel[:, order[r:]]], axis=1)
-        if self.kernel is not None and not any(len(s[2]) for s in self.spec):
+        if self.kernel is not None and not self.walls.any():
             return self._kernel(pos[:, order], vel[:, order], want, order, r, dt)
         for c in [c for c in range(K) if self.sims[c] is None]:  # new episodes only
             self._build(c, pos[c], members, n, dt)
@@ -401,11 +417,9 @@ class BatchOrca:
                 r: int, dt: float) -> np.ndarray:
         K, A = pos.shape[:2]
         p0 = self.spec[0][0]
-        pad = float(p0.get("safety_space") or 0.0)
-        radius = np.stack([s[1][order] for s in self.spec]) + 0.01 + pad
         top = np.concatenate([self.speed, np.full((K, A - r), 1e6)], axis=1)
         out = self.kernel(pos.reshape(-1, 2), vel.reshape(-1, 2), want.reshape(-1, 2),
-                          radius.ravel(), top.ravel(), np.arange(K + 1) * A, r,
+                          self.radius.ravel(), top.ravel(), np.arange(K + 1) * A, r,
                           float(p0["neighbor_dist"]), int(p0["max_neighbors"]),
                           float(p0["time_horizon"]), float(dt))
         return out.reshape(K, r, 2)

@@ -212,8 +212,8 @@ class Engine:
                     self._lo[row] = np.array(self.world.bounds[0]) + r
                     self._hi[row] = np.array(self.world.bounds[1]) - r
             self.pos[row], self.vel[row] = p, (0.0, 0.0)
-        ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
-        self._order_ids = ids
+            self._order_ids[row] = b.id
+        ids = self._order_ids
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
         self._native_ids = np.zeros(0, np.uint64)  # re-match on the next read
