@@ -1,5 +1,5 @@
 """``BatchNavEnv``: K copies of a world as one ``gymnasium.vector.VectorEnv``, stepped as one
-simulation (``sim.batch.BatchSimulation``). Copy c is the ``NavEnv`` that
+simulation (``sim.batch_simulation.BatchSimulation``). Copy c is the ``NavEnv`` that
 ``SyncVectorEnv`` would hold in slot c: the same seeds, observations, rewards,
 terminations and per-step info (see docs/envs.md for what it leaves out)."""
 
@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 
 from apfcc2d.envs.core import Reward, Worlds, action_limits, check_agent, check_count
 from apfcc2d.envs.observation import BOUNDED, N_OWN, N_SLOT, WALLS, bounds_arrays, obs_size
-from apfcc2d.sim.batch import BatchSimulation
+from apfcc2d.sim.batch_simulation import BatchSimulation
 from apfcc2d.world import World, build
 from apfcc2d.world import generate as gen
 from apfcc2d.world.checks import with_substeps
