@@ -146,3 +146,16 @@ def test_refusals():
         env.step(np.full((2, 2), np.nan))
     with pytest.raises(ValueError, match="num_envs: must be at least 1"):
         BatchNavEnv(_doc("crowdnav_circle", 2.0), num_envs=0)
+
+
+def test_the_speed_table_is_the_tools():
+    """docs/envs.md's speed numbers are the table tools/bench_envs.py --write last wrote
+    (it names its commit, numba's threads and the load it ran under)."""
+    page = (ROOT / "docs" / "envs.md").read_text()
+    block = page.split("<!-- bench_envs -->")[1].split("<!-- /bench_envs -->")[0]
+    assert "`python tools/bench_envs.py --seconds " in block and " at commit " in block
+    assert "load average " in block
+    rows = [line for line in block.splitlines() if line.startswith("| `")]
+    assert [r.split("`")[1] for r in rows] == ["crowdnav_circle", "crossing", "circle_50"]
+    for r in rows[:2]:
+        assert r.rstrip(" |").endswith("steps/s")  # a batch number, not "-"

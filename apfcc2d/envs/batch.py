@@ -265,11 +265,11 @@ class BatchNavEnv(VectorEnv):
         if len(fresh):
             sim.reset(fresh, [self.worlds.get(self._world_seed(c, None))
                               for c in fresh.tolist()])
-            self._rewarded[fresh] = False
         sim.observe()
         obs, gap = self.obs_builder.build()
         new = sim.contacts[:, i] - before
         r, arrived, collided = self._rewards(new, gap)
+        self._rewarded[fresh] = False  # a new episode: its first arrival is paid
         term = collided & self.terminate_on_collision
         by_arrival = (arrived if self.episode_end == "agent" else sim.done) & ~term
         term = term | by_arrival
