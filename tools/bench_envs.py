@@ -22,7 +22,6 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
 
 import apfcc2d.envs  # noqa: E402, F401  (registers apfcc2d/Nav-v0)
 from apfcc2d.envs.batch import BatchNavEnv  # noqa: E402

@@ -31,5 +31,5 @@ def parallel_env(world, **kwargs):
     return NavParallelEnv(world, **kwargs)
 
 
-__all__ = ["ENV_ID", "OWN", "SLOT", "BatchNavEnv", "NavEnv", "PlannerPolicy", "Reward", "field_names",
-           "obs_size", "parallel_env", "planner_input"]
+__all__ = ["ENV_ID", "OWN", "SLOT", "BatchNavEnv", "NavEnv", "PlannerPolicy", "Reward",
+           "field_names", "obs_size", "parallel_env", "planner_input"]
