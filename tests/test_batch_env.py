@@ -72,6 +72,13 @@ def test_episode_end_world_and_time_cost():
                     episode_end="world", time_cost=-0.01, terminate_on_collision=False) >= 2
 
 
+def test_a_goal_reached_at_the_start_pays_every_episode():
+    # no obstacles; the agent arrives in its first step: success paid in each new episode
+    doc = {"name": "t", "dt": 0.1, "duration": 1.0,
+           "agents": [{"id": "a", "start": [0, 0], "goal": [0.05, 0]}]}
+    assert _compare(doc, K=2, steps=6, seed=0) >= 6
+
+
 def test_next_step_autoreset():
     env = BatchNavEnv(_doc("crowdnav_circle", 1.0), num_envs=2)  # 4 steps an episode
     assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP

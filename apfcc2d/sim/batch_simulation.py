@@ -187,7 +187,7 @@ class BatchSimulation:
         rows = c * self.ko + np.arange(self.ko)
         mo = self.motion
         if not self.scripted and not self.peds:
-            mo.vel[rows] = [o.velocity for o in world.obstacles]
+            mo.vel[rows] = np.array([o.velocity for o in world.obstacles], float).reshape(-1, 2)
             return
         fresh = ObstacleMotion(world, bodies)
         for name in ("vel", "bounce", "has_wp", "speed", "loop", "target", "done", "radius",
