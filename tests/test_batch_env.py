@@ -91,6 +91,21 @@ def test_next_step_autoreset():
     assert not np.array_equal(info["seed"], [0, 1])  # new crowds, from each copy's generator
 
 
+def test_gymnasium_vector_wrappers():
+    from gymnasium.wrappers.vector import ClipAction, NormalizeObservation, RecordEpisodeStatistics
+
+    base = BatchNavEnv(_doc("crowdnav_circle", 2.0), num_envs=4)  # 8 steps at most
+    env = ClipAction(NormalizeObservation(RecordEpisodeStatistics(base)))
+    obs, _ = env.reset(seed=0)
+    lengths = []
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.full((4, 2), 3.0))
+        if "episode" in info:
+            lengths += info["episode"]["l"][info["_episode"]].tolist()
+    assert obs.shape == env.observation_space.shape == (4, base.single_observation_space.shape[0])
+    assert len(lengths) >= 8 and all(1 <= n <= 8 for n in lengths)
+
+
 def test_numpy_ped_path_is_the_kernel(monkeypatch):
     doc = _doc("crowdnav_circle", 2.0)
     a, b = BatchNavEnv(doc, num_envs=3), BatchNavEnv(doc, num_envs=3)
