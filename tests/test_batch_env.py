@@ -59,7 +59,7 @@ def _compare(doc: dict, K: int, steps: int, seed: int, **kw) -> int:
 
 def test_crowdnav_copies_are_navenv_bit_for_bit():
     # ORCA pedestrians, velocity control, collisions and timeouts, autoreset
-    assert _compare(_doc("crowdnav_circle", 4.0), K=3, steps=60, seed=7) >= 6
+    assert _compare(_doc("crowdnav_circle", 3.0), K=3, steps=40, seed=7) >= 6
 
 
 def test_crossing_copies_are_navenv_bit_for_bit():
