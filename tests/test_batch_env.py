@@ -67,6 +67,28 @@ def test_crossing_copies_are_navenv_bit_for_bit():
     assert _compare(_doc("crossing", 1.5), K=2, steps=70, seed=3, layout="bodies") >= 2
 
 
+def test_copies_in_a_second_space_are_navenv():
+    # 34 copies: two pymunk spaces (32 layers each); copies 0, 32 and 33 replayed alone
+    doc = _doc("crowdnav_circle", 2.0)
+    K, steps = 34, 20
+    batch = BatchNavEnv(doc, num_envs=K)
+    assert len(batch.reset(seed=4)[0]) == K and len(batch.sim.shards) == 2
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, K, 2))
+    got = [batch.step(a)[:4] for a in acts]
+    for c in (0, 32, 33):
+        env = NavEnv(doc)
+        env.reset(seed=4 + c)
+        done = False
+        for k in range(steps):
+            if done:
+                obs, r, term, trunc = env.reset()[0], 0.0, False, False
+            else:
+                obs, r, term, trunc, _ = env.step(acts[k, c])
+            done = term or trunc
+            o, rb, tb, trb = (x[c] for x in got[k])
+            assert np.array_equal(obs, o) and r == rb and term == tb and trunc == trb
+
+
 def test_episode_end_world_and_time_cost():
     assert _compare(_doc("crowdnav_circle", 3.0), K=2, steps=30, seed=1,
                     episode_end="world", time_cost=-0.01, terminate_on_collision=False) >= 2
