@@ -1,5 +1,14 @@
 """The one switch between numpy and numba (extra ``[fast]``): both give the same bits, so
-the choice is only about speed. ``APFCC2D_NUMBA=0`` forces numpy everywhere.
+the choice is only about speed, and it follows the work, not the install.
+
+``APFCC2D_NUMBA``: ``0`` numpy everywhere; ``1`` numba wherever it is installed, whatever
+the work (tests and benchmarks of the kernels); unset (``auto``) numba only once it pays: a
+call site runs numpy while its work is below its floor, and above it numpy too until numpy
+has spent
+``LOAD_S`` seconds on such work, what importing numba and loading its cached kernels costs
+(so a short run never pays for numba, and a long one pays it once). numba is imported
+only then. The first compile of a process says so in one line (``compile_notice``), and a
+cache folder that cannot be written is reported once (``check_cache_dir``).
 
 >>> kernel("apfcc2d.no_such_module", "f") is None
 True
@@ -9,13 +18,105 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
+import tempfile
+import time
 from collections.abc import Callable
 from typing import Any
+
+# s: importing numba and loading the cached kernels a run uses, measured on the project's
+# machine (tools/bench_paid.py); numpy must have spent this much before numba pays
+LOAD_S = 0.6
+# s: compiling every kernel from a cold cache on that machine (tools/bench_paid.py)
+COMPILE_S = 30
+_spent = {"s": 0.0}
+_said: set[str] = set()
+_ready = {"numba": False}
+
+
+def mode() -> str:
+    """``APFCC2D_NUMBA``: "0" (numpy), "1" (numba above each floor) or "auto"."""
+    m = os.environ.get("APFCC2D_NUMBA", "auto").strip().lower()
+    return m if m in ("0", "1") else "auto"
 
 
 def numba_allowed() -> bool:
     """False when ``APFCC2D_NUMBA=0`` asks for the numpy path."""
-    return os.environ.get("APFCC2D_NUMBA", "1") != "0"
+    return mode() != "0"
+
+
+def pays(work: int, floor: int) -> bool:
+    """Whether a call site with this much work (pairs, bodies) should run numba: in
+    ``auto`` never below its floor (numpy is as fast there) and only once numpy has spent
+    ``LOAD_S`` on work above a floor; always with ``APFCC2D_NUMBA=1``."""
+    m = mode()
+    if m != "auto":
+        return m == "1"
+    return work >= floor and _spent["s"] >= LOAD_S
+
+
+def charge(seconds: float) -> None:
+    """Add the time numpy spent on work above a floor (``pays`` counts it)."""
+    _spent["s"] += seconds
+
+
+def timed(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)``, its time charged to numpy (``charge``)."""
+    t0 = time.perf_counter()
+    out = fn(*args)
+    charge(time.perf_counter() - t0)
+    return out
+
+
+def say_once(key: str, text: str) -> None:
+    """One line on stderr, once per process for ``key``."""
+    if key not in _said:
+        _said.add(key)
+        print(f"apfcc2d: {text}", file=sys.stderr, flush=True)
+
+
+def _writable(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError:
+        return False
+    return True
+
+
+def check_cache_dir() -> None:
+    """A ``NUMBA_CACHE_DIR`` that cannot be written: say so once; numba then caches in
+    its next folder (beside the package, or the user's cache) and runs the same."""
+    path = os.environ.get("NUMBA_CACHE_DIR", "")
+    if path and not _writable(path):
+        say_once("cache", f"numba's cache folder {path} (NUMBA_CACHE_DIR) is not writable: "
+                 "its kernels are cached in numba's next folder instead")
+
+
+def _uncached() -> None:
+    """No folder at all can hold numba's cache: compile into a temporary one, each run."""
+    import numba
+
+    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="apfcc2d-numba-")
+    say_once("cache", "no writable folder for numba's cache: its kernels compile in every "
+             f"run (about {COMPILE_S} s); set NUMBA_CACHE_DIR to a writable folder")
+
+
+def compile_notice() -> None:
+    """Say, once, when numba starts compiling one of apfcc2d's kernels (a cold cache)."""
+    from numba.core import event
+
+    class Notice(event.Listener):
+        def on_start(self, ev: event.Event) -> None:
+            fn = getattr(ev.data.get("dispatcher"), "py_func", None)
+            if getattr(fn, "__module__", "").startswith("apfcc2d."):
+                say_once("compile", f"compiling the numba kernels once (about {COMPILE_S} s "
+                         "on 2 cores); later runs load them from numba's cache")
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    event.register("numba:compile", Notice())
 
 
 def kernel(module: str, name: str) -> Callable[..., Any] | None:
@@ -24,6 +125,16 @@ def kernel(module: str, name: str) -> Callable[..., Any] | None:
     if not numba_allowed():
         return None
     try:
-        return getattr(importlib.import_module(module), name)
+        if not _ready["numba"]:
+            check_cache_dir()
+            importlib.import_module("numba")
+            compile_notice()
+            _ready["numba"] = True
+        try:
+            mod = importlib.import_module(module)
+        except RuntimeError:  # numba found no writable cache folder
+            _uncached()
+            mod = importlib.import_module(module)
+        return getattr(mod, name)
     except ImportError:
         return None

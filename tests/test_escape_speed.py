@@ -18,6 +18,13 @@ numba_kernel = pytest.importorskip("apfcc2d.planners.escape.numba_path")
 pairwise = pytest.importorskip("apfcc2d.planners.escape.numba_sums")
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(autouse=True)
+def numba_wherever_installed(monkeypatch):
+    """APFCC2D_NUMBA=1: the kernels on every step, whatever the work (by default numba
+    waits until it pays)."""
+    monkeypatch.setenv("APFCC2D_NUMBA", "1")
 SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
 VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth": 0.0},
             {"step_guard": False}, {"reciprocal": False, "predict": "standing"},
@@ -71,10 +78,13 @@ def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypat
     assert calls
     assert name not in ("crowd", "door_crowd") or all(c[0].bounds is not None for c in calls)
     for args in calls:
-        got = numba_kernel.choose_numba(*args)
         ref = escape.choose_numpy(*args)
-        for field in Choice._fields:  # bit for bit, not allclose
-            assert np.array_equal(getattr(got, field), getattr(ref, field)), field
+        for threads in (False, True):  # the serial kernels and the parallel ones
+            with monkeypatch.context() as m:
+                m.setattr(numba_kernel, "PARALLEL_PAIRS", 0 if threads else 10**12)
+                got = numba_kernel.choose_numba(*args)
+            for field in Choice._fields:  # bit for bit, not allclose
+                assert np.array_equal(getattr(got, field), getattr(ref, field)), field
 
 
 def test_whole_run_equal_with_and_without_numba(monkeypatch) -> None:

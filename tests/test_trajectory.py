@@ -9,7 +9,10 @@ import pytest
 from apfcc2d.recording.runner import run
 from apfcc2d.runfiles.outputs import TrajectoryWriter
 from apfcc2d.runfiles.trajectory import (
+    FLOAT32,
+    PRECISION,
     ParquetTrajectoryWriter,
+    as_recorded,
     iter_step_info,
     iter_steps,
     load_trajectory,
@@ -39,15 +42,20 @@ def test_parquet_holds_the_csv_numbers(tmp_path):
     assert table.column_names == TrajectoryWriter.COLUMNS.split(",")
     assert table.schema.field("id").type == pa.dictionary(pa.int32(), pa.string())
     assert table.schema.field("kind").type == pa.dictionary(pa.int8(), pa.string())
+    assert all(table.schema.field(c).type == pa.float32() for c in FLOAT32)
     csv = (tmp_path / "c" / "trajectory.csv").read_text().splitlines()
-    # every column, formatted as the CSV formats it, is the CSV's text: equal to its digits
-    assert _csv_lines(table) == csv[1:]
+    # the columns kept whole, formatted as the CSV formats them, are the CSV's text
+    whole = [0, 1, 2, 3, 16, 17]  # t, body, id, kind, cones, arrived
+    assert [[x.split(",")[k] for k in whole] for x in _csv_lines(table)] == \
+        [[x.split(",")[k] for k in whole] for x in csv[1:]]
     p, c = load_trajectory(tmp_path / "p" / "trajectory.parquet"), \
         load_trajectory(tmp_path / "c" / "trajectory.csv")
     assert set(p) == set(c)
-    for k in c:  # and as numbers: the CSV's 9 significant digits (t: 6)
-        assert np.allclose(p[k].astype(float), c[k], rtol=1e-8 if k != "t" else 1e-5,
-                           atol=1e-12), k
+    for k in c:  # as numbers: the CSV's 9 significant digits (t: 6), float32's 2^-24
+        rtol = 1e-5 if k == "t" else 1e-8 + (PRECISION if k in FLOAT32 else 0.0)
+        assert p[k].dtype != np.float32
+        assert np.allclose(p[k].astype(float), c[k], rtol=rtol, atol=1e-12), k
+    assert any(not np.array_equal(p[k], c[k]) for k in FLOAT32)  # float32, not float64
     assert (tmp_path / "p" / "steps.parquet").read_bytes() == \
         (tmp_path / "c" / "steps.parquet").read_bytes()
 
@@ -131,6 +139,25 @@ def test_steps_file_holds_each_steps_contacts_and_cones(tmp_path):
     got = list(iter_step_info(tmp_path / "steps.parquet"))
     assert len(got) == len(live.rows) and sum(len(r[2]) for r in live.rows) > 0
     for (t, c, i, a, b), (t2, c2, i2, a2, b2) in zip(live.rows, got, strict=True):
+        assert t == t2 and c == c2  # the tangent points as recorded (float32), exactly
+        assert np.array_equal(i, i2) and np.array_equal(as_recorded(a, "cone").reshape(-1, 2), a2)
+        assert np.array_equal(as_recorded(b, "cone").reshape(-1, 2), b2)
+        assert np.allclose(a.reshape(-1, 2), a2, rtol=PRECISION, atol=0)
+
+
+@pytest.mark.parametrize("every", [0, 3])
+def test_cones_every_kth_step_or_never(tmp_path, every):
+    """--cones-every K keeps the cones of steps 0, K, 2K, ... (0: none); contacts stay."""
+    from apfcc2d.recording.recorders import StepInfo
+
+    world = load(WORLDS / "crossing.json")
+    live, rec = Cones(), StepInfo(tmp_path, cones_every=every)
+    run(world, tmp_path, recorders=[rec, live])
+    got = list(iter_step_info(tmp_path / "steps.parquet"))
+    assert len(got) == len(live.rows)
+    for k, ((t, c, i, _, _), (t2, c2, i2, _, _)) in enumerate(zip(live.rows, got, strict=True)):
         assert t == t2 and c == c2
-        assert np.array_equal(i, i2) and np.array_equal(a.reshape(-1, 2), a2)
-        assert np.array_equal(b.reshape(-1, 2), b2)
+        kept = every > 0 and k % every == 0
+        assert np.array_equal(i2, i if kept else i[:0])
+    assert sum(len(r[2]) for r in got) == (0 if every == 0 else
+                                           sum(len(r[2]) for r in live.rows[::every]))

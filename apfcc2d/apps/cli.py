@@ -69,6 +69,17 @@ def _load(path: str):
         raise UsageError(f"{path}: {e}") from None
 
 
+def _cones_every(text: str) -> int:
+    """--cones-every K: a whole number >= 0."""
+    try:
+        k = int(text)
+    except ValueError:
+        k = -1
+    if k < 0:
+        raise argparse.ArgumentTypeError(f"wants a whole number >= 0, got {text!r}")
+    return k
+
+
 def _planner_list(text: str) -> list[str]:
     """--planners apf,apfcc to names, each one registered."""
     names = [p.strip() for p in text.split(",") if p.strip()]
@@ -194,7 +205,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     with StopFlag() as stop:
         try:  # run() refuses what only a run can find (a missing extra) before writing
             result = run(world, out_dir, video=not args.no_video, progress=progress, stop=stop,
-                         trajectory=args.trajectory)
+                         trajectory=args.trajectory, cones_every=args.cones_every)
         except WorldError as e:
             raise UsageError(f"{args.world}: {e}") from None
     _finish_bar(bar, result.metrics)
@@ -437,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
                    help="trajectory file format (csv for small runs; none for no "
                    "trajectory, plots or later render)")
+    r.add_argument("--cones-every", type=_cones_every, default=1, metavar="K",
+                   help="record the active cones in steps.parquet every K-th step (0: "
+                   "never; a later 'apfcc2d render' draws cones on those steps only)")
     r.set_defaults(fn=cmd_run)
     rd = _command(sub, "render")
     render_options(rd)

@@ -38,19 +38,26 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 ZONES = (("intimate", 0.0, 0.45), ("personal", 0.45, 1.2), ("social", 1.2, 3.6))  # HuNavSim
 ITR_MARGIN = 0.3  # m: CrowdNav++'s config.humans.radius, added to the robot's radius
 ITR_HORIZON = 1.25  # s: CrowdNav++'s predict_steps (5) x time_step (0.25)
+DENSE_CELLS = 20_000  # rows x rows up to which a dense distance matrix is the cheapest
 STILL_SPEED, STILL_TURN = 0.01, 0.02  # HuNavSim's time_not_moving thresholds (m/s, rad/s)
 
 
 def _pairs(a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """(row of a, row of b) pairs with centres within reach, in a fixed order."""
+    """(row of a, row of b) pairs with centres within reach, in a fixed order (a dense
+    matrix for few rows, k-d trees for many: the same pairs)."""
     if not len(a) or not len(b):
         z = np.zeros(0, np.intp)
         return z, z.copy()
+    if len(a) * len(b) <= DENSE_CELLS and np.isfinite(a).all() and np.isfinite(b).all():
+        dx, dy = a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1]
+        i, j = np.nonzero(dx * dx + dy * dy <= reach * reach)  # cKDTree's cut-off
+        return i.astype(np.intp), j.astype(np.intp)
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     sdm = cKDTree(a).sparse_distance_matrix(cKDTree(b), reach, output_type="ndarray")
     i, j = sdm["i"].astype(np.intp), sdm["j"].astype(np.intp)
     order = np.lexsort((j, i))

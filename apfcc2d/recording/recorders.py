@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
+
 from apfcc2d.render.frame import FrameState
 from apfcc2d.render.plots import plot_run
 from apfcc2d.render.video import RunVideo
@@ -67,20 +69,27 @@ class Trajectory:
 
 class StepInfo:
     """steps.parquet: per step the contacts so far and the active cones, what a video
-    drawn later from the trajectory needs beyond it (``apfcc2d render``)."""
+    drawn later from the trajectory needs beyond it (``apfcc2d render``). Cones are kept
+    every ``cones_every``-th step (the first included; 0: never): a later video draws
+    cones on those steps only."""
 
     name = "steps.parquet"
+    NO_CONES = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros((0, 2)))
 
-    def __init__(self, out_dir: Path) -> None:
+    def __init__(self, out_dir: Path, cones_every: int = 1) -> None:
         self.path = out_dir / self.name
         self.writer = None
+        self.every, self.k = int(cones_every), 0
 
     def start(self, sim: Simulation) -> None:
         self.writer = StepsWriter(self.path)
 
     def record(self, step: Step) -> None:
         o = step.out
-        self.writer.append(step.t, step.contacts, o.cone_i, o.cone_a, o.cone_b)
+        keep = self.every > 0 and self.k % self.every == 0
+        self.k += 1
+        cones = (o.cone_i, o.cone_a, o.cone_b) if keep else self.NO_CONES
+        self.writer.append(step.t, step.contacts, *cones)
 
     def close(self, complete: bool = True) -> list[str]:
         self.writer.close()
@@ -214,9 +223,11 @@ class Progress:
 
 
 def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str, plots: bool,
-                      progress: Callable[[float], None] | None, label: str) -> list[Recorder]:
+                      progress: Callable[[float], None] | None, label: str,
+                      cones_every: int = 1) -> list[Recorder]:
     """The recorders ``apfcc2d run`` uses, in the order they must close. ``trajectory``:
-    "parquet" (or True), "csv", or "none" (or False)."""
+    "parquet" (or True), "csv", or "none" (or False); ``cones_every``: steps.parquet's
+    cones every k-th step (0: none)."""
     if isinstance(trajectory, bool):
         fmt = "parquet" if trajectory else "none"
     else:
@@ -226,7 +237,8 @@ def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str,
         recs.append(WorldFile(out_dir))
         traj = Trajectory(out_dir, fmt) if fmt != "none" else None
         if traj is not None:
-            recs += [traj, StepInfo(out_dir), LidarScans(out_dir), PerceivedBodies(out_dir)]
+            recs += [traj, StepInfo(out_dir, cones_every), LidarScans(out_dir),
+                     PerceivedBodies(out_dir)]
         if video:
             recs.append(Video(out_dir, label))
         if traj is not None and plots:

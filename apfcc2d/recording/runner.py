@@ -65,16 +65,17 @@ def run(world: World, out_dir: Path | None = None, video: bool = True,
         trajectory: bool | str = True, plots: bool = True,
         progress: Callable[[float], None] | None = None,
         label: str = "", stop: Callable[[], int] | None = None,
-        recorders: list[Recorder] | None = None) -> RunResult:
+        recorders: list[Recorder] | None = None, cones_every: int = 1) -> RunResult:
     """Run a world to its end and write its outputs into ``out_dir`` (None: no files).
 
-    ``trajectory``: "parquet" (True), "csv" or "none" (False). ``recorders`` replaces the
-    default ones (world.json, trajectory, steps, video, plots, progress)."""
+    ``trajectory``: "parquet" (True), "csv" or "none" (False); ``cones_every``: the
+    cones in steps.parquet every k-th step (0: none). ``recorders`` replaces the default
+    ones (world.json, trajectory, steps, video, plots, progress)."""
     sim = Simulation(world)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     recs = recorders if recorders is not None else default_recorders(
-        out_dir, video, trajectory, plots, progress, label)
+        out_dir, video, trajectory, plots, progress, label, cones_every)
     for r in recs:
         r.start(sim)
     t0 = time.perf_counter()

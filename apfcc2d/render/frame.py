@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from apfcc2d.runfiles.trajectory import as_recorded
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
 from apfcc2d.world.robot import effective_sensing, lidar_offsets
@@ -39,11 +39,13 @@ class FrameState:
     @classmethod
     def of(cls, step) -> FrameState:
         """The frame of a simulation step (``sim.Step``, read by its fields: the renderer
-        knows nothing of the simulation). The one place a step becomes a frame."""
+        knows nothing of the simulation). The one place a step becomes a frame: values as
+        the files record them (``as_recorded``), so that ``apfcc2d render`` draws the same."""
         o = step.out
-        return cls(step.t, step.pos, step.vel, step.arrived, o.command, step.contacts,
-                   o.cone_i, o.cone_a, o.cone_b, step.heading, step.lidar, step.seen,
-                   step.view)
+        return cls(step.t, as_recorded(step.pos, "x"), as_recorded(step.vel, "vx"),
+                   step.arrived, as_recorded(o.command, "fx"), step.contacts, o.cone_i,
+                   as_recorded(o.cone_a, "cone"), as_recorded(o.cone_b, "cone"),
+                   as_recorded(step.heading, "heading"), step.lidar, step.seen, step.view)
 
 
 def _outline_at(o, pos, angle: float) -> np.ndarray:
@@ -68,18 +70,22 @@ def fill_colours(world: World) -> list[tuple[int, int, int]]:
     return out
 
 
-LEGEND_FONT = cv2.FONT_HERSHEY_SIMPLEX
+LEGEND_FONT = 0  # cv2.FONT_HERSHEY_SIMPLEX (cv2 loads when a frame is drawn)
 SCALE_BAR = 140  # pixels of the legend line kept for the scale bar and its length
 
 
 def _goal_mark(img: np.ndarray, p: tuple[int, int], colour, r: int) -> None:
     """A goal: a ring with a cross in the robot's colour (a target, not a body)."""
+    import cv2
+
     cv2.circle(img, p, r, colour, 1, cv2.LINE_AA)
     cv2.drawMarker(img, p, colour, cv2.MARKER_CROSS, 2 * r, 1)
 
 
 def _pedestrian_mark(img: np.ndarray, p: tuple[int, int], r: int, colour) -> None:
     """A pedestrian: its disc with a dark centre dot, unlike a scripted obstacle's."""
+    import cv2
+
     cv2.circle(img, p, r, colour, -1, cv2.LINE_AA)
     cv2.circle(img, p, r, INK, 1, cv2.LINE_AA)
     cv2.circle(img, p, max(1, r // 3), INK, -1, cv2.LINE_AA)
@@ -96,6 +102,8 @@ def _nice_length(target: float) -> float:
 
 def palette(n: int) -> np.ndarray:
     """n distinct BGR colours (golden-ratio hues), the same for an id on every frame."""
+    import cv2
+
     hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)
     hsv = np.stack([hue, np.full(n, 200, np.uint8), np.full(n, 210, np.uint8)], axis=1)
     return cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
@@ -104,6 +112,8 @@ def palette(n: int) -> np.ndarray:
 class FrameDrawer:
     def __init__(self, world: World, width: int, height: int, label: str = "",
                  bodies: Bodies | None = None) -> None:
+        import cv2
+
         bodies = bodies if bodies is not None else Bodies.of(world)
         self.w, self.h = width, height
         self.n = bodies.n
@@ -169,11 +179,15 @@ class FrameDrawer:
 
     def _legend_width(self) -> int:
         """Pixels the legend takes: the scale bar, then a mark and a word per item."""
+        import cv2
+
         return SCALE_BAR + sum(22 + cv2.getTextSize(t, LEGEND_FONT, 0.45, 1)[0][0] + 12
                                for t in self.legend)
 
     def _scale_bar(self, img: np.ndarray, x: int, y: int) -> None:
         """A bar of a round length (at most 80 px) with its length in metres."""
+        import cv2
+
         metres = _nice_length(80.0 / self.scale)
         length = max(1, int(round(metres * self.scale)))
         aa = cv2.LINE_AA
@@ -185,6 +199,8 @@ class FrameDrawer:
     def _draw_key(self, top: int) -> None:
         """A scale bar and the legend (top right) in the base image, so a reader can read
         distances and tell robots, obstacles, pedestrians and goals apart."""
+        import cv2
+
         img, aa = self.base, cv2.LINE_AA
         x = max(10, self.w - 10 - self._legend_width())
         y = 18 if top == 30 else 42
@@ -210,6 +226,8 @@ class FrameDrawer:
     def _draw_static(self, world: World) -> None:
         """What never moves, drawn once into the base image: goals, routes, static shapes
         and static circles."""
+        import cv2
+
         G = self.px(self.goal)
         for a in range(self.n):
             c = tuple(int(x) for x in self.colours[a])
@@ -247,6 +265,8 @@ class FrameDrawer:
 
     def _draw_sensing(self, img: np.ndarray, s: FrameState, P: np.ndarray) -> None:
         """Lidar rays, each agent's field of view, and the positions it perceives."""
+        import cv2
+
         aa, n = cv2.LINE_AA, self.n
         fov, lid = self.sensing
         if s.lidar is not None and lid is not None and s.heading is not None:
@@ -279,6 +299,8 @@ class FrameDrawer:
                 cv2.drawMarker(img, tuple(q), c, cv2.MARKER_TILTED_CROSS, 7, 1)
     def _shape(self, img: np.ndarray, o, pos, angle: float, fill) -> None:
         """A polygon filled and outlined, or a polyline as a thick stroke with round ends."""
+        import cv2
+
         P = self.px(_outline_at(o, pos, angle))
         aa = cv2.LINE_AA
         if o.shape == "polygon":
@@ -298,6 +320,8 @@ class FrameDrawer:
     def draw(self, s: FrameState, trail: np.ndarray | None = None, show_cones: bool = False,
              show_forces: bool = False, show_sensing: bool = False) -> np.ndarray:
         """One BGR frame. ``trail`` is (L, n, 2) of past agent positions, oldest first."""
+        import cv2
+
         img = self.base.copy()
         n = self.n
         P = self.px(s.pos)

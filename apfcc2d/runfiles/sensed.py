@@ -10,15 +10,18 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from apfcc2d.runfiles.outputs import commit
 from apfcc2d.runfiles.trajectory import COMPRESSION, part_path
 
-PERCEIVED_SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.list_(pa.int32())),
-                              ("x", pa.list_(pa.float64())), ("y", pa.list_(pa.float64())),
-                              ("view", pa.list_(pa.float64()))])
+
+def perceived_schema():
+    """perceived.parquet's columns (pyarrow loads when a file is written or read)."""
+    import pyarrow as pa
+
+    return pa.schema([("t", pa.float64()), ("agent", pa.list_(pa.int32())),
+                      ("x", pa.list_(pa.float64())), ("y", pa.list_(pa.float64())),
+                      ("view", pa.list_(pa.float64()))])
 
 
 class PerceivedWriter:
@@ -26,8 +29,11 @@ class PerceivedWriter:
     place on close (an interrupted run leaves no half file under the name)."""
 
     def __init__(self, path: Path, chunk_steps: int = 2048) -> None:
+        import pyarrow.parquet as pq
+
         self.path, self.tmp = path, part_path(path)
-        self.writer = pq.ParquetWriter(self.tmp, PERCEIVED_SCHEMA, compression=COMPRESSION)
+        self.schema = perceived_schema()
+        self.writer = pq.ParquetWriter(self.tmp, self.schema, compression=COMPRESSION)
         self.chunk_steps = chunk_steps
         self.t: list[float] = []
         self.agent: list[np.ndarray] = []
@@ -43,6 +49,8 @@ class PerceivedWriter:
             self.flush()
 
     def flush(self) -> None:
+        import pyarrow as pa
+
         if not self.t:
             return
         off = pa.array(np.r_[0, np.cumsum([len(a) for a in self.agent])].astype(np.int32))
@@ -57,7 +65,7 @@ class PerceivedWriter:
                                         pa.array(np.concatenate(self.view)))
         cols = [pa.array(np.array(self.t, float)), lists(np.concatenate(self.agent)),
                 lists(q[:, 0]), lists(q[:, 1]), view]
-        self.writer.write_table(pa.Table.from_arrays(cols, schema=PERCEIVED_SCHEMA))
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema))
         self.t, self.agent, self.q, self.view = [], [], [], []
 
     def close(self) -> None:
@@ -69,6 +77,8 @@ class PerceivedWriter:
 def iter_perceived(path: Path) -> Iterator[tuple[float, tuple]]:
     """perceived.parquet step by step: t and ((agents (k,), perceived positions (k, 2)),
     where each sensor points (n,))."""
+    import pyarrow.parquet as pq
+
     for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
         t = batch.column("t").to_numpy()
         cols = {c: batch.column(c) for c in ("agent", "x", "y")}
@@ -85,6 +95,8 @@ def iter_perceived(path: Path) -> Iterator[tuple[float, tuple]]:
 
 def iter_lidar(path: Path, n: int) -> Iterator[tuple[float, np.ndarray]]:
     """lidar.parquet step by step: t and the (n, beams) ranges."""
+    import pyarrow.parquet as pq
+
     for batch in pq.ParquetFile(path).iter_batches(batch_size=4096 * n):
         t = batch.column("t").to_numpy()
         ranges = batch.column("ranges")
@@ -97,12 +109,14 @@ def iter_lidar(path: Path, n: int) -> Iterator[tuple[float, np.ndarray]]:
 class LidarWriter:
     """lidar.parquet: one row per agent per step, ``t``, ``agent``, ``ranges`` (list)."""
 
-    SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.int32()),
-                        ("ranges", pa.list_(pa.float64()))])
-
     def __init__(self, path: Path, chunk_steps: int = 2048):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self.schema = pa.schema([("t", pa.float64()), ("agent", pa.int32()),
+                                 ("ranges", pa.list_(pa.float64()))])
         self.path, self.tmp = path, part_path(path)
-        self.writer = pq.ParquetWriter(self.tmp, self.SCHEMA, compression=COMPRESSION)
+        self.writer = pq.ParquetWriter(self.tmp, self.schema, compression=COMPRESSION)
         self.chunk_steps = chunk_steps
         self.t: list[float] = []
         self.scans: list[np.ndarray] = []
@@ -114,6 +128,8 @@ class LidarWriter:
             self.flush()
 
     def flush(self) -> None:
+        import pyarrow as pa
+
         if not self.t:
             return
         n, b = self.scans[0].shape
@@ -122,7 +138,7 @@ class LidarWriter:
         cols = [pa.array(np.repeat(np.array(self.t, float), n)),
                 pa.array(np.tile(np.arange(n, dtype=np.int32), len(self.t))),
                 pa.ListArray.from_arrays(offsets, pa.array(flat))]
-        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.SCHEMA))
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema))
         self.t, self.scans = [], []
 
     def close(self) -> None:

@@ -20,28 +20,63 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from apfcc2d.runfiles.outputs import StepBuffer, commit
 
 COMPRESSION = "zstd"
-# Floats as byte streams (each byte of a float64 beside the same byte of its neighbours):
+# Floats as byte streams (each byte of a float beside the same byte of its neighbours):
 # zstd then finds the repeated exponents, about 15% smaller and 2.5x cheaper to write than
 # dictionary attempts on floats (tools/bench_trajectory.py).
 FLOATS = ("x", "y", "vx", "vy", "fx", "fy", "att_x", "att_y", "rep_x", "rep_y", "cc_x",
           "cc_y")
 TURNS = ("heading", "turn_rate")  # after arrived (older runs' files lack them)
 NUMERIC = ("t", "body", *FLOATS, "cones", "arrived", *TURNS)  # every column but id and kind
-SCHEMA = pa.schema(
-    [("t", pa.float64()), ("body", pa.int32()),
-     ("id", pa.dictionary(pa.int32(), pa.string())),
-     ("kind", pa.dictionary(pa.int8(), pa.string())),
-     *[(c, pa.float64()) for c in FLOATS], ("cones", pa.int32()), ("arrived", pa.bool_()),
-     *[(c, pa.float64()) for c in TURNS]])
-STEPS_SCHEMA = pa.schema(
-    [("t", pa.float64()), ("contacts", pa.int64()), ("cone_agent", pa.list_(pa.int32())),
-     *[(c, pa.list_(pa.float64())) for c in ("cone_ax", "cone_ay", "cone_bx", "cone_by")]])
+# Columns recorded as float32 (the rest of the floats as float64): a float32 keeps 24
+# significant bits, a relative error of at most 2^-24 (6e-8: 0.05 mm at 800 m, 1e-7 N in
+# a force of 2). The simulation runs in float64 and metrics.json is computed from it; the
+# live video draws what is recorded (``as_recorded``), so a video drawn again from the
+# files is the same.
+FLOAT32 = (*FLOATS, *TURNS)
+CONE_FLOAT32 = True  # steps.parquet's tangent points as float32 too
+PRECISION = 2.0 ** -24
+
+
+def _float(c: str):
+    import pyarrow as pa
+
+    return pa.float32() if c in FLOAT32 else pa.float64()
+
+
+def schema():
+    """trajectory.parquet's columns (pyarrow loads when a file is written or read)."""
+    import pyarrow as pa
+
+    return pa.schema(
+        [("t", pa.float64()), ("body", pa.int32()),
+         ("id", pa.dictionary(pa.int32(), pa.string())),
+         ("kind", pa.dictionary(pa.int8(), pa.string())),
+         *[(c, _float(c)) for c in FLOATS], ("cones", pa.int32()), ("arrived", pa.bool_()),
+         *[(c, _float(c)) for c in TURNS]])
+
+
+def steps_schema():
+    """steps.parquet's columns."""
+    import pyarrow as pa
+
+    f = pa.float32() if CONE_FLOAT32 else pa.float64()
+    return pa.schema(
+        [("t", pa.float64()), ("contacts", pa.int64()), ("cone_agent", pa.list_(pa.int32())),
+         *[(c, pa.list_(f)) for c in ("cone_ax", "cone_ay", "cone_bx", "cone_by")]])
+
+
+def as_recorded(values: np.ndarray | None, column: str) -> np.ndarray | None:
+    """``values`` as the files hold them (float32 columns rounded), back as float64: what
+    the live video draws, so that a video drawn again from the files is the same."""
+    if values is None or (column not in FLOAT32 and column != "cone"):
+        return values
+    if column == "cone" and not CONE_FLOAT32:
+        return values
+    return np.asarray(values, np.float64).astype(np.float32).astype(np.float64)
 
 
 def part_path(path: Path) -> Path:
@@ -52,9 +87,13 @@ class ParquetTrajectoryWriter(StepBuffer):
     """trajectory.parquet: the CSV's rows, one row group per buffer of whole steps."""
 
     def __init__(self, path: Path, ids: list[str], kinds: list[str], chunk_rows: int = 50_000):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
         super().__init__(ids, kinds, chunk_rows)
         self.path, self.tmp = path, part_path(path)
-        self.writer = pq.ParquetWriter(self.tmp, SCHEMA, compression=COMPRESSION,
+        self.schema = schema()
+        self.writer = pq.ParquetWriter(self.tmp, self.schema, compression=COMPRESSION,
                                        use_dictionary=["id", "kind"],
                                        use_byte_stream_split=["t", *FLOATS, *TURNS])
         id_dict = pa.array(list(ids), pa.string())
@@ -65,6 +104,8 @@ class ParquetTrajectoryWriter(StepBuffer):
         self.id_dict, self.kind_dict = id_dict, kind_dict
 
     def flush(self) -> None:
+        import pyarrow as pa
+
         rows = self.used * self.m
         if rows == 0:
             return
@@ -74,10 +115,13 @@ class ParquetTrajectoryWriter(StepBuffer):
                 pa.DictionaryArray.from_arrays(pa.array(body), self.id_dict),
                 pa.DictionaryArray.from_arrays(pa.array(np.tile(self.kind_idx, self.used)),
                                                self.kind_dict)]
-        cols += [pa.array(b[:, k]) for k in range(12)]
+        def col(k: int, name: str) -> pa.Array:
+            return pa.array(b[:, k].astype(np.float32) if name in FLOAT32 else b[:, k])
+
+        cols += [col(k, c) for k, c in enumerate(FLOATS)]
         cols += [pa.array(b[:, 12].astype(np.int32)), pa.array(b[:, 13] != 0)]
-        cols += [pa.array(b[:, 14]), pa.array(b[:, 15])]
-        self.writer.write_table(pa.Table.from_arrays(cols, schema=SCHEMA),
+        cols += [col(14, TURNS[0]), col(15, TURNS[1])]
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema),
                                 row_group_size=rows)
         self.used = 0
 
@@ -91,9 +135,12 @@ class StepsWriter:
     """steps.parquet: per step, the contacts so far and the active cones (list columns)."""
 
     def __init__(self, path: Path, chunk_steps: int = 4096, chunk_cones: int = 50_000):
+        import pyarrow.parquet as pq
+
         self.path, self.tmp = path, part_path(path)
+        self.schema = steps_schema()
         self.writer = pq.ParquetWriter(
-            self.tmp, STEPS_SCHEMA, compression=COMPRESSION, use_dictionary=False,
+            self.tmp, self.schema, compression=COMPRESSION, use_dictionary=False,
             use_byte_stream_split=["t", "cone_ax", "cone_ay", "cone_bx", "cone_by"])
         self.chunk_steps, self.chunk_cones = chunk_steps, chunk_cones
         self._reset()
@@ -118,11 +165,14 @@ class StepsWriter:
             self.flush()
 
     def flush(self) -> None:
+        import pyarrow as pa
+
         if not self.t:
             return
         offsets = pa.array(np.concatenate([[0], np.cumsum([len(c) for c in self.cone_i])])
                            .astype(np.int32))
-        a, b = np.concatenate(self.cone_a), np.concatenate(self.cone_b)
+        f = np.float32 if CONE_FLOAT32 else np.float64
+        a, b = np.concatenate(self.cone_a).astype(f), np.concatenate(self.cone_b).astype(f)
 
         def lists(values: np.ndarray) -> pa.ListArray:
             return pa.ListArray.from_arrays(offsets, pa.array(np.ascontiguousarray(values)))
@@ -130,7 +180,7 @@ class StepsWriter:
         cols = [pa.array(np.array(self.t, float)), pa.array(np.array(self.contacts, np.int64)),
                 lists(np.concatenate(self.cone_i)), lists(a[:, 0]), lists(a[:, 1]),
                 lists(b[:, 0]), lists(b[:, 1])]
-        self.writer.write_table(pa.Table.from_arrays(cols, schema=STEPS_SCHEMA))
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema))
         self._reset()
 
     def close(self) -> None:
@@ -158,6 +208,8 @@ def is_parquet(path: Path) -> bool:
 
 def count_rows(path: Path) -> int:
     """Data rows of a trajectory file (Parquet: from its footer, without reading it)."""
+    import pyarrow.parquet as pq
+
     if is_parquet(path):
         return pq.ParquetFile(path).metadata.num_rows
     with open(path) as f:
@@ -166,11 +218,18 @@ def count_rows(path: Path) -> int:
 
 def read_numeric(path: Path, columns: tuple[str, ...] = NUMERIC) -> dict[str, np.ndarray]:
     """The named columns of trajectory.parquet as numpy arrays (columns an older file
-    lacks are left out)."""
+    lacks are left out), floats as float64."""
+    import pyarrow.parquet as pq
+
     names = set(pq.ParquetFile(path).schema_arrow.names)
     columns = tuple(c for c in columns if c in names)
     table = pq.read_table(path, columns=list(columns))
-    return {c: table.column(c).to_numpy() for c in columns}
+    return {c: _wide(table.column(c).to_numpy()) for c in columns}
+
+
+def _wide(a: np.ndarray) -> np.ndarray:
+    """float32 columns back as float64 (the recorded values, exactly)."""
+    return a.astype(np.float64) if a.dtype == np.float32 else a
 
 
 def iter_steps(path: Path, m: int, columns: tuple[str, ...],
@@ -184,11 +243,13 @@ def iter_steps(path: Path, m: int, columns: tuple[str, ...],
         for s in range(steps):
             yield {c: tr[c][s * m : (s + 1) * m] for c in columns}
         return
+    import pyarrow.parquet as pq
+
     pf = pq.ParquetFile(path)
     carry: dict[str, np.ndarray] | None = None
     for batch in pf.iter_batches(batch_size=max(m, batch_rows - batch_rows % m),
                                  columns=list(columns)):
-        cols = {c: batch.column(c).to_numpy(zero_copy_only=False) for c in columns}
+        cols = {c: _wide(batch.column(c).to_numpy(zero_copy_only=False)) for c in columns}
         if carry is not None:
             cols = {c: np.concatenate([carry[c], cols[c]]) for c in columns}
         whole = len(cols[columns[0]]) // m
@@ -203,6 +264,8 @@ def iter_steps(path: Path, m: int, columns: tuple[str, ...],
 def iter_step_info(path: Path) -> Iterator[tuple[float, int, np.ndarray, np.ndarray,
                                                  np.ndarray]]:
     """steps.parquet row by row: t, contacts, cone agents (k,), tangent points a, b (k, 2)."""
+    import pyarrow.parquet as pq
+
     pf = pq.ParquetFile(path)
     for batch in pf.iter_batches(batch_size=4096):
         t = batch.column("t").to_numpy()
@@ -210,7 +273,7 @@ def iter_step_info(path: Path) -> Iterator[tuple[float, int, np.ndarray, np.ndar
         lists = {c: batch.column(c) for c in ("cone_agent", "cone_ax", "cone_ay", "cone_bx",
                                               "cone_by")}
         off = lists["cone_agent"].offsets.to_numpy()
-        flat = {c: v.flatten().to_numpy() for c, v in lists.items()}
+        flat = {c: _wide(v.flatten().to_numpy()) for c, v in lists.items()}
         for s in range(len(t)):
             sl = slice(off[s] - off[0], off[s + 1] - off[0])
             yield (float(t[s]), int(contacts[s]), flat["cone_agent"][sl].astype(np.intp),
@@ -233,6 +296,8 @@ def every_kth_step(path: Path, m: int, k: int, columns: tuple[str, ...]) -> dict
     """``columns`` of every k-th step of trajectory.parquet (m rows a step), read row
     group by row group: memory holds one group and the kept rows (``iter_batches`` held
     twice as much here)."""
+    import pyarrow.parquet as pq
+
     pf = pq.ParquetFile(path, pre_buffer=False)
     parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
     at = 0
@@ -241,5 +306,5 @@ def every_kth_step(path: Path, m: int, k: int, columns: tuple[str, ...]) -> dict
         keep = ((at + np.arange(group.num_rows)) // m) % k == 0
         at += group.num_rows
         for c in columns:
-            parts[c].append(group.column(c).to_numpy()[keep])
+            parts[c].append(_wide(group.column(c).to_numpy()[keep]))
     return {c: np.concatenate(v) for c, v in parts.items()}

@@ -1,5 +1,8 @@
-"""Neighbour search: which bodies each agent can see, from k-d trees rebuilt every step
-(or, with numba, a uniform grid: ``neighbour_grid``, the same pairs bit for bit)."""
+"""Neighbour search: which bodies each agent can see. The path follows the work, and all
+give the same pairs, order and distances bit for bit: a dense distance matrix in numpy
+for small worlds (up to ``DENSE_CELLS`` agent-body cells), k-d trees rebuilt every step
+for larger ones, and with numba, once it pays (``fastpath.pays``), a uniform grid
+(``neighbour_grid``) from ``GRID_BODIES`` bodies."""
 
 from __future__ import annotations
 
@@ -9,11 +12,28 @@ import numpy as np
 
 from apfcc2d import fastpath
 
+DENSE_CELLS = 20_000  # agents x bodies up to which the dense matrix is the cheapest
+GRID_BODIES = 400  # bodies from which the numba grid beats the k-d trees
+
 
 @cache
 def _grid():
     """``neighbour_grid.grid_pairs`` where ``fastpath`` allows it (the same pairs)."""
     return fastpath.kernel("apfcc2d.sim.neighbour_grid", "grid_pairs")
+
+
+def dense_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``neighbour_pairs`` from the full agents x bodies matrix: distances are
+    sqrt(dx^2 + dy^2), the cut-off dx^2 + dy^2 <= reach^2, as cKDTree's."""
+    dx = agent_pos[:, None, 0] - body_pos[None, :, 0]
+    dy = agent_pos[:, None, 1] - body_pos[None, :, 1]
+    q = dx * dx + dy * dy
+    keep = q <= reach * reach
+    n = min(agent_pos.shape[0], body_pos.shape[0])
+    keep[np.arange(n), np.arange(n)] = False  # an agent's own body
+    i, j = np.nonzero(keep)  # row-major: sorted by (i, j)
+    return i.astype(np.intp), j.astype(np.intp), np.sqrt(q[i, j])
 
 
 def neighbour_pairs(
@@ -24,14 +44,26 @@ def neighbour_pairs(
     Agents are bodies 0..n-1, so an agent's own body is dropped. Pairs come sorted by
     (i, j): sums over pairs then add up in the same order on every run.
     """
-    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
-
-    if agent_pos.shape[0] == 0 or body_pos.shape[0] < 2:
+    n, m = agent_pos.shape[0], body_pos.shape[0]
+    if n == 0 or m < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
-    if (grid := _grid()) is not None and np.isfinite(agent_pos).all() \
-            and np.isfinite(body_pos).all():
+    finite = np.isfinite(agent_pos).all() and np.isfinite(body_pos).all()
+    if finite and n * m <= DENSE_CELLS:
+        return dense_pairs(agent_pos, body_pos, reach)
+    big = finite and m >= GRID_BODIES
+    if big and fastpath.pays(m, GRID_BODIES) and (grid := _grid()) is not None:
         return grid(agent_pos, body_pos, reach)
+    if big and fastpath.numba_allowed():  # the trees' time counts toward numba paying
+        return fastpath.timed(_kd_pairs, agent_pos, body_pos, reach)
+    return _kd_pairs(agent_pos, body_pos, reach)
+
+
+def _kd_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``neighbour_pairs`` from two k-d trees."""
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
     sdm = cKDTree(agent_pos).sparse_distance_matrix(
         cKDTree(body_pos), reach, output_type="ndarray"
     )

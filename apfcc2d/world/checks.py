@@ -86,15 +86,38 @@ def check_semantics(w: World) -> None:
     check_shape_overlaps(w)
 
 
-def check_overlaps(w: World) -> None:
-    """Agents overlapping each other or an obstacle at t = 0, goals inside static obstacles
-    (k-d trees, so that a world of 100k bodies is checked in a moment)."""
+DENSE = 4096  # pairs up to which a dense distance matrix beats k-d trees (and scipy's import)
+
+
+def _close_pairs(p: np.ndarray, reach: float) -> np.ndarray:
+    """(k, 2) index pairs i < j of points within about reach (a superset: the caller
+    tests each exactly): dense for few points, a k-d tree for many."""
+    if len(p) * len(p) <= DENSE:
+        i, j = np.triu_indices(len(p), 1)
+        keep = np.hypot(*(p[i] - p[j]).T) <= reach * (1 + 1e-9)
+        return np.stack([i[keep], j[keep]], axis=1)
+    from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
+
+    return cKDTree(p).query_pairs(reach * (1 + 1e-9), output_type="ndarray")
+
+
+def _near(pts: np.ndarray, centres: np.ndarray, reach: float) -> list[list[int]]:
+    """For each point, the centres within about reach (a superset, as ``_close_pairs``)."""
+    if len(pts) * len(centres) <= DENSE:
+        d = np.hypot(pts[:, None, 0] - centres[None, :, 0], pts[:, None, 1] - centres[None, :, 1])
+        return [np.flatnonzero(row <= reach * (1 + 1e-9)).tolist() for row in d]
     from scipy.spatial import cKDTree
 
+    return cKDTree(centres).query_ball_point(pts, reach * (1 + 1e-9))
+
+
+def check_overlaps(w: World) -> None:
+    """Agents overlapping each other or an obstacle at t = 0, goals inside static obstacles
+    (k-d trees for many bodies, so that a world of 100k bodies is checked in a moment)."""
     starts = np.array([a.start for a in w.agents], float)
     goals = np.array([a.goal for a in w.agents], float)
     ra = np.array([a.radius for a in w.agents], float)
-    pairs = cKDTree(starts).query_pairs(2 * float(ra.max()), output_type="ndarray")
+    pairs = _close_pairs(starts, 2 * float(ra.max()))
     if len(pairs):
         d = np.hypot(*(starts[pairs[:, 0]] - starts[pairs[:, 1]]).T)
         bad = pairs[d < ra[pairs[:, 0]] + ra[pairs[:, 1]]]
@@ -108,10 +131,9 @@ def check_overlaps(w: World) -> None:
     op = np.array([w.obstacles[m].position for m in circles], float)
     ro = np.array([w.obstacles[m].radius for m in circles], float)
     static = np.array([not w.obstacles[m].moves for m in circles], bool)
-    tree = cKDTree(op)
     reach = float(ra.max() + ro.max())
     for label, pts, only_static in (("start", starts, False), ("goal", goals, True)):
-        near = tree.query_ball_point(pts, reach)
+        near = _near(pts, op, reach)
         for n, js in enumerate(near):  # candidates only: a handful per agent
             for m in sorted(js):
                 if only_static and not static[m]:

@@ -9,9 +9,10 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import jsonschema
+if TYPE_CHECKING:  # jsonschema loads when a document is checked (start-up)
+    import jsonschema
 
 
 class WorldError(ValueError):

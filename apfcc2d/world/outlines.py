@@ -44,9 +44,6 @@ def shape_geometry(o):
 
 def check_shape(o: dict[str, Any], shape: str, path: str) -> None:
     """Refuse a polygon or polyline that could not be simulated (one line naming the field)."""
-    import shapely
-    from shapely.validation import explain_validity
-
     if shape == "circle":
         for key in ("vertices", "points"):
             if o.get(key) is not None:
@@ -55,6 +52,9 @@ def check_shape(o: dict[str, Any], shape: str, path: str) -> None:
         if o.get("radius") is None:
             raise WorldError(f"{path}: missing required key 'radius'")
         return
+    import shapely  # only for worlds with shapes (start-up)
+    from shapely.validation import explain_validity
+
     key, other = ("vertices", "points") if shape == "polygon" else ("points", "vertices")
     if o.get(other) is not None:
         raise WorldError(f"{path}.{other}: a {shape} has {key}, not {other}")
@@ -201,11 +201,11 @@ def _without_holes(g) -> list:
 def check_shape_overlaps(w) -> None:
     """Agents' starts overlapping a shape, and starts or goals inside or touching a static
     shape (shapely STRtree: a handful of exact tests per agent)."""
-    import shapely
-
     shaped = [(m, o) for m, o in enumerate(w.obstacles) if o.shape != "circle"]
     if not shaped:
         return
+    import shapely  # only for worlds with shapes (start-up)
+
     geoms = [shape_geometry(o) for _, o in shaped]
     tree = shapely.STRtree(geoms)
     ra = np.array([a.radius for a in w.agents], float)

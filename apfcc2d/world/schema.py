@@ -5,8 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import jsonschema
-
 from apfcc2d.world import generate
 from apfcc2d.world.errors import WorldError, every_error, first_error
 from apfcc2d.world.spec import World
@@ -21,6 +19,8 @@ def schema() -> dict[str, Any]:
 
 def check_schema(doc: dict[str, Any]) -> None:
     """Raise WorldError with the most specific problem, if the document breaks the schema."""
+    import jsonschema  # loads when a document is checked (start-up)
+
     errors = list(jsonschema.Draft202012Validator(schema()).iter_errors(doc))
     if errors:
         raise WorldError(first_error(errors))
@@ -29,4 +29,6 @@ def check_schema(doc: dict[str, Any]) -> None:
 def schema_problems(doc: dict[str, Any]) -> list[str]:
     """Every way the document breaks the schema, one line each (``validate`` shows them
     all; a run stops at the first)."""
+    import jsonschema
+
     return every_error(list(jsonschema.Draft202012Validator(schema()).iter_errors(doc)))

@@ -14,13 +14,17 @@ Every value that is computed repeats numpy's operations one by one, in the same 
 without fast-math (no reassociation, no fused multiply-add), and an agent's urgencies are
 summed in ``np.add.reduceat``'s order (``numba_sums``), so the choices, counts and cones
 equal the numpy path's (tests/test_escape_speed.py checks them). Hot agents are independent:
-runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number).
-numba is optional (``pip install apfcc2d[fast]``): without it the numpy path runs.
+runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number)
+when the step's pairs pay for the threads (``PARALLEL_PAIRS``); below that the same kernels
+run compiled serial (``_serial``), which costs no thread start-up and never waits for a
+core that another process holds. numba is optional (``pip install apfcc2d[fast]``):
+without it the numpy path runs.
 """
 
 from __future__ import annotations
 
 import math
+import types
 from collections.abc import Mapping
 from typing import Any
 
@@ -40,6 +44,19 @@ from apfcc2d.planners.escape.common import (
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
 
 INF = np.inf
+# pairs in a step from which the parallel kernels beat the serial ones on 2 cores
+# (tools/bench_paid.py's kernel sweep); below, the serial twins run
+PARALLEL_PAIRS = 10_000
+
+
+def _serial(kernel):
+    """The parallel ``kernel`` compiled serial (``prange`` as ``range``: the same
+    arithmetic, the same bits), under its own name so that the two cache apart."""
+    f = kernel.py_func
+    g = types.FunctionType(f.__code__, f.__globals__, f"{f.__name__}_serial",
+                           f.__defaults__, f.__closure__)
+    g.__qualname__ = f"{f.__qualname__}_serial"
+    return nb.njit(cache=True)(g)
 
 
 @nb.njit(cache=True)
@@ -324,28 +341,41 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarra
     return pf
 
 
+_threats_serial, _choose_serial = _serial(_threats), _serial(_choose)
+_table_serial = _serial(_table)
+
+
+def _kernels(pairs: int) -> tuple:
+    """(table, threats, choose): parallel when ``pairs`` pay for the threads, else serial."""
+    if pairs >= PARALLEL_PAIRS and nb.get_num_threads() > 1:
+        return _table, _threats, _choose
+    return _table_serial, _threats_serial, _choose_serial
+
+
 def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                p: Mapping[str, Any]) -> np.ndarray:
-    """``_table`` for the pairs (i, j, d) of ``inp``."""
+    """``_table`` (or its serial twin) for the pairs (i, j, d) of ``inp``."""
     h = float(p["horizon"])
     hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
     cfg = np.array([p["predict"] == "constant_velocity", bool(p["reciprocal"]),
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"])], float)
     c = np.ascontiguousarray
-    return _table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
-                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                  c(body_plans(inp)), cfg)
+    table = _kernels(len(i))[0]
+    return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
+                 c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
+                 c(body_plans(inp)), cfg)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
                  d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
     """``escape.choose_numpy`` through the kernels (rows sorted by agent)."""
     n = inp.n
+    _, threats, choose = _kernels(len(i))
     pf = pair_table(inp, i, j, d, p)
     aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
     dt = float(inp.dt) if guard else 0.0
-    in_cone, threat = _threats(i, v_apf, pf, aware, dt)
+    in_cone, threat = threats(i, v_apf, pf, aware, dt)
     n_cones = np.bincount(i[in_cone], minlength=n)
     n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
     hot = wall_hot(inp, v_apf, p, guard)
@@ -366,7 +396,7 @@ def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt])
-    best[h], v_star[h] = _choose(h, ptr, np.ascontiguousarray(v_apf), unit,
+    best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
                                  in_cone, 4 * nb.get_num_threads())

@@ -26,7 +26,8 @@ zero), so an agent slows, waits or backs off when no full-speed way out exists.
 Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
 agents or pairs: only over memory blocks of about ``block`` pairs. With numba installed the
 same choice runs as fused kernels (``numba_path.choose_numba``, bit for bit
-``numpy_path.choose_numpy``).
+``numpy_path.choose_numpy``) once the work pays for them (``fastpath.pays``: at least
+``NUMBA_PAIRS`` pairs in a step).
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ from apfcc2d import fastpath
 from apfcc2d.planners.cones import collision_cones
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.numpy_path import choose_numpy
+
+# pairs in a step from which the kernels beat numpy (tools/bench_paid.py's kernel sweep)
+NUMBA_PAIRS = 64
 
 
 def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
@@ -68,7 +72,14 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         order = np.argsort(i, kind="stable")
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
-    c = (_fused_kernel() or choose_numpy)(inp, v_apf, i, j, d, p, guard)
+    args = (inp, v_apf, i, j, d, p, guard)
+    fused = _fused_kernel() if fastpath.pays(len(i), NUMBA_PAIRS) else None
+    if fused is not None:
+        c = fused(*args)
+    elif len(i) >= NUMBA_PAIRS and fastpath.numba_allowed():
+        c = fastpath.timed(choose_numpy, *args)  # numpy's time counts toward numba paying
+    else:
+        c = choose_numpy(*args)
     f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
