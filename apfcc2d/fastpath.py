@@ -24,10 +24,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-# s: importing numba and loading the cached kernels a run uses, measured on the project's
-# machine (tools/bench_paid.py); numpy must have spent this much before numba pays
+# s: about what importing numba and loading the cached kernels a run uses costs (0.46 s
+# of CPU on the project's 2-core machine, measured with other jobs running); numpy must
+# have spent this much on work above a floor before numba pays
 LOAD_S = 0.6
-# s: compiling every kernel from a cold cache on that machine (tools/bench_paid.py)
+# s: about what compiling the kernels a run needs from a cold cache takes on that machine
+# (tools/bench_paid.py's first run of a ring, cold against warm)
 COMPILE_S = 30
 _spent = {"s": 0.0}
 _said: set[str] = set()

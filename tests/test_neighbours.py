@@ -39,3 +39,36 @@ def test_grid_pairs_equal_kd_tree_pairs(case: str, monkeypatch) -> None:
         assert x.dtype == y.dtype
         assert np.array_equal(x, y)  # bit for bit
     assert neighbours._grid() is grid.grid_pairs  # the one the simulation uses
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_small_worlds_dense_pairs_equal_kd_tree_pairs(seed: int) -> None:
+    """A small world's dense matrix gives the k-d trees' pairs, order and distances, bit
+    for bit, also at a reach met exactly (points on a 0.5 grid, reach 3)."""
+    from apfcc2d.metrics.social import _pairs as social_pairs
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(2, 120))
+    b = rng.uniform(-20, 20, (m, 2))
+    if seed % 2:
+        b = np.round(b * 2) / 2
+    a = b[: int(rng.integers(1, m + 1))]
+    assert len(a) * m <= neighbours.DENSE_CELLS
+    got, ref = neighbours.dense_pairs(a, b, 3.0), neighbours._kd_pairs(a, b, 3.0)
+    assert len(ref[0]) > 0
+    for x, y in zip(got, ref, strict=True):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
+    assert all(np.array_equal(x, y) for x, y in zip(neighbours.neighbour_pairs(a, b, 3.0),
+                                                    ref, strict=True))
+    kd_i, kd_j = (np.asarray(x) for x in _social_kd(a, b, 3.0))
+    si, sj = social_pairs(a, b, 3.0)
+    assert np.array_equal(si, kd_i) and np.array_equal(sj, kd_j)
+
+
+def _social_kd(a: np.ndarray, b: np.ndarray, reach: float):
+    """metrics.social's pairs as its k-d trees give them."""
+    from scipy.spatial import cKDTree
+
+    sdm = cKDTree(a).sparse_distance_matrix(cKDTree(b), reach, output_type="ndarray")
+    order = np.lexsort((sdm["j"], sdm["i"]))
+    return sdm["i"][order].astype(np.intp), sdm["j"][order].astype(np.intp)

@@ -48,7 +48,27 @@ def outputs_page() -> str:
                       "and swept value, over the group's runs.", SUMMARY_COLUMNS)
     parts += _columns("compare.csv and compare.md (`apfcc2d compare`)", "One row per world "
                       "and planner.", COLUMN_DOCS)
+    parts += _trajectory()
     return "\n".join(parts)
+
+
+def _trajectory() -> list[str]:
+    """trajectory.parquet's columns and the precision of its floats."""
+    from apfcc2d.runfiles import trajectory as tr
+
+    f32 = ", ".join(f"`{c}`" for c in tr.FLOAT32)
+    return _columns(
+        "trajectory.parquet and steps.parquet (`apfcc2d run`)",
+        "One row per body per step (`apfcc2d/runfiles/trajectory.py`; trajectory.csv has the "
+        "same columns, as text of 9 significant digits). Precision: the simulation runs in "
+        f"float64 and metrics.json is computed from it; {f32} are recorded as float32, "
+        f"rounded to nearest: a relative error of at most 2^-24 = {tr.PRECISION:.1e} (0.05 "
+        "mm at 800 m). steps.parquet holds per step the contacts so far and the active "
+        "cones' tangent points (float32 too), every step or every K-th (`apfcc2d run "
+        "--cones-every K`; 0: none; a later `apfcc2d render` draws cones on those steps "
+        "only). The live video draws the recorded values, so `apfcc2d render` draws the "
+        "same video from the files; readers (render, report, `read_run`) give every float "
+        "back as float64.", tr.COLUMN_DOCS)
 
 
 def page() -> str:

@@ -2,13 +2,15 @@
 folder's trajectory back (Parquet or CSV) for plots and re-rendering.
 
 - ``trajectory.parquet``: the columns of trajectory.csv (``outputs.StepBuffer.COLUMNS``),
-  one row per body per step, as float64 (``body`` and ``cones`` int32, ``arrived`` bool,
-  ``id`` and ``kind`` dictionary-encoded strings), one row group per buffer of whole steps
-  (about 50k rows), written as the run goes.
+  one row per body per step, ``t`` float64, the other floats float32 (``FLOAT32``),
+  ``body`` and ``cones`` int32, ``arrived`` bool, ``id`` and ``kind`` dictionary-encoded
+  strings, one row group per buffer of whole steps (about 50k rows), written as the run
+  goes. Readers give every float back as float64.
 - ``steps.parquet``: one row per step: ``t``, ``contacts`` (contact begin events so far, as
   the video's status line shows them) and the active collision cones as list columns
   (``cone_agent``, ``cone_ax``, ``cone_ay``, ``cone_bx``, ``cone_by``: the agent and the two
-  tangent points, as the live video draws them).
+  tangent points, float32, as the live video draws them), every step or every k-th
+  (``apfcc2d run --cones-every K``).
 
 Both are written under a temporary name and renamed when closed; closing (also after a
 signal or Ctrl-C) writes the Parquet footer, so a file with its final name is always valid.
@@ -39,6 +41,17 @@ NUMERIC = ("t", "body", *FLOATS, "cones", "arrived", *TURNS)  # every column but
 FLOAT32 = (*FLOATS, *TURNS)
 CONE_FLOAT32 = True  # steps.parquet's tangent points as float32 too
 PRECISION = 2.0 ** -24
+# each column of trajectory.parquet, in order, as docs/outputs.md shows it (gen_docs)
+COLUMN_DOCS = {
+    "t": "simulated time (s), float64", "body": "body index (agents first), int32",
+    "id": "the body's id (dictionary-encoded)",
+    "kind": "`agent` or `obstacle` (dictionary-encoded)",
+    "x, y": "position (m)", "vx, vy": "velocity (m/s)",
+    "fx, fy": "the planner's command (0 for obstacles)",
+    "att_x, att_y, rep_x, rep_y, cc_x, cc_y": "its attraction, repulsion and collision-cone "
+    "terms", "cones": "the agent's active collision cones, int32",
+    "arrived": "the agent has arrived, bool", "heading": "heading (rad)",
+    "turn_rate": "turn rate (rad/s)"}
 
 
 def _float(c: str):

@@ -1,0 +1,115 @@
+"""What a user pays, as behaviour (the times themselves are tools/bench_paid.py's): what
+start-up imports, numba only once it pays, the compile notice, an unwritable numba cache,
+and the cones recorded every k-th step."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from apfcc2d import fastpath
+from tests.conftest import ROOT, WORLDS
+
+HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
+PROBE = f"""
+import json, sys
+from apfcc2d.apps.cli import main
+try:
+    main(sys.argv[1:])
+finally:
+    print("LOADED", json.dumps(sorted({{m.split(".")[0] for m in sys.modules}} & {set(HEAVY)!r})))
+"""
+
+
+def loaded(args: list[str], env: dict | None = None) -> tuple[list[str], str]:
+    """The heavy packages a CLI command imported, in a fresh process, and its stderr."""
+    r = subprocess.run([sys.executable, "-c", PROBE, *args], cwd=ROOT, capture_output=True,
+                       text=True, env=env, check=False)
+    (line,) = [ln for ln in r.stdout.splitlines() if ln.startswith("LOADED ")]
+    return json.loads(line[len("LOADED "):]), r.stderr
+
+
+def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
+    """--help imports none of the heavy packages; a run of a world without walls, shapes,
+    trajectory or video none either (numba stays out until it pays); the default
+    recording brings pyarrow and matplotlib, which it uses."""
+    assert loaded(["--help"])[0] == []
+    run = ["run", str(WORLDS / "head_on.json"), "--no-video", "-o", str(tmp_path / "a"),
+           "--quiet"]
+    assert loaded([*run, "--trajectory", "none"])[0] == []
+    assert loaded([*run, "--force"])[0] == ["matplotlib", "pyarrow"]
+
+
+def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
+    assert not fastpath.pays(10_000, 64)  # numpy has spent nothing yet
+    fastpath.charge(fastpath.LOAD_S)
+    assert fastpath.pays(64, 64) and not fastpath.pays(63, 64)
+    monkeypatch.setenv("APFCC2D_NUMBA", "0")
+    assert not fastpath.pays(10_000, 64) and not fastpath.numba_allowed()
+    monkeypatch.setenv("APFCC2D_NUMBA", "1")
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    assert fastpath.pays(1, 64)  # wherever installed, whatever the work
+
+
+def test_the_first_compile_of_a_kernel_says_so_once(capsys, monkeypatch):
+    numba = pytest.importorskip("numba")
+    monkeypatch.setattr(fastpath, "_said", set())
+    fastpath.compile_notice()
+    made = {}
+    for k in (1, 2):  # two functions of an apfcc2d module, compiled on first call
+        exec(f"def f{k}(x):\n    return x + {k}\n", {"__name__": "apfcc2d.probe"}, made)
+        assert numba.njit(made[f"f{k}"])(1) == 1 + k
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("apfcc2d: compiling the numba kernels once")
+
+
+def test_an_unwritable_numba_cache_is_said_once_and_the_run_is_the_same(tmp_path):
+    pytest.importorskip("numba")
+    blocker = tmp_path / "file"
+    blocker.write_text("")  # a folder under a file cannot be made, even by root
+    base = {k: v for k, v in __import__("os").environ.items()}
+    runs = {}
+    for label, extra in (("plain", {}), ("unwritable", {"NUMBA_CACHE_DIR": str(blocker / "c")})):
+        out = tmp_path / label
+        env = {**base, "APFCC2D_NUMBA": "1", **extra}
+        got, err = loaded(["run", str(WORLDS / "circle_8.json"), "--no-video", "--trajectory",
+                           "none", "-o", str(out), "--quiet"], env)
+        assert "numba" in got
+        runs[label] = (json.loads((out / "metrics.json").read_text()), err)
+    notes = [ln for ln in runs["unwritable"][1].splitlines() if "not writable" in ln]
+    assert len(notes) == 1 and "NUMBA_CACHE_DIR" in notes[0]
+    assert "not writable" not in runs["plain"][1]
+    strip = [{k: v for k, v in m.items() if k != "wall"} for m, _ in runs.values()]
+    assert strip[0] == strip[1]
+
+
+def test_cones_every_refuses_a_negative_count(capsys):
+    from apfcc2d.apps.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["run", str(WORLDS / "head_on.json"), "--cones-every", "-1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--cones-every" in err[0] and "whole number >= 0" in err[0]
+
+
+def test_the_paid_section_of_the_benchmarks_page_is_its_recorded_output():
+    """docs/benchmarks.md's section from tools/bench_paid.py --write is the rendering of the
+    raw results beside it, which name their commit (or neither exists yet)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import bench_paid
+
+    page = (ROOT / "docs" / "benchmarks.md").read_text()
+    if not bench_paid.RAW.exists():
+        assert bench_paid.START not in page
+        return
+    raw = json.loads(bench_paid.RAW.read_text())
+    section = page[page.index(bench_paid.START): page.index(bench_paid.END) +
+                   len(bench_paid.END)]
+    assert section == bench_paid.markdown(raw)
+    assert f"at commit {raw['commit']}" in section

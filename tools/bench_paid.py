@@ -1,0 +1,312 @@
+"""What a user pays, through the CLI (issue 23): start-up, small worlds warm with and without
+numba, a busy core, the first run from a cold numba cache, the Circle runs on one thread
+and on numba's default against pyrvo, free flow per step, and the trajectory's size.
+
+    python tools/bench_paid.py [--quick] [--write]
+
+Every measurement is its own ``apfcc2d`` process, as a user runs it, with Python's bytecode
+cache on (an installed package has it; PYTHONDONTWRITEBYTECODE is dropped for the
+children). ``--write`` puts the tables into docs/benchmarks.md (between ``<!-- paid -->``
+and ``<!-- /paid -->``, each under the command that made it, naming the commit) and the raw
+results into ``RAW`` beside it; tests/test_paid.py checks that the two agree.
+``--quick`` runs every kind of measurement once on small cases, to check the tool (its
+numbers are no results; it never writes). Take results on a quiet machine only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from bench import T_FREE, measure  # noqa: E402
+from bench_cli import run_cli, world  # noqa: E402
+
+PAGE, RAW = ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "benchmarks_paid.json"
+START, END = "<!-- paid -->", "<!-- /paid -->"
+HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
+SMALL = 16  # agents: the small worlds of target 2
+CAPS = {250: 2000.0, 1000: 4000.0}
+
+
+def env(**extra: str) -> dict[str, str]:
+    """The children's environment: a user's (bytecode cache on) plus ``extra``."""
+    e = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**e, **extra}
+
+
+def cli() -> list[str]:
+    """The ``apfcc2d`` console script of this interpreter's environment."""
+    script = Path(sys.executable).parent / "apfcc2d"
+    return [str(script)] if script.exists() else [sys.executable, "-m", "apfcc2d"]
+
+
+def timed(args: list[str], e: dict[str, str]) -> tuple[float, str]:
+    """Wall seconds of one process and its stderr (it must succeed: exit 0 or 1)."""
+    t0 = time.perf_counter()
+    r = subprocess.run(args, cwd=ROOT, env=e, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    if r.returncode not in (0, 1):
+        raise RuntimeError(f"{' '.join(args)}: exit {r.returncode}: {r.stderr.strip()[-300:]}")
+    return wall, r.stderr
+
+
+class Busy:
+    """Another process busy on one core while the block runs (ended by its own pid)."""
+
+    def __enter__(self) -> Busy:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.3)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+
+def run_world(path: Path, e: dict[str, str], repeat: int, busy: bool = False) -> float:
+    """Median wall of ``apfcc2d run WORLD --no-video --trajectory none``, warm."""
+    with tempfile.TemporaryDirectory() as d:
+        args = [*cli(), "run", str(path), "--no-video", "--trajectory", "none", "-o",
+                str(Path(d) / "run"), "--force", "--quiet"]
+        timed(args, e)  # warm: bytecode and numba's cache filled
+        if busy:
+            with Busy():
+                return statistics.median(timed(args, e)[0] for _ in range(repeat))
+        return statistics.median(timed(args, e)[0] for _ in range(repeat))
+
+
+def small_worlds(quick: bool) -> list[tuple[str, int]]:
+    """(world, agents) of every shipped world with at most SMALL agents."""
+    from apfcc2d.world import load
+
+    names = ["head_on", "crossing"] if quick else sorted(p.stem for p in
+                                                         (ROOT / "worlds").glob("*.json"))
+    out = [(n, len(load(ROOT / "worlds" / f"{n}.json").agents)) for n in names]
+    return [(n, k) for n, k in out if k <= SMALL]
+
+
+def measure_small(quick: bool, repeat: int) -> list[dict]:
+    rows = []
+    for name, agents in small_worlds(quick):
+        path = ROOT / "worlds" / f"{name}.json"
+        r = {"world": name, "agents": agents, "fast": run_world(path, env(), repeat),
+             "numpy": run_world(path, env(APFCC2D_NUMBA="0"), repeat),
+             "busy_default": run_world(path, env(), repeat, busy=True),
+             "busy_one": run_world(path, env(NUMBA_NUM_THREADS="1"), repeat, busy=True)}
+        rows.append(r)
+        print(f"  {name}: {r}", flush=True)
+    return rows
+
+
+def startup(repeat: int) -> dict:
+    """``apfcc2d --help``'s wall time, and the heavy modules --help and a plain run import."""
+    e = env()
+    timed([*cli(), "--help"], e)
+    helps = [timed([*cli(), "--help"], e)[0] for _ in range(repeat)]
+    with tempfile.TemporaryDirectory() as d:
+        run = [sys.executable, "-X", "importtime", "-m", "apfcc2d", "run", "worlds/head_on.json",
+               "--no-video", "--trajectory", "none", "-o", str(Path(d) / "r"), "--quiet"]
+        loaded = {"help": imported(timed([sys.executable, "-X", "importtime", "-m", "apfcc2d",
+                                          "--help"], e)[1]),
+                  "run": imported(timed(run, e)[1])}
+    return {"help_s": statistics.median(helps), "imports": loaded}
+
+
+def imported(importtime: str) -> list[str]:
+    """The heavy packages a ``-X importtime`` log shows loaded."""
+    names = {m.group(1).split(".")[0]
+             for m in re.finditer(r"import time:\s+\d+ \|\s+\d+ \|\s*(\S+)", importtime)}
+    return sorted(names & set(HEAVY))
+
+
+def cold(quick: bool) -> list[dict]:
+    """First runs from a cold numba cache (a fresh NUMBA_CACHE_DIR): crossing as target 4
+    names it, and a Circle ring that needs the kernels; the notice each printed."""
+    rows = []
+    n = 60 if quick else 250
+    with tempfile.TemporaryDirectory() as d:
+        ring = Path(d) / "ring.json"
+        ring.write_text(json.dumps(world(n, 0.25, 50.0 if quick else 200.0)))
+        cases = [("worlds/crossing.json", "crossing", []),
+                 (str(ring), f"circle_{n} ({'50' if quick else '200'} s simulated)", [])]
+        for path, label, extra in cases:
+            cache = Path(d) / f"cache-{len(rows)}"
+            e = env(NUMBA_CACHE_DIR=str(cache))
+            args = [*cli(), "run", path, "--no-video", "-o", str(Path(d) / f"o{len(rows)}"),
+                    "--quiet", *extra]
+            wall, err = timed(args, e)
+            again, _ = timed(args + ["--force"], e)
+            notice = [ln for ln in err.splitlines() if ln.startswith("apfcc2d:")]
+            rows.append({"run": label, "cold_s": wall, "warm_s": again,
+                         "notice": notice[0] if notice else ""})
+            print(f"  cold {rows[-1]}", flush=True)
+    return rows
+
+
+def free_flow(n: int, threads: int) -> float:
+    """bench_cli.free_flow_recorded in its own process on ``threads`` numba threads."""
+    code = (f"import sys; sys.path.insert(0, {str(ROOT / 'tools')!r}); import bench_cli; "
+            f"print(bench_cli.free_flow_recorded({n}, 0.25))")
+    e = env(**({"NUMBA_NUM_THREADS": str(threads)} if threads else {}))
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=e, capture_output=True,
+                         text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def circles(quick: bool) -> dict:
+    """Circle-250 and -1000 through the CLI (one thread, default threads, and at 250 with
+    a busy core) against pyrvo's stepping of the same ring; free flow at the largest N."""
+    sizes = {60: 100.0} if quick else CAPS
+    out: dict = {"rings": []}
+    for n, cap in sizes.items():
+        orca = measure("orca", n, 0.1, cap)
+        ring = {"n": n, "pyrvo_s": orca["wall_s"], "pyrvo_free_ms": orca["ms_per_step_free"],
+                "one": run_cli(n, 0.25, cap, 1), "default": run_cli(n, 0.25, cap, 0)}
+        if n == min(sizes):
+            with Busy():
+                ring["busy_one"] = run_cli(n, 0.25, cap, 1)
+                ring["busy_default"] = run_cli(n, 0.25, cap, 0)
+        out["rings"].append(ring)
+        print(f"  ring {n}: pyrvo {orca['wall_s']:.1f} s, one {ring['one']['wall_s']:.1f} s, "
+              f"default {ring['default']['wall_s']:.1f} s", flush=True)
+    n = max(sizes)
+    out["free"] = {"n": n, "one_ms": free_flow(n, 1), "default_ms": free_flow(n, 0),
+                   "pyrvo_ms": out["rings"][-1]["pyrvo_free_ms"]}
+    return out
+
+
+def yes(ok: bool) -> str:
+    return "**met**" if ok else "**not met**"
+
+
+def summary(r: dict) -> list[str]:
+    """The issue's table, each row a ratio from one run, with its target."""
+    s, small, c = r["startup"], r["small"], r["circles"]
+    lines = ["| what the user runs | measured | target | |", "|---|---|---|---|",
+             f"| `apfcc2d --help` | {s['help_s']:.2f} s | < 0.3 s | {yes(s['help_s'] < 0.3)} |"]
+    for what, key in (("`apfcc2d --help`", "help"),
+                      ("`apfcc2d run worlds/head_on.json --no-video --trajectory none`",
+                       "run")):
+        got = s["imports"][key]
+        lines.append(f"| {what}: heavy modules imported | {', '.join(got) or 'none'} | none "
+                     f"of {', '.join(HEAVY)} | {yes(not got)} |")
+    for ring in c["rings"]:
+        for label, key in (("`NUMBA_NUM_THREADS=1`", "one"), ("default threads", "default")):
+            w = ring[key]["wall_s"]
+            lines.append(f"| Circle-{ring['n']} whole run, `apfcc2d run --no-video`, {label} | "
+                         f"{w:.1f} s against pyrvo's {ring['pyrvo_s']:.1f} s "
+                         f"({w / ring['pyrvo_s']:.2f}) | <= 1.00 (one thread) | "
+                         f"{yes(w <= ring['pyrvo_s']) if key == 'one' else '-'} |")
+    f = c["free"]
+    lines.append(f"| Circle-{f['n']} per step in free flow, recording on, one thread | "
+                 f"{f['one_ms']:.2f} ms against pyrvo's {f['pyrvo_ms']:.2f} "
+                 f"({f['one_ms'] / f['pyrvo_ms']:.2f}; default threads {f['default_ms']:.2f}) "
+                 f"| <= 1.00 | {yes(f['one_ms'] <= f['pyrvo_ms'])} |")
+    worst = max(small, key=lambda x: x["fast"])
+    ratio = max(x["fast"] / x["numpy"] for x in small)
+    lines.append(f"| {len(small)} shipped worlds of <= {SMALL} agents, `--no-video "
+                 f"--trajectory none`, warm, `[fast]` | slowest {worst['fast']:.2f} s "
+                 f"(`{worst['world']}`) | < 1 s each | {yes(worst['fast'] < 1.0)} |")
+    lines.append(f"| the same, `[fast]` against `APFCC2D_NUMBA=0` | worst ratio {ratio:.2f} | "
+                 f"<= 1.00 (runs vary by about 5%) | {yes(ratio <= 1.05)} |")
+    busy = max(x["busy_default"] / x["busy_one"] for x in small)
+    lines.append(f"| the same with one core busy, default threads against one | worst ratio "
+                 f"{busy:.2f} | <= 1.00 (runs vary by about 5%) | {yes(busy <= 1.05)} |")
+    ring = c["rings"][0]
+    b = ring["busy_default"]["wall_s"] / ring["busy_one"]["wall_s"]
+    lines.append(f"| Circle-{ring['n']} whole run with one core busy, default threads "
+                 f"against one | {ring['busy_default']['wall_s']:.1f} s against "
+                 f"{ring['busy_one']['wall_s']:.1f} s ({b:.2f}) | <= 1.00 | {yes(b <= 1.05)} |")
+    for k in r["cold"]:
+        ok = k["cold_s"] < 15 if k["run"] == "crossing" else None
+        lines.append(f"| first run from a cold numba cache: `{k['run']}`, `--no-video` | "
+                     f"{k['cold_s']:.1f} s (then {k['warm_s']:.1f} s); says: "
+                     f"{k['notice'] or '(nothing: no kernel compiled)'} | "
+                     f"{'< 15 s' if ok is not None else 'one line'} | "
+                     f"{yes(ok) if ok is not None else yes(bool(k['notice']))} |")
+    mb = c["rings"][-1]["default"]["outputs_mb"]
+    tr = mb.get("trajectory.parquet", 0.0)
+    lines.append(f"| Circle-{c['rings'][-1]['n']} trajectory.parquet (default recording) | "
+                 f"{tr:.1f} MB (steps.parquet {mb.get('steps.parquet', 0.0):.1f} MB) | < 120 MB "
+                 f"| {yes(tr < 120)} |")
+    return lines
+
+
+def small_table(small: list[dict]) -> list[str]:
+    lines = ["| world | agents | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio | busy core, default "
+             "threads s | busy core, one thread s | ratio |", "|---|---|---|---|---|---|---|---|"]
+    for x in small:
+        lines.append(f"| `{x['world']}` | {x['agents']} | {x['fast']:.2f} | {x['numpy']:.2f} | "
+                     f"{x['fast'] / x['numpy']:.2f} | {x['busy_default']:.2f} | "
+                     f"{x['busy_one']:.2f} | {x['busy_default'] / x['busy_one']:.2f} |")
+    return lines
+
+
+def markdown(r: dict) -> str:
+    """The section of docs/benchmarks.md, from the raw results alone."""
+    return "\n".join([
+        START, "", f"`python tools/bench_paid.py --write` at commit {r['commit']} "
+        f"({r['machine']}; {r['minutes']:.0f} minutes; each measurement its own `apfcc2d` "
+        "process; Circle: dt 0.25, RVO2's parameters, pyrvo's stepping alone as its whole run, "
+        "the median of one run each):", "", *summary(r), "",
+        "Small worlds (`apfcc2d run WORLD --no-video --trajectory none`, warm, median of "
+        f"{r['repeat']} runs each; the busy core is `python -c \"while True: pass\"`):", "",
+        *small_table(r["small"]), "", END])
+
+
+def commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                         capture_output=True, text=True, check=False)
+    return out.stdout.strip() or "unknown"
+
+
+def write(r: dict) -> None:
+    RAW.write_text(json.dumps(r, indent=1) + "\n")
+    text, block = PAGE.read_text(), markdown(r)
+    if START in text:
+        text = text.split(START)[0] + block + text.split(END, 1)[1]
+    else:
+        head, sep, rest = text.partition("\n## Robots that steer and sense")
+        text = head.rstrip() + "\n\n## What a user pays\n\n" + block + "\n" + sep + rest
+    PAGE.write_text(text)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small cases, once each (no results)")
+    ap.add_argument("--write", action="store_true", help="write docs/benchmarks.md and JSON")
+    a = ap.parse_args()
+    if a.quick and a.write:
+        ap.error("--quick measures no results: it never writes")
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # every child, bench_cli's too, as a user
+    t0 = time.perf_counter()
+    repeat = 1 if a.quick else 3
+    print("start-up", flush=True)
+    r = {"commit": commit(), "repeat": repeat, "startup": startup(2 if a.quick else 5)}
+    print("first runs, cold cache", flush=True)
+    r["cold"] = cold(a.quick)
+    print("small worlds", flush=True)
+    r["small"] = measure_small(a.quick, repeat)
+    print("Circle rings", flush=True)
+    r["circles"] = circles(a.quick)
+    r["minutes"] = (time.perf_counter() - t0) / 60
+    r["machine"] = f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
+    print(markdown(r))
+    print(f"(free flow: the first {T_FREE:g} simulated seconds)")
+    if a.write:
+        write(r)
+
+
+if __name__ == "__main__":
+    main()
