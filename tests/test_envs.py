@@ -12,6 +12,7 @@ from conftest import WORLDS  # noqa: E402
 
 import apfcc2d.envs as E  # noqa: E402
 from apfcc2d.recording.runner import run  # noqa: E402
+from apfcc2d.runfiles.trajectory import as_recorded  # noqa: E402
 from apfcc2d.world import build, load  # noqa: E402
 
 CROSSING = str(WORLDS / "crossing.json")
@@ -160,7 +161,8 @@ def test_render_is_the_video_frame():
     bgr = drawer.draw(FrameState.of(s), None, w.render.show_cones, w.render.show_forces)
     assert frame.dtype == np.uint8 and np.array_equal(frame, bgr[..., ::-1])
     # the video's frame shows headings too (the env's frame once dropped them)
-    assert s.heading is not None and FrameState.of(s).heading is s.heading
+    assert s.heading is not None and np.array_equal(FrameState.of(s).heading,
+                                                    as_recorded(s.heading, "heading"))
 
 
 def test_observation_layout():

@@ -70,8 +70,9 @@ def test_e_of_a_run_is_the_e_of_its_sampled_path(tmp_path):
     sel = tr["body"] == 0
     xy = np.stack([tr["x"][sel], tr["y"][sel]], axis=1)
     upto = int(round(a["time_to_goal"] / m["dt"])) + 1
-    # trajectory.parquet keeps every float64, so agree to rounding
-    assert accumulated_force(xy[:upto], m["dt"]) == pytest.approx(a["E"], rel=1e-12)
+    # trajectory.parquet keeps positions as float32 (2^-24 relative, docs/outputs.md); E
+    # sums second differences of them over dt^2, which that rounding moves by about 1e-6
+    assert accumulated_force(xy[:upto], m["dt"]) == pytest.approx(a["E"], rel=1e-5)
     assert accumulated_force(np.array([[0, 0], [1, 0], [2, 0]]), 0.5) == pytest.approx(2.0)
 
 

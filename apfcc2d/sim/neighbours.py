@@ -13,7 +13,7 @@ import numpy as np
 from apfcc2d import fastpath
 
 DENSE_CELLS = 20_000  # agents x bodies up to which the dense matrix is the cheapest
-GRID_BODIES = 400  # bodies from which the numba grid beats the k-d trees
+GRID_BODIES = 128  # bodies from which the numba grid beats the k-d trees
 
 
 @cache
