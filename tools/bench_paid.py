@@ -34,6 +34,7 @@ from bench_cli import run_cli, world  # noqa: E402
 
 PAGE, RAW = ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "benchmarks_paid.json"
 START, END = "<!-- paid -->", "<!-- /paid -->"
+PLACE = "<!-- paid tables: python tools/bench_paid.py --write puts them here -->"
 HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
 SMALL = 16  # agents: the small worlds of target 2
 CAPS = {250: 2000.0, 1000: 4000.0}
@@ -277,8 +278,7 @@ def write(r: dict) -> None:
     if START in text:
         text = text.split(START)[0] + block + text.split(END, 1)[1]
     else:
-        head, sep, rest = text.partition("\n## Robots that steer and sense")
-        text = head.rstrip() + "\n\n## What a user pays\n\n" + block + "\n" + sep + rest
+        text = text.replace(PLACE, block)
     PAGE.write_text(text)
 
 
