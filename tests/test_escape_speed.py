@@ -80,9 +80,7 @@ def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypat
     for args in calls:
         ref = escape.choose_numpy(*args)
         for threads in (False, True):  # the serial kernels and the parallel ones
-            with monkeypatch.context() as m:
-                m.setattr(numba_kernel, "PARALLEL_PAIRS", 0 if threads else 10**12)
-                got = numba_kernel.choose_numba(*args)
+            got = numba_kernel._choose_with(*args, threads)
             for field in Choice._fields:  # bit for bit, not allclose
                 assert np.array_equal(getattr(got, field), getattr(ref, field)), field
 
@@ -116,3 +114,25 @@ def test_pairwise_sum_matches_reduceat(m: int) -> None:
     col = u[:, 0].copy()
     total = col[0] + (pairwise._pairwise(col, 1, m - 1) if m > 1 else 0.0)
     assert total == np.add.reduceat(u, [0], axis=0)[0, 0]
+
+
+def test_threads_are_used_where_they_cost_less_per_pair(monkeypatch) -> None:
+    """Serial below PARALLEL_PAIRS; above, each variant's first (loading) call is not
+    counted, then the cheaper per pair runs, and every EXPLORE-th step tries the other."""
+    monkeypatch.setattr(numba_kernel.nb, "get_num_threads", lambda: 2)
+    pick, big = numba_kernel._Pick(), numba_kernel.PARALLEL_PAIRS
+    assert not pick.parallel(big - 1)
+    cost = {True: 3e-7, False: 1e-7}  # threads that wait for a busy core: dearer
+    seq = []
+    for _ in range(3 * pick.EXPLORE):
+        par = pick.parallel(big)
+        seq.append(par)
+        pick.note(par, big, cost[par] * big * (50 if par not in pick.seen else 1))
+    assert seq[:4] == [True, True, False, False]  # each tried; its first call not counted
+    assert seq.count(True) <= 6 and all(not x for x in seq[4:pick.EXPLORE - 1])
+    assert any(seq[pick.EXPLORE:])  # explored again
+    cost = {True: 0.5e-7, False: 1e-7}  # an idle machine: the threads win
+    for _ in range(2 * pick.EXPLORE):
+        par = pick.parallel(big)
+        pick.note(par, big, cost[par] * big)
+    assert pick.parallel(big)

@@ -15,15 +15,16 @@ without fast-math (no reassociation, no fused multiply-add), and an agent's urge
 summed in ``np.add.reduceat``'s order (``numba_sums``), so the choices, counts and cones
 equal the numpy path's (tests/test_escape_speed.py checks them). Hot agents are independent:
 runs of them go to numba's threads (``NUMBA_NUM_THREADS``; the same bits on any number)
-when the step's pairs pay for the threads (``PARALLEL_PAIRS``); below that the same kernels
-run compiled serial (``_serial``), which costs no thread start-up and never waits for a
-core that another process holds. numba is optional (``pip install apfcc2d[fast]``):
-without it the numpy path runs.
+when the step's pairs can pay for the threads (``PARALLEL_PAIRS``) and do in this process
+(``_Pick``: timed); otherwise the same kernels run compiled serial (``_serial``), which
+cost no thread start-up and never wait for a core that another process holds. numba is
+optional (``pip install apfcc2d[fast]``): without it the numpy path runs.
 """
 
 from __future__ import annotations
 
 import math
+import time
 import types
 from collections.abc import Mapping
 from typing import Any
@@ -345,15 +346,54 @@ _threats_serial, _choose_serial = _serial(_threats), _serial(_choose)
 _table_serial = _serial(_table)
 
 
-def _kernels(pairs: int) -> tuple:
-    """(table, threats, choose): parallel when ``pairs`` pay for the threads, else serial."""
-    if pairs >= PARALLEL_PAIRS and nb.get_num_threads() > 1:
+class _Pick:
+    """Serial or parallel for a step of at least PARALLEL_PAIRS pairs, by what each cost per
+    pair in this process lately (the same bits either way, so only time decides): on a
+    machine where another process holds a core, threads that would wait for it lose and
+    are not used. Every EXPLORE-th such step tries the other; each one's first call, which
+    loads or compiles it, is not counted."""
+
+    EXPLORE = 32
+
+    def __init__(self) -> None:
+        self.cost: dict[bool, float] = {}
+        self.seen: set[bool] = set()
+        self.calls, self.last = 0, False
+
+    def parallel(self, pairs: int) -> bool:
+        if pairs < PARALLEL_PAIRS or nb.get_num_threads() < 2:
+            return False
+        self.calls += 1
+        for par in (True, False):
+            if par not in self.cost:
+                return par
+        best = self.cost[True] <= self.cost[False]
+        return (not best) if self.calls % self.EXPLORE == 0 else best
+
+    def note(self, par: bool, pairs: int, seconds: float) -> None:
+        if pairs < PARALLEL_PAIRS:
+            return
+        if par not in self.seen:
+            self.seen.add(par)
+            return
+        per, old = seconds / pairs, self.cost.get(par)
+        # a run of calls averages; a call after the other variant's (a try) starts anew
+        self.cost[par] = per if old is None or par != self.last else 0.5 * old + 0.5 * per
+        self.last = par
+
+
+_pick = _Pick()
+
+
+def _kernels(par: bool) -> tuple:
+    """(table, threats, choose): the parallel kernels or their serial twins."""
+    if par:
         return _table, _threats, _choose
     return _table_serial, _threats_serial, _choose_serial
 
 
 def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
-               p: Mapping[str, Any]) -> np.ndarray:
+               p: Mapping[str, Any], par: bool = False) -> np.ndarray:
     """``_table`` (or its serial twin) for the pairs (i, j, d) of ``inp``."""
     h = float(p["horizon"])
     hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
@@ -361,7 +401,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"])], float)
     c = np.ascontiguousarray
-    table = _kernels(len(i))[0]
+    table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
                  c(body_plans(inp)), cfg)
@@ -370,9 +410,18 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
                  d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
     """``escape.choose_numpy`` through the kernels (rows sorted by agent)."""
+    par, t0 = _pick.parallel(len(i)), time.perf_counter()
+    c = _choose_with(inp, v_apf, i, j, d, p, guard, par)
+    _pick.note(par, len(i), time.perf_counter() - t0)
+    return c
+
+
+def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool, par: bool) -> Choice:
+    """``choose_numba`` on the parallel kernels or on their serial twins."""
     n = inp.n
-    _, threats, choose = _kernels(len(i))
-    pf = pair_table(inp, i, j, d, p)
+    _, threats, choose = _kernels(par)
+    pf = pair_table(inp, i, j, d, p, par)
     aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
     dt = float(inp.dt) if guard else 0.0
     in_cone, threat = threats(i, v_apf, pf, aware, dt)
