@@ -63,13 +63,13 @@ def test_generator_docs_match_the_schema_and_the_code_defaults():
 def test_every_column_of_the_run_files_is_in_the_readmes_outputs_table():
     """trajectory.parquet, steps.parquet, perceived.parquet and lidar.parquet: each schema's
     columns are named in the README row of that file."""
-    from apfcc2d.runfiles.sensed import PERCEIVED_SCHEMA, LidarWriter
-    from apfcc2d.runfiles.trajectory import SCHEMA, STEPS_SCHEMA
+    from apfcc2d.runfiles.sensed import lidar_schema, perceived_schema
+    from apfcc2d.runfiles.trajectory import schema, steps_schema
 
     rows = {m.group(1): m.group(2) for m in re.finditer(
         r"^\| `(\w+\.parquet)` \| (.*) \|$", (ROOT / "README.md").read_text(), re.M)}
-    for name, schema in (("trajectory.parquet", SCHEMA), ("steps.parquet", STEPS_SCHEMA),
-                         ("perceived.parquet", PERCEIVED_SCHEMA),
-                         ("lidar.parquet", LidarWriter.SCHEMA)):
+    for name, columns in (("trajectory.parquet", schema()), ("steps.parquet", steps_schema()),
+                          ("perceived.parquet", perceived_schema()),
+                          ("lidar.parquet", lidar_schema())):
         named = set(re.findall(r"\w+", " ".join(re.findall(r"`([^`]+)`", rows[name]))))
-        assert set(schema.names) <= named, (name, set(schema.names) - named)
+        assert set(columns.names) <= named, (name, set(columns.names) - named)

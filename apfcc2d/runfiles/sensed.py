@@ -106,15 +106,21 @@ def iter_lidar(path: Path, n: int) -> Iterator[tuple[float, np.ndarray]]:
             yield float(t[s]), flat[s:s + n]
 
 
+def lidar_schema():
+    """lidar.parquet's columns (pyarrow loads when a file is written or read)."""
+    import pyarrow as pa
+
+    return pa.schema([("t", pa.float64()), ("agent", pa.int32()),
+                      ("ranges", pa.list_(pa.float64()))])
+
+
 class LidarWriter:
     """lidar.parquet: one row per agent per step, ``t``, ``agent``, ``ranges`` (list)."""
 
     def __init__(self, path: Path, chunk_steps: int = 2048):
-        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        self.schema = pa.schema([("t", pa.float64()), ("agent", pa.int32()),
-                                 ("ranges", pa.list_(pa.float64()))])
+        self.schema = lidar_schema()
         self.path, self.tmp = path, part_path(path)
         self.writer = pq.ParquetWriter(self.tmp, self.schema, compression=COMPRESSION)
         self.chunk_steps = chunk_steps
