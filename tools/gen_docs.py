@@ -114,7 +114,8 @@ def _schema_rows(props: dict[str, Any], required: list[str], defaults: dict[str,
 def sub_blocks() -> list[str]:
     """The ``expect``, ``map``, ``bounds`` and ``behavior`` blocks."""
     from apfcc2d.behaviors import behavior_names, get_behavior
-    from apfcc2d.world.spec import BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA
+    from apfcc2d.world.spec import (BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA,
+                                     PERIODIC_SCHEMA)
 
     out = ["## Expectations (`expect`)", "",
            "Checked after every run (`apfcc2d run` exits 1 if one fails); each key is "
@@ -122,6 +123,17 @@ def sub_blocks() -> list[str]:
            *_schema_rows(EXPECT_SCHEMA["properties"], [], {}), "", "Example:", "",
            *_json_block(_world(expect={"reach_goal": True, "collision_free": True,
                                        "max_time": 15, "min_clearance": 0.1})), "",
+           "## Periodic worlds (`periodic`)", "", "A torus in x, y or both: what leaves at "
+           "one end of an interval enters at the other; bodies see, touch and avoid each "
+           "other across the seam, and each agent reaches its goal by the short way. On a "
+           "periodic axis `bounds` equal the interval and have no walls across it (the "
+           "walls along it stay: a corridor).", "",
+           *_schema_rows(PERIODIC_SCHEMA["properties"], [], {}), "", "Example (a corridor "
+           "periodic in x, walled in y):", "",
+           *_json_block({"name": "periodic_example", "duration": 20,
+                         "bounds": {"min": [0, 0], "max": [10, 4]},
+                         "periodic": {"x": [0, 10]},
+                         "agents": [{"id": "a", "start": [8, 2], "goal": [2, 2]}]}), "",
            "## Bounds (`bounds`)", "", "Walls around the world; agents and obstacles stay "
            "inside.", "",
            *_schema_rows({"min": {"description": "lower-left corner [x, y] (m)"},

@@ -81,7 +81,7 @@ def check_semantics(w: World) -> None:
         ):
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
     check_overlaps(w)
-
+    check_periodic(w)
     check_robots(w)
     check_shape_overlaps(w)
 
@@ -167,3 +167,35 @@ def with_substeps(w: World, asked: int | None) -> World:
             f"dt: {w.dt:g} is too long for these speeds and radii ({n} substeps); make it shorter"
         )
     return dataclasses.replace(w, substeps=n, notes=tuple(notes))
+
+
+def check_periodic(w: World) -> None:
+    """A torus the engine can run: non-empty intervals wider than four radii, bounds that
+    agree with them, circles only, every start inside."""
+    if w.periodic is None:
+        return
+    r = max([a.radius for a in w.agents] + [o.radius or 0.0 for o in w.obstacles])
+    for axis, (lo, hi) in w.periodic.items():
+        d = "xy".index(axis)
+        if not lo < hi:
+            raise WorldError(f"periodic.{axis}: the interval [{lo:g}, {hi:g}] is empty "
+                             "(give [low, high] with low < high)")
+        if hi - lo <= 4 * r:
+            raise WorldError(f"periodic.{axis}: the period {hi - lo:g} must be more than four "
+                             f"times the largest radius ({r:g})")
+        if w.bounds is not None and (w.bounds[0][d], w.bounds[1][d]) != (lo, hi):
+            raise WorldError(f"bounds: on the periodic axis {axis} they must equal "
+                             f"periodic.{axis} [{lo:g}, {hi:g}] (or leave bounds out)")
+        for kind, items, key in (("agents", w.agents, "start"),
+                                 ("obstacles", w.obstacles, "position")):
+            for n, it in enumerate(items):
+                if not lo <= getattr(it, key)[d] < hi:
+                    raise WorldError(f"{kind}[{n}].{key}: outside periodic.{axis} "
+                                     f"[{lo:g}, {hi:g})")
+    for n, o in enumerate(w.obstacles):
+        if o.shape != "circle":
+            raise WorldError(f"obstacles[{n}].shape: a periodic world takes circle obstacles "
+                             "only (walls along a periodic axis: use bounds)")
+        if o.waypoints is not None:
+            raise WorldError(f"obstacles[{n}].waypoints: not supported in a periodic world "
+                             "(give a velocity, or a behavior)")

@@ -277,6 +277,19 @@ def _bounds(b) -> tuple[tuple[float, float], tuple[float, float]] | None:
     return (vec(b["min"]), vec(b["max"])) if b else None
 
 
+PERIODIC_SCHEMA = {
+    "type": ["object", "null"], "additionalProperties": False, "minProperties": 1,
+    "properties": {
+        "x": dict(VEC, description="[x0, x1]: leaving at x1 enters at x0 (m)"),
+        "y": dict(VEC, description="[y0, y1]: leaving at y1 enters at y0 (m)"),
+    },
+}
+
+
+def _periodic(p) -> dict[str, tuple[float, float]] | None:
+    return None if p is None else {k: vec(v) for k, v in sorted(p.items())}
+
+
 @dataclass(frozen=True, kw_only=True)
 class World(Block):
     REQUIRED = ("name",)
@@ -288,6 +301,12 @@ class World(Block):
     seed: int = spec(0, {"type": "integer", "minimum": 0}, "seeds every generator", int)
     bounds: tuple[tuple[float, float], tuple[float, float]] | None = spec(
         None, BOUNDS_SCHEMA, "walls around the world, {min: [x, y], max: [x, y]}", _bounds)
+    periodic: dict[str, tuple[float, float]] | None = spec(
+        None, PERIODIC_SCHEMA, "a torus: `{\"x\": [x0, x1], \"y\": [y0, y1]}` (either axis "
+        "optional). Bodies leaving at one side enter at the other, and see, touch and avoid "
+        "each other across the seam by the shortest way; a goal across it is reached the "
+        "short way. On a periodic axis `bounds` must equal the interval and have no walls "
+        "across it; obstacles must be circles (null: no seam)", _periodic)
     control: str = spec("velocity", {"enum": ["velocity", "force"]},
                         "the planner's output is a velocity, or a force on a body of the "
                         "agent's mass", str)
