@@ -114,8 +114,7 @@ def _schema_rows(props: dict[str, Any], required: list[str], defaults: dict[str,
 def sub_blocks() -> list[str]:
     """The ``expect``, ``map``, ``bounds`` and ``behavior`` blocks."""
     from apfcc2d.behaviors import behavior_names, get_behavior
-    from apfcc2d.world.spec import (BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA,
-                                     PERIODIC_SCHEMA)
+    from apfcc2d.world.spec import BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA, PERIODIC_SCHEMA
 
     out = ["## Expectations (`expect`)", "",
            "Checked after every run (`apfcc2d run` exits 1 if one fails); each key is "

@@ -69,6 +69,8 @@ def describe(err: jsonschema.ValidationError) -> str:
         return f"must be a list of {err.schema['minItems']} numbers"
     if kw == "minItems":
         return f"needs at least {v} item{'s' if v != 1 else ''}"
+    if kw == "minProperties":
+        return "must name at least one of " + ", ".join(err.schema.get("properties", {}))
     if kw == "minLength":
         return "must not be empty"
     if kw == "pattern":
