@@ -66,6 +66,14 @@ class Crowd:
     goal: np.ndarray  # (k, 2) each member's current goal
     dt: float
     walls: Walls = field(default_factory=Walls.none)  # the static geometry
+    #: periodic worlds: rows after the m bodies are their images across the seam, and
+    #: ``image_of`` (rows,) names each row's body; None: every row is its own body
+    image_of: np.ndarray | None = None
+
+    @property
+    def owner(self) -> np.ndarray:
+        """(rows,) the body each row of ``pos`` stands for (itself, or the imaged body)."""
+        return np.arange(len(self.pos)) if self.image_of is None else self.image_of
 
 
 #: a controller returns the members' velocities for this step, (k, 2)

@@ -57,9 +57,11 @@ def _make(params: list[Mapping[str, Any]], members: np.ndarray, radius: np.ndarr
         sim.set_agent_defaults(float(p0["neighbor_dist"]), int(p0["max_neighbors"]),
                                float(p0["time_horizon"]), float(p0["time_horizon_obst"]),
                                0.31, float(speed.max()))
-        others = np.setdiff1d(np.arange(len(c.pos)), np.union1d(c.members, c.walls.owners))
+        own = c.owner  # periodic worlds: images across the seam stand for their bodies
+        rows = np.arange(len(own))
+        others = rows[~np.isin(rows, c.members) & ~np.isin(own, c.walls.owners)]
         if p0["sees"] != "all":
-            others = others[others >= c.n]  # the agents are invisible to them
+            others = others[own[others] >= c.n]  # the agents are invisible to them
         order = np.concatenate([c.members, others]).astype(np.intp)
         for row, b in enumerate(order):
             sim.add_agent(tuple(map(float, c.pos[b])))

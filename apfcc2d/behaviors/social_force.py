@@ -70,11 +70,12 @@ def _pairs(c: Crowd, p: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     reach = float(p["cutoff"]) + 2 * float(c.radius.max())
     sdm = cKDTree(q).sparse_distance_matrix(cKDTree(c.pos), reach, output_type="ndarray")
     i, j = sdm["i"].astype(np.intp), sdm["j"].astype(np.intp)
-    keep = j != c.members[i]
+    own = j if c.image_of is None else c.image_of[j]  # an image is its body
+    keep = own != c.members[i]
     if p["sees"] != "all":
-        keep &= j >= c.n
+        keep &= own >= c.n
     if len(c.walls.owners):  # walls and polygons are seen as their capsules, not as discs
-        keep &= ~np.isin(j, c.walls.owners)
+        keep &= ~np.isin(own, c.walls.owners)
     order = np.lexsort((j[keep], i[keep]))  # a fixed order: the same sums every run
     return i[keep][order], j[keep][order]
 

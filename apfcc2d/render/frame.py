@@ -16,6 +16,7 @@ OBSTACLE = (150, 150, 150)
 OBSTACLE_MOVING = (120, 120, 170)
 PEDESTRIAN = (60, 160, 230)  # BGR: orange, so a walker is told from a scripted obstacle
 INK = (40, 40, 40)
+SEAM = (200, 120, 40)  # BGR: a periodic world's seam, dashed
 
 
 @dataclass
@@ -125,6 +126,11 @@ class FrameDrawer:
             arr = np.array(pts, float)
             span = float(self.radius.max()) * 2 + 1.0
             lo, hi = arr.min(0) - span, arr.max(0) + span
+        self.periodic = world.periodic or {}
+        for axis, (a, b) in self.periodic.items():  # a torus: the view is one period
+            d = "xy".index(axis)
+            lo, hi = np.array(lo, float), np.array(hi, float)
+            lo[d], hi[d] = a, b
         self.lo, self.hi = lo, hi
         self.bounded = world.bounds is not None
         self.sensing = self._sensing_geometry(world)
@@ -139,7 +145,9 @@ class FrameDrawer:
         self.ox = pad + 0.5 * ((width - 2 * pad) - self.scale * (hi[0] - lo[0]))
         self.oy = height - pad - 0.5 * ((height - 2 * pad - top) - self.scale * (hi[1] - lo[1]))
         self.base = np.full((height, width, 3), BG, np.uint8)
-        if self.bounded:
+        if self.periodic:
+            self._draw_seams()
+        elif self.bounded:
             a, b = self.px(lo[None])[0], self.px(hi[None])[0]
             cv2.rectangle(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
         self._draw_key(top)
@@ -202,6 +210,42 @@ class FrameDrawer:
             marks[t]((x + 7, y - 4))
             cv2.putText(img, t, (x + 18, y), LEGEND_FONT, 0.45, INK, 1, aa)
             x += 22 + cv2.getTextSize(t, LEGEND_FONT, 0.45, 1)[0][0] + 12
+
+    def _draw_seams(self) -> None:
+        """A periodic world's frame: its seams dashed, the walls along them (bounds on the
+        other axis) solid (set-up only)."""
+        (x0, y0), (x1, y1) = self.lo, self.hi
+        sides = (((x0, y0), (x1, y0), "y"), ((x1, y0), (x1, y1), "x"),
+                 ((x1, y1), (x0, y1), "y"), ((x0, y1), (x0, y0), "x"))
+        for p, q, axis in sides:  # a side at the ends of an axis is its seam
+            a, b = self.px(np.array([p, q], float))
+            if axis in self.periodic:
+                steps = max(1, int(np.hypot(*(b - a)) // 12))
+                for k in range(0, steps, 2):
+                    u, v = a + (b - a) * k / steps, a + (b - a) * min(k + 1, steps) / steps
+                    cv2.line(self.base, tuple(int(c) for c in u), tuple(int(c) for c in v),
+                             SEAM, 1, cv2.LINE_8)
+            elif self.bounded:
+                cv2.line(self.base, tuple(a), tuple(b), INK, 2, cv2.LINE_AA)
+
+    def _images(self, img: np.ndarray, pos: np.ndarray) -> None:
+        """Bodies across a seam drawn at their image at the other end as well, so a body
+        half through the seam shows both halves."""
+        lo, hi = self.lo, self.hi
+        period = hi - lo
+        for d, axis in enumerate("xy"):
+            if axis not in self.periodic:
+                continue
+            for sign, near in ((1.0, pos[:, d] - self.radius < lo[d]),
+                               (-1.0, pos[:, d] + self.radius > hi[d])):
+                for b in np.flatnonzero(near):  # the few bodies on a seam
+                    q = pos[b].copy()
+                    q[d] += sign * period[d]
+                    c = (tuple(int(x) for x in self.colours[b]) if b < self.n
+                         else self.fill[b - self.n])
+                    P = tuple(self.px(q[None])[0])
+                    cv2.circle(img, P, int(self.rad[b]), c, -1, cv2.LINE_AA)
+                    cv2.circle(img, P, int(self.rad[b]), INK, 1, cv2.LINE_AA)
 
     def _robot_colour(self) -> tuple[int, int, int]:
         """The first robot's colour, for the legend's robot and goal."""
@@ -343,6 +387,8 @@ class FrameDrawer:
             tips = self.px(s.pos[:n] + s.force)
             for a in range(n):
                 cv2.arrowedLine(img, tuple(P[a]), tuple(tips[a]), INK, 1, aa, tipLength=0.2)
+        if self.periodic:
+            self._images(img, s.pos)
         text = (f"{self.label}  t = {s.t:7.2f} s   arrived {int(s.arrived.sum())}/{n}"
                 f"   contacts {s.contacts}")
         cv2.putText(img, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, INK, 1, aa)

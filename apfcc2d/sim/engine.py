@@ -6,6 +6,14 @@ circles whose velocity the motion model sets every step, bounds static walls. Po
 kinematic bodies when they move or turn (the angular velocity is set once: a kinematic
 body keeps it), static bodies otherwise. Every moving body's state goes in and out through
 ``pymunk.batch`` in one call each way; static bodies are not in the batch.
+
+Periodic worlds (``periodic``, as navground's lattice): every body has one ghost per lattice
+shift (1 for a torus in one axis, 3 in both), a kinematic circle that follows it at the
+image nearest the seam it is closest to (``Torus.ghost_sign``). Ghosts touch real bodies
+only (a shape filter), so a body near one seam collides with the images of bodies near the
+other; each agent takes its ghost partner as immovable, which is what a pair of agents
+does on each other's ghosts. Contacts with ghosts count as with their owner, a pair of
+agents once. After every step, bodies that left the interval are put back at its other end.
 """
 
 from __future__ import annotations
@@ -14,11 +22,14 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from apfcc2d.planners.torus import Torus
 from apfcc2d.sim import kinematics as km
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
 
 AGENT, OBSTACLE, WALL = 1, 2, 3
+GHOST_AGENT, GHOST_OBSTACLE = 4, 5  # images of bodies across a periodic seam
+_GHOST_FILTER = pymunk.ShapeFilter(categories=0b10, mask=0b01)  # ghosts meet real shapes only
 _READ = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
 _WRITE_VF = pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
 _WRITE_F = pb.BodyFields.FORCE
@@ -53,7 +64,12 @@ class Engine:
         self._turning: list[tuple[int, pymunk.Body]] = []
         self._index: dict[pymunk.Shape, int] = {}
         self.angle0 = np.zeros(self.m)
+        self.torus = Torus.of(world.periodic)
         self._add_bodies(bodies)
+        self._ghost_shift = np.zeros((0, 2))
+        if self.torus is not None:
+            self._add_ghosts(bodies)
+        self._M = len(self._rows) + len(self._static)  # rows: bodies, then their ghosts
         if world.bounds is not None:
             self._add_walls(world.bounds)
         self.mass, self.max_speed, self.max_force = (bodies.mass, bodies.max_speed,
@@ -63,11 +79,16 @@ class Engine:
         self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
         for other, kind in ((AGENT, "agent"), (OBSTACLE, "obstacle"), (WALL, "wall")):
             self.space.on_collision(AGENT, other, begin=self._begin, data=kind)
+        for other, kind in ((GHOST_AGENT, "agent"), (GHOST_OBSTACLE, "obstacle")):
+            self.space.on_collision(AGENT, other, begin=self._begin_ghost, data=kind)
         self._batch_buffers()
         r = bodies.radius[: self.n]
         if world.bounds is not None:
             self._lo = np.array(world.bounds[0]) + r[:, None]
             self._hi = np.array(world.bounds[1]) - r[:, None]
+            if self.torus is not None:  # no walls across a periodic axis
+                self._lo = np.where(self.torus.axes, -np.inf, self._lo)
+                self._hi = np.where(self.torus.axes, np.inf, self._hi)
         else:
             self._lo = self._hi = None
         self.drive = None  # kinematic models (``kinematics``): None when all are holonomic
@@ -126,10 +147,49 @@ class Engine:
             out[row] = b.angle
         return out
 
+    def _add_ghosts(self, bodies: Bodies) -> None:
+        """One kinematic image of every body per lattice shift, after all bodies (rows
+        m + k m + j: shift k of body j), placed by ``_sync_ghosts``."""
+        shifts = self.torus.shifts()
+        for k in range(len(shifts)):  # set-up only
+            for j in range(self.m):
+                b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+                b.position = tuple(bodies.start[j] + shifts[k])
+                shape = pymunk.Circle(b, float(bodies.radius[j]))
+                shape.collision_type = GHOST_AGENT if j < self.n else GHOST_OBSTACLE
+                shape.friction = shape.elasticity = 0.0
+                shape.filter = _GHOST_FILTER
+                self.space.add(b, shape)
+                self._index[shape] = j
+                self._rows.append(self.m * (k + 1) + j)
+                self._bodies.append(b)
+        self._ghost_shift = np.repeat(shifts, self.m, axis=0)
+
+    def _extend(self, a: np.ndarray) -> np.ndarray:
+        """Rows of every body (m, 2) with their ghosts' rows after them."""
+        g = len(self._ghost_shift) // max(self.m, 1)
+        return a if not g else np.concatenate([a, np.tile(a, (g, 1))])
+
+    def _sync_ghosts(self) -> None:
+        """Bodies that left the periodic interval wrapped back into it, and every ghost at
+        its body's image toward the nearer seam (one batch write of positions)."""
+        real = self.torus.wrap(self.pos[: self.m])
+        self.pos[: self.m] = real
+        sign = np.tile(self.torus.ghost_sign(real), (len(self._ghost_shift) // self.m, 1))
+        self.pos[self.m :] = self._extend(real)[self.m :] + self._ghost_shift * sign
+        self._wp[self._perm] = self.pos[self._dyn]
+        pb.set_space_bodies(self.space, _WRITE_P, self._bp)
+
     def _add_walls(self, bounds) -> None:
         (x0, y0), (x1, y1) = bounds
         corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-        for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
+        sides = list(zip(corners, corners[1:] + corners[:1], strict=True))
+        if self.torus is not None:  # no wall on a seam; walls along a seam's axis outrun it
+            (px, py), (lx, ly) = self.torus.axes, self.torus.period
+            sides = [((x0 - lx, y0), (x1 + lx, y0)), ((x1, y0 - ly), (x1, y1 + ly)),
+                     ((x1 + lx, y1), (x0 - lx, y1)), ((x0, y1 + ly), (x0, y0 - ly))]
+            sides = [s for k, s in enumerate(sides) if not (py if k % 2 == 0 else px)]
+        for p, q in sides:
             seg = pymunk.Segment(self.space.static_body, p, q, 0.0)
             seg.collision_type = WALL
             seg.friction = seg.elasticity = 0.0
@@ -143,9 +203,9 @@ class Engine:
         self._order_ids = ids
         self._perm = np.arange(mb)
         #: body rows in the batch (all of them unless some shapes are static)
-        self._dyn = slice(None) if mb == self.m else np.array(self._rows, np.intp)
-        self.pos = np.zeros((self.m, 2))
-        self.vel = np.zeros((self.m, 2))
+        self._dyn = slice(None) if mb == self._M else np.array(self._rows, np.intp)
+        self.pos = np.zeros((self._M, 2))
+        self.vel = np.zeros((self._M, 2))
         for row, b in zip(self._static_rows, self._static, strict=True):
             self.pos[row] = tuple(b.position)
         self._wvf = np.zeros((mb, 4))
@@ -156,7 +216,7 @@ class Engine:
         self._native_ids = np.zeros(0, np.uint64)
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
-        if mb != self.m:
+        if mb != self._M:
             self._sorted_to_body = np.array(self._rows, np.intp)[self._sorted_to_body]
         self._abuf = pb.Buffer()
         self._wp = np.zeros((mb, 2))
@@ -180,6 +240,16 @@ class Engine:
                 self.contacts[self._index[shape]] += 1
         self.contact_kinds[kind] += 1
 
+    def _begin_ghost(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
+        """An agent touching a ghost: counted for the agent; two agents touch on each
+        other's ghosts, counted once among the kinds."""
+        a, g = arbiter.shapes if arbiter.shapes[0].collision_type == AGENT else \
+            arbiter.shapes[::-1]
+        me, owner = self._index[a], self._index[g]
+        self.contacts[me] += 1
+        if kind != "agent" or me < owner:
+            self.contact_kinds[kind] += 1
+
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and velocities of all bodies, in world order (agents, then obstacles)."""
         self._rbuf.clear()
@@ -195,7 +265,9 @@ class Engine:
         self.vel[self._dyn] = f[self._perm, 2:4]
         if self._lo is not None:
             self._keep_inside()
-        return self.pos, self.vel
+        if self.torus is not None:
+            self._sync_ghosts()
+        return self.pos[: self.m], self.vel[: self.m]
 
     def _keep_inside(self) -> None:
         """A kinematic obstacle pushes with unlimited force and can squeeze an agent through
@@ -234,6 +306,7 @@ class Engine:
             if not agent.any():
                 continue
             mi, oi, n_ = me[agent], other[agent], sign * nrm[agent]  # n_ points at the partner
+            oi = np.where(oi >= 0, oi % self.m, oi)  # a ghost moves as its body does
             v_other = np.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
             approach = np.einsum("ij,ij->i", v[mi] - v_other, n_)
             # two agents share the correction; against an obstacle or wall an agent takes it all
@@ -273,7 +346,7 @@ class Engine:
         n = self.n
         vel = self._wvf[:, 0:2]
         frc = self._wvf[:, 2:4]
-        ordered_v = self.vel.copy()
+        ordered_v = self.vel[: self.m].copy()
         ordered_v[n:] = obstacle_velocity
         ordered_f = np.zeros((self.m, 2))
         if self.control == "velocity":
@@ -288,13 +361,16 @@ class Engine:
             ordered_f[:n] = self.agent_force(cmd)
         if self.drive is not None:
             self._steer(command, velocity_output, ordered_v, ordered_f)
-        vel[self._perm] = ordered_v[self._dyn]
-        frc[self._perm] = ordered_f[self._dyn]
+        ext_v, ext_f = self._extend(ordered_v), self._extend(ordered_f)
+        if len(self._ghost_shift):
+            ext_f[self.m :] = 0.0  # ghosts are kinematic: they move at their body's velocity
+        vel[self._perm] = ext_v[self._dyn]
+        frc[self._perm] = ext_f[self._dyn]
         sub = self.dt / self.substeps
         pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
         self.space.step(sub)
         for _ in range(self.substeps - 1):
-            self._wf[self._perm] = ordered_f[self._dyn]  # pymunk clears forces every step
+            self._wf[self._perm] = ext_f[self._dyn]  # pymunk clears forces every step
             pb.set_space_bodies(self.space, _WRITE_F, self._bf)
             self.space.step(sub)
         return ordered_f[:n]

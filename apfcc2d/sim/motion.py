@@ -14,6 +14,7 @@ import numpy as np
 
 from apfcc2d.behaviors import Crowd, Walls, get_behavior, goal_list
 from apfcc2d.behaviors.crowd import CROWDNAV_PP_GOAL
+from apfcc2d.planners.torus import Torus
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
@@ -50,9 +51,13 @@ class ObstacleMotion:
         ).reshape(k)
         self.target = np.where(at_first, 1 % self.nwp, 0).astype(np.intp)
         self.done = np.zeros(k, bool)
+        self.torus = Torus.of(world.periodic)
         if world.bounds is not None:
             self.lo = np.array(world.bounds[0], float)
             self.hi = np.array(world.bounds[1], float)
+            if self.torus is not None:  # nothing to bounce off across a seam
+                self.lo = np.where(self.torus.axes, -np.inf, self.lo)
+                self.hi = np.where(self.torus.axes, np.inf, self.hi)
         else:
             self.lo = self.hi = None
         self.rows = np.arange(k)
@@ -68,11 +73,26 @@ class ObstacleMotion:
         """Velocities for this step, given the obstacles' positions at its start (and every
         body's position and velocity, which pedestrians need)."""
         v = self._scripted(pos, dt)
+        image_of, radius = None, self.all_radius
+        if self.pedestrians and self.torus is not None:
+            body_pos, body_vel, image_of = self._images(body_pos, body_vel)
+            radius = radius[image_of]
         for g in self.pedestrians:
-            v[g.rows] = g.step(body_pos, body_vel, self.all_radius, self.n, dt, self.walls)
+            v[g.rows] = g.step(body_pos, body_vel, radius, self.n, dt, self.walls, image_of,
+                               self.torus)
             if len(self.walls):
                 self._account_gap(body_pos[g.members], self.all_radius[g.members])
         return v
+
+    def _images(self, pos: np.ndarray, vel: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every body and, after them, its image across the nearer seam for each lattice
+        shift (the engine's ghosts), so a pedestrian sees bodies across the seam."""
+        m, shifts = len(pos), self.torus.shifts()
+        sign = self.torus.ghost_sign(pos)
+        q = np.concatenate([pos] + [pos + sh * sign for sh in shifts])
+        g = len(shifts) + 1
+        return q, np.tile(vel, (g, 1)), np.tile(np.arange(m), g)
 
     def _account_gap(self, q: np.ndarray, radius: np.ndarray) -> None:
         """The pedestrians' smallest gap to the walls now (for metrics.json)."""
@@ -155,10 +175,14 @@ class _PedestrianGroup:
         self.rng = np.random.default_rng([int(seed), int(self.members[0]) if k else 0, 27])
 
     def step(self, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, n: int,
-             dt: float, walls: Walls) -> np.ndarray:
+             dt: float, walls: Walls, image_of: np.ndarray | None = None,
+             torus: Torus | None = None) -> np.ndarray:
         rows = np.arange(len(self.rows))
         goal = self.goals[rows, self.at]
-        reached = np.hypot(*(pos[self.members] - goal).T) < self.tol
+        to_goal = pos[self.members] - goal
+        if torus is not None:  # goals the short way round
+            to_goal = torus.image(to_goal)
+        reached = np.hypot(*to_goal.T) < self.tol
         more = (self.at + 1 < self.count) | self.loop
         self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
         renew = reached & ~more & (self.ng_kind > 0)
@@ -173,7 +197,11 @@ class _PedestrianGroup:
             self.goals[rows[renew], self.at[renew]] = self._draw(np.flatnonzero(renew), pos,
                                                                  radius)
         goal = self.goals[rows, self.at]
-        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt, walls))
+        if torus is not None:
+            q = pos[self.members]
+            goal = q + torus.image(goal - q)
+        return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt, walls,
+                                  image_of))
 
     def _draw(self, who: np.ndarray, pos: np.ndarray, radius: np.ndarray,
               batch: int = 8, rounds: int = 100) -> np.ndarray:
@@ -237,7 +265,16 @@ def static_walls(world: World, bodies: Bodies) -> Walls:
     if world.bounds is not None:
         (x0, y0), (x1, y1) = world.bounds
         box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+        ends = np.roll(box, -1, axis=0)
+        torus = Torus.of(world.periodic)
+        if torus is not None:  # no wall on a seam; those along a seam's axis outrun it
+            along = np.array([0, 1, 0, 1])  # the axis each side runs along
+            keep = ~torus.axes[1 - along]
+            lx, ly = torus.period
+            box = np.array([[x0 - lx, y0], [x1, y0 - ly], [x1 + lx, y1], [x0, y1 + ly]])
+            ends = np.array([[x1 + lx, y0], [x1, y1 + ly], [x0 - lx, y1], [x0, y0 - ly]])
+            box, ends = box[keep], ends[keep]
         a.append(box)
-        b.append(np.roll(box, -1, axis=0))
-        r.append(np.zeros(4))
+        b.append(ends)
+        r.append(np.zeros(len(box)))
     return Walls(np.concatenate(a), np.concatenate(b), np.concatenate(r), owners)

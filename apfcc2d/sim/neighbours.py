@@ -73,3 +73,31 @@ def nearest_per_agent(i: np.ndarray, dist: np.ndarray, k: int) -> np.ndarray:
     keep = np.zeros(len(i), bool)
     keep[order] = (np.arange(len(i)) - first) < k
     return keep
+
+
+def periodic_pairs(
+    agent_pos: np.ndarray, body_pos: np.ndarray, reach: float, torus, k: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``neighbour_pairs`` (``nearest_pairs`` with ``k``) on a torus: each body is also
+    searched at its image across the nearer seam (``Torus.ghost_sign``; with both axes
+    periodic, three images), and each (agent, body) pair keeps its nearest image, as
+    navground's ``World::get_neighbors`` queries its lattice. Returns (i, j, distance,
+    shift): the body is seen at ``body_pos[j] + shift``. Sorted by (i, j)."""
+    m = body_pos.shape[0]
+    shifts = torus.shifts()
+    sign = torus.ghost_sign(body_pos)
+    images = np.concatenate([body_pos] + [body_pos + s * sign for s in shifts])
+    i, row, dist = neighbour_pairs(agent_pos, images, reach)
+    j = row % m
+    keep = i != j
+    i, j, row, dist = i[keep], j[keep], row[keep], dist[keep]
+    order = np.lexsort((dist, j, i))  # per (i, j) the nearest image first
+    i, j, row, dist = i[order], j[order], row[order], dist[order]
+    first = np.ones(len(i), bool)
+    first[1:] = (i[1:] != i[:-1]) | (j[1:] != j[:-1])
+    i, j, row, dist = i[first], j[first], row[first], dist[first]
+    shift = images[row] - body_pos[j]
+    if k is not None:
+        near = nearest_per_agent(i, dist, k)
+        i, j, dist, shift = i[near], j[near], dist[near], shift[near]
+    return i, j, dist, shift

@@ -23,11 +23,17 @@ from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
 from apfcc2d.planners import Capsules, PlannerInput, PlannerOutput, get_planner, sensing_range
 from apfcc2d.planners.capsules import closest_points, with_virtual_discs
+from apfcc2d.planners.torus import Torus
 from apfcc2d.sim.capsule_table import CapsuleSearch, Shapes
 from apfcc2d.sim.engine import Engine
 from apfcc2d.sim.kinematics import HeadingTrack, initial_heading
 from apfcc2d.sim.motion import ObstacleMotion
-from apfcc2d.sim.neighbours import nearest_pairs, nearest_per_agent, neighbour_pairs
+from apfcc2d.sim.neighbours import (
+    nearest_pairs,
+    nearest_per_agent,
+    neighbour_pairs,
+    periodic_pairs,
+)
 from apfcc2d.sim.route_follow import Routes
 from apfcc2d.sim.sensors.lidar import Lidar, Walls
 from apfcc2d.sim.sensors.perception import Perception
@@ -69,6 +75,11 @@ class Sensed:
     caps: tuple[np.ndarray, ...] | None = None
     ci: np.ndarray | None = None
     cc: np.ndarray | None = None
+    #: periodic worlds: (p, 2) where each pair's body is seen, less its position (its
+    #: image across the seam); None in a world without a seam
+    shift: np.ndarray | None = None
+    #: periodic worlds: every body's position unrolled (continuous across the seam)
+    unrolled: np.ndarray | None = None
 
 
 @dataclass
@@ -157,6 +168,12 @@ class Simulation:
         caps = [g.params.get("max_neighbors") for g in self.groups]
         self.max_neighbors = None if any(c is None for c in caps) else int(max(caps))
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
+        self.torus = Torus.of(world.periodic)
+        if self.torus is not None and self.bounds is not None:  # no walls across a seam
+            self.bounds = np.where(self.torus.axes, np.array([[-np.inf], [np.inf]]),
+                                   self.bounds)
+        self._unrolled: np.ndarray | None = None  # periodic: positions without the wrap
+        self._wrapped: np.ndarray | None = None
         self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
         self.shapes = Shapes.of(world, b)
         self.not_shape, self.cap_search = None, None  # set in worlds with shapes
@@ -195,6 +212,8 @@ class Simulation:
             self.steered[: self.n] = self.engine.steered
             self.plan_radius = self.radius + self.engine.drive.margin
         self.perception = Perception.of(world, b.radius, self.steered[: self.n])
+        if self.perception is not None:
+            self.perception.torus = Torus.of(world.periodic)
         self.lidar = (None if world.lidar is None else
                       Lidar(world.lidar, b.radius, self.n, world.bounds, world.seed))
         self.lidar_caps = None  # the capsules within the lidar's range, in worlds with both
@@ -215,9 +234,14 @@ class Simulation:
         pos, vel = pos.copy(), vel.copy()  # the engine's buffers change on the next read
         obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
-        gd = np.hypot(*(pos[:n] - self.goal).T)
+        to_goal = pos[:n] - self.goal
+        gd = np.hypot(*(to_goal if self.torus is None else self.torus.image(to_goal)).T)
         self.arrived |= gd <= self.tol
-        if self.max_neighbors is None:
+        shift = None
+        if self.torus is not None:
+            pi, pj, dist, shift = periodic_pairs(pos[:n], pos, self.reach, self.torus,
+                                                 self.max_neighbors)
+        elif self.max_neighbors is None:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
             pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
@@ -234,16 +258,49 @@ class Simulation:
         if self.engine.drive is not None:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
-        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc)
+        s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
+                   shift=shift, unrolled=self._unroll(pos))
         walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
                                                 self.shapes.is_shape)
-        if self.perception is not None:
-            s.perceived = self.perception.perceive(pos, vel, heading, pi, pj, walls)
+        if self.perception is not None:  # on a torus, in each body's unrolled frame
+            seen_pos = pos if s.unrolled is None else s.unrolled
+            s.perceived = self.perception.perceive(seen_pos, vel, heading, pi, pj, walls)
+            if s.unrolled is not None:  # back to each agent's wrapped frame
+                p = s.perceived
+                p.q = p.q - (s.unrolled - pos)[pi[p.seen]]
         if self.lidar is not None:
             if walls is not None:  # the capsules within the lidar's range
                 walls = Walls(*self.lidar_caps.pairs(pos[:n], caps[0], caps[1]), *walls[2:])
             s.lidar = self.lidar.scan(pos, heading, walls)
         return s
+
+    def _unroll(self, pos: np.ndarray) -> np.ndarray | None:
+        """Periodic worlds: every body's path without the wrap (each step's move is its
+        shortest image), for metrics and for perception's tracks; None otherwise."""
+        if self.torus is None:
+            return None
+        if self._unrolled is None:
+            self._unrolled = pos.copy()
+        else:
+            self._unrolled = self._unrolled + self.torus.image(pos - self._wrapped)
+        self._wrapped = pos
+        return self._unrolled
+
+    def _imaged(self, s: Sensed) -> Sensed:
+        """The planners' view on a torus: each pair whose body is seen across the seam
+        gets a row of its own, at that image, after the m true rows (as ``_perceived``), so
+        every planner sees positions unwrapped around each agent, unchanged."""
+        across = np.flatnonzero(np.any(s.shift != 0.0, axis=1))
+        if not len(across):
+            return s
+        j = s.pj[across]
+        pj = s.pj.copy()
+        pj[across] = self.m + np.arange(len(across), dtype=np.intp)
+        return dataclasses.replace(
+            s, pj=pj, shift=None, body_q=np.concatenate([s.pos, s.pos[j] + s.shift[across]]),
+            body_v=np.concatenate([s.vel, s.vel[j]]),
+            body_r=np.concatenate([self.body_r, self.body_r[j]]),
+            body_plans=np.concatenate([self.plans, self.plans[j]]))
 
     def _perceived(self, s: Sensed) -> Sensed:
         """The planners' view under perception: the seen pairs, each with its own row of a
@@ -263,8 +320,11 @@ class Simulation:
                pj: np.ndarray) -> PlannerInput:
         sel = slice(None) if idx is None else idx
         own = np.arange(self.n) if idx is None else idx
+        goal = self.routes.plan_goal[sel]
+        if self.torus is not None:  # the goal's image nearest the agent: the short way
+            goal = s.pos[:self.n][sel] + self.torus.image(goal - s.pos[:self.n][sel])
         inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
-                           goal=self.routes.plan_goal[sel], radius=self.plan_radius[sel],
+                           goal=goal, radius=self.plan_radius[sel],
                            max_speed=self.max_speed[sel],
                            body_q=s.pos if s.body_q is None else s.body_q,
                            body_v=s.vel if s.body_v is None else s.body_v,
@@ -289,6 +349,8 @@ class Simulation:
         """Every agent's command: one vectorised call per planner group."""
         if s.perceived is not None:
             s = self._perceived(s)
+        elif s.shift is not None:
+            s = self._imaged(s)
         if len(self.groups) == 1:
             g = self.groups[0]
             return g.fn(self._input(s, None, s.pi, s.pj), g.params)
@@ -317,9 +379,10 @@ class Simulation:
         np.minimum.at(clearance, s.pi, s.dist - touch)
         if s.caps is not None and len(s.ci):
             np.minimum.at(clearance, s.ci, self._cap_gaps(s))
-        self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
+        path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
+        self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
-        self.metrics.update_turns(s.pos[:n], s.omega[:n])
+        self.metrics.update_turns(path[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
         m = self.metrics
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], self.goal,
@@ -333,19 +396,24 @@ class Simulation:
     def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here."""
         swept = np.full(self.n, np.inf)
+        now = s.pos if s.unrolled is None else s.unrolled
         if self._prev_pos is not None:
             prev = self._prev_pos
             # only pairs that could have met: the gap now, less the most any two bodies
             # moved toward each other this step (the others cannot be collisions)
-            step = np.hypot(*(s.pos - prev).T).max() if len(prev) else 0.0
+            step = np.hypot(*(now - prev).T).max() if len(prev) else 0.0
             c = s.dist - touch < 2.0 * step
             pi, pj = s.pi[c], s.pj[c]
-            gap = swept_gap(prev[pj] - prev[pi], s.pos[pj] - s.pos[pi], touch[c])
+            d_prev, d_now = prev[pj] - prev[pi], s.pos[pj] - s.pos[pi]
+            if s.shift is not None:  # the image seen now, and where it was a step before
+                d_now = d_now + s.shift[c]
+                d_prev = d_now - ((now[pj] - prev[pj]) - (now[pi] - prev[pi]))
+            gap = swept_gap(d_prev, d_now, touch[c])
             np.minimum.at(swept, pi, gap)
             if s.caps is not None and len(s.ci):  # capsules: the gap now
                 np.minimum.at(swept, s.ci, self._cap_gaps(s))
         self.metrics.update_gaps(clearance, swept)
-        self._prev_pos = s.pos
+        self._prev_pos = now
 
     def _cap_gaps(self, s: Sensed) -> np.ndarray:
         """Surface gap of each (agent, capsule) pair."""

@@ -59,8 +59,11 @@ def check_semantics(w: World) -> None:
         if not (x0 < x1 and y0 < y1):
             raise WorldError("bounds: min must be below max in both x and y")
 
+        seam = w.periodic or {}  # a body may sit across a periodic axis's seam
+
         def outside(p, r):
-            return not (x0 + r <= p[0] <= x1 - r and y0 + r <= p[1] <= y1 - r)
+            return not (("x" in seam or x0 + r <= p[0] <= x1 - r)
+                        and ("y" in seam or y0 + r <= p[1] <= y1 - r))
 
         for n, a in enumerate(w.agents):
             for key in ("start", "goal"):
@@ -192,6 +195,9 @@ def check_periodic(w: World) -> None:
                 if not lo <= getattr(it, key)[d] < hi:
                     raise WorldError(f"{kind}[{n}].{key}: outside periodic.{axis} "
                                      f"[{lo:g}, {hi:g})")
+    if w.lidar is not None:
+        raise WorldError("lidar: not supported in a periodic world (its rays do not cross "
+                         "the seam)")
     for n, o in enumerate(w.obstacles):
         if o.shape != "circle":
             raise WorldError(f"obstacles[{n}].shape: a periodic world takes circle obstacles "

@@ -98,6 +98,7 @@ class Perception:
         self.view = np.zeros(n)  # where each agent's sensor points this step
         self.steered = np.zeros(n, bool) if steered is None else steered
         self.memory = int(round(TRACK_MEMORY / dt))
+        self.torus = None  # periodic worlds: ``planners.torus.Torus``, positions unrolled
 
     def _look(self, heading: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Where each sensor points (``view``): the heading, but a holonomic agent that
@@ -158,6 +159,8 @@ class Perception:
         rp, rv, rh = self._ring
         slot = (np.maximum(self.k - self.lag, 0) % self.size)[pi]
         me, it = rp[slot, pi], rp[slot, pj]
+        if self.torus is not None:  # unrolled positions: each body's image nearest the agent
+            it = me + self.torus.image(it - me)
         d = it - me
         D = np.hypot(d[:, 0], d[:, 1])
         r_i, r_j = self.body_r[pi], self.body_r[pj]
