@@ -203,7 +203,18 @@ def robot_blocks() -> list[str]:
         for key, default in params.items():
             out.append(f"| `{model}` | `{key}` | `{json.dumps(default)}` | "
                        f"{r.KINEMATICS_DOC[key]} |")
-    out += ["", "## Sensing (`sensing`, per agent `agents[].sensing`)", "",
+    moved = "; ".join(f"`{k}`: {v}" for k, v in r.MOVED.items())
+    out += ["", "Acceleration limits are the agent's own keys, for every model and control "
+            "mode: `max_acceleration` (a holonomic agent's |dv/dt|; a steered robot's forward "
+            f"|ds/dt|, {r.STEERED_ACCELERATION:g} m/s^2 when left out, as before) and "
+            "`max_angular_acceleration` (a steered robot's |d omega/dt|). The steered models "
+            f"still read {moved}; giving both is refused.", "", "Example (a unicycle that "
+            "speeds up and turns gently):", "",
+            *_json_block(_world(agents=[{"id": "a", "start": [-6, 0], "goal": [6, 0],
+                                         "max_acceleration": 0.5,
+                                         "max_angular_acceleration": 2.0,
+                                         "kinematics": {"type": "unicycle"}}])), ""]
+    out += ["## Sensing (`sensing`, per agent `agents[].sensing`)", "",
             "| key | default | meaning |", "|---|---|---|"]
     for key, default in r.SENSING_DEFAULTS.items():
         out.append(f"| `{key}` | `{json.dumps(default)}` | {r.SENSING_DOC[key]} |")

@@ -74,6 +74,12 @@ class Engine:
             self._add_walls(world.bounds)
         self.mass, self.max_speed, self.max_force = (bodies.mass, bodies.max_speed,
                                                      bodies.max_force)
+        #: holonomic agents' |dv/dt| limit (m/s^2; inf: none); steered ones' is the drive's
+        self.max_accel = np.array([np.inf if a.max_acceleration is None else
+                                   a.max_acceleration for a in world.agents], float)
+        self.max_accel[[a.kinematics is not None and a.kinematics["type"] != "holonomic"
+                        for a in world.agents]] = np.inf
+        self._accel_limited = bool(np.isfinite(self.max_accel).any())
         #: contact begin events per agent, and per kind of partner
         self.contacts = np.zeros(self.n, np.int64)
         self.contact_kinds = {"agent": 0, "obstacle": 0, "wall": 0}
@@ -321,6 +327,17 @@ class Engine:
         scale = np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-300))
         return command * scale[:, None]
 
+    def limit_acceleration(self, v: np.ndarray) -> np.ndarray:
+        """Holonomic agents' velocities for the coming step (n, 2) within max_acceleration
+        of their velocity now: |v - v_now| <= a dt (navground's ``Twist2::interpolate``,
+        common.cpp). Both lie within max_speed, so the result does too."""
+        dv = v - self.vel[: self.n]
+        mag = np.hypot(dv[:, 0], dv[:, 1])
+        step = self.max_accel * self.dt
+        over = mag > step  # the others keep their velocity bit for bit
+        scale = np.where(over, step / np.maximum(mag, 1e-300), 1.0)
+        return np.where(over[:, None], self.vel[: self.n] + dv * scale[:, None], v)
+
     def agent_force(self, command: np.ndarray) -> np.ndarray:
         """Force on each agent under force control: the command clipped to max_force, plus
         drag, reduced where needed so that the speed after the step stays <= max_speed."""
@@ -333,7 +350,12 @@ class Engine:
         over = s > self.max_speed
         capped = v_next * (self.max_speed / np.maximum(s, 1e-300))[:, None]
         f_cap = (capped - v) * (self.mass / self.dt)[:, None]
-        return np.where(over[:, None], f_cap, f)
+        f = np.where(over[:, None], f_cap, f)
+        if self._accel_limited:  # |f| / m <= max_acceleration, drag included
+            mag = np.hypot(f[:, 0], f[:, 1])
+            top = self.max_accel * self.mass
+            f = np.where((mag > top)[:, None], f * (top / np.maximum(mag, 1e-300))[:, None], f)
+        return f
 
     def step(self, command: np.ndarray, obstacle_velocity: np.ndarray,
              velocity_output: np.ndarray | None = None) -> np.ndarray:
@@ -351,6 +373,8 @@ class Engine:
         ordered_f = np.zeros((self.m, 2))
         if self.control == "velocity":
             ordered_v[:n] = self.agent_velocity(command)
+            if self._accel_limited:
+                ordered_v[:n] = self.limit_acceleration(ordered_v[:n])
             ordered_v = self.respect_contacts(ordered_v)
         else:
             cmd = command
@@ -398,7 +422,7 @@ class Engine:
                 command, self.vel[:n], self.mass, self.max_force, self.world.drag, self.dt))
             if velocity_output is not None and velocity_output.any():
                 u = np.where(velocity_output[:, None], self.agent_velocity(command), u)
-        s, w = km.drive(u, self.heading, self.speed, self.dt, self.drive)
+        s, w = km.drive(u, self.heading, self.speed, self.dt, self.drive, self.omega)
         v = km.chord_velocity(s, self.heading, w, self.dt)
         ordered_v[:n][k] = v[k]
         ordered_f[:n][k] = 0.0

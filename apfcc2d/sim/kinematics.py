@@ -5,7 +5,8 @@ Models (``agents[].kinematics.type``):
 
 - ``holonomic``: today's agent, any velocity up to max_speed (this module leaves it alone);
 - ``unicycle``: forward speed s in [0, max_speed], turn rate |omega| <= max_angular_speed,
-  |ds/dt| <= max_acceleration;
+  |ds/dt| <= max_acceleration (the agent's; 3 m/s^2 when it gives none), and
+  |d omega/dt| <= the agent's max_angular_acceleration;
 - ``diff_drive``: wheels at s -/+ omega b/2 (b = wheel_base), each |.| <= max_wheel_speed W:
   derived limits s <= min(max_speed, W), |omega| <= 2 W / b;
 - ``bicycle``: rear-axle model, omega = s tan(delta) / b with |delta| <= max_steering_angle.
@@ -24,7 +25,10 @@ heading error e = wrap(angle(u) - theta) (e = 0 when |u| = 0):
 2. drive with the part of u along the heading: s* = clip(|u| cos e, 0, v_max), never
    backwards (a goal behind is reached by turning on the spot; a bicycle, which cannot
    turn standing, drives at least |u| BICYCLE_CREEP while it turns);
-3. acceleration: s = clip(s*, s_prev - a dt, s_prev + a dt), and s >= 0;
+3. acceleration: s = clip(s*, s_prev - a dt, s_prev + a dt), and s >= 0; angular
+   acceleration: omega = clip(omega, omega_prev - alpha dt, omega_prev + alpha dt)
+   (navground's ``Twist2::interpolate``, common.cpp), before the couplings below, which a
+   diff drive's wheels or a slowing bicycle's steering may still tighten;
 4. diff drive saturation preserving the turn: s* is first lowered to W - |omega| b / 2, so
    the wheels fit with the full turn; only if the acceleration limit keeps s above that is
    omega lowered to 2 (W - s) / b;
@@ -39,6 +43,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from apfcc2d.world.robot import STEERED_ACCELERATION
 
 HOLONOMIC, UNICYCLE, DIFF_DRIVE, BICYCLE = 0, 1, 2, 3
 MODELS = {"holonomic": HOLONOMIC, "unicycle": UNICYCLE, "diff_drive": DIFF_DRIVE,
@@ -60,6 +66,7 @@ class Limits:
     v_max: np.ndarray  # forward speed limit (m/s)
     omega_max: np.ndarray  # turn-rate limit (rad/s); inf for holonomic and bicycle
     a_max: np.ndarray  # forward acceleration limit (m/s^2)
+    alpha_max: np.ndarray  # turn-rate change limit (rad/s^2); inf: none
     gain: np.ndarray  # turn gain (1/s)
     wheel_base: np.ndarray  # m (diff drive, bicycle)
     wheel_max: np.ndarray  # m/s (diff drive); inf otherwise
@@ -69,8 +76,8 @@ class Limits:
     @classmethod
     def of(cls, world, max_speed: np.ndarray, radius: np.ndarray) -> Limits:
         n = len(world.agents)
-        cols = {k: np.zeros(n) for k in ("v_max", "omega_max", "a_max", "gain", "wheel_base",
-                                          "wheel_max", "steer_max", "margin")}
+        cols = {k: np.zeros(n) for k in ("v_max", "omega_max", "a_max", "alpha_max", "gain",
+                                          "wheel_base", "wheel_max", "steer_max", "margin")}
         model = np.zeros(n, np.intp)
         for i, a in enumerate(world.agents):  # set-up only
             b = a.kinematics or {"type": "holonomic"}
@@ -81,7 +88,10 @@ class Limits:
                 else float(max_speed[i])
             cols["omega_max"][i] = {UNICYCLE: b.get("max_angular_speed", np.inf),
                                     DIFF_DRIVE: 2.0 * wmax / base}.get(model[i], np.inf)
-            cols["a_max"][i] = b.get("max_acceleration", np.inf)
+            cols["a_max"][i] = (STEERED_ACCELERATION if a.max_acceleration is None
+                                else a.max_acceleration)
+            cols["alpha_max"][i] = (np.inf if a.max_angular_acceleration is None
+                                    else a.max_angular_acceleration)
             cols["gain"][i] = b.get("turn_gain", 0.0)
             cols["wheel_base"][i] = base
             cols["wheel_max"][i] = wmax if model[i] == DIFF_DRIVE else np.inf
@@ -107,7 +117,8 @@ def force_to_velocity(force: np.ndarray, v: np.ndarray, mass: np.ndarray,
 
 
 def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
-          lim: Limits) -> tuple[np.ndarray, np.ndarray]:
+          lim: Limits, omega_prev: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Forward speed s and turn rate omega (both (n,)) for desired velocities u (n, 2),
     by the module's mapping. Rows of holonomic agents are meaningless (the engine skips
     them)."""
@@ -116,6 +127,9 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     e = np.where(moving, wrap(np.arctan2(u[:, 1], u[:, 0]) - heading), 0.0)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
+    if omega_prev is not None and np.isfinite(lim.alpha_max).any():
+        turn_step = lim.alpha_max * dt
+        omega = np.clip(omega, omega_prev - turn_step, omega_prev + turn_step)
     along = speed * np.cos(e)
     bike = lim.model == BICYCLE
     along = np.where(bike, speed * np.maximum(np.cos(e), BICYCLE_CREEP), along)

@@ -40,7 +40,21 @@ def planner_spec(block: dict[str, Any] | None, base: PlannerSpec | None,
     return PlannerSpec(ptype, params, given | frozenset(block))
 
 
+def _moved_keys(a: dict[str, Any], n: int) -> dict[str, Any]:
+    """An agent with the kinematics block's old ``max_acceleration`` moved onto it (one
+    key for one limit)."""
+    kin = a.get("kinematics")
+    if not kin or "max_acceleration" not in kin:
+        return a
+    if a.get("max_acceleration") is not None:
+        raise WorldError(f"agents[{n}].max_acceleration: given twice (also as "
+                         "kinematics.max_acceleration, its old spelling); give it once")
+    kin = {k: v for k, v in kin.items() if k != "max_acceleration"}
+    return {**a, "kinematics": kin, "max_acceleration": a["kinematics"]["max_acceleration"]}
+
+
 def _agent(a: dict[str, Any], n: int, world_planner: PlannerSpec) -> AgentSpec:
+    a = _moved_keys(a, n)
     merged = {**AgentSpec.defaults(), **a}
     planner = (planner_spec(a["planner"], world_planner, f"agents[{n}].planner")
                if "planner" in a else world_planner)

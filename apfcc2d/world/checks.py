@@ -85,6 +85,11 @@ def check_semantics(w: World) -> None:
             raise WorldError(f"obstacles[{n}].waypoints: two consecutive waypoints are equal")
     check_overlaps(w)
     check_periodic(w)
+    for n, a in enumerate(w.agents):
+        if a.max_angular_acceleration is not None and (
+                a.kinematics is None or a.kinematics["type"] == "holonomic"):
+            raise WorldError(f"agents[{n}].max_angular_acceleration: a holonomic agent has no "
+                             "heading of its own to turn (give it a steered kinematics)")
     check_robots(w)
     check_shape_overlaps(w)
 

@@ -23,16 +23,21 @@ _FOV = {"type": "number", "exclusiveMinimum": 0, "maximum": 360,
 #: each model's parameters and their defaults (None: derived from the agent, see below)
 KINEMATICS: dict[str, dict[str, Any]] = {
     "holonomic": {},
-    "unicycle": {"max_angular_speed": 2.0, "max_acceleration": 3.0, "turn_gain": 4.0,
-                 "tracking_margin": 0.1},
-    "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "max_acceleration": 3.0,
-                   "turn_gain": 4.0, "tracking_margin": 0.1},
-    "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "max_acceleration": 3.0,
-                "turn_gain": 4.0, "tracking_margin": 0.1},
+    "unicycle": {"max_angular_speed": 2.0, "turn_gain": 4.0, "tracking_margin": 0.1},
+    "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "turn_gain": 4.0,
+                   "tracking_margin": 0.1},
+    "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "turn_gain": 4.0,
+                "tracking_margin": 0.1},
 }
+#: a steered robot's forward acceleration limit when its agent gives none (m/s^2): the
+#: kinematics block's old default, so that worlds written before the agent's
+#: ``max_acceleration`` run the same
+STEERED_ACCELERATION = 3.0
+#: kinematics keys still read from old files, and where they went
+MOVED = {"max_acceleration": "the agent's `max_acceleration` (old spelling; moved there "
+                             "at load)"}
 KINEMATICS_DOC = {
     "max_angular_speed": "turn-rate limit (rad/s)",
-    "max_acceleration": "forward acceleration limit (m/s^2)",
     "turn_gain": "heading error to turn rate (1/s), omega = gain * error, saturated",
     "wheel_base": "distance between the wheels / axles (m; null: the agent's diameter)",
     "max_wheel_speed": "wheel rim speed limit (m/s; null: the agent's max_speed)",
@@ -57,6 +62,8 @@ def kinematics_schema() -> dict[str, Any]:
             if KINEMATICS[name][k] is None:
                 s = {**s, "type": ["number", "null"]}
             p[k] = dict(s, description=KINEMATICS_DOC[k])
+        if params:  # the steered models still read the keys that moved
+            p.update({k: dict(_POS, description=v) for k, v in MOVED.items()})
         branches.append({"if": {"properties": {"type": {"const": name}}},
                          "then": {"properties": p, "additionalProperties": False}})
     return {"type": ["object", "null"], "required": ["type"], "properties": props,

@@ -163,6 +163,17 @@ class AgentSpec(Block):
     planner: PlannerSpec = spec(schema=lambda: planner_schema(),
                                 doc="overrides the world's planner block for this agent",
                                 default_doc="the world's `planner`")
+    max_acceleration: float | None = spec(
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": LIMIT},
+        "acceleration limit (m/s^2), every control mode: a holonomic agent's |dv/dt|, a "
+        "steered robot's forward |ds/dt| (null: unlimited for a holonomic agent, "
+        f"{robot.STEERED_ACCELERATION:g} for a steered one, as before). The kinematics "
+        "block's `max_acceleration` is its old spelling, moved here at load",
+        _opt_float)
+    max_angular_acceleration: float | None = spec(
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": LIMIT},
+        "a steered robot's turn-rate change limit |d omega/dt| (rad/s^2; null: unlimited); "
+        "a holonomic agent has no heading of its own to turn", _opt_float)
     heading: float | None = spec(None, {"type": ["number", "null"], "minimum": -LIMIT,
                                         "maximum": LIMIT},
                                  "initial heading (rad; null: facing the goal)", _opt_float)
