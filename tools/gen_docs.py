@@ -41,6 +41,19 @@ def outputs_page() -> str:
              "how many). A results.csv written before this definition (with "
              "`swept_collision_free` and without `all_arrived`) is read in today's columns "
              "when a sweep resumes into it.", ""]
+    parts += ["## Per-step records (steps.parquet) and their sums (metrics.json)", "",
+              "steps.parquet has, per step, one list entry per agent of navground's records "
+              "(`RunMetrics.update_records`): `efficacy`, the speed toward the current "
+              "target over max_speed (navground's `Behavior::get_efficacy`; 0 once "
+              "arrived); `safety_violation`, how deep the nearest body reaches into the "
+              "agent's safety margin, max(0, margin - clearance) (navground's "
+              "`World::compute_safety_violation`, with the planner's `margin` as the safety "
+              "margin, 0.1 m for `apfcc`; a planner without one records none, as navground "
+              "with margin 0); `deadlocked`, not arrived and no progress for the world's "
+              "`stuck_window`. metrics.json sums them up to arrival: per agent `efficacy` "
+              "(mean), `safety_violation_time` (s) and `max_safety_violation` (m), per run "
+              "`efficacy_mean`, `safety_violation_time` and `max_safety_violation`; "
+              "deadlocks are the social measures' `deadlock_time` and `deadlocks`.", ""]
     parts += _columns("results.csv (`apfcc2d sweep`)", "One row per run, written as each "
                       "run finishes. `KEY` stands for the swept values' columns.",
                       RESULT_COLUMNS)

@@ -95,6 +95,10 @@ class RunMetrics:
         self._dir: np.ndarray | None = None
         #: social-navigation measures (``social``), set by the simulation; None: not kept
         self.social: SocialMetrics | None = None
+        # navground's per-step records (``update_records``), accumulated up to arrival
+        self.efficacy_sum = np.zeros(n)
+        self.violation_steps = np.zeros(n, np.int64)
+        self.max_violation = np.zeros(n)
 
     def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
         """Take the agents' positions and turn rates (after ``update`` of the same step)."""
@@ -156,6 +160,33 @@ class RunMetrics:
         self.steps += going
         self.discomfort_steps += going & (clearance < DISCOMFORT)
         self.swept_collisions += going & (swept < 0.0)
+
+    def update_records(self, vel: np.ndarray, toward: np.ndarray, max_speed: np.ndarray,
+                       clearance: np.ndarray, margin: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This step's efficacy, safety violation and deadlock of every agent (after
+        ``update``), as navground records them, and their sums up to arrival:
+
+        - efficacy: the speed toward the target over the optimal speed, v . e / max_speed
+          (navground_core/src/behavior.cpp ``Behavior::get_efficacy``: v . v_t / |v_t|^2 with
+          v_t = e * optimal speed); 0 once arrived (navground: target satisfied);
+        - safety violation: how deep the nearest body reaches into the agent's safety
+          margin, max(0, margin - clearance) (navground_sim/src/world.cpp
+          ``World::compute_safety_violation``; margin 0: none, as there);
+        - deadlock: not arrived and no progress for ``stuck_window``
+          (navground_sim/src/agent.cpp: stuck since, ``World::get_agents_in_deadlock``).
+
+        ``toward`` (n, 2): unit vectors to each agent's current target (0 at it)."""
+        going = ~self.arrived | (self.arrival_time == self.t)
+        eff = np.where(self.arrived & ~(self.arrival_time == self.t), 0.0,
+                       np.einsum("ij,ij->i", vel, toward) / max_speed)
+        viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
+        dead = self.stuck
+        self.efficacy_sum += np.where(going, eff, 0.0)
+        self.violation_steps += going & (viol > 0)
+        self.max_violation = np.where(going, np.maximum(self.max_violation, viol),
+                                      self.max_violation)
+        return eff, viol, dead
 
     @property
     def stuck(self) -> np.ndarray:
@@ -221,6 +252,10 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
                           if metrics.length[n] > 0 else None),
             "jerk_rms": (float(np.sqrt(metrics.jerk_sq[n] / metrics.jerk_steps[n]))
                          if metrics.jerk_steps[n] else None),
+            "efficacy": (float(metrics.efficacy_sum[n] / metrics.steps[n])
+                         if metrics.steps[n] else None),
+            "safety_violation_time": float(metrics.violation_steps[n] * metrics.dt),
+            "max_safety_violation": float(metrics.max_violation[n]),
         })
         if metrics.social is not None:
             agents[-1].update(metrics.social.agent(n, float(metrics.length[n]),
@@ -248,6 +283,10 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
                                  if metrics.steps.sum() else None),
         "crowdnav_collision_free": int(metrics.swept_collisions.sum()) == 0,
         "E_total": float(metrics.E.sum()),
+        "efficacy_mean": (float(metrics.efficacy_sum.sum() / metrics.steps.sum())
+                          if metrics.steps.sum() else None),
+        "safety_violation_time": float(metrics.violation_steps.sum() * metrics.dt),
+        "max_safety_violation": float(metrics.max_violation.max()) if len(ids) else 0.0,
         **({"social": run_totals(agents)} if metrics.social is not None else {}),
         "agents": agents,
     }

@@ -80,7 +80,8 @@ class StepInfo:
 
     def record(self, step: Step) -> None:
         o = step.out
-        self.writer.append(step.t, step.contacts, o.cone_i, o.cone_a, o.cone_b)
+        self.writer.append(step.t, step.contacts, o.cone_i, o.cone_a, o.cone_b,
+                           (step.efficacy, step.safety_violation, step.deadlocked))
 
     def close(self, complete: bool = True) -> list[str]:
         self.writer.close()

@@ -8,7 +8,10 @@ folder's trajectory back (Parquet or CSV) for plots and re-rendering.
 - ``steps.parquet``: one row per step: ``t``, ``contacts`` (contact begin events so far, as
   the video's status line shows them) and the active collision cones as list columns
   (``cone_agent``, ``cone_ax``, ``cone_ay``, ``cone_bx``, ``cone_by``: the agent and the two
-  tangent points, as the live video draws them).
+  tangent points, as the live video draws them), and navground's per-step records, one
+  list entry per agent: ``efficacy`` (speed toward the target over max_speed),
+  ``safety_violation`` (m into the safety margin) and ``deadlocked``
+  (``RunMetrics.update_records``).
 
 Both are written under a temporary name and renamed when closed; closing (also after a
 signal or Ctrl-C) writes the Parquet footer, so a file with its final name is always valid.
@@ -41,7 +44,9 @@ SCHEMA = pa.schema(
      *[(c, pa.float64()) for c in TURNS]])
 STEPS_SCHEMA = pa.schema(
     [("t", pa.float64()), ("contacts", pa.int64()), ("cone_agent", pa.list_(pa.int32())),
-     *[(c, pa.list_(pa.float64())) for c in ("cone_ax", "cone_ay", "cone_bx", "cone_by")]])
+     *[(c, pa.list_(pa.float64())) for c in ("cone_ax", "cone_ay", "cone_bx", "cone_by")],
+     ("efficacy", pa.list_(pa.float64())), ("safety_violation", pa.list_(pa.float64())),
+     ("deadlocked", pa.list_(pa.bool_()))])
 
 
 def part_path(path: Path) -> Path:
@@ -104,10 +109,17 @@ class StepsWriter:
         self.cone_i: list[np.ndarray] = []
         self.cone_a: list[np.ndarray] = []
         self.cone_b: list[np.ndarray] = []
+        self.records: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.cones = 0
 
     def append(self, t: float, contacts: int, cone_i: np.ndarray, cone_a: np.ndarray,
-               cone_b: np.ndarray) -> None:
+               cone_b: np.ndarray, records: tuple | None = None) -> None:
+        """``records``: (efficacy, safety violation, deadlocked), each (n,); None: empty."""
+        z = np.zeros(0)
+        eff, viol, dead = (z, z, z.astype(bool)) if records is None or records[0] is None \
+            else records
+        self.records.append((np.asarray(eff, float), np.asarray(viol, float),
+                             np.asarray(dead, bool)))
         self.t.append(t)
         self.contacts.append(int(contacts))
         self.cone_i.append(np.asarray(cone_i, np.int32))
@@ -130,6 +142,11 @@ class StepsWriter:
         cols = [pa.array(np.array(self.t, float)), pa.array(np.array(self.contacts, np.int64)),
                 lists(np.concatenate(self.cone_i)), lists(a[:, 0]), lists(a[:, 1]),
                 lists(b[:, 0]), lists(b[:, 1])]
+        per = pa.array(np.concatenate([[0], np.cumsum([len(r[0]) for r in self.records])])
+                       .astype(np.int32))
+        for k in range(3):
+            vals = np.concatenate([r[k] for r in self.records])
+            cols.append(pa.ListArray.from_arrays(per, pa.array(vals)))
         self.writer.write_table(pa.Table.from_arrays(cols, schema=STEPS_SCHEMA))
         self._reset()
 

@@ -99,6 +99,10 @@ class Step:
     lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
     seen: tuple[np.ndarray, np.ndarray] | None = None  # perceived (agent, position) pairs
     view: np.ndarray | None = None  # (n,) where each agent's sensor points (perception)
+    #: navground's per-step records (``RunMetrics.update_records``), (n,) each
+    efficacy: np.ndarray | None = None
+    safety_violation: np.ndarray | None = None
+    deadlocked: np.ndarray | None = None
 
 
 def check_runnable(world: World) -> None:
@@ -156,6 +160,9 @@ class Simulation:
         self.goal, self.radius, self.max_speed = b.goal, b.radius[: b.n], b.max_speed
         self.tol, self.body_r = b.goal_tolerance, b.radius
         self.groups = _groups(world)
+        #: each agent's safety margin (its planner's ``margin``; 0: none), for the records
+        self.safety_margin = np.array([float(a.planner.params.get("margin") or 0.0)
+                                       for a in world.agents], float)
         self.group_of = np.zeros(self.n, np.intp)
         self.local = np.zeros(self.n, np.intp)
         self.velocity_output = np.zeros(self.n, bool)
@@ -384,6 +391,7 @@ class Simulation:
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(path[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
+        records = self._records(s, clearance)
         m = self.metrics
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], self.goal,
                         s.pos[self.persons], ~m.arrived | (m.arrival_time == m.t),
@@ -391,7 +399,21 @@ class Simulation:
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
-                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view)
+                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view,
+                    *records)
+
+    def _records(self, s: Sensed, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Efficacy, safety violation and deadlock of this step (navground's records):
+        toward each agent's current target (the short way on a torus), with the safety
+        margin of its planner (its ``margin``; 0 for a planner without one)."""
+        n = self.n
+        e = self.routes.plan_goal - s.pos[:n]
+        if self.torus is not None:
+            e = self.torus.image(e)
+        d = np.hypot(e[:, 0], e[:, 1])
+        toward = e / np.where(d > 0, d, 1.0)[:, None]
+        return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
+                                           self.safety_margin)
 
     def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here."""

@@ -21,7 +21,8 @@ from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, wi
 METRIC_COLUMNS = ["success", "all_arrived", "arrived", "agents_total", "stuck", "timeout",
                   "contacts", "collision_free", "crowdnav_collision_free", "min_clearance",
                   "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
-                  "discomfort_frequency", "steps", "t_end"]
+                  "discomfort_frequency", "steps", "t_end", "efficacy_mean",
+                  "safety_violation_time", "max_safety_violation"]
 #: the run's social measures (metrics.json ``summary.social``, docs/social-metrics.md)
 SOCIAL_COLUMNS = ["intimate_time", "personal_time", "social_time", "intrusion_steps",
                   "intrusion_time_ratio", "social_distance", "path_irregularity",
@@ -219,6 +220,11 @@ RESULT_COLUMNS = {  # results.csv, one row per run: what each column holds
                             "(CrowdNav's discomfort)",
     "steps": "steps simulated",
     "t_end": "simulated time when the run ended (s)",
+    "efficacy_mean": "mean over agent-steps up to arrival of the speed toward the target over "
+                     "max_speed (navground's efficacy)",
+    "safety_violation_time": "summed time agents spent with a body inside their safety "
+                             "margin (the planner's `margin`; navground's safety violation) (s)",
+    "max_safety_violation": "the deepest a body reached into an agent's safety margin (m)",
     "intimate_time": "time a robot spent within 0.45 m of a person (s; HuNavSim; "
                      "docs/social-metrics.md)",
     "personal_time": "time within 0.45-1.2 m of a person (s; HuNavSim)",

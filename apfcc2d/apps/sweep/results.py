@@ -107,6 +107,8 @@ SUMMARY_COLUMNS = {  # summary.csv, one row per planner and swept value
     "crowdnav_timeout_rate": "timeout_rate under CrowdNav's rule",
     "crowdnav_success_time_mean": "success_time_mean under CrowdNav's rule (s)",
     "discomfort_frequency_mean": "mean of the runs' discomfort_frequency",
+    "efficacy_mean": "mean of the runs' efficacy_mean (navground's efficacy)",
+    "safety_violation_time_mean": "mean of the runs' safety_violation_time (s)",
     "intimate_time": "mean of the runs' intimate_time (s)",
     "personal_time": "mean of the runs' personal_time (s)",
     "social_time": "mean of the runs' social_time (s)",
@@ -164,6 +166,10 @@ def summarize(rows: list[dict[str, Any]], set_keys: list[str]) -> list[dict[str,
         row.update(_outcome_rates(ok, "crowdnav_collision_free", "crowdnav_"))
         disc = _num(ok, "discomfort_frequency")
         row["discomfort_frequency_mean"] = sum(disc) / len(disc) if disc else None
+        for col, name in (("efficacy_mean", "efficacy_mean"),
+                          ("safety_violation_time", "safety_violation_time_mean")):
+            xs = _num(ok, col)
+            row[name] = sum(xs) / len(xs) if xs else None
         row.update(_social(ok))
         for col in ("time_all_arrived", "min_clearance", "E_total"):
             xs = _num(ok, col)
