@@ -43,6 +43,19 @@ def outputs_page() -> str:
              "how many). A results.csv written before this definition (with "
              "`swept_collision_free` and without `all_arrived`) is read in today's columns "
              "when a sweep resumes into it.", ""]
+    parts += ["## Per-step records (steps.parquet) and their sums (metrics.json)", "",
+              "steps.parquet has, per step, one list entry per agent of navground's records "
+              "(`RunMetrics.update_records`): `efficacy`, the speed toward the current "
+              "target over max_speed (navground's `Behavior::get_efficacy`; 0 once "
+              "arrived); `safety_violation`, how deep the nearest body reaches into the "
+              "agent's safety margin, max(0, margin - clearance) (navground's "
+              "`World::compute_safety_violation`, with the planner's `margin` as the safety "
+              "margin, 0.1 m for `apfcc`; a planner without one records none, as navground "
+              "with margin 0); `deadlocked`, not arrived and no progress for the world's "
+              "`stuck_window`. metrics.json sums them up to arrival: per agent `efficacy` "
+              "(mean), `safety_violation_time` (s) and `max_safety_violation` (m), per run "
+              "`efficacy_mean`, `safety_violation_time` and `max_safety_violation`; "
+              "deadlocks are the social measures' `deadlock_time` and `deadlocks`.", ""]
     parts += _columns("results.csv (`apfcc2d sweep`)", "One row per run, written as each "
                       "run finishes. `KEY` stands for the swept values' columns.",
                       RESULT_COLUMNS)
@@ -143,7 +156,7 @@ def _schema_rows(props: dict[str, Any], required: list[str], defaults: dict[str,
 def sub_blocks() -> list[str]:
     """The ``expect``, ``map``, ``bounds`` and ``behavior`` blocks."""
     from apfcc2d.behaviors import behavior_names, get_behavior
-    from apfcc2d.world.spec import BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA
+    from apfcc2d.world.spec import BOUNDS_SCHEMA, EXPECT_SCHEMA, MAP_SCHEMA, PERIODIC_SCHEMA
 
     out = ["## Expectations (`expect`)", "",
            "Checked after every run (`apfcc2d run` exits 1 if one fails); each key is "
@@ -151,6 +164,17 @@ def sub_blocks() -> list[str]:
            *_schema_rows(EXPECT_SCHEMA["properties"], [], {}), "", "Example:", "",
            *_json_block(_world(expect={"reach_goal": True, "collision_free": True,
                                        "max_time": 15, "min_clearance": 0.1})), "",
+           "## Periodic worlds (`periodic`)", "", "A torus in x, y or both: what leaves at "
+           "one end of an interval enters at the other; bodies see, touch and avoid each "
+           "other across the seam, and each agent reaches its goal by the short way. On a "
+           "periodic axis `bounds` equal the interval and have no walls across it (the "
+           "walls along it stay: a corridor).", "",
+           *_schema_rows(PERIODIC_SCHEMA["properties"], [], {}), "", "Example (a corridor "
+           "periodic in x, walled in y):", "",
+           *_json_block({"name": "periodic_example", "duration": 20,
+                         "bounds": {"min": [0, 0], "max": [10, 4]},
+                         "periodic": {"x": [0, 10]},
+                         "agents": [{"id": "a", "start": [8, 2], "goal": [2, 2]}]}), "",
            "## Bounds (`bounds`)", "", "Walls around the world; agents and obstacles stay "
            "inside.", "",
            *_schema_rows({"min": {"description": "lower-left corner [x, y] (m)"},
@@ -221,7 +245,18 @@ def robot_blocks() -> list[str]:
         for key, default in params.items():
             out.append(f"| `{model}` | `{key}` | `{json.dumps(default)}` | "
                        f"{r.KINEMATICS_DOC[key]} |")
-    out += ["", "## Sensing (`sensing`, per agent `agents[].sensing`)", "",
+    moved = "; ".join(f"`{k}`: {v}" for k, v in r.MOVED.items())
+    out += ["", "Acceleration limits are the agent's own keys, for every model and control "
+            "mode: `max_acceleration` (a holonomic agent's |dv/dt|; a steered robot's forward "
+            f"|ds/dt|, {r.STEERED_ACCELERATION:g} m/s^2 when left out, as before) and "
+            "`max_angular_acceleration` (a steered robot's |d omega/dt|). The steered models "
+            f"still read {moved}; giving both is refused.", "", "Example (a unicycle that "
+            "speeds up and turns gently):", "",
+            *_json_block(_world(agents=[{"id": "a", "start": [-6, 0], "goal": [6, 0],
+                                         "max_acceleration": 0.5,
+                                         "max_angular_acceleration": 2.0,
+                                         "kinematics": {"type": "unicycle"}}])), ""]
+    out += ["## Sensing (`sensing`, per agent `agents[].sensing`)", "",
             "| key | default | meaning |", "|---|---|---|"]
     for key, default in r.SENSING_DEFAULTS.items():
         out.append(f"| `{key}` | `{json.dumps(default)}` | {r.SENSING_DOC[key]} |")

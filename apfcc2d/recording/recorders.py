@@ -89,7 +89,8 @@ class StepInfo:
         keep = self.every > 0 and self.k % self.every == 0
         self.k += 1
         cones = (o.cone_i, o.cone_a, o.cone_b) if keep else self.NO_CONES
-        self.writer.append(step.t, step.contacts, *cones)
+        self.writer.append(step.t, step.contacts, *cones,
+                           (step.efficacy, step.safety_violation, step.deadlocked))
 
     def close(self, complete: bool = True) -> list[str]:
         self.writer.close()

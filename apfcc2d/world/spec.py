@@ -163,6 +163,17 @@ class AgentSpec(Block):
     planner: PlannerSpec = spec(schema=lambda: planner_schema(),
                                 doc="overrides the world's planner block for this agent",
                                 default_doc="the world's `planner`")
+    max_acceleration: float | None = spec(
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": LIMIT},
+        "acceleration limit (m/s^2), every control mode: a holonomic agent's |dv/dt|, a "
+        "steered robot's forward |ds/dt| (null: unlimited for a holonomic agent, "
+        f"{robot.STEERED_ACCELERATION:g} for a steered one, as before). The kinematics "
+        "block's `max_acceleration` is its old spelling, moved here at load",
+        _opt_float)
+    max_angular_acceleration: float | None = spec(
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0, "maximum": LIMIT},
+        "a steered robot's turn-rate change limit |d omega/dt| (rad/s^2; null: unlimited); "
+        "a holonomic agent has no heading of its own to turn", _opt_float)
     heading: float | None = spec(None, {"type": ["number", "null"], "minimum": -LIMIT,
                                         "maximum": LIMIT},
                                  "initial heading (rad; null: facing the goal)", _opt_float)
@@ -277,6 +288,19 @@ def _bounds(b) -> tuple[tuple[float, float], tuple[float, float]] | None:
     return (vec(b["min"]), vec(b["max"])) if b else None
 
 
+PERIODIC_SCHEMA = {
+    "type": ["object", "null"], "additionalProperties": False, "minProperties": 1,
+    "properties": {
+        "x": dict(VEC, description="[x0, x1]: leaving at x1 enters at x0 (m)"),
+        "y": dict(VEC, description="[y0, y1]: leaving at y1 enters at y0 (m)"),
+    },
+}
+
+
+def _periodic(p) -> dict[str, tuple[float, float]] | None:
+    return None if p is None else {k: vec(v) for k, v in sorted(p.items())}
+
+
 @dataclass(frozen=True, kw_only=True)
 class World(Block):
     REQUIRED = ("name",)
@@ -288,6 +312,12 @@ class World(Block):
     seed: int = spec(0, {"type": "integer", "minimum": 0}, "seeds every generator", int)
     bounds: tuple[tuple[float, float], tuple[float, float]] | None = spec(
         None, BOUNDS_SCHEMA, "walls around the world, {min: [x, y], max: [x, y]}", _bounds)
+    periodic: dict[str, tuple[float, float]] | None = spec(
+        None, PERIODIC_SCHEMA, "a torus: `{\"x\": [x0, x1], \"y\": [y0, y1]}` (either axis "
+        "optional). Bodies leaving at one side enter at the other, and see, touch and avoid "
+        "each other across the seam by the shortest way; a goal across it is reached the "
+        "short way. On a periodic axis `bounds` must equal the interval and have no walls "
+        "across it; obstacles must be circles (null: no seam)", _periodic)
     control: str = spec("velocity", {"enum": ["velocity", "force"]},
                         "the planner's output is a velocity, or a force on a body of the "
                         "agent's mass", str)
