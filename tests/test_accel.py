@@ -10,6 +10,7 @@ from apfcc2d.runfiles.trajectory import load_trajectory
 from apfcc2d.world import WorldError, build
 
 A, ALPHA, DT = 0.4, 1.5, 0.05
+TOL = 1e-6  # the trajectory holds velocities and turn rates as float32 (docs/outputs.md)
 
 
 def _world(control: str, kind: str, **agent) -> dict:
@@ -38,9 +39,9 @@ def test_the_limits_hold_on_the_recorded_trajectory(tmp_path, control, kind):
     else:  # the forward speed's change, and the turn rate's
         dv = np.abs(np.diff(np.hypot(*v.T)))
         dw = np.abs(np.diff(tr["turn_rate"]))
-        assert dw.max() <= alpha * DT + 1e-9
+        assert dw.max() <= alpha * DT + TOL
         assert dw.max() > 0
-    assert dv.max() <= A * DT + 1e-9
+    assert dv.max() <= A * DT + TOL
     assert dv.max() > 0.9 * A * DT  # the limit was reached, not just respected
     free = _recorded(tmp_path / "free", _world(control, kind))  # no limits: it would
     fv = np.stack([free["vx"], free["vy"]], 1)

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow.parquet as pq
 
 from apfcc2d.runfiles.sensed import iter_lidar, iter_perceived
 from apfcc2d.runfiles.trajectory import (
@@ -69,6 +68,8 @@ class RunFolder:
 
     def columns(self) -> list[str]:
         """The trajectory's column names (older runs lack some)."""
+        import pyarrow.parquet as pq
+
         path = self._trajectory_file()
         if is_parquet(path):
             return list(pq.ParquetFile(path).schema_arrow.names)
