@@ -317,7 +317,7 @@ class World(Block):
         "optional). Bodies leaving at one side enter at the other, and see, touch and avoid "
         "each other across the seam by the shortest way; a goal across it is reached the "
         "short way. On a periodic axis `bounds` must equal the interval and have no walls "
-        "across it; obstacles must be circles (null: no seam)", _periodic)
+        "across it; obstacles must be circles, and there is no lidar (null: no seam)", _periodic)
     control: str = spec("velocity", {"enum": ["velocity", "force"]},
                         "the planner's output is a velocity, or a force on a body of the "
                         "agent's mass", str)
