@@ -1,8 +1,8 @@
 """Write the README's scenario-suite table and its corner_goals seed sentence from what the
 code measures now.
 
-Runs ``apfcc2d compare worlds/*.json --planners apfcc,apf,orca`` (no video) and writes the
-table between the README's ``<!-- world-table -->`` markers, and a sweep of
+Runs ``apfcc2d compare worlds/*.json --planners apfcc,apf,orca,hrvo,social_force`` (no
+video) and writes the table between the README's ``<!-- world-table -->`` markers, and a sweep of
 ``corner_goals`` over 12 seeds under both escapes for the sentence between
 ``<!-- corner-seeds -->`` markers, each with the commit it measured.
 ``tests/test_readme.py`` re-runs the cheap worlds and fails when a cell no longer matches.
@@ -25,9 +25,10 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 BEGIN, END = "<!-- world-table -->", "<!-- /world-table -->"
-PLANNERS = ("apfcc", "apf", "orca")
-HEADER = ["| world | what it tests | APF-CC (default) | APF | ORCA (pyrvo) |",
-          "|---|---|---|---|---|"]
+PLANNERS = ("apfcc", "apf", "orca", "hrvo", "social_force")
+HEADER = ["| world | what it tests | APF-CC (default) | APF | ORCA (pyrvo) | HRVO | "
+          "social force |",
+          "|---|---|---|---|---|---|---|"]
 LABELS = {  # world: what it tests, in a few words (the world files say it at length)
     "crossing": "4 robots crossing at the centre, 3 moving obstacles",
     "head_on": "exact head-on swap",
@@ -60,6 +61,21 @@ LABELS = {  # world: what it tests, in a few words (the world files say it at le
     "wall_squeeze": "two streams of 6 pass in a corridor 5 wide whose walls are the bounds",
     "pedestrians_corridor": "six ORCA pedestrians that see the walls and the robot walk "
                             "against it in a 6 m corridor",
+    # Francis et al. 2023, Fig. 7: one robot, pedestrians that see it (generator `social`)
+    "social_frontal_approach": "Francis: a pedestrian walks straight at the robot",
+    "social_pedestrian_obstruction": "Francis: a pedestrian stands in the way, 3 m hallway",
+    "social_overtaking": "Francis: the robot overtakes a slow pedestrian, 3 m hallway",
+    "social_blind_corner": "Francis: a pedestrian comes round a corner, 2.5 m L corridor",
+    "social_narrow_hallway": "Francis: a pedestrian comes the other way, 2 m hallway",
+    "social_narrow_doorway": "Francis: a pedestrian comes through a 1.2 m door the other way",
+    "social_intersection": "Francis: a pedestrian crosses at a junction of 3 m corridors",
+    "social_entering_room": "Francis: into a room by a 1.2 m door, a pedestrian pacing inside",
+    "social_leaving_room": "Francis: out of a room, a pedestrian pacing past the door",
+    "social_entering_elevator": "Francis: two pedestrians step out of a 2 m cab as the robot "
+                                "steps in",
+    "social_leaving_elevator": "Francis: out of the cab between two people waiting by it",
+    "social_joining_group": "Francis: into the open place of a standing group of three",
+    "social_leaving_group": "Francis: out of a standing group of three, round it",
 }
 
 
@@ -94,18 +110,18 @@ def table(cells: dict[str, dict[str, str]], commit: str) -> str:
     for w, label in LABELS.items():
         lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
     lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}: `apfcc2d compare "
-              "worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
-              "arrived.)", END]
+              f"worlds/*.json --planners {','.join(PLANNERS)}`; times are when the last "
+              "agent arrived.)", END]
     return "\n".join(lines)
 
 
 def readme_cells(text: str) -> dict[str, list[str]]:
-    """The README table's cells by world (APF-CC, APF, ORCA)."""
+    """The README table's cells by world, one per planner of PLANNERS."""
     body = text.split(BEGIN, 1)[1].split(END, 1)[0]
     out = {}
     for line in body.splitlines():
         parts = [p.strip() for p in line.strip().strip("|").split("|")]
-        if len(parts) == 5 and parts[0].startswith("`"):
+        if len(parts) == 2 + len(PLANNERS) and parts[0].startswith("`"):
             out[parts[0].strip("`")] = parts[2:]
     return out
 

@@ -1,6 +1,6 @@
 """Social-force pedestrians (Helbing & Molnar 1995, "Social force model for pedestrian
 dynamics", Phys. Rev. E 51, 4282) with their published parameters: the force law of
-``planners.social_force`` (shared with the robot planner of that name) driving every
+``planners.social_force_law`` (shared with the robot planner of that name) driving every
 pedestrian of a behaviour in one call. The new speed is capped at 1.3 v_pref, as in the
 paper. Pure numpy: no Python loop over pedestrians or pairs.
 """
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.behaviors.crowd import Crowd, preferred_velocity, register_behavior
-from apfcc2d.planners.social_force import SF_PARAMS, pair_forces, sum_rows, wall_forces
+from apfcc2d.planners.social_force_law import SF_PARAMS, pair_forces, sum_rows, wall_forces
 
 SHARED = ("sees", *SF_PARAMS)
 

@@ -3,7 +3,7 @@
 from apfcc2d.planners import apfcc as _builtin  # noqa: F401  (registers "apf" and "apfcc")
 from apfcc2d.planners import hrvo as _hrvo  # noqa: F401  (registers "hrvo")
 from apfcc2d.planners import orca_baseline as _orca  # noqa: F401  (registers "orca"; needs pyrvo only when used)
-from apfcc2d.planners import social_force as _sf  # noqa: F401  (registers "social_force")
+from apfcc2d.planners import social_force_law as _sf  # noqa: F401  (registers "social_force")
 from apfcc2d.planners.check import PlannerCheckError, check_planner
 from apfcc2d.planners.contract import (
     DEFAULT_SENSING,

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from apfcc2d.world.crowdnav import DEFAULTS as CROWDNAV_DEFAULTS
+from apfcc2d.world.social_scenarios import INTERACTIONS
 
 
 class Said(str):
@@ -100,6 +101,13 @@ PARAMS: dict[str, dict[str, tuple[Any, str]]] = {
                      "on arrival"),
         "goal_change": (Said("true under crowdnav_pp"), "crowdnav_pp: every 5 s each human "
                         "takes a new goal with chance 0.5")},
+    "social": {
+        "interaction": (None, "one of Francis et al.'s interactions: " + ", ".join(
+            f"`{k}`" for k in INTERACTIONS)),
+        "behavior": ("orca", "the pedestrians' behaviour: `orca` or `social_force` (they "
+                     "see the robot: `sees: all`)"),
+        "robot": ({}, "more fields of the robot agent (radius 0.3 m and max_speed 1 m/s "
+                  "unless given here), checked as an agent's")},
 }
 
 EXAMPLES: dict[str, dict[str, Any]] = {
@@ -111,6 +119,7 @@ EXAMPLES: dict[str, dict[str, Any]] = {
               "open_sides": ["west"]},
     "shelves": {"type": "shelves", "rows": 2, "cols": 2, "size": [3, 1], "origin": [-4, -3]},
     "crowdnav": {"type": "crowdnav", "humans": 3},
+    "social": {"type": "social", "interaction": "narrow_doorway"},
 }
 
 

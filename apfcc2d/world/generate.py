@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from apfcc2d.world import crowdnav
+from apfcc2d.world import crowdnav, social_scenarios
 from apfcc2d.world.crowdnav import SCHEMA
 from apfcc2d.world.limits import MAX_BODIES, MAX_CROWD, MAX_GENERATED
 
@@ -84,8 +84,13 @@ def _crowdnav(g, rng, doc, n_gen):
     return crowdnav.generate(g, int(doc.get("seed", 0)))
 
 
+def _social(g, rng, doc, n_gen):
+    return social_scenarios.generate(g, int(doc.get("seed", 0)))
+
+
 def schema() -> dict[str, Any]:
     GENERATORS.setdefault("crowdnav", SCHEMA)
+    GENERATORS.setdefault("social", social_scenarios.SCHEMA)
     branches = []
     for name, g in GENERATORS.items():
         props = {"type": {"const": name}, **g["properties"]}
@@ -263,8 +268,8 @@ def _shelves(g, rng, doc, n_gen):
 
 
 _BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall,
-          "crowdnav": _crowdnav, "rooms": _rooms, "shelves": _shelves}
-_MAKES_AGENTS = ("circle", "streams", "crowdnav")
+          "crowdnav": _crowdnav, "rooms": _rooms, "shelves": _shelves, "social": _social}
+_MAKES_AGENTS = ("circle", "streams", "crowdnav", "social")
 
 
 def _count(g: dict[str, Any]) -> tuple[str, float]:
@@ -281,6 +286,8 @@ def _count(g: dict[str, Any]) -> tuple[str, float]:
         return "spacing", math.dist(g["from"], g["to"]) / gap + 1
     if t == "crowdnav":
         return "humans", float(g.get("humans", 5)) + 1
+    if t == "social":
+        return "interaction", 8.0  # a robot, at most 4 walls and 3 pedestrians
     return "n", float(g["n"])
 
 
