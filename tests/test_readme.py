@@ -1,6 +1,6 @@
 """The README's scenario-suite table is what the code measures: every world has its row
 (tools/gen_readme_tables.py writes them), and the cheap worlds, re-run here under all
-its planners, give exactly the cells printed."""
+three planners, give exactly the cells printed."""
 
 import importlib.util
 import subprocess

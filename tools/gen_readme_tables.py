@@ -1,8 +1,8 @@
 """Write the README's scenario-suite table and its corner_goals seed sentence from what the
 code measures now.
 
-Runs ``apfcc2d compare worlds/*.json --planners apfcc,apf,orca,hrvo,social_force`` (no
-video) and writes the table between the README's ``<!-- world-table -->`` markers, and a sweep of
+Runs ``apfcc2d compare worlds/*.json --planners apfcc,apf,orca`` (no video) and writes the
+table between the README's ``<!-- world-table -->`` markers, and a sweep of
 ``corner_goals`` over 12 seeds under both escapes for the sentence between
 ``<!-- corner-seeds -->`` markers, each with the commit it measured.
 ``tests/test_readme.py`` re-runs the cheap worlds and fails when a cell no longer matches.
@@ -10,6 +10,11 @@ video) and writes the table between the README's ``<!-- world-table -->`` marker
     python tools/gen_readme_tables.py               # measure and rewrite both
     python tools/gen_readme_tables.py --only seeds  # only the seed sentence
     python tools/gen_readme_tables.py --check       # exit 1 if a row or marker is missing
+    python tools/gen_readme_tables.py --only table --from a/compare.csv b/compare.csv \
+        --commit abc1234  # the table from compare runs already made (split over worlds)
+
+With ``--from``, a world the files do not hold keeps the row the README prints, and
+``--commit`` must then say which commit measured which rows.
 """
 
 from __future__ import annotations
@@ -25,10 +30,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 BEGIN, END = "<!-- world-table -->", "<!-- /world-table -->"
-PLANNERS = ("apfcc", "apf", "orca", "hrvo", "social_force")
-HEADER = ["| world | what it tests | APF-CC (default) | APF | ORCA (pyrvo) | HRVO | "
-          "social force |",
-          "|---|---|---|---|---|---|---|"]
+PLANNERS = ("apfcc", "apf", "orca")
+HEADER = ["| world | what it tests | APF-CC (default) | APF | ORCA (pyrvo) |",
+          "|---|---|---|---|---|"]
 LABELS = {  # world: what it tests, in a few words (the world files say it at length)
     "crossing": "4 robots crossing at the centre, 3 moving obstacles",
     "head_on": "exact head-on swap",
@@ -95,12 +99,13 @@ def cell(r: dict[str, Any]) -> str:
                                                           if timeout else "")
 
 
-def rows_of(compare_csv: Path) -> dict[str, dict[str, str]]:
-    """compare.csv's cells by world, then planner."""
+def rows_of(*compare_csvs: Path) -> dict[str, dict[str, str]]:
+    """The compare.csv files' cells by world, then planner."""
     out: dict[str, dict[str, str]] = {}
-    with open(compare_csv, newline="") as f:
-        for r in csv.DictReader(f):
-            out.setdefault(r["world"], {})[r["planner"]] = cell(r)
+    for path in compare_csvs:
+        with open(path, newline="") as f:
+            for r in csv.DictReader(f):
+                out.setdefault(r["world"], {})[r["planner"]] = cell(r)
     return out
 
 
@@ -169,6 +174,10 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="only check the table covers "
                     "every world of worlds/ and the seed sentence is there")
     ap.add_argument("--only", choices=("table", "seeds"), help="measure one part only")
+    ap.add_argument("--from", dest="csvs", nargs="+", type=Path, help="compare.csv files of "
+                    "runs already made (every world under every planner of PLANNERS, "
+                    "without video) instead of running compare")
+    ap.add_argument("--commit", help="the commit those runs measured (default: HEAD)")
     a = ap.parse_args()
     worlds = sorted((ROOT / "worlds").glob("*.json"))
     text = README.read_text()
@@ -176,19 +185,25 @@ def main() -> int:
         got = set(readme_cells(text))
         ok = got == {w.stem for w in worlds} == set(LABELS) and SEEDS_BEGIN in text
         return 0 if ok else 1
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip() or "unknown"
+    commit = a.commit or subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                                        capture_output=True, text=True).stdout.strip()
+    commit = commit or "unknown"
     if a.only != "table":
         sentence = measure_seeds(commit)
         README.write_text(_between(README.read_text(), SEEDS_BEGIN, SEEDS_END, sentence))
         print(sentence)
     if a.only == "seeds":
         return 0
-    with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
-                        "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
-                       cwd=ROOT, check=True)
-        cells = rows_of(Path(d) / "c" / "compare.csv")
+    if a.csvs:
+        printed = readme_cells(README.read_text())
+        cells = {w: dict(zip(PLANNERS, c, strict=True)) for w, c in printed.items()}
+        cells.update(rows_of(*a.csvs))
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
+                            "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
+                           cwd=ROOT, check=True)
+            cells = rows_of(Path(d) / "c" / "compare.csv")
     README.write_text(_between(README.read_text(), BEGIN, END, table(cells, commit)))
     print(table(cells, commit))
     return 0
