@@ -10,6 +10,11 @@ table between the README's ``<!-- world-table -->`` markers, and a sweep of
     python tools/gen_readme_tables.py               # measure and rewrite both
     python tools/gen_readme_tables.py --only seeds  # only the seed sentence
     python tools/gen_readme_tables.py --check       # exit 1 if a row or marker is missing
+    python tools/gen_readme_tables.py --only table --from a/compare.csv b/compare.csv \
+        --commit abc1234  # the table from compare runs already made (split over worlds)
+
+With ``--from``, a world the files do not hold keeps the row the README prints, and
+``--commit`` must then say which commit measured which rows.
 """
 
 from __future__ import annotations
@@ -60,6 +65,21 @@ LABELS = {  # world: what it tests, in a few words (the world files say it at le
     "wall_squeeze": "two streams of 6 pass in a corridor 5 wide whose walls are the bounds",
     "pedestrians_corridor": "six ORCA pedestrians that see the walls and the robot walk "
                             "against it in a 6 m corridor",
+    # Francis et al. 2023, Fig. 7: one robot, pedestrians that see it (generator `social`)
+    "social_frontal_approach": "Francis: a pedestrian walks straight at the robot",
+    "social_pedestrian_obstruction": "Francis: a pedestrian stands in the way, 3 m hallway",
+    "social_overtaking": "Francis: the robot overtakes a slow pedestrian, 3 m hallway",
+    "social_blind_corner": "Francis: a pedestrian comes round a corner, 2.5 m L corridor",
+    "social_narrow_hallway": "Francis: a pedestrian comes the other way, 2 m hallway",
+    "social_narrow_doorway": "Francis: a pedestrian comes through a 1.2 m door the other way",
+    "social_intersection": "Francis: a pedestrian crosses at a junction of 3 m corridors",
+    "social_entering_room": "Francis: into a room by a 1.2 m door, a pedestrian pacing inside",
+    "social_leaving_room": "Francis: out of a room, a pedestrian pacing past the door",
+    "social_entering_elevator": "Francis: two pedestrians step out of a 2 m cab as the robot "
+                                "steps in",
+    "social_leaving_elevator": "Francis: out of the cab between two people waiting by it",
+    "social_joining_group": "Francis: into the open place of a standing group of three",
+    "social_leaving_group": "Francis: out of a standing group of three, round it",
 }
 
 
@@ -79,12 +99,13 @@ def cell(r: dict[str, Any]) -> str:
                                                           if timeout else "")
 
 
-def rows_of(compare_csv: Path) -> dict[str, dict[str, str]]:
-    """compare.csv's cells by world, then planner."""
+def rows_of(*compare_csvs: Path) -> dict[str, dict[str, str]]:
+    """The compare.csv files' cells by world, then planner."""
     out: dict[str, dict[str, str]] = {}
-    with open(compare_csv, newline="") as f:
-        for r in csv.DictReader(f):
-            out.setdefault(r["world"], {})[r["planner"]] = cell(r)
+    for path in compare_csvs:
+        with open(path, newline="") as f:
+            for r in csv.DictReader(f):
+                out.setdefault(r["world"], {})[r["planner"]] = cell(r)
     return out
 
 
@@ -94,18 +115,18 @@ def table(cells: dict[str, dict[str, str]], commit: str) -> str:
     for w, label in LABELS.items():
         lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
     lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}: `apfcc2d compare "
-              "worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
-              "arrived.)", END]
+              f"worlds/*.json --planners {','.join(PLANNERS)}`; times are when the last "
+              "agent arrived.)", END]
     return "\n".join(lines)
 
 
 def readme_cells(text: str) -> dict[str, list[str]]:
-    """The README table's cells by world (APF-CC, APF, ORCA)."""
+    """The README table's cells by world, one per planner of PLANNERS."""
     body = text.split(BEGIN, 1)[1].split(END, 1)[0]
     out = {}
     for line in body.splitlines():
         parts = [p.strip() for p in line.strip().strip("|").split("|")]
-        if len(parts) == 5 and parts[0].startswith("`"):
+        if len(parts) == 2 + len(PLANNERS) and parts[0].startswith("`"):
             out[parts[0].strip("`")] = parts[2:]
     return out
 
@@ -153,6 +174,10 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="only check the table covers "
                     "every world of worlds/ and the seed sentence is there")
     ap.add_argument("--only", choices=("table", "seeds"), help="measure one part only")
+    ap.add_argument("--from", dest="csvs", nargs="+", type=Path, help="compare.csv files of "
+                    "runs already made (every world under every planner of PLANNERS, "
+                    "without video) instead of running compare")
+    ap.add_argument("--commit", help="the commit those runs measured (default: HEAD)")
     a = ap.parse_args()
     worlds = sorted((ROOT / "worlds").glob("*.json"))
     text = README.read_text()
@@ -160,19 +185,25 @@ def main() -> int:
         got = set(readme_cells(text))
         ok = got == {w.stem for w in worlds} == set(LABELS) and SEEDS_BEGIN in text
         return 0 if ok else 1
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip() or "unknown"
+    commit = a.commit or subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                                        capture_output=True, text=True).stdout.strip()
+    commit = commit or "unknown"
     if a.only != "table":
         sentence = measure_seeds(commit)
         README.write_text(_between(README.read_text(), SEEDS_BEGIN, SEEDS_END, sentence))
         print(sentence)
     if a.only == "seeds":
         return 0
-    with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
-                        "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
-                       cwd=ROOT, check=True)
-        cells = rows_of(Path(d) / "c" / "compare.csv")
+    if a.csvs:
+        printed = readme_cells(README.read_text())
+        cells = {w: dict(zip(PLANNERS, c, strict=True)) for w, c in printed.items()}
+        cells.update(rows_of(*a.csvs))
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
+                            "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
+                           cwd=ROOT, check=True)
+            cells = rows_of(Path(d) / "c" / "compare.csv")
     README.write_text(_between(README.read_text(), BEGIN, END, table(cells, commit)))
     print(table(cells, commit))
     return 0
