@@ -133,13 +133,14 @@ def _f(row: dict, key: str) -> float | None:
 def pp_cells(r: dict) -> str:
     def fmt(x, spec):
         return "-" if x is None else format(x, spec)
-    t, itr, sd = _f(r, "cn_swept_time"), _f(r, "intrusion_time_ratio"), _f(r, "social_distance")
-    return " | ".join([fmt(_f(r, "cn_swept_success"), ".3f"),
-                       fmt(_f(r, "cn_swept_collision"), ".3f"),
-                       fmt(_f(r, "cn_swept_timeout"), ".3f"),
+    t = _f(r, "crowdnav_success_time_mean")
+    itr, sd = _f(r, "intrusion_time_ratio"), _f(r, "social_distance")
+    return " | ".join([fmt(_f(r, "crowdnav_success_rate"), ".3f"),
+                       fmt(_f(r, "crowdnav_collision_rate"), ".3f"),
+                       fmt(_f(r, "crowdnav_timeout_rate"), ".3f"),
                        "-" if t is None else f"{t:.2f} s", fmt(r["path"], ".2f"),
                        "-" if itr is None else f"{100 * itr:.2f}%", fmt(sd, ".2f"),
-                       f"{_f(r, 'cn_success'):.3f} / {_f(r, 'cn_collision'):.3f}",
+                       f"{_f(r, 'success_rate'):.3f} / {_f(r, 'collision_rate'):.3f}",
                        f"{r['wall']:.0f} s"])
 
 
