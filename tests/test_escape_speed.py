@@ -59,6 +59,7 @@ def choice_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
 CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_circle",
                                   "door_crowd")] + [(name, v) for v in VARIANTS[1:]
                                                     for name in ("jam", "crowd")]
+CASES += [("crowdnav_circle", {"lead": 1.25}), ("turnstile", {})]  # lead and sweep discs
 
 
 @pytest.mark.parametrize(("name", "params"), CASES,

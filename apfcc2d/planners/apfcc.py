@@ -40,6 +40,7 @@ from apfcc2d.planners.contract import (
     sensing_range,
 )
 from apfcc2d.planners.escape import arrive_attraction, closing_pairs, union_escape
+from apfcc2d.planners.escape.lead import lead_pairs
 from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
 
 
@@ -268,10 +269,12 @@ def apfcc(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
 
 def apfcc_union(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     """``escape: "union"``: the same attraction and repulsion (with ``arrive`` and
-    ``rep_closing_only``), F_CC from ``escape.union_escape``."""
+    ``rep_closing_only``), F_CC from ``escape.union_escape``, which also sees the people's
+    paths ahead (``lead``)."""
     t = apf_terms(inp, p, closing_only=bool(p["rep_closing_only"]))
     f_att = t.f_att if p["arrive"] is None else arrive_attraction(inp, float(p["arrive"]))
-    return union_escape(inp, f_att, t.f_rep, t.pairs.i, t.pairs.j, t.pairs.d, p)
+    inp_e, i, j, d = lead_pairs(inp, t.pairs.i, t.pairs.j, t.pairs.d, p)
+    return union_escape(inp_e, f_att, t.f_rep, i, j, d, p)
 
 
 def _apfcc_output(p: Mapping[str, Any]) -> str:

@@ -91,6 +91,22 @@ UNION_PARAMS: dict[str, Param] = {
         "most half per period (a stream keeps about max_speed * dt between surfaces). "
         "predicted: the partner is predicted to do its half of the avoidance at constant "
         "velocity, which at coarse periods lets both close the whole gap and touch"),
+    "lead": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                  "union: seconds of a walking person's path ahead that also count as "
+                  "occupied (discs along q + v s, s up to lead, moving with it): the agent "
+                  "keeps out of where people will be, not only of where they are (CrowdNav++'s "
+                  "intrusion zone looks 1.25 s ahead); null: off"),
+    "lead_discs": Param(4, {"type": "integer", "minimum": 1, "maximum": 32},
+                        "union: discs along each person's path ahead (``lead``)"),
+    "lead_radius": Param(0.3, _POS, "union: radius (m) of the ``lead`` discs (CrowdNav++'s "
+                         "0.3 m intrusion radius)"),
+    "sweep": Param(2.0, {"type": ["number", "null"], "exclusiveMinimum": 0},
+                   "union: seconds of a turning shape's corner sweep that count as "
+                   "occupied (its corners turned about the centre of rotation, kept clear "
+                   "as standing discs): a turning shape's corners are faster than its "
+                   "centre and than its nearest point; null: off (the nearest point alone)"),
+    "sweep_discs": Param(8, {"type": "integer", "minimum": 1, "maximum": 64},
+                         "union: discs along each corner's sweep (``sweep``)"),
     "threat_only": Param(True, {"type": "boolean"}, "union: score candidates only for agents "
                          "whose APF command is in a cone (exact: the others keep it)"),
     "block": Param(4096, {"type": ["integer", "null"], "minimum": 1},

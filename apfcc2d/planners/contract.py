@@ -75,6 +75,9 @@ class PlannerInput:
     #: (m,) bool: bodies that are polygons or polylines (seen through the capsules, not as
     #: discs); None in a world of circles
     body_is_shape: np.ndarray | None = None
+    #: (m,) seconds a body's constant-velocity prediction holds (NaN: the planner's own
+    #: horizon); set for the predicted discs of ``escape.lead``; None: every body NaN
+    body_horizon: np.ndarray | None = None
 
     @property
     def n(self) -> int:

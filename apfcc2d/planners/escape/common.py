@@ -60,9 +60,13 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     touch = inp.radius[i] + inp.body_r[j]
     D = np.hypot(d[:, 0], d[:, 1])
     half = recip & (p["guard_reciprocal"] == "half_gap")
+    horizon = np.where(parked, hs, h)
+    if inp.body_horizon is not None:  # a prediction that holds only so far (escape.lead)
+        bh = inp.body_horizon[j]
+        horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
     return Prediction(i, d, np.where(recip, 2.0, 1.0),
                       vb + np.where(recip[:, None], inp.v[i], 0.0),
-                      touch, standing, parked, np.where(parked, hs, h),
+                      touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0))
 
 

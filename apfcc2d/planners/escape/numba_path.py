@@ -288,11 +288,11 @@ def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts
 
 
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarray:
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> np.ndarray:
     """(p, 16) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
-    D2, cc = D2 - R^2, touch^2, growth, 1/horizon, to_goal, half (0/1), room, standing
-    (0/1), 1/cc (1 inside). cfg: constant velocity, reciprocal, half gap, standing speed,
-    horizon, standing horizon, margin, margin growth."""
+    D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
+    half (0/1), room, standing (0/1), 1/cc (1 inside). cfg: constant velocity, reciprocal,
+    half gap, standing speed, horizon, standing horizon, margin, margin growth."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth = cfg[4], cfg[5], cfg[6], cfg[7]
     pf = np.empty((len(i), 16))
@@ -315,7 +315,10 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, cfg) -> np.ndarra
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
         row[8] = touch ** 2
         row[9] = 0.0 if parked else growth
-        row[10] = 1.0 / (hs if parked else h)
+        hh = hs if parked else h
+        if not math.isnan(body_h[b]):  # a prediction that holds only so far
+            hh = min(hh, body_h[b])
+        row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
         row[13] = 0.5 * D * max(D - touch, 0.0)
@@ -333,9 +336,11 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"])], float)
     c = np.ascontiguousarray
+    body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
+              else c(inp.body_horizon, float))
     return _table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                   c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                  c(body_plans(inp)), cfg)
+                  c(body_plans(inp)), body_h, cfg)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
