@@ -269,7 +269,7 @@ def main() -> int:
     lines = table(rows)
     print("\n".join(lines))
     if not a.no_page and not params:
-        write_page(lines, "python tools/bench_navground.py " + " ".join(sys.argv[1:]))
+        write_page(lines, " ".join(["python tools/bench_navground.py", *sys.argv[1:]]))
     return 0
 
 
