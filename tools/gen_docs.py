@@ -60,7 +60,7 @@ def page() -> str:
                          ("Obstacles (`obstacles[]`)", ObstacleSpec),
                          ("Video (`render`)", RenderSpec)):
         parts += [f"## {title}", "", markdown_table(block), "", *example(title), ""]
-    return "\n".join(parts + robot_blocks() + sub_blocks() + generators())
+    return "\n".join(parts + robot_blocks() + sub_blocks() + task_block() + generators())
 
 
 def _json_block(doc: dict[str, Any]) -> list[str]:
@@ -148,6 +148,49 @@ def sub_blocks() -> list[str]:
             {"id": "p", "position": [5, 0.5], "radius": 0.3,
              "behavior": {"type": name, "goals": [[-5, 0.5], [5, 0.5]], "loop": True}}])), ""]
     return out
+
+
+TASK_EXAMPLE = _world(agents=[
+    {"id": "a", "start": [-6, 0], "task": {"type": "waypoints", "points": [[6, 0], [-6, 0]],
+                                           "loop": True, "tolerance": 0.3, "wait": 1.0}},
+    {"id": "b", "start": [0, -6], "task": {"type": "random", "count": 3,
+                                           "region": {"min": [-8, -8], "max": [8, 8]}}},
+    {"id": "c", "start": [-8, 6], "task": {"type": "direction", "direction": [1, 0]}}],
+    obstacles=[{"id": "p", "position": [0, 3], "radius": 0.3, "behavior": {
+        "type": "social_force", "task": {"type": "waypoints", "points": [[5, 3], [-5, 3]],
+                                         "loop": True}}}], expect={"min_legs": 1})
+
+
+def task_block() -> list[str]:
+    """The ``task`` block of agents and pedestrians, from ``behaviors.tasks``."""
+    from apfcc2d.behaviors.tasks import KEYS
+
+    out = ["## Tasks (`agents[].task`, `obstacles[].behavior.task`)", "",
+           "One declaration for agents and pedestrians (`apfcc2d/behaviors/tasks.py`), after "
+           "navground's WaypointsTask and DirectionTask. A task replaces the goal: each step "
+           "the planner (or behaviour) gets the task's current target as its goal. A "
+           "`waypoints` task moves on when a point is reached within `tolerance` (an "
+           "agent's `waypoints` key is a route instead: it moves on once the next point is "
+           "in sight). `random` targets are drawn from the run's seed. A task that ends (no "
+           "`loop`; `random` with `count`) makes its agent `arrived` when its last target "
+           "is reached, and `stop_when_arrived` waits for it; a task that never ends (a "
+           "loop, a direction, `random` without `count`) never arrives: the agent's status "
+           "is `stuck` (no progress toward its current target over the stuck window; "
+           "standing out a `wait` is not being stuck) or `timeout`, `expect.reach_goal` is "
+           "refused for it (use `min_legs`), and path length, E and the turn measures "
+           "cover the whole run. Each target reached is a leg: metrics.json gives each "
+           "such agent's `legs` and `leg_time_mean` (a direction agent's `along`: metres "
+           "gone along it), and tasks.parquet every event (`reached`, `done`). Without "
+           "`goal`, an agent's goal (its initial heading, its progress after the task "
+           "ended) is the task's last point, the region's centre, or 1 m along the "
+           "direction.", "",
+           "| type | key | required | default | meaning |", "|---|---|---|---|---|"]
+    for kind, keys in KEYS.items():
+        for k, (d, _, meaning) in keys.items():
+            need = d is None and k not in ("tolerance", "count")
+            text = "-" if need else f"`{json.dumps(d)}`"
+            out.append(f"| `{kind}` | `{k}` | {'yes' if need else 'no'} | {text} | {meaning} |")
+    return out + ["", "Example:", "", *_json_block(TASK_EXAMPLE), ""]
 
 
 def generators() -> list[str]:

@@ -14,7 +14,7 @@ from apfcc2d.world import World, with_planner
 
 COLUMNS = ["world", "planner", "success", "arrived", "agents", "stuck", "contacts",
            "min_clearance", "time_all_arrived", "mean_time_to_goal", "path_length", "E",
-           "expect_ok"]
+           "legs", "expect_ok"]
 
 
 COLUMN_DOCS = {  # compare.csv, one row per world and planner
@@ -31,6 +31,8 @@ COLUMN_DOCS = {  # compare.csv, one row per world and planner
     "mean_time_to_goal": "mean arrival time over the agents that arrived (s)",
     "path_length": "summed path length of the agents up to their first arrival (m)",
     "E": "summed accumulated force E of the agents (the paper's eq. 9)",
+    "legs": "targets the agents' tasks reached (task legs), all agents together; empty "
+            "without tasks",
     "expect_ok": "the world's expect block holds (with this planner)",
 }
 
@@ -42,7 +44,7 @@ def row(world: World, planner: str, metrics: dict[str, Any]) -> dict[str, Any]:
             "contacts": s["contacts"], "min_clearance": s["min_clearance"],
             "time_all_arrived": s["time_all_arrived"],
             "mean_time_to_goal": s["mean_time_to_goal"],
-            "path_length": s["total_path_length"], "E": s["E_total"],
+            "path_length": s["total_path_length"], "E": s["E_total"], "legs": s.get("legs"),
             "expect_ok": metrics["expect"]["ok"]}
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import plugins
+from apfcc2d.behaviors.tasks import task_schema
 from apfcc2d.planners.capsules import closest_points
 from apfcc2d.planners.contract import Param
 
@@ -152,6 +153,9 @@ COMMON: dict[str, Param] = {
                          "p, the pedestrian takes a new goal by its `new_goal` rule before "
                          "reaching the one it has (CrowdNav++'s random_goal_changing: every "
                          "5 s, chance 0.5); null: never"),
+    "task": Param(None, task_schema(), "instead of goals: a task, as an agent's (`waypoints`, "
+                  "`random` or `direction`; see Tasks), its tolerance by default "
+                  "`goal_tolerance`"),
 }
 
 

@@ -149,6 +149,12 @@ class RunMetrics:
         if n_inside is not None:
             self.inside_events += n_inside
 
+    def restart_progress(self, who: np.ndarray, t: float) -> None:
+        """Agents with a new target (a task's next one), or standing at one as their task
+        says: progress toward the goal counts afresh, and standing is not being stuck."""
+        self.best_dist = np.where(who, np.inf, self.best_dist)
+        self.last_progress = np.where(who, t, self.last_progress)
+
     def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
         """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
         below zero) of this step, for the agents that have not arrived before it."""
@@ -253,6 +259,23 @@ def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
     }
 
 
+def task_summary(summary: dict[str, Any], tasks, kinds: list[str | None]) -> None:
+    """Each agent with targets (a waypoints or random task): ``legs`` (targets reached) and
+    ``leg_time_mean`` (s, from leaving one target, or the start, to reaching the next);
+    each direction agent: ``along``, the way gone along its direction (m); the run's
+    totals of legs."""
+    for k, a in enumerate(summary["agents"]):  # once, at the end of a run
+        if kinds[k] in ("waypoints", "random"):
+            a["legs"] = int(tasks.legs[k])
+            a["leg_time_mean"] = (float(tasks.leg_sum[k] / tasks.legs[k])
+                                  if tasks.legs[k] else None)
+        elif kinds[k] == "direction":
+            a["along"] = float(tasks.along[k])
+    legs = int(tasks.legs.sum())
+    summary["legs"] = legs
+    summary["leg_time_mean"] = float(tasks.leg_sum.sum() / legs) if legs else None
+
+
 def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, Any]:
     """Compare a world's ``expect`` block with a run's summary; say what failed and why."""
     checks = []
@@ -269,6 +292,10 @@ def check_expect(expect: dict[str, Any], summary: dict[str, Any]) -> dict[str, A
     if "max_time" in expect:
         got = summary["time_all_arrived"]
         add("max_time", expect["max_time"], got, got is not None and got <= expect["max_time"])
+    if "min_legs" in expect:
+        legs = [a["legs"] for a in summary["agents"] if "legs" in a]
+        got = min(legs) if legs else None
+        add("min_legs", expect["min_legs"], got, got is not None and got >= expect["min_legs"])
     if "min_clearance" in expect:
         got = summary["min_clearance"]
         add("min_clearance", expect["min_clearance"], got,
@@ -291,6 +318,8 @@ def _run_document(sim, ended_by: str, signum: int | None, t_end: float,
     world = sim.world
     summary = summarize([a.id for a in world.agents], sim.metrics, sim.contacts,
                         sim.contact_kinds)
+    if sim.tasks is not None:
+        task_summary(summary, sim.tasks, [a.task and a.task["type"] for a in world.agents])
     return {
         "world": world.name,
         "source": world.source,

@@ -17,6 +17,7 @@ from typing import Protocol
 from apfcc2d.render.frame import FrameState
 from apfcc2d.render.plots import plot_run
 from apfcc2d.render.video import RunVideo
+from apfcc2d.runfiles.events import TaskEventsWriter
 from apfcc2d.runfiles.outputs import TrajectoryWriter, write_json
 from apfcc2d.runfiles.sensed import LidarWriter, PerceivedWriter
 from apfcc2d.runfiles.trajectory import ParquetTrajectoryWriter, StepsWriter
@@ -176,6 +177,20 @@ class PerceivedBodies(_SensorFile):
         return (*step.seen, step.view)
 
 
+class TaskEvents(_SensorFile):
+    """tasks.parquet: every task event of the agents (``runfiles.events``), for worlds
+    whose agents have tasks."""
+
+    name = "tasks.parquet"
+
+    def make(self, sim: Simulation):
+        return (TaskEventsWriter(self.path, list(sim.bodies.ids[: sim.n]))
+                if sim.tasks is not None else None)
+
+    def row(self, step: Step) -> tuple:
+        return (step.task_events,)
+
+
 class Plots:
     """paths.png and forces.png, drawn from the trajectory file once it is closed (put
     this recorder after the trajectory's)."""
@@ -223,7 +238,7 @@ def default_recorders(out_dir: Path | None, video: bool, trajectory: bool | str,
         fmt = trajectory
     recs: list[Recorder] = []
     if out_dir is not None:
-        recs.append(WorldFile(out_dir))
+        recs += [WorldFile(out_dir), TaskEvents(out_dir)]
         traj = Trajectory(out_dir, fmt) if fmt != "none" else None
         if traj is not None:
             recs += [traj, StepInfo(out_dir), LidarScans(out_dir), PerceivedBodies(out_dir)]

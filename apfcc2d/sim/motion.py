@@ -14,6 +14,7 @@ import numpy as np
 
 from apfcc2d.behaviors import Crowd, Walls, get_behavior, goal_list
 from apfcc2d.behaviors.crowd import CROWDNAV_PP_GOAL
+from apfcc2d.behaviors.tasks import TaskTable
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
@@ -111,11 +112,12 @@ class _PedestrianGroup:
     """Pedestrians that share one behaviour controller, and their goals in turn."""
 
     def __init__(self, name: str, rows: np.ndarray, n: int, params: list, radius: np.ndarray,
-                 seed: int = 0):
+                 seed: int = 0, bodies_start: np.ndarray | None = None):
         info = get_behavior(name)
         self.rows, self.members = rows, n + rows
         self.control = info.make(params, self.members, radius)
-        goals = [goal_list(p) for p in params]
+        goals = [goal_list(p) or [tuple(p0)] for p, p0 in
+                 zip(params, bodies_start[self.members], strict=True)]
         self.goals = np.zeros((len(rows), max(len(g) for g in goals), 2))
         for r, g in enumerate(goals):  # set-up only
             self.goals[r, : len(g)] = g
@@ -125,6 +127,10 @@ class _PedestrianGroup:
                              for r, p in zip(self.members, params, strict=True)], float)
         self.at = np.zeros(len(rows), np.intp)
         self._new_goals(params, seed)
+        tasks = [p.get("task") for p in params]
+        self.tasks = (None if all(t is None for t in tasks) else
+                      TaskTable(tasks, self.tol, bodies_start[self.members], seed,
+                                int(self.members[0])))
 
     def _new_goals(self, params: list, seed: int) -> None:
         """Each member's ``new_goal`` rule as arrays (set-up only): kind 0 none, 1 region,
@@ -173,6 +179,9 @@ class _PedestrianGroup:
             self.goals[rows[renew], self.at[renew]] = self._draw(np.flatnonzero(renew), pos,
                                                                  radius)
         goal = self.goals[rows, self.at]
+        if self.tasks is not None:  # the members with a task go for its target
+            self.tasks.update(pos[self.members], vel[self.members], (self.k - 1) * dt, dt)
+            goal = np.where(self.tasks.has[:, None], self.tasks.target, goal)
         return self.control(Crowd(pos, vel, radius, n, self.members, goal, dt, walls))
 
     def _draw(self, who: np.ndarray, pos: np.ndarray, radius: np.ndarray,
@@ -220,7 +229,7 @@ def _pedestrian_groups(world: World, bodies: Bodies) -> list[_PedestrianGroup]:
             keys.setdefault((b["type"], shared), []).append(k)
     return [_PedestrianGroup(key[0], np.array(rows, np.intp), bodies.n,
                              [world.obstacles[r].behavior for r in rows], bodies.radius,
-                             world.seed)
+                             world.seed, bodies.start)
             for key, rows in keys.items()]
 
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.behaviors.tasks import TaskTable
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
 from apfcc2d.planners import Capsules, PlannerInput, PlannerOutput, get_planner, sensing_range
@@ -88,6 +89,8 @@ class Step:
     lidar: np.ndarray | None = None  # (n, beams) ranges, None without a lidar
     seen: tuple[np.ndarray, np.ndarray] | None = None  # perceived (agent, position) pairs
     view: np.ndarray | None = None  # (n,) where each agent's sensor points (perception)
+    #: task events of this step (``TaskTable.update``), None in a world without tasks
+    task_events: tuple[np.ndarray, ...] | None = None
 
 
 def check_runnable(world: World) -> None:
@@ -164,6 +167,11 @@ class Simulation:
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
         self.routes = Routes(world, b, self.shapes)
+        #: the agents' tasks (``behaviors.tasks``); None in a world without them
+        self.tasks = (None if all(a.task is None for a in world.agents) else
+                      TaskTable([a.task for a in world.agents], b.goal_tolerance,
+                                b.start[: b.n], world.seed, 0))
+        self.task_events: tuple[np.ndarray, ...] | None = None
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -216,7 +224,13 @@ class Simulation:
         obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         gd = np.hypot(*(pos[:n] - self.goal).T)
-        self.arrived |= gd <= self.tol
+        reached = gd <= self.tol
+        if self.tasks is not None:  # a task agent arrives when its task ends
+            tk = self.tasks
+            self.task_events = tk.update(pos[:n], vel[:n], self.t, self.world.dt)
+            gd = np.where(tk.has, tk.dist, gd)
+            reached = np.where(tk.has, tk.done, reached)
+        self.arrived |= reached
         if self.max_neighbors is None:
             pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
         else:
@@ -228,6 +242,9 @@ class Simulation:
             caps = self._place_shapes(pos, vel)
         if self.routes.active:
             self.routes.advance(pos[:n])
+        if self.tasks is not None:  # the planner goes for the task's target
+            self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
+                                             self.routes.plan_goal)
         if caps is not None:
             ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
@@ -317,18 +334,23 @@ class Simulation:
         np.minimum.at(clearance, s.pi, s.dist - touch)
         if s.caps is not None and len(s.ci):
             np.minimum.at(clearance, s.ci, self._cap_gaps(s))
+        if self.tasks is not None:  # a new target, or standing at one: progress restarts
+            self.metrics.restart_progress(self.tasks.renew, self.t)
         self.metrics.update(self.t, s.pos[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(s.pos[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance)
         m = self.metrics
-        m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], self.goal,
+        goal = self.goal if self.tasks is None else np.where(
+            self.tasks.has[:, None], self.tasks.target, self.goal)
+        m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
                         s.pos[self.persons], ~m.arrived | (m.arrival_time == m.t),
                         ~m.arrived & (m.t - m.last_progress >= m.stuck_window))
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
-                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view)
+                    int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view,
+                    self.task_events)
 
     def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here."""

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from apfcc2d.behaviors import goal_list
+from apfcc2d.behaviors.tasks import endless, final_point, task_problem
 from apfcc2d.planners import get_planner
 from apfcc2d.world import generate
 from apfcc2d.world.checks import check_semantics, with_substeps
@@ -41,6 +42,16 @@ def planner_spec(block: dict[str, Any] | None, base: PlannerSpec | None,
 
 
 def _agent(a: dict[str, Any], n: int, world_planner: PlannerSpec) -> AgentSpec:
+    task = a.get("task")
+    if task is not None:
+        _check_task(task, f"agents[{n}].task")
+        for key in ("waypoints", "route"):
+            if a.get(key) is not None:
+                raise WorldError(f"agents[{n}].task: give either task or {key}, not both")
+        if "goal" not in a:
+            a = {**a, "goal": list(final_point(task, a["start"]))}
+    elif "goal" not in a:
+        raise WorldError(f"agents[{n}]: missing required key 'goal'")
     merged = {**AgentSpec.defaults(), **a}
     planner = (planner_spec(a["planner"], world_planner, f"agents[{n}].planner")
                if "planner" in a else world_planner)
@@ -70,14 +81,30 @@ def _obstacle(o: dict[str, Any], n: int) -> ObstacleSpec:
     return ObstacleSpec(**ObstacleSpec.convert(merged), position=vec(pos))
 
 
+def _check_task(task: dict[str, Any], path: str) -> None:
+    """What the schema cannot say about a task block."""
+    problem = task_problem(task)
+    if problem:
+        raise WorldError(f"{path}.{problem}")
+
+
 def _check_behavior(o: dict[str, Any], path: str) -> None:
-    """A pedestrian walks by its behaviour alone, toward at least one goal."""
+    """A pedestrian walks by its behaviour alone, toward at least one goal (or by its
+    task, instead of goals)."""
     for key in ("velocity", "waypoints", "bounce"):
         if key in o:
             raise WorldError(f"{path}.{key}: give either behavior or {key}, not both")
     b = o["behavior"]
+    if b.get("task") is not None:
+        _check_task(b["task"], f"{path}.behavior.task")
+        for key in ("goal", "goals", "new_goal", "goal_change", "route"):
+            if b.get(key) is not None:
+                raise WorldError(f"{path}.behavior.task: give either task or {key}, not both")
+        if b.get("loop"):
+            raise WorldError(f"{path}.behavior.loop: a task says loop itself (task.loop)")
+        return
     if b.get("goal") is None and not b.get("goals"):
-        raise WorldError(f"{path}.behavior: needs a goal (or goals)")
+        raise WorldError(f"{path}.behavior: needs a goal (or goals, or a task)")
 
 
 def _check_count(doc: dict[str, Any]) -> None:
@@ -117,8 +144,20 @@ def build(doc: dict[str, Any], source: str = "") -> World:
         notes=tuple(notes),
     )
     check_semantics(world)
+    _check_endless(world)
     world = with_routes(world)
     return with_substeps(world, doc.get("substeps"))
+
+
+def _check_endless(w: World) -> None:
+    """``reach_goal`` cannot hold for an agent whose task never ends."""
+    if not w.expect.get("reach_goal"):
+        return
+    for n, a in enumerate(w.agents):
+        if endless(a.task):
+            raise WorldError(f"expect.reach_goal: agents[{n}] ('{a.id}') has a task that never "
+                             "ends (a loop, a direction, or random without count): expect "
+                             "min_legs instead")
 
 
 def _route_of(w: World, n: int, a: AgentSpec, geoms: list) -> tuple:
@@ -249,7 +288,7 @@ def _planner_block(p: PlannerSpec) -> dict[str, Any]:
 def _agent_doc(a: AgentSpec) -> dict[str, Any]:
     d = {**dataclasses.asdict(a), "planner": _planner_block(a.planner)}
     del d["path"]  # derived (from waypoints or route)
-    for key in ("waypoints", "route"):
+    for key in ("waypoints", "route", "task"):
         if d[key] is None:
             del d[key]
     return d

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from apfcc2d.behaviors import behavior_schema, with_defaults
+from apfcc2d.behaviors.tasks import task_schema
 from apfcc2d.planners import get_planner, planner_names
 from apfcc2d.world import robot
 
@@ -80,6 +81,8 @@ class Block:
     """What every declared block can say about itself."""
 
     REQUIRED: ClassVar[tuple[str, ...]] = ()
+    #: the docs' "required" cell of keys required only sometimes
+    NEED_TEXT: ClassVar[dict[str, str]] = {}
 
     @classmethod
     def file_fields(cls) -> list[dataclasses.Field]:
@@ -130,6 +133,8 @@ def markdown_table(block: type[Block]) -> str:
     rows = ["| key | required | default | meaning |", "|---|---|---|---|"]
     for f in block.file_fields():
         need = "yes" if f.name in block.REQUIRED else "no"
+        if f.name in block.NEED_TEXT:
+            need = block.NEED_TEXT[f.name]
         rows.append(f"| `{f.name}` | {need} | {_default_text(block, f)} | "
                     f"{f.metadata['doc']} |")
     return "\n".join(rows)
@@ -151,6 +156,7 @@ class PlannerSpec:
 @dataclass(frozen=True, kw_only=True)
 class AgentSpec(Block):
     REQUIRED = ("id", "start", "goal")
+    NEED_TEXT = {"goal": "yes, unless `task`"}
     id: str = spec(schema=ID, doc="unique among agents and obstacles", convert=str)
     start: tuple[float, float] = spec(schema=VEC, doc="start position [x, y] (m)", convert=vec)
     goal: tuple[float, float] = spec(schema=VEC, doc="goal position [x, y] (m)", convert=vec)
@@ -175,13 +181,28 @@ class AgentSpec(Block):
         "for this agent", lambda b: robot.sensing_block(b))
     waypoints: tuple[tuple[float, float], ...] | None = spec(
         None, {"type": ["array", "null"], "items": VEC, "minItems": 1},
-        "a route to follow on the way to the goal (the goal is its last point)", _points)
+        "a route to follow on the way to the goal (the goal is its last point); a route moves "
+        "on to its next point once that is in sight (for targets reached one by one: `task`)",
+        _points)
     route: str | None = spec(None, {"enum": [None, "visibility"]},
                              "`visibility`: the shortest route through the static geometry, "
                              "found at load time (instead of waypoints)", lambda r: r)
     clearance: float = spec(0.2, NONNEG, "gap kept from static geometry by a `visibility` "
                             "route, beyond the agent's radius (m)", float)
+    task: dict[str, Any] | None = spec(
+        None, task_schema, "what the agent goes for, instead of its goal: `{\"type\": "
+        "\"waypoints\" | \"random\" | \"direction\", ...}` (see Tasks; with a task `goal` may be "
+        "left out)", lambda t: None if t is None else dict(t))
     path: tuple[tuple[float, float], ...] = spec((), from_file=False)  # the route, goal last
+
+    @classmethod
+    def object_schema(cls, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+        """``goal`` is required unless a ``task`` says where the agent goes."""
+        s = super().object_schema(extra)
+        s["required"] = [k for k in s["required"] if k != "goal"]
+        s["if"] = {"not": {"required": ["task"]}}
+        s["then"] = {"required": ["goal"]}
+        return s
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -263,6 +284,9 @@ EXPECT_SCHEMA = {
         "reach_goal": {"type": "boolean", "description": "every agent arrives"},
         "collision_free": {"type": "boolean", "description": "no contact at all"},
         "max_time": dict(POS, description="the last agent arrives by then (s)"),
+        "min_legs": {"type": "integer", "minimum": 0, "maximum": 1000000,
+                     "description": "every agent with a `waypoints` or `random` task reached "
+                                    "at least this many targets (legs)"},
         "min_clearance": dict(NUM, description="the smallest surface gap is at least this"),
     },
 }

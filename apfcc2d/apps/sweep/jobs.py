@@ -21,7 +21,7 @@ from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, wi
 METRIC_COLUMNS = ["success", "all_arrived", "arrived", "agents_total", "stuck", "timeout",
                   "contacts", "collision_free", "crowdnav_collision_free", "min_clearance",
                   "time_all_arrived", "mean_time_to_goal", "total_path_length", "E_total",
-                  "discomfort_frequency", "steps", "t_end"]
+                  "discomfort_frequency", "legs", "leg_time_mean", "steps", "t_end"]
 #: the run's social measures (metrics.json ``summary.social``, docs/social-metrics.md)
 SOCIAL_COLUMNS = ["intimate_time", "personal_time", "social_time", "intrusion_steps",
                   "intrusion_time_ratio", "social_distance", "path_irregularity",
@@ -217,6 +217,10 @@ RESULT_COLUMNS = {  # results.csv, one row per run: what each column holds
     "E_total": "summed accumulated force E of the agents (the paper's eq. 9)",
     "discomfort_frequency": "share of agent-steps with a surface gap under 0.2 m "
                             "(CrowdNav's discomfort)",
+    "legs": "targets the agents' tasks reached (task legs), all agents together; empty "
+            "without tasks",
+    "leg_time_mean": "mean time of a task leg, from leaving a target (or the start) to "
+                     "reaching the next (s); empty without legs",
     "steps": "steps simulated",
     "t_end": "simulated time when the run ended (s)",
     "intimate_time": "time a robot spent within 0.45 m of a person (s; HuNavSim; "
