@@ -60,7 +60,8 @@ def page() -> str:
                          ("Obstacles (`obstacles[]`)", ObstacleSpec),
                          ("Video (`render`)", RenderSpec)):
         parts += [f"## {title}", "", markdown_table(block), "", *example(title), ""]
-    return "\n".join(parts + robot_blocks() + sub_blocks() + task_block() + generators())
+    return "\n".join(parts + robot_blocks() + sub_blocks() + task_block() + sampler_block()
+                          + generators())
 
 
 def _json_block(doc: dict[str, Any]) -> list[str]:
@@ -191,6 +192,28 @@ def task_block() -> list[str]:
             text = "-" if need else f"`{json.dumps(d)}`"
             out.append(f"| `{kind}` | `{k}` | {'yes' if need else 'no'} | {text} | {meaning} |")
     return out + ["", "Example:", "", *_json_block(TASK_EXAMPLE), ""]
+
+
+SAMPLER_EXAMPLE = _world(seed=5, agents=[
+    {"id": "a", "start": [-6, {"uniform": [-2, 2]}], "goal": [6, 0],
+     "max_speed": {"normal": [1.2, 0.1]}, "radius": {"choice": [0.3, 0.4, 0.5]}}],
+    generate={"type": "crowd", "n": {"choice": [3, 6]}})
+
+
+def sampler_block() -> list[str]:
+    """Samplers: values drawn from the world's seed at load time (``world.samplers``)."""
+    return ["## Samplers (any value)", "",
+            "Any value of a world file may be a sampler, drawn when the file is loaded from "
+            "the world's `seed` (its own stream, in document order, so adding one moves no "
+            "generator's draws), before the drawn value is checked as the key's own: "
+            "`{\"uniform\": [low, high]}` (a float, low <= high), `{\"normal\": [mu, "
+            "sigma]}` (a float, sigma >= 0), `{\"choice\": [v1, v2, ...]}` (one of the "
+            "values, which may be lists, objects or samplers). `name` and `seed` are never "
+            "drawn. A sweep over seeds draws anew for each seed. The run's world.json holds "
+            "the drawn values (it re-runs the same), and metrics.json's `notes` lists every "
+            "draw (`sampled: agents[0].radius = 0.4 (drawn from choice)`). A malformed "
+            "sampler is refused in one line naming its field.", "", "Example:", "",
+            *_json_block(SAMPLER_EXAMPLE), ""]
 
 
 def generators() -> list[str]:

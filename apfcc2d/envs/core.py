@@ -22,6 +22,7 @@ from apfcc2d.metrics.run_metrics import summarize
 from apfcc2d.render.frame import FrameDrawer, FrameState
 from apfcc2d.sim.simulation import Simulation, Step
 from apfcc2d.world import MAX_BODIES, World, build, parse
+from apfcc2d.world.samplers import has_samplers
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class Worlds:
     def __init__(self, world: str | Path | dict[str, Any]) -> None:
         self.doc, self.source = world_document(world)
         self.base = build(copy.deepcopy(self.doc), source=self.source)
-        self.generated = "generate" in self.doc
+        self.generated = "generate" in self.doc or has_samplers(self.doc)
         self._cache: dict[int, World] = {self.base.seed: self.base}
 
     def get(self, seed: int) -> World:

@@ -11,7 +11,7 @@ from typing import Any
 from apfcc2d.behaviors import goal_list
 from apfcc2d.behaviors.tasks import endless, final_point, task_problem
 from apfcc2d.planners import get_planner
-from apfcc2d.world import generate
+from apfcc2d.world import generate, samplers
 from apfcc2d.world.checks import check_semantics, with_substeps
 from apfcc2d.world.errors import WorldError, parse
 from apfcc2d.world.limits import MAX_BODIES, MAX_WORLD_BYTES
@@ -118,6 +118,7 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     """A validated document to a World, with every default filled in and every generator
     expanded (from the world's seed)."""
     _check_count(doc)
+    doc, drawn = samplers.draw(doc)
     check_schema(doc)
     try:
         doc = generate.expand(doc)
@@ -126,7 +127,7 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     check_schema(doc)
     if not doc.get("agents"):
         raise WorldError("agents: needs at least 1 agent (given or generated)")
-    notes = []
+    notes = [f"sampled: {d}" for d in drawn]
     if doc.get("map"):
         base = Path(source).resolve().parent if source else Path.cwd()
         polys = map_polygons(doc["map"], base)
@@ -241,6 +242,7 @@ def problems(path: str | Path) -> tuple[World | None, list[str]]:
     try:
         doc = parse(_read_text(p))
         _check_count(doc)
+        doc = samplers.draw(doc)[0]
         found = schema_problems(doc)
         if found:
             return None, found

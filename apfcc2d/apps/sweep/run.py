@@ -65,10 +65,13 @@ def check_sweep(worlds: list[str], planners: list[str], seeds: list[int],
 
 def _noisy(world) -> bool:
     """Whether a built world draws random numbers while it runs: position noise in any
-    sensing block, or lidar noise."""
+    sensing block, lidar noise, or random task targets."""
     blocks = [world.sensing, *(a.sensing for a in world.agents)]
+    tasks = [a.task for a in world.agents] + [o.behavior.get("task") for o in world.obstacles
+                                              if o.behavior is not None]
     return (any(b and b.get("position_noise", 0) > 0 for b in blocks)
-            or bool(world.lidar and world.lidar.get("noise", 0) > 0))
+            or bool(world.lidar and world.lidar.get("noise", 0) > 0)
+            or any(t and t["type"] == "random" for t in tasks))
 
 
 def seedless(worlds: list[str], planners: list[str], seeds: list[int],
