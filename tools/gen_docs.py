@@ -237,10 +237,11 @@ def generators() -> list[str]:
             out.append(f"| `{k}` | {'yes' if need else 'no'} | {text} | {meaning} |")
         doc = (_world(generate=EXAMPLES[kind]) if kind != "crowdnav" else
                {"name": "example", "dt": 0.25, "duration": 25, "generate": EXAMPLES[kind]})
-        if kind in ("circle", "streams", "crowdnav"):
+        if kind in ("circle", "streams", "crowdnav", "antipodal", "cross", "corridor",
+                    "cross_torus"):
             doc.pop("agents", None)
-            doc["bounds"] = None if kind == "crowdnav" else {"min": [-20, -20],
-                                                             "max": [20, 20]}
+            doc["bounds"] = (None if kind in ("crowdnav", "corridor", "cross_torus") else
+                             {"min": [-20, -20], "max": [20, 20]})
             doc = {k: v for k, v in doc.items() if v is not None}
         out += ["", "Example:", "", *_json_block(doc), ""]
     return out

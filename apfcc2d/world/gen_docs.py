@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from apfcc2d.world import navground_scenarios
 from apfcc2d.world.crowdnav import DEFAULTS as CROWDNAV_DEFAULTS
 
 
@@ -102,6 +103,10 @@ PARAMS: dict[str, dict[str, tuple[Any, str]]] = {
                         "takes a new goal with chance 0.5")},
 }
 
+PARAMS.update({kind: {k: (Said(d) if isinstance(d, str) else d, doc)
+                       for k, (d, doc) in keys.items()}
+               for kind, keys in navground_scenarios.param_docs().items()})
+
 EXAMPLES: dict[str, dict[str, Any]] = {
     "circle": {"type": "circle", "n": 8, "radius": 6, "jitter": 0.2},
     "streams": {"type": "streams", "streams": 4, "per_stream": 3, "distance": 8},
@@ -111,6 +116,7 @@ EXAMPLES: dict[str, dict[str, Any]] = {
               "open_sides": ["west"]},
     "shelves": {"type": "shelves", "rows": 2, "cols": 2, "size": [3, 1], "origin": [-4, -3]},
     "crowdnav": {"type": "crowdnav", "humans": 3},
+    **navground_scenarios.EXAMPLES,
 }
 
 

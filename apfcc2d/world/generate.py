@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from apfcc2d.world import crowdnav
+from apfcc2d.world import crowdnav, navground_scenarios
 from apfcc2d.world.crowdnav import SCHEMA
 from apfcc2d.world.limits import MAX_BODIES, MAX_CROWD, MAX_GENERATED
 
@@ -77,6 +77,7 @@ GENERATORS: dict[str, dict[str, Any]] = {
         "properties": {"rows": _COUNT, "cols": _COUNT, "size": _RANGE, "origin": _VEC,
                        "aisle": _RANGE, "id_prefix": {"type": "string"}},
     },
+    **navground_scenarios.schemas(),
 }
 
 
@@ -263,8 +264,9 @@ def _shelves(g, rng, doc, n_gen):
 
 
 _BUILD = {"circle": _circle, "streams": _streams, "crowd": _crowd, "wall": _wall,
-          "crowdnav": _crowdnav, "rooms": _rooms, "shelves": _shelves}
-_MAKES_AGENTS = ("circle", "streams", "crowdnav")
+          "crowdnav": _crowdnav, "rooms": _rooms, "shelves": _shelves,
+          **navground_scenarios.BUILD}
+_MAKES_AGENTS = ("circle", "streams", "crowdnav", *navground_scenarios.BUILD)
 
 
 def _count(g: dict[str, Any]) -> tuple[str, float]:
@@ -324,7 +326,10 @@ def expand(doc: dict[str, Any]) -> dict[str, Any]:
         except ValueError as e:
             raise GeneratorError(f"generate[{n}]: {e}") from None
         for key, items in (made.items() if isinstance(made, dict) else [made]):
-            out[key].extend(items)
+            if key in ("agents", "obstacles"):
+                out[key].extend(items)
+            elif key not in doc:  # a world key (bounds, periodic) the file does not set
+                out[key] = items
     return out
 
 
