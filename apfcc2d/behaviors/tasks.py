@@ -60,8 +60,16 @@ KEYS: dict[str, dict[str, tuple[Any, dict[str, Any], str]]] = {
 }
 TYPES = tuple(KEYS)
 #: a direction task steers toward a point this far ahead (beyond every planner's
-#: attraction range, so the pull is the full one)
+#: attraction range, so the pull is the full one), and in a periodic world within
+#: 0.4 of the shortest period (so the point's nearest image stays ahead)
 AHEAD = 20.0
+
+
+def ahead_in(period) -> float:
+    """How far ahead a direction task's point lies in a world of these periods (0: an
+    open axis)."""
+    p = [float(x) for x in (period if period is not None else ()) if x > 0]
+    return min([AHEAD] + [0.4 * x for x in p])
 
 
 def task_schema() -> dict[str, Any]:
@@ -181,13 +189,14 @@ class TaskTable:
             u = self.rng.random((int(who.sum()), 2))
             self.target[who] = self.lo[who] + u * (self.hi[who] - self.lo[who])
 
-    def update(self, pos: np.ndarray, vel: np.ndarray, t: float, dt: float
-               ) -> tuple[np.ndarray, ...]:
-        """Advance every task to time t, given positions and velocities; returns this
-        step's events as arrays (row, kind 0 reached / 1 done, index, x, y, leg time)."""
+    def update(self, pos: np.ndarray, vel: np.ndarray, t: float, dt: float,
+               image=None, ahead: float = AHEAD) -> tuple[np.ndarray, ...]:
+        """Advance every task to time t, given positions and velocities (``image``: a
+        periodic world's shortest image of a displacement); returns this step's events as
+        arrays (row, kind 0 reached / 1 done, index, x, y, leg time)."""
         rows = np.arange(self.k)
         go = (self.kind == 1) | (self.kind == 2)
-        d = np.hypot(*(pos - self.target).T)
+        d = np.hypot(*(pos - self.target if image is None else image(pos - self.target)).T)
         reached = go & ~self.done & ~self.waiting & (d <= self.tol)
         leg = t - self.leg_from
         self.legs += reached
@@ -215,7 +224,8 @@ class TaskTable:
             self.leg_from = np.where(ready, t, self.leg_from)
         dirs = self.kind == 3
         self.along += np.where(dirs, (vel * self.dirn).sum(1) * dt, 0.0)
-        self.target[dirs] = pos[dirs] + AHEAD * self.dirn[dirs]
-        self.dist = np.where(dirs, -self.along, np.hypot(*(pos - self.target).T))
+        self.target[dirs] = pos[dirs] + ahead * self.dirn[dirs]
+        e = pos - self.target if image is None else image(pos - self.target)
+        self.dist = np.where(dirs, -self.along, np.hypot(*e.T))
         self.renew = ready | self.waiting
         return events
