@@ -60,6 +60,12 @@ LABELS = {  # world: what it tests, in a few words (the world files say it at le
     "wall_squeeze": "two streams of 6 pass in a corridor 5 wide whose walls are the bounds",
     "pedestrians_corridor": "six ORCA pedestrians that see the walls and the robot walk "
                             "against it in a 6 m corridor",
+    "antipodal": "navground's Antipodal: 20 robots swap across a circle of radius 6",
+    "cross": "navground's Cross: 20 robots loop between four targets 12 m apart (legs in 40 s)",
+    "navground_corridor": "navground's Corridor: 20 robots each way along a 3 m corridor "
+                          "wrapping every 20 m (direction tasks: no legs)",
+    "cross_torus": "navground's CrossTorus: 20 robots in four directions on a 12 m torus "
+                   "(direction tasks: no legs)",
 }
 
 
@@ -71,6 +77,9 @@ def cell(r: dict[str, Any]) -> str:
     """One world under one planner: arrivals, contacts, and the time all arrived or why
     not (from a compare.csv row)."""
     arrived, agents, stuck = int(r["arrived"]), int(r["agents"]), int(r["stuck"])
+    if r.get("legs") not in (None, ""):  # tasks: targets reached, not arrivals
+        out = f"{_n(int(r['legs']), 'leg')}, {_n(int(r['contacts']), 'contact')}"
+        return out + (f", {stuck} stuck" if stuck else "")
     out = f"{arrived}/{agents}, {_n(int(r['contacts']), 'contact')}"
     if arrived == agents:
         return f"{out}, {float(r['time_all_arrived']):.1f} s"
@@ -95,7 +104,7 @@ def table(cells: dict[str, dict[str, str]], commit: str) -> str:
         lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
     lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}: `apfcc2d compare "
               "worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
-              "arrived.)", END]
+              "arrived; in worlds of tasks, legs are the targets reached.)", END]
     return "\n".join(lines)
 
 
