@@ -1,7 +1,13 @@
 """Following a route: agents with waypoints (or a visibility route) steer toward their
 current point, which moves on when near or when the next point is in sight. A component
 every ``Simulation`` has (``sim.routes``; without routes the planner's goal is the goal);
-arrival is at the final goal."""
+arrival is at the final goal.
+
+An agent pushed off its route (through a door, by others) may find its current point
+behind a wall: attraction then holds it against the wall for good. When the straight line
+to the current point has crossed static geometry for ``REPLAN_AFTER`` seconds in which the
+agent came no closer to that point, the agent's route is planned again from where it stands (the
+visibility route of ``world.routes``, at its clearance)."""
 
 from __future__ import annotations
 
@@ -11,6 +17,15 @@ from apfcc2d.planners.capsules import closest_points, segment_distance
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
+from apfcc2d.world.outlines import static_geometry
+from apfcc2d.world.routes import visibility_route
+
+#: seconds an agent must stay behind a wall from its current point, coming no closer to it,
+#: before its route is planned again (the stuck window; it waits in a queue at a door for
+#: less)
+REPLAN_AFTER = 10.0
+#: getting this much closer to the current point (m) counts as progress
+REPLAN_PROGRESS = 0.1
 
 
 class Routes:
@@ -45,6 +60,11 @@ class Routes:
         self.route_at = np.zeros(self.n, np.intp)
         self.plan_goal = self.route[:, 0].copy()
         self.waypoint_tol = self.radius + 0.5
+        self.world, self._geoms = world, None
+        self.lost = np.zeros(self.n, np.intp)  # steps behind a wall without progress
+        self.lost_best = np.full(self.n, np.inf)  # the closest to the point while behind it
+        self.replan_steps = max(1, int(round(REPLAN_AFTER / world.dt)))
+        self.replans = np.zeros(self.n, np.int64)
         # the next point is in sight when the line to it keeps the route's clearance
         self.sight_r = self.radius + np.array([a.clearance for a in world.agents])
         b = self.bodies
@@ -55,6 +75,7 @@ class Routes:
         when the next one is in sight (no static capsule within the agent's radius of the
         straight line to it)."""
         rows = np.arange(self.n)
+        at0 = self.route_at
         for _ in range(2):  # at most two points per step
             more = self.has_route & (self.route_at + 1 < self.route_len)
             if not more.any():
@@ -70,6 +91,8 @@ class Routes:
             if not step.any():
                 break
             self.route_at = self.route_at + step
+        self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
+        self._check_sight(pos, rows)
         # The planner's goal: toward the current point, as far away as the goal is along
         # the route (an attraction that fades near every waypoint would stall the agent
         # before each door); the goal itself once it is the current point.
@@ -79,6 +102,52 @@ class Routes:
         far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
         last = self.route_at + 1 >= self.route_len
         self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
+
+    def _check_sight(self, pos: np.ndarray, rows: np.ndarray) -> None:
+        """Count the steps each agent has been behind static geometry from its current
+        point (the straight line to it crosses a wall: not an agent beside a door jamb,
+        whose line only grazes it) without coming closer to it; re-plan those that have
+        for ``replan_steps``."""
+        wp = self.route[rows, self.route_at]
+        d = np.hypot(*(pos - wp).T)
+        cand = np.flatnonzero(self.has_route & (d > self.waypoint_tol))
+        blocked = np.zeros(self.n, bool)
+        if len(cand):
+            blocked[cand] = ~self._in_sight(pos[cand], wp[cand], np.zeros(len(cand)))
+        closer = d < self.lost_best - REPLAN_PROGRESS
+        self.lost_best = np.where(blocked, np.where(closer, d, self.lost_best), np.inf)
+        self.lost = np.where(blocked & ~closer, self.lost + 1, 0)
+        due = np.flatnonzero(self.lost >= self.replan_steps)
+        if len(due):
+            self._replan(due, pos)
+
+    def _replan(self, due: np.ndarray, pos: np.ndarray) -> None:
+        """New visibility routes from where the agents ``due`` stand (an event, not every
+        step: one shapely search per agent re-planned); an agent with no route from there
+        keeps its own."""
+        if self._geoms is None:
+            self._geoms = static_geometry(self.world)
+        for i in due:  # the few agents pushed off their routes, rarely
+            a = self.world.agents[i]
+            route = visibility_route(tuple(pos[i]), a.goal, self._geoms, self.world.bounds,
+                                     a.radius, a.clearance)
+            self.lost[i], self.lost_best[i] = 0, np.inf
+            if route is None:
+                continue
+            self.replans[i] += 1
+            k = len(route)
+            if k > self.route.shape[1]:
+                grow = k - self.route.shape[1]
+                self.route = np.concatenate(
+                    [self.route, np.repeat(self.route[:, -1:], grow, axis=1)], axis=1)
+                self.route_rest = np.concatenate(
+                    [self.route_rest, np.zeros((self.n, grow))], axis=1)
+            self.route[i, :k] = route
+            self.route[i, k:] = route[-1]
+            seg = np.hypot(*np.diff(self.route[i, :k], axis=0).T)
+            self.route_rest[i] = 0.0
+            self.route_rest[i, :k] = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+            self.route_len[i], self.route_at[i] = k, 0
 
     def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         """The straight line p -> q keeps r (the agent's radius + its route clearance) from
