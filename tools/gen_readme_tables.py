@@ -10,6 +10,7 @@ table between the README's ``<!-- world-table -->`` markers, and a sweep of
     python tools/gen_readme_tables.py               # measure and rewrite both
     python tools/gen_readme_tables.py --only seeds  # only the seed sentence
     python tools/gen_readme_tables.py --check       # exit 1 if a row or marker is missing
+    python tools/gen_readme_tables.py --only table --worlds cross,antipodal  # those rows
 """
 
 from __future__ import annotations
@@ -97,15 +98,21 @@ def rows_of(compare_csv: Path) -> dict[str, dict[str, str]]:
     return out
 
 
-def table(cells: dict[str, dict[str, str]], commit: str) -> str:
-    """The markdown table, in the README's world order, naming the commit measured."""
+def table(cells: dict[str, dict[str, str]], commit: str, later: str = "") -> str:
+    """The markdown table, in the README's world order, naming the commit measured (and
+    ``later``: the rows measured since, with their commit)."""
     lines = [BEGIN, *HEADER]
     for w, label in LABELS.items():
         lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
-    lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}: `apfcc2d compare "
-              "worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
+    lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}{later}: `apfcc2d "
+              "compare worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
               "arrived; in worlds of tasks, legs are the targets reached.)", END]
     return "\n".join(lines)
+
+
+def measured_commit(text: str) -> str:
+    """The commit the README's table names for its rows (before any ``--worlds`` rows)."""
+    return text.split(END, 1)[0].rsplit("at commit ", 1)[1].split(":", 1)[0].split(";")[0]
 
 
 def readme_cells(text: str) -> dict[str, list[str]]:
@@ -162,6 +169,10 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="only check the table covers "
                     "every world of worlds/ and the seed sentence is there")
     ap.add_argument("--only", choices=("table", "seeds"), help="measure one part only")
+    ap.add_argument("--worlds", help="re-measure only these worlds (comma-separated names), "
+                    "keeping the other rows as printed; the note names both commits")
+    ap.add_argument("--compare-csv", help="take the cells from this compare.csv (written by "
+                    "the same compare command at this commit) instead of running it")
     a = ap.parse_args()
     worlds = sorted((ROOT / "worlds").glob("*.json"))
     text = README.read_text()
@@ -177,13 +188,25 @@ def main() -> int:
         print(sentence)
     if a.only == "seeds":
         return 0
-    with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
-                        "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
-                       cwd=ROOT, check=True)
-        cells = rows_of(Path(d) / "c" / "compare.csv")
-    README.write_text(_between(README.read_text(), BEGIN, END, table(cells, commit)))
-    print(table(cells, commit))
+    later, measured = "", commit
+    if a.worlds:
+        names = a.worlds.split(",")
+        worlds = [ROOT / "worlds" / f"{n}.json" for n in names]
+        measured = measured_commit(text)
+        later = f" (rows {', '.join(f'`{n}`' for n in names)} at commit {commit})"
+    if a.compare_csv:
+        cells = rows_of(Path(a.compare_csv))
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
+                            "--planners", ",".join(PLANNERS), "-o", f"{d}/c", "--quiet"],
+                           cwd=ROOT, check=True)
+            cells = rows_of(Path(d) / "c" / "compare.csv")
+    if a.worlds:
+        kept = {w: dict(zip(PLANNERS, c, strict=True)) for w, c in readme_cells(text).items()}
+        cells = {**kept, **cells}
+    README.write_text(_between(README.read_text(), BEGIN, END, table(cells, measured, later)))
+    print(table(cells, measured, later))
     return 0
 
 
