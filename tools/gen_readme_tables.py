@@ -64,9 +64,10 @@ LABELS = {  # world: what it tests, in a few words (the world files say it at le
     "antipodal": "navground's Antipodal: 20 robots swap across a circle of radius 6",
     "cross": "navground's Cross: 20 robots loop between four targets 12 m apart (legs in 40 s)",
     "navground_corridor": "navground's Corridor: 20 robots each way along a 3 m corridor "
-                          "wrapping every 20 m (direction tasks: no legs)",
+                          "wrapping every 20 m (direction tasks: no legs; ORCA not run: pyrvo "
+                          "crashes on a torus)",
     "cross_torus": "navground's CrossTorus: 20 robots in four directions on a 12 m torus "
-                   "(direction tasks: no legs)",
+                   "(direction tasks: no legs; ORCA not run: pyrvo crashes on a torus)",
 }
 
 
@@ -98,12 +99,17 @@ def rows_of(compare_csv: Path) -> dict[str, dict[str, str]]:
     return out
 
 
+#: the cell of a planner that could not run a world (its compare row is missing)
+NOT_RUN = "not run"
+
+
 def table(cells: dict[str, dict[str, str]], commit: str, later: str = "") -> str:
     """The markdown table, in the README's world order, naming the commit measured (and
     ``later``: the rows measured since, with their commit)."""
     lines = [BEGIN, *HEADER]
     for w, label in LABELS.items():
-        lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
+        lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w].get(p, NOT_RUN)
+                                                           for p in PLANNERS) + " |")
     lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}{later}: `apfcc2d "
               "compare worlds/*.json --planners apfcc,apf,orca`; times are when the last agent "
               "arrived; in worlds of tasks, legs are the targets reached.)", END]
@@ -171,8 +177,9 @@ def main() -> int:
     ap.add_argument("--only", choices=("table", "seeds"), help="measure one part only")
     ap.add_argument("--worlds", help="re-measure only these worlds (comma-separated names), "
                     "keeping the other rows as printed; the note names both commits")
-    ap.add_argument("--compare-csv", help="take the cells from this compare.csv (written by "
-                    "the same compare command at this commit) instead of running it")
+    ap.add_argument("--compare-csv", help="take the cells from these compare.csv files "
+                    "(comma-separated, written by compare at this commit) instead of running "
+                    "it; a planner missing for a world is printed as 'not run'")
     a = ap.parse_args()
     worlds = sorted((ROOT / "worlds").glob("*.json"))
     text = README.read_text()
@@ -195,7 +202,10 @@ def main() -> int:
         measured = measured_commit(text)
         later = f" (rows {', '.join(f'`{n}`' for n in names)} at commit {commit})"
     if a.compare_csv:
-        cells = rows_of(Path(a.compare_csv))
+        cells = {}
+        for f in a.compare_csv.split(","):  # several files: their rows together
+            for w, c in rows_of(Path(f)).items():
+                cells.setdefault(w, {}).update(c)
     else:
         with tempfile.TemporaryDirectory() as d:
             subprocess.run([sys.executable, "-m", "apfcc2d", "compare", *map(str, worlds),
