@@ -118,7 +118,8 @@ def table(cells: dict[str, dict[str, str]], commit: str, later: str = "") -> str
 
 def measured_commit(text: str) -> str:
     """The commit the README's table names for its rows (before any ``--worlds`` rows)."""
-    return text.split(END, 1)[0].rsplit("at commit ", 1)[1].split(":", 1)[0].split(";")[0]
+    note = text.split(END, 1)[0].rsplit("(`python tools/gen_readme_tables.py` ", 1)[1]
+    return note.split("at commit ", 1)[1].split()[0].rstrip(":)")
 
 
 def readme_cells(text: str) -> dict[str, list[str]]:
