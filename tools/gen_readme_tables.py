@@ -80,6 +80,13 @@ LABELS = {  # world: what it tests, in a few words (the world files say it at le
     "social_leaving_elevator": "Francis: out of the cab between two people waiting by it",
     "social_joining_group": "Francis: into the open place of a standing group of three",
     "social_leaving_group": "Francis: out of a standing group of three, round it",
+    "antipodal": "navground's Antipodal: 20 robots swap across a circle of radius 6",
+    "cross": "navground's Cross: 20 robots loop between four targets 12 m apart (legs in 40 s)",
+    "navground_corridor": "navground's Corridor: 20 robots each way along a 3 m corridor "
+                          "wrapping every 20 m (direction tasks: no legs; ORCA not run: pyrvo "
+                          "crashes on a torus)",
+    "cross_torus": "navground's CrossTorus: 20 robots in four directions on a 12 m torus "
+                   "(direction tasks: no legs; ORCA not run: pyrvo crashes on a torus)",
 }
 
 
@@ -91,6 +98,9 @@ def cell(r: dict[str, Any]) -> str:
     """One world under one planner: arrivals, contacts, and the time all arrived or why
     not (from a compare.csv row)."""
     arrived, agents, stuck = int(r["arrived"]), int(r["agents"]), int(r["stuck"])
+    if r.get("legs") not in (None, ""):  # tasks: targets reached, not arrivals
+        out = f"{_n(int(r['legs']), 'leg')}, {_n(int(r['contacts']), 'contact')}"
+        return out + (f", {stuck} stuck" if stuck else "")
     out = f"{arrived}/{agents}, {_n(int(r['contacts']), 'contact')}"
     if arrived == agents:
         return f"{out}, {float(r['time_all_arrived']):.1f} s"
@@ -109,14 +119,20 @@ def rows_of(*compare_csvs: Path) -> dict[str, dict[str, str]]:
     return out
 
 
+#: the cell of a planner that could not run a world (its compare row is missing)
+NOT_RUN = "not run"
+
+
 def table(cells: dict[str, dict[str, str]], commit: str) -> str:
-    """The markdown table, in the README's world order, naming the commit measured."""
+    """The markdown table, in the README's world order, naming the commit measured (a
+    planner that could not run a world: ``NOT_RUN``)."""
     lines = [BEGIN, *HEADER]
     for w, label in LABELS.items():
-        lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w][p] for p in PLANNERS) + " |")
+        lines.append(f"| `{w}` | {label} | " + " | ".join(cells[w].get(p, NOT_RUN)
+                                                           for p in PLANNERS) + " |")
     lines += ["", f"(`python tools/gen_readme_tables.py` at commit {commit}: `apfcc2d compare "
               f"worlds/*.json --planners {','.join(PLANNERS)}`; times are when the last "
-              "agent arrived.)", END]
+              "agent arrived; in worlds of tasks, legs are the targets reached.)", END]
     return "\n".join(lines)
 
 

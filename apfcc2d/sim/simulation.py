@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.behaviors.tasks import TaskTable, ahead_in
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
 from apfcc2d.planners import Capsules, PlannerInput, PlannerOutput, get_planner, sensing_range
@@ -103,6 +104,8 @@ class Step:
     efficacy: np.ndarray | None = None
     safety_violation: np.ndarray | None = None
     deadlocked: np.ndarray | None = None
+    #: task events of this step (``TaskTable.update``), None in a world without tasks
+    task_events: tuple[np.ndarray, ...] | None = None
 
 
 def check_runnable(world: World) -> None:
@@ -188,6 +191,11 @@ class Simulation:
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
         self.routes = Routes(world, b, self.shapes)
+        #: the agents' tasks (``behaviors.tasks``); None in a world without them
+        self.tasks = (None if all(a.task is None for a in world.agents) else
+                      TaskTable([a.task for a in world.agents], b.goal_tolerance,
+                                b.start[: b.n], world.seed, 0))
+        self.task_events: tuple[np.ndarray, ...] | None = None
         self.arrived = np.zeros(self.n, bool)
         self.metrics = RunMetrics(self.n, world.dt, self.engine.mass, world.stuck_window,
                                   world.stuck_progress)
@@ -243,7 +251,16 @@ class Simulation:
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         to_goal = pos[:n] - self.goal
         gd = np.hypot(*(to_goal if self.torus is None else self.torus.image(to_goal)).T)
-        self.arrived |= gd <= self.tol
+        reached = gd <= self.tol
+        if self.tasks is not None:  # a task agent arrives when its task ends
+            tk = self.tasks
+            torus = self.torus
+            self.task_events = tk.update(pos[:n], vel[:n], self.t, self.world.dt,
+                                         None if torus is None else torus.image,
+                                         ahead_in(None if torus is None else torus.period))
+            gd = np.where(tk.has, tk.dist, gd)
+            reached = np.where(tk.has, tk.done, reached)
+        self.arrived |= reached
         shift = None
         if self.torus is not None:
             pi, pj, dist, shift = periodic_pairs(pos[:n], pos, self.reach, self.torus,
@@ -259,6 +276,9 @@ class Simulation:
             caps = self._place_shapes(pos, vel)
         if self.routes.active:
             self.routes.advance(pos[:n])
+        if self.tasks is not None:  # the planner goes for the task's target
+            self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
+                                             self.routes.plan_goal)
         if caps is not None:
             ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
@@ -386,6 +406,8 @@ class Simulation:
         np.minimum.at(clearance, s.pi, s.dist - touch)
         if s.caps is not None and len(s.ci):
             np.minimum.at(clearance, s.ci, self._cap_gaps(s))
+        if self.tasks is not None:  # a new target, or standing at one: progress restarts
+            self.metrics.restart_progress(self.tasks.renew, self.t)
         path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
@@ -393,14 +415,16 @@ class Simulation:
         self._account_gaps(s, touch, clearance)
         records = self._records(s, clearance)
         m = self.metrics
-        m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], self.goal,
+        goal = self.goal if self.tasks is None else np.where(
+            self.tasks.has[:, None], self.tasks.target, self.goal)
+        m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
                         s.pos[self.persons], ~m.arrived | (m.arrival_time == m.t),
                         ~m.arrived & (m.t - m.last_progress >= m.stuck_window))
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
                     int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view,
-                    *records)
+                    *records, self.task_events)
 
     def _records(self, s: Sensed, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
         """Efficacy, safety violation and deadlock of this step (navground's records):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from apfcc2d.world import navground_scenarios
 from apfcc2d.world.crowdnav import DEFAULTS as CROWDNAV_DEFAULTS
 from apfcc2d.world.social_scenarios import INTERACTIONS
 
@@ -110,6 +111,10 @@ PARAMS: dict[str, dict[str, tuple[Any, str]]] = {
                   "unless given here), checked as an agent's")},
 }
 
+PARAMS.update({kind: {k: (Said(d) if isinstance(d, str) else d, doc)
+                       for k, (d, doc) in keys.items()}
+               for kind, keys in navground_scenarios.param_docs().items()})
+
 EXAMPLES: dict[str, dict[str, Any]] = {
     "circle": {"type": "circle", "n": 8, "radius": 6, "jitter": 0.2},
     "streams": {"type": "streams", "streams": 4, "per_stream": 3, "distance": 8},
@@ -120,6 +125,7 @@ EXAMPLES: dict[str, dict[str, Any]] = {
     "shelves": {"type": "shelves", "rows": 2, "cols": 2, "size": [3, 1], "origin": [-4, -3]},
     "crowdnav": {"type": "crowdnav", "humans": 3},
     "social": {"type": "social", "interaction": "narrow_doorway"},
+    **navground_scenarios.EXAMPLES,
 }
 
 
