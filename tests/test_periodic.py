@@ -1,6 +1,8 @@
 """Periodic worlds (``periodic``): a torus through the engine, neighbours, planners,
 pedestrians, metrics and render."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,9 @@ from apfcc2d.world import WorldError
 from apfcc2d.world.build import build
 
 BLIND = {"type": "apf", "eta": 1e-6, "d_rep": 0.01, "sensing_range": 0.01, "walls": False}
+
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def corridor(off: float = 0.0, planner=None, lane: float = 0.05, **more) -> dict:
@@ -137,3 +142,24 @@ def test_malformed_periodic_worlds_are_refused_in_one_line(bad, says):
     with pytest.raises(WorldError) as e:
         build({**corridor(), **bad})
     assert str(e.value).startswith(says) and "\n" not in str(e.value)
+
+
+def test_orca_is_refused_on_a_torus_and_compare_leaves_it_out(tmp_path):
+    """pyrvo keeps one RVO2 agent per body and has no torus: `run` refuses it in one line
+    (it crashed the process before), and `compare` leaves that pair out, saying so."""
+    import subprocess
+    import sys
+
+    torus, plain = ROOT / "worlds" / "cross_torus.json", ROOT / "worlds" / "head_on.json"
+    r = subprocess.run([sys.executable, "-m", "apfcc2d", "run", str(torus), "--planner", "orca",
+                        "--no-video", "-o", str(tmp_path / "r"), "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "cannot run in a periodic world" in r.stderr and len(r.stderr.splitlines()) == 1
+    r = subprocess.run([sys.executable, "-m", "apfcc2d", "compare", str(torus), str(plain),
+                        "--planners", "orca", "-o", str(tmp_path / "c"), "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "not running orca on cross_torus" in r.stderr
+    rows = (tmp_path / "c" / "compare.csv").read_text().splitlines()
+    assert [x.split(",")[:2] for x in rows[1:]] == [["head_on", "orca"]]

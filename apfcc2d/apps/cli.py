@@ -331,19 +331,36 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cannot_run(worlds: list, planners: list[str]) -> set[tuple[str, str]]:
+    """The (world, planner) pairs that cannot run, each said in one line and left out; a
+    planner that can run none of the worlds is refused (UsageError)."""
+    skip: set[tuple[str, str]] = set()
+    for p in planners:
+        errors = []
+        for w in worlds:
+            try:
+                check_runnable(with_planner(w, p))
+            except WorldError as e:
+                errors.append(e)
+                skip.add((w.name, p))
+        if errors and len(errors) == len(worlds):
+            raise UsageError(f"--planners {p}: {errors[0]}")
+    for w in worlds:
+        for p in planners:
+            if (w.name, p) in skip:
+                print(f"apfcc2d: not running {p} on {w.name}: it cannot run there "
+                      f"(apfcc2d run {w.name} --planner {p} says why)", file=sys.stderr)
+    return skip
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     planners = _planner_list(args.planners)
     worlds = [_robot_overrides(_load(w), args) for w in args.worlds]
 
 
-    for w in worlds:
-        for p in planners:
-            try:
-                check_runnable(with_planner(w, p))
-            except WorldError as e:
-                raise UsageError(f"--planners {p}: {e}") from None
+    skip = _cannot_run(worlds, planners)
     out_dir = _out_dir(Path(args.output), args.force, "compare", args.worlds)
-    rows = compare.compare(worlds, planners, _say_running(args.quiet))
+    rows = compare.compare(worlds, planners, _say_running(args.quiet), skip)
     cols = ["world", "planner", "success", "arrived", "contacts", "min_clearance",
             "time_all_arrived", "path_length", "E"]
     if not args.quiet:

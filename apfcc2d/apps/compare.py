@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -49,10 +49,14 @@ def row(world: World, planner: str, metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def compare(worlds: Sequence[World], planners: Sequence[str],
-            progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+            progress: Callable[[str], None] | None = None,
+            skip: Collection[tuple[str, str]] = ()) -> list[dict[str, Any]]:
+    """One row per world and planner, but the (world name, planner) pairs of ``skip``."""
     rows = []
     for w in worlds:
         for p in planners:
+            if (w.name, p) in skip:
+                continue
             if progress:
                 progress(f"{w.name} / {p}")
             m = run(with_planner(w, p), None, video=False).metrics

@@ -119,6 +119,9 @@ def check_runnable(world: World) -> None:
         if a.planner.type == "orca" and effective_sensing(world.sensing, a.sensing):
             raise WorldError(f"agents[{n}].sensing: planner 'orca' reads every body, not the "
                              "perceived pairs; it cannot run with sensing")
+        if a.planner.type == "orca" and world.periodic is not None:
+            raise WorldError(f"agents[{n}].planner: planner 'orca' keeps one RVO2 agent per "
+                             "body and has no torus; it cannot run in a periodic world")
 
 
 def _motion(world: World, bodies: Bodies) -> ObstacleMotion:
