@@ -61,8 +61,8 @@ def test_without_the_border_term_the_same_walk_goes_into_the_wall(monkeypatch):
 
     blind = Walls.none()
     monkeypatch.setattr(motion._PedestrianGroup, "step", lambda self, pos, vel, radius, n, dt,
-                        walls, _s=motion._PedestrianGroup.step: _s(self, pos, vel, radius, n,
-                                                                   dt, blind))
+                        walls, *more, _s=motion._PedestrianGroup.step: _s(
+                            self, pos, vel, radius, n, dt, blind, *more))
     doc = {"name": "along", "dt": 0.05, "duration": 20, "agents": [ROBOT],
            "obstacles": [wall("w", [[-6, 0], [6, 0]]),
                          walker("p", [-6, 0.45], {"type": "social_force", "goal": [7, 0.25]})]}

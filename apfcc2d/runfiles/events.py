@@ -7,17 +7,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from apfcc2d.runfiles.outputs import commit
 from apfcc2d.runfiles.trajectory import COMPRESSION, part_path
 
 EVENTS = ("reached", "done")
-TASKS_SCHEMA = pa.schema([("t", pa.float64()), ("agent", pa.string()),
-                          ("event", pa.string()), ("index", pa.int64()),
-                          ("x", pa.float64()), ("y", pa.float64()),
-                          ("leg_time", pa.float64())])
+
+
+def tasks_schema():
+    """tasks.parquet's columns (pyarrow loads when the file is written or read)."""
+    import pyarrow as pa
+
+    return pa.schema([("t", pa.float64()), ("agent", pa.string()), ("event", pa.string()),
+                      ("index", pa.int64()), ("x", pa.float64()), ("y", pa.float64()),
+                      ("leg_time", pa.float64())])
 
 
 class TaskEventsWriter:
@@ -32,6 +35,10 @@ class TaskEventsWriter:
             self.parts.append((t, tuple(np.array(e) for e in events)))
 
     def close(self) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        schema = tasks_schema()
         cols: list[list] = [[] for _ in range(7)]
         for t, (row, kind, index, x, y, leg) in self.parts:
             cols[0] += [t] * len(row)
@@ -40,8 +47,8 @@ class TaskEventsWriter:
             for c, v in zip(cols[3:], (index, x, y, leg), strict=True):
                 c += v.tolist()
         table = pa.Table.from_arrays([pa.array(c, type=f.type) for c, f in
-                                      zip(cols, TASKS_SCHEMA, strict=True)],
-                                     schema=TASKS_SCHEMA)
+                                      zip(cols, schema, strict=True)],
+                                     schema=schema)
         tmp = part_path(self.path)
         pq.write_table(table, tmp, compression=COMPRESSION)
         commit(tmp, self.path)
@@ -49,4 +56,6 @@ class TaskEventsWriter:
 
 def read_task_events(path: Path) -> list[dict]:
     """tasks.parquet as a list of rows (dicts)."""
+    import pyarrow.parquet as pq
+
     return pq.read_table(path).to_pylist()
