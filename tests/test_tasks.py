@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from apfcc2d.metrics import keys
 from apfcc2d.recording.runner import run
 from apfcc2d.runfiles.events import read_task_events
 from apfcc2d.sim.simulation import Simulation
@@ -47,6 +48,8 @@ def test_a_loop_never_arrives_and_counts_its_legs():
     assert a["status"] != "arrived" and a["time_to_goal"] is None
     assert a["legs"] >= 4 and m["legs"] == a["legs"]
     assert 1.5 < a["leg_time_mean"] < 4.0
+    assert set(m) == set(keys.SUMMARY) | set(keys.TASK_SUMMARY)  # each key documented
+    assert set(a) == set(keys.AGENT) | {"legs", "leg_time_mean"}
     with pytest.raises(WorldError, match=r"^expect\.reach_goal: agents\[0\]"):
         _world([_agent({"type": "direction", "direction": [1, 0]})],
                expect={"reach_goal": True})

@@ -68,6 +68,10 @@ def outputs_page() -> str:
     parts += _columns("metrics.json: `summary`", "The world's numbers.", keys.SUMMARY)
     parts += _columns("metrics.json: `summary.agents[]`", "Each agent's numbers (the social "
                       "ones: docs/social-metrics.md).", keys.AGENT)
+    parts += _columns("metrics.json: with tasks", "In worlds whose agents have a `task`: "
+                      "`summary` gains these keys", keys.TASK_SUMMARY)
+    parts += _columns("metrics.json: `summary.agents[]` with a task", "An agent with a "
+                      "`task` gains these keys", keys.TASK_AGENT)
     parts += _trajectory()
     return "\n".join(parts)
 

@@ -49,6 +49,11 @@ SUMMARY = {  # summary: the world's numbers
     "E_total": "summed accumulated force E of the agents (the paper's eq. 9)",
     "social": "the run's social-navigation numbers (docs/social-metrics.md)",
     "agents": "one entry per agent (below)",
+    "efficacy_mean": "mean over agent-steps up to arrival of the speed toward the target "
+                     "over max_speed (navground's efficacy)",
+    "safety_violation_time": "summed time agents spent with a body inside their safety margin "
+                             "(the planner's `margin`; navground's safety violation) (s)",
+    "max_safety_violation": "the deepest a body reached into an agent's safety margin (m)",
 }
 
 AGENT = {  # summary.agents[]: each agent's numbers
@@ -87,4 +92,21 @@ AGENT = {  # summary.agents[]: each agent's numbers
     "time_not_moving": "time it stood still before arriving (s; HuNavSim)",
     "deadlock_time": "time without progress for the stuck window while not arrived (s)",
     "deadlock": "it was ever deadlocked",
+    "efficacy": "mean over its steps up to arrival of its speed toward the target over "
+                "max_speed (navground's efficacy)",
+    "safety_violation_time": "time it had a body inside its safety margin (s)",
+    "max_safety_violation": "the deepest a body reached into its safety margin (m)",
+}
+
+
+TASK_SUMMARY = {  # summary, in worlds whose agents have a `task` only
+    "legs": "targets the agents' tasks reached (task legs), all agents together",
+    "leg_time_mean": "mean time of a leg, from leaving a target (or the start) to reaching "
+                     "the next (s); null without legs",
+}
+
+TASK_AGENT = {  # summary.agents[], for an agent with a `task` only
+    "legs": "waypoints or random task: targets reached",
+    "leg_time_mean": "waypoints or random task: mean time of its legs (s)",
+    "along": "direction task: the way gone along its direction (m)",
 }
