@@ -119,6 +119,23 @@ def test_route_exists_and_keeps_its_clearance():
     assert length < 2 * 24  # it goes round the trap, not the long way round the world
 
 
+def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_alone():
+    from apfcc2d.world import routes
+
+    doc = _trap(route="visibility", clearance=0.3)
+    doc["agents"] += [{"id": "s", "start": [1, -12], "goal": [1, 12], "route": "visibility",
+                       "clearance": 0.3},
+                      {"id": "v", "start": [-1, -12], "goal": [-1, 12], "route": "visibility",
+                       "clearance": 0.6}]
+    routes._GRAPHS.clear()
+    both = build(doc)
+    assert len(routes._GRAPHS) == 2  # two growths (0.5 + 0.3, 0.5 + 0.6), not three agents
+    for k in range(3):  # each alone, from an empty cache: the same points
+        routes._GRAPHS.clear()
+        alone = build({**doc, "agents": [doc["agents"][k]]})
+        assert alone.agents[0].path == both.agents[k].path
+
+
 def test_no_route_is_refused():
     doc = _trap(route="visibility", clearance=0.2)
     doc["obstacles"].append({"id": "block", "shape": "polyline", "radius": 0.5,

@@ -111,8 +111,10 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
         return []
     _check_loops(occ)
 
+    rows = occ.tolist()  # Python floats: march_hard calls back once per pixel corner
+
     def sample(p) -> float:
-        return float(occ[int(round(p[1])), int(round(p[0]))])
+        return rows[round(p[1])][round(p[0])]
 
     loops = march_hard(pymunk.BB(0, 0, w + 1, h + 1), w + 2, h + 2, 0.5, sample)
     region = shapely.Polygon()

@@ -12,6 +12,8 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -44,6 +46,56 @@ def _corners(g) -> np.ndarray:
         np.zeros((0, 2))
 
 
+class _Graph(NamedTuple):
+    """What every route through one static geometry at one growth shares: the grown
+    geometry (prepared), the free corners, which corner pairs see each other (the pairs
+    of ``np.triu_indices``), the original geometry grown by nothing, and ``_centred``'s."""
+
+    blocked: Any
+    corners: np.ndarray
+    seen: np.ndarray
+    solid: Any
+
+
+#: the graphs of the last few (geometry, bounds, growth): agents of one world share one
+_GRAPHS: OrderedDict[tuple, _Graph] = OrderedDict()
+_KEEP = 8
+
+
+def _graph(geoms: list, bounds, grow: float) -> _Graph:
+    """The corner graph of ``geoms`` grown by ``grow``, built once per geometry, bounds and
+    growth (the lines between every two corners are most of a route's cost; the agents of
+    a world mostly share one growth)."""
+    import shapely
+
+    key = (tuple(shapely.to_wkb(g) for g in geoms),
+           None if bounds is None else tuple(map(tuple, bounds)), float(grow))
+    if key in _GRAPHS:
+        _GRAPHS.move_to_end(key)
+        return _GRAPHS[key]
+    blocked = _blocked(geoms, bounds, grow)
+    shapely.prepare(blocked)
+    # corners a little further out, so that the chord between two neighbouring corners
+    # also clears the blocked polygon (its corners lie at grow * GROW)
+    corners = _corners(_blocked(geoms, bounds, grow * GROW + 1e-4))
+    if len(corners):
+        free_c = ~shapely.intersects(blocked, shapely.points(corners))
+        corners = corners[free_c]
+        if bounds is not None:
+            (x0, y0), (x1, y1) = bounds
+            inb = ((corners[:, 0] > x0) & (corners[:, 0] < x1) & (corners[:, 1] > y0)
+                   & (corners[:, 1] < y1))
+            corners = corners[inb]
+    ii, jj = np.triu_indices(len(corners), 1)
+    seen = np.zeros(0, bool) if not len(ii) else ~shapely.intersects(
+        blocked, shapely.linestrings(np.stack([corners[ii], corners[jj]], axis=1)))
+    graph = _Graph(blocked, corners, seen, _solid(geoms, bounds))
+    _GRAPHS[key] = graph
+    while len(_GRAPHS) > _KEEP:
+        _GRAPHS.popitem(last=False)
+    return graph
+
+
 def visibility_route(start, goal, geoms: list, bounds, radius: float,
                      clearance: float) -> list[tuple[float, float]] | None:
     """The shortest route from start to goal keeping radius + clearance from every static
@@ -55,26 +107,16 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     from scipy.sparse.csgraph import dijkstra
 
     grow = radius + clearance
-    blocked = _blocked(geoms, bounds, grow)
-    shapely.prepare(blocked)
-    # corners a little further out, so that the chord between two neighbouring corners
-    # also clears the blocked polygon (its corners lie at grow * GROW)
-    nodes_g = _blocked(geoms, bounds, grow * GROW + 1e-4)
-    corners = _corners(nodes_g)
-    if len(corners):
-        free_c = ~shapely.intersects(blocked, shapely.points(corners))
-        corners = corners[free_c]
-        if bounds is not None:
-            (x0, y0), (x1, y1) = bounds
-            inb = ((corners[:, 0] > x0) & (corners[:, 0] < x1) & (corners[:, 1] > y0)
-                   & (corners[:, 1] < y1))
-            corners = corners[inb]
+    g = _graph(geoms, bounds, grow)
+    blocked, corners = g.blocked, g.corners
     ends = np.array([start, goal], float)
     pts = np.concatenate([ends, corners])
     k = len(pts)
     ii, jj = np.triu_indices(k, 1)
-    lines = shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1))
-    ok = ~shapely.intersects(blocked, lines)
+    # the pairs in triu order: the start's (row 0), the goal's (row 1), then the corners'
+    e_ii, e_jj = ii[: 2 * k - 3], jj[: 2 * k - 3]
+    lines = shapely.linestrings(np.stack([pts[e_ii], pts[e_jj]], axis=1))
+    ok = np.concatenate([~shapely.intersects(blocked, lines), g.seen])
     # A start or goal inside the grown geometry (closer than radius + clearance) may still
     # leave by a straight leg that keeps the gap it has.
     for e in (0, 1):
@@ -83,8 +125,8 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
             gap = max(0.0, float(shapely.distance(p, _blocked(geoms, bounds, 0.0)))
                       if geoms or bounds is not None else grow)
             own = _blocked(geoms, bounds, min(grow, gap * 0.99 / GROW))
-            legs = (ii == e) | (jj == e)
-            ok[legs] = ~shapely.intersects(own, lines[legs])
+            legs = (e_ii == e) | (e_jj == e)
+            ok[: len(legs)][legs] = ~shapely.intersects(own, lines[legs])
     length = np.hypot(*(pts[ii] - pts[jj]).T)
     ii, jj, length = ii[ok], jj[ok], length[ok]
     graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
@@ -97,7 +139,7 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
         at = int(pred[at])
     route.reverse()
     route[-1] = (float(goal[0]), float(goal[1]))
-    return _merged(tuple(start), _centred(tuple(start), route, geoms, bounds, blocked))
+    return _merged(tuple(start), _centred(tuple(start), route, g.solid, blocked))
 
 
 def _merged(start, route: list, gap: float = 0.3) -> list:
@@ -111,21 +153,32 @@ def _merged(start, route: list, gap: float = 0.3) -> list:
     return out
 
 
-def _centred(start, route: list, geoms: list, bounds, blocked, reach: float = 2.0,
-             step: float = 0.05) -> list:
-    """Each corner of the route pushed away from the geometry it turns around, for as long
-    as that increases its clearance (up to ``reach``): a corner beside a door jamb moves to
-    the middle of the door. The legs stay in the free space."""
+def _solid(geoms: list, bounds):
+    """The static geometry and a band around the bounds, prepared, as ``_centred`` pushes
+    corners from it (None: nothing to push from)."""
     import shapely
 
     if not geoms and bounds is None:
-        return route
+        return None
     solid = shapely.union_all(geoms) if geoms else shapely.Polygon()
     if bounds is not None:
         (x0, y0), (x1, y1) = bounds
         box = shapely.box(x0, y0, x1, y1)
         solid = shapely.union_all([solid, box.buffer(1.0).difference(box)])
     shapely.prepare(solid)
+    return solid
+
+
+def _centred(start, route: list, solid, blocked, reach: float = 2.0,
+             step: float = 0.05) -> list:
+    """Each corner of the route pushed away from the geometry it turns around (``solid``,
+    from ``_solid``), for as long as that increases its clearance (up to ``reach``): a
+    corner beside a door jamb moves to the middle of the door. The legs stay in the free
+    space."""
+    import shapely
+
+    if solid is None:
+        return route
     pts = [start, *route]
     for k in range(1, len(pts) - 1):
         p = np.array(pts[k], float)
