@@ -6,7 +6,11 @@ the work (tests and benchmarks of the kernels); unset (``auto``) numba only once
 call site runs numpy while its work is below its floor, and above it numpy too until numpy
 has spent
 ``LOAD_S`` seconds on such work, what importing numba and loading its cached kernels costs
-(so a short run never pays for numba, and a long one pays it once). numba is imported
+(so a short run never pays for numba, and a long one pays it once), and only if the rest
+of the run can pay the load back: a simulation says each step about how many steps it
+has left (``horizon``), and numba is loaded when numpy's time per step on such work, over
+those steps, would save at least ``LOAD_S`` at numba's ``SAVED`` share (a small crowd
+that has half its run to go and whose crowding thins out keeps numpy). numba is imported
 only then. The first compile of a process says so in one line (``compile_notice``), and a
 cache folder that cannot be written is reported once (``check_cache_dir``).
 
@@ -24,14 +28,21 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-# s: about what importing numba and loading the cached kernels a run uses costs (0.46 s
-# of CPU on the project's 2-core machine, measured with other jobs running); numpy must
-# have spent this much on work above a floor before numba pays
-LOAD_S = 0.6
+# s: about what importing numba and loading the cached kernels a run uses costs on the
+# project's 2-core machine (0.31 s import, 0.05 s the module, 0.37 s the first call of
+# the union escape's kernel, measured warm); numpy must have spent this much on work above
+# a floor before numba pays
+LOAD_S = 0.75
+# the share of numpy's time numba's kernels save where the choice is close (0.69 to 0.79
+# measured on circle_16, junction and pillars_ring; more for large crowds)
+SAVED = 0.75
 # s: about what compiling the kernels a run needs from a cold cache takes on that machine
 # (tools/bench_paid.py's first run of a ring, cold against warm)
 COMPILE_S = 30
 _spent = {"s": 0.0}
+#: the run's clock as ``horizon`` sets it: steps so far, the step numpy was first charged,
+#: and the steps left (None: unknown, as outside a simulation: never the reason to wait)
+_clock: dict[str, Any] = {"step": 0, "first": None, "left": None}
 _said: set[str] = set()
 _ready = {"numba": False}
 
@@ -54,12 +65,41 @@ def pays(work: int, floor: int) -> bool:
     m = mode()
     if m != "auto":
         return m == "1"
-    return work >= floor and _spent["s"] >= LOAD_S
+    return work >= floor and _spent["s"] >= LOAD_S and _pays_back()
+
+
+def _pays_back() -> bool:
+    """Whether the steps left, at numpy's time per step on work above a floor so far,
+    would save ``LOAD_S`` with numba."""
+    left, first = _clock["left"], _clock["first"]
+    if left is None or first is None:
+        return True
+    per_step = _spent["s"] / max(1, _clock["step"] - first + 1)
+    return SAVED * per_step * left >= LOAD_S
+
+
+def new_run() -> None:
+    """A new simulation: its steps left are unknown until its first step says."""
+    _clock["left"] = None
+
+
+def horizon(steps_left: int | None) -> None:
+    """A simulation's step: about how many steps the run has left (None: unknown)."""
+    _clock["step"] += 1
+    _clock["left"] = steps_left
+
+
+def counting() -> bool:
+    """Whether ``horizon``'s steps left are used: numpy has been charged, numba is not
+    loaded, and the choice is ``auto`` (a simulation estimates them only then)."""
+    return _clock["first"] is not None and not _ready["numba"] and mode() == "auto"
 
 
 def charge(seconds: float) -> None:
     """Add the time numpy spent on work above a floor (``pays`` counts it)."""
     _spent["s"] += seconds
+    if _clock["first"] is None:
+        _clock["first"] = _clock["step"]
 
 
 def timed(fn: Callable[..., Any], *args: Any) -> Any:

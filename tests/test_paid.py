@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from apfcc2d import fastpath
@@ -54,6 +55,35 @@ def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):
     monkeypatch.setenv("APFCC2D_NUMBA", "1")
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
     assert fastpath.pays(1, 64)  # wherever installed, whatever the work
+
+
+def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeypatch):
+    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    for _ in range(100):  # 100 steps of numpy above the floor, twice LOAD_S in all
+        fastpath.horizon(25)
+        fastpath.charge(fastpath.LOAD_S / 50)
+    assert not fastpath.pays(10_000, 64)  # 25 more such steps cannot save the load
+    fastpath.horizon(100)
+    assert fastpath.pays(10_000, 64)  # 100 more can
+    fastpath.new_run()
+    assert fastpath.pays(10_000, 64)  # no run says how long it has left: spend alone
+
+
+def test_the_steps_left_are_the_duration_or_the_slowest_way_to_a_goal():
+    from apfcc2d.sim.simulation import Simulation
+    from apfcc2d.world import build
+
+    doc = {"name": "t", "dt": 0.1, "duration": 100, "control": "velocity",
+           "agents": [{"id": "a", "start": [0, 0], "goal": [10, 0], "max_speed": 2.0},
+                      {"id": "b", "start": [0, 5], "goal": [3, 5], "max_speed": 1.0}]}
+    sim = Simulation(build(doc))
+    assert sim._steps_left(np.array([10.0, 3.0])) == 51  # a: 10 m at 2 m/s, 5 s
+    sim.arrived[:] = True
+    assert sim._steps_left(np.array([0.0, 0.0])) == 0
+    sim = Simulation(build({**doc, "stop_when_arrived": False}))
+    assert sim._steps_left(np.array([10.0, 3.0])) == sim.world.steps
 
 
 def test_the_first_compile_of_a_kernel_says_so_once(capsys, monkeypatch):

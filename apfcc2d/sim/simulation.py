@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import fastpath
 from apfcc2d.behaviors.tasks import TaskTable, ahead_in
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
@@ -207,6 +208,7 @@ class Simulation:
         self.k = 0
         self.t = 0.0
         self._prev_pos: np.ndarray | None = None
+        fastpath.new_run()
         self._robots(world, b)
         self._social(b)
 
@@ -406,6 +408,7 @@ class Simulation:
     def observe(self) -> Step:
         """Sense and plan at the current time, and account the step in the metrics."""
         s = self.sense()
+        fastpath.horizon(self._steps_left(s.goal_dist) if fastpath.counting() else None)
         out = self.plan(s)
         n = self.n
         clearance = np.full(n, np.inf)
@@ -432,6 +435,19 @@ class Simulation:
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
                     int(self.engine.contacts.sum()), s.heading, s.omega, s.lidar, seen, view,
                     *records, self.task_events, self.motion.task_events)
+
+    def _steps_left(self, goal_dist: np.ndarray) -> int:
+        """About how many steps the run has left (for ``fastpath``: whether numba can pay
+        its load back): its duration's, or, when it stops once all have arrived, the
+        slowest agent's straight way to its goal at full speed, whichever is fewer."""
+        left = self.world.steps - self.k
+        if not self.world.stop_when_arrived:
+            return left
+        go = ~self.arrived
+        if not go.any():
+            return 0
+        eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
+        return min(left, int(eta / self.world.dt) + 1)
 
     def _records(self, s: Sensed, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
         """Efficacy, safety violation and deadlock of this step (navground's records):
