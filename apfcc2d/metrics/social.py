@@ -151,16 +151,35 @@ class SocialMetrics:
             return
         zone = self.radius + ITR_MARGIN
         best = np.full(self.n, np.inf)
-        for fut in future:  # the next k steps (five in CrowdNav++), not a loop over agents
-            i, j = _pairs(q, fut, float(zone.max()), self.torus)
-            d = _gap(self.torus, q[i], fut[j])
-            gap_then = (_gap(self.torus, q[i], seen_at[j]) - self.radius[i]
-                        - self.person_radius[j])
-            hit = (d < zone[i]) & (gap_then <= self.range[i])
-            np.minimum.at(best, i[hit], d[hit])
+        p = len(seen_at)
+        every = np.concatenate(future)  # the next k steps' persons, one after another
+        if self._dense_at_once(len(q), p, every):
+            # the pairs _pairs finds step by step (the same dense cut-off), in one matrix
+            i, jj = _dense(q, every, float(zone.max()), self.torus)
+            self._hits(best, q, seen_at, every[jj], i, jj % p, zone)
+        else:
+            for fut in future:  # the next k steps (five in CrowdNav++), not over agents
+                i, j = _pairs(q, fut, float(zone.max()), self.torus)
+                self._hits(best, q, seen_at, fut[j], i, j, zone)
         hit = going & np.isfinite(best)
         self.intrusions += hit
         self.intrusion_dist += np.where(hit, best, 0.0)
+
+    def _dense_at_once(self, n: int, p: int, every: np.ndarray) -> bool:
+        """Whether ``_pairs`` takes each future step densely (so all of them can go in one
+        matrix, of a bounded size)."""
+        if len(every) * n > 10 * DENSE_CELLS:
+            return False
+        return self.torus is not None or (n * p <= DENSE_CELLS and np.isfinite(every).all())
+
+    def _hits(self, best: np.ndarray, q: np.ndarray, seen_at: np.ndarray, there: np.ndarray,
+              i: np.ndarray, j: np.ndarray, zone: np.ndarray) -> None:
+        """Pairs (agent i, person j, the person then at ``there``): the least centre
+        distance of each agent's intrusions into ``best``."""
+        d = _gap(self.torus, q[i], there)
+        gap_then = _gap(self.torus, q[i], seen_at[j]) - self.radius[i] - self.person_radius[j]
+        hit = (d < zone[i]) & (gap_then <= self.range[i])
+        np.minimum.at(best, i[hit], d[hit])
 
     def finish(self) -> None:
         """Judge the last steps with the future they had (once, at the end of a run)."""
