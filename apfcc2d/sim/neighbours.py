@@ -12,7 +12,9 @@ import numpy as np
 
 from apfcc2d import fastpath
 
-DENSE_CELLS = 20_000  # agents x bodies up to which the dense matrix is the cheapest
+# agents x bodies up to which the dense matrix is used: the cheapest up to about 20,000,
+# and up to 256 x 256 (0.35 against the trees' 0.2 ms) it spares scipy's import (0.34 s)
+DENSE_CELLS = 65_536
 GRID_BODIES = 128  # bodies from which the numba grid beats the k-d trees
 
 

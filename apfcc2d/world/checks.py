@@ -94,7 +94,8 @@ def check_semantics(w: World) -> None:
     check_shape_overlaps(w)
 
 
-DENSE = 4096  # pairs up to which a dense distance matrix beats k-d trees (and scipy's import)
+DENSE = 65_536  # cells (points squared) up to which a dense distance matrix is cheaper
+# than k-d trees and scipy's import (0.34 s): a ring of 256 agents is checked in 2 ms
 
 
 def _close_pairs(p: np.ndarray, reach: float) -> np.ndarray:
