@@ -91,23 +91,34 @@ class Routes:
         at0 = self.route_at
         yielding = (self.standoffs.yielding.copy() if self.standoffs is not None
                     else np.zeros(self.n, bool))
-        for _ in range(2):  # at most two points per step
+        behind = None
+        for k in range(2):  # at most two points per step
             more = self.has_route & (self.route_at + 1 < self.route_len)
             if not more.any():
                 break
             cur = self.route[rows, self.route_at]
-            near = np.hypot(*(pos - cur).T) < self.waypoint_tol
+            dist = np.hypot(*(pos - cur).T)
+            near = dist < self.waypoint_tol
             nxt = self.route[rows, np.minimum(self.route_at + 1, self.route_len - 1)]
             seen = np.zeros(self.n, bool)
             cand = np.flatnonzero(more & ~near)
-            if len(cand):
-                seen[cand] = self._in_sight(pos[cand], nxt[cand], self.sight_r[cand])
+            # the first time round, the sight of the current points (``_check_sight``'s) in
+            # the same search: row by row, so each row is what a search of its own gives
+            far = np.flatnonzero(self.has_route & (dist > self.waypoint_tol)) if k == 0 \
+                else cand[:0]
+            if len(cand) or len(far):
+                vis = self._in_sight(np.concatenate([pos[cand], pos[far]]),
+                                     np.concatenate([nxt[cand], cur[far]]),
+                                     np.concatenate([self.sight_r[cand], np.zeros(len(far))]))
+                seen[cand] = vis[: len(cand)]
+                if k == 0:
+                    behind = (far, ~vis[len(cand):])
             step = more & (near | seen) & ~yielding
             if not step.any():
                 break
             self.route_at = self.route_at + step
         self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
-        self._check_sight(pos, rows)
+        self._check_sight(pos, rows, behind, self.route_at != at0)
         # The planner's goal: toward the current point, as far away as the goal is along
         # the route (an attraction that fades near every waypoint would stall the agent
         # before each door); the goal itself once it is the current point.
@@ -125,15 +136,22 @@ class Routes:
             back = self.standoffs.yielding & ~yielding & (self.route_at > 0)
             self.route_at = self.route_at - back
 
-    def _check_sight(self, pos: np.ndarray, rows: np.ndarray) -> None:
+    def _check_sight(self, pos: np.ndarray, rows: np.ndarray,
+                     behind: tuple[np.ndarray, np.ndarray] | None = None,
+                     moved_on: np.ndarray | None = None) -> None:
         """Count the steps each agent has been behind static geometry from its current
         point (the straight line to it crosses a wall: not an agent beside a door jamb,
         whose line only grazes it) without coming closer to it; re-plan those that have
-        for ``replan_steps``."""
+        for ``replan_steps``. ``behind``: (agents, blocked) already searched from the
+        points they had before ``moved_on`` (only those who moved on are searched again)."""
         wp = self.route[rows, self.route_at]
         d = np.hypot(*(pos - wp).T)
         cand = np.flatnonzero(self.has_route & (d > self.waypoint_tol))
         blocked = np.zeros(self.n, bool)
+        if behind is not None:
+            blocked[behind[0]] = behind[1]
+            blocked &= ~moved_on
+            cand = cand[moved_on[cand]]
         if len(cand):
             blocked[cand] = ~self._in_sight(pos[cand], wp[cand], np.zeros(len(cand)))
         closer = d < self.lost_best - REPLAN_PROGRESS
@@ -182,10 +200,10 @@ class Routes:
             a, b = self.static_caps
             ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
             d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
-            np.logical_or.at(blocked, ii, d <= 0.0)
+            blocked |= (d <= 0.0).reshape(k, len(caps)).any(axis=1)  # rows ii: k blocks
         circ = self._static_circles
         if len(circ):
             ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
             _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
-            np.logical_or.at(blocked, ii, d - self.body_r[cc] - r[ii] <= 0.0)
+            blocked |= (d - self.body_r[cc] - r[ii] <= 0.0).reshape(k, len(circ)).any(axis=1)
         return ~blocked
