@@ -43,6 +43,8 @@ _spent = {"s": 0.0}
 #: the run's clock as ``horizon`` sets it: steps so far, the step numpy was first charged,
 #: and the steps left (None: unknown, as outside a simulation: never the reason to wait)
 _clock: dict[str, Any] = {"step": 0, "first": None, "left": None}
+#: per call site (its own kernel, its own load): numpy's seconds, the step first charged
+_sites: dict[str, list] = {}
 _said: set[str] = set()
 _ready = {"numba": False}
 
@@ -58,23 +60,25 @@ def numba_allowed() -> bool:
     return mode() != "0"
 
 
-def pays(work: int, floor: int) -> bool:
+def pays(work: int, floor: int, site: str = "") -> bool:
     """Whether a call site with this much work (pairs, bodies) should run numba: in
-    ``auto`` never below its floor (numpy is as fast there) and only once numpy has spent
-    ``LOAD_S`` on work above a floor; always with ``APFCC2D_NUMBA=1``."""
+    ``auto`` never below its floor (numpy is as fast there), only once numpy has spent
+    ``LOAD_S`` on work above a floor, and only if that site's own numpy time per step
+    (``charge``'s ``site``) over the steps left pays its kernel's load back; always with
+    ``APFCC2D_NUMBA=1``."""
     m = mode()
     if m != "auto":
         return m == "1"
-    return work >= floor and _spent["s"] >= LOAD_S and _pays_back()
+    return work >= floor and _spent["s"] >= LOAD_S and _pays_back(site)
 
 
-def _pays_back() -> bool:
-    """Whether the steps left, at numpy's time per step on work above a floor so far,
-    would save ``LOAD_S`` with numba."""
-    left, first = _clock["left"], _clock["first"]
+def _pays_back(site: str) -> bool:
+    """Whether the steps left, at the site's numpy time per step on work above its floor
+    so far, would save ``LOAD_S`` with numba."""
+    left, (spent, first) = _clock["left"], _sites.get(site, (0.0, None))
     if left is None or first is None:
         return True
-    per_step = _spent["s"] / max(1, _clock["step"] - first + 1)
+    per_step = spent / max(1, _clock["step"] - first + 1)
     return SAVED * per_step * left >= LOAD_S
 
 
@@ -90,23 +94,26 @@ def horizon(steps_left: int | None) -> None:
 
 
 def counting() -> bool:
-    """Whether ``horizon``'s steps left are used: numpy has been charged, numba is not
-    loaded, and the choice is ``auto`` (a simulation estimates them only then)."""
-    return _clock["first"] is not None and not _ready["numba"] and mode() == "auto"
+    """Whether ``horizon``'s steps left are used: numpy has been charged and the choice
+    is ``auto`` (a simulation estimates them only then)."""
+    return _clock["first"] is not None and mode() == "auto"
 
 
-def charge(seconds: float) -> None:
-    """Add the time numpy spent on work above a floor (``pays`` counts it)."""
+def charge(seconds: float, site: str = "") -> None:
+    """Add the time numpy spent on work above a floor (``pays`` counts it), at a call
+    site (its own kernel: ``pays``'s ``site``)."""
     _spent["s"] += seconds
     if _clock["first"] is None:
         _clock["first"] = _clock["step"]
+    at = _sites.setdefault(site, [0.0, _clock["step"]])
+    at[0] += seconds
 
 
-def timed(fn: Callable[..., Any], *args: Any) -> Any:
-    """``fn(*args)``, its time charged to numpy (``charge``)."""
+def timed(fn: Callable[..., Any], *args: Any, site: str = "") -> Any:
+    """``fn(*args)``, its time charged to numpy at ``site`` (``charge``)."""
     t0 = time.perf_counter()
     out = fn(*args)
-    charge(time.perf_counter() - t0)
+    charge(time.perf_counter() - t0, site)
     return out
 
 

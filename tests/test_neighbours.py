@@ -48,11 +48,11 @@ def test_small_worlds_dense_pairs_equal_kd_tree_pairs(seed: int) -> None:
     from apfcc2d.metrics.social import _pairs as social_pairs
 
     rng = np.random.default_rng(seed)
-    m = int(rng.integers(2, 120))
+    m = int(rng.integers(2, 120)) if seed < 4 else 256  # the largest that stays dense
     b = rng.uniform(-20, 20, (m, 2))
     if seed % 2:
         b = np.round(b * 2) / 2
-    a = b[: int(rng.integers(1, m + 1))]
+    a = b[: int(rng.integers(1, m + 1))] if seed < 4 else b
     assert len(a) * m <= neighbours.DENSE_CELLS
     got, ref = neighbours.dense_pairs(a, b, 3.0), neighbours._kd_pairs(a, b, 3.0)
     assert len(ref[0]) > 0

@@ -46,6 +46,8 @@ def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
 
 def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
     monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
     assert not fastpath.pays(10_000, 64)  # numpy has spent nothing yet
     fastpath.charge(fastpath.LOAD_S)
@@ -61,12 +63,15 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
     monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
     monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
     for _ in range(100):  # 100 steps of numpy above the floor, twice LOAD_S in all
         fastpath.horizon(25)
         fastpath.charge(fastpath.LOAD_S / 50)
+        fastpath.charge(fastpath.LOAD_S / 1000, "grid")  # another site, little work
     assert not fastpath.pays(10_000, 64)  # 25 more such steps cannot save the load
     fastpath.horizon(100)
     assert fastpath.pays(10_000, 64)  # 100 more can
+    assert not fastpath.pays(10_000, 64, "grid")  # but not the little work's own kernel
     fastpath.new_run()
     assert fastpath.pays(10_000, 64)  # no run says how long it has left: spend alone
 

@@ -1,8 +1,8 @@
 """Neighbour search: which bodies each agent can see. The path follows the work, and all
 give the same pairs, order and distances bit for bit: a dense distance matrix in numpy
-for small worlds (up to ``DENSE_CELLS`` agent-body cells), k-d trees rebuilt every step
-for larger ones, and with numba, once it pays (``fastpath.pays``), a uniform grid
-(``neighbour_grid``) from ``GRID_BODIES`` bodies."""
+for small worlds (up to ``DENSE_CELLS`` agent-body cells, beyond ``CHEAPEST_CELLS`` only
+until the grid pays), k-d trees rebuilt every step for larger ones, and with numba, once it
+pays (``fastpath.pays``), a uniform grid (``neighbour_grid``) from ``GRID_BODIES`` bodies."""
 
 from __future__ import annotations
 
@@ -12,8 +12,10 @@ import numpy as np
 
 from apfcc2d import fastpath
 
-# agents x bodies up to which the dense matrix is used: the cheapest up to about 20,000,
-# and up to 256 x 256 (0.35 against the trees' 0.2 ms) it spares scipy's import (0.34 s)
+# agents x bodies up to which the dense matrix is the cheapest; up to DENSE_CELLS (256 x
+# 256: 0.35 against the trees' 0.2 ms) it spares scipy's import (0.34 s) until the numba
+# grid pays
+CHEAPEST_CELLS = 20_000
 DENSE_CELLS = 65_536
 GRID_BODIES = 128  # bodies from which the numba grid beats the k-d trees
 
@@ -51,14 +53,15 @@ def neighbour_pairs(
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
     finite = np.isfinite(agent_pos).all() and np.isfinite(body_pos).all()
-    if finite and n * m <= DENSE_CELLS:
+    if finite and n * m <= CHEAPEST_CELLS:
         return dense_pairs(agent_pos, body_pos, reach)
     big = finite and m >= GRID_BODIES
-    if big and fastpath.pays(m, GRID_BODIES) and (grid := _grid()) is not None:
+    if big and fastpath.pays(m, GRID_BODIES, "grid") and (grid := _grid()) is not None:
         return grid(agent_pos, body_pos, reach)
-    if big and fastpath.numba_allowed():  # the trees' time counts toward numba paying
-        return fastpath.timed(_kd_pairs, agent_pos, body_pos, reach)
-    return _kd_pairs(agent_pos, body_pos, reach)
+    near = dense_pairs if finite and n * m <= DENSE_CELLS else _kd_pairs
+    if big and fastpath.numba_allowed():  # numpy's time counts toward the grid paying
+        return fastpath.timed(near, agent_pos, body_pos, reach, site="grid")
+    return near(agent_pos, body_pos, reach)
 
 
 def _kd_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
