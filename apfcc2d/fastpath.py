@@ -45,6 +45,8 @@ _spent = {"s": 0.0}
 _clock: dict[str, Any] = {"step": 0, "first": None, "left": None}
 #: per call site (its own kernel, its own load): numpy's seconds, the step first charged
 _sites: dict[str, list] = {}
+#: the sites that chose numba once (its load is then spent: they keep it)
+_paid: set[str] = set()
 _said: set[str] = set()
 _ready = {"numba": False}
 
@@ -69,7 +71,12 @@ def pays(work: int, floor: int, site: str = "") -> bool:
     m = mode()
     if m != "auto":
         return m == "1"
-    return work >= floor and _spent["s"] >= LOAD_S and _pays_back(site)
+    if work < floor or _spent["s"] < LOAD_S:
+        return False
+    if site not in _paid and not _pays_back(site):
+        return False
+    _paid.add(site)  # its load is paid from here on: the site keeps numba
+    return True
 
 
 def _pays_back(site: str) -> bool:

@@ -48,6 +48,7 @@ def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
     monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
     monkeypatch.setattr(fastpath, "_sites", {})
+    monkeypatch.setattr(fastpath, "_paid", set())
     monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
     assert not fastpath.pays(10_000, 64)  # numpy has spent nothing yet
     fastpath.charge(fastpath.LOAD_S)
@@ -64,6 +65,7 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
     monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
     monkeypatch.setattr(fastpath, "_sites", {})
+    monkeypatch.setattr(fastpath, "_paid", set())
     for _ in range(100):  # 100 steps of numpy above the floor, twice LOAD_S in all
         fastpath.horizon(25)
         fastpath.charge(fastpath.LOAD_S / 50)
@@ -72,6 +74,9 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
     fastpath.horizon(100)
     assert fastpath.pays(10_000, 64)  # 100 more can
     assert not fastpath.pays(10_000, 64, "grid")  # but not the little work's own kernel
+    fastpath.horizon(1)
+    assert fastpath.pays(10_000, 64)  # once loaded, a site keeps numba to the end
+    assert not fastpath.pays(63, 64)  # above its floor
     fastpath.new_run()
     assert fastpath.pays(10_000, 64)  # no run says how long it has left: spend alone
 
