@@ -128,3 +128,27 @@ def test_segment_distance_is_symmetric_and_bounded(p0, p1, a, b):
     pts = P0 + ts * (P1 - P0)
     _, _, ds = closest_points(pts, np.repeat(A, 11, 0), np.repeat(B, 11, 0))
     assert ds.min() >= d - 1e-9
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_capsule_pairs_measured_every_one_equal_the_trees_candidates(seed, monkeypatch):
+    """Few agents and capsules: every pair measured gives the k-d trees' pairs, in order."""
+    from apfcc2d.sim import capsule_table
+    from apfcc2d.world import build
+
+    rng = np.random.default_rng(seed)
+    walls = [{"id": f"w{k}", "shape": "polyline", "radius": 0.1,
+              "points": rng.uniform(-20, 20, (3, 2)).round(1).tolist()} for k in range(6)]
+    w = build({"name": "t", "agents": [{"id": "a", "start": [0, 30], "goal": [1, 30]}],
+               "obstacles": walls})
+    shapes = capsule_table.Shapes.of(w)
+    search = capsule_table.CapsuleSearch(shapes, 4.0)
+    q = rng.uniform(-22, 22, (12, 2))
+    a, b, _, _ = shapes.place(np.zeros((7, 2)), np.zeros((7, 2)), np.zeros(7))
+    monkeypatch.setattr(capsule_table, "DENSE_PAIRS", 0)
+    tree = search.pairs(q, a, b)
+    monkeypatch.setattr(capsule_table, "DENSE_PAIRS", 10**6)
+    every = search.pairs(q, a, b)
+    assert len(tree[0]) > 0
+    for x, y in zip(tree, every, strict=True):
+        assert x.dtype == y.dtype and np.array_equal(x, y)

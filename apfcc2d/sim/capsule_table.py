@@ -23,6 +23,10 @@ from apfcc2d.planners.capsules import closest_points
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
 
+#: agents x capsules up to which every pair is measured (cheaper than two k-d trees; the
+#: trees' samples miss no pair within reach, so both give the same pairs)
+DENSE_PAIRS = 4096
+
 
 @dataclass(frozen=True)
 class Shapes:
@@ -141,6 +145,10 @@ class CapsuleSearch:
     def pairs(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
         """(agent, capsule) candidates, sorted by (agent, capsule), unique."""
+        c = self.shapes.c
+        if len(q) * c <= DENSE_PAIRS:  # every pair measured: the trees' answer, row by row
+            i, k = np.repeat(np.arange(len(q)), c), np.tile(np.arange(c), len(q))
+            return self._within(q, a, b, i, k)
         from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
 
         ask = self.reach + self.max_r + 0.5 * self.spacing
@@ -157,7 +165,11 @@ class CapsuleSearch:
         i = np.concatenate([f[0] for f in found])
         c = np.concatenate([f[1] for f in found])
         key = np.unique(i * self.shapes.c + c)
-        i, c = key // self.shapes.c, key % self.shapes.c
+        return self._within(q, a, b, key // self.shapes.c, key % self.shapes.c)
+
+    def _within(self, q: np.ndarray, a: np.ndarray, b: np.ndarray, i: np.ndarray,
+                c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The candidate pairs (i, c) whose surface gap is below ``reach``."""
         _, _, dist = closest_points(q[i], a[c], b[c])
         keep = dist - self.shapes.radius[c] < self.reach
         return i[keep].astype(np.intp), c[keep].astype(np.intp)
