@@ -2,7 +2,7 @@
 numba, a busy core, the first run from a cold numba cache, the Circle runs on one thread
 and on numba's default against pyrvo, free flow per step, and the trajectory's size.
 
-    python tools/bench_paid.py [--quick] [--write]
+    python tools/bench_paid.py [--quick] [--write] [--only small|startup|cold|circles]
 
 Every measurement is its own ``apfcc2d`` process, as a user runs it, with Python's bytecode
 cache on (an installed package has it; PYTHONDONTWRITEBYTECODE is dropped for the
@@ -10,7 +10,10 @@ children). ``--write`` puts the tables into docs/benchmarks.md (between ``<!-- p
 and ``<!-- /paid -->``, each under the command that made it, naming the commit) and the raw
 results into ``RAW`` beside it; tests/test_paid.py checks that the two agree.
 ``--quick`` runs every kind of measurement once on small cases, to check the tool (its
-numbers are no results; it never writes). Take results on a quiet machine only.
+numbers are no results; it never writes). ``--only PART`` measures one part alone and
+prints its rows (never writes; ``--only small`` with ``--worlds a,b`` only those worlds,
+``[fast]`` against ``APFCC2D_NUMBA=0`` run by run, without the busy core). Take results on
+a quiet machine only.
 """
 
 from __future__ import annotations
@@ -102,14 +105,18 @@ def small_worlds(quick: bool) -> list[tuple[str, int]]:
     return [(n, k) for n, k in out if k <= SMALL]
 
 
-def measure_small(quick: bool, repeat: int) -> list[dict]:
+def measure_small(quick: bool, repeat: int, names: list[str] | None = None,
+                  busy: bool = True) -> list[dict]:
     rows = []
     for name, agents in small_worlds(quick):
+        if names is not None and name not in names:
+            continue
         path = ROOT / "worlds" / f"{name}.json"
         r = {"world": name, "agents": agents, "fast": run_world(path, env(), repeat),
-             "numpy": run_world(path, env(APFCC2D_NUMBA="0"), repeat),
-             "busy_default": run_world(path, env(), repeat, busy=True),
-             "busy_one": run_world(path, env(NUMBA_NUM_THREADS="1"), repeat, busy=True)}
+             "numpy": run_world(path, env(APFCC2D_NUMBA="0"), repeat)}
+        if busy:
+            r["busy_default"] = run_world(path, env(), repeat, busy=True)
+            r["busy_one"] = run_world(path, env(NUMBA_NUM_THREADS="1"), repeat, busy=True)
         rows.append(r)
         print(f"  {name}: {r}", flush=True)
     return rows
@@ -288,16 +295,42 @@ def write(r: dict) -> None:
     PAGE.write_text(text)
 
 
+def part(only: str, quick: bool, repeat: int, names: list[str] | None) -> None:
+    """One part of the benchmark, printed (``--only``)."""
+    print(f"{only}: commit {commit()}, load average {os.getloadavg()[0]:.2f}", flush=True)
+    if only == "small":
+        rows = measure_small(quick, repeat, names, busy=False)
+        print("| world | agents | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio |")
+        print("|---|---|---|---|---|")
+        for x in rows:
+            print(f"| `{x['world']}` | {x['agents']} | {x['fast']:.2f} | {x['numpy']:.2f} | "
+                  f"{x['fast'] / x['numpy']:.2f} |")
+    elif only == "startup":
+        print(startup(2 if quick else 5))
+    elif only == "cold":
+        cold(quick)
+    else:
+        print(json.dumps(circles(quick), indent=1))
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small cases, once each (no results)")
     ap.add_argument("--write", action="store_true", help="write docs/benchmarks.md and JSON")
+    ap.add_argument("--only", choices=("small", "startup", "cold", "circles"),
+                    help="measure one part alone and print it (never writes)")
+    ap.add_argument("--worlds", help="with --only small: these worlds (comma-separated)")
+    ap.add_argument("--repeat", type=int, default=None, help="runs per median (default 3)")
     a = ap.parse_args()
-    if a.quick and a.write:
-        ap.error("--quick measures no results: it never writes")
+    if (a.quick or a.only) and a.write:
+        ap.error("--quick and --only measure no full result: they never write")
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # every child, bench_cli's too, as a user
     t0 = time.perf_counter()
-    repeat = 1 if a.quick else 3
+    repeat = a.repeat or (1 if a.quick else 3)
+    if a.only:
+        part(a.only, a.quick, repeat, a.worlds.split(",") if a.worlds else None)
+        return
     print("start-up", flush=True)
     r = {"commit": commit(), "repeat": repeat, "startup": startup(2 if a.quick else 5)}
     print("first runs, cold cache", flush=True)

@@ -414,15 +414,16 @@ class Simulation:
         clearance = np.full(n, np.inf)
         touch = self.radius[s.pi] + self.body_r[s.pj]
         np.minimum.at(clearance, s.pi, s.dist - touch)
-        if s.caps is not None and len(s.ci):
-            np.minimum.at(clearance, s.ci, self._cap_gaps(s))
+        cap_gaps = self._cap_gaps(s) if s.caps is not None and len(s.ci) else None
+        if cap_gaps is not None:
+            np.minimum.at(clearance, s.ci, cap_gaps)
         if self.tasks is not None:  # a new target, or standing at one: progress restarts
             self.metrics.restart_progress(self.tasks.renew, self.t)
         path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(path[:n], s.omega[:n])
-        self._account_gaps(s, touch, clearance)
+        self._account_gaps(s, touch, clearance, cap_gaps)
         records = self._records(s, clearance)
         m = self.metrics
         goal = self.goal if self.tasks is None else np.where(
@@ -462,8 +463,10 @@ class Simulation:
         return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
                                            self.safety_margin)
 
-    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray) -> None:
-        """Discomfort and CrowdNav's swept collisions over the step that led here."""
+    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray,
+                      cap_gaps: np.ndarray | None = None) -> None:
+        """Discomfort and CrowdNav's swept collisions over the step that led here
+        (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules)."""
         swept = np.full(self.n, np.inf)
         now = s.pos if s.unrolled is None else s.unrolled
         if self._prev_pos is not None:
@@ -479,8 +482,8 @@ class Simulation:
                 d_prev = d_now - ((now[pj] - prev[pj]) - (now[pi] - prev[pi]))
             gap = swept_gap(d_prev, d_now, touch[c])
             np.minimum.at(swept, pi, gap)
-            if s.caps is not None and len(s.ci):  # capsules: the gap now
-                np.minimum.at(swept, s.ci, self._cap_gaps(s))
+            if cap_gaps is not None:  # capsules: the gap now
+                np.minimum.at(swept, s.ci, cap_gaps)
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = now
 
