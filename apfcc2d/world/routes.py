@@ -3,7 +3,10 @@
 The static geometry (and the outside of the bounds) is grown by the agent's radius plus
 its ``clearance``; the nodes are the corners of that grown geometry (pushed out a hair),
 the edges every straight line that stays in the free space (shapely, one vectorised
-``intersects`` over all candidate lines), and the shortest path is scipy's Dijkstra.
+``intersects`` over all candidate lines), and the shortest path is scipy's Dijkstra. The
+corners and which of them see each other are kept per geometry, bounds and growth
+(``_graph``): the agents of a world (and a re-planned route) mostly share them, and only
+the lines from their own start and goal are tested.
 
 Growing uses polygons of 4 segments per quarter circle, scaled by 1/cos(pi/16) so that the
 polygon contains the true grown disc: a line outside it keeps at least radius + clearance.
@@ -12,6 +15,7 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from typing import Any, NamedTuple
 
@@ -60,6 +64,7 @@ class _Graph(NamedTuple):
 #: the graphs of the last few (geometry, bounds, growth): agents of one world share one
 _GRAPHS: OrderedDict[tuple, _Graph] = OrderedDict()
 _KEEP = 8
+_LOCK = threading.Lock()  # worlds may be loaded from several threads
 
 
 def _graph(geoms: list, bounds, grow: float) -> _Graph:
@@ -70,9 +75,10 @@ def _graph(geoms: list, bounds, grow: float) -> _Graph:
 
     key = (tuple(shapely.to_wkb(g) for g in geoms),
            None if bounds is None else tuple(map(tuple, bounds)), float(grow))
-    if key in _GRAPHS:
-        _GRAPHS.move_to_end(key)
-        return _GRAPHS[key]
+    with _LOCK:
+        if key in _GRAPHS:
+            _GRAPHS.move_to_end(key)
+            return _GRAPHS[key]
     blocked = _blocked(geoms, bounds, grow)
     shapely.prepare(blocked)
     # corners a little further out, so that the chord between two neighbouring corners
@@ -90,9 +96,10 @@ def _graph(geoms: list, bounds, grow: float) -> _Graph:
     seen = np.zeros(0, bool) if not len(ii) else ~shapely.intersects(
         blocked, shapely.linestrings(np.stack([corners[ii], corners[jj]], axis=1)))
     graph = _Graph(blocked, corners, seen, _solid(geoms, bounds))
-    _GRAPHS[key] = graph
-    while len(_GRAPHS) > _KEEP:
-        _GRAPHS.popitem(last=False)
+    with _LOCK:
+        _GRAPHS[key] = graph
+        while len(_GRAPHS) > _KEEP:
+            _GRAPHS.popitem(last=False)
     return graph
 
 
