@@ -29,7 +29,8 @@ SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
 VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth": 0.0},
             {"step_guard": False}, {"reciprocal": False, "predict": "standing"},
             {"horizon_standing": None, "block": 7}, {"guard_reciprocal": "predicted"},
-            {"lateral": 1.0, "w_partner": 1.0, "horizon_walls": None}]
+            {"lateral": 1.0, "w_partner": 1.0, "horizon_walls": None}, {"commit": 0.0},
+            {"commit": 1.5}]
 
 
 def packed(n: int = 120) -> dict:

@@ -74,6 +74,13 @@ UNION_PARAMS: dict[str, Param] = {
                      "gives up only 1 - cos a of the progress, braking all that it takes "
                      "off; 1: |c - v_apf|, which makes a 30 degree turn cost as much as "
                      "halving the speed"),
+    "commit": Param(0.2, _NONNEG, "union: weight of |c - v|, v the agent's own velocity "
+                    "(a hysteresis): of two ways out that cost about the same, the one it "
+                    "already moves along wins, so it does not flip between them every step "
+                    "(beside a door jamb, a body it may pass on either side); larger "
+                    "answers a new threat later; at most min(lateral, 1), so that away from "
+                    "every cone v_apf stays the best candidate (the triangle inequality) and "
+                    "``threat_only`` exact; 0: off"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),

@@ -5,9 +5,10 @@ v_apf enter its cone within the horizon, or touch within the step), then per thr
 agent its candidates, scored against all of its pairs in one pass that vectorises across
 the candidates, and the first within ``escape.TIE`` of the least cost. Two things keep the
 work down without changing any choice:
-- a candidate costs at least its distance from v_apf (urgencies are >= 0), so once v_apf
-  and standing still are scored (``_bound``), every candidate farther from v_apf than the
-  better of them plus TIE is skipped: it can never be within TIE of the least;
+- a candidate costs at least its ``_base`` (its distance from v_apf and its commitment,
+  urgencies being >= 0), so once v_apf and standing still are scored (``_bound``), every
+  candidate whose base exceeds the better of them plus TIE is skipped: it can never be
+  within TIE of the least;
 - ``escape.collision_rate``'s form, 1 / ttc = (B + sqrt(disc)) / cc with 1 / cc per pair,
   needs one square root and no division per pair and candidate.
 Every value that is computed repeats numpy's operations one by one, in the same order,
@@ -120,12 +121,25 @@ def _dev(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: fl
 
 
 @nb.njit(cache=True)
-def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lo: int, up: int,
-          pf: np.ndarray, wu: float, wb: bool, cfg: np.ndarray, col: np.ndarray
-          ) -> tuple[float, bool]:
-    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up, as
-    ``escape.candidate_costs`` scores it; (INF, True) if it fails the step guard. cfg:
-    w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no guard), lateral."""
+def _base(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: float,
+          ox: float, oy: float, commit: float) -> float:
+    """``_dev`` plus ``numpy_path.commitment``: commit * |c - v|, (ox, oy) the agent's own
+    velocity (nothing added when commit is 0, as numpy adds nothing)."""
+    dev = _dev(x, y, vx, vy, ux, uy, lat)
+    if commit == 0.0:
+        return dev
+    ex, ey = x - ox, y - oy
+    return dev + commit * np.sqrt(ex * ex + ey * ey)
+
+
+@nb.njit(cache=True)
+def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, ox: float,
+          oy: float, lo: int, up: int, pf: np.ndarray, wu: float, wb: bool,
+          cfg: np.ndarray, col: np.ndarray) -> tuple[float, bool]:
+    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own velocity
+    (ox, oy)), as ``escape.candidate_costs`` scores it; (INF, True) if it fails the step
+    guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no guard), lateral,
+    commit."""
     w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
     if wb:
         return INF, True
@@ -143,7 +157,8 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lo: in
         else:
             for r in range(1, m):
                 agg = max(agg, col[r])
-    return _dev(x, y, vx, vy, ux, uy, cfg[5]) + w * _merged(wu, agg, use_sum, walls), False
+    return (_base(x, y, vx, vy, ux, uy, cfg[5], ox, oy, cfg[6])
+            + w * _merged(wu, agg, use_sum, walls)), False
 
 
 @nb.njit(cache=True)
@@ -158,9 +173,9 @@ def _merged(wu: float, agg: float, use_sum: bool, walls: bool) -> float:
 @nb.njit(cache=True)
 def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
                 st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
-                base: np.ndarray, lat: float) -> None:
+                base: np.ndarray, lat: float, ox: float, oy: float, commit: float) -> None:
     """All of one agent's candidates (``escape.candidates``'s, in its order) and their
-    deviations from v_apf (``_dev``)."""
+    deviations from v_apf with the commitment to its own velocity (ox, oy) (``_base``)."""
     X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
     speeds = len(frac)
     for h in range(len(ct)):
@@ -169,7 +184,7 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
             lev = ms * frac[lv]
             X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
     for k in range(len(X)):
-        base[k] = _dev(X[k], Y[k], vx, vy, ux, uy, lat)
+        base[k] = _base(X[k], Y[k], vx, vy, ux, uy, lat, ox, oy, commit)
 
 
 @nb.njit(cache=True)
@@ -211,13 +226,14 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
 
 
 @nb.njit(cache=True)
-def _bound(lo: int, up: int, X, Y, ux, uy, pf, wu, wb, cfg, col) -> float:
+def _bound(lo: int, up: int, X, Y, ux, uy, ox, oy, pf, wu, wb, cfg, col) -> float:
     """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
     guard (INF if neither does): every candidate farther than that from v_apf can be
     skipped."""
     T = INF
     for k in range(2):
-        c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, lo, up, pf, wu[k], wb[k], cfg, col)
+        c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, ox, oy, lo, up, pf, wu[k], wb[k],
+                       cfg, col)
         if not bad:
             T = min(T, c)
     return T
@@ -260,8 +276,8 @@ def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: fl
 
 
 @nb.njit(cache=True)
-def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act,
-                 best, out) -> None:
+def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg,
+                 act, best, out) -> None:
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
@@ -278,9 +294,11 @@ def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cf
     for c in range(c0, c1):
         a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
+        ox, oy = own[c, 0], own[c, 1]
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
-                    base, cfg[5])
-        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], pf, wu[c], wb[c], cfg, col) + TIE
+                    base, cfg[5], ox, oy, cfg[6])
+        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], ox, oy, pf, wu[c], wb[c], cfg,
+                   col) + TIE
         kc = 0
         for k in range(K):
             if base[k] + w * wu[c, k] <= T:
@@ -301,7 +319,7 @@ def _choose_part(c0, c1, hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cf
 
 
 @nb.njit(cache=True, parallel=True)
-def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts):
+def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts):
     """Per hot agent (c-th of ``hot``): its candidates, those that can still win
     (``_bound``) scored against all its pairs at once, the first within TIE of the least
     cost, and ``act``: its pairs whose cone the chosen velocity still lies in. Agents are
@@ -311,8 +329,8 @@ def _choose(hot, ptr, vap, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts
     out = np.empty((n, 2))
     parts = min(n, parts)
     for t in nb.prange(parts):
-        _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, unit, ms, ct, st,
-                     speeds, pf, wu, wb, cfg, act, best, out)
+        _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, own, unit, ms, ct,
+                     st, speeds, pf, wu, wb, cfg, act, best, out)
     return best, out
 
 
@@ -464,8 +482,9 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
-                    float(p["lateral"])])
-    best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf), unit,
+                    float(p["lateral"]), float(p["commit"])])
+    best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf),
+                                np.ascontiguousarray(sub.v, float), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
                                  in_cone, 4 * nb.get_num_threads())

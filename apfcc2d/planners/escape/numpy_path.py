@@ -140,10 +140,20 @@ def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
     return np.sqrt(ex * ex + ey * ey)  # np.hypot is several times slower
 
 
+def commitment(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """(n, K) ``commit`` * |c - v|, v the agent's own velocity: of two near-equal ways out
+    the one it already moves along wins, so it does not flip between them every step."""
+    cx, cy = cand[..., 0], cand[..., 1]
+    ex, ey = cx - inp.v[:, 0:1], cy - inp.v[:, 1:2]
+    return float(p["commit"]) * np.sqrt(ex * ex + ey * ey)
+
+
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cost = deviation(inp, cand, v_apf, p)
+    if float(p["commit"]) != 0.0:
+        cost = cost + commitment(inp, cand, p)
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):

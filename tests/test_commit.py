@@ -1,0 +1,61 @@
+"""``commit``: the union escape keeps the way out it has taken. A robot beside a door jamb,
+its goal straight through the jamb's end, has two ways out of nearly equal cost (up round
+the end, or down along the wall, which the jamb seen as a disc at its nearest point does
+not forbid). Without the term it turns between them every step and stays at the jamb; with
+it, it goes round and arrives."""
+
+import numpy as np
+import pytest
+
+from apfcc2d.planners.contract import PlannerInput, get_planner
+from apfcc2d.planners.escape.common import candidates
+from apfcc2d.planners.escape.numpy_path import commitment
+from apfcc2d.sim.simulation import Simulation
+from apfcc2d.world import build
+
+
+def _jamb(start: list[float], commit: float) -> dict:
+    return {"name": "jamb", "dt": 0.05, "duration": 20, "control": "velocity",
+            "bounds": {"min": [-7, -6], "max": [7, 6]},
+            "planner": {"type": "apfcc", "commit": commit},
+            "agents": [{"id": "robot", "start": start, "goal": [5, -0.29], "radius": 0.3,
+                        "max_speed": 1.0}],
+            "obstacles": [
+                {"id": "south", "shape": "polyline", "points": [[0, -5], [0, -0.9]],
+                 "radius": 0.1},
+                {"id": "north", "shape": "polyline", "points": [[0, 0.5], [0, 5]],
+                 "radius": 0.1}]}
+
+
+def _run(start: list[float], commit: float) -> tuple[bool, np.ndarray]:
+    sim = Simulation(build(_jamb(start, commit)))
+    while not sim.done and sim.k < 300:
+        pos = sim.step().pos[0]
+    return bool(sim.arrived[0]), pos
+
+
+@pytest.mark.parametrize("start", [[-0.59, -1.02], [-0.6, -1.3]])
+def test_beside_a_jamb_it_commits_to_one_way_round_and_arrives(start):
+    arrived, _ = _run(start, 0.2)
+    assert arrived
+
+
+@pytest.mark.parametrize("start", [[-0.59, -1.02], [-0.6, -1.3]])
+def test_without_commitment_it_turns_back_and_forth_at_the_jamb(start):
+    arrived, at = _run(start, 0.0)
+    assert not arrived and -0.8 < at[0] < -0.4  # still beside the jamb after 15 s
+
+
+def test_commitment_is_the_distance_from_the_own_velocity():
+    """commit * |c - v|: nothing for the velocity it has, more the further a candidate
+    lies from it (v_apf itself included)."""
+    p = {k: v.default for k, v in get_planner("apfcc").params.items()}
+    z = np.zeros((1, 2))
+    inp = PlannerInput(q=z, v=np.array([[0.6, 0.0]]), goal=np.array([[5.0, 0.0]]),
+                       radius=np.array([0.3]), max_speed=np.array([1.0]), body_q=z,
+                       body_v=z, body_r=np.array([0.3]), pair_i=np.zeros(0, np.intp),
+                       pair_j=np.zeros(0, np.intp), self_body=np.array([0]))
+    cand = candidates(inp, np.array([[1.0, 0.0]]), 8, 5)
+    c = commitment(inp, cand, {**p, "commit": 0.5})[0]
+    assert c[0] == pytest.approx(0.5 * 0.4) and c[1] == pytest.approx(0.5 * 0.6)
+    assert c[2 + 2] == pytest.approx(0.0)  # heading 0, speed 0.6: its own velocity
