@@ -210,13 +210,15 @@ def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
 def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
                     bounds, dt: float, u: Vec) -> tuple[float, bool]:
     """|c - v_apf| (its part across u, v_apf's direction, weighted by ``lateral``) +
-    commit |c - v| +
+    commit (-(u x c) sin(u, v))+ +
     w_ttc * sum (1/ttc - 1/h)+ over bodies (a partner's at ``w_partner``) and walls, and
     the step guard's verdict."""
     e = (c[0] - v_apf[0], c[1] - v_apf[1])
     along, across = e[0] * u[0] + e[1] * u[1], e[1] * u[0] - e[0] * u[1]
     cost, urg, bad = math.hypot(along, p["lateral"] * across), 0.0, False
-    cost += p["commit"] * math.dist(c, v)  # ``commit``: the way it already moves
+    sv = math.hypot(*v)
+    side = (v[1] * u[0] - v[0] * u[1]) / (sv if sv > 0 else 1.0)  # sin of v's angle from u
+    cost += p["commit"] * max(0.0, -(c[1] * u[0] - c[0] * u[1]) * side)  # keep to v's side
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
     for q_o, v_o, r_o, plans in seen:

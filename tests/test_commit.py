@@ -46,16 +46,20 @@ def test_without_commitment_it_turns_back_and_forth_at_the_jamb(start):
     assert not arrived and -0.8 < at[0] < -0.4  # still beside the jamb after 15 s
 
 
-def test_commitment_is_the_distance_from_the_own_velocity():
-    """commit * |c - v|: nothing for the velocity it has, more the further a candidate
-    lies from it (v_apf itself included)."""
+def test_commitment_charges_the_other_side_alone():
+    """An agent turned left of v_apf (v at 30 degrees): candidates on the right pay commit
+    * |u x c| * sin 30, those on its own side, v_apf, braking and standing still nothing."""
     p = {k: v.default for k, v in get_planner("apfcc").params.items()}
     z = np.zeros((1, 2))
-    inp = PlannerInput(q=z, v=np.array([[0.6, 0.0]]), goal=np.array([[5.0, 0.0]]),
+    v = 0.8 * np.array([[np.cos(np.pi / 6), np.sin(np.pi / 6)]])
+    inp = PlannerInput(q=z, v=v, goal=np.array([[5.0, 0.0]]),
                        radius=np.array([0.3]), max_speed=np.array([1.0]), body_q=z,
                        body_v=z, body_r=np.array([0.3]), pair_i=np.zeros(0, np.intp),
                        pair_j=np.zeros(0, np.intp), self_body=np.array([0]))
-    cand = candidates(inp, np.array([[1.0, 0.0]]), 8, 5)
-    c = commitment(inp, cand, {**p, "commit": 0.5})[0]
-    assert c[0] == pytest.approx(0.5 * 0.4) and c[1] == pytest.approx(0.5 * 0.6)
-    assert c[2 + 2] == pytest.approx(0.0)  # heading 0, speed 0.6: its own velocity
+    v_apf = np.array([[1.0, 0.0]])
+    cand = candidates(inp, v_apf, 8, 5)  # v_apf, 0, then headings 0, -45, +45, ... deg
+    c = commitment(inp, cand, v_apf, {**p, "commit": 0.5})[0]
+    right, left = cand[0, 2:, 1] < -1e-9, cand[0, 2:, 1] > 1e-9
+    assert c[0] == 0.0 and c[1] == 0.0 and (c[2:][~right] < 1e-12).all()
+    assert left.any() and right.any()
+    assert c[2:][right] == pytest.approx(0.5 * 0.5 * -cand[0, 2:, 1][right])

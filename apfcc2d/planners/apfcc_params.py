@@ -74,13 +74,13 @@ UNION_PARAMS: dict[str, Param] = {
                      "gives up only 1 - cos a of the progress, braking all that it takes "
                      "off; 1: |c - v_apf|, which makes a 30 degree turn cost as much as "
                      "halving the speed"),
-    "commit": Param(0.2, _NONNEG, "union: weight of |c - v|, v the agent's own velocity "
-                    "(a hysteresis): of two ways out that cost about the same, the one it "
-                    "already moves along wins, so it does not flip between them every step "
-                    "(beside a door jamb, a body it may pass on either side); larger "
-                    "answers a new threat later; at most min(lateral, 1), so that away from "
-                    "every cone v_apf stays the best candidate (the triangle inequality) and "
-                    "``threat_only`` exact; 0: off"),
+    "commit": Param(0.5, _NONNEG, "union: a hysteresis on the side of passing: a candidate "
+                    "on the other side of v_apf's direction u than the agent's own velocity "
+                    "v costs commit * |u x c| * |sin(u, v)|, so of two near-equal ways out, "
+                    "left and right of a body (a door jamb, an agent met head-on), the one "
+                    "it already turned to wins and it does not swap sides every step; "
+                    "larger holds a side longer against a better way on the other; 0: off "
+                    "(v_apf, on no side, never pays: away from every cone nothing changes)"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),

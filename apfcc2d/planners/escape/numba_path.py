@@ -123,13 +123,15 @@ def _dev(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: fl
 @nb.njit(cache=True)
 def _base(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: float,
           ox: float, oy: float, commit: float) -> float:
-    """``_dev`` plus ``numpy_path.commitment``: commit * |c - v|, (ox, oy) the agent's own
-    velocity (nothing added when commit is 0, as numpy adds nothing)."""
+    """``_dev`` plus ``numpy_path.commitment``: commit * max(0, -(u x c) sin(u, v)),
+    (ox, oy) the agent's own velocity v (nothing added when commit is 0, as numpy adds
+    nothing)."""
     dev = _dev(x, y, vx, vy, ux, uy, lat)
     if commit == 0.0:
         return dev
-    ex, ey = x - ox, y - oy
-    return dev + commit * np.sqrt(ex * ex + ey * ey)
+    sp = np.sqrt(ox * ox + oy * oy)
+    side = (oy * ux - ox * uy) / (sp if sp > 0 else 1.0)
+    return dev + commit * max(0.0, -(y * ux - x * uy) * side)
 
 
 @nb.njit(cache=True)

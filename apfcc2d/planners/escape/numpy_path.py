@@ -140,12 +140,19 @@ def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
     return np.sqrt(ex * ex + ey * ey)  # np.hypot is several times slower
 
 
-def commitment(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-    """(n, K) ``commit`` * |c - v|, v the agent's own velocity: of two near-equal ways out
-    the one it already moves along wins, so it does not flip between them every step."""
+def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
+               p: Mapping[str, Any]) -> np.ndarray:
+    """(n, K) ``commit`` * max(0, -(u x c) sin(u, v)), v the agent's own velocity, u
+    v_apf's direction: a candidate on the other side of u than v pays for how far across
+    it lies, so of two near-equal ways out, left and right, the one on the side the agent
+    already moves to wins and it does not swap sides every step."""
     cx, cy = cand[..., 0], cand[..., 1]
-    ex, ey = cx - inp.v[:, 0:1], cy - inp.v[:, 1:2]
-    return float(p["commit"]) * np.sqrt(ex * ex + ey * ey)
+    u = directions(inp, v_apf, int(p["headings"]))[0]
+    ux, uy = u[:, 0:1], u[:, 1:2]
+    vx, vy = inp.v[:, 0:1], inp.v[:, 1:2]
+    sp = np.sqrt(vx * vx + vy * vy)
+    side = (vy * ux - vx * uy) / np.where(sp > 0, sp, 1.0)  # sin of v's angle from u
+    return float(p["commit"]) * np.maximum(0.0, -(cy * ux - cx * uy) * side)
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
@@ -153,7 +160,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
     cost = deviation(inp, cand, v_apf, p)
     if float(p["commit"]) != 0.0:
-        cost = cost + commitment(inp, cand, p)
+        cost = cost + commitment(inp, cand, v_apf, p)
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):

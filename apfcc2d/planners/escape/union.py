@@ -9,19 +9,21 @@ is found against every cone at once: it is the step that takes the APF command
 (pairs x candidates) array:
 
     cost(c) = |c - v_apf|_lateral                        stay with what the field asks
-            + commit * |c - v|                           keep the way out already taken
+            + commit * (-(u x c) sin(u, v))+             keep to the side already taken
             + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
             + inf if c may touch a body within dt        never into a body this step
 
-|e|_lateral weights the part of e across v_apf's direction by ``lateral`` (turning gives up
-less progress than braking as far). v is the agent's own velocity (``PlannerInput.v``, the
-last choice as the body carried it out): without that term two ways out of nearly equal
-cost on either side of a body (a door jamb, seen as a disc at its nearest point) swap
-places as the agent moves and the repulsion flicks on and off, and the agent turns back
-and forth on the spot; with it, the other way must be better by ``commit`` * |c - v| to
-win, yet any urgency larger than that still turns it at once. Since |v_apf - v| <= |c -
-v_apf| + |c - v|, v_apf costs no more than any c while ``commit`` <= min(``lateral``, 1)
-and no cone is entered: the term only ever chooses between ways out, never against the field.
+u is v_apf's direction and |e|_lateral weights the part of e across u by ``lateral``
+(turning gives up less progress than braking as far). v is the agent's own velocity
+(``PlannerInput.v``, the last choice as the body carried it out), and u x c > 0 on u's
+left: a candidate on the other side of u than v pays for how far across it lies, in
+proportion to how far v itself turned. Without that hysteresis two ways out of nearly
+equal cost, left and right of a body (a door jamb, seen as a disc at its nearest point; an
+agent met head-on in a corridor), swap places as the agent moves and its repulsion flicks
+on and off, and it turns back and forth on the spot; with it the other side must be
+better by that margin, yet an urgency larger than it still turns the agent at once. Speed
+costs nothing extra (braking stays free), and v_apf itself lies on no side, so away from
+every cone it is still the best candidate: the term only chooses between ways out.
 
 ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
 on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
