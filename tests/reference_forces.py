@@ -228,7 +228,8 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         w = (s * c[0] - off[0], s * c[1] - off[1])
         standing = math.hypot(*v_o) <= p["standing_speed"]
         parked = standing and not plans
-        g = 0.0 if parked else p["margin_growth"]
+        g = 0.0 if parked else (p["margin_growth_partner"] if (plans and p["reciprocal"])
+                                else p["margin_growth"])
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf

@@ -342,9 +342,10 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
     (``w_partner`` for a partner, else 1). cfg: constant velocity, reciprocal, half gap,
-    standing speed, horizon, standing horizon, margin, margin growth, w_partner."""
+    standing speed, horizon, standing horizon, margin, margin growth, w_partner, margin
+    growth of a partner."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
-    h, hs, margin, growth, wp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8]
+    h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
@@ -364,7 +365,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
         row[2] = vby + (v[a, 1] if recip else 0.0)
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
         row[8] = touch ** 2
-        row[9] = 0.0 if parked else growth
+        row[9] = 0.0 if parked else (gp if recip else growth)
         hh = hs if parked else h
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
@@ -435,7 +436,8 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     hs = h if p["horizon_standing"] is None else float(p["horizon_standing"])
     cfg = np.array([p["predict"] == "constant_velocity", bool(p["reciprocal"]),
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
-                    float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"])],
+                    float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
+                    float(p["margin_growth_partner"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None

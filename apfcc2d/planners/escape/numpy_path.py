@@ -56,7 +56,8 @@ def _entry_time(a, b, cc, R, g):
 def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
                    dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
     """(pairs, K): 1 / the time at which each candidate (cx, cy) reaches the pair's
-    enlarged disc, which grows by ``margin_growth`` per second for moving bodies (0: never,
+    enlarged disc, which grows by ``margin_growth`` per second for moving bodies
+    (``margin_growth_partner`` for a partner that plans too) (0: never,
     inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
     inverse needs no division and orders the same: ttc < h is rate > 1 / h."""
     d = q.d
@@ -67,7 +68,8 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     a = np.maximum(wx * wx + wy * wy, 1e-12)
     b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
     cc = D2 - R * R
-    g = np.where(q.parked, 0.0, float(p["margin_growth"]))[:, None]
+    g = np.where(q.parked, 0.0, np.where(q.scale > 1.0, float(p["margin_growth_partner"]),
+                                         float(p["margin_growth"])))[:, None]
     out = cc[:, 0] > 0
     rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
     if not out.all():
