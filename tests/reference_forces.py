@@ -216,9 +216,11 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     e = (c[0] - v_apf[0], c[1] - v_apf[1])
     along, across = e[0] * u[0] + e[1] * u[1], e[1] * u[0] - e[0] * u[1]
     cost, urg, bad = math.hypot(along, p["lateral"] * across), 0.0, False
-    sv = math.hypot(*v)
-    side = (v[1] * u[0] - v[0] * u[1]) / (sv if sv > 0 else 1.0)  # sin of v's angle from u
-    cost += p["commit"] * max(0.0, -(c[1] * u[0] - c[0] * u[1]) * side)  # keep to v's side
+    sv, gd = math.hypot(*v), math.dist(q, goal)
+    g = ((goal[0] - q[0]) / gd, (goal[1] - q[1]) / gd) if gd > 0 else (0.0, 0.0)
+    side = (v[1] * g[0] - v[0] * g[1]) / (sv if sv > 0 else 1.0)  # sin of v's angle from g
+    side = side if abs(side) > 0.02 else 0.0  # along g: on no side yet
+    cost += p["commit"] * max(0.0, -(e[1] * g[0] - e[0] * g[1]) * side)  # keep to v's side
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
     for q_o, v_o, r_o, plans in seen:
@@ -228,8 +230,9 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         w = (s * c[0] - off[0], s * c[1] - off[1])
         standing = math.hypot(*v_o) <= p["standing_speed"]
         parked = standing and not plans
-        g = 0.0 if parked else (p["margin_growth_partner"] if (plans and p["reciprocal"])
-                                else p["margin_growth"])
+        gp = p["margin_growth_partner"]
+        gp = p["margin_growth"] if gp is None else gp
+        g = 0.0 if parked else (gp if (plans and p["reciprocal"]) else p["margin_growth"])
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf

@@ -112,7 +112,6 @@ def test_a_partners_urgency_counts_w_partner_of_a_blind_bodys():
     from apfcc2d.planners.escape.numpy_path import pair_terms_numpy
 
     p = {k: v.default for k, v in APFCC_PARAMS.items()}
-    p["margin_growth_partner"] = p["margin_growth"]  # the same disc: only the share differs
     q = np.array([[0.0, 0.0]])
     body_q = np.array([[0.0, 0.0], [4.0, 0.0]])
     body_v = np.array([[1.0, 0.0], [-1.0, 0.0]])

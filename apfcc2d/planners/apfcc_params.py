@@ -87,11 +87,12 @@ UNION_PARAMS: dict[str, Param] = {
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
     "margin_growth_partner": Param(
-        0.0, _NONNEG, "union: ``margin_growth`` for a partner that plans too (``reciprocal``): "
-        "its change of course is the half of the avoidance it shares, and the step guard "
-        "keeps both to their half of the gap whatever it does, so its disc need not grow; "
-        "grown by 0.1 m/s over the 8 s horizon, oncoming agents' discs fill a 3 m "
-        "corridor and both streams brake (navground's Corridor)"),
+        None, {"type": ["number", "null"], "minimum": 0},
+        "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
+        "of course is the half of the avoidance it shares (the step guard keeps both to "
+        "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
+        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but lets two "
+        "agents met head-on under force control zig-zag as they pass; null: margin_growth"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

@@ -44,6 +44,7 @@ from apfcc2d.planners.escape.common import (
     hot_input,
 )
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
+from apfcc2d.planners.escape.numpy_path import SIDE, goal_unit
 
 INF = np.inf
 # pairs in a step from which the parallel kernels beat the serial ones on 2 cores
@@ -122,26 +123,27 @@ def _dev(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: fl
 
 @nb.njit(cache=True)
 def _base(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: float,
-          ox: float, oy: float, commit: float) -> float:
+          ox: float, oy: float, gx: float, gy: float, commit: float) -> float:
     """``_dev`` plus ``numpy_path.commitment``: commit * max(0, -(u x c) sin(u, v)),
-    (ox, oy) the agent's own velocity v (nothing added when commit is 0, as numpy adds
-    nothing)."""
+    (ox, oy) the agent's own velocity v, (gx, gy) u, the unit toward its goal (nothing
+    added when commit is 0, as numpy adds nothing)."""
     dev = _dev(x, y, vx, vy, ux, uy, lat)
     if commit == 0.0:
         return dev
     sp = np.sqrt(ox * ox + oy * oy)
-    side = (oy * ux - ox * uy) / (sp if sp > 0 else 1.0)
-    return dev + commit * max(0.0, -(y * ux - x * uy) * side)
+    side = (oy * gx - ox * gy) / (sp if sp > 0 else 1.0)
+    side = side if abs(side) > SIDE else 0.0
+    return dev + commit * max(0.0, -((y - vy) * gx - (x - vx) * gy) * side)
 
 
 @nb.njit(cache=True)
-def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, ox: float,
-          oy: float, lo: int, up: int, pf: np.ndarray, wu: float, wb: bool,
-          cfg: np.ndarray, col: np.ndarray) -> tuple[float, bool]:
-    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own velocity
-    (ox, oy)), as ``escape.candidate_costs`` scores it; (INF, True) if it fails the step
-    guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no guard), lateral,
-    commit."""
+def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: np.ndarray,
+          lo: int, up: int, pf: np.ndarray, wu: float, wb: bool, cfg: np.ndarray,
+          col: np.ndarray) -> tuple[float, bool]:
+    """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own: its
+    velocity and goal unit), as ``escape.candidate_costs`` scores it; (INF, True) if it
+    fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
+    guard), lateral, commit."""
     w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
     if wb:
         return INF, True
@@ -159,7 +161,7 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, ox: fl
         else:
             for r in range(1, m):
                 agg = max(agg, col[r])
-    return (_base(x, y, vx, vy, ux, uy, cfg[5], ox, oy, cfg[6])
+    return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
             + w * _merged(wu, agg, use_sum, walls)), False
 
 
@@ -175,9 +177,9 @@ def _merged(wu: float, agg: float, use_sum: bool, walls: bool) -> float:
 @nb.njit(cache=True)
 def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
                 st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
-                base: np.ndarray, lat: float, ox: float, oy: float, commit: float) -> None:
+                base: np.ndarray, lat: float, own: np.ndarray, commit: float) -> None:
     """All of one agent's candidates (``escape.candidates``'s, in its order) and their
-    deviations from v_apf with the commitment to its own velocity (ox, oy) (``_base``)."""
+    deviations from v_apf with the commitment (``_base``; own: velocity, goal unit)."""
     X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
     speeds = len(frac)
     for h in range(len(ct)):
@@ -186,7 +188,8 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
             lev = ms * frac[lv]
             X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
     for k in range(len(X)):
-        base[k] = _base(X[k], Y[k], vx, vy, ux, uy, lat, ox, oy, commit)
+        base[k] = _base(X[k], Y[k], vx, vy, ux, uy, lat, own[0], own[1], own[2], own[3],
+                        commit)
 
 
 @nb.njit(cache=True)
@@ -228,14 +231,14 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
 
 
 @nb.njit(cache=True)
-def _bound(lo: int, up: int, X, Y, ux, uy, ox, oy, pf, wu, wb, cfg, col) -> float:
+def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, wu, wb, cfg, col) -> float:
     """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
     guard (INF if neither does): every candidate farther than that from v_apf can be
     skipped."""
     T = INF
     for k in range(2):
-        c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, ox, oy, lo, up, pf, wu[k], wb[k],
-                       cfg, col)
+        c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, own, lo, up, pf, wu[k], wb[k], cfg,
+                       col)
         if not bad:
             T = min(T, c)
     return T
@@ -296,10 +299,9 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
     for c in range(c0, c1):
         a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
-        ox, oy = own[c, 0], own[c, 1]
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
-                    base, cfg[5], ox, oy, cfg[6])
-        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], ox, oy, pf, wu[c], wb[c], cfg,
+                    base, cfg[5], own[c], cfg[6])
+        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, wu[c], wb[c], cfg,
                    col) + TIE
         kc = 0
         for k in range(K):
@@ -437,7 +439,8 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     cfg = np.array([p["predict"] == "constant_velocity", bool(p["reciprocal"]),
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
-                    float(p["margin_growth_partner"])],
+                    float(p["margin_growth"] if p["margin_growth_partner"] is None
+                          else p["margin_growth_partner"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
@@ -488,7 +491,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
                     float(p["lateral"]), float(p["commit"])])
     best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf),
-                                np.ascontiguousarray(sub.v, float), unit,
+                                np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]),
+                                                     float), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
                                  in_cone, 4 * nb.get_num_threads())

@@ -68,7 +68,8 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     a = np.maximum(wx * wx + wy * wy, 1e-12)
     b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
     cc = D2 - R * R
-    g = np.where(q.parked, 0.0, np.where(q.scale > 1.0, float(p["margin_growth_partner"]),
+    gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
+    g = np.where(q.parked, 0.0, np.where(q.scale > 1.0, float(gp),
                                          float(p["margin_growth"])))[:, None]
     out = cc[:, 0] > 0
     rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
@@ -142,19 +143,35 @@ def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
     return np.sqrt(ex * ex + ey * ey)  # np.hypot is several times slower
 
 
+#: |sin(u, v)| below which the own velocity is on no side of u (about 1 degree): a velocity
+#: along u, as rounding leaves it, must not break the keep-right tie of a symmetric meeting
+SIDE = 0.02
+
+
+def goal_unit(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 1) x and y of the unit toward each agent's goal (0 at the goal)."""
+    e = inp.goal - inp.q
+    dist = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+    g = e / np.where(dist > 0, dist, 1.0)[:, None]
+    return g[:, 0:1], g[:, 1:2]
+
+
 def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
                p: Mapping[str, Any]) -> np.ndarray:
-    """(n, K) ``commit`` * max(0, -(u x c) sin(u, v)), v the agent's own velocity, u
-    v_apf's direction: a candidate on the other side of u than v pays for how far across
-    it lies, so of two near-equal ways out, left and right, the one on the side the agent
-    already moves to wins and it does not swap sides every step."""
+    """(n, K) ``commit`` * max(0, -(u x (c - v_apf)) sin(u, v)), v the agent's own
+    velocity, u the direction of its goal (which, unlike v_apf's, repulsion does not
+    turn): a candidate that lies further than v_apf toward the other side of u than v pays
+    for how far, so of two near-equal ways out, left and right, the one on the side the
+    agent already moves to wins and it does not swap sides every step; v_apf pays nothing,
+    so away from every cone it stays the best."""
     cx, cy = cand[..., 0], cand[..., 1]
-    u = directions(inp, v_apf, int(p["headings"]))[0]
-    ux, uy = u[:, 0:1], u[:, 1:2]
+    ux, uy = goal_unit(inp)
     vx, vy = inp.v[:, 0:1], inp.v[:, 1:2]
     sp = np.sqrt(vx * vx + vy * vy)
     side = (vy * ux - vx * uy) / np.where(sp > 0, sp, 1.0)  # sin of v's angle from u
-    return float(p["commit"]) * np.maximum(0.0, -(cy * ux - cx * uy) * side)
+    side = np.where(np.abs(side) > SIDE, side, 0.0)  # along u: on no side yet
+    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]  # v_apf itself never pays
+    return float(p["commit"]) * np.maximum(0.0, -(ey * ux - ex * uy) * side)
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
