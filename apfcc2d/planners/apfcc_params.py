@@ -74,13 +74,14 @@ UNION_PARAMS: dict[str, Param] = {
                      "gives up only 1 - cos a of the progress, braking all that it takes "
                      "off; 1: |c - v_apf|, which makes a 30 degree turn cost as much as "
                      "halving the speed"),
-    "commit": Param(0.5, _NONNEG, "union: a hysteresis on the side of passing: a candidate "
-                    "on the other side of v_apf's direction u than the agent's own velocity "
-                    "v costs commit * |u x c| * |sin(u, v)|, so of two near-equal ways out, "
-                    "left and right of a body (a door jamb, an agent met head-on), the one "
-                    "it already turned to wins and it does not swap sides every step; "
-                    "larger holds a side longer against a better way on the other; 0: off "
-                    "(v_apf, on no side, never pays: away from every cone nothing changes)"),
+    "commit": Param(0.5, _NONNEG, "union: a hysteresis on the side of passing: with u the "
+                    "goal's direction and v the agent's own velocity, a candidate lying "
+                    "further than v_apf toward the other side of u than v pays commit * that "
+                    "distance * |sin(u, v)| (a turn under about 1 degree is on no side), so of "
+                    "two near-equal ways out, left and right of a body (a door jamb, an agent "
+                    "met head-on), the one it already turned to wins and it does not swap "
+                    "sides every step; v_apf never pays, so away from every cone nothing "
+                    "changes; 0: off"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),
