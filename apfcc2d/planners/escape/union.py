@@ -9,21 +9,23 @@ is found against every cone at once: it is the step that takes the APF command
 (pairs x candidates) array:
 
     cost(c) = |c - v_apf|_lateral                        stay with what the field asks
-            + commit * (-(u x c) sin(u, v))+             keep to the side already taken
+            + commit * (-(g x (c - v_apf)) sin(g, v))+   keep to the side already taken
             + w_ttc * sum_cones (1/ttc(c) - 1/horizon)+  urgency of entering the cones
             + inf if c may touch a body within dt        never into a body this step
 
-u is v_apf's direction and |e|_lateral weights the part of e across u by ``lateral``
-(turning gives up less progress than braking as far). v is the agent's own velocity
-(``PlannerInput.v``, the last choice as the body carried it out), and u x c > 0 on u's
-left: a candidate on the other side of u than v pays for how far across it lies, in
-proportion to how far v itself turned. Without that hysteresis two ways out of nearly
-equal cost, left and right of a body (a door jamb, seen as a disc at its nearest point; an
-agent met head-on in a corridor), swap places as the agent moves and its repulsion flicks
-on and off, and it turns back and forth on the spot; with it the other side must be
-better by that margin, yet an urgency larger than it still turns the agent at once. Speed
-costs nothing extra (braking stays free), and v_apf itself lies on no side, so away from
-every cone it is still the best candidate: the term only chooses between ways out.
+|e|_lateral weights the part of e across v_apf's direction by ``lateral`` (turning gives
+up less progress than braking as far). g is the goal's direction (repulsion does not turn
+it, as it turns v_apf's), v the agent's own velocity (``PlannerInput.v``, the last choice
+as the body carried it out), g x e > 0 for e on g's left, and a turn of v under about 1
+degree is on no side (``numpy_path.SIDE``: rounding must not break the keep-right tie of
+a symmetric meeting): a candidate lying further than v_apf toward the other side than v
+pays for how far, in proportion to how far v itself turned. Without that hysteresis two
+ways out of nearly equal cost, left and right of a body (a door jamb, seen as a disc at
+its nearest point; an agent met head-on in a corridor), swap places as the agent moves
+and its repulsion flicks on and off, and it turns back and forth on the spot; with it the
+other side must be better by that margin, yet an urgency larger than it still turns the
+agent at once. Speed along g costs nothing extra, and v_apf itself never pays, so away
+from every cone it is still the best candidate: the term only chooses between ways out.
 
 ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
 on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
