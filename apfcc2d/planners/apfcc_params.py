@@ -74,11 +74,26 @@ UNION_PARAMS: dict[str, Param] = {
                      "gives up only 1 - cos a of the progress, braking all that it takes "
                      "off; 1: |c - v_apf|, which makes a 30 degree turn cost as much as "
                      "halving the speed"),
+    "commit": Param(0.5, _NONNEG, "union: a hysteresis on the side of passing: with u the "
+                    "goal's direction and v the agent's own velocity, a candidate lying "
+                    "further than v_apf toward the other side of u than v pays commit * that "
+                    "distance * |sin(u, v)| (a turn under about 1 degree is on no side), so of "
+                    "two near-equal ways out, left and right of a body (a door jamb, an agent "
+                    "met head-on), the one it already turned to wins and it does not swap "
+                    "sides every step; v_apf never pays, so away from every cone nothing "
+                    "changes; 0: off"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
+    "margin_growth_partner": Param(
+        None, {"type": ["number", "null"], "minimum": 0},
+        "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
+        "of course is the half of the avoidance it shares (the step guard keeps both to "
+        "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
+        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but lets two "
+        "agents met head-on under force control zig-zag as they pass; null: margin_growth"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
