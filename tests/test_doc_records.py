@@ -30,9 +30,10 @@ def tool(path: str):
 @pytest.mark.parametrize("name", sorted(records.BLOCKS))
 def test_each_block_is_its_tools_record(name):
     page, path = records.BLOCKS[name]
-    rec = json.loads((records.FOLDER / f"{name}.json").read_text())
+    rec = json.loads((records.FOLDER / f"{records.record_name(name)}.json").read_text())
     assert re.fullmatch(r"[0-9a-f]{7,40}", rec["commit"]), rec["commit"]
-    assert records.block((ROOT / page).read_text(), name) == records.body(rec, tool(path).section)
+    section = records.section_of(tool(path), name)
+    assert records.block((ROOT / page).read_text(), name) == records.body(rec, section)
 
 
 def test_a_changed_record_no_longer_matches_its_block():

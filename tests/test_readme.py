@@ -55,33 +55,3 @@ def test_the_seed_sentence_is_written_from_a_sweep_and_names_its_commit(tmp_path
     assert "at commit " in printed and "clean in" in printed
 
 
-README_CROWDNAV = {  # README row: the docs/crowdnav.md row (cases, robot) it copies
-    "`apfcc` (default parameters)": ("circle crossing, 5 humans, cases 0-499 (the test set)",
-                                     "apfcc (default)"),
-    "`apfcc`, unicycle (2 rad/s)": ("unicycle robot (2 rad/s), cases 0-499", "apfcc (default)"),
-    "`apfcc`, noisy robot": ("noisy robot", "apfcc (default)"),
-    "`apf`": ("circle crossing, 5 humans, cases 0-499 (the test set)", "apf"),
-    "ORCA robot": ("circle crossing, 5 humans, cases 0-499 (the test set)", "ORCA robot"),
-}
-
-
-def test_the_readmes_crowdnav_table_is_the_last_recorded_benchmark():
-    """Too costly for the suite (3000 runs): the README's CrowdNav rows must equal the
-    rows tools/bench_crowdnav.py last wrote to docs/crowdnav.md, which names its commit."""
-    page = (ROOT / "docs" / "crowdnav.md").read_text()
-    measured = page.split("## Measured here")[1]
-    assert "`python tools/bench_crowdnav.py` at commit " in measured
-    recorded = {}
-    for line in measured.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 6 and " / " in cells[2]:
-            recorded[(cells[0], cells[1])] = cells[2].split(" / ")
-    readme = (ROOT / "README.md").read_text().split("## CrowdNav")[1].split("## ")[0]
-    for line in readme.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        key = next((k for k in README_CROWDNAV if cells[0].startswith(k)), None)
-        if key is None or len(cells) != 5:
-            continue
-        cases, robot = README_CROWDNAV[key]
-        (got,) = [v for (c, r), v in recorded.items() if c.startswith(cases) and r == robot]
-        assert cells[1:] == got, (key, cells[1:], got)

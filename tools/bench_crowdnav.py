@@ -23,8 +23,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import records  # noqa: E402
+
 WORLD = ROOT / "worlds" / "crowdnav_circle.json"
-PAGE = ROOT / "docs" / "crowdnav.md"
 
 ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=10", "--set",
         "planner.time_horizon=5", "--set", "planner.max_neighbors=10"]
@@ -64,7 +66,6 @@ PP_PUBLISHED = [  # (method, success, collision, time, path length, ITR %, SD, s
 PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
            "planner.time_horizon=5", "--set", "planner.time_horizon_obst=5", "--set",
            "planner.max_neighbors=20", "--set", "planner.safety_margin=0.32"]
-PP_START, PP_END = "<!-- crowdnav_pp -->", "<!-- /crowdnav_pp -->"
 
 
 def world_variant(changes: dict, folder: Path, extra: dict | None = None) -> Path:
@@ -91,17 +92,19 @@ def sweep(world: Path, seeds: str, robot: list[str], out: Path, jobs: int = 2) -
 
 
 def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
-    """CrowdNav++'s test: its published episodes' cases 0, 2, ... (``cases`` of them) with
-    the default planner and our ORCA robot (CrowdNav++'s ORCA, crowd_nav/policy/orca.py:
-    every radius + 0.01 + safety_space 0.15 in its RVO2 simulator, robot's and humans', so
-    the robot's safety_margin is 2 x 0.16; horizons 5 s, 20 neighbours; it sees the humans
-    within its 5 m sensor range, here neighbor_dist 5.7 m centre to centre, since the orca
-    planner reads true states only)."""
+    """CrowdNav++'s test (``--protocol crowdnav_pp``): its published episodes' cases (and
+    ``distinct`` cases 0, 1, ...) for the default planner and our ORCA robot (CrowdNav++'s
+    ORCA, crowd_nav/policy/orca.py: every radius + 0.01 + safety_space 0.15 in its RVO2
+    simulator, robot's and humans', so the robot's safety_margin is 2 x 0.16; horizons 5 s,
+    20 neighbours; it sees the humans within its 5 m sensor range, here neighbor_dist 5.7 m
+    centre to centre, since the orca planner reads true states only)."""
     sets = [(f"its episodes' cases 0, 2, ..., {2 * cases - 2}",
              ",".join(str(2 * k) for k in range(cases)))]
     if distinct:
         sets.append((f"distinct cases 0-{distinct - 1}", f"0-{distinct - 1}"))
-    rows, commit = [], _commit()
+    cmd = f"python tools/bench_crowdnav.py --protocol crowdnav_pp --cases {cases}" + (
+        f" --distinct {distinct}" if distinct else "")
+    rec = {**records.start(cmd), "cases": cases, "distinct": distinct, "rows": []}
     with tempfile.TemporaryDirectory() as d:
         base = {"protocol": "crowdnav_pp", "humans": 20, "scenario": "circle_crossing"}
         for label, seeds in sets:
@@ -109,19 +112,12 @@ def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
                     ("apfcc (default)", ["--planners", "apfcc"], {}),
                     ("ORCA robot", PP_ORCA, {"sensor_range": None})):
                 world = world_variant({**base, **changes}, Path(d), {"duration": 49})
-                r = sweep(world, seeds, opts, Path(d) / f"pp_{len(rows)}", jobs)
-                rows.append((label, robot, r))
+                r = sweep(world, seeds, opts, Path(d) / f"pp_{len(rec['rows'])}", jobs)
+                rec["rows"].append({"label": label, "robot": robot, "summary": r})
                 print(" | ".join([label, robot, pp_cells(r)]), flush=True)
-    lines = pp_table(rows, cases, distinct, commit)
-    print("\n".join(lines))
+    print(pp_section(rec))
     if write:
-        text = PAGE.read_text()
-        block = f"{PP_START}\n" + "\n".join(lines) + f"\n{PP_END}"
-        if PP_START in text:
-            text = text.split(PP_START)[0] + block + text.split(PP_END, 1)[1]
-        else:
-            text = text.replace("<!-- generated -->", block + "\n\n<!-- generated -->")
-        PAGE.write_text(text)
+        records.write("crowdnav_pp", rec, pp_section)
     return 0
 
 
@@ -144,8 +140,8 @@ def pp_cells(r: dict) -> str:
                        f"{r['wall']:.0f} s"])
 
 
-def pp_table(rows: list[tuple[str, str, dict]], cases: int, distinct: int,
-             commit: str) -> list[str]:
+def pp_section(rec: dict) -> str:
+    """docs/crowdnav.md's CrowdNav++ block: the published rows, then the record's."""
     head = ("| cases | robot | success | collision | timeout | time | path length | ITR | SD | "
             "pymunk contacts: success / collision | wall |")
     out = ["## CrowdNav++'s test (20 humans, randomised, new goals, 5 m sensor range)", "",
@@ -157,17 +153,14 @@ def pp_table(rows: list[tuple[str, str, dict]], cases: int, distinct: int,
                    f"{'-' if pl is None else f'{pl:.2f}'} | "
                    f"{'-' if itr is None else f'{itr:.2f}%'} | "
                    f"{'-' if sd is None else f'{sd:.2f}'} | {src} |")
-    cmd = f"--cases {cases}" + (f" --distinct {distinct}" if distinct else "")
-    which = "all" if cases == 250 else f"the first {cases} of the"
-    out += ["", f"Measured here, `python tools/bench_crowdnav.py --protocol crowdnav_pp "
-            f"{cmd}` at commit {commit} (2-core machine shared with other work; cases 0, 2, "
-            f"...: {which} 250 "
-            "distinct cases of its published episodes; success / collision / timeout / time "
-            "by CrowdNav's swept rule, path length over all runs up to arrival or the end, "
-            "ITR and SD as docs/social-metrics.md):", "",
-            head, "|---|---|---|---|---|---|---|---|---|---|---|"]
-    out += [f"| {label} | {robot} | {pp_cells(r)} |" for label, robot, r in rows]
-    return out
+    which = "all" if rec["cases"] == 250 else f"the first {rec['cases']} of the"
+    out += ["", f"Measured here (cases 0, 2, ...: {which} 250 distinct cases of its published "
+            "episodes; success / collision / timeout / time by CrowdNav's swept rule, path "
+            "length over all runs up to arrival or the end, ITR and SD as "
+            "docs/social-metrics.md; wall: the sweep's, on a machine that may have been "
+            "busy):", "", head, "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out += [f"| {r['label']} | {r['robot']} | {pp_cells(r['summary'])} |" for r in rec["rows"]]
+    return "\n".join(out)
 
 
 def cell(row: dict, rule: str) -> str:
@@ -215,7 +208,7 @@ def main() -> int:
     for spec in a.extra_robot:
         name, _, opts = spec.partition("=")
         robots[name] = opts.split()
-    rows = []
+    rec = {**records.start("python tools/bench_crowdnav.py"), "rows": []}
     with tempfile.TemporaryDirectory() as d:
         for n, (label, seeds, changes) in enumerate(SETS):
             if a.quick:
@@ -227,32 +220,67 @@ def main() -> int:
                     continue  # the hold-outs: the default planner and the check
                 if "sensing" in changes.get("robot", {}) and robot == "ORCA robot":
                     continue  # the ORCA planner reads true states only (it refuses sensing)
-                r = sweep(world, seeds, opts, Path(d) / f"s{n}_{len(rows)}")
-                rows.append((label, robot, r))
+                r = sweep(world, seeds, opts, Path(d) / f"s{n}_{len(rec['rows'])}", a.jobs)
+                rec["rows"].append({"label": label, "robot": robot, "summary": r})
                 print(" | ".join([label, robot, cell(r, "crowdnav_"), cell(r, "")]),
                       flush=True)
-    lines = table(rows)
-    if not a.quick:
-        write_page(lines)
-    print("\n".join(lines))
+    print(section(rec))
+    if not (a.quick or a.no_page or a.extra_robot):
+        records.write("crowdnav", rec, section, {"crowdnav_readme": readme_section})
     return 0
 
 
-def write_page(lines: list[str]) -> None:
+def section(rec: dict) -> str:
+    """docs/crowdnav.md's block: the published rows, then every measured row."""
     pub = ["| method (published, invisible robot) | success | collision | time |",
            "|---|---|---|---|"] + [f"| {m} | {s:.2f} | {c:.2f} | {t:.2f} s |"
                                    for m, s, c, t in PUBLISHED]
-    text = PAGE.read_text() if PAGE.exists() else ""
-    head = text.split("<!-- generated -->")[0] if "<!-- generated -->" in text else text
-    PAGE.write_text(head + "<!-- generated -->\n\n## Published (CrowdNav test set)\n\n"
-                    + "\n".join(pub) + "\n\n## Measured here\n\n`python tools/bench_crowdnav.py`"
-                    f" at commit {_commit()} (2-core machine):\n\n" + "\n".join(lines) + "\n")
+    return "\n".join(["## Published (CrowdNav test set)", "", *pub, "", "## Measured here",
+                      "", *table([(r["label"], r["robot"], r["summary"])
+                                  for r in rec["rows"]])])
 
 
-def _commit() -> str:
-    """The commit measured, so the page says which code its numbers belong to."""
-    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                          capture_output=True, text=True).stdout.strip() or "unknown"
+# README rows: (its robot cell, the docs row's set label's start, robot)
+README_ROWS = [
+    ("`apfcc` (default parameters)", "circle crossing", "apfcc (default)"),
+    ("`apfcc`, unicycle (2 rad/s)", "unicycle robot", "apfcc (default)"),
+    ("`apfcc`, noisy robot (noise 0.05 m, estimated velocities, latency 0.25 s = one "
+     "CrowdNav step, not the `--sensing noisy` preset's 0.1 s; fov 240)", "noisy robot",
+     "apfcc (default)"),
+    ("`apf`", "circle crossing", "apf"),
+    ("ORCA robot (the check: published {orca})", "circle crossing", "ORCA robot"),
+]
+
+
+def _row(rec: dict, label: str, robot: str) -> dict:
+    (r,) = [r["summary"] for r in rec["rows"]
+            if r["label"].startswith(label) and r["robot"] == robot]
+    return r
+
+
+def readme_section(rec: dict) -> str:
+    """The README's CrowdNav block, drawn from the same record as docs/crowdnav.md's:
+    the test set's rows, the published learned ones, and the hold-out crowds in a line."""
+    pub = {m: (s, c, t) for m, s, c, t in PUBLISHED}
+    orca = " / ".join([f"{pub['ORCA'][0]:.2f}", f"{pub['ORCA'][1]:.2f}",
+                       f"{pub['ORCA'][2]:.2f} s"])
+    out = ["| robot | success | collision | timeout | time of successes |",
+           "|---|---|---|---|---|"]
+    for name, label, robot in README_ROWS:
+        cells = cell(_row(rec, label, robot), "crowdnav_").split(" / ")
+        out.append(f"| {name.format(orca=orca)} | " + " | ".join(cells) + " |")
+    (s1, c1, t1), (s2, c2, t2) = pub["SARL"], pub["LM-SARL"]
+    out.append(f"| published SARL / LM-SARL (learned) | {s1:.2f} / {s2:.2f} | {c1:.2f} / "
+               f"{c2:.2f} | - | {t1:.2f} / {t2:.2f} s |")
+    test = _row(rec, "circle crossing", "apfcc (default)")
+    same = "the same" if cell(test, "") == cell(test, "crowdnav_") else "another"
+    held = [(r["label"].removeprefix("hold-out: "), r["summary"]) for r in rec["rows"]
+            if r["label"].startswith("hold-out") and r["robot"] == "apfcc (default)"]
+    parts = [f"{name} " + " / ".join(cell(r, "crowdnav_").split(" / ")[:3])
+             for name, r in held]
+    return "\n".join([*out, "", f"(CrowdNav's collision rule; pymunk's contacts give {same} "
+                       "`apfcc` row.) Held-out crowds, not used to choose the defaults "
+                       "(success / collision / timeout): " + "; ".join(parts) + "."])
 
 
 if __name__ == "__main__":

@@ -28,7 +28,23 @@ BLOCKS: dict[str, tuple[str, str]] = {
     "seeds_exact": ("docs/benchmarks.md", "tools/seed_robustness.py"),
     "seeds_noisy": ("docs/benchmarks.md", "tools/seed_robustness.py"),
     "seeds_unicycle": ("docs/benchmarks.md", "tools/seed_robustness.py"),
+    "crowdnav": ("docs/crowdnav.md", "tools/bench_crowdnav.py"),
+    "crowdnav_readme": ("README.md", "tools/bench_crowdnav.py"),
+    "crowdnav_pp": ("docs/crowdnav.md", "tools/bench_crowdnav.py"),
 }
+#: a block drawn from another block's record (one measurement, two pages)
+RECORD_OF: dict[str, str] = {"crowdnav_readme": "crowdnav"}
+
+
+def record_name(name: str) -> str:
+    """The record a block is made from: its own, or the one ``RECORD_OF`` names."""
+    return RECORD_OF.get(name, name)
+
+
+def section_of(tool: Any, name: str) -> Callable[[dict[str, Any]], str]:
+    """The tool's renderer of block ``name``: ``SECTIONS[name]`` where the tool renders
+    several blocks, else its ``section``."""
+    return getattr(tool, "SECTIONS", {}).get(name) or tool.section
 
 
 def commit() -> str:
@@ -73,11 +89,19 @@ def body(rec: dict[str, Any], section: Callable[[dict[str, Any]], str]) -> str:
     return f"{header(rec)}\n\n{section(rec)}"
 
 
-def write(name: str, rec: dict[str, Any], section: Callable[[dict[str, Any]], str]) -> None:
-    """Finish ``rec`` (load after), keep it, and put its block into its page."""
+def write(name: str, rec: dict[str, Any], section: Callable[[dict[str, Any]], str],
+          also: dict[str, Callable[[dict[str, Any]], str]] | None = None) -> None:
+    """Finish ``rec`` (load after), keep it, and put its block into its page (and the
+    blocks ``also`` names, drawn from the same record, into theirs)."""
     rec = {**rec, "load_after": load()}
     FOLDER.mkdir(parents=True, exist_ok=True)
     (FOLDER / f"{name}.json").write_text(json.dumps(rec, indent=1) + "\n")
+    for other, fn in {name: section, **(also or {})}.items():
+        _put(other, rec, fn)
+
+
+def _put(name: str, rec: dict[str, Any], section: Callable[[dict[str, Any]], str]) -> None:
+    """Replace block ``name`` of its page by what ``rec`` makes."""
     page = ROOT / BLOCKS[name][0]
     text = page.read_text()
     if block(text, name) is None:
@@ -85,4 +109,4 @@ def write(name: str, rec: dict[str, Any], section: Callable[[dict[str, Any]], st
     head, rest = text.split(f"<!-- {name} -->", 1)
     tail = rest.split(f"<!-- /{name} -->", 1)[1]
     page.write_text(f"{head}<!-- {name} -->\n{body(rec, section)}\n<!-- /{name} -->{tail}")
-    print(f"wrote {page.relative_to(ROOT)} ({name}) and docs/records/{name}.json")
+    print(f"wrote {page.relative_to(ROOT)} ({name}) from docs/records/{record_name(name)}.json")
