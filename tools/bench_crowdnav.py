@@ -63,9 +63,21 @@ PP_PUBLISHED = [  # (method, success, collision, time, path length, ITR %, SD, s
      "Liu et al. 2023"),
     ("GST_predictor_rand (its released model, log)", 0.88, 0.12, 14.14, 20.08, 8.35, 0.41,
      "trained_models/GST_predictor_rand/test/test_41665.pt.log")]
+# CrowdNav++'s unicycle (crowd_sim_var_num.py and srnn.py's clip_action): per 0.25 s step the
+# heading turns by at most 0.06 rad and the speed changes by -0.1 .. +0.087 m/s; a goal is
+# reached within 0.6 m. Its robot may also reverse (v down to -v_pref); apfcc2d's unicycle
+# drives forward only.
+PP_UNICYCLE = "apfcc, CrowdNav++'s unicycle (0.24 rad/s, 0.35 m/s^2, goal 0.6 m; forward only)"
+PP_UNICYCLE_ROBOT = {"robot": {"kinematics": {"type": "unicycle", "max_angular_speed": 0.24},
+                               "max_acceleration": 0.348, "goal_tolerance": 0.6}}
 PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
            "planner.time_horizon=5", "--set", "planner.time_horizon_obst=5", "--set",
            "planner.max_neighbors=20", "--set", "planner.safety_margin=0.32"]
+
+
+PP_ROBOTS = [("apfcc (default)", ["--planners", "apfcc"], {}),
+             ("ORCA robot", PP_ORCA, {"sensor_range": None}),
+             (PP_UNICYCLE, ["--planners", "apfcc"], PP_UNICYCLE_ROBOT)]
 
 
 def world_variant(changes: dict, folder: Path, extra: dict | None = None) -> Path:
@@ -108,9 +120,9 @@ def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
     with tempfile.TemporaryDirectory() as d:
         base = {"protocol": "crowdnav_pp", "humans": 20, "scenario": "circle_crossing"}
         for label, seeds in sets:
-            for robot, opts, changes in (
-                    ("apfcc (default)", ["--planners", "apfcc"], {}),
-                    ("ORCA robot", PP_ORCA, {"sensor_range": None})):
+            for robot, opts, changes in PP_ROBOTS:
+                if robot == PP_UNICYCLE and not label.startswith("its episodes"):
+                    continue  # the unicycle on the published episodes' cases only
                 world = world_variant({**base, **changes}, Path(d), {"duration": 49})
                 r = sweep(world, seeds, opts, Path(d) / f"pp_{len(rec['rows'])}", jobs)
                 rec["rows"].append({"label": label, "robot": robot, "summary": r})
