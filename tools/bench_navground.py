@@ -46,7 +46,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGE = ROOT / "docs" / "navground.md"
+sys.path.insert(0, str(ROOT / "tools"))
+import records  # noqa: E402
+
 DEFAULT_NG = os.environ.get("NAVGROUND_PYTHON", "/work/venv-ng/bin/python")
 
 # The issue's setting: 20 agents, radius 0.3, 1 m/s, dt 0.1. The scenarios at the shipped
@@ -382,20 +384,9 @@ def targets(rows: list[dict]) -> list[str]:
     return out
 
 
-def _commit() -> str:
-    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                          capture_output=True, text=True).stdout.strip() or "unknown"
-
-
-def write_page(lines: list[str], cmd: str, commit: str) -> None:
-    """The page's measured block, naming the commit the runs measured (taken at the start:
-    the tree may move on while they run)."""
-    start, end = "<!-- measured -->", "<!-- /measured -->"
-    text = PAGE.read_text()
-    block = (f"{start}\n`{cmd}` at commit {commit} (2-core machine shared with other "
-             "work; the numbers do not depend on the load):\n\n" + "\n".join(lines)
-             + f"\n{end}")
-    PAGE.write_text(text.split(start)[0] + block + text.split(end, 1)[1])
+def section(rec: dict) -> str:
+    """docs/navground.md's block: both tables, from the record's rows."""
+    return "\n".join([*table(rec["rows"]), "", *targets(rec["rows"])])
 
 
 def main() -> int:
@@ -420,14 +411,14 @@ def main() -> int:
             print(f"bench_navground: --scenarios: {s}: unknown; known: {', '.join(SCENARIOS)}",
                   file=sys.stderr)
             return 2
-    rows, commit = [], _commit()
+    rec = {**records.start(" ".join(["python tools/bench_navground.py", *sys.argv[1:]])),
+           "rows": []}  # the commit at the start: the tree may move on while they run
     for s in names:
-        rows += bench(s, list(range(a.seeds)), a.planners.split(","), a.navground_python,
-                      params)
-    lines = [*table(rows), "", *targets(rows)]
-    print("\n".join(lines))
+        rec["rows"] += bench(s, list(range(a.seeds)), a.planners.split(","),
+                             a.navground_python, params)
+    print(section(rec))
     if not a.no_page and not params:
-        write_page(lines, " ".join(["python tools/bench_navground.py", *sys.argv[1:]]), commit)
+        records.write("navground", rec, section)
     return 0
 
 
