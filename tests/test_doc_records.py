@@ -21,8 +21,10 @@ FIGURE = re.compile(r"\b\d+(?:[.,]\d+)?\s*(?:ms|s|MB|GB|KB|%|x|frames/s|steps/s)
 
 
 def tool(path: str):
-    spec = importlib.util.spec_from_file_location(path.replace("/", "_"), ROOT / path)
+    name = path.replace("/", "_").removesuffix(".py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / path)
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # a tool's dataclasses look their module up there
     spec.loader.exec_module(mod)
     return mod
 

@@ -295,5 +295,9 @@ def readme_section(rec: dict) -> str:
                        "(success / collision / timeout): " + "; ".join(parts) + "."])
 
 
+#: the blocks this tool writes (tools/records.py), each from its record
+SECTIONS = {"crowdnav": section, "crowdnav_readme": readme_section, "crowdnav_pp": pp_section}
+
+
 if __name__ == "__main__":
     sys.exit(main())
