@@ -71,7 +71,8 @@ def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
-    fallback = np.stack([sign, np.zeros_like(sign)], axis=1)
+    fallback = np.zeros((len(sign), 2))
+    fallback[:, 0] = sign
     apart = D > COINCIDENT
     safeD = np.where(apart, D, 1.0)
     u = np.where(apart[:, None], -d / safeD[:, None], fallback)
@@ -95,11 +96,19 @@ def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
     (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
     lo, hi = inp.bounds
     r = inp.radius if p["repulsion"] == "surface" else np.zeros(inp.n)
-    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
-                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - r[:, None]
+    x, y = inp.q[:, 0], inp.q[:, 1]
+    gaps = np.empty((inp.n, 4))  # filled in place: np.stack costs more than the arithmetic
+    np.subtract(x, lo[0], out=gaps[:, 0])
+    np.subtract(hi[0], x, out=gaps[:, 1])
+    np.subtract(y, lo[1], out=gaps[:, 2])
+    np.subtract(hi[1], y, out=gaps[:, 3])
+    gaps -= r[:, None]
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     wmag = np.where(gaps < sensing_range(p), mag, 0.0)
-    return np.stack([wmag[:, 0] - wmag[:, 1], wmag[:, 2] - wmag[:, 3]], axis=1)
+    out = np.empty((inp.n, 2))
+    np.subtract(wmag[:, 0], wmag[:, 1], out=out[:, 0])
+    np.subtract(wmag[:, 2], wmag[:, 3], out=out[:, 1])
+    return out
 
 
 def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,

@@ -18,12 +18,33 @@ def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
     return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
 
 
+#: the inward normals of the bounds' four sides, in ``wall_gaps``' order (never written)
+INWARD = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
 def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
     """(n, 4) surface gaps to the bounds' four sides and (4, 2) their inward normals."""
     lo, hi = inp.bounds
-    gaps = np.stack([inp.q[:, 0] - lo[0], hi[0] - inp.q[:, 0],
-                     inp.q[:, 1] - lo[1], hi[1] - inp.q[:, 1]], axis=1) - inp.radius[:, None]
-    return gaps, np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    x, y = inp.q[:, 0], inp.q[:, 1]
+    gaps = np.empty((inp.n, 4))  # filled in place: np.stack costs more than the arithmetic
+    np.subtract(x, lo[0], out=gaps[:, 0])
+    np.subtract(hi[0], x, out=gaps[:, 1])
+    np.subtract(y, lo[1], out=gaps[:, 2])
+    np.subtract(hi[1], y, out=gaps[:, 3])
+    gaps -= inp.radius[:, None]
+    return gaps, INWARD
+
+
+def toward_walls(cand: np.ndarray) -> np.ndarray:
+    """(n, K, 4) each candidate's speed toward each side, -(c . inward): the normals are
+    axes, so the product is a copy of -x, x, -y, y (up to the sign of a zero, which no
+    comparison or clamp below sees)."""
+    toward = np.empty((*cand.shape[:2], 4))
+    np.negative(cand[..., 0], out=toward[..., 0])
+    toward[..., 1] = cand[..., 0]
+    np.negative(cand[..., 1], out=toward[..., 2])
+    toward[..., 3] = cand[..., 1]
+    return toward
 
 
 def wall_horizon(p: Mapping[str, Any]) -> float:
@@ -41,8 +62,8 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     if inp.bounds is None or not p["walls"]:
         z = np.zeros(cand.shape[:2])
         return z, z.astype(bool)
-    gaps, inward = wall_gaps(inp)
-    toward = -np.einsum("nkc,wc->nkw", cand, inward)  # speed toward each wall
+    gaps = wall_gaps(inp)[0]
+    toward = toward_walls(cand)  # speed toward each wall
     room = gaps[:, None, :] - float(p["margin"])
     ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
     if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from functools import cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -29,6 +30,9 @@ class Prediction:
     half: np.ndarray  # the step guard keeps the agent to its half of the gap (a partner)
     room: np.ndarray  # |d| max(|d| - touch, 0) / 2: c . d dt beyond it crosses the half gap
     # (0 when the discs overlap, as a perceived, grown body may: then no closing at all)
+    R: np.ndarray  # touch + ``margin``: the enlarged disc's radius
+    D2: np.ndarray  # |d|^2
+    growth: np.ndarray  # the enlarged disc's growth rate (``margin_growth``, 0: parked)
 
     def rows(self, sel) -> Prediction:
         return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
@@ -64,10 +68,19 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     if inp.body_horizon is not None:  # a prediction that holds only so far (escape.lead)
         bh = inp.body_horizon[j]
         horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
-    return Prediction(i, d, np.where(recip, 2.0, 1.0),
-                      vb + np.where(recip[:, None], inp.v[i], 0.0),
+    scale = np.where(recip, 2.0, 1.0)
+    return Prediction(i, d, scale, vb + np.where(recip[:, None], inp.v[i], 0.0),
                       touch, standing, parked, horizon,
-                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0))
+                      np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
+                      touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2,
+                      growth(parked, scale, p))
+
+
+def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """Per pair, how fast the enlarged disc grows: ``margin_growth``
+    (``margin_growth_partner`` for a partner), 0 for a parked body."""
+    gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
+    return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
 
 
 def heading_order(headings: int) -> np.ndarray:
@@ -79,6 +92,20 @@ def heading_order(headings: int) -> np.ndarray:
     return np.r_[0, steps]
 
 
+@cache
+def rotations(headings: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cos and sin of the ``heading_order`` rotations, once per ``headings`` (shared by
+    every step: never written)."""
+    th = 2 * np.pi * heading_order(headings) / headings
+    return np.cos(th), np.sin(th)
+
+
+@cache
+def levels(speeds: int) -> np.ndarray:
+    """The speed fractions 1/speeds .. 1 of the candidates (shared: never written)."""
+    return np.arange(1, speeds + 1) / speeds
+
+
 def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(n, 2) unit of v_apf's direction (the goal's, for an agent the field leaves at rest)
@@ -87,8 +114,7 @@ def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
     base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
     bl = np.hypot(base[:, 0], base[:, 1])
     u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
-    th = 2 * np.pi * heading_order(headings) / headings  # rotations of u: no trig per agent
-    return u, np.cos(th), np.sin(th)
+    return (u, *rotations(headings))  # rotations of u: no trig per agent
 
 
 def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
@@ -99,7 +125,7 @@ def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
     u, cos, sin = directions(inp, v_apf, headings)
     ct, st = cos[None, :], sin[None, :]
     ux, uy = u[:, 0:1], u[:, 1:2]
-    lev = inp.max_speed[:, None] * (np.arange(1, speeds + 1) / speeds)[None, :]
+    lev = inp.max_speed[:, None] * levels(speeds)[None, :]
     buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous
     buf[:, :, 0] = v_apf.T
     buf[:, :, 1] = 0.0

@@ -63,14 +63,10 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     d = q.d
     wx = q.scale[:, None] * cx - q.offset[:, 0:1]
     wy = q.scale[:, None] * cy - q.offset[:, 1:2]
-    R = (q.touch + float(p["margin"]))[:, None]
-    D2 = (d[:, 0] ** 2 + d[:, 1] ** 2)[:, None]
+    R, D2, g = q.R[:, None], q.D2[:, None], q.growth[:, None]
     a = np.maximum(wx * wx + wy * wy, 1e-12)
     b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
     cc = D2 - R * R
-    gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
-    g = np.where(q.parked, 0.0, np.where(q.scale > 1.0, float(gp),
-                                         float(p["margin_growth"])))[:, None]
     out = cc[:, 0] > 0
     rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
     if not out.all():
@@ -95,11 +91,21 @@ def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
     return np.maximum(0.0, np.minimum(rate, 1e6) - 1.0 / horizon[:, None])
 
 
+def _starts(i: np.ndarray) -> np.ndarray:
+    """The first row of each agent's run in the (sorted) pair rows i (at least one row)."""
+    new = np.empty(len(i), bool)
+    new[0] = True
+    np.not_equal(i[1:], i[:-1], out=new[1:])
+    return np.flatnonzero(new)
+
+
 def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     """Cut points of the (sorted) pair rows into blocks of whole agents, ~block rows each:
     the (pairs x K) temporaries stay small (memory blocking only: the same result)."""
-    starts = np.flatnonzero(np.r_[True, i[1:] != i[:-1]])
-    size = int(block) if block else len(i)
+    if not block or int(block) >= len(i):  # one block: what the general cut gives
+        return np.array([0, len(i)])
+    starts = _starts(i)
+    size = int(block)
     at = np.searchsorted(starts, np.arange(0, len(i), size))  # first agent at or past
     cuts = np.unique(starts[at[at < len(starts)]])
     return np.r_[cuts, len(i)]
@@ -121,11 +127,13 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
         u = urgency(rate, sub.horizon)
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
             u = u * np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
-        st = np.flatnonzero(np.r_[True, sub.i[1:] != sub.i[:-1]])
+        st = _starts(sub.i)
         rows.append(sub.i[st])
         urg.append(red.reduceat(u, st, axis=0))
         if guard:
             hits.append(np.logical_or.reduceat(hit, st, axis=0))
+    if len(rows) == 1:  # one block: nothing to join
+        return rows[0], urg[0], (hits[0] if guard else None)
     return np.concatenate(rows), np.concatenate(urg), (np.concatenate(hits) if guard else None)
 
 
@@ -204,8 +212,7 @@ def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[s
     rate, hit = collision_rate(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
                                inp.dt if guard else 0.0)
     in_cone = rate[:, 0] > 1.0 / q.horizon
-    R = q.touch + float(p["margin"])
-    inside = np.einsum("pc,pc->p", q.d, q.d) <= R * R
+    inside = np.einsum("pc,pc->p", q.d, q.d) <= q.R * q.R
     threat = in_cone | (hit[:, 0] if guard else False)
     return threat, in_cone, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
         q.i[inside], minlength=inp.n)
@@ -242,5 +249,5 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
         v_star[h] = cand[np.arange(len(h)), best[h]]
     rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
-    return Choice(best, v_star, rate[:, 0] > 1.0 / q.horizon, q.touch + float(p["margin"]),
+    return Choice(best, v_star, rate[:, 0] > 1.0 / q.horizon, q.R,
                   n_cones, n_inside)
