@@ -236,8 +236,9 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     q = predict(inp, i, j, d, p, v_apf)
     n_cones = n_inside = np.zeros(n, np.int64)
     hot = wall_hot(inp, v_apf, p, guard)
+    act = np.zeros(0, bool)
     if len(q.i):
-        threat, _, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
+        threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[q.i[threat]] = True
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if hot.any():
@@ -248,6 +249,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
         best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
         v_star[h] = cand[np.arange(len(h)), best[h]]
-    rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
-    return Choice(best, v_star, rate[:, 0] > 1.0 / q.horizon, q.R,
-                  n_cones, n_inside)
+        if len(q.i) and best[h].any():  # v_star moved (candidate 0 is v_apf's copy)
+            rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+            act = rate[:, 0] > 1.0 / q.horizon  # else v_apf's cones, ``threatened``'s
+    return Choice(best, v_star, act, q.R, n_cones, n_inside)
