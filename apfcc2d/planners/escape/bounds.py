@@ -83,6 +83,7 @@ def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: 
              ) -> np.ndarray:
     """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
     ``threat_only``): they are scored even with no body near."""
+    if not p["threat_only"]:  # every agent is scored: the bounds decide nothing here
+        return np.ones(inp.n, bool)
     w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
-    hot = (w_urg[:, 0] > 0) | w_hit[:, 0]
-    return hot | (not p["threat_only"])
+    return (w_urg[:, 0] > 0) | w_hit[:, 0]
