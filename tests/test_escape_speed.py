@@ -69,6 +69,7 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
                                   "door_crowd")] + [(name, v) for v in VARIANTS[1:]
                                                     for name in ("jam", "crowd")]
 CASES += [("crowdnav_circle", {"lead": 1.25}), ("turnstile", {})]  # lead and sweep discs
+CASES += [("crowd", {"threat_only": False})]  # every agent scored, walls or not
 
 
 @pytest.mark.parametrize(("name", "params"), CASES,
