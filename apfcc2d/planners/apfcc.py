@@ -40,6 +40,7 @@ from apfcc2d.planners.contract import (
     sensing_range,
 )
 from apfcc2d.planners.escape import arrive_attraction, closing_pairs, union_escape
+from apfcc2d.planners.escape.bounds import wall_gaps
 from apfcc2d.planners.escape.lead import lead_pairs
 from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
 
@@ -94,15 +95,7 @@ def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
 def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
     """``walls``: the four sides of the bounds repel with eq. (4), from the agent's surface
     (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
-    lo, hi = inp.bounds
-    r = inp.radius if p["repulsion"] == "surface" else np.zeros(inp.n)
-    x, y = inp.q[:, 0], inp.q[:, 1]
-    gaps = np.empty((inp.n, 4))  # filled in place: np.stack costs more than the arithmetic
-    np.subtract(x, lo[0], out=gaps[:, 0])
-    np.subtract(hi[0], x, out=gaps[:, 1])
-    np.subtract(y, lo[1], out=gaps[:, 2])
-    np.subtract(hi[1], y, out=gaps[:, 3])
-    gaps -= r[:, None]
+    gaps = wall_gaps(inp, None if p["repulsion"] == "surface" else np.zeros(inp.n))[0]
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     wmag = np.where(gaps < sensing_range(p), mag, 0.0)
     out = np.empty((inp.n, 2))

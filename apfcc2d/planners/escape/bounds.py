@@ -22,8 +22,10 @@ def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
 INWARD = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 
 
-def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 4) surface gaps to the bounds' four sides and (4, 2) their inward normals."""
+def wall_gaps(inp: PlannerInput, radius: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 4) gaps to the bounds' four sides from each agent's surface (or from ``radius``
+    off its centre) and (4, 2) their inward normals."""
     lo, hi = inp.bounds
     x, y = inp.q[:, 0], inp.q[:, 1]
     gaps = np.empty((inp.n, 4))  # filled in place: np.stack costs more than the arithmetic
@@ -31,7 +33,7 @@ def wall_gaps(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
     np.subtract(hi[0], x, out=gaps[:, 1])
     np.subtract(y, lo[1], out=gaps[:, 2])
     np.subtract(hi[1], y, out=gaps[:, 3])
-    gaps -= inp.radius[:, None]
+    gaps -= (inp.radius if radius is None else radius)[:, None]
     return gaps, INWARD
 
 
