@@ -92,20 +92,24 @@ class Engine:
         for other, kind in ((GHOST_AGENT, "agent"), (GHOST_OBSTACLE, "obstacle")):
             self.space.on_collision(AGENT, other, begin=self._begin_ghost, data=kind)
         self._batch_buffers()
-        r = bodies.radius[: self.n]
-        if world.bounds is not None:
-            self._lo = np.array(world.bounds[0]) + r[:, None]
-            self._hi = np.array(world.bounds[1]) - r[:, None]
-            if self.torus is not None:  # no walls across a periodic axis
-                self._lo = np.where(self.torus.axes, -np.inf, self._lo)
-                self._hi = np.where(self.torus.axes, np.inf, self._hi)
-        else:
-            self._lo = self._hi = None
+        self._lo, self._hi = self._agent_box(bodies.radius[: self.n])
         self.drive = None  # kinematic models (``kinematics``): None when all are holonomic
         if any(a.kinematics is not None and a.kinematics["type"] != "holonomic"
                for a in world.agents):
             self._init_drive(bodies)
         self.read()
+
+    def _agent_box(self, r: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(n, 2) lowest and highest centre of each agent inside the bounds (None without
+        bounds; unbounded along a periodic axis, which has no walls)."""
+        if self.world.bounds is None:
+            return None, None
+        lo = np.array(self.world.bounds[0]) + r[:, None]
+        hi = np.array(self.world.bounds[1]) - r[:, None]
+        if self.torus is not None:
+            lo = np.where(self.torus.axes, -np.inf, lo)
+            hi = np.where(self.torus.axes, np.inf, hi)
+        return lo, hi
 
     def _add_bodies(self, bodies: Bodies) -> None:
         """Agents as dynamic circles that never spin, obstacles as kinematic circles."""
