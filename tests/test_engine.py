@@ -139,3 +139,24 @@ def test_contact_corrections_do_not_depend_on_the_order_of_the_contacts():
         nn = np.where(flip[:, None], -nrm[p], nrm[p])
         got = contact_stops(v, aa, bb, nn, n, m)
         assert got.tobytes() == want.tobytes()
+
+
+def test_batch_writes_leave_static_bodies_at_rest_where_they_are(base_doc):
+    # a batch write visits every body of the space, static ones too: with rows only for
+    # the moving bodies, static walls took whatever memory lay past the buffer as their
+    # velocity and position (seen: NaN, denormals, pointers), and contacts with them
+    # differed between processes
+    base_doc["obstacles"] = base_doc["obstacles"] + [
+        {"id": "w1", "shape": "polyline", "points": [[0, -9], [0, -6]], "radius": 0.1},
+        {"id": "w2", "shape": "polygon", "vertices": [[5, 5], [6, 5], [6, 6]]}]
+    eng = Engine(build(base_doc))
+    static = [b for b in eng.space.bodies if b.body_type == b.STATIC]
+    assert len(static) == 2
+    where = [tuple(b.position) for b in static]
+    for _ in range(5):
+        pos, _ = eng.read()
+        eng.step(np.array([[1.0, 0.3], [-1.0, 0.1]]), np.ones((eng.k, 2)))
+        eng._keep_inside()
+    for b, p in zip(static, where, strict=True):
+        assert tuple(b.velocity) == (0.0, 0.0) and tuple(b.force) == (0.0, 0.0)
+        assert tuple(b.position) == p

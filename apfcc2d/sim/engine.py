@@ -210,10 +210,15 @@ class Engine:
             self.space.add(seg)
 
     def _batch_buffers(self) -> None:
-        """pymunk.batch buffers for reading and writing every body, allocated once."""
+        """pymunk.batch buffers for reading and writing every body, allocated once. A write
+        visits every body of the space, static ones too, so the write buffers hold a row
+        for each (static rows keep zero velocity and their own position: a shorter buffer
+        would hand them whatever memory lies past its end)."""
         self._rbuf = pb.Buffer()
         ids = np.array([b.id for b in self._bodies], dtype=np.uint64)
         mb = len(self._bodies)
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, self._rbuf)
+        native = len(np.frombuffer(self._rbuf.int_buf(), dtype=np.uint64))
         self._order_ids = ids
         self._perm = np.arange(mb)
         #: body rows in the batch (all of them unless some shapes are static)
@@ -222,8 +227,8 @@ class Engine:
         self.vel = np.zeros((self._M, 2))
         for row, b in zip(self._static_rows, self._static, strict=True):
             self.pos[row] = tuple(b.position)
-        self._wvf = np.zeros((mb, 4))
-        self._wf = np.zeros((mb, 2))
+        self._wvf = np.zeros((native, 4))
+        self._wf = np.zeros((native, 2))
         self._bvf, self._bf = pb.Buffer(), pb.Buffer()
         self._bvf.set_float_buf(self._wvf)
         self._bf.set_float_buf(self._wf)
@@ -233,7 +238,7 @@ class Engine:
         if mb != self._M:
             self._sorted_to_body = np.array(self._rows, np.intp)[self._sorted_to_body]
         self._abuf = pb.Buffer()
-        self._wp = np.zeros((mb, 2))
+        self._wp = np.zeros((native, 2))
         self._bp = pb.Buffer()
         self._bp.set_float_buf(self._wp)
 
@@ -315,6 +320,9 @@ class Engine:
             # _perm[k]: the native row of our body k (rows follow pymunk's own order)
             self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
             self._native_ids = ids.copy()
+            self._wvf[:] = 0.0  # rows not ours (static bodies) write zero velocity and force
+            self._wf[:] = 0.0
+            self._wp[:] = f[:, 0:2]  # and their own position
         self.pos[self._dyn] = f[self._perm, 0:2]
         self.vel[self._dyn] = f[self._perm, 2:4]
         if self._lo is not None:
