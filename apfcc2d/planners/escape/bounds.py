@@ -57,6 +57,20 @@ def wall_horizon(p: Mapping[str, Any]) -> float:
     raise KeyError("horizon")
 
 
+def _far(gaps: np.ndarray, cand: np.ndarray, p: Mapping[str, Any], dt: float) -> bool:
+    """Whether every candidate is too far from every side for any urgency or guard hit,
+    so that ``wall_costs`` is zeros (the same bits: each urgency is max(0, negative)): a
+    speed toward a side is at most the largest |component| c, so a room of at least
+    c ``wall_horizon`` gives ttc >= the horizon (rounding is monotone; 1e-9 covers the
+    product's), and a gap of at least c dt no hit. Most steps of most agents are."""
+    if not gaps.size:
+        return True
+    c = float(np.abs(cand).max())
+    least = float(gaps.min())
+    return (least - float(p["margin"]) > c * wall_horizon(p) * (1 + 1e-9)
+            and least > c * dt * (1 + 1e-9))
+
+
 def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool
                ) -> tuple[np.ndarray, np.ndarray]:
     """(n, K) urgency and step-guard hits of the candidates against the bounds, which stand
@@ -65,6 +79,8 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
         z = np.zeros(cand.shape[:2])
         return z, z.astype(bool)
     gaps = wall_gaps(inp)[0]
+    if _far(gaps, cand, p, inp.dt if guard else 0.0):
+        return np.zeros(cand.shape[:2]), np.zeros(cand.shape[:2], bool)
     toward = toward_walls(cand)  # speed toward each wall
     room = gaps[:, None, :] - float(p["margin"])
     ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)

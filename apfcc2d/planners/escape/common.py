@@ -35,7 +35,57 @@ class Prediction:
     growth: np.ndarray  # the enlarged disc's growth rate (``margin_growth``, 0: parked)
 
     def rows(self, sel) -> Prediction:
-        return Prediction(**{k: v[sel] for k, v in self.__dict__.items()})
+        """The pairs ``sel``, with their rows of the columns if those were made."""
+        sub = Prediction(**{k: v[sel] for k, v in self.__dict__.items() if k[0] != "_"})
+        cols = self.__dict__.get("_columns")
+        if cols is not None:
+            sub._columns = cols.rows(sel, sub)
+        return sub
+
+    def columns(self) -> PairColumns:
+        """The per-pair terms of ``collision_rate`` as (p, 1) columns, once per prediction
+        (a step scores the same pairs three times: v_apf, the candidates, v*)."""
+        cols = self.__dict__.get("_columns")
+        if cols is None:
+            cols = self._columns = PairColumns.of(self)
+        return cols
+
+
+#: the float columns of ``PairColumns``, in the order of its table
+COLUMNS = ("scale", "ox", "oy", "dx", "dy", "R", "D2", "gg", "Rg", "cc", "icc", "t2",
+           "far_t2", "room", "growth")
+
+
+class PairColumns:
+    """(p, 1) columns of a ``Prediction`` (``COLUMNS``: views of one (p, 15) table, so a
+    subset of the pairs is one copy), each the same arithmetic ``collision_rate`` did per
+    call (so the same bits); ``out``: (p,) the pairs outside their enlarged disc; whether
+    all are, and whether any pair is standing or a partner of the guard (the rare
+    branches)."""
+
+    def __init__(self, table: np.ndarray, out: np.ndarray, q: Prediction) -> None:
+        self.table, self.out = table, out
+        for k, name in enumerate(COLUMNS):
+            setattr(self, name, table[:, k:k + 1])
+        self.all_out = bool(out.all())
+        self.any_standing, self.any_half = bool(q.standing.any()), bool(q.half.any())
+
+    @classmethod
+    def of(cls, q: Prediction) -> PairColumns:
+        t = np.empty((len(q.i), len(COLUMNS)))
+        R, D2, g = q.R, q.D2, q.growth
+        cc = D2 - R * R
+        out = cc > 0
+        t2 = q.touch ** 2
+        for k, col in enumerate((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0],
+                                 q.d[:, 1], R, D2, g * g, R * g, cc,
+                                 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g)):
+            t[:, k] = col
+        return cls(t, out, q)
+
+    def rows(self, sel, q: Prediction) -> PairColumns:
+        """The pairs ``sel`` (``q``: their prediction)."""
+        return PairColumns(self.table[sel], self.out[sel], q)
 
 
 def body_plans(inp: PlannerInput) -> np.ndarray:

@@ -4,6 +4,7 @@ available; ``numba_path`` gives the same bits as fused kernels.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from typing import Any
 
@@ -14,6 +15,7 @@ from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
 from apfcc2d.planners.escape.common import (
     TIE,
     Choice,
+    PairColumns,
     Prediction,
     candidates,
     directions,
@@ -22,15 +24,22 @@ from apfcc2d.planners.escape.common import (
 )
 
 
-def _entry_rate(a, b, cc, R, g, icc):
+def _entry_rate(a, b, k: PairColumns):
     """1 / the first t >= 0 with |d - w t| <= R + g t, for pairs outside the disc (cc > 0):
     the smaller root of (a - g^2) t^2 - 2 (b + R g) t + cc is cc / (B + sqrt(disc)), so its
     inverse is (B + sqrt(disc)) / cc, a product with icc = 1 / cc (per pair): no division
-    per candidate. 0: never."""
-    A, B = a - g * g, b + R * g
-    disc = B * B - A * cc
-    sq = np.sqrt(np.maximum(disc, 0.0))
-    return np.where(((B > 0) & (disc > 0)) | (A < -1e-9), (B + sq) * icc, 0.0)
+    per candidate. 0: never. In place where it can be: the temporaries are (pairs, K)."""
+    A, B = a - k.gg, b + k.Rg
+    disc = B * B
+    disc -= A * k.cc
+    sq = np.maximum(disc, 0.0)
+    np.sqrt(sq, out=sq)
+    ok = B > 0
+    ok &= disc > 0
+    ok |= A < -1e-9
+    B += sq
+    B *= k.icc
+    return np.where(ok, B, 0.0)
 
 
 def _inside_rate(a, b, cc, R, g):
@@ -59,31 +68,40 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     enlarged disc, which grows by ``margin_growth`` per second for moving bodies
     (``margin_growth_partner`` for a partner that plans too) (0: never,
     inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
-    inverse needs no division and orders the same: ttc < h is rate > 1 / h."""
-    d = q.d
-    wx = q.scale[:, None] * cx - q.offset[:, 0:1]
-    wy = q.scale[:, None] * cy - q.offset[:, 1:2]
-    R, D2, g = q.R[:, None], q.D2[:, None], q.growth[:, None]
-    a = np.maximum(wx * wx + wy * wy, 1e-12)
-    b = wx * d[:, 0:1] + wy * d[:, 1:2]  # closing speed * D
-    cc = D2 - R * R
-    out = cc[:, 0] > 0
-    rate = _entry_rate(a, b, cc, R, g, 1.0 / np.where(out[:, None], cc, 1.0))
-    if not out.all():
-        rate = np.where(out[:, None], rate, _inside_rate(a, b, cc, R, g))
-    if p["goal_aware"] and q.standing.any():  # the goal comes first: that cone is moot
+    inverse needs no division and orders the same: ttc < h is rate > 1 / h. The per-pair
+    terms come from ``Prediction.columns`` (a step's three calls share them)."""
+    k = q.columns()
+    wx = k.scale * cx
+    wx -= k.ox
+    wy = k.scale * cy
+    wy -= k.oy
+    a = wx * wx
+    a += wy * wy
+    np.maximum(a, 1e-12, out=a)
+    b = wx * k.dx
+    b += wy * k.dy  # closing speed * D
+    rate = _entry_rate(a, b, k)
+    if not k.all_out:
+        rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
+    if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
         rate = np.where(q.standing[:, None] & moot, 0.0, rate)
     if dt <= 0:
         return rate, None
-    t2 = (q.touch ** 2)[:, None]
-    # the least gap within dt: at the closest approach b / a, or at dt if that lies beyond
-    end = D2 - 2 * dt * b + dt * dt * a < t2
-    hit = (b > 0) & np.where(b >= a * dt, end, (D2 - t2) * a < b * b)
-    if q.half.any():  # ``guard_reciprocal``: a partner's own choice is not predicted
-        own = (cx * d[:, 0:1] + cy * d[:, 1:2]) * dt > q.room[:, None]
+    return rate, _step_hits(cx, cy, a, b, q, k, dt)
+
+
+def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float) -> np.ndarray:
+    """Whether each candidate touches the pair's body within dt: the least gap within dt
+    lies at the closest approach b / a, or at dt if that lies beyond."""
+    end = k.D2 - 2 * dt * b
+    end += dt * dt * a
+    hit = np.where(b >= a * dt, end < k.t2, k.far_t2 * a < b * b)
+    hit &= b > 0
+    if k.any_half:  # ``guard_reciprocal``: a partner's own choice is not predicted
+        own = (cx * k.dx + cy * k.dy) * dt > k.room
         hit = np.where(q.half[:, None], own, hit)
-    return rate, hit
+    return hit
 
 
 def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
@@ -122,7 +140,7 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     rows, urg, hits = [], [], []
     cuts = _blocks(q.i, p["block"])
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
-        sub = q.rows(slice(lo, up))
+        sub = q if up - lo == len(q.i) else q.rows(slice(lo, up))  # one block: q's columns
         rate, hit = collision_rate(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
         u = urgency(rate, sub.horizon)
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
@@ -244,7 +262,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     if hot.any():
         h = np.flatnonzero(hot)
         sub = hot_input(inp, h)
-        qh = q.rows(hot[q.i])
+        rows = hot[q.i]
+        qh = copy.copy(q) if rows.all() else q.rows(rows)  # all: q's columns, its own i
         qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
         best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
