@@ -43,6 +43,7 @@ import numpy as np
 from apfcc2d.planners.torus import Torus
 
 ZONES = (("intimate", 0.0, 0.45), ("personal", 0.45, 1.2), ("social", 1.2, 3.6))  # HuNavSim
+ZONE_LO, ZONE_HI = (np.array([[z[k]] for z in ZONES]) for k in (1, 2))  # (zones, 1), read only
 ITR_MARGIN = 0.3  # m: CrowdNav++'s config.humans.radius, added to the robot's radius
 ITR_HORIZON = 1.25  # s: CrowdNav++'s predict_steps (5) x time_step (0.25)
 DENSE_CELLS = 20_000  # rows x rows up to which a dense distance matrix is the cheapest
@@ -125,12 +126,11 @@ class SocialMetrics:
         pr = self.person_radius
         reach = ZONES[-1][2] + float(self.radius.max(initial=0.0)) + float(pr.max(initial=0.0))
         i, j = _pairs(pos, person_pos, reach, self.torus)
-        gap = np.full(self.n, np.inf)
-        if len(i):
+        if len(i):  # with no person within reach every gap is inf: in no zone
+            gap = np.full(self.n, np.inf)
             d = _gap(self.torus, pos[i], person_pos[j]) - self.radius[i] - pr[j]
             np.minimum.at(gap, i, np.maximum(d, 0.0))
-        for z, (_, lo, hi) in enumerate(ZONES):
-            self.zone_steps[z] += g * ((gap >= lo) & (gap < hi))
+            self.zone_steps += g * ((gap >= ZONE_LO) & (gap < ZONE_HI))  # every zone at once
         # path irregularity: heading against the ray to the goal (SocNavBench)
         ray = goal - pos if self.torus is None else self.torus.image(goal - pos)
         ang = np.abs((np.arctan2(ray[:, 1], ray[:, 0]) - heading + np.pi) % (2 * np.pi) - np.pi)
