@@ -113,6 +113,8 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     e = inp.goal - inp.q
     to_goal = np.hypot(e[:, 0], e[:, 1])
     near = to_goal < fade
+    if not near.any():  # nobody near its goal: f_rep as it is (what the np.where gives)
+        return f_rep
     g = e / np.maximum(to_goal, 1e-12)[:, None]
     back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
     side = f_rep - back[:, None] * g

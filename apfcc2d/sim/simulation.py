@@ -475,17 +475,23 @@ class Simulation:
             # moved toward each other this step (the others cannot be collisions)
             step = np.hypot(*(now - prev).T).max() if len(prev) else 0.0
             c = s.dist - touch < 2.0 * step
-            pi, pj = s.pi[c], s.pj[c]
-            d_prev, d_now = prev[pj] - prev[pi], s.pos[pj] - s.pos[pi]
-            if s.shift is not None:  # the image seen now, and where it was a step before
-                d_now = d_now + s.shift[c]
-                d_prev = d_now - ((now[pj] - prev[pj]) - (now[pi] - prev[pi]))
-            gap = swept_gap(d_prev, d_now, touch[c])
-            np.minimum.at(swept, pi, gap)
+            if c.any():  # else no pair could have met: every swept gap stays inf
+                self._swept(s, c, prev, now, touch, swept)
             if cap_gaps is not None:  # capsules: the gap now
                 np.minimum.at(swept, s.ci, cap_gaps)
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = now
+
+    def _swept(self, s: Sensed, c: np.ndarray, prev: np.ndarray, now: np.ndarray,
+               touch: np.ndarray, swept: np.ndarray) -> None:
+        """CrowdNav's swept gap of the pairs ``c`` over the step, into ``swept`` (the least
+        per agent)."""
+        pi, pj = s.pi[c], s.pj[c]
+        d_prev, d_now = prev[pj] - prev[pi], s.pos[pj] - s.pos[pi]
+        if s.shift is not None:  # the image seen now, and where it was a step before
+            d_now = d_now + s.shift[c]
+            d_prev = d_now - ((now[pj] - prev[pj]) - (now[pi] - prev[pi]))
+        np.minimum.at(swept, pi, swept_gap(d_prev, d_now, touch[c]))
 
     def _cap_gaps(self, s: Sensed) -> np.ndarray:
         """Surface gap of each (agent, capsule) pair."""
