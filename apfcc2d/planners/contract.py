@@ -42,6 +42,29 @@ class Capsules:
         return len(self.r)
 
 
+@dataclass(frozen=True)
+class Steering:
+    """What a planner knows of its agents' own steering (``sim.kinematics``), per agent of
+    the call: the state the engine drives from and the limits it holds them to. Holonomic
+    rows have ``steered`` False (their other values mean nothing)."""
+
+    steered: np.ndarray  # (n,) bool: the agent has a heading of its own
+    heading: np.ndarray  # (n,) rad
+    speed: np.ndarray  # (n,) forward speed now (m/s; negative: reversing)
+    omega: np.ndarray  # (n,) turn rate now (rad/s)
+    v_max: np.ndarray  # (n,) forward speed limit (m/s)
+    reverse: np.ndarray  # (n,) bool: may drive backwards, down to -v_max
+    omega_max: np.ndarray  # (n,) turn-rate limit (rad/s; inf: none)
+    a_max: np.ndarray  # (n,) forward acceleration limit (m/s^2)
+    gain: np.ndarray  # (n,) heading error to turn rate (1/s)
+    wheel_base: np.ndarray  # (n,) m
+    steer_max: np.ndarray  # (n,) a bicycle's steering limit (rad; 0: not a bicycle)
+    wheel_max: np.ndarray  # (n,) a diff drive's wheel speed limit (m/s; inf: not one)
+
+    def rows(self, sel) -> Steering:
+        return Steering(**{k: v[sel] for k, v in self.__dict__.items()})
+
+
 @dataclass
 class PlannerInput:
     """Everything a planner may know about one step, for a group of n agents.
@@ -81,6 +104,9 @@ class PlannerInput:
     #: (m,) in a periodic world, the body each row is an image of across the seam (-1 for
     #: the bodies themselves, and for virtual discs); None: no images this step
     body_image_of: np.ndarray | None = None
+    #: the agents' own steering (heading, speed, limits) when any is steered; None: all
+    #: holonomic
+    steer: Steering | None = None
 
     @property
     def n(self) -> int:

@@ -24,8 +24,11 @@ heading error e = wrap(angle(u) - theta) (e = 0 when |u| = 0):
    gain ``turn_gain``, saturating at the turn limit, never past u's direction in one step);
 2. drive with the part of u along the heading: s* = clip(|u| cos e, 0, v_max), never
    backwards (a goal behind is reached by turning on the spot; a bicycle, which cannot
-   turn standing, drives at least |u| BICYCLE_CREEP while it turns);
-3. acceleration: s = clip(s*, s_prev - a dt, s_prev + a dt), and s >= 0; angular
+   turn standing, drives at least |u| BICYCLE_CREEP while it turns); a robot that may
+   ``reverse`` follows a u behind it (cos e < 0) backwards: e is measured from its back
+   (wrap(e - pi)) and s* = clip(|u| cos e, -v_max, v_max);
+3. acceleration: s = clip(s*, s_prev - a dt, s_prev + a dt), and s >= 0 (unless it may
+   reverse); angular
    acceleration: omega = clip(omega, omega_prev - alpha dt, omega_prev + alpha dt)
    (navground's ``Twist2::interpolate``, common.cpp), before the couplings below, which a
    diff drive's wheels or a slowing bicycle's steering may still tighten;
@@ -44,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apfcc2d.planners.contract import Steering
 from apfcc2d.world.robot import STEERED_ACCELERATION
 
 HOLONOMIC, UNICYCLE, DIFF_DRIVE, BICYCLE = 0, 1, 2, 3
@@ -72,6 +76,7 @@ class Limits:
     wheel_max: np.ndarray  # m/s (diff drive); inf otherwise
     steer_max: np.ndarray  # rad (bicycle); 0 otherwise
     margin: np.ndarray  # m: the planner's extra room for tracking error; 0 for holonomic
+    reverse: np.ndarray  # bool: may drive backwards (``kinematics.reverse``)
 
     @classmethod
     def of(cls, world, max_speed: np.ndarray, radius: np.ndarray) -> Limits:
@@ -79,6 +84,7 @@ class Limits:
         cols = {k: np.zeros(n) for k in ("v_max", "omega_max", "a_max", "alpha_max", "gain",
                                           "wheel_base", "wheel_max", "steer_max", "margin")}
         model = np.zeros(n, np.intp)
+        reverse = np.zeros(n, bool)
         for i, a in enumerate(world.agents):  # set-up only
             b = a.kinematics or {"type": "holonomic"}
             model[i] = MODELS[b["type"]]
@@ -97,12 +103,20 @@ class Limits:
             cols["wheel_max"][i] = wmax if model[i] == DIFF_DRIVE else np.inf
             cols["steer_max"][i] = b.get("max_steering_angle", 0.0)
             cols["margin"][i] = b.get("tracking_margin", 0.0)
-        return cls(model, **cols)
+            reverse[i] = bool(b.get("reverse", False))
+        return cls(model, **cols, reverse=reverse)
 
     @property
     def steered(self) -> np.ndarray:
         """Agents that have a heading of their own (not holonomic)."""
         return self.model != HOLONOMIC
+
+    def steering(self, heading: np.ndarray, speed: np.ndarray, omega: np.ndarray
+                 ) -> Steering:
+        """What the planners see of these limits and of the drive's state now."""
+        return Steering(self.steered, heading, speed, omega, self.v_max, self.reverse,
+                        self.omega_max, self.a_max, self.gain, self.wheel_base,
+                        self.steer_max, self.wheel_max)
 
 
 def force_to_velocity(force: np.ndarray, v: np.ndarray, mass: np.ndarray,
@@ -125,22 +139,26 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     speed = np.hypot(u[:, 0], u[:, 1])
     moving = speed > _STILL
     e = np.where(moving, wrap(np.arctan2(u[:, 1], u[:, 0]) - heading), 0.0)
+    back = lim.reverse & (np.abs(e) > 0.5 * np.pi)  # followed backwards: turn the back to u
+    if back.any():
+        e = np.where(back, wrap(e - np.pi), e)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
     if omega_prev is not None and np.isfinite(lim.alpha_max).any():
         turn_step = lim.alpha_max * dt
         omega = np.clip(omega, omega_prev - turn_step, omega_prev + turn_step)
-    along = speed * np.cos(e)
+    along = np.where(back, -speed, speed) * np.cos(e)
     bike = lim.model == BICYCLE
     along = np.where(bike, speed * np.maximum(np.cos(e), BICYCLE_CREEP), along)
-    s_star = np.clip(along, 0.0, lim.v_max)
+    s_star = np.clip(along, np.where(lim.reverse, -lim.v_max, 0.0), lim.v_max)
     half = 0.5 * lim.wheel_base
     dd = lim.model == DIFF_DRIVE
-    s_star = np.where(dd, np.minimum(s_star, np.maximum(lim.wheel_max - np.abs(omega) * half,
-                                                        0.0)), s_star)
+    cap = np.maximum(lim.wheel_max - np.abs(omega) * half, 0.0)
+    s_star = np.where(dd, np.clip(s_star, -cap, cap), s_star)
     step = lim.a_max * dt
-    s = np.maximum(np.clip(s_star, s_prev - step, s_prev + step), 0.0)
-    room = np.maximum(lim.wheel_max - s, 0.0) / np.where(dd, half, 1.0)
+    s = np.clip(s_star, s_prev - step, s_prev + step)
+    s = np.where(lim.reverse, s, np.maximum(s, 0.0))
+    room = np.maximum(lim.wheel_max - np.abs(s), 0.0) / np.where(dd, half, 1.0)
     omega = np.where(dd, np.clip(omega, -room, room), omega)
     turn = s * np.tan(lim.steer_max) / np.where(bike, lim.wheel_base, 1.0)
     omega = np.where(bike, np.clip(omega, -turn, turn), omega)

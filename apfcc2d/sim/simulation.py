@@ -23,7 +23,14 @@ from apfcc2d import fastpath
 from apfcc2d.behaviors.tasks import TaskTable, ahead_in
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
-from apfcc2d.planners import Capsules, PlannerInput, PlannerOutput, get_planner, sensing_range
+from apfcc2d.planners import (
+    Capsules,
+    PlannerInput,
+    PlannerOutput,
+    Steering,
+    get_planner,
+    sensing_range,
+)
 from apfcc2d.planners.capsules import closest_points, with_virtual_discs
 from apfcc2d.planners.torus import Torus
 from apfcc2d.sim.capsule_table import CapsuleSearch, Shapes
@@ -366,7 +373,7 @@ class Simulation:
                            body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
                            body_agent=self.plans if s.body_plans is None else s.body_plans,
-                           body_image_of=s.body_image)
+                           body_image_of=s.body_image, steer=self._steering(sel))
         if s.caps is None:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
@@ -380,6 +387,13 @@ class Simulation:
         inp.caps = Capsules(a, b, sh.radius, va, vb, sh.own_b, sh.prev, ci, cc)
         inp.body_is_shape = sh.is_shape
         return with_virtual_discs(inp)
+
+    def _steering(self, sel) -> Steering | None:
+        """The steered agents' heading, speed and limits (None: all holonomic)."""
+        e = self.engine
+        if e.drive is None:
+            return None
+        return e.drive.steering(e.heading, e.speed, e.omega).rows(sel)
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""

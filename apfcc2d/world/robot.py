@@ -23,9 +23,10 @@ _FOV = {"type": "number", "exclusiveMinimum": 0, "maximum": 360,
 #: each model's parameters and their defaults (None: derived from the agent, see below)
 KINEMATICS: dict[str, dict[str, Any]] = {
     "holonomic": {},
-    "unicycle": {"max_angular_speed": 2.0, "turn_gain": 4.0, "tracking_margin": 0.1},
+    "unicycle": {"max_angular_speed": 2.0, "turn_gain": 4.0, "tracking_margin": 0.1,
+                 "reverse": False},
     "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "turn_gain": 4.0,
-                   "tracking_margin": 0.1},
+                   "tracking_margin": 0.1, "reverse": False},
     "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "turn_gain": 4.0,
                 "tracking_margin": 0.1},
 }
@@ -45,6 +46,10 @@ KINEMATICS_DOC = {
     "tracking_margin": "extra room (m) the planner keeps around the robot for the error of "
                        "following its holonomic command by turning (as NH-ORCA's epsilon); "
                        "larger is safer, but narrow gaps close",
+    "reverse": "the robot may drive backwards (forward speed down to -max_speed), as "
+               "CrowdNav++'s unicycle may: a command behind it is then followed backwards, "
+               "turning its back toward it; false: forward only (a goal behind is reached by "
+               "turning)",
 }
 
 
@@ -57,6 +62,8 @@ def kinematics_schema() -> dict[str, Any]:
             s = dict(_POS)
             if k == "tracking_margin":
                 s = dict(_NONNEG)
+            if k == "reverse":
+                s = {"type": "boolean"}
             if k == "max_steering_angle":
                 s = {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": math.pi / 2}
             if KINEMATICS[name][k] is None:

@@ -152,4 +152,5 @@ class Choice(NamedTuple):
 def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:
     """The agents h alone (their rows of the per-agent fields)."""
     return replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
-                   max_speed=inp.max_speed[h], self_body=inp.self_body[h])
+                   max_speed=inp.max_speed[h], self_body=inp.self_body[h],
+                   steer=None if inp.steer is None else inp.steer.rows(h))

@@ -57,6 +57,7 @@ from apfcc2d import fastpath
 from apfcc2d.planners.cones import collision_cones
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.numpy_path import choose_numpy
+from apfcc2d.planners.escape.rollout import steer_choice
 
 # pairs in a step from which the kernels beat numpy (tools/bench_paid.py's kernel sweep)
 NUMBA_PAIRS = 64
@@ -96,6 +97,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     else:
         c = choose_numpy(*args)
     f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
+    if inp.steer is not None and p["rollout_step"] is not None and inp.steer.steered.any():
+        f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
+        rows, u = steer_choice(inp, v_apf, i, j, d, p, guard)
+        f_cc[rows] = u - F[rows]
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
     if c.act.any():  # the cones the chosen velocity still lies in, for the video
