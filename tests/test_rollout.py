@@ -35,6 +35,17 @@ def test_a_reversing_unicycle_backs_toward_a_command_behind_it():
     assert s[0] == pytest.approx(-1.0)  # and never past -max_speed
 
 
+@pytest.mark.parametrize(("kin", "why"), [
+    ({"type": "unicycle", "reverse": "yes"}, "kinematics.reverse: must be true or false"),
+    ({"type": "bicycle", "reverse": True}, "kinematics: unknown key 'reverse'")])
+def test_reverse_refusals_name_the_field(kin, why):
+    from apfcc2d.world import WorldError
+
+    with pytest.raises(WorldError, match=why):
+        build({"name": "t", "agents": [{"id": "a", "start": [0, 0], "goal": [1, 0],
+                                        "kinematics": kin}]})
+
+
 def test_the_command_drives_exactly_the_rollouts_first_step():
     """For every candidate realisation, the velocity commanded is mapped by the drive to the
     rollout's own first turn rate and speed, and the rollout's first displacement is the
@@ -70,19 +81,32 @@ def test_the_command_drives_exactly_the_rollouts_first_step():
     assert t[1] == dt and t[-1] >= 8.0
 
 
-def _crossing(step: float | None) -> dict:
-    """A sluggish unicycle (CrowdNav++'s: 0.24 rad/s, 0.348 m/s^2) at speed on its line, and
-    a faster blind walker converging from ahead on its left: braking, as a straight line
-    promises, takes 3 s that the robot does not have."""
-    return build({"name": "t", "dt": 0.25, "duration": 30, "control": "velocity",
-                  "agents": [{"id": "robot", "start": [-8, 0], "goal": [14, 0], "heading": 0.0,
-                              "max_acceleration": 0.348,
-                              "kinematics": {"type": "unicycle", "max_angular_speed": 0.24},
-                              "planner": {"type": "apfcc", "rollout_step": step}}],
-                  "obstacles": [{"id": "walker", "position": [11.5, 11.0], "radius": 0.4,
-                                 "velocity": [-0.7, -1.1]}]})
-
-
 def test_rollout_step_is_declared():
     p = get_planner("apfcc").params["rollout_step"]
     assert p.default == 0.5 and "trajectory" in p.doc
+
+
+def _pp_case(seed: int, rollout_step: float | None):
+    """CrowdNav++'s test case (20 blind ORCA humans who take new goals) with its unicycle."""
+    import dataclasses
+
+    from apfcc2d.recording.runner import run
+
+    w = build({"name": "pp", "dt": 0.25, "duration": 49, "seed": seed, "control": "velocity",
+               "generate": {"type": "crowdnav", "scenario": "circle_crossing", "humans": 20,
+                            "protocol": "crowdnav_pp", "robot": {
+                                "kinematics": {"type": "unicycle", "max_angular_speed": 0.24},
+                                "max_acceleration": 0.348, "goal_tolerance": 0.6}}})
+    a = w.agents[0]
+    a = dataclasses.replace(a, planner=dataclasses.replace(
+        a.planner, params={**a.planner.params, "rollout_step": rollout_step}))
+    w = dataclasses.replace(w, agents=[a, *w.agents[1:]])
+    return run(w, None, video=False, trajectory=False, plots=False).metrics["summary"]
+
+
+def test_the_unicycle_the_straight_lines_let_be_hit_arrives_by_rollouts():
+    """CrowdNav++'s case 16: scored as straight velocities, the sluggish unicycle is walked
+    into; scored along the trajectories it can drive, it arrives untouched."""
+    old, new = _pp_case(16, None), _pp_case(16, 0.5)
+    assert old["contacts"] > 0 and not old["success"]
+    assert new["contacts"] == 0 and new["success"]
