@@ -16,17 +16,15 @@ mean heading of each segment), and scored as the union scores a candidate:
 
     cost = |c - v_apf|_lateral + commitment(c)                 the union's own terms
          + w_ttc * sum_pairs (1/ttc - 1/horizon)+              ttc along the rollout
-         + commit v_max (-omega_prev omega_1)+ / omega_max^2   keep turning the way it turns
          + inf if the first period touches a body              the step guard
 
 with the others predicted at constant velocity (``common.predict``: the same reciprocity,
 horizons, growing discs, lead discs). ttc is the first time the rolled-out relative
-position (linear within each segment) enters the pair's enlarged disc. The turn term is
-the hysteresis ``commit`` gives the union's side of passing, for a robot's turn: without
-it a slow turner near a tie turns left and right on alternate steps. An agent whose best
-realisation is v_apf's own, with no urgency, keeps v_apf (mapped by
-``sim.kinematics.drive`` as before); any other commands the first step of its best
-realisation: a velocity u that ``drive`` maps to exactly that step's turn rate and speed.
+position (linear within each segment) enters the pair's enlarged disc. An agent whose
+command v_apf, so realised, has no urgency and passes the guard is not threatened and keeps
+v_apf (mapped by ``sim.kinematics.drive`` as before); a threatened one commands the first
+step of the best realisation: a velocity u that ``drive`` maps to exactly that step's turn
+rate and speed.
 
 No Python loop over agents, candidates or rollout samples: (agents x realisations x
 samples) arrays, and (pairs x realisations x samples) in memory blocks of whole agents.
@@ -238,16 +236,6 @@ def wall_costs(inp: PlannerInput, D: np.ndarray, path: np.ndarray, t: np.ndarray
     return urg, hit
 
 
-def turn_back(st: Steering, w1: np.ndarray, commit: float) -> np.ndarray:
-    """(n, K') ``commit`` * v_max * max(0, -omega_prev w1) / omega_max^2: a realisation that
-    turns against the turn the robot is making pays for it (a full reversal of a full turn:
-    commit * v_max), so of two near-equal ways out it keeps the one it turns to and does not
-    turn left and right on alternate steps (a slow turner gains nothing from either)."""
-    wm = np.where(np.isfinite(st.omega_max) & (st.omega_max > 0), st.omega_max, np.inf)
-    scale = commit * st.v_max / (wm * wm)
-    return scale[:, None] * np.maximum(0.0, -st.omega[:, None] * w1)
-
-
 def command(st: Steering, w1: np.ndarray, s_eff: np.ndarray, e: np.ndarray) -> np.ndarray:
     """(n, 2) the velocity u that ``drive`` maps to turn rate w1 and target speed s_eff:
     at heading error e (from the back when s_eff < 0), |u| cos e = |s_eff| (a tiny |u| to
@@ -277,19 +265,16 @@ def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     urg, bad = wall_costs(sub, D, path, t, p, guard)
     u_p, b_p = pair_costs(D, path, t, qh, p, inp.dt if guard else 0.0, len(h))
     urg, bad = urg + u_p, bad | b_p
+    hot = (urg[:, 0] > 0) | bad[:, 0] | (not p["threat_only"])
     base = deviation(sub, cand, v_apf[h], p)
     if float(p["commit"]) != 0.0:
         base = base + commitment(sub, cand, v_apf[h], p)
     reps = delta.shape[1] // cand.shape[1]
     cost = np.tile(base, (1, reps)) + float(p["w_ttc"]) * urg
-    if float(p["commit"]) != 0.0:
-        cost = cost + turn_back(sub.steer, w1, float(p["commit"]))
     bad &= ok
     none = (bad | ~ok).all(axis=1, keepdims=True)
     cost = np.where((bad & ~none) | ~ok, np.inf, cost)
-    best = first_best(cost)
-    hot = (best != 0) | (urg[:, 0] > 0) | (not p["threat_only"])  # else v_apf, as before
-    best = best[hot]
+    best = first_best(cost)[hot]
     hh = np.flatnonzero(hot)
     u = command(sub.steer.rows(hot), w1[hh, best], s_eff[hh, best], e[hh, best])
     return h[hot], u
