@@ -83,7 +83,7 @@ def test_the_command_drives_exactly_the_rollouts_first_step():
 
 def test_rollout_step_is_declared():
     p = get_planner("apfcc").params["rollout_step"]
-    assert p.default == 0.5 and "trajectory" in p.doc
+    assert p.default is None and "trajectory" in p.doc  # opt-in: main's runs unchanged
 
 
 def _pp_case(seed: int, rollout_step: float | None):

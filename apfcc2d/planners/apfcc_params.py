@@ -138,15 +138,16 @@ UNION_PARAMS: dict[str, Param] = {
     "sweep_discs": Param(8, {"type": "integer", "minimum": 1, "maximum": 64},
                          "union: discs along each corner's sweep (``sweep``)"),
     "rollout_step": Param(
-        0.5, {"type": ["number", "null"], "exclusiveMinimum": 0},
+        None, {"type": ["number", "null"], "exclusiveMinimum": 0},
         "union, steered robots (a ``kinematics`` other than holonomic): seconds between the "
         "samples of each candidate's rollout after its first planner period. Each candidate "
         "velocity is driven as the robot can (turning toward it at its turn limit while its "
         "speed ramps at max_acceleration; also backwards if it may ``reverse``) for "
         "``horizon`` seconds, and scored by its time to collision along that trajectory "
         "(the dynamic window approach); the robot commands the best one's first step when "
-        "its APF command, so driven, is threatened. null: candidates scored as straight "
-        "velocities, as a holonomic agent's"),
+        "its APF command, so driven, is threatened (0.5 is the value measured in issue 27). "
+        "null (the default, until the scenario suite holds with it: warehouse gets contacts "
+        "under unicycles): candidates scored as straight velocities, as a holonomic agent's"),
     "threat_only": Param(True, {"type": "boolean"}, "union: score candidates only for agents "
                          "whose APF command is in a cone (exact: the others keep it)"),
     "block": Param(4096, {"type": ["integer", "null"], "minimum": 1},
