@@ -66,7 +66,7 @@ PP_PUBLISHED = [  # (method, success, collision, time, path length, ITR %, SD, s
 # CrowdNav++'s unicycle (crowd_sim_var_num.py and srnn.py's clip_action): per 0.25 s step the
 # heading turns by at most 0.06 rad and the speed changes by -0.1 .. +0.087 m/s; a goal is
 # reached within 0.6 m. Its robot may also reverse (v down to -v_pref); apfcc2d's unicycle
-# drives forward only.
+# may with ``kinematics.reverse``, but this row keeps it forward only.
 PP_UNICYCLE = "apfcc, CrowdNav++'s unicycle (0.24 rad/s, 0.35 m/s^2, goal 0.6 m; forward only)"
 PP_UNICYCLE_ROBOT = {"robot": {"kinematics": {"type": "unicycle", "max_angular_speed": 0.24},
                                "max_acceleration": 0.348, "goal_tolerance": 0.6}}
