@@ -132,3 +132,42 @@ def test_crowdnav_pp_without_randomised_humans_is_its_orca_no_rand_setting():
     assert got == pytest.approx(np.array(PP_NORAND_HUMANS), abs=1e-9)
     assert w.agents[0].sensing is None and w.obstacles[0].behavior["new_goal"] is None
     assert w.obstacles[0].behavior["neighbor_dist"] == 10.0
+
+
+# CrowdNav++'s own env (CrowdSimVarNum, config.py with robot.policy "orca", rvo2 over pyrvo;
+# the robot's RVO2 simulator made in case 0's first step, as its test makes it) on case 2:
+# the robot's position at t = 0.25, 0.5, 0.75, 1.0 s. It acts on the state at t, where a
+# human's velocity is that of its last step (0 at the start), so it sets off at full speed.
+PP_ORCA_CASE2 = [[-4.539928599, 2.015996828], [-4.333536847, 1.874920799],
+                 [-4.127145096, 1.733844771], [-3.920753344, 1.592768743]]
+_PP_ORCA = {"type": "orca", "neighbor_dist": 5.7, "time_horizon": 5, "time_horizon_obst": 5,
+            "max_neighbors": 20, "safety_margin": 0.32}
+
+
+@pytest.mark.parametrize("observed", [None, "this_step"])
+def test_crowdnav_pp_orca_robot_sees_the_humans_last_velocities(observed):
+    pytest.importorskip("pyrvo")
+    from apfcc2d.sim.simulation import Simulation
+
+    doc = {"name": "pp", "seed": 2, "dt": 0.25, "duration": 49,
+           "generate": {"type": "crowdnav", "protocol": "crowdnav_pp", "sensor_range": None,
+                        "robot": {"planner": _PP_ORCA}}}
+    if observed:
+        doc["observed_velocity"] = observed  # the file's key wins over the generator's
+    w = build(doc)
+    assert w.observed_velocity == (observed or "last_step")
+    sim = Simulation(w)
+    steps = [sim.step() for _ in range(5)]
+    robot = np.array([s.pos[0] for s in steps[1:]])
+    for s in steps:  # the record keeps the velocities the humans move with
+        assert (s.vel[1:] == s.obstacle_velocity).all()
+    if observed is None:  # CrowdNav++'s robot, to RVO2's float32
+        assert robot == pytest.approx(np.array(PP_ORCA_CASE2), abs=1e-6)
+    else:  # told the humans' coming velocities, ORCA holds the resting robot back
+        assert np.hypot(*(robot[0] - np.array(w.agents[0].start))) < 0.05
+
+
+def test_only_crowdnav_pp_worlds_see_last_step_velocities():
+    assert _pp(0).observed_velocity == "last_step"
+    plain = build({"name": "cn", "seed": 0, "generate": {"type": "crowdnav"}})
+    assert plain.observed_velocity == "this_step"

@@ -128,6 +128,7 @@ def _world(**more: Any) -> dict[str, Any]:
 
 SECTION_EXAMPLES = {
     "World (top level)": _world(dt=0.05, seed=3, planner={"type": "apfcc", "mu": 1.0},
+                                observed_velocity="last_step",
                                 expect={"reach_goal": True, "collision_free": True}),
     "Agents (`agents[]`)": _world(agents=[
         {"id": "a", "start": [-6, 0], "goal": [6, 0], "radius": 0.4, "max_speed": 1.2},

@@ -85,6 +85,9 @@ class Sensed:
     #: periodic worlds: for each row of the planners' body table, the body it is an image
     #: of across the seam (-1: the body itself); None without images
     body_image: np.ndarray | None = None
+    #: ``observed_velocity: "last_step"``: ``vel`` with the obstacles' rows of the step
+    #: before, what planners and sensors see (None: ``vel``)
+    seen_vel: np.ndarray | None = None
 
 
 @dataclass
@@ -254,8 +257,11 @@ class Simulation:
         n = self.n
         pos, vel = self.engine.read()
         pos, vel = pos.copy(), vel.copy()  # the engine's buffers change on the next read
+        # the engine's obstacle velocities are those of the step before
+        last_v = vel[n:].copy() if self.world.observed_velocity == "last_step" else None
         obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
+        seen_v = vel if last_v is None else np.concatenate([vel[:n], last_v])
         to_goal = pos[:n] - self.goal
         gd = np.hypot(*(to_goal if self.torus is None else self.torus.image(to_goal)).T)
         reached = gd <= self.tol
@@ -293,12 +299,13 @@ class Simulation:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
-                   shift=shift, unrolled=self._unroll(pos))
+                   shift=shift, unrolled=self._unroll(pos),
+                   seen_vel=None if last_v is None else seen_v)
         walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
                                                 self.shapes.is_shape)
         if self.perception is not None:  # on a torus, in each body's unrolled frame
             seen_pos = pos if s.unrolled is None else s.unrolled
-            s.perceived = self.perception.perceive(seen_pos, vel, heading, pi, pj, walls)
+            s.perceived = self.perception.perceive(seen_pos, seen_v, heading, pi, pj, walls)
             if s.unrolled is not None:  # back to each agent's wrapped frame
                 p = s.perceived
                 p.q = p.q - (s.unrolled - pos)[pi[p.seen]]
@@ -383,6 +390,8 @@ class Simulation:
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""
+        if s.seen_vel is not None:
+            s = dataclasses.replace(s, vel=s.seen_vel, seen_vel=None)
         if s.perceived is not None:
             s = self._perceived(s)
         elif s.shift is not None:

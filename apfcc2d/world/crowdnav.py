@@ -133,7 +133,7 @@ def _pp_human(rs, g, placed) -> tuple[tuple, tuple, float, float, float | None]:
     raise ValueError("humans: no free place on the circle")
 
 
-def _generate_pp(block: dict[str, Any], seed: int) -> dict[str, list[dict[str, Any]]]:
+def _generate_pp(block: dict[str, Any], seed: int) -> dict[str, Any]:
     """CrowdNav++'s test case ``seed``: CrowdSimVarNum.reset in the test phase seeds the
     legacy global generator with 1000 (the test offset) + case + 425 (its --seed), draws the
     robot's start and goal U(-6, 6) each until 8 m apart, the number of humans (randint,
@@ -176,7 +176,8 @@ def _generate_pp(block: dict[str, Any], seed: int) -> dict[str, list[dict[str, A
     if g["sensor_range"] is not None:
         agent["sensing"] = {"range": float(g["sensor_range"])}
     agent.update(block.get("robot", {}))
-    return {"agents": [agent], "obstacles": humans}
+    # its robot acts on the state at t, where a human's velocity is that of its last step
+    return {"agents": [agent], "obstacles": humans, "observed_velocity": "last_step"}
 
 
 _LEGACY = threading.local()

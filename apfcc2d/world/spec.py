@@ -376,6 +376,13 @@ class World(Block):
         None, lambda: robot.lidar_schema(), "a ray-cast range sensor on every agent, "
         "recorded to lidar.parquet: `beams`, `fov`, `range`, `noise` (null: none)",
         lambda b: robot.lidar_block(b))
+    observed_velocity: str = spec(
+        "this_step", {"enum": ["this_step", "last_step"]}, "the velocity of a moving obstacle "
+        "that the agents' planners and sensors see: `this_step`, the one it moves with in the "
+        "coming step (its script or behaviour decides before the agents plan); `last_step`, "
+        "the one it moved with in the step before, as when every body acts at once on the "
+        "state at t (CrowdNav++: there a human's velocity is that of its last step, and a "
+        "robot at rest among humans who start walking is not held back by ORCA)", str)
     notes: tuple[str, ...] = spec((), from_file=False)
     source: str = spec("", from_file=False)
 
