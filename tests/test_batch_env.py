@@ -182,6 +182,9 @@ def test_refusals():
             "obstacles": [{"id": "w", "shape": "polygon", "vertices": [[1, 1], [2, 1], [2, 2]]}]}
     with pytest.raises(ValueError, match="a batch cannot step polygons and polylines"):
         BatchNavEnv(poly, num_envs=2)
+    late = dict(_doc("crowdnav_circle", 2.0), observed_velocity="last_step")
+    with pytest.raises(ValueError, match="a batch cannot step observed_velocity 'last_step'"):
+        BatchNavEnv(late, num_envs=2)
     env = BatchNavEnv(_doc("crowdnav_circle", 2.0), num_envs=2)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions: must have shape \(2, 2\)"):

@@ -57,6 +57,8 @@ def check_batchable(world: World) -> Simulation:
         why = "steered kinematics"
     elif len(sim.groups) != 1:
         why = "more than one planner configuration"
+    elif world.observed_velocity != "this_step":
+        why = f"observed_velocity {world.observed_velocity!r}"
     elif sim.groups[0].params.get("max_neighbors") is not None:
         why = "planner.max_neighbors"
     elif any(g.rows.size and (g.ng_kind.any() or g.gc_every.any())
