@@ -53,7 +53,27 @@ def test_orca_parameters_defaults_are_rvo2s_and_a_margin_keeps_clearance():
     assert wide["min_clearance"] > base["min_clearance"] + 0.1
 
 
-@pytest.mark.parametrize("key,value", [("safety_margin", -0.1), ("time_horizon_obst", 0),
+def test_orca_body_radius_gives_every_other_body_that_radius():
+    """A human of radius 0.3 near the robot's way: told that it is 0.3 in radius, ORCA does
+    exactly what it does with the true radius; told 0.6 (as CrowdNav++'s robot sees most
+    humans, docs/crowdnav.md), it holds back more and turns further away."""
+    pytest.importorskip("pyrvo")
+
+    def first_command(**params):
+        doc = {"name": "r", "dt": 0.25, "duration": 5,
+               "agents": [{"id": "a", "start": [0, 0], "goal": [10, 0], "radius": 0.3,
+                           "max_speed": 1.0,
+                           "planner": {"type": "orca", "time_horizon": 5, **params}}],
+               "obstacles": [{"id": "h", "position": [3, 0.7], "radius": 0.3}]}
+        return Simulation(build(doc)).observe().out.command[0]
+
+    own = first_command()
+    assert (first_command(body_radius=0.3) == own).all()
+    big = first_command(body_radius=0.6)
+    assert big[0] < own[0] - 0.01 and big[1] < own[1] - 0.005
+
+
+@pytest.mark.parametrize("key,value", [("safety_margin", -0.1), ("body_radius", 0), ("time_horizon_obst", 0),
                                        ("max_neighbors", 0), ("neighbor_dist", "far")])
 def test_orca_parameter_refusals_name_the_field(base_doc, key, value):
     base_doc["planner"] = {"type": "orca", key: value}

@@ -36,6 +36,12 @@ ORCA_PARAMS: dict[str, Param] = {  # defaults: RVO2's examples (Circle: 15, 10, 
                            "extra clearance (m): the robot enters RVO2 with radius + this, "
                            "so ORCA keeps it from every body (navground's safety_margin, "
                            "CrowdNav++'s safety_space 0.15; RVO2 itself: 0)"),
+    "body_radius": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0,
+                                "maximum": 1e3},
+                         "the radius every other body is given in RVO2 (m; null: its own). "
+                         "CrowdNav++'s ORCA robot makes its RVO2 simulator once, in its "
+                         "test's first step, so every later case sees each human with the "
+                         "radius + 0.16 of that moment: 0.46 for most (docs/crowdnav.md)"),
     "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                         "preferred speed toward the goal (null: the agent's max_speed)"),
 }
@@ -126,7 +132,8 @@ def _images(sim, state: dict[str, Any], inp: PlannerInput, m: int,
         if k < len(img):
             b = int(img[k])
             q, v = tuple(map(float, inp.body_q[b])), tuple(map(float, inp.body_v[b]))
-            sim.set_agent_radius(a, float(inp.body_r[b]))
+            sim.set_agent_radius(a, float(inp.body_r[b] if p.get("body_radius") is None
+                                          else p["body_radius"]))
             sim.set_agent_max_speed(a, max(float(np.hypot(*v)), 1e-6))
         else:
             q, v = (1e6 + gap * k, 1e6), (0.0, 0.0)
@@ -147,9 +154,12 @@ def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo
                            float(p["time_horizon"] if th_obst is None else th_obst),
                            float(inp.body_r[rows].max()), vmax)
     margin = np.where(own, float(p.get("safety_margin") or 0.0), 0.0)
+    radius = inp.body_r[: len(own)] + margin
+    if p.get("body_radius") is not None:
+        radius = np.where(own, radius, float(p["body_radius"]))
     for b in rows:  # once per run
         sim.add_agent(tuple(inp.body_q[b]))
-        sim.set_agent_radius(int(rvo[b]), float(inp.body_r[b] + margin[b]))
+        sim.set_agent_radius(int(rvo[b]), float(radius[b]))
     for a in range(inp.n):
         sim.set_agent_max_speed(int(rvo[inp.self_body[a]]), float(inp.max_speed[a]))
     for b in rows[~own[rows]]:
