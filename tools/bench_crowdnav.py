@@ -72,7 +72,8 @@ PP_UNICYCLE_ROBOT = {"robot": {"kinematics": {"type": "unicycle", "max_angular_s
                                "max_acceleration": 0.348, "goal_tolerance": 0.6}}
 PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
            "planner.time_horizon=5", "--set", "planner.time_horizon_obst=5", "--set",
-           "planner.max_neighbors=20", "--set", "planner.safety_margin=0.32"]
+           "planner.max_neighbors=20", "--set", "planner.safety_margin=0.16", "--set",
+           "planner.body_radius=0.46"]
 
 
 PP_ROBOTS = [("apfcc (default)", ["--planners", "apfcc"], {}),
@@ -107,8 +108,9 @@ def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
     """CrowdNav++'s test (``--protocol crowdnav_pp``): its published episodes' cases (and
     ``distinct`` cases 0, 1, ...) for the default planner and our ORCA robot (CrowdNav++'s
     ORCA, crowd_nav/policy/orca.py: every radius + 0.01 + safety_space 0.15 in its RVO2
-    simulator, robot's and humans', so the robot's safety_margin is 2 x 0.16; horizons 5 s,
-    20 neighbours; it sees the humans within its 5 m sensor range, here neighbor_dist 5.7 m
+    simulator, the robot's 0.46 and, since that simulator is made once in its test's first
+    step, most humans' 0.3 + 0.16 whatever their radius (body_radius); horizons 5 s, 20
+    neighbours; it sees the humans within its 5 m sensor range, here neighbor_dist 5.7 m
     centre to centre, since the orca planner reads true states only)."""
     sets = [(f"its episodes' cases 0, 2, ..., {2 * cases - 2}",
              ",".join(str(2 * k) for k in range(cases)))]
