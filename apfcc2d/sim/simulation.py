@@ -259,6 +259,16 @@ class Simulation:
         return caps
 
     # -- phase 1 ---------------------------------------------------------------------------
+    def _pairs(self, pos: np.ndarray) -> tuple:
+        """Each agent's neighbour pairs within reach: (i, j, distance, the seam shift on a
+        torus or None)."""
+        n = self.n
+        if self.torus is not None:
+            return periodic_pairs(pos[:n], pos, self.reach, self.torus, self.max_neighbors)
+        if self.max_neighbors is None:
+            return (*neighbour_pairs(pos[:n], pos, self.reach), None)
+        return (*nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors), None)
+
     def sense(self) -> Sensed:
         """Read the world at the current time; latch arrivals; find the neighbour pairs."""
         n = self.n
@@ -281,14 +291,7 @@ class Simulation:
             gd = np.where(tk.has, tk.dist, gd)
             reached = np.where(tk.has, tk.done, reached)
         self.arrived |= reached
-        shift = None
-        if self.torus is not None:
-            pi, pj, dist, shift = periodic_pairs(pos[:n], pos, self.reach, self.torus,
-                                                 self.max_neighbors)
-        elif self.max_neighbors is None:
-            pi, pj, dist = neighbour_pairs(pos[:n], pos, self.reach)
-        else:
-            pi, pj, dist = nearest_pairs(pos[:n], pos, self.reach, self.max_neighbors)
+        pi, pj, dist, shift = self._pairs(pos)
         caps = ci = cc = None
         if self.shapes is not None:
             keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
