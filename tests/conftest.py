@@ -4,6 +4,11 @@ from pathlib import Path
 
 import pytest
 
+# The commands' module (the simulation, recorders, renderers) loads once per test process,
+# here, not inside the first test that calls main(): the tests that time a refusal time the
+# check, not that import (which ``apfcc2d --help`` never pays).
+import apfcc2d.apps.commands  # noqa: F401
+
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
 

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from apfcc2d.apps import cli
+from apfcc2d.apps import commands
 from apfcc2d.apps.cli import build_parser, main
 from apfcc2d.apps.sweep import seedless
 from apfcc2d.world import load
@@ -68,7 +68,7 @@ def test_quiet_compare_and_sweep_print_no_table(tmp_path, capsys):
 def test_quiet_paper_prints_no_table(tmp_path, capsys, monkeypatch):
     table = {"paper": {"E_apf": 1.0, "E_apfcc": 0.5, "ratio": 2.0},
              "smoothness": {"surface": {"E_apf": 1.0, "E_apfcc": 0.5, "ratio": 2.0}}}
-    monkeypatch.setattr(cli, "run_paper", lambda out, worlds, say: {"table": table,
+    monkeypatch.setattr(commands, "run_paper", lambda out, worlds, say: {"table": table,
                                                                     "files": ["report.md"]})
     args = ["paper", "--worlds", str(WORLDS), "-o", str(tmp_path / "p")]
     assert main([*args, "--quiet"]) == 0

@@ -15,6 +15,8 @@ from apfcc2d import fastpath
 from tests.conftest import ROOT, WORLDS
 
 HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
+#: what --help and a usage error must not load either: they only parse
+PARSING = (*HEAVY, "numpy", "pymunk", "cv2", "jsonschema", "apfcc2d.apps.commands")
 PROBE = f"""
 import json, sys
 from apfcc2d.apps.cli import main
@@ -42,6 +44,20 @@ def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
            "--quiet"]
     assert loaded([*run, "--trajectory", "none"])[0] == []
     assert loaded([*run, "--force"])[0] == ["matplotlib", "pyarrow"]
+
+
+def test_help_and_a_usage_error_load_only_the_parser():
+    """``apfcc2d --help``, a command's --help and a mistyped option parse and stop: the
+    commands' module (numpy, pymunk, OpenCV, the schema) is never loaded for them."""
+    probe = ("import json, sys\nfrom apfcc2d.apps.cli import main\ntry:\n    main(sys.argv[1:])"
+             "\nfinally:\n    print('LOADED', json.dumps(sorted(m for m in sys.modules if m in "
+             f"{set(PARSING)!r})))")
+    for args in (["--help"], ["run", "--help"], ["sweep", "--help"], ["run", "--no-such"]):
+        r = subprocess.run([sys.executable, "-c", probe, *args], cwd=ROOT, capture_output=True,
+                           text=True, check=False)
+        (line,) = [ln for ln in r.stdout.splitlines() if ln.startswith("LOADED ")]
+        assert json.loads(line[len("LOADED "):]) == [], args
+        assert r.returncode == (2 if "--no-such" in args else 0), (args, r.stderr)
 
 
 def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):

@@ -9,9 +9,12 @@ import signal
 from collections.abc import Iterator
 from typing import Any
 
-from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS
+from apfcc2d.presets import KINEMATICS, SENSING_PRESETS
 
 EXIT_INPUT = 2
+#: MB of recorded arrays ``apfcc2d view`` keeps before compression (the page is about a
+#: third of it)
+BUDGET_MB = 24.0
 
 
 class Formatter(argparse.HelpFormatter):

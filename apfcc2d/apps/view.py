@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.apps.cli_options import BUDGET_MB
 from apfcc2d.render.frame import fill_colours, palette
 from apfcc2d.runfiles.outputs import atomic_write_text
 from apfcc2d.runfiles.reader import RunFolder, read_run
@@ -29,7 +30,6 @@ from apfcc2d.world import WorldError, build
 from apfcc2d.world.bodies import Bodies
 from apfcc2d.world.robot import effective_sensing, lidar_offsets
 
-BUDGET_MB = 24.0  # the kept arrays before compression (the page is about a third of it)
 SHARES = {"main": 0.5, "detail": 0.25, "cones": 0.125, "sensed": 0.125}
 DETAIL = ("fx", "fy", "att_x", "att_y", "rep_x", "rep_y", "cc_x", "cc_y", "cones")
 PAGE = Path(__file__).with_name("view_page.html")

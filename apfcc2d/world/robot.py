@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.presets import KINEMATICS, SENSING_PRESETS
 from apfcc2d.world.errors import WorldError
 from apfcc2d.world.limits import check_latency
 
@@ -20,16 +21,6 @@ _NONNEG = {"type": "number", "minimum": 0, "maximum": 1e6}
 _FOV = {"type": "number", "exclusiveMinimum": 0, "maximum": 360,
         "description": "degrees, in (0, 360]"}
 
-#: each model's parameters and their defaults (None: derived from the agent, see below)
-KINEMATICS: dict[str, dict[str, Any]] = {
-    "holonomic": {},
-    "unicycle": {"max_angular_speed": 2.0, "turn_gain": 4.0, "tracking_margin": 0.1,
-                 "reverse": False},
-    "diff_drive": {"wheel_base": None, "max_wheel_speed": None, "turn_gain": 4.0,
-                   "tracking_margin": 0.1, "reverse": False},
-    "bicycle": {"wheel_base": None, "max_steering_angle": 0.6, "turn_gain": 4.0,
-                "tracking_margin": 0.1},
-}
 #: a steered robot's forward acceleration limit when its agent gives none (m/s^2): the
 #: kinematics block's old default, so that worlds written before the agent's
 #: ``max_acceleration`` run the same
@@ -104,11 +95,6 @@ SENSING_DOC = {
     "scan_rate": "a holonomic agent that stands (so has no direction of motion to look along) "
                  "sweeps its field of view round at this rate (rad/s; 0: it keeps looking "
                  "the way it last moved): nothing comes up on a waiting robot unseen",
-}
-#: ``--sensing`` presets
-SENSING_PRESETS = {
-    "exact": None,
-    "noisy": {"position_noise": 0.05, "velocity": "estimated", "latency": 0.1, "fov": 240.0},
 }
 
 
