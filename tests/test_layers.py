@@ -132,3 +132,18 @@ def test_every_docstring_example_in_the_package_runs():
     result = doctest.testmod(apfcc2d)
     assert result.failed == 0
     assert tried > 10 and result.attempted > 0
+
+
+def test_no_function_runs_past_sixty_lines():
+    """Short functions: none over 60 lines, but numba kernels (one compiled loop whose
+    splitting would only move its locals into arguments)."""
+    long = []
+    for p in PKG.rglob("*.py"):
+        for f in ast.walk(ast.parse(p.read_text())):
+            if not isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            jit = any("njit" in ast.unparse(d) or "jit" in ast.unparse(d).split("(")[0]
+                      for d in f.decorator_list)
+            if f.end_lineno - f.lineno + 1 > 60 and not jit:
+                long.append(f"{p.relative_to(ROOT)}:{f.lineno} {f.name}")
+    assert not long, long

@@ -232,40 +232,45 @@ def _num(x: float) -> float | None:
     return None if not np.isfinite(x) else float(x)
 
 
+def _agent_row(metrics: RunMetrics, n: int, aid: str, status: str, contacts: int
+               ) -> dict[str, Any]:
+    """One agent's entry of metrics.json's ``agents``."""
+    row = {
+        "id": aid,
+        "status": status,
+        "time_to_goal": _num(metrics.arrival_time[n]),
+        "path_length": float(metrics.length[n]),
+        "min_clearance": _num(metrics.min_clearance[n]),
+        "contacts": contacts,
+        "E": float(metrics.E[n]),
+        "E_accel": float(metrics.E_acc[n]),
+        "E_turn": float(metrics.E_turn[n]),
+        "final_goal_distance": float(metrics.goal_dist[n]),
+        "cone_steps": int(metrics.cone_steps[n]),
+        "inside_events": int(metrics.inside_events[n]),
+        "discomfort_steps": int(metrics.discomfort_steps[n]),
+        "swept_collisions": int(metrics.swept_collisions[n]),
+        "max_turn_rate": float(metrics.max_turn_rate[n]),
+        "curvature": (float(metrics.turn_total[n] / metrics.length[n])
+                      if metrics.length[n] > 0 else None),
+        "jerk_rms": (float(np.sqrt(metrics.jerk_sq[n] / metrics.jerk_steps[n]))
+                     if metrics.jerk_steps[n] else None),
+        "efficacy": (float(metrics.efficacy_sum[n] / metrics.steps[n])
+                     if metrics.steps[n] else None),
+        "safety_violation_time": float(metrics.violation_steps[n] * metrics.dt),
+        "max_safety_violation": float(metrics.max_violation[n]),
+    }
+    if metrics.social is not None:
+        row.update(metrics.social.agent(n, float(metrics.length[n]), bool(metrics.arrived[n])))
+    return row
+
+
 def summarize(ids: list[str], metrics: RunMetrics, contacts: np.ndarray,
               contact_kinds: dict[str, int]) -> dict[str, Any]:
     """The per-agent and per-world numbers of metrics.json (no wall-clock values)."""
     status = metrics.status()
-    agents = []
-    for n, aid in enumerate(ids):  # once, at the end of a run
-        agents.append({
-            "id": aid,
-            "status": status[n],
-            "time_to_goal": _num(metrics.arrival_time[n]),
-            "path_length": float(metrics.length[n]),
-            "min_clearance": _num(metrics.min_clearance[n]),
-            "contacts": int(contacts[n]),
-            "E": float(metrics.E[n]),
-            "E_accel": float(metrics.E_acc[n]),
-            "E_turn": float(metrics.E_turn[n]),
-            "final_goal_distance": float(metrics.goal_dist[n]),
-            "cone_steps": int(metrics.cone_steps[n]),
-            "inside_events": int(metrics.inside_events[n]),
-            "discomfort_steps": int(metrics.discomfort_steps[n]),
-            "swept_collisions": int(metrics.swept_collisions[n]),
-            "max_turn_rate": float(metrics.max_turn_rate[n]),
-            "curvature": (float(metrics.turn_total[n] / metrics.length[n])
-                          if metrics.length[n] > 0 else None),
-            "jerk_rms": (float(np.sqrt(metrics.jerk_sq[n] / metrics.jerk_steps[n]))
-                         if metrics.jerk_steps[n] else None),
-            "efficacy": (float(metrics.efficacy_sum[n] / metrics.steps[n])
-                         if metrics.steps[n] else None),
-            "safety_violation_time": float(metrics.violation_steps[n] * metrics.dt),
-            "max_safety_violation": float(metrics.max_violation[n]),
-        })
-        if metrics.social is not None:
-            agents[-1].update(metrics.social.agent(n, float(metrics.length[n]),
-                                                   bool(metrics.arrived[n])))
+    agents = [_agent_row(metrics, n, aid, status[n], int(contacts[n]))
+              for n, aid in enumerate(ids)]  # once, at the end of a run
     arrived = int(metrics.arrived.sum())
     times = metrics.arrival_time[metrics.arrived]
     clearance = metrics.min_clearance

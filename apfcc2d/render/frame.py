@@ -110,6 +110,27 @@ def palette(n: int) -> np.ndarray:
     return cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
 
 
+def _view(world: World, radius: np.ndarray, periodic: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The world's corners in view: its bounds, else everything it names with a margin; a
+    torus's periodic axes show one period."""
+    if world.bounds is not None:
+        lo, hi = np.array(world.bounds[0], float), np.array(world.bounds[1], float)
+    else:
+        pts = [a.start for a in world.agents] + [a.goal for a in world.agents]
+        pts += [o.position for o in world.obstacles]
+        for o in world.obstacles:
+            pts += list(o.waypoints or ())
+            if o.shape != "circle":
+                pts += [tuple(p) for p in _outline_at(o, o.position, o.angle)]
+        arr = np.array(pts, float)
+        span = float(radius.max()) * 2 + 1.0
+        lo, hi = arr.min(0) - span, arr.max(0) + span
+    for axis, (a, b) in periodic.items():
+        d = "xy".index(axis)
+        lo[d], hi[d] = a, b
+    return lo, hi
+
+
 class FrameDrawer:
     def __init__(self, world: World, width: int, height: int, label: str = "",
                  bodies: Bodies | None = None) -> None:
@@ -124,24 +145,8 @@ class FrameDrawer:
         self.moving = bodies.moves
         self.fill = fill_colours(world)
         self.colours = palette(self.n)
-        if world.bounds is not None:
-            lo, hi = np.array(world.bounds[0]), np.array(world.bounds[1])
-        else:
-            pts = [a.start for a in world.agents] + [a.goal for a in world.agents]
-            pts += [o.position for o in world.obstacles]
-            for o in world.obstacles:
-                pts += list(o.waypoints or ())
-                if o.shape != "circle":
-                    pts += [tuple(p) for p in _outline_at(o, o.position, o.angle)]
-            arr = np.array(pts, float)
-            span = float(self.radius.max()) * 2 + 1.0
-            lo, hi = arr.min(0) - span, arr.max(0) + span
         self.periodic = world.periodic or {}
-        for axis, (a, b) in self.periodic.items():  # a torus: the view is one period
-            d = "xy".index(axis)
-            lo, hi = np.array(lo, float), np.array(hi, float)
-            lo[d], hi[d] = a, b
-        self.lo, self.hi = lo, hi
+        lo, hi = self.lo, self.hi = _view(world, self.radius, self.periodic)
         self.bounded = world.bounds is not None
         self.sensing = self._sensing_geometry(world)
         self.pedestrians = np.array([o.behavior is not None for o in world.obstacles], bool)
