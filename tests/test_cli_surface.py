@@ -147,3 +147,33 @@ def test_a_seed_sweep_of_a_world_without_randomness_says_so(tmp_path, capsys):
                  "--quiet"]) == 0
     assert (f"note: {fixed} uses no randomness (no generator, no noise): its 2 seeds are 2 "
             "identical runs") in capsys.readouterr().out
+
+
+def test_run_set_changes_one_run_and_world_json_records_it(tmp_path, capsys):
+    """``run --set``: a world value for one run, without editing the file; planner.KEY
+    reaches an agent's own planner block too; what is refused is one line, exit 2."""
+    doc = {"name": "two", "dt": 0.1, "duration": 20.0, "seed": 0,
+           "agents": [{"id": "a", "start": [0, 0], "goal": [6, 0]},
+                      {"id": "b", "start": [6, 1], "goal": [0, 1],
+                       "planner": {"type": "apfcc", "horizon": 4.0}}]}
+    w = tmp_path / "two.json"
+    w.write_text(json.dumps(doc))
+    args = ["run", str(w), "--no-video", "--trajectory", "none", "--quiet"]
+    assert main([*args, "-o", str(tmp_path / "a")]) == 0
+    assert main([*args, "-o", str(tmp_path / "b"), "--set", "duration=2",
+                 "--set", "planner.horizon=3"]) == 0
+    capsys.readouterr()
+    a, b = (json.loads((tmp_path / k / "metrics.json").read_text()) for k in "ab")
+    assert a["summary"]["arrived"] == 2 and a["t_end"] > 2.0
+    assert b["summary"]["arrived"] == 0 and b["t_end"] <= 2.0
+    rec = json.loads((tmp_path / "b" / "world.json").read_text())
+    assert rec["duration"] == 2.0
+    assert [ag["planner"]["horizon"] for ag in rec["agents"]] == [3.0, 3.0]
+    for bad, words in ((["--set", "dt"], ["--set", "'dt'"]),
+                       (["--set", "planner.nosuch=1"], ["planner", "nosuch"]),
+                       (["--set", "agents=[]"], ["--set: agents"]),
+                       (["--set", "dt=Infinity"], ["--set: dt", "finite"])):
+        assert main([*args, "-o", str(tmp_path / "c"), *bad]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and all(x in err[0] for x in words), err
+        assert not (tmp_path / "c").exists()

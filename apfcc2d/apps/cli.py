@@ -107,6 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--trajectory", choices=("parquet", "csv", "none"), default="parquet",
                    help="trajectory file format (csv for small runs; none for no "
                    "trajectory, plots or later render)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="set one value of the world for this run, e.g. planner.lead=1.25, "
+                   "seed=3 or dt=0.05 (repeatable; planner.KEY reaches every agent's "
+                   "planner; world.json records the result; 'apfcc2d sweep --set' runs "
+                   "several values)")
     r.add_argument("--cones-every", type=_cones_every, default=1, metavar="K",
                    help="record the active cones in steps.parquet every K-th step (0: "
                    "never; a later 'apfcc2d render' draws cones on those steps only)")

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import signal
 from collections.abc import Iterator
 from typing import Any
@@ -58,6 +60,27 @@ def robot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sensing", choices=list(SENSING_PRESETS),
                    help="perception preset for every agent (noisy: noise 0.05 m, estimated "
                    "velocities, latency 0.1 s, fov 240)")
+
+
+def parse_values(items: list[str]) -> dict[str, Any]:
+    """``run --set``: ['planner.lead=1.25', 'seed=3'] to {'planner.lead': 1.25, 'seed': 3},
+    each value read as JSON (else as text); ValueError names the item and the problem."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not text.strip() or "" in key.split("."):
+            raise ValueError(f"--set: {item!r} is not like planner.lead=1.25")
+        if key.split(".")[0] in ("agents", "obstacles", "generate"):
+            raise ValueError(f"--set: {key}: a list of the world file; edit the file")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text.strip()
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"--set: {key}: {text} is not a finite number")
+        out[key] = value
+    return out
 
 
 def render_options(rd: argparse.ArgumentParser) -> None:

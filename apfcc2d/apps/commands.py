@@ -15,7 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from apfcc2d.apps import compare, sweep
-from apfcc2d.apps.cli_options import EXIT_INPUT, Interrupted, StopFlag, raise_on_signals
+from apfcc2d.apps.cli_options import (
+    EXIT_INPUT,
+    Interrupted,
+    StopFlag,
+    parse_values,
+    raise_on_signals,
+)
 from apfcc2d.apps.paper import run_paper
 from apfcc2d.apps.report import ReportError, write_report
 from apfcc2d.apps.tables import count, format_table, summary_text
@@ -52,9 +58,9 @@ def _err(msg: str) -> None:
     print(f"apfcc2d: {safe_text(msg, limit=1000)}", file=sys.stderr)
 
 
-def _load(path: str):
+def _load(path: str, values: dict[str, Any] | None = None):
     try:
-        return load(path)
+        return load(path, values)
     except WorldError as e:
         raise UsageError(f"{path}: {e}") from None
 
@@ -99,7 +105,11 @@ def _say_running(quiet: bool):
 
 def _world_for_run(args: argparse.Namespace):
     """The world to run: loaded, with --planner applied, and runnable (or UsageError)."""
-    world = _load(args.world)
+    try:
+        values = parse_values(args.set or [])
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    world = _load(args.world, values)
     if args.planner:
         try:
             get_planner(args.planner)

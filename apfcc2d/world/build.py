@@ -242,10 +242,32 @@ def _read_text(p: Path) -> str:
         raise WorldError("(top level): not a UTF-8 text file") from None
 
 
-def load(path: str | Path) -> World:
-    """Read and validate a world file."""
+def load(path: str | Path, values: dict[str, Any] | None = None) -> World:
+    """Read and validate a world file, with ``values`` set in it first (``set_values``)."""
     p = Path(path)
-    return build(parse(_read_text(p)), source=str(p))
+    doc = parse(_read_text(p))
+    return build(set_values(doc, values) if values else doc, source=str(p))
+
+
+def set_values(doc: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """A copy of the document with each dotted key set (``dt``, ``render.fps``,
+    ``planner.mu``: the world's planner block, and every agent's own block too, so that
+    the value reaches every agent the key names); a part of a key that is not an object
+    is a WorldError naming the key."""
+    doc = json.loads(json.dumps(doc))
+    for key, v in values.items():
+        parts = key.split(".")
+        nodes = [doc]
+        if parts[0] == "planner":
+            doc.setdefault("planner", {})
+            nodes += [a for a in doc.get("agents", []) if isinstance(a.get("planner"), dict)]
+        for node in nodes:
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise WorldError(f"{key}: {part} is not an object in the world")
+            node[parts[-1]] = v
+    return doc
 
 
 def problems(path: str | Path) -> tuple[World | None, list[str]]:

@@ -15,6 +15,8 @@ from typing import Any
 from apfcc2d.planners import get_planner
 from apfcc2d.recording.runner import run
 from apfcc2d.world import build
+from apfcc2d.world.build import set_values
+from apfcc2d.world.errors import WorldError
 from apfcc2d.world.limits import MAX_JOBS, MAX_SEEDS
 from apfcc2d.world.robot import KINEMATICS, SENSING_PRESETS, with_kinematics, with_sensing
 
@@ -144,20 +146,11 @@ def apply(doc: dict[str, Any], planner: str, seed: int, values: dict[str, Any]
                          else doc.get("planner", {})), "type": planner}
     for agent in doc.get("agents", []):
         agent.pop("planner", None)  # one planner per run: the swept one
-    for key, v in values.items():
-        if v == NA or key in ROBOT_KEYS:
-            continue
-        if key.startswith("planner."):
-            doc["planner"][key.split(".", 1)[1]] = v
-        else:
-            node = doc
-            parts = key.split(".")
-            for part in parts[:-1]:
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict):
-                    raise SweepError(f"--set: {key}: {part} is not an object in the world")
-            node[parts[-1]] = v
-    return doc
+    try:
+        return set_values(doc, {k: v for k, v in values.items()
+                                if v != NA and k not in ROBOT_KEYS})
+    except WorldError as e:
+        raise SweepError(f"--set: {e}") from None
 
 
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
