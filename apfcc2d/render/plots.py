@@ -10,7 +10,13 @@ import numpy as np
 from apfcc2d.metrics.run_metrics import force_series
 from apfcc2d.render.frame import palette
 from apfcc2d.runfiles.outputs import atomic_write_bytes_from
-from apfcc2d.runfiles.trajectory import count_rows, every_kth_step, is_parquet, load_trajectory
+from apfcc2d.runfiles.trajectory import (
+    count_rows,
+    every_kth_step,
+    is_parquet,
+    load_trajectory,
+    read_numeric,
+)
 from apfcc2d.world import World
 from apfcc2d.world.outlines import shape_geometry
 
@@ -39,8 +45,10 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
     if rows <= 0 or (rows > MAX_ROWS and not is_parquet(path)):
         return []
     m = len(world.agents) + len(world.obstacles)
-    tr = load_trajectory(path) if rows <= MAX_ROWS else every_kth_step(
-        path, m, -(-rows // PLOT_ROWS), PLOT_COLUMNS)
+    if rows > MAX_ROWS:
+        tr = every_kth_step(path, m, -(-rows // PLOT_ROWS), PLOT_COLUMNS)
+    else:  # the plotted columns only, not the trajectory's twenty
+        tr = read_numeric(path, PLOT_COLUMNS) if is_parquet(path) else load_trajectory(path)
     plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)
