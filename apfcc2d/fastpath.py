@@ -5,7 +5,8 @@ the choice is only about speed, and it follows the work, not the install.
 the work (tests and benchmarks of the kernels); unset (``auto``) numba only once it pays: a
 call site runs numpy while its work is below its floor, and above it numpy too until numpy
 has spent
-``LOAD_S`` seconds on such work, what importing numba and loading its cached kernels costs
+``LOAD_S`` seconds of CPU time on such work (its own thread's: the load of the machine
+does not decide), what importing numba and loading its cached kernels costs
 (so a short run never pays for numba, and a long one pays it once), and only if the rest
 of the run can pay the load back: a simulation says each step about how many steps it
 has left (``horizon``), and numba is loaded when numpy's time per step on such work, over
@@ -30,8 +31,9 @@ from typing import Any
 
 # s: about what importing numba and loading the cached kernels a run uses costs on the
 # project's 2-core machine (0.31 s import, 0.05 s the module, 0.37 s the first call of
-# the union escape's kernel, measured warm); numpy must have spent this much on work above
-# a floor before numba pays
+# the union escape's kernel, measured warm); numpy must have spent this much CPU time
+# (``timed``: the thread's, which a busy machine inflates far less than the wall) on work
+# above a floor before numba pays
 LOAD_S = 0.75
 # the share of numpy's time numba's kernels save where the choice is close (0.69 to 0.79
 # measured on circle_16, junction and pillars_ring; more for large crowds)
@@ -117,10 +119,13 @@ def charge(seconds: float, site: str = "") -> None:
 
 
 def timed(fn: Callable[..., Any], *args: Any, site: str = "") -> Any:
-    """``fn(*args)``, its time charged to numpy at ``site`` (``charge``)."""
-    t0 = time.perf_counter()
+    """``fn(*args)``, its time charged to numpy at ``site`` (``charge``): the CPU time of
+    this thread, not the wall's, so that the choice follows the work and not the load (on
+    a busy machine the wall inflates numpy's time, and numba's load would inflate alike,
+    yet ``LOAD_S`` is a fixed sum: a wall clock would load numba where it cannot pay)."""
+    t0 = time.thread_time()
     out = fn(*args)
-    charge(time.perf_counter() - t0, site)
+    charge(time.thread_time() - t0, site)
     return out
 
 

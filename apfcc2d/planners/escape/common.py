@@ -42,6 +42,14 @@ class Prediction:
             sub._columns = cols.rows(sel, sub)
         return sub
 
+    def with_i(self, i: np.ndarray) -> Prediction:
+        """The same pairs (and columns, if made) with the agent index ``i`` (a shallow
+        copy: ``copy.copy`` goes through pickling's protocol, many times slower)."""
+        sub = object.__new__(Prediction)
+        sub.__dict__.update(self.__dict__)
+        sub.i = i
+        return sub
+
     def columns(self) -> PairColumns:
         """The per-pair terms of ``collision_rate`` as (p, 1) columns, once per prediction
         (a step scores the same pairs three times: v_apf, the candidates, v*)."""

@@ -4,7 +4,6 @@ available; ``numba_path`` gives the same bits as fused kernels.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from typing import Any
 
@@ -244,6 +243,19 @@ def first_best(cost: np.ndarray) -> np.ndarray:
     return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
 
 
+def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
+              ) -> tuple[PlannerInput, Prediction]:
+    """The hot agents' input and their pairs, each agent renumbered to its row among the
+    hot ones; every agent hot (one agent alone, a crowd): ``inp`` and ``q`` themselves
+    (the same rows, so the same bits, without copying them)."""
+    if len(h) == inp.n:
+        return inp, q
+    rows = hot[q.i]
+    qh = q.with_i(q.i) if rows.all() else q.rows(rows)  # all: q's columns, its own i
+    qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+    return hot_input(inp, h), qh
+
+
 def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
                  d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
     """Each hot agent's best candidate against the pairs (i, j, d) (rows sorted by agent),
@@ -261,10 +273,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if hot.any():
         h = np.flatnonzero(hot)
-        sub = hot_input(inp, h)
-        rows = hot[q.i]
-        qh = copy.copy(q) if rows.all() else q.rows(rows)  # all: q's columns, its own i
-        qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+        sub, qh = _hot_rows(inp, q, hot, h)
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
         best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
         v_star[h] = cand[np.arange(len(h)), best[h]]
