@@ -60,6 +60,26 @@ def test_numba_pays_only_above_its_floor_and_after_numpys_spend(monkeypatch):
     assert fastpath.pays(1, 64)  # wherever installed, whatever the work
 
 
+def test_numpys_time_is_charged_in_cpu_time_so_a_busy_machine_does_not_load_numba(
+        monkeypatch):
+    """A call that waits (as one descheduled on a busy machine does) charges numpy nothing
+    for the wait; one that computes charges its work."""
+    import time
+
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
+    fastpath.timed(time.sleep, 0.3)
+    assert fastpath._spent["s"] < 0.05
+    x = np.random.default_rng(0).random(200_000)
+    t0 = time.thread_time()
+    for _ in range(40):
+        np.sort(x)
+    work = time.thread_time() - t0
+    fastpath.timed(lambda: [np.sort(x) for _ in range(40)])
+    assert fastpath._spent["s"] > 0.3 * work
+
+
 def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeypatch):
     monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
