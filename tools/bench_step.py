@@ -38,10 +38,9 @@ def small_worlds() -> list[str]:
 
 def one_run(world) -> int:
     """Run ``world`` (no recorders, the step loop and its metrics); its steps."""
+    from apfcc2d import fastpath
     from apfcc2d.recording.runner import loop
     from apfcc2d.sim.simulation import Simulation
-
-    from apfcc2d import fastpath
 
     fastpath._spent["s"] = 0.0  # each run as a fresh process starts it: nothing spent yet
     fastpath._sites.clear()

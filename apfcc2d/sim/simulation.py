@@ -43,6 +43,7 @@ from apfcc2d.sim.neighbours import (
     neighbour_pairs,
     periodic_pairs,
 )
+from apfcc2d.sim.plan_memo import PlanMemo
 from apfcc2d.sim.route_follow import Routes
 from apfcc2d.sim.sensors.lidar import Lidar, Walls
 from apfcc2d.sim.sensors.perception import Perception
@@ -58,6 +59,7 @@ class _Group:
     params: dict[str, Any]
     idx: np.ndarray
     velocity_output: bool
+    pure: bool  # registered as a function, not a factory: its input alone decides
 
 
 @dataclass
@@ -163,7 +165,8 @@ def _groups(world: World) -> list[_Group]:
         spec = world.agents[idx[0]].planner
         info = get_planner(spec.type)
         out.append(_Group(spec.type, _make_planner(spec.type, spec.params), spec.params,
-                          np.array(idx, np.intp), info.output_for(spec.params) == "velocity"))
+                          np.array(idx, np.intp), info.output_for(spec.params) == "velocity",
+                          info.factory is None))
     return out
 
 
@@ -179,6 +182,7 @@ class Simulation:
         self.goal, self.radius, self.max_speed = b.goal, b.radius[: b.n], b.max_speed
         self.tol, self.body_r = b.goal_tolerance, b.radius
         self.groups = _groups(world)
+        self.memo = PlanMemo()  # a pure planner's last call while the world stands still
         #: each agent's safety margin (its planner's ``margin``; 0: none), for the records
         self.safety_margin = np.array([float(a.planner.params.get("margin") or 0.0)
                                        for a in world.agents], float)
@@ -407,6 +411,7 @@ class Simulation:
 
     def plan(self, s: Sensed) -> PlannerOutput:
         """Every agent's command: one vectorised call per planner group."""
+        self.memo.sensed(s.pos, s.vel)
         if s.seen_vel is not None:
             s = dataclasses.replace(s, vel=s.seen_vel, seen_vel=None)
         if s.perceived is not None:
@@ -414,8 +419,7 @@ class Simulation:
         elif s.shift is not None:
             s = self._imaged(s)
         if len(self.groups) == 1:
-            g = self.groups[0]
-            return g.fn(self._input(s, None, s.pi, s.pj), g.params)
+            return self._call(0, self._input(s, None, s.pi, s.pj))
         out = PlannerOutput.zeros(self.n)
         parts = []
         for gi, g in enumerate(self.groups):  # one vectorised call per planner group
@@ -423,13 +427,18 @@ class Simulation:
             cap = g.params.get("max_neighbors")
             if cap is not None and (self.max_neighbors is None or cap < self.max_neighbors):
                 mask &= nearest_per_agent(s.pi, s.dist, int(cap))
-            o = g.fn(self._input(s, g.idx, self.local[s.pi[mask]], s.pj[mask]), g.params)
+            o = self._call(gi, self._input(s, g.idx, self.local[s.pi[mask]], s.pj[mask]))
             out.put(g.idx, o)
             parts.append((g.idx, o))
         out.cone_i = np.concatenate([idx[o.cone_i] for idx, o in parts])
         out.cone_a = np.concatenate([o.cone_a for _, o in parts])
         out.cone_b = np.concatenate([o.cone_b for _, o in parts])
         return out
+
+    def _call(self, gi: int, inp: PlannerInput) -> PlannerOutput:
+        """Group gi's planner on ``inp`` (a pure one through ``memo``: the same output)."""
+        g = self.groups[gi]
+        return self.memo.call(gi, g.fn, inp, g.params) if g.pure else g.fn(inp, g.params)
 
     def observe(self) -> Step:
         """Sense and plan at the current time, and account the step in the metrics."""
