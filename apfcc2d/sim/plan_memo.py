@@ -20,16 +20,27 @@ from apfcc2d.planners.contract import PlannerOutput
 
 
 def _same(a: Any, b: Any) -> bool:
-    """Whether two planner inputs (or their parts) are equal bit for bit."""
-    if isinstance(a, np.ndarray):
-        return (isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape
-                and a.tobytes() == b.tobytes())
-    if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
-                                          for f in dataclasses.fields(a))
+    """Whether two planner inputs (or their parts) are equal bit for bit (dataclasses by
+    their attributes; anything of another kind is never taken for equal)."""
+    if type(a) is not type(b):
+        return False
+    if type(a) is np.ndarray:
+        return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
     if a is None or isinstance(a, (bool, int, float, str)):
-        return type(a) is type(b) and a == b
-    return False  # a part of unknown kind: never taken for equal
+        return a == b
+    if not dataclasses.is_dataclass(a):
+        return False
+    da, db = a.__dict__, b.__dict__
+    if da.keys() != db.keys():
+        return False
+    for k, v in da.items():  # the arrays here, the rest (few) through _same
+        w = db[k]
+        if type(v) is np.ndarray and type(w) is np.ndarray:
+            if v.shape != w.shape or v.dtype != w.dtype or v.tobytes() != w.tobytes():
+                return False
+        elif not _same(v, w):
+            return False
+    return True
 
 
 def _kept(a: Any) -> Any:
