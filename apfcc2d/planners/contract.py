@@ -185,7 +185,9 @@ def register_planner(
 ) -> PlannerInfo:
     """Make ``name`` usable as ``planner.type`` in world files (and on the command line).
 
-    Give ``fn`` for a pure planner, or ``factory`` for one that keeps state per run. A name
+    Give ``fn`` for a pure planner (a function of its input alone: a simulation may give
+    an equal input's last output again instead of calling it, ``sim.plan_memo``), or
+    ``factory`` for one that keeps state per run. A name
     that is taken is refused unless ``replace`` is true (a silent overwrite would change
     what every world naming it means).
     """
