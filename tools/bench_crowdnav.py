@@ -65,11 +65,17 @@ PP_PUBLISHED = [  # (method, success, collision, time, path length, ITR %, SD, s
      "trained_models/GST_predictor_rand/test/test_41665.pt.log")]
 # CrowdNav++'s unicycle (crowd_sim_var_num.py and srnn.py's clip_action): per 0.25 s step the
 # heading turns by at most 0.06 rad and the speed changes by -0.1 .. +0.087 m/s; a goal is
-# reached within 0.6 m. Its robot may also reverse (v down to -v_pref); apfcc2d's unicycle
-# may with ``kinematics.reverse``, but this row keeps it forward only.
-PP_UNICYCLE = "apfcc, CrowdNav++'s unicycle (0.24 rad/s, 0.35 m/s^2, goal 0.6 m; forward only)"
-PP_UNICYCLE_ROBOT = {"robot": {"kinematics": {"type": "unicycle", "max_angular_speed": 0.24},
+# reached within 0.6 m; and its robot may reverse (v down to -v_pref): ``kinematics.reverse``.
+PP_UNICYCLE = ("apfcc, CrowdNav++'s unicycle (0.24 rad/s, 0.35 m/s^2, goal 0.6 m; reverses, "
+               "as its robot may)")
+PP_UNICYCLE_ROBOT = {"robot": {"kinematics": {"type": "unicycle", "max_angular_speed": 0.24,
+                                              "reverse": True},
                                "max_acceleration": 0.348, "goal_tolerance": 0.6}}
+# the same robot with the trajectory scoring of steered robots (opt-in parameters of apfcc:
+# ``rollout_step`` and the escape check ``backup``, apfcc2d/planners/escape/backup.py)
+PP_UNICYCLE_BACKUP = ("apfcc with rollout_step 0.5, backup 1.5 (opt-in), the same unicycle")
+PP_BACKUP = ["--planners", "apfcc", "--set", "planner.rollout_step=0.5", "--set",
+             "planner.backup=1.5"]
 PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
            "planner.time_horizon=5", "--set", "planner.time_horizon_obst=5", "--set",
            "planner.max_neighbors=20", "--set", "planner.safety_margin=0.16", "--set",
@@ -78,7 +84,8 @@ PP_ORCA = ["--planners", "orca", "--set", "planner.neighbor_dist=5.7", "--set",
 
 PP_ROBOTS = [("apfcc (default)", ["--planners", "apfcc"], {}),
              ("ORCA robot", PP_ORCA, {"sensor_range": None}),
-             (PP_UNICYCLE, ["--planners", "apfcc"], PP_UNICYCLE_ROBOT)]
+             (PP_UNICYCLE, ["--planners", "apfcc"], PP_UNICYCLE_ROBOT),
+             (PP_UNICYCLE_BACKUP, PP_BACKUP, PP_UNICYCLE_ROBOT)]
 
 
 def world_variant(changes: dict, folder: Path, extra: dict | None = None) -> Path:
@@ -123,7 +130,8 @@ def pp_main(cases: int, jobs: int, write: bool, distinct: int = 0) -> int:
         base = {"protocol": "crowdnav_pp", "humans": 20, "scenario": "circle_crossing"}
         for label, seeds in sets:
             for robot, opts, changes in PP_ROBOTS:
-                if robot == PP_UNICYCLE and not label.startswith("its episodes"):
+                if robot in (PP_UNICYCLE, PP_UNICYCLE_BACKUP) and not label.startswith(
+                        "its episodes"):
                     continue  # the unicycle on the published episodes' cases only
                 world = world_variant({**base, **changes}, Path(d), {"duration": 49})
                 r = sweep(world, seeds, opts, Path(d) / f"pp_{len(rec['rows'])}", jobs)

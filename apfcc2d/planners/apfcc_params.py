@@ -4,6 +4,7 @@ trades off (``apfcc2d planners`` lists them)."""
 from __future__ import annotations
 
 from apfcc2d.planners.contract import Param
+from apfcc2d.planners.steer_params import STEER_PARAMS
 
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}
@@ -204,4 +205,5 @@ APFCC_PARAMS: dict[str, Param] = {
         "control)",
     ),
     **UNION_PARAMS,
+    **STEER_PARAMS,
 }

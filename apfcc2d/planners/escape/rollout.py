@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.planners.contract import PlannerInput, Steering
+from apfcc2d.planners.escape.backup import UNSAFE, survival
 from apfcc2d.planners.escape.bounds import wall_gaps, wall_horizon
 from apfcc2d.planners.escape.common import Prediction, candidates, hot_input, predict
 from apfcc2d.planners.escape.numpy_path import (
@@ -245,6 +246,19 @@ def command(st: Steering, w1: np.ndarray, s_eff: np.ndarray, e: np.ndarray) -> n
     return np.stack([mag * np.cos(ang), mag * np.sin(ang)], axis=1)
 
 
+def escape_time(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+                p: Mapping[str, Any], st: Steering, delta: np.ndarray, s_eff: np.ndarray
+                ) -> np.ndarray:
+    """(k, K') ``backup.survival`` of each steered agent's realisations (inf: safe)."""
+    local = np.cumsum(inp.steer.steered) - 1
+    keep = inp.steer.steered[i]
+    ii, jj = i[keep], j[keep]
+    R0 = inp.radius[ii] + inp.body_r[jj] + float(p["backup_margin"])
+    return survival(st, delta, s_eff, rollout, inp.dt, d[keep], inp.body_v[jj], R0,
+                    local[ii], float(p["backup"]), float(p["backup_horizon"]),
+                    float(p["backup_growth"]))
+
+
 def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
                  d: np.ndarray, p: Mapping[str, Any], guard: bool
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -271,6 +285,9 @@ def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         base = base + commitment(sub, cand, v_apf[h], p)
     reps = delta.shape[1] // cand.shape[1]
     cost = np.tile(base, (1, reps)) + float(p["w_ttc"]) * urg
+    if p["backup"] is not None:
+        cost = cost + UNSAFE / np.maximum(
+            escape_time(inp, i, j, d, p, sub.steer, delta, s_eff), 1e-3)
     bad &= ok
     none = (bad | ~ok).all(axis=1, keepdims=True)
     cost = np.where((bad & ~none) | ~ok, np.inf, cost)
