@@ -18,6 +18,8 @@ mean heading of each segment), and scored as the union scores a candidate:
          + w_ttc * sum_pairs (1/ttc - 1/horizon)+              ttc along the rollout
          + inf if the first period touches a body              the step guard
 
+(with ``backup``, also + ``backup.UNSAFE`` / the time a realisation stays free when no
+escape manoeuvre is left after its first ``backup`` seconds: ``backup.survival``)
 with the others predicted at constant velocity (``common.predict``: the same reciprocity,
 horizons, growing discs, lead discs). ttc is the first time the rolled-out relative
 position (linear within each segment) enters the pair's enlarged disc. An agent whose
