@@ -64,7 +64,7 @@ UNION_PARAMS: dict[str, Param] = {
     "w_ttc": Param(5.0, _NONNEG, "union: weight (m/s * s) of the urgency 1/ttc - "
                    "1/horizon against the distance from the APF command; larger is safer "
                    "but strays further from the field"),
-    "w_partner": Param(0.2, _NONNEG, "union: share of w_ttc for the urgency of a partner "
+    "w_partner": Param(0.05, _NONNEG, "union: share of w_ttc for the urgency of a partner "
                        "that plans too (``reciprocal``): it does half of the avoidance and "
                        "the step guard keeps both to their half of the gap, so the agent "
                        "need not flee its cone early (a blind person keeps the whole "
@@ -88,7 +88,7 @@ UNION_PARAMS: dict[str, Param] = {
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
     "margin_growth_partner": Param(
-        None, {"type": ["number", "null"], "minimum": 0},
+        0.0, {"type": ["number", "null"], "minimum": 0},
         "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
         "of course is the half of the avoidance it shares (the step guard keeps both to "
         "their half of the gap whatever it does). 0 lifts navground's Corridor, where "

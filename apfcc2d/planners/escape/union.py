@@ -111,4 +111,7 @@ def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
                   ) -> np.ndarray:
     """``rep_closing_only``: pairs the agent still closes in on; a body passing by or
     moving away does not deflect it."""
-    return np.einsum("pc,pc->p", inp.v[i] - inp.body_v[j], d) > 0
+    w = inp.v[i] - inp.body_v[j]
+    num = np.einsum("pc,pc->p", w, d)
+    den = np.hypot(w[:, 0], w[:, 1]) * np.hypot(d[:, 0], d[:, 1])
+    return np.maximum(num, 0.0) / np.maximum(den, 1e-300)
