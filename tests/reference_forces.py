@@ -107,11 +107,12 @@ def apf_agent(q: Vec, goal: Vec, radius: float, seen, p: Mapping[str, Any],
     """Eq. (2): attraction plus the repulsion of every seen body (and the walls)."""
     fa = f_att(q, goal, p["k"], p["d_att"])
     fr = [0.0, 0.0]
-    for q_o, _, r_o, D in seen:
+    for q_o, _, r_o, D, *gate in seen:  # gate: rep_closing_only's weight, if given
         rho = D if p["repulsion"] == "center" else D - radius - r_o
         x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
-        fr[0] += x
-        fr[1] += y
+        g = gate[0] if gate else 1.0
+        fr[0] += g * x
+        fr[1] += g * y
     if p.get("walls", True) and bounds is not None:
         wx, wy = _walls(q, radius, bounds, _sensing(p), p)
         fr = [fr[0] + wx, fr[1] + wy]
@@ -264,14 +265,24 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     return cost + p["w_ttc"] * urg, bad
 
 
+def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec) -> float:
+    """``rep_closing_only``: the cosine between the relative velocity and the line to the
+    body, 0 when not closing in."""
+    w = (v[0] - v_o[0], v[1] - v_o[1])
+    d = (q_o[0] - q[0], q_o[1] - q[1])
+    den = math.hypot(*w) * math.hypot(*d)
+    return max(0.0, w[0] * d[0] + w[1] * d[1]) / den if den > 0 else 0.0
+
+
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
                 p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
     """The union escape's command for one agent; others are (position, velocity, radius,
     plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
     seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
             if math.dist(q, q_o) - radius - r_o < _sensing(p)]
-    closing = [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o, _ in seen
-               if (v[0] - v_o[0]) * (q_o[0] - q[0]) + (v[1] - v_o[1]) * (q_o[1] - q[1]) > 0]
+    closing = [(q_o, v_o, r_o, math.dist(q, q_o),
+                _closing_gate(q, v, q_o, v_o) if p["rep_closing_only"] else 1.0)
+               for q_o, v_o, r_o, _ in seen]
     F = apf_agent(q, goal, radius, closing, p, bounds)
     fa = f_att(q, goal, p["k"], p["d_att"])
     if p["arrive"] is not None:

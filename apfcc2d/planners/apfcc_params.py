@@ -64,7 +64,7 @@ UNION_PARAMS: dict[str, Param] = {
     "w_ttc": Param(5.0, _NONNEG, "union: weight (m/s * s) of the urgency 1/ttc - "
                    "1/horizon against the distance from the APF command; larger is safer "
                    "but strays further from the field"),
-    "w_partner": Param(0.05, _NONNEG, "union: share of w_ttc for the urgency of a partner "
+    "w_partner": Param(0.2, _NONNEG, "union: share of w_ttc for the urgency of a partner "
                        "that plans too (``reciprocal``): it does half of the avoidance and "
                        "the step guard keeps both to their half of the gap, so the agent "
                        "need not flee its cone early (a blind person keeps the whole "
@@ -91,9 +91,9 @@ UNION_PARAMS: dict[str, Param] = {
         0.0, {"type": ["number", "null"], "minimum": 0},
         "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
         "of course is the half of the avoidance it shares (the step guard keeps both to "
-        "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
-        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but lets two "
-        "agents met head-on under force control zig-zag as they pass; null: margin_growth"),
+        "their half of the gap whatever it does): 0, so that oncoming agents' discs grown "
+        "over the 8 s horizon do not fill a corridor (navground's, 3 m wide) and brake both "
+        "streams; null: margin_growth"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
@@ -106,9 +106,12 @@ UNION_PARAMS: dict[str, Param] = {
     "arrive": Param(0.5, {"type": ["number", "null"], "exclusiveMinimum": 0},
                     "union: attraction is max_speed toward the goal, ramping to 0 only "
                     "within this many metres (null: eq. 5's -k (q - q_g), which crawls)"),
-    "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion only from bodies "
-                              "the agent still closes in on; one passing by does not deflect "
-                              "it"),
+    "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion from each body "
+                              "times how directly the agent closes in on it (the cosine "
+                              "between their relative velocity and the line to it, 0 when "
+                              "not closing): one passing by does not deflect it, and the "
+                              "push fades as a pass begins rather than switching off and on "
+                              "every step"),
     "step_guard": Param(True, {"type": "boolean"}, "union: never a candidate that touches a "
                         "body within the next planner period"),
     "guard_reciprocal": Param(

@@ -109,8 +109,11 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
 
 def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
                   ) -> np.ndarray:
-    """``rep_closing_only``: pairs the agent still closes in on; a body passing by or
-    moving away does not deflect it."""
+    """``rep_closing_only``: each pair's weight on its repulsion, the cosine between the
+    relative velocity and the line to the body, clipped at 0: a body passing by or moving
+    away does not deflect the agent. A 0/1 test of closing flicked on and off every step of
+    a close pass (the push itself turns the pair from closing to opening), and agents
+    zig-zagged past each other."""
     w = inp.v[i] - inp.body_v[j]
     num = np.einsum("pc,pc->p", w, d)
     den = np.hypot(w[:, 0], w[:, 1]) * np.hypot(d[:, 0], d[:, 1])
