@@ -88,12 +88,13 @@ UNION_PARAMS: dict[str, Param] = {
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
     "margin_growth_partner": Param(
-        0.0, {"type": ["number", "null"], "minimum": 0},
+        None, {"type": ["number", "null"], "minimum": 0},
         "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
         "of course is the half of the avoidance it shares (the step guard keeps both to "
-        "their half of the gap whatever it does): 0, so that oncoming agents' discs grown "
-        "over the 8 s horizon do not fill a corridor (navground's, 3 m wide) and brake both "
-        "streams; null: margin_growth"),
+        "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
+        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but 32 agents "
+        "swapping across an exactly symmetric circle then meet packed at the centre and "
+        "stay there; null: margin_growth"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
