@@ -234,10 +234,17 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         gp = p["margin_growth_partner"]
         gp = p["margin_growth"] if gp is None else gp
         g = 0.0 if parked else (gp if (plans and p["reciprocal"]) else p["margin_growth"])
+        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
+        if plans and p["reciprocal"] and p.get("partner_growth_fade") and g > 0:
+            # a partner passing clear on the present course: its disc grows less
+            w0 = (v[0] - v_o[0], v[1] - v_o[1])
+            b0, D = w0[0] * d[0] + w0[1] * d[1], math.hypot(*d)
+            miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.hypot(*w0) if b0 > 0 else D
+            R0, G = radius + r_o + p["margin"], g * h
+            g *= min(1.0, max(0.0, (R0 + G - miss) / G))
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
-        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
         share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0
         urg = add(urg, share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
         a = max(w[0] ** 2 + w[1] ** 2, 1e-12)

@@ -95,6 +95,13 @@ UNION_PARAMS: dict[str, Param] = {
         "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but 32 agents "
         "swapping across an exactly symmetric circle then meet packed at the centre and "
         "stay there; null: margin_growth"),
+    "partner_growth_fade": Param(
+        True, {"type": "boolean"},
+        "union: a partner's disc grows (``margin_growth_partner``) only as far as its "
+        "present course needs: fully when the pair's relative velocity comes within the "
+        "enlarged radius R of it, not at all when it passes more than R + the growth over "
+        "the horizon clear, linearly between. A partner that shares the avoidance does not "
+        "turn toward an agent it already passes clear of; false: every partner's disc grows"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
