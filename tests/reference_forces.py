@@ -238,10 +238,14 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         if plans and p["reciprocal"] and p.get("partner_growth_fade") and g > 0:
             # a partner passing clear on the present course: its disc grows less
             w0 = (v[0] - v_o[0], v[1] - v_o[1])
-            b0, D = w0[0] * d[0] + w0[1] * d[1], math.hypot(*d)
-            miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.hypot(*w0) if b0 > 0 else D
-            R0, G = radius + r_o + p["margin"], g * h
-            g *= min(1.0, max(0.0, (R0 + G - miss) / G))
+            b0, a0 = w0[0] * d[0] + w0[1] * d[1], w0[0] ** 2 + w0[1] ** 2
+            if b0 > 0 and a0 > 0:  # closest approach miss at b0 / a0 against R + G then
+                miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.sqrt(a0)
+                R0, G = radius + r_o + p["margin"], g * min(b0 / a0, h)
+                share = (R0 + G - miss) / G if G > 0 else float(miss <= R0)
+                g *= min(1.0, max(0.0, share))
+            else:
+                g = 0.0
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf

@@ -97,11 +97,14 @@ UNION_PARAMS: dict[str, Param] = {
         "stay there; null: margin_growth"),
     "partner_growth_fade": Param(
         True, {"type": "boolean"},
-        "union: a partner's disc grows (``margin_growth_partner``) only as far as its "
-        "present course needs: fully when the pair's relative velocity comes within the "
-        "enlarged radius R of it, not at all when it passes more than R + the growth over "
-        "the horizon clear, linearly between. A partner that shares the avoidance does not "
-        "turn toward an agent it already passes clear of; false: every partner's disc grows"),
+        "union: a partner's disc (``reciprocal``) grows only as its present course needs: "
+        "with miss the closest approach of the pair's relative velocity, reached at t, it "
+        "grows fully for miss <= R (a collision course: which way the partner turns is "
+        "unknown), not at all for miss >= R + the growth until min(t, horizon) (the course "
+        "passes clear of the grown disc: a partner sharing the avoidance does not turn "
+        "toward an agent it already passes), linearly between, and not for a partner not "
+        "closing in. In navground's 3 m Corridor the oncoming lanes' grown discs then no "
+        "longer fill the width; false: every partner's disc grows"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

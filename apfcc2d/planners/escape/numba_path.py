@@ -339,16 +339,17 @@ def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, 
 
 
 @nb.njit(cache=True)
-def _growth_share(dx: float, dy: float, wx: float, wy: float, D: float, D2: float, R: float,
-                  G: float) -> float:
+def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
+                  g: float, h: float) -> float:
     """``common.growth_share`` for one pair."""
     a0 = wx * wx + wy * wy
     b0 = wx * dx + wy * dy
-    closing = b0 > 0 and a0 > 0
-    miss = math.sqrt(max(D2 - b0 * b0 / a0, 0.0)) if closing else D
-    if not G > 0:
-        return 1.0
-    return min(1.0, max(0.0, (R + G - miss) / G))
+    if not (b0 > 0 and a0 > 0):
+        return 0.0
+    miss = math.sqrt(max(D2 - b0 * b0 / a0, 0.0))
+    G = g * min(b0 / a0, h)
+    share = (R + G - miss) / G if G > 0 else 1.0 * (miss <= R)
+    return min(1.0, max(0.0, share))
 
 
 @nb.njit(cache=True, parallel=True)
@@ -387,7 +388,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
             hh = min(hh, body_h[b])
         if fade and recip:
             row[9] = row[9] * _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby,
-                                            D, D2, R, row[9] * hh)
+                                            D2, R, row[9], hh)
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
