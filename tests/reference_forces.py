@@ -276,13 +276,16 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     return cost + p["w_ttc"] * urg, bad
 
 
-def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec) -> float:
-    """``rep_closing_only``: the cosine between the relative velocity and the line to the
-    body, 0 when not closing in."""
+def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
+    """``rep_closing_only``: 0 when not closing in; else for a partner that plans the
+    cosine between the relative velocity and the line to the body, for any other body 1."""
     w = (v[0] - v_o[0], v[1] - v_o[1])
     d = (q_o[0] - q[0], q_o[1] - q[1])
+    dot = w[0] * d[0] + w[1] * d[1]
+    if not plans:
+        return 1.0 if dot > 0 else 0.0
     den = math.hypot(*w) * math.hypot(*d)
-    return max(0.0, w[0] * d[0] + w[1] * d[1]) / den if den > 0 else 0.0
+    return max(0.0, dot) / den if den > 0 else 0.0
 
 
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
@@ -292,8 +295,8 @@ def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, othe
     seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
             if math.dist(q, q_o) - radius - r_o < _sensing(p)]
     closing = [(q_o, v_o, r_o, math.dist(q, q_o),
-                _closing_gate(q, v, q_o, v_o) if p["rep_closing_only"] else 1.0)
-               for q_o, v_o, r_o, _ in seen]
+                _closing_gate(q, v, q_o, v_o, pl) if p["rep_closing_only"] else 1.0)
+               for q_o, v_o, r_o, pl in seen]
     F = apf_agent(q, goal, radius, closing, p, bounds)
     fa = f_att(q, goal, p["k"], p["d_att"])
     if p["arrive"] is not None:

@@ -1,9 +1,8 @@
-"""``commit``: the union escape keeps the way out it has taken. A body straight ahead
-leaves two ways out of equal cost, left and right of it; the keep-right tie-break takes the
-right whatever the agent did the step before, so an agent already turned left swaps sides
-(the swap that, repeated, turned a robot back and forth at a door jamb while its
-repulsion switched on and off each step). With the term it keeps to its own side. Beside
-the jamb (its goal straight through the jamb's end) it goes round and arrives."""
+"""``commit``: the union escape keeps the way out it has taken. A robot beside a door jamb,
+its goal straight through the jamb's end, has two ways out of nearly equal cost (up round
+the end, or down along the wall, which the jamb seen as a disc at its nearest point does
+not forbid). Without the term it turns between them every step and stays at the jamb; with
+it, it goes round and arrives."""
 
 import numpy as np
 import pytest
@@ -41,11 +40,17 @@ def test_beside_a_jamb_it_commits_to_one_way_round_and_arrives(start):
     assert arrived
 
 
+@pytest.mark.parametrize("start", [[-0.59, -1.02], [-0.6, -1.3]])
+def test_without_commitment_it_turns_back_and_forth_at_the_jamb(start):
+    arrived, at = _run(start, 0.0)
+    assert not arrived and -0.8 < at[0] < -0.4  # still beside the jamb after 15 s
+
+
 @pytest.mark.parametrize("turned", [1.0, -1.0])
 def test_without_commitment_it_swaps_to_the_other_side_of_a_body_ahead(turned):
-    """A disc dead ahead, the agent's velocity already 20 degrees to one side: without
-    ``commit`` the tie goes right (so the agent turned left swaps sides), with it the agent
-    keeps the side it took. Its repulsion is symmetric (the disc is on its goal's line),
+    """The step of that swap: a disc dead ahead, the agent's velocity already 20 degrees to
+    one side. Without ``commit`` the tie goes right (so the agent turned left swaps sides),
+    with it the agent keeps the side it took. Its repulsion is symmetric (the disc is on its goal's line),
     so nothing else tells the two ways apart."""
     a = turned * np.deg2rad(20.0)
     inp = PlannerInput(q=np.zeros((1, 2)), v=0.8 * np.array([[np.cos(a), np.sin(a)]]),

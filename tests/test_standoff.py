@@ -47,11 +47,11 @@ def test_no_retreat_with_progress_a_walking_person_or_nobody_ahead():
 
 
 def test_the_lift_standoff_breaks():
-    """social_entering_elevator at seed 10: the robot stops in the cab's door as the two
+    """social_entering_elevator at seed 4: the robot stops in the cab's door as the two
     people inside come to step out, and they wait for it; it steps back, they come out and
     it gets in. Without the retreat it stands there to the end."""
     doc = json.loads((WORLDS / "social_entering_elevator.json").read_text())
-    doc["seed"] = 10
+    doc["seed"] = 4
 
     def run(retreat: bool) -> Simulation:
         sim = Simulation(build(doc))

@@ -129,9 +129,10 @@ def test_a_partners_urgency_counts_w_partner_of_a_blind_bodys():
 
 
 def test_repulsion_is_weighted_by_how_directly_the_agent_closes_in():
-    """``rep_closing_only``: the weight is the cosine between the relative velocity and the
-    line to the body, 0 when not closing, so the push fades as a pass begins instead of
-    switching off (and back on, once the push has turned the pair) every step."""
+    """``rep_closing_only``: a partner's weight is the cosine between the relative velocity
+    and the line to it, 0 when not closing, so the push fades as a pass begins instead of
+    switching off (and back on, once the push has turned the pair) every step; a body that
+    does not plan (a person blind to the agent) keeps the whole push while closing in."""
     from apfcc2d.planners.escape import closing_pairs
 
     q = np.array([[0.0, 0.0]])
@@ -140,8 +141,11 @@ def test_repulsion_is_weighted_by_how_directly_the_agent_closes_in():
     body_q = np.array([[0.0, 0.0], ahead, beside, abeam, behind])
     body_v = np.zeros((5, 2))
     body_v[0] = v[0]
-    inp = PlannerInput(q, v, np.array([[8.0, 0.0]]), np.full(1, 0.3), np.ones(1), body_q,
-                       body_v, np.full(5, 0.3), np.zeros(4, np.intp), np.arange(1, 5),
-                       np.arange(1), dt=0.1)
-    w = closing_pairs(inp, np.zeros(4, np.intp), np.arange(1, 5), body_q[1:] - q)
-    assert w == pytest.approx([1.0, np.sqrt(0.5), 0.0, 0.0])
+    want = {True: [1.0, np.sqrt(0.5), 0.0, 0.0], False: [1.0, 1.0, 0.0, 0.0]}
+    for plans, weights in want.items():
+        inp = PlannerInput(q, v, np.array([[8.0, 0.0]]), np.full(1, 0.3), np.ones(1),
+                           body_q, body_v, np.full(5, 0.3), np.zeros(4, np.intp),
+                           np.arange(1, 5), np.arange(1), dt=0.1,
+                           body_agent=np.array([True] + [plans] * 4))
+        w = closing_pairs(inp, np.zeros(4, np.intp), np.arange(1, 5), body_q[1:] - q)
+        assert w == pytest.approx(weights), plans

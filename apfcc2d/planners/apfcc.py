@@ -127,7 +127,7 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
 def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = False
               ) -> ApfTerms:
     """Attraction and repulsion per agent, and the pair geometry both planners share.
-    ``closing_only``: repulsion weighted by how directly the agent closes in on each body."""
+    ``closing_only``: repulsion from the bodies the agent closes in on (``closing_pairs``)."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     pairs = seen_pairs(inp, p)
     only = closing_pairs(inp, pairs.i, pairs.j, pairs.d) if closing_only else None

@@ -117,12 +117,11 @@ UNION_PARAMS: dict[str, Param] = {
     "arrive": Param(0.5, {"type": ["number", "null"], "exclusiveMinimum": 0},
                     "union: attraction is max_speed toward the goal, ramping to 0 only "
                     "within this many metres (null: eq. 5's -k (q - q_g), which crawls)"),
-    "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion from each body "
-                              "times how directly the agent closes in on it (the cosine "
-                              "between their relative velocity and the line to it, 0 when "
-                              "not closing): one passing by does not deflect it, and the "
-                              "push fades as a pass begins rather than switching off and on "
-                              "every step"),
+    "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion only from bodies "
+                              "the agent closes in on (one passing by does not deflect it); "
+                              "a partner's push times the cosine between their relative "
+                              "velocity and the line to it, so it fades as a pass begins "
+                              "rather than switching off and on every step"),
     "step_guard": Param(True, {"type": "boolean"}, "union: never a candidate that touches a "
                         "body within the next planner period"),
     "guard_reciprocal": Param(
