@@ -136,6 +136,45 @@ def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_
         assert alone.agents[0].path == both.agents[k].path
 
 
+def _scipy_way(k, ii, jj, length):
+    """scipy's Dijkstra as the routes used it: the goal's distance and its way back."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    return dist[1], _way(pred)
+
+
+def _way(pred):
+    way, at = [], 1
+    while at >= 0:
+        way.append(int(at))
+        at = pred[at] if at != 0 else -1
+    return way
+
+
+@pytest.mark.parametrize("ties", [False, True])
+def test_the_routes_dijkstra_finds_scipys_way_and_leaves_exact_ties_to_scipy(monkeypatch, ties):
+    from apfcc2d.world import routes
+
+    asked, scipys = [], routes._scipy_shortest
+    monkeypatch.setattr(routes, "_scipy_shortest", lambda *a: asked.append(1) or scipys(*a))
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        k = int(rng.integers(3, 40))
+        ii, jj = np.triu_indices(k, 1)
+        keep = rng.random(len(ii)) < 0.3
+        ii, jj = ii[keep], jj[keep]
+        length = (rng.integers(1, 4, len(ii)).astype(float) if ties
+                  else rng.random(len(ii)) + 0.01)
+        dist, pred = routes._shortest(k, ii, jj, length)
+        want = _scipy_way(k, ii, jj, length)
+        assert (dist[1], _way(pred) if np.isfinite(dist[1]) else None) == \
+            (want[0], want[1] if np.isfinite(want[0]) else None)
+    assert bool(asked) == ties  # distinct lengths never need scipy; small integers tie
+
+
 def test_no_route_is_refused():
     doc = _trap(route="visibility", clearance=0.2)
     doc["obstacles"].append({"id": "block", "shape": "polyline", "radius": 0.5,

@@ -3,7 +3,8 @@
 The static geometry (and the outside of the bounds) is grown by the agent's radius plus
 its ``clearance``; the nodes are the corners of that grown geometry (pushed out a hair),
 the edges every straight line that stays in the free space (shapely, one vectorised
-``intersects`` over all candidate lines), and the shortest path is scipy's Dijkstra. The
+``intersects`` over all candidate lines), and the shortest path is Dijkstra's
+(``_shortest``: numpy over a dense table, scipy's only where two ways tie exactly). The
 corners and which of them see each other are kept per geometry, bounds and growth
 (``_graph``): the agents of a world (and a re-planned route) mostly share them, and only
 the lines from their own start and goal are tested.
@@ -110,8 +111,6 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     there is none. A start or goal closer than that to the geometry is still allowed
     to leave or reach it by a straight first or last leg (at the gap it has)."""
     import shapely
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     grow = radius + clearance
     g = _graph(geoms, bounds, grow)
@@ -136,8 +135,7 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
             ok[: len(legs)][legs] = ~shapely.intersects(own, lines[legs])
     length = np.hypot(*(pts[ii] - pts[jj]).T)
     ii, jj, length = ii[ok], jj[ok], length[ok]
-    graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
-    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    dist, pred = _shortest(k, ii, jj, length)
     if not np.isfinite(dist[1]):
         return None
     route, at = [], 1
@@ -147,6 +145,49 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     route.reverse()
     route[-1] = (float(goal[0]), float(goal[1]))
     return _merged(tuple(start), _centred(tuple(start), route, g.solid, blocked))
+
+
+def _shortest(k: int, ii: np.ndarray, jj: np.ndarray, length: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Dijkstra from node 0 over the undirected edges (ii, jj): the distances and
+    predecessors (-9999 for none) as scipy's ``dijkstra`` gives them, on the way to node
+    1 (the goal). Each node's distance is its predecessor's plus the edge, as scipy adds
+    them, and a predecessor changes only on a strictly shorter way, so the two agree on
+    every node reached by one shortest way alone; where the goal's way passes a node two
+    ways reach exactly alike (or an edge has length 0), scipy decides, as it did before
+    (its import costs about 0.1 s, only then)."""
+    if len(length) and not length.min() > 0:
+        return _scipy_shortest(k, ii, jj, length)
+    w = np.full((k, k), np.inf)
+    w[ii, jj] = length
+    w[jj, ii] = length
+    dist, pred = np.full(k, np.inf), np.full(k, -9999, np.int32)
+    dist[0] = 0.0
+    todo, tied = np.ones(k, bool), np.zeros(k, bool)
+    for _ in range(k):  # set-up: one node settled per pass, as Dijkstra does
+        u = int(np.argmin(np.where(todo, dist, np.inf)))
+        if not todo[u] or not np.isfinite(dist[u]) or u == 1:
+            break
+        todo[u] = False
+        way = dist[u] + w[u]
+        tied |= (way == dist) & todo & np.isfinite(way)  # a second way, exactly as short
+        better = (way < dist) & todo
+        dist[better], pred[better], tied[better] = way[better], u, False
+    at = 1
+    while at > 0 and np.isfinite(dist[1]):  # the goal's way: any node on it tied?
+        if tied[at]:
+            return _scipy_shortest(k, ii, jj, length)
+        at = int(pred[at])
+    return dist, pred
+
+
+def _scipy_shortest(k: int, ii: np.ndarray, jj: np.ndarray, length: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
+    return dijkstra(graph, directed=False, indices=0, return_predecessors=True)
 
 
 def _merged(start, route: list, gap: float = 0.3) -> list:
