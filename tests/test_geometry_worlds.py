@@ -136,6 +136,39 @@ def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_
         assert alone.agents[0].path == both.agents[k].path
 
 
+def test_which_corners_see_each_other_is_kept_between_runs_and_read_back_alike(
+        tmp_path, monkeypatch):
+    from apfcc2d.world import routes
+
+    doc = _trap(route="visibility", clearance=0.3)
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", "")
+    routes._GRAPHS.clear()
+    fresh = build(doc).agents[0].path
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path / "c"))
+    tested, made = [], shapely.linestrings
+
+    def counting(coords, *a, **k):
+        tested.append(len(coords))
+        return made(coords, *a, **k)
+
+    monkeypatch.setattr(shapely, "linestrings", counting)
+    for _ in range(2):
+        routes._GRAPHS.clear()
+        assert build(doc).agents[0].path == fresh
+    kept = list((tmp_path / "c").glob("routes-*.npy"))
+    corners = len(next(iter(routes._GRAPHS.values())).corners)
+    pairs = corners * (corners - 1) // 2
+    assert len(kept) == 1 and tested.count(pairs) == 1  # tested once, read back the second time
+    kept[0].write_bytes(b"not an array")  # a damaged file is tested again and replaced
+    routes._GRAPHS.clear()
+    assert build(doc).agents[0].path == fresh and tested.count(pairs) == 2
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(blocker / "c"))  # cannot be made: no file
+    routes._GRAPHS.clear()
+    assert build(doc).agents[0].path == fresh
+
+
 def _scipy_way(k, ii, jj, length):
     """scipy's Dijkstra as the routes used it: the goal's distance and its way back."""
     from scipy.sparse import coo_matrix
@@ -168,7 +201,9 @@ def test_the_routes_dijkstra_finds_scipys_way_and_leaves_exact_ties_to_scipy(mon
         ii, jj = ii[keep], jj[keep]
         length = (rng.integers(1, 4, len(ii)).astype(float) if ties
                   else rng.random(len(ii)) + 0.01)
-        dist, pred = routes._shortest(k, ii, jj, length)
+        w = np.full((k, k), np.inf)
+        w[ii, jj] = w[jj, ii] = length
+        dist, pred = routes._shortest(w)
         want = _scipy_way(k, ii, jj, length)
         assert (dist[1], _way(pred) if np.isfinite(dist[1]) else None) == \
             (want[0], want[1] if np.isfinite(want[0]) else None)

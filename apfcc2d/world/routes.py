@@ -7,7 +7,10 @@ the edges every straight line that stays in the free space (shapely, one vectori
 (``_shortest``: numpy over a dense table, scipy's only where two ways tie exactly). The
 corners and which of them see each other are kept per geometry, bounds and growth
 (``_graph``): the agents of a world (and a re-planned route) mostly share them, and only
-the lines from their own start and goal are tested.
+the lines from their own start and goal are tested. Which corners see each other is also
+kept between runs (``_seen``: a file per grown geometry and corners, in
+``APFCC2D_CACHE_DIR``, by default the user's cache folder), so that a world run again
+skips that test, most of a route world's loading.
 
 Growing uses polygons of 4 segments per quarter circle, scaled by 1/cos(pi/16) so that the
 polygon contains the true grown disc: a line outside it keeps at least radius + clearance.
@@ -15,9 +18,13 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tempfile
 import threading
 from collections import OrderedDict
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -54,12 +61,14 @@ def _corners(g) -> np.ndarray:
 class _Graph(NamedTuple):
     """What every route through one static geometry at one growth shares: the grown
     geometry (prepared), the free corners, which corner pairs see each other (the pairs
-    of ``np.triu_indices``), the original geometry grown by nothing, and ``_centred``'s."""
+    of ``np.triu_indices``), ``_centred``'s solid geometry, and the length of every line
+    between two corners that see each other (inf: they do not), as a dense table."""
 
     blocked: Any
     corners: np.ndarray
     seen: np.ndarray
     solid: Any
+    table: np.ndarray
 
 
 #: the graphs of the last few (geometry, bounds, growth): agents of one world share one
@@ -93,15 +102,74 @@ def _graph(geoms: list, bounds, grow: float) -> _Graph:
             inb = ((corners[:, 0] > x0) & (corners[:, 0] < x1) & (corners[:, 1] > y0)
                    & (corners[:, 1] < y1))
             corners = corners[inb]
-    ii, jj = np.triu_indices(len(corners), 1)
-    seen = np.zeros(0, bool) if not len(ii) else ~shapely.intersects(
-        blocked, shapely.linestrings(np.stack([corners[ii], corners[jj]], axis=1)))
-    graph = _Graph(blocked, corners, seen, _solid(geoms, bounds))
+    seen = _seen(blocked, corners)
+    graph = _Graph(blocked, corners, seen, _solid(geoms, bounds), _table(corners, seen))
     with _LOCK:
         _GRAPHS[key] = graph
         while len(_GRAPHS) > _KEEP:
             _GRAPHS.popitem(last=False)
     return graph
+
+
+def cache_dir() -> Path | None:
+    """Where the corner graphs are kept between runs: ``APFCC2D_CACHE_DIR`` (empty: not
+    kept), else ``$XDG_CACHE_HOME/apfcc2d`` or ``~/.cache/apfcc2d``."""
+    path = os.environ.get("APFCC2D_CACHE_DIR")
+    if path is None:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                                 ".cache")
+        path = os.path.join(base, "apfcc2d")
+    return Path(path) if path else None
+
+
+def _seen(blocked, corners: np.ndarray) -> np.ndarray:
+    """Which corner pairs (those of ``np.triu_indices``) see each other: no line between
+    them intersects ``blocked``. A pure function of the two, so it is kept in a file named
+    by their bytes (and GEOS's version, which decides ``intersects``) and read back when
+    the same world is loaded again; a folder that cannot be written only costs the test."""
+    import shapely
+
+    ii, jj = np.triu_indices(len(corners), 1)
+    if not len(ii):
+        return np.zeros(0, bool)
+    folder = cache_dir()
+    key = hashlib.sha256(b"seen-1" + shapely.geos_version_string.encode()
+                         + shapely.to_wkb(blocked) + corners.tobytes()).hexdigest()[:32]
+    path = None if folder is None else folder / f"routes-{key}.npy"
+    try:
+        bits = np.load(path, allow_pickle=False) if path is not None else None
+    except (OSError, ValueError):
+        bits = None
+    if bits is not None and bits.dtype == np.uint8 and len(bits) == (len(ii) + 7) // 8:
+        return np.unpackbits(bits, count=len(ii)).astype(bool)
+    seen = ~shapely.intersects(blocked, shapely.linestrings(
+        np.stack([corners[ii], corners[jj]], axis=1)))
+    if path is not None:
+        _keep(path, np.packbits(seen))
+    return seen
+
+
+def _keep(path: Path, bits: np.ndarray) -> None:
+    """``bits`` into ``path`` whole (a temporary file renamed), or not at all."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.save(f, bits, allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _table(corners: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """(c, c): the length of the line between two corners that see each other, else inf."""
+    ii, jj = np.triu_indices(len(corners), 1)
+    a, b = ii[seen], jj[seen]
+    table = np.full((len(corners), len(corners)), np.inf)
+    table[a, b] = table[b, a] = np.hypot(*(corners[a] - corners[b]).T)
+    return table
 
 
 def visibility_route(start, goal, geoms: list, bounds, radius: float,
@@ -110,32 +178,10 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     geometry and from the bounds: the points after the start (the goal last), or None when
     there is none. A start or goal closer than that to the geometry is still allowed
     to leave or reach it by a straight first or last leg (at the gap it has)."""
-    import shapely
-
     grow = radius + clearance
     g = _graph(geoms, bounds, grow)
-    blocked, corners = g.blocked, g.corners
-    ends = np.array([start, goal], float)
-    pts = np.concatenate([ends, corners])
-    k = len(pts)
-    ii, jj = np.triu_indices(k, 1)
-    # the pairs in triu order: the start's (row 0), the goal's (row 1), then the corners'
-    e_ii, e_jj = ii[: 2 * k - 3], jj[: 2 * k - 3]
-    lines = shapely.linestrings(np.stack([pts[e_ii], pts[e_jj]], axis=1))
-    ok = np.concatenate([~shapely.intersects(blocked, lines), g.seen])
-    # A start or goal inside the grown geometry (closer than radius + clearance) may still
-    # leave by a straight leg that keeps the gap it has.
-    for e in (0, 1):
-        p = shapely.Point(ends[e])
-        if shapely.intersects(blocked, p):
-            gap = max(0.0, float(shapely.distance(p, _blocked(geoms, bounds, 0.0)))
-                      if geoms or bounds is not None else grow)
-            own = _blocked(geoms, bounds, min(grow, gap * 0.99 / GROW))
-            legs = (e_ii == e) | (e_jj == e)
-            ok[: len(legs)][legs] = ~shapely.intersects(own, lines[legs])
-    length = np.hypot(*(pts[ii] - pts[jj]).T)
-    ii, jj, length = ii[ok], jj[ok], length[ok]
-    dist, pred = _shortest(k, ii, jj, length)
+    pts = np.concatenate([np.array([start, goal], float), g.corners])
+    dist, pred = _shortest(_lines(pts, g, geoms, bounds, grow))
     if not np.isfinite(dist[1]):
         return None
     route, at = [], 1
@@ -144,23 +190,49 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
         at = int(pred[at])
     route.reverse()
     route[-1] = (float(goal[0]), float(goal[1]))
-    return _merged(tuple(start), _centred(tuple(start), route, g.solid, blocked))
+    return _merged(tuple(start), _centred(tuple(start), route, g.solid, g.blocked))
 
 
-def _shortest(k: int, ii: np.ndarray, jj: np.ndarray, length: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Dijkstra from node 0 over the undirected edges (ii, jj): the distances and
-    predecessors (-9999 for none) as scipy's ``dijkstra`` gives them, on the way to node
-    1 (the goal). Each node's distance is its predecessor's plus the edge, as scipy adds
-    them, and a predecessor changes only on a strictly shorter way, so the two agree on
-    every node reached by one shortest way alone; where the goal's way passes a node two
-    ways reach exactly alike (or an edge has length 0), scipy decides, as it did before
-    (its import costs about 0.1 s, only then)."""
-    if len(length) and not length.min() > 0:
-        return _scipy_shortest(k, ii, jj, length)
+def _lines(pts: np.ndarray, g: _Graph, geoms: list, bounds, grow: float) -> np.ndarray:
+    """(k, k): the length of every line between two of ``pts`` (start, goal, then the
+    graph's corners) that stays in the free space, else inf; only the start's and the
+    goal's lines are tested here (the corners' are the graph's)."""
+    import shapely
+
+    k = len(pts)
+    # the start's pairs (row 0), then the goal's (row 1), as ``np.triu_indices`` orders them
+    e_ii = np.repeat(np.array([0, 1], np.intp), [k - 1, k - 2])
+    e_jj = np.concatenate([np.arange(1, k), np.arange(2, k)])
+    lines = shapely.linestrings(np.stack([pts[e_ii], pts[e_jj]], axis=1))
+    ok = ~shapely.intersects(g.blocked, lines)
+    # A start or goal inside the grown geometry (closer than radius + clearance) may still
+    # leave by a straight leg that keeps the gap it has.
+    for e in (0, 1):
+        p = shapely.Point(pts[e])
+        if shapely.intersects(g.blocked, p):
+            gap = max(0.0, float(shapely.distance(p, _blocked(geoms, bounds, 0.0)))
+                      if geoms or bounds is not None else grow)
+            own = _blocked(geoms, bounds, min(grow, gap * 0.99 / GROW))
+            legs = (e_ii == e) | (e_jj == e)
+            ok[legs] = ~shapely.intersects(own, lines[legs])
+    a, b = e_ii[ok], e_jj[ok]
     w = np.full((k, k), np.inf)
-    w[ii, jj] = length
-    w[jj, ii] = length
+    w[2:, 2:] = g.table
+    w[a, b] = w[b, a] = np.hypot(*(pts[a] - pts[b]).T)
+    return w
+
+
+def _shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dijkstra from node 0 over the symmetric table of edge lengths ``w`` (inf: no edge):
+    the distances and predecessors (-9999 for none) as scipy's ``dijkstra`` gives them,
+    on the way to node 1 (the goal). Each node's distance is its predecessor's plus the
+    edge, as scipy adds them, and a predecessor changes only on a strictly shorter way, so
+    the two agree on every node reached by one shortest way alone; where the goal's way
+    passes a node two ways reach exactly alike (or an edge has length 0), scipy decides,
+    as it did before (its import costs about 0.1 s, only then)."""
+    k = len(w)
+    if (w[np.isfinite(w)] <= 0.0).any():
+        return _scipy_shortest(w)
     dist, pred = np.full(k, np.inf), np.full(k, -9999, np.int32)
     dist[0] = 0.0
     todo, tied = np.ones(k, bool), np.zeros(k, bool)
@@ -176,17 +248,18 @@ def _shortest(k: int, ii: np.ndarray, jj: np.ndarray, length: np.ndarray
     at = 1
     while at > 0 and np.isfinite(dist[1]):  # the goal's way: any node on it tied?
         if tied[at]:
-            return _scipy_shortest(k, ii, jj, length)
+            return _scipy_shortest(w)
         at = int(pred[at])
     return dist, pred
 
 
-def _scipy_shortest(k: int, ii: np.ndarray, jj: np.ndarray, length: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def _scipy_shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's Dijkstra over the edges of ``w``, in the order the routes gave them."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    graph = coo_matrix((length, (ii, jj)), shape=(k, k)).tocsr()
+    ii, jj = np.nonzero(np.triu(np.isfinite(w), 1))
+    graph = coo_matrix((w[ii, jj], (ii, jj)), shape=w.shape).tocsr()
     return dijkstra(graph, directed=False, indices=0, return_predecessors=True)
 
 
@@ -236,16 +309,16 @@ def _centred(start, route: list, solid, blocked, reach: float = 2.0,
         if d0 <= 0:
             continue
         u /= d0
-        best = p
-        for s in np.arange(step, reach + 1e-9, step):
-            q = p + s * u
-            d = float(shapely.distance(solid, shapely.Point(q)))
-            if d < d0 + 0.8 * s:
-                break
-            legs = shapely.linestrings([[pts[k - 1], tuple(q)], [tuple(q), pts[k + 1]]])
-            if shapely.intersects(blocked, legs).any():
-                break
-            best = q
+        # every step out at once; the corner goes to the last before the first that gains
+        # too little clearance or whose legs leave the free space
+        s = np.arange(step, reach + 1e-9, step)
+        q = p + s[:, None] * u
+        before, after = np.broadcast_to(pts[k - 1], q.shape), np.broadcast_to(pts[k + 1], q.shape)
+        legs = shapely.linestrings(np.stack([before, q, q, after], axis=1).reshape(-1, 2, 2))
+        stop = ((shapely.distance(solid, shapely.points(q)) < d0 + 0.8 * s)
+                | shapely.intersects(blocked, legs).reshape(-1, 2).any(axis=1))
+        first = int(np.argmax(stop)) if stop.any() else len(s)
+        best = q[first - 1] if first else p
         pts[k] = (float(best[0]), float(best[1]))
     return pts[1:]
 
