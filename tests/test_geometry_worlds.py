@@ -101,6 +101,28 @@ def test_a_map_gives_the_expected_polygons(tmp_path):
     assert [o.id for o in w.obstacles][0] == "map_0" and w.map is None
 
 
+def test_a_maps_polygons_are_kept_between_runs_and_read_back_alike(tmp_path, monkeypatch):
+    img = np.full((30, 40), 255, np.uint8)
+    img[5:15, 5:25] = 0
+    cv2.imwrite(str(tmp_path / "m.png"), img)
+    (tmp_path / "w.json").write_text(
+        '{"name": "m", "agents": [{"id": "a", "start": [0.4, 0.5], "goal": [3.7, 0.5]}],'
+        ' "map": {"image": "m.png", "resolution": 0.1}}')
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path / "c"))
+    read = []
+    imread = cv2.imread
+    monkeypatch.setattr(cv2, "imread", lambda *a: read.append(1) or imread(*a))
+    first, again = load(tmp_path / "w.json"), load(tmp_path / "w.json")
+    assert first.obstacles == again.obstacles and len(first.obstacles) == 1
+    assert len(read) == 1  # traced once; the second load read the polygons back
+    (kept,) = (tmp_path / "c").glob("map-*")
+    kept.write_text("[[1, 2]]")  # not polygons: traced again
+    assert load(tmp_path / "w.json").obstacles == first.obstacles and len(read) == 2
+    img[5:15, 5:30] = 0  # another image: another file
+    cv2.imwrite(str(tmp_path / "m.png"), img)
+    assert load(tmp_path / "w.json").obstacles != first.obstacles and len(read) == 3
+
+
 def _trap(**agent):
     return {"name": "trap", "bounds": {"min": [-15, -15], "max": [15, 15]},
             "agents": [{"id": "r", "start": [0, -12], "goal": [0, 12], **agent}],
@@ -155,7 +177,7 @@ def test_which_corners_see_each_other_is_kept_between_runs_and_read_back_alike(
     for _ in range(2):
         routes._GRAPHS.clear()
         assert build(doc).agents[0].path == fresh
-    kept = list((tmp_path / "c").glob("routes-*.npy"))
+    kept = list((tmp_path / "c").glob("routes-*"))
     corners = len(next(iter(routes._GRAPHS.values())).corners)
     pairs = corners * (corners - 1) // 2
     assert len(kept) == 1 and tested.count(pairs) == 1  # tested once, read back the second time

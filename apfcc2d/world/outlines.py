@@ -7,6 +7,7 @@ Everything here runs once, while a world is built; the per-step geometry is in
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d.world import kept
 from apfcc2d.world.errors import WorldError
 from apfcc2d.world.limits import MAX_MAP_LOOPS, MAX_MAP_PIXELS, MAX_VERTICES
 
@@ -81,9 +83,47 @@ def check_shape(o: dict[str, Any], shape: str, path: str) -> None:
 # -- occupancy maps ------------------------------------------------------------------------
 
 def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
-    """The dark pixels of a map image as simple polygons (world coordinates, no holes).
+    """The dark pixels of a map image as simple polygons (world coordinates, no holes):
+    ``_traced``'s, kept between runs under the image's bytes and the block (``kept``)."""
+    path = Path(block["image"])
+    if not path.is_absolute():
+        path = base / path
+    if not path.is_file():
+        raise WorldError(f"map.image: no such file: {path}")
+    _check_image_size(path)
+    import pymunk
+    import shapely
 
-    pymunk.autogeometry.march_hard traces the boundaries between occupied and free pixels
+    try:
+        image = path.read_bytes()
+    except OSError:
+        raise WorldError(f"map.image: cannot read {path} as an image") from None
+    setting = json.dumps([float(block["resolution"]), [float(v) for v in block.get(
+        "origin", (0.0, 0.0))], float(block.get("threshold", 0.5))]).encode()
+    # this module's text too: a change to the tracing is a new file
+    file = kept.name("map", image, setting, Path(__file__).read_bytes(),
+                     pymunk.version.encode(), shapely.geos_version_string.encode())
+    out = _read_polygons(kept.read(file))
+    if out is None:
+        out = _traced(path, block)
+        kept.keep(file, json.dumps(out).encode())
+    return out
+
+
+def _read_polygons(text: bytes | None) -> list[list[list[float]]] | None:
+    """Polygons kept as JSON (None: none kept, or not a list of [x, y] lists)."""
+    try:
+        out = json.loads(text) if text is not None else None
+    except ValueError:
+        return None
+    ok = isinstance(out, list) and all(
+        isinstance(r, list) and all(isinstance(v, list) and len(v) == 2 and all(
+            type(c) is float for c in v) for v in r) for r in out)
+    return out if ok else None
+
+
+def _traced(path: Path, block: dict[str, Any]) -> list[list[list[float]]]:
+    """pymunk.autogeometry.march_hard traces the boundaries between occupied and free pixels
     (on the pixel edges); the loops are combined even-odd into shapely polygons, holes are
     cut open with a vertical line through each hole, and each piece is simplified (straight
     walls keep only their corners)."""
@@ -92,12 +132,6 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
     import shapely
     from pymunk.autogeometry import march_hard
 
-    path = Path(block["image"])
-    if not path.is_absolute():
-        path = base / path
-    if not path.is_file():
-        raise WorldError(f"map.image: no such file: {path}")
-    _check_image_size(path)
     img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise WorldError(f"map.image: cannot read {path} as an image")
@@ -140,13 +174,13 @@ def map_polygons(block: dict[str, Any], base: Path) -> list[list[list[float]]]:
 def _check_image_size(path: Path) -> None:
     """The image's size from its header, before a pixel is decoded (a PNG of a few KB may
     claim 100000 x 100000)."""
-    from PIL import Image, UnidentifiedImageError
-
     with open(path, "rb") as f:
         head = f.read(24)
     if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
         w, h = struct.unpack(">II", head[16:24])
     else:
+        from PIL import Image, UnidentifiedImageError
+
         bomb, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None  # the size is checked here
         try:
             with Image.open(path) as im:

@@ -8,9 +8,8 @@ the edges every straight line that stays in the free space (shapely, one vectori
 corners and which of them see each other are kept per geometry, bounds and growth
 (``_graph``): the agents of a world (and a re-planned route) mostly share them, and only
 the lines from their own start and goal are tested. Which corners see each other is also
-kept between runs (``_seen``: a file per grown geometry and corners, in
-``APFCC2D_CACHE_DIR``, by default the user's cache folder), so that a world run again
-skips that test, most of a route world's loading.
+kept between runs (``_seen``, in ``kept``'s folder: a file per grown geometry and corners),
+so that a world run again skips that test, most of a route world's loading.
 
 Growing uses polygons of 4 segments per quarter circle, scaled by 1/cos(pi/16) so that the
 polygon contains the true grown disc: a line outside it keeps at least radius + clearance.
@@ -18,16 +17,14 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import tempfile
 import threading
 from collections import OrderedDict
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+
+from apfcc2d.world import kept
 
 GROW = 1.0 / math.cos(math.pi / 16)  # a 16-gon scaled to contain its circle
 QUAD = 4
@@ -111,56 +108,24 @@ def _graph(geoms: list, bounds, grow: float) -> _Graph:
     return graph
 
 
-def cache_dir() -> Path | None:
-    """Where the corner graphs are kept between runs: ``APFCC2D_CACHE_DIR`` (empty: not
-    kept), else ``$XDG_CACHE_HOME/apfcc2d`` or ``~/.cache/apfcc2d``."""
-    path = os.environ.get("APFCC2D_CACHE_DIR")
-    if path is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
-                                                                 ".cache")
-        path = os.path.join(base, "apfcc2d")
-    return Path(path) if path else None
-
-
 def _seen(blocked, corners: np.ndarray) -> np.ndarray:
     """Which corner pairs (those of ``np.triu_indices``) see each other: no line between
-    them intersects ``blocked``. A pure function of the two, so it is kept in a file named
-    by their bytes (and GEOS's version, which decides ``intersects``) and read back when
-    the same world is loaded again; a folder that cannot be written only costs the test."""
+    them intersects ``blocked``. A pure function of the two (and of GEOS, which decides
+    ``intersects``), kept between runs under their bytes (``kept``)."""
     import shapely
 
     ii, jj = np.triu_indices(len(corners), 1)
     if not len(ii):
         return np.zeros(0, bool)
-    folder = cache_dir()
-    key = hashlib.sha256(b"seen-1" + shapely.geos_version_string.encode()
-                         + shapely.to_wkb(blocked) + corners.tobytes()).hexdigest()[:32]
-    path = None if folder is None else folder / f"routes-{key}.npy"
-    try:
-        bits = np.load(path, allow_pickle=False) if path is not None else None
-    except (OSError, ValueError):
-        bits = None
-    if bits is not None and bits.dtype == np.uint8 and len(bits) == (len(ii) + 7) // 8:
-        return np.unpackbits(bits, count=len(ii)).astype(bool)
+    file = kept.name("routes", shapely.geos_version_string.encode(),
+                     shapely.to_wkb(blocked), corners.tobytes())
+    bits = kept.read(file)
+    if bits is not None and len(bits) == (len(ii) + 7) // 8:
+        return np.unpackbits(np.frombuffer(bits, np.uint8), count=len(ii)).astype(bool)
     seen = ~shapely.intersects(blocked, shapely.linestrings(
         np.stack([corners[ii], corners[jj]], axis=1)))
-    if path is not None:
-        _keep(path, np.packbits(seen))
+    kept.keep(file, np.packbits(seen).tobytes())
     return seen
-
-
-def _keep(path: Path, bits: np.ndarray) -> None:
-    """``bits`` into ``path`` whole (a temporary file renamed), or not at all."""
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, bits, allow_pickle=False)
-        os.replace(tmp, path)
-    except OSError:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _table(corners: np.ndarray, seen: np.ndarray) -> np.ndarray:

@@ -1,0 +1,63 @@
+"""What loading a world computes from its file alone and keeps between runs: which corners
+of a route graph see each other (``routes``), the polygons of an occupancy map
+(``outlines``). Each is a pure function of the bytes it is named by, so a file read back is
+what computing again would give; a missing, damaged or unwritable file only costs the
+computing.
+
+The folder is ``APFCC2D_CACHE_DIR`` (empty: nothing is kept), else
+``$XDG_CACHE_HOME/apfcc2d`` or ``~/.cache/apfcc2d``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def cache_dir() -> Path | None:
+    """The folder things are kept in (None: not kept)."""
+    path = os.environ.get("APFCC2D_CACHE_DIR")
+    if path is None:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                                 ".cache")
+        path = os.path.join(base, "apfcc2d")
+    return Path(path) if path else None
+
+
+def name(kind: str, *parts: bytes) -> str:
+    """A file name for what ``parts`` (every input it depends on) decide."""
+    h = hashlib.sha256(kind.encode())
+    for p in parts:
+        h.update(len(p).to_bytes(8, "little"))
+        h.update(p)
+    return f"{kind}-{h.hexdigest()[:32]}"
+
+
+def read(file: str) -> bytes | None:
+    """The bytes kept under ``file`` (None: nothing kept, or unreadable)."""
+    folder = cache_dir()
+    if folder is None:
+        return None
+    try:
+        return (folder / file).read_bytes()
+    except OSError:
+        return None
+
+
+def keep(file: str, data: bytes) -> None:
+    """``data`` under ``file``, whole (a temporary file renamed) or not at all."""
+    folder = cache_dir()
+    if folder is None:
+        return
+    tmp = None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, folder / file)
+    except OSError:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
