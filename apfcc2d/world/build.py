@@ -135,10 +135,12 @@ def build(doc: dict[str, Any], source: str = "") -> World:
     doc, drawn = samplers.draw(doc)
     check_schema(doc)
     try:
-        doc = generate.expand(doc)
+        expanded = generate.expand(doc)
     except generate.GeneratorError as e:
         raise WorldError(str(e)) from None
-    check_schema(doc)
+    if expanded != doc:  # what the generators made is checked too (nothing new: no need)
+        check_schema(expanded)
+    doc = expanded
     if not doc.get("agents"):
         raise WorldError("agents: needs at least 1 agent (given or generated)")
     notes = [f"sampled: {d}" for d in drawn]
