@@ -29,6 +29,9 @@ from apfcc2d.world.routes import visibility_route
 REPLAN_AFTER = 10.0
 #: getting this much closer to the current point (m) counts as progress
 REPLAN_PROGRESS = 0.1
+#: m: a line and a static shape whose grown boxes are farther apart than this are not
+#: measured (far above the measure's rounding, so no pair that could block is skipped)
+BOX_SLACK = 1e-6
 
 
 class Routes:
@@ -64,6 +67,7 @@ class Routes:
         self.plan_goal = self.route[:, 0].copy()
         self.waypoint_tol = self.radius + 0.5
         self.world, self._geoms = world, None
+        self._boxes: dict[str, tuple[np.ndarray, ...]] | None = None  # ``_static_boxes``
         self.lost = np.zeros(self.n, np.intp)  # steps behind a wall without progress
         self.lost_best = np.full(self.n, np.inf)  # the closest to the point while behind it
         self.replan_steps = max(1, int(round(REPLAN_AFTER / world.dt)))
@@ -191,19 +195,42 @@ class Routes:
 
     def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         """The straight line p -> q keeps r (the agent's radius + its route clearance) from
-        every static capsule and static circle."""
+        every static capsule and static circle. Only the (line, shape) pairs whose boxes,
+        grown by both radii, come within ``BOX_SLACK`` of each other are measured: any
+        other pair is farther apart than that, so its measure could not block."""
         k = len(p)
         blocked = np.zeros(k, bool)
+        if self._boxes is None:
+            self._boxes = self._static_boxes()
+        lo, hi = np.minimum(p, q) - r[:, None], np.maximum(p, q) + r[:, None]
+        for kind, (slo, shi, idx) in self._boxes.items():
+            near = ((lo[:, None, :] <= shi[None] + BOX_SLACK)
+                    & (hi[:, None, :] >= slo[None] - BOX_SLACK)).all(axis=2)
+            ii, jj = np.nonzero(near)
+            if not len(ii):
+                continue
+            cc = idx[jj]
+            if kind == "caps":
+                sh, (a, b) = self.shapes, self.static_caps
+                d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+            else:
+                _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
+                d = d - self.body_r[cc] - r[ii]
+            blocked[ii[d <= 0.0]] = True
+        return ~blocked
+
+    def _static_boxes(self) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The bounding boxes (low, high corners, grown by the radius) of the static
+        capsules and static circles, with their rows; they never move."""
+        out = {}
         sh = self.shapes
         if sh is not None and sh.static.any():
             caps = np.flatnonzero(sh.static)
-            a, b = self.static_caps
-            ii, cc = np.repeat(np.arange(k), len(caps)), np.tile(caps, k)
-            d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
-            blocked |= (d <= 0.0).reshape(k, len(caps)).any(axis=1)  # rows ii: k blocks
+            a, b = self.static_caps[0][caps], self.static_caps[1][caps]
+            rad = sh.radius[caps][:, None]
+            out["caps"] = (np.minimum(a, b) - rad, np.maximum(a, b) + rad, caps)
         circ = self._static_circles
         if len(circ):
-            ii, cc = np.repeat(np.arange(k), len(circ)), np.tile(circ, k)
-            _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
-            blocked |= (d - self.body_r[cc] - r[ii] <= 0.0).reshape(k, len(circ)).any(axis=1)
-        return ~blocked
+            c, rad = self.bodies.start[circ], self.body_r[circ][:, None]
+            out["circles"] = (c - rad, c + rad, circ)
+        return out
