@@ -99,10 +99,12 @@ class RunMetrics:
         self.efficacy_sum = np.zeros(n)
         self.violation_steps = np.zeros(n, np.int64)
         self.max_violation = np.zeros(n)
+        #: this step's ``going`` and ``stuck`` as ``update`` left them (None: not yet)
+        self._now: tuple[np.ndarray, np.ndarray] | None = None
 
     def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
         """Take the agents' positions and turn rates (after ``update`` of the same step)."""
-        going = ~self.arrived | (self.arrival_time == self.t)
+        going = self.going
         self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
                                       self.max_turn_rate)
         if self._hist is None:
@@ -152,17 +154,27 @@ class RunMetrics:
             self.cone_steps += n_cones > 0
         if n_inside is not None:
             self.inside_events += n_inside
+        self._now = None
+        self._now = (self.going, self.stuck)
+
+    @property
+    def going(self) -> np.ndarray:
+        """The agents this step counts: not arrived before it (once a step, in ``update``)."""
+        if self._now is not None:
+            return self._now[0]
+        return ~self.arrived | (self.arrival_time == self.t)
 
     def restart_progress(self, who: np.ndarray, t: float) -> None:
         """Agents with a new target (a task's next one), or standing at one as their task
         says: progress toward the goal counts afresh, and standing is not being stuck."""
+        self._now = None
         self.best_dist = np.where(who, np.inf, self.best_dist)
         self.last_progress = np.where(who, t, self.last_progress)
 
     def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
         """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
         below zero) of this step, for the agents that have not arrived before it."""
-        going = ~self.arrived | (self.arrival_time == self.t)  # up to the arrival step
+        going = self.going  # up to the arrival step
         self.steps += going
         self.discomfort_steps += going & (clearance < DISCOMFORT)
         self.swept_collisions += going & (swept < 0.0)
@@ -183,9 +195,8 @@ class RunMetrics:
           (navground_sim/src/agent.cpp: stuck since, ``World::get_agents_in_deadlock``).
 
         ``toward`` (n, 2): unit vectors to each agent's current target (0 at it)."""
-        going = ~self.arrived | (self.arrival_time == self.t)
-        eff = np.where(self.arrived & ~(self.arrival_time == self.t), 0.0,
-                       np.einsum("ij,ij->i", vel, toward) / max_speed)
+        going = self.going  # arrived before this step: efficacy 0
+        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
         dead = self.stuck
         self.efficacy_sum += np.where(going, eff, 0.0)
@@ -197,6 +208,8 @@ class RunMetrics:
     @property
     def stuck(self) -> np.ndarray:
         """No progress of stuck_progress toward the goal for stuck_window seconds."""
+        if self._now is not None:
+            return self._now[1]
         return ~self.arrived & (self.t - self.last_progress >= self.stuck_window)
 
     def status(self) -> list[str]:

@@ -111,6 +111,8 @@ class SocialMetrics:
         self.not_moving = np.zeros(n, np.int64)
         self.deadlock_steps = np.zeros(n, np.int64)
         self.k_future = max(1, int(round(ITR_HORIZON / self.dt)))
+        self._zone_reach = (ZONES[-1][2] + float(self.radius.max(initial=0.0))
+                            + float(self.person_radius.max(initial=0.0)))
         # the last k steps, not yet judged: (agents' positions, persons' positions, going)
         self._past: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.finished = False
@@ -122,15 +124,8 @@ class SocialMetrics:
         count this step (not arrived before it) and which are in a deadlock now."""
         g = going.astype(np.int64)
         self.steps += g
-        # proxemic zones by the surface gap to the closest person (HuNavSim)
-        pr = self.person_radius
-        reach = ZONES[-1][2] + float(self.radius.max(initial=0.0)) + float(pr.max(initial=0.0))
-        i, j = _pairs(pos, person_pos, reach, self.torus)
-        if len(i):  # with no person within reach every gap is inf: in no zone
-            gap = np.full(self.n, np.inf)
-            d = _gap(self.torus, pos[i], person_pos[j]) - self.radius[i] - pr[j]
-            np.minimum.at(gap, i, np.maximum(d, 0.0))
-            self.zone_steps += g * ((gap >= ZONE_LO) & (gap < ZONE_HI))  # every zone at once
+        if len(person_pos):
+            self._zones(pos, person_pos, g)
         # path irregularity: heading against the ray to the goal (SocNavBench)
         ray = goal - pos if self.torus is None else self.torus.image(goal - pos)
         ang = np.abs((np.arctan2(ray[:, 1], ray[:, 0]) - heading + np.pi) % (2 * np.pi) - np.pi)
@@ -138,11 +133,23 @@ class SocialMetrics:
         speed = np.hypot(vel[:, 0], vel[:, 1])
         self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
         self.deadlock_steps += g * stalled
-        # intrusions are judged once the future they look at has been recorded (CrowdNav++)
-        self._past.append((pos.copy(), person_pos.copy(), going.copy()))
+        # intrusions are judged once the future they look at has been recorded (CrowdNav++);
+        # without persons there is none to judge
+        if len(person_pos):
+            self._past.append((pos.copy(), person_pos.copy(), going.copy()))
         if len(self._past) > self.k_future:
             self._intrusion(self._past[0], [p for _, p, _ in self._past[1:]])
             self._past.pop(0)
+
+    def _zones(self, pos: np.ndarray, person_pos: np.ndarray, g: np.ndarray) -> None:
+        """Proxemic zones by the surface gap to the closest person (HuNavSim)."""
+        pr = self.person_radius
+        i, j = _pairs(pos, person_pos, self._zone_reach, self.torus)
+        if len(i):  # with no person within reach every gap is inf: in no zone
+            gap = np.full(self.n, np.inf)
+            d = _gap(self.torus, pos[i], person_pos[j]) - self.radius[i] - pr[j]
+            np.minimum.at(gap, i, np.maximum(d, 0.0))
+            self.zone_steps += g * ((gap >= ZONE_LO) & (gap < ZONE_HI))  # every zone at once
 
     def _intrusion(self, then: tuple[np.ndarray, np.ndarray, np.ndarray],
                    future: list[np.ndarray]) -> None:

@@ -464,8 +464,7 @@ class Simulation:
         goal = self.goal if self.tasks is None else np.where(
             self.tasks.has[:, None], self.tasks.target, self.goal)
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
-                        s.pos[self.persons], ~m.arrived | (m.arrival_time == m.t),
-                        ~m.arrived & (m.t - m.last_progress >= m.stuck_window))
+                        s.pos[self.persons], m.going, m.stuck)
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
