@@ -47,3 +47,37 @@ def test_a_robot_pushed_back_through_the_door_plans_again_and_arrives():
 def test_without_the_new_plan_it_stays_against_the_wall():
     sim, at = _pushed_back(replan=False)
     assert not sim.arrived[0] and at[0] < 0.0  # still on the wrong side of the wall
+
+
+def test_sight_lines_measured_within_their_boxes_block_as_every_pair_measured_would():
+    import numpy as np
+
+    from apfcc2d.planners.capsules import closest_points, segment_distance
+    from apfcc2d.sim.route_follow import _segment_distance
+    from apfcc2d.world import load
+
+    sim = Simulation(load("worlds/office.json"))
+    sim.step()  # the static capsules placed
+    r, rng = sim.routes, np.random.default_rng(5)
+    p, q = rng.uniform(-13, 13, (400, 2)), rng.uniform(-13, 13, (400, 2))
+    q[:100] = p[:100] + rng.normal(0, 1.5, (100, 2))  # short lines, most of them free
+    rad = rng.uniform(0, 1.5, 400)
+    caps = np.flatnonzero(r.shapes.static)
+    (a, b), sr = r.static_caps, r.shapes.radius
+    every = (segment_distance(np.repeat(p, len(caps), 0), np.repeat(q, len(caps), 0),
+                              np.tile(a[caps], (400, 1)), np.tile(b[caps], (400, 1)))
+             - np.tile(sr[caps], 400) - np.repeat(rad, len(caps))).reshape(400, -1)
+    want = ~(every <= 0).any(axis=1)
+    circ = r._static_circles
+    if len(circ):
+        _, _, dc = closest_points(np.tile(r.bodies.start[circ], (400, 1)),
+                                  np.repeat(p, len(circ), 0), np.repeat(q, len(circ), 0))
+        want &= ~((dc - np.tile(r.body_r[circ], 400) - np.repeat(rad, len(circ))) <= 0
+                  ).reshape(400, -1).any(axis=1)
+    got = r._in_sight(p, q, rad)
+    assert (got == want).all() and 0 < got.sum() < 400  # some lines free, some blocked
+    # the fused measure is capsules.segment_distance's, bit for bit
+    p0, p1, s0, s1 = (rng.normal(0, 5, (300, 2)) for _ in range(4))
+    s1[:50] = s0[:50]  # segments that are points
+    assert _segment_distance(p0, p1, s0, s1).tobytes() == segment_distance(p0, p1, s0,
+                                                                           s1).tobytes()

@@ -37,6 +37,7 @@ class Standoffs:
     def __init__(self, n: int, dt: float, person: np.ndarray, radius: np.ndarray,
                  eligible: np.ndarray) -> None:
         self.n, self.person, self.radius, self.eligible = n, person, radius, eligible
+        self.any_person = bool(np.any(person))
         self.after = max(1, int(round(STANDOFF_AFTER / dt)))
         self.hold = max(1, int(round(RETREAT_FOR / dt)))
         self.stood = np.zeros(n, np.intp)  # steps facing a waiting person, no progress
@@ -62,16 +63,10 @@ class Standoffs:
         e = e / np.maximum(gd, 1e-9)[:, None]
         d = pos[pj] - q[pi]
         dist = np.hypot(d[:, 0], d[:, 1])
-        waits = self.person[pj] & (np.hypot(vel[pj, 0], vel[pj, 1]) < PERSON_WAITS)
-        ahead = (waits & (dist - self.radius[pi] - self.radius[pj] < AHEAD_GAP)
-                 & ((d * e[pi]).sum(1) > AHEAD_COS * dist))
-        faced = np.zeros(self.n, bool)
-        faced[pi[ahead]] = True
-        faced &= self.eligible & (self.left == 0)
-        closer = gd < self.best - PROGRESS
-        self.best = np.where(faced, np.where(closer, gd, self.best), np.inf)
-        self.stood = np.where(faced & ~closer, self.stood + 1, 0)
-        start = self.stood >= self.after
+        # without persons no one faces a waiting one: ``best`` and ``stood`` stay as they
+        # start (inf, 0), which is what the test below would leave them
+        start = (self._person_standoffs(q, vel, d, dist, pi, pj, e, gd) if self.any_person
+                 else np.zeros(self.n, bool))
         if self.between_agents:
             start |= self._robot_standoffs(q, d, dist, pi, pj, e, gd, start)
         if start.any():
@@ -83,6 +78,22 @@ class Standoffs:
         self.left = np.maximum(self.left - 1, 0)
         self.yielding &= self.left > 0
         return np.where(going[:, None], self.back, goal)
+
+    def _person_standoffs(self, q: np.ndarray, vel: np.ndarray, d: np.ndarray,
+                          dist: np.ndarray, pi: np.ndarray, pj: np.ndarray, e: np.ndarray,
+                          gd: np.ndarray) -> np.ndarray:
+        """The agents that have faced a waiting person ahead, without progress, for
+        ``after`` steps (arrays over the pairs)."""
+        waits = self.person[pj] & (np.hypot(vel[pj, 0], vel[pj, 1]) < PERSON_WAITS)
+        ahead = (waits & (dist - self.radius[pi] - self.radius[pj] < AHEAD_GAP)
+                 & ((d * e[pi]).sum(1) > AHEAD_COS * dist))
+        faced = np.zeros(self.n, bool)
+        faced[pi[ahead]] = True
+        faced &= self.eligible & (self.left == 0)
+        closer = gd < self.best - PROGRESS
+        self.best = np.where(faced, np.where(closer, gd, self.best), np.inf)
+        self.stood = np.where(faced & ~closer, self.stood + 1, 0)
+        return self.stood >= self.after
 
     def _robot_standoffs(self, q: np.ndarray, d: np.ndarray, dist: np.ndarray,
                          pi: np.ndarray, pj: np.ndarray, e: np.ndarray,
