@@ -183,3 +183,34 @@ def test_document_builds_the_same_world(shipped):
             doc = json.loads(json.dumps(document(ww)))
             assert "generate" not in doc
             assert dataclasses.replace(build(doc), source=ww.source) == ww, path.name
+
+
+def test_a_valid_document_is_remembered_and_a_problem_always_found_afresh(tmp_path, monkeypatch):
+    import importlib
+
+    sch = importlib.import_module("apfcc2d.world.schema")  # the module (world.schema: its function)
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path))
+    walked, real = [], jsonschema.Draft202012Validator
+
+    def counting(*a, **k):
+        walked.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(jsonschema, "Draft202012Validator", counting)
+    doc = {"name": "m", "agents": [{"id": "a", "start": [0, 0], "goal": [3, 0]}]}
+    sch.check_schema(doc)
+    sch.check_schema(json.loads(json.dumps(doc)))  # the same text: remembered
+    assert len(walked) == 1
+    bad = {**doc, "dt": "fast"}
+    for _ in range(2):  # never remembered: refused each time
+        with pytest.raises(WorldError, match="dt"):
+            sch.check_schema(bad)
+    assert len(walked) == 3
+    odd = {**doc, "agents": [{"id": "a", "start": (0, 0), "goal": [3, 0]}]}
+    for _ in range(2):  # a tuple is not JSON's array: checked each time, never remembered
+        with pytest.raises(WorldError, match="start"):
+            sch.check_schema(odd)
+    assert len(walked) == 5
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", "")  # nothing kept: checked each time
+    sch.check_schema(doc)
+    assert len(walked) == 6

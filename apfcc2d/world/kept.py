@@ -1,6 +1,6 @@
 """What loading a world computes from its file alone and keeps between runs: which corners
 of a route graph see each other (``routes``), the polygons of an occupancy map
-(``outlines``). Each is a pure function of the bytes it is named by, so a file read back is
+(``outlines``), that a document is valid (``schema``). Each is a pure function of the bytes it is named by, so a file read back is
 what computing again would give; a missing, damaged or unwritable file only costs the
 computing.
 
@@ -20,9 +20,10 @@ def cache_dir() -> Path | None:
     """The folder things are kept in (None: not kept)."""
     path = os.environ.get("APFCC2D_CACHE_DIR")
     if path is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
-                                                                 ".cache")
-        path = os.path.join(base, "apfcc2d")
+        home = os.path.expanduser("~")
+        base = os.environ.get("XDG_CACHE_HOME") or (
+            "" if home.startswith("~") else os.path.join(home, ".cache"))  # no home: none
+        path = os.path.join(base, "apfcc2d") if base else ""
     return Path(path) if path else None
 
 

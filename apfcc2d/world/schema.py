@@ -3,9 +3,11 @@ planner registry (so a registered planner's parameters are part of the format)."
 
 from __future__ import annotations
 
+import importlib.metadata
+import json
 from typing import Any
 
-from apfcc2d.world import generate
+from apfcc2d.world import generate, kept
 from apfcc2d.world.errors import WorldError, every_error, first_error
 from apfcc2d.world.spec import World
 
@@ -18,12 +20,56 @@ def schema() -> dict[str, Any]:
 
 
 def check_schema(doc: dict[str, Any]) -> None:
-    """Raise WorldError with the most specific problem, if the document breaks the schema."""
+    """Raise WorldError with the most specific problem, if the document breaks the schema.
+    A document of plain JSON values found valid is remembered (``kept``, under its text,
+    the schema's and jsonschema's version), so loading it again skips jsonschema (its
+    import and the walk, about 0.06 s); a problem is always found afresh."""
+    top = schema()
+    file = _valid_name(top, doc)
+    if file is not None and kept.read(file) == b"valid":
+        return
     import jsonschema  # loads when a document is checked (start-up)
 
-    errors = list(jsonschema.Draft202012Validator(schema()).iter_errors(doc))
+    errors = list(jsonschema.Draft202012Validator(top).iter_errors(doc))
     if errors:
         raise WorldError(first_error(errors))
+    if file is not None:
+        kept.keep(file, b"valid")
+
+
+def _valid_name(top: dict[str, Any], doc: Any) -> str | None:
+    """The name a valid ``doc`` is remembered under, or None when it holds anything but
+    JSON's own values (a tuple or a number type of its own could check otherwise than its
+    JSON text)."""
+    if kept.cache_dir() is None or not _plain(doc):
+        return None
+    try:
+        version = importlib.metadata.version("jsonschema")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    return kept.name("valid", version.encode(), json.dumps(top, sort_keys=True).encode(),
+                     json.dumps(doc, sort_keys=True).encode())
+
+
+def _plain(doc: Any) -> bool:
+    """Whether ``doc`` is made of dicts with str keys, lists, str, int, float, bool and None
+    only (their exact types), walked without recursion (a deep document is fine)."""
+    todo = [doc]
+    while todo:
+        x = todo.pop()
+        t = type(x)
+        if t is dict:
+            if not all(type(k) is str for k in x):
+                return False
+            todo.extend(x.values())
+        elif t is list:
+            todo.extend(x)
+        elif t not in _SCALARS:
+            return False
+    return True
+
+
+_SCALARS = (str, int, float, bool, type(None))
 
 
 def schema_problems(doc: dict[str, Any]) -> list[str]:
