@@ -214,3 +214,21 @@ def test_a_valid_document_is_remembered_and_a_problem_always_found_afresh(tmp_pa
     monkeypatch.setenv("APFCC2D_CACHE_DIR", "")  # nothing kept: checked each time
     sch.check_schema(doc)
     assert len(walked) == 6
+
+
+def test_valid_documents_are_lines_of_one_file_that_starts_afresh_when_full(tmp_path,
+                                                                            monkeypatch):
+    import importlib
+
+    sch, kept = (importlib.import_module(f"apfcc2d.world.{m}") for m in ("schema", "kept"))
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path))
+    docs = [{"name": "m", "seed": k, "agents": [{"id": "a", "start": [0, 0], "goal": [3, 0]}]}
+            for k in range(5)]
+    for d in docs:
+        sch.check_schema(d)
+    (lines,) = tmp_path.glob("valid-*")
+    assert len(lines.read_bytes().splitlines()) == 5  # five documents, one file
+    assert not kept.has_line(lines.name, lines.read_bytes().splitlines()[0][:-1])  # whole lines
+    monkeypatch.setattr(kept, "LINES_MAX", 100)
+    sch.check_schema({**docs[0], "seed": 9})  # past the limit: the file starts afresh
+    assert len(lines.read_bytes().splitlines()) == 1

@@ -1,7 +1,9 @@
 """What loading a world computes from its file alone and keeps between runs: which corners
 of a route graph see each other (``routes``), the polygons of an occupancy map
-(``outlines``), that a document is valid (``schema``). Each is a pure function of the bytes it is named by, so a file read back is
-what computing again would give; a missing, damaged or unwritable file only costs the
+(``outlines``), which documents are valid (``schema``: one line each in one file, so a
+sweep of many seeds adds lines, not files; the file starts afresh past ``LINES_MAX``).
+Each is a pure function of the bytes it is named by, so what is read back is what
+computing again would give; a missing, damaged or unwritable file only costs the
 computing.
 
 The folder is ``APFCC2D_CACHE_DIR`` (empty: nothing is kept), else
@@ -14,6 +16,9 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+
+#: bytes past which a file of lines (``add_line``) starts afresh
+LINES_MAX = 1 << 20
 
 
 def cache_dir() -> Path | None:
@@ -62,3 +67,29 @@ def keep(file: str, data: bytes) -> None:
     except OSError:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def has_line(file: str, line: bytes) -> bool:
+    """Whether ``line`` is one of the lines kept under ``file`` (whole lines only)."""
+    data = read(file)
+    return data is not None and (b"\n" + data).find(b"\n" + line + b"\n") >= 0
+
+
+def add_line(file: str, line: bytes) -> None:
+    """``line`` appended to ``file`` (one write, appended whole; a file past
+    ``LINES_MAX`` bytes is started afresh), or nothing where it cannot be written."""
+    folder = cache_dir()
+    if folder is None:
+        return
+    path = folder / file
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if path.exists() and path.stat().st_size > LINES_MAX:
+            path.unlink(missing_ok=True)
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o600)
+        try:
+            os.write(fd, line + b"\n")
+        finally:
+            os.close(fd)
+    except OSError:
+        return

@@ -3,6 +3,7 @@ planner registry (so a registered planner's parameters are part of the format)."
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import json
 from typing import Any
@@ -21,24 +22,24 @@ def schema() -> dict[str, Any]:
 
 def check_schema(doc: dict[str, Any]) -> None:
     """Raise WorldError with the most specific problem, if the document breaks the schema.
-    A document of plain JSON values found valid is remembered (``kept``, under its text,
-    the schema's and jsonschema's version), so loading it again skips jsonschema (its
-    import and the walk, about 0.06 s); a problem is always found afresh."""
+    A document of plain JSON values found valid is remembered (``kept``: a line, its text's
+    digest, in a file named by the schema and jsonschema's version), so loading it again
+    skips jsonschema (its import and the walk); a problem is always found afresh."""
     top = schema()
-    file = _valid_name(top, doc)
-    if file is not None and kept.read(file) == b"valid":
+    mark = _valid_mark(top, doc)
+    if mark is not None and kept.has_line(*mark):
         return
     import jsonschema  # loads when a document is checked (start-up)
 
     errors = list(jsonschema.Draft202012Validator(top).iter_errors(doc))
     if errors:
         raise WorldError(first_error(errors))
-    if file is not None:
-        kept.keep(file, b"valid")
+    if mark is not None:
+        kept.add_line(*mark)
 
 
-def _valid_name(top: dict[str, Any], doc: Any) -> str | None:
-    """The name a valid ``doc`` is remembered under, or None when it holds anything but
+def _valid_mark(top: dict[str, Any], doc: Any) -> tuple[str, bytes] | None:
+    """(file, line) a valid ``doc`` is remembered by, or None when it holds anything but
     JSON's own values (a tuple or a number type of its own could check otherwise than its
     JSON text)."""
     if kept.cache_dir() is None or not _plain(doc):
@@ -47,8 +48,9 @@ def _valid_name(top: dict[str, Any], doc: Any) -> str | None:
         version = importlib.metadata.version("jsonschema")
     except importlib.metadata.PackageNotFoundError:
         return None
-    return kept.name("valid", version.encode(), json.dumps(top, sort_keys=True).encode(),
-                     json.dumps(doc, sort_keys=True).encode())
+    file = kept.name("valid", version.encode(), json.dumps(top, sort_keys=True).encode())
+    line = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest().encode()
+    return file, line
 
 
 def _plain(doc: Any) -> bool:
