@@ -107,11 +107,12 @@ def apf_agent(q: Vec, goal: Vec, radius: float, seen, p: Mapping[str, Any],
     """Eq. (2): attraction plus the repulsion of every seen body (and the walls)."""
     fa = f_att(q, goal, p["k"], p["d_att"])
     fr = [0.0, 0.0]
-    for q_o, _, r_o, D in seen:
+    for q_o, _, r_o, D, *gate in seen:  # gate: rep_closing_only's weight, if given
         rho = D if p["repulsion"] == "center" else D - radius - r_o
         x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
-        fr[0] += x
-        fr[1] += y
+        g = gate[0] if gate else 1.0
+        fr[0] += g * x
+        fr[1] += g * y
     if p.get("walls", True) and bounds is not None:
         wx, wy = _walls(q, radius, bounds, _sensing(p), p)
         fr = [fr[0] + wx, fr[1] + wy]
@@ -233,10 +234,21 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         gp = p["margin_growth_partner"]
         gp = p["margin_growth"] if gp is None else gp
         g = 0.0 if parked else (gp if (plans and p["reciprocal"]) else p["margin_growth"])
+        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
+        if plans and p["reciprocal"] and p.get("partner_growth_fade") and g > 0:
+            # a partner passing clear on the present course: its disc grows less
+            w0 = (v[0] - v_o[0], v[1] - v_o[1])
+            b0, a0 = w0[0] * d[0] + w0[1] * d[1], w0[0] ** 2 + w0[1] ** 2
+            if b0 > 0 and a0 > 0:  # closest approach miss at b0 / a0 against R + G then
+                miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.sqrt(a0)
+                R0, G = radius + r_o + p["margin"], g * min(b0 / a0, h)
+                share = (R0 + G - miss) / G if G > 0 else float(miss <= R0)
+                g *= min(1.0, max(0.0, share))
+            else:
+                g = 0.0
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
-        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
         share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0
         urg = add(urg, share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
         a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
@@ -264,14 +276,27 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     return cost + p["w_ttc"] * urg, bad
 
 
+def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
+    """``rep_closing_only``: 0 when not closing in; else for a partner that plans the
+    cosine between the relative velocity and the line to the body, for any other body 1."""
+    w = (v[0] - v_o[0], v[1] - v_o[1])
+    d = (q_o[0] - q[0], q_o[1] - q[1])
+    dot = w[0] * d[0] + w[1] * d[1]
+    if not plans:
+        return 1.0 if dot > 0 else 0.0
+    den = math.hypot(*w) * math.hypot(*d)
+    return max(0.0, dot) / den if den > 0 else 0.0
+
+
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
                 p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
     """The union escape's command for one agent; others are (position, velocity, radius,
     plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
     seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
             if math.dist(q, q_o) - radius - r_o < _sensing(p)]
-    closing = [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o, _ in seen
-               if (v[0] - v_o[0]) * (q_o[0] - q[0]) + (v[1] - v_o[1]) * (q_o[1] - q[1]) > 0]
+    closing = [(q_o, v_o, r_o, math.dist(q, q_o),
+                _closing_gate(q, v, q_o, v_o, pl) if p["rep_closing_only"] else 1.0)
+               for q_o, v_o, r_o, pl in seen]
     F = apf_agent(q, goal, radius, closing, p, bounds)
     fa = f_att(q, goal, p["k"], p["d_att"])
     if p["arrive"] is not None:

@@ -26,6 +26,6 @@ def test_the_api_example_runs(tmp_path, monkeypatch, capsys):
     finally:
         contract._REGISTRY.pop("my_straight", None)
     out = capsys.readouterr().out.splitlines()
-    assert out[0] == "head_on by hand: 2 of 2 arrived at t = 14.15 s"
+    assert out[0] == "head_on by hand: 2 of 2 arrived at t = 14.10 s"
     assert out[1].endswith("trajectory rows")
     assert (tmp_path / "mine" / "metrics.json").exists()

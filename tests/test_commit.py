@@ -46,6 +46,26 @@ def test_without_commitment_it_turns_back_and_forth_at_the_jamb(start):
     assert not arrived and -0.8 < at[0] < -0.4  # still beside the jamb after 15 s
 
 
+@pytest.mark.parametrize("turned", [1.0, -1.0])
+def test_without_commitment_it_swaps_to_the_other_side_of_a_body_ahead(turned):
+    """The step of that swap: a disc dead ahead, the agent's velocity already 20 degrees to
+    one side. Without ``commit`` the tie goes right (so the agent turned left swaps sides),
+    with it the agent keeps the side it took. Its repulsion is symmetric (the disc is on its goal's line),
+    so nothing else tells the two ways apart."""
+    a = turned * np.deg2rad(20.0)
+    inp = PlannerInput(q=np.zeros((1, 2)), v=0.8 * np.array([[np.cos(a), np.sin(a)]]),
+                       goal=np.array([[10.0, 0.0]]), radius=np.array([0.3]),
+                       max_speed=np.array([1.0]), body_q=np.array([[0.0, 0.0], [2.5, 0.0]]),
+                       body_v=np.zeros((2, 2)), body_r=np.array([0.3, 0.3]),
+                       pair_i=np.array([0]), pair_j=np.array([1]), self_body=np.array([0]),
+                       dt=0.1)
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()}
+    side = {c: np.sign(info.fn(inp, {**p, "commit": c}).command[0, 1]) for c in (0.0, 0.5)}
+    assert side[0.0] == -1.0  # right, the tie-break's side, whichever way it was turned
+    assert side[0.5] == turned  # its own side
+
+
 def test_commitment_charges_the_other_side_alone():
     """An agent turned left of v_apf (v at 30 degrees): candidates on the right pay commit
     * |u x c| * sin 30, those on its own side, v_apf, braking and standing still nothing."""

@@ -112,6 +112,7 @@ def test_a_partners_urgency_counts_w_partner_of_a_blind_bodys():
     from apfcc2d.planners.escape.numpy_path import pair_terms_numpy
 
     p = {k: v.default for k, v in APFCC_PARAMS.items()}
+    p["margin_growth_partner"] = None  # both discs grow alike: only w_partner differs
     q = np.array([[0.0, 0.0]])
     body_q = np.array([[0.0, 0.0], [4.0, 0.0]])
     body_v = np.array([[1.0, 0.0], [-1.0, 0.0]])
@@ -125,3 +126,26 @@ def test_a_partners_urgency_counts_w_partner_of_a_blind_bodys():
         pred = predict(inp, np.array([0]), np.array([1]), body_q[[1]] - q, p, body_v[:1])
         urg[plans] = pair_terms_numpy(inp, cand, pred, p, True)[1][0, 0]
     assert urg[False] > 0 and urg[True] == pytest.approx(p["w_partner"] * urg[False])
+
+
+def test_repulsion_is_weighted_by_how_directly_the_agent_closes_in():
+    """``rep_closing_only``: a partner's weight is the cosine between the relative velocity
+    and the line to it, 0 when not closing, so the push fades as a pass begins instead of
+    switching off (and back on, once the push has turned the pair) every step; a body that
+    does not plan (a person blind to the agent) keeps the whole push while closing in."""
+    from apfcc2d.planners.escape import closing_pairs
+
+    q = np.array([[0.0, 0.0]])
+    v = np.array([[1.0, 0.0]])
+    ahead, beside, abeam, behind = [2.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 0.2]
+    body_q = np.array([[0.0, 0.0], ahead, beside, abeam, behind])
+    body_v = np.zeros((5, 2))
+    body_v[0] = v[0]
+    want = {True: [1.0, np.sqrt(0.5), 0.0, 0.0], False: [1.0, 1.0, 0.0, 0.0]}
+    for plans, weights in want.items():
+        inp = PlannerInput(q, v, np.array([[8.0, 0.0]]), np.full(1, 0.3), np.ones(1),
+                           body_q, body_v, np.full(5, 0.3), np.zeros(4, np.intp),
+                           np.arange(1, 5), np.arange(1), dt=0.1,
+                           body_agent=np.array([True] + [plans] * 4))
+        w = closing_pairs(inp, np.zeros(4, np.intp), np.arange(1, 5), body_q[1:] - q)
+        assert w == pytest.approx(weights), plans

@@ -114,8 +114,11 @@ def test_sweep_over_kinematics_and_sensing(tmp_path, capsys):
     assert sorted((r["kinematics"], r["sensing"]) for r in rows) == [
         ("holonomic", "exact"), ("holonomic", "noisy"), ("unicycle", "exact"),
         ("unicycle", "noisy")]
-    times = {(r["kinematics"], r["sensing"]): r["time_all_arrived"] for r in rows}
-    assert len(set(times.values())) == 4  # four different runs, not one repeated
+    # four different runs, not one repeated: arrival times may tie at a step (both
+    # unicycles arrive at 13.55 s), the clearance and energy of the paths do not
+    runs = {(r["kinematics"], r["sensing"]): (r["time_all_arrived"], r["min_clearance"],
+                                              r["E_total"]) for r in rows}
+    assert len(set(runs.values())) == 4
     capsys.readouterr()
     assert main(["sweep", str(WORLDS / "head_on.json"), "--sensing", "blurry",
                  "-o", str(tmp_path / "bad")]) == 2

@@ -82,8 +82,8 @@ def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
 
 def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
                    only: np.ndarray | None = None) -> np.ndarray:
-    """Eq. (4) summed over each agent's pairs (or those ``only`` marks), rho read as
-    ``repulsion`` says."""
+    """Eq. (4) summed over each agent's pairs (each weighted by ``only``, if given), rho
+    read as ``repulsion`` says."""
     D = np.hypot(pairs.d[:, 0], pairs.d[:, 1])
     rho = pair_distance(D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
@@ -127,7 +127,7 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
 def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = False
               ) -> ApfTerms:
     """Attraction and repulsion per agent, and the pair geometry both planners share.
-    ``closing_only``: repulsion from the bodies the agent still closes in on alone."""
+    ``closing_only``: repulsion from the bodies the agent closes in on (``closing_pairs``)."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     pairs = seen_pairs(inp, p)
     only = closing_pairs(inp, pairs.i, pairs.j, pairs.d) if closing_only else None

@@ -93,8 +93,19 @@ UNION_PARAMS: dict[str, Param] = {
         "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
         "of course is the half of the avoidance it shares (the step guard keeps both to "
         "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
-        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but lets two "
-        "agents met head-on under force control zig-zag as they pass; null: margin_growth"),
+        "oncoming agents' discs grown over the 8 s horizon fill the 3 m width, but 32 agents "
+        "swapping across an exactly symmetric circle then meet packed at the centre and "
+        "stay there; null: margin_growth"),
+    "partner_growth_fade": Param(
+        True, {"type": "boolean"},
+        "union: a partner's disc (``reciprocal``) grows only as its present course needs: "
+        "with miss the closest approach of the pair's relative velocity, reached at t, it "
+        "grows fully for miss <= R (a collision course: which way the partner turns is "
+        "unknown), not at all for miss >= R + the growth until min(t, horizon) (the course "
+        "passes clear of the grown disc: a partner sharing the avoidance does not turn "
+        "toward an agent it already passes), linearly between, and not for a partner not "
+        "closing in. In navground's 3 m Corridor the oncoming lanes' grown discs then no "
+        "longer fill the width; false: every partner's disc grows"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
@@ -108,8 +119,10 @@ UNION_PARAMS: dict[str, Param] = {
                     "union: attraction is max_speed toward the goal, ramping to 0 only "
                     "within this many metres (null: eq. 5's -k (q - q_g), which crawls)"),
     "rep_closing_only": Param(True, {"type": "boolean"}, "union: repulsion only from bodies "
-                              "the agent still closes in on; one passing by does not deflect "
-                              "it"),
+                              "the agent closes in on (one passing by does not deflect it); "
+                              "a partner's push times the cosine between their relative "
+                              "velocity and the line to it, so it fades as a pass begins "
+                              "rather than switching off and on every step"),
     "step_guard": Param(True, {"type": "boolean"}, "union: never a candidate that touches a "
                         "body within the next planner period"),
     "guard_reciprocal": Param(

@@ -127,11 +127,14 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         bh = inp.body_horizon[j]
         horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
     scale = np.where(recip, 2.0, 1.0)
+    R, D2 = touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2
+    g = growth(parked, scale, p)
+    if p["partner_growth_fade"] and recip.any():
+        g = np.where(recip, g * growth_share(d, inp.v[i] - vb, D2, R, g, horizon), g)
     return Prediction(i, d, scale, vb + np.where(recip[:, None], inp.v[i], 0.0),
                       touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
-                      touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2,
-                      growth(parked, scale, p))
+                      R, D2, g)
 
 
 def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
@@ -139,6 +142,26 @@ def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.nd
     (``margin_growth_partner`` for a partner), 0 for a parked body."""
     gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
     return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
+
+
+def growth_share(d: np.ndarray, w0: np.ndarray, D2: np.ndarray, R: np.ndarray,
+                 g: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``partner_growth_fade``: the share of a partner's disc growth g. On the pair's
+    present course (relative velocity w0) the closest approach, ``miss`` at time t, is
+    set against the disc grown until then, R + G with G = g min(t, h): the share is 1 for
+    miss <= R, 0 for miss >= R + G (the course passes clear of the grown disc), linear
+    between; 0 for a pair not closing in. A partner that shares the avoidance does not
+    turn toward an agent it already passes clear of, so its disc need not grow over that
+    course (oncoming lanes in a corridor); on a collision course which way it turns is
+    unknown, and the disc grows as before."""
+    a0 = w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1]
+    b0 = w0[:, 0] * d[:, 0] + w0[:, 1] * d[:, 1]
+    closing = (b0 > 0) & (a0 > 0)
+    a0 = np.where(closing, a0, 1.0)
+    miss = np.sqrt(np.maximum(D2 - b0 * b0 / a0, 0.0))
+    G = g * np.minimum(b0 / a0, h)
+    share = np.where(G > 0, (R + G - miss) / np.where(G > 0, G, 1.0), 1.0 * (miss <= R))
+    return np.where(closing, np.minimum(1.0, np.maximum(0.0, share)), 0.0)
 
 
 def heading_order(headings: int) -> np.ndarray:

@@ -338,6 +338,20 @@ def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, 
     return best, out
 
 
+@nb.njit(cache=True)
+def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
+                  g: float, h: float) -> float:
+    """``common.growth_share`` for one pair."""
+    a0 = wx * wx + wy * wy
+    b0 = wx * dx + wy * dy
+    if not (b0 > 0 and a0 > 0):
+        return 0.0
+    miss = math.sqrt(max(D2 - b0 * b0 / a0, 0.0))
+    G = g * min(b0 / a0, h)
+    share = (R + G - miss) / G if G > 0 else 1.0 * (miss <= R)
+    return min(1.0, max(0.0, share))
+
+
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
@@ -348,6 +362,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
     growth of a partner."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
+    fade = cfg[10] > 0
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
@@ -371,6 +386,9 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
         hh = hs if parked else h
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
+        if fade and recip:
+            row[9] = row[9] * _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby,
+                                            D2, R, row[9], hh)
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -440,7 +458,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
                     float(p["margin_growth"] if p["margin_growth_partner"] is None
-                          else p["margin_growth_partner"])],
+                          else p["margin_growth_partner"]), bool(p["partner_growth_fade"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
