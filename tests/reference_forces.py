@@ -224,7 +224,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     cost += p["commit"] * max(0.0, -(e[1] * g[0] - e[0] * g[1]) * side)  # keep to v's side
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
-    for q_o, v_o, r_o, plans in seen:
+    for q_o, v_o, r_o, plans, keep in seen:
         d = (q_o[0] - q[0], q_o[1] - q[1])
         off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
         s = 2.0 if (plans and p["reciprocal"]) else 1.0
@@ -243,9 +243,10 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
                 miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.sqrt(a0)
                 R0, G = radius + r_o + p["margin"], g * min(b0 / a0, h)
                 share = (R0 + G - miss) / G if G > 0 else float(miss <= R0)
-                g *= min(1.0, max(0.0, share))
+                share = min(1.0, max(0.0, share))
             else:
-                g = 0.0
+                share = 0.0
+            g *= 1.0 - keep * (1.0 - share)  # keep: how far the partner keeps its course
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
@@ -291,12 +292,14 @@ def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
                 p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
     """The union escape's command for one agent; others are (position, velocity, radius,
-    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
-    seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
-            if math.dist(q, q_o) - radius - r_o < _sensing(p)]
+    plans[, keep]) of every body, keep the share of its top speed a partner makes toward
+    its goal (``partner_growth_fade``; 0 if not given). F_att is ``arrive``'s profile, F_rep
+    eq. (4) from closing bodies."""
+    seen = [(o[0], o[1], o[2], o[3], o[4] if len(o) > 4 else 0.0) for o in others
+            if math.dist(q, o[0]) - radius - o[2] < _sensing(p)]
     closing = [(q_o, v_o, r_o, math.dist(q, q_o),
                 _closing_gate(q, v, q_o, v_o, pl) if p["rep_closing_only"] else 1.0)
-               for q_o, v_o, r_o, pl in seen]
+               for q_o, v_o, r_o, pl, _ in seen]
     F = apf_agent(q, goal, radius, closing, p, bounds)
     fa = f_att(q, goal, p["k"], p["d_att"])
     if p["arrive"] is not None:

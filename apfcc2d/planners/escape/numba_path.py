@@ -42,6 +42,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    partner_course,
 )
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
 from apfcc2d.planners.escape.numpy_path import SIDE, goal_unit
@@ -353,7 +354,8 @@ def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: floa
 
 
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> np.ndarray:
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
+           ) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
@@ -387,8 +389,9 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
         if fade and recip:
-            row[9] = row[9] * _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby,
-                                            D2, R, row[9], hh)
+            share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
+                                  row[9], hh)
+            row[9] = row[9] * (1.0 - keep[b] * (1.0 - share))
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -461,12 +464,14 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                           else p["margin_growth_partner"]), bool(p["partner_growth_fade"])],
                    float)
     c = np.ascontiguousarray
+    keep = (partner_course(inp) if p["partner_growth_fade"]
+            else np.zeros(len(inp.body_q)))
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                 c(body_plans(inp)), body_h, cfg)
+                 c(body_plans(inp)), body_h, keep, cfg)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
