@@ -224,6 +224,8 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     cost += p["commit"] * max(0.0, -(e[1] * g[0] - e[0] * g[1]) * side)  # keep to v's side
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
+    pmax = p["ttc_aggregate"] == "sum" and p.get("ttc_aggregate_partner") == "max"
+    most = 0.0
     for q_o, v_o, r_o, plans, keep in seen:
         d = (q_o[0] - q[0], q_o[1] - q[1])
         off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
@@ -251,7 +253,11 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
         share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0
-        urg = add(urg, share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
+        u_o = share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h)
+        if pmax and plans and p["reciprocal"]:  # partners: the most urgent one alone
+            most = max(most, u_o)
+        else:
+            urg = add(urg, u_o)
         a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
         b = w[0] * d[0] + w[1] * d[1]
         tt = min(max(b / a, 0.0), dt)
@@ -262,6 +268,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         else:
             hit = b > 0 and gap2 < (radius + r_o) ** 2
         bad = bad or (dt > 0 and p["step_guard"] and hit)
+    urg += most
     if bounds is not None and p["walls"]:
         (x0, y0), (x1, y1) = bounds
         for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),

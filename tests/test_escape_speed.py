@@ -30,7 +30,8 @@ VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth
             {"step_guard": False}, {"reciprocal": False, "predict": "standing"},
             {"horizon_standing": None, "block": 7}, {"guard_reciprocal": "predicted"},
             {"lateral": 1.0, "w_partner": 1.0, "horizon_walls": None}, {"commit": 0.0},
-            {"commit": 1.5, "margin_growth_partner": 0.2}]
+            {"commit": 1.5, "margin_growth_partner": 0.2}, {"ttc_aggregate_partner": "max"},
+            {"partner_growth_fade": False}]
 
 
 def packed(n: int = 120) -> dict:

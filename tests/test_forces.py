@@ -163,7 +163,9 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
                                      {"guard_reciprocal": "predicted"},
                                      {"lateral": 1.0, "w_partner": 1.0,
                                       "horizon_walls": None}, {"commit": 0.0},
-                                     {"commit": 2.0, "margin_growth_partner": 0.3}])
+                                     {"commit": 2.0, "margin_growth_partner": 0.3},
+                                     {"ttc_aggregate_partner": "max"},
+                                     {"partner_growth_fade": False}])
 def test_union_escape_matches_its_scalar_reference(seed, variant):
     """escape="union" (the default) against reference.union_agent, candidate by candidate."""
     info = get_planner("apfcc")

@@ -144,15 +144,20 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own: its
     velocity and goal unit), as ``escape.candidate_costs`` scores it; (INF, True) if it
     fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
-    guard), lateral, commit."""
+    guard), lateral, commit, partners by max (``ttc_aggregate_partner``)."""
     w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
+    pmax = use_sum and cfg[7] > 0
     if wb:
         return INF, True
     sp = np.sqrt(x * x + y * y) if aware else 0.0
+    mx = 0.0
     for r in range(lo, up):
         u, hit, _ = _pair(r, x, y, sp, pf, aware, dt)
         if hit:
             return INF, True
+        if pmax and pf[r, 0] > 1.0:  # a partner: only the most urgent one counts
+            mx = max(mx, u)
+            u = 0.0
         col[r - lo] = u
     m = up - lo
     agg = col[0] if m > 0 else 0.0
@@ -162,6 +167,8 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
         else:
             for r in range(1, m):
                 agg = max(agg, col[r])
+    if pmax and m > 0:
+        agg = agg + mx
     return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
             + w * _merged(wu, agg, use_sum, walls)), False
 
@@ -195,11 +202,12 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
 
 @nb.njit(cache=True)
 def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: int,
-          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray
-          ) -> None:
+          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray,
+          pmax: bool, mx: np.ndarray) -> None:
     """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
-    guard hits or-ed into hits. A pair outside its disc (nearly all) takes ``_pair``'s
-    arithmetic as selects, with no division, so the loop over candidates vectorises."""
+    guard hits or-ed into hits; with pmax a partner's urgency goes to mx (their max) and
+    its row is 0. A pair outside its disc (nearly all) takes ``_pair``'s arithmetic as
+    selects, with no division, so the loop over candidates vectorises."""
     guard = dt > 0
     for r in range(lo, up):
         row = buf[r - lo]
@@ -207,6 +215,8 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
             for k in range(kc):
                 row[k], hit, _ = _pair(r, cx[k], cy[k], sp[k], pf, aware, dt)
                 hits[k] |= hit
+            if pmax and pf[r, 0] > 1.0:
+                _to_max(row, mx, kc)
             continue
         sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
         D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
@@ -229,6 +239,16 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
             seen = (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
             own = (cx[k] * d0 + cy[k] * d1) * dt > rm
             hits[k] |= guard & (own if half else seen)
+        if pmax and sc > 1.0:
+            _to_max(row, mx, kc)
+
+
+@nb.njit(cache=True)
+def _to_max(row: np.ndarray, mx: np.ndarray, kc: int) -> None:
+    """A partner's urgencies (row) into the partners' max (mx); its row then adds 0."""
+    for k in range(kc):
+        mx[k] = max(mx[k], row[k])
+        row[k] = 0.0
 
 
 @nb.njit(cache=True)
@@ -287,7 +307,8 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
-    X, Y, base = np.empty(K), np.empty(K), np.empty(K)
+    pmax = use_sum and cfg[7] > 0
+    X, Y, base, mx = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
     m_max = 1
@@ -311,9 +332,13 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
                 sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
                 kc += 1
         buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
-        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits)
+        mx[:kc] = 0.0
+        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits, pmax, mx)
         if up > lo:
             _reduce(buf, up - lo, use_sum, acc_flat[: 9 * kc].reshape((9, kc)), S[:kc])
+            if pmax:
+                for k in range(kc):
+                    S[k] = S[k] + mx[k]
         else:
             S[:kc] = 0.0
         k = _select(kc, sel, base, S, hits, wu[c], cfg)
@@ -512,7 +537,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
-                    float(p["lateral"]), float(p["commit"])])
+                    float(p["lateral"]), float(p["commit"]),
+                    p["ttc_aggregate_partner"] == "max"])
     best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf),
                                 np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]),
                                                      float), unit,

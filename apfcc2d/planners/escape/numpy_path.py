@@ -128,6 +128,21 @@ def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     return np.r_[cuts, len(i)]
 
 
+def aggregate(u: np.ndarray, st: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]
+              ) -> np.ndarray:
+    """Per agent (its rows start at st), its pairs' urgencies u combined: summed
+    (``ttc_aggregate``: crowded directions cost more) or the max; with
+    ``ttc_aggregate_partner`` max, partners (scale 2) count by their most urgent alone,
+    added to the other bodies' sum."""
+    if p["ttc_aggregate"] != "sum":
+        return np.maximum.reduceat(u, st, axis=0)
+    if p["ttc_aggregate_partner"] != "max":
+        return np.add.reduceat(u, st, axis=0)
+    part = (scale > 1.0)[:, None]
+    return (np.add.reduceat(np.where(part, 0.0, u), st, axis=0)
+            + np.maximum.reduceat(np.where(part, u, 0.0), st, axis=0))
+
+
 def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
                      p: Mapping[str, Any], guard: bool
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -135,7 +150,6 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
     hits (None without the guard), scored block by block."""
     cx, cy = cand[..., 0], cand[..., 1]
-    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
     rows, urg, hits = [], [], []
     cuts = _blocks(q.i, p["block"])
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
@@ -146,7 +160,7 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
             u = u * np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows.append(sub.i[st])
-        urg.append(red.reduceat(u, st, axis=0))
+        urg.append(aggregate(u, st, sub.scale, p))
         if guard:
             hits.append(np.logical_or.reduceat(hit, st, axis=0))
     if len(rows) == 1:  # one block: nothing to join

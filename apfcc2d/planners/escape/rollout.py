@@ -50,6 +50,7 @@ from apfcc2d.planners.escape.numpy_path import (
     _entry_time,
     _inside_rate,
     _starts,
+    aggregate,
     commitment,
     deviation,
     first_best,
@@ -193,7 +194,6 @@ def pair_costs(D: np.ndarray, path: np.ndarray, t: np.ndarray, q: Prediction,
     urg, bad = np.zeros((n, K)), np.zeros((n, K), bool)
     if not len(q.i):
         return urg, bad
-    red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
     block = None if p["block"] is None else max(1, int(p["block"]) // len(t))
     cuts = _blocks(q.i, block)
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
@@ -204,7 +204,7 @@ def pair_costs(D: np.ndarray, path: np.ndarray, t: np.ndarray, q: Prediction,
             u = u * np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows = sub.i[st]
-        urg[rows] = red.reduceat(u, st, axis=0)
+        urg[rows] = aggregate(u, st, sub.scale, p)
         if hit is not None:
             bad[rows] = np.logical_or.reduceat(hit, st, axis=0)
     return urg, bad
