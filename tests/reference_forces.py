@@ -299,11 +299,11 @@ def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
                 p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
     """The union escape's command for one agent; others are (position, velocity, radius,
-    plans[, keep]) of every body, keep the share of its top speed a partner makes toward
-    its goal (``partner_growth_fade``; 0 if not given). F_att is ``arrive``'s profile, F_rep
-    eq. (4) from closing bodies."""
-    seen = [(o[0], o[1], o[2], o[3], o[4] if len(o) > 4 else 0.0) for o in others
-            if math.dist(q, o[0]) - radius - o[2] < _sensing(p)]
+    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies;
+    keep, how far ``partner_growth_fade`` trusts a partner's course, its speed over the
+    agent's top speed (at most 1)."""
+    seen = [(q_o, v_o, r_o, pl, min(1.0, math.hypot(*v_o) / max_speed))
+            for q_o, v_o, r_o, pl in others if math.dist(q, q_o) - radius - r_o < _sensing(p)]
     closing = [(q_o, v_o, r_o, math.dist(q, q_o),
                 _closing_gate(q, v, q_o, v_o, pl) if p["rep_closing_only"] else 1.0)
                for q_o, v_o, r_o, pl, _ in seen]

@@ -178,14 +178,9 @@ def test_union_escape_matches_its_scalar_reference(seed, variant):
     out = info.fn(inp, p)
     cmd = clip_norm(out.command, inp.max_speed)  # the velocity it asks for
     assert out.n_cones.sum() > 0  # the scene has threats to escape from
-    keep = np.zeros(len(inp.body_q))  # the share of its top speed toward its goal
     for a in range(inp.n):
-        e = inp.goal[a] - inp.q[a]
-        keep[inp.self_body[a]] = min(1.0, max(0.0, float(inp.v[a] @ e) / math.hypot(*e)
-                                             / inp.max_speed[a]))
-    for a in range(inp.n):
-        others = [(tuple(inp.body_q[j]), tuple(inp.body_v[j]), inp.body_r[j], plans[j],
-                   keep[j]) for j in range(len(inp.body_q)) if j != a]
+        others = [(tuple(inp.body_q[j]), tuple(inp.body_v[j]), inp.body_r[j], plans[j])
+                  for j in range(len(inp.body_q)) if j != a]
         want = ref.union_agent(tuple(inp.q[a]), tuple(inp.v[a]), tuple(inp.goal[a]),
                                inp.radius[a], inp.max_speed[a], others, p,
                                bounds=((-8, -8), (8, 8)), dt=0.25)

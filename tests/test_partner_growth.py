@@ -1,5 +1,4 @@
-"""``partner_growth_fade``: a partner's disc grows only as far as its own course is
-uncertain."""
+"""``partner_growth_fade``: a partner's disc grows only as far as its course is uncertain."""
 
 import numpy as np
 import pytest
@@ -11,38 +10,34 @@ from apfcc2d.planners.escape.common import partner_course, predict
 P = {k: v.default for k, v in APFCC_PARAMS.items()}
 
 
-def _pair(partner_v, partner_goal):
-    """Agent 0 at the origin bound east at 1 m/s; partner 1 at (4, 1.5) with velocity
-    partner_v and goal partner_goal: their present course passes 1.5 m apart, clear of the
-    0.7 m disc (radii 0.3 + margin 0.1) and of its growth until the closest approach."""
+def _pair(partner_v):
+    """Agent 0 at the origin bound east at 1 m/s (its top speed); partner 1 at (4, 1.5)
+    with velocity partner_v: going west, their present course passes 1.5 m apart, clear of
+    the 0.7 m disc (radii 0.3 + margin 0.1) and of its growth until the closest
+    approach."""
     q = np.array([[0.0, 0.0], [4.0, 1.5]])
     v = np.array([[1.0, 0.0], partner_v])
-    inp = PlannerInput(q=q, v=v, goal=np.array([[20.0, 0.0], partner_goal]),
+    inp = PlannerInput(q=q, v=v, goal=np.array([[20.0, 0.0], [-20.0, 1.5]]),
                        radius=np.full(2, 0.3), max_speed=np.ones(2), body_q=q, body_v=v,
                        body_r=np.full(2, 0.3), pair_i=np.array([0]), pair_j=np.array([1]),
                        self_body=np.arange(2), dt=0.1)
     return inp, predict(inp, np.array([0]), np.array([1]), q[[1]] - q[[0]], P, v[:1])
 
 
-def test_a_partner_running_free_past_the_agent_grows_no_disc():
-    """Oncoming at full speed toward its own goal on a course that passes clear: it has
-    no reason to turn toward the agent, so its disc does not grow."""
-    inp, pred = _pair([-1.0, 0.0], [-20.0, 1.5])
-    assert partner_course(inp)[1] == pytest.approx(1.0)
+def test_a_partner_under_way_past_the_agent_grows_no_disc():
+    """Oncoming at full speed on a course that passes clear: it has no reason to turn
+    toward the agent, so its disc does not grow."""
+    inp, pred = _pair([-1.0, 0.0])
+    assert partner_course(inp, np.array([0]), np.array([1])) == pytest.approx([1.0])
     assert pred.growth[0] == 0.0
 
 
-@pytest.mark.parametrize("partner_v, keep", [([-0.5, 0.0], 0.5), ([0.0, -1.0], 0.0)])
-def test_a_partner_held_up_keeps_its_disc_growth(partner_v, keep):
-    """The same course but slowed to half its speed (or turned aside, making no progress
-    toward its goal): it will change its velocity as soon as it can, so its disc grows by
-    the part of margin_growth its course does not vouch for."""
-    inp, pred = _pair(partner_v, [-20.0, 1.5])
-    assert partner_course(inp)[1] == pytest.approx(keep, abs=1e-9)
-    if keep == 0.0:  # not closing in on the agent at all: the disc grows whole
-        assert pred.growth[0] == pytest.approx(P["margin_growth"])
-    else:
-        assert 0.0 < pred.growth[0] <= (1 - keep) * P["margin_growth"] + 1e-12
+def test_a_partner_held_up_keeps_part_of_its_growth():
+    """The same course at half the speed: it may speed up or turn as soon as it can, so
+    its disc grows by the half of margin_growth its course does not vouch for."""
+    inp, pred = _pair([-0.5, 0.0])
+    assert partner_course(inp, np.array([0]), np.array([1])) == pytest.approx([0.5])
+    assert pred.growth[0] == pytest.approx(0.5 * P["margin_growth"])
 
 
 def test_standing_partners_in_a_jam_keep_their_whole_growth():
@@ -57,14 +52,3 @@ def test_standing_partners_in_a_jam_keep_their_whole_growth():
                        self_body=np.arange(2), dt=0.1)
     pred = predict(inp, inp.pair_i, inp.pair_j, q[[1, 0]] - q, P, np.zeros((2, 2)))
     assert pred.growth == pytest.approx([P["margin_growth"]] * 2)
-
-
-def test_an_image_across_the_seam_takes_its_bodys_course():
-    """In a periodic world a partner seen across the seam is an appended image row: it
-    keeps the course of the body it is an image of."""
-    inp, _ = _pair([-1.0, 0.0], [-20.0, 1.5])
-    inp.body_q = np.vstack([inp.body_q, [24.0, 1.5]])
-    inp.body_v = np.vstack([inp.body_v, [-1.0, 0.0]])
-    inp.body_r = np.full(3, 0.3)
-    inp.body_image_of = np.array([-1, -1, 1])
-    assert partner_course(inp) == pytest.approx([1.0, 1.0, 1.0])

@@ -114,10 +114,10 @@ UNION_PARAMS: dict[str, Param] = {
         "unknown), not at all for miss >= R + the growth until min(t, horizon) (the course "
         "passes clear of the grown disc: a partner sharing the avoidance does not turn "
         "toward an agent it already passes), linearly between, and not for a partner not "
-        "closing in; all of that only as far as the partner keeps a course of its own (the "
-        "share of its top speed it makes toward its goal): one held up, slowed or standing "
-        "in a jam, may move any way as soon as it can, and its disc grows whole (without "
-        "that, waiting in a packed jam cost nothing and RVO2's Circle-250 stood for good). "
+        "closing in; all of that only as far as the partner is under way (its speed over the "
+        "agent's top speed, at most 1): one held up, crawling or standing in a jam, may move "
+        "any way as soon as it can, and its disc grows whole (without that, waiting in a "
+        "packed jam cost nothing and RVO2's Circle-250 stood for good). "
         "In navground's 3 m Corridor the oncoming lanes' grown discs then no longer fill "
         "the width; false: every partner's disc grows"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},

@@ -130,7 +130,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     R, D2 = touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2
     g = growth(parked, scale, p)
     if p["partner_growth_fade"] and recip.any():
-        keep = partner_course(inp)[j]  # how far each partner keeps to a course of its own
+        keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, inp.v[i] - vb, D2, R, g, horizon))
         g = np.where(recip, g * fade, g)
     return Prediction(i, d, scale, vb + np.where(recip[:, None], inp.v[i], 0.0),
@@ -166,24 +166,17 @@ def growth_share(d: np.ndarray, w0: np.ndarray, D2: np.ndarray, R: np.ndarray,
     return np.where(closing, np.minimum(1.0, np.maximum(0.0, share)), 0.0)
 
 
-def partner_course(inp: PlannerInput) -> np.ndarray:
-    """(m,) per body, how far ``partner_growth_fade`` may trust its present course: for
-    an agent of this call the share of its top speed it makes toward its own goal, clipped
-    to [0, 1] (images across a periodic seam take their body's); 0 for every other body
-    (no fade). A partner running free toward its goal keeps its course unless it meets a
-    threat, which the share already reads; one held up (slowed, turned aside, standing in
-    a jam) changes its velocity as soon as it can, which way is unknown, so its disc grows
-    whole: in a packed jam the grown discs of standing partners are what makes waiting
-    cost something, and without them a jam stands for good (RVO2's Circle-250)."""
-    keep = np.zeros(len(inp.body_q))
-    e = inp.goal - inp.q
-    dist = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
-    toward = (inp.v[:, 0] * e[:, 0] + inp.v[:, 1] * e[:, 1]) / np.where(dist > 0, dist, 1.0)
-    keep[inp.self_body] = np.clip(toward / np.maximum(inp.max_speed, 1e-12), 0.0, 1.0)
-    if inp.body_image_of is not None:
-        img = np.flatnonzero(inp.body_image_of >= 0)
-        keep[img] = keep[inp.body_image_of[img]]
-    return keep
+def partner_course(inp: PlannerInput, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(p,) per pair, how far ``partner_growth_fade`` may trust partner j's present
+    course: its speed over agent i's top speed, at most 1 (what a body's own state says:
+    another agent's goal and limits are its own). A partner under way keeps its course
+    unless it meets a threat, which the share already reads; one held up (crawling, or
+    standing in a jam) will move whichever way frees it as soon as it can, so its disc
+    grows whole: in a packed jam the grown discs of standing partners are what makes
+    waiting cost something, and without them a jam stands for good (RVO2's Circle-250)."""
+    vj = inp.body_v[j]
+    sp = np.sqrt(vj[:, 0] * vj[:, 0] + vj[:, 1] * vj[:, 1])
+    return np.minimum(1.0, sp / np.maximum(inp.max_speed[i], 1e-12))
 
 
 def heading_order(headings: int) -> np.ndarray:

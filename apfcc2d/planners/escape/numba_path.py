@@ -384,9 +384,9 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1). cfg: constant velocity, reciprocal, half gap,
-    standing speed, horizon, standing horizon, margin, margin growth, w_partner, margin
-    growth of a partner."""
+    (``w_partner`` for a partner, else 1); keep: per pair, ``common.partner_course``.
+    cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
+    horizon, margin, margin growth, w_partner, margin growth of a partner, the fade."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade = cfg[10] > 0
@@ -416,7 +416,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
         if fade and recip:
             share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
                                   row[9], hh)
-            row[9] = row[9] * (1.0 - keep[b] * (1.0 - share))
+            row[9] = row[9] * (1.0 - keep[r] * (1.0 - share))
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -489,8 +489,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                           else p["margin_growth_partner"]), bool(p["partner_growth_fade"])],
                    float)
     c = np.ascontiguousarray
-    keep = (partner_course(inp) if p["partner_growth_fade"]
-            else np.zeros(len(inp.body_q)))
+    keep = (partner_course(inp, i, j) if p["partner_growth_fade"] else np.zeros(len(i)))
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
     table = _kernels(par)[0]
