@@ -107,11 +107,12 @@ def apf_agent(q: Vec, goal: Vec, radius: float, seen, p: Mapping[str, Any],
     """Eq. (2): attraction plus the repulsion of every seen body (and the walls)."""
     fa = f_att(q, goal, p["k"], p["d_att"])
     fr = [0.0, 0.0]
-    for q_o, _, r_o, D in seen:
+    for q_o, _, r_o, D, *gate in seen:  # gate: rep_closing_only's weight, if given
         rho = D if p["repulsion"] == "center" else D - radius - r_o
         x, y = f_rep(q, q_o, rho, p["eta"], p["d_rep"], p["eps"])
-        fr[0] += x
-        fr[1] += y
+        g = gate[0] if gate else 1.0
+        fr[0] += g * x
+        fr[1] += g * y
     if p.get("walls", True) and bounds is not None:
         wx, wy = _walls(q, radius, bounds, _sensing(p), p)
         fr = [fr[0] + wx, fr[1] + wy]
@@ -223,7 +224,9 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     cost += p["commit"] * max(0.0, -(e[1] * g[0] - e[0] * g[1]) * side)  # keep to v's side
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
-    for q_o, v_o, r_o, plans in seen:
+    pmax = p["ttc_aggregate"] == "sum" and p.get("ttc_aggregate_partner") == "max"
+    most = 0.0
+    for q_o, v_o, r_o, plans, keep in seen:
         d = (q_o[0] - q[0], q_o[1] - q[1])
         off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
         s = 2.0 if (plans and p["reciprocal"]) else 1.0
@@ -233,12 +236,28 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         gp = p["margin_growth_partner"]
         gp = p["margin_growth"] if gp is None else gp
         g = 0.0 if parked else (gp if (plans and p["reciprocal"]) else p["margin_growth"])
+        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
+        if plans and p["reciprocal"] and p.get("partner_growth_fade") and g > 0:
+            # a partner passing clear on the present course: its disc grows less
+            w0 = (v[0] - v_o[0], v[1] - v_o[1])
+            b0, a0 = w0[0] * d[0] + w0[1] * d[1], w0[0] ** 2 + w0[1] ** 2
+            if b0 > 0 and a0 > 0:  # closest approach miss at b0 / a0 against R + G then
+                miss = abs(w0[0] * d[1] - w0[1] * d[0]) / math.sqrt(a0)
+                R0, G = radius + r_o + p["margin"], g * min(b0 / a0, h)
+                share = (R0 + G - miss) / G if G > 0 else float(miss <= R0)
+                share = min(1.0, max(0.0, share))
+            else:
+                share = 0.0
+            g *= 1.0 - keep * (1.0 - share)  # keep: how far the partner keeps its course
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
-        h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
         share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0
-        urg = add(urg, share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h))
+        u_o = share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h)
+        if pmax and plans and p["reciprocal"]:  # partners: the most urgent one alone
+            most = max(most, u_o)
+        else:
+            urg = add(urg, u_o)
         a = max(w[0] ** 2 + w[1] ** 2, 1e-12)
         b = w[0] * d[0] + w[1] * d[1]
         tt = min(max(b / a, 0.0), dt)
@@ -249,6 +268,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         else:
             hit = b > 0 and gap2 < (radius + r_o) ** 2
         bad = bad or (dt > 0 and p["step_guard"] and hit)
+    urg += most
     if bounds is not None and p["walls"]:
         (x0, y0), (x1, y1) = bounds
         for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),
@@ -264,14 +284,29 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     return cost + p["w_ttc"] * urg, bad
 
 
+def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
+    """``rep_closing_only``: 0 when not closing in; else for a partner that plans the
+    cosine between the relative velocity and the line to the body, for any other body 1."""
+    w = (v[0] - v_o[0], v[1] - v_o[1])
+    d = (q_o[0] - q[0], q_o[1] - q[1])
+    dot = w[0] * d[0] + w[1] * d[1]
+    if not plans:
+        return 1.0 if dot > 0 else 0.0
+    den = math.hypot(*w) * math.hypot(*d)
+    return max(0.0, dot) / den if den > 0 else 0.0
+
+
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
                 p: Mapping[str, Any], bounds=None, dt: float = 0.0) -> Vec:
     """The union escape's command for one agent; others are (position, velocity, radius,
-    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies."""
-    seen = [(q_o, v_o, r_o, pl) for q_o, v_o, r_o, pl in others
-            if math.dist(q, q_o) - radius - r_o < _sensing(p)]
-    closing = [(q_o, v_o, r_o, math.dist(q, q_o)) for q_o, v_o, r_o, _ in seen
-               if (v[0] - v_o[0]) * (q_o[0] - q[0]) + (v[1] - v_o[1]) * (q_o[1] - q[1]) > 0]
+    plans) of every body. F_att is ``arrive``'s profile, F_rep eq. (4) from closing bodies;
+    keep, how far ``partner_growth_fade`` trusts a partner's course, its speed over the
+    agent's top speed (at most 1)."""
+    seen = [(q_o, v_o, r_o, pl, min(1.0, math.hypot(*v_o) / max_speed))
+            for q_o, v_o, r_o, pl in others if math.dist(q, q_o) - radius - r_o < _sensing(p)]
+    closing = [(q_o, v_o, r_o, math.dist(q, q_o),
+                _closing_gate(q, v, q_o, v_o, pl) if p["rep_closing_only"] else 1.0)
+               for q_o, v_o, r_o, pl, _ in seen]
     F = apf_agent(q, goal, radius, closing, p, bounds)
     fa = f_att(q, goal, p["k"], p["d_att"])
     if p["arrive"] is not None:

@@ -42,6 +42,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    partner_course,
 )
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
 from apfcc2d.planners.escape.numpy_path import SIDE, goal_unit
@@ -143,15 +144,20 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own: its
     velocity and goal unit), as ``escape.candidate_costs`` scores it; (INF, True) if it
     fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
-    guard), lateral, commit."""
+    guard), lateral, commit, partners by max (``ttc_aggregate_partner``)."""
     w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
+    pmax = use_sum and cfg[7] > 0
     if wb:
         return INF, True
     sp = np.sqrt(x * x + y * y) if aware else 0.0
+    mx = 0.0
     for r in range(lo, up):
         u, hit, _ = _pair(r, x, y, sp, pf, aware, dt)
         if hit:
             return INF, True
+        if pmax and pf[r, 0] > 1.0:  # a partner: only the most urgent one counts
+            mx = max(mx, u)
+            u = 0.0
         col[r - lo] = u
     m = up - lo
     agg = col[0] if m > 0 else 0.0
@@ -161,6 +167,8 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
         else:
             for r in range(1, m):
                 agg = max(agg, col[r])
+    if pmax and m > 0:
+        agg = agg + mx
     return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
             + w * _merged(wu, agg, use_sum, walls)), False
 
@@ -194,11 +202,12 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
 
 @nb.njit(cache=True)
 def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: int,
-          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray
-          ) -> None:
+          pf: np.ndarray, aware: bool, dt: float, buf: np.ndarray, hits: np.ndarray,
+          pmax: bool, mx: np.ndarray) -> None:
     """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
-    guard hits or-ed into hits. A pair outside its disc (nearly all) takes ``_pair``'s
-    arithmetic as selects, with no division, so the loop over candidates vectorises."""
+    guard hits or-ed into hits; with pmax a partner's urgency goes to mx (their max) and
+    its row is 0. A pair outside its disc (nearly all) takes ``_pair``'s arithmetic as
+    selects, with no division, so the loop over candidates vectorises."""
     guard = dt > 0
     for r in range(lo, up):
         row = buf[r - lo]
@@ -206,6 +215,8 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
             for k in range(kc):
                 row[k], hit, _ = _pair(r, cx[k], cy[k], sp[k], pf, aware, dt)
                 hits[k] |= hit
+            if pmax and pf[r, 0] > 1.0:
+                _to_max(row, mx, kc)
             continue
         sc, ox, oy, d0, d1, R = pf[r, 0], pf[r, 1], pf[r, 2], pf[r, 3], pf[r, 4], pf[r, 5]
         D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
@@ -228,6 +239,16 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
             seen = (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
             own = (cx[k] * d0 + cy[k] * d1) * dt > rm
             hits[k] |= guard & (own if half else seen)
+        if pmax and sc > 1.0:
+            _to_max(row, mx, kc)
+
+
+@nb.njit(cache=True)
+def _to_max(row: np.ndarray, mx: np.ndarray, kc: int) -> None:
+    """A partner's urgencies (row) into the partners' max (mx); its row then adds 0."""
+    for k in range(kc):
+        mx[k] = max(mx[k], row[k])
+        row[k] = 0.0
 
 
 @nb.njit(cache=True)
@@ -286,7 +307,8 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
-    X, Y, base = np.empty(K), np.empty(K), np.empty(K)
+    pmax = use_sum and cfg[7] > 0
+    X, Y, base, mx = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
     m_max = 1
@@ -310,9 +332,13 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
                 sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
                 kc += 1
         buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
-        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits)
+        mx[:kc] = 0.0
+        _rows(lo, up, cx, cy, sp, kc, pf, aware, dt, buf, hits, pmax, mx)
         if up > lo:
             _reduce(buf, up - lo, use_sum, acc_flat[: 9 * kc].reshape((9, kc)), S[:kc])
+            if pmax:
+                for k in range(kc):
+                    S[k] = S[k] + mx[k]
         else:
             S[:kc] = 0.0
         k = _select(kc, sel, base, S, hits, wu[c], cfg)
@@ -338,16 +364,32 @@ def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, 
     return best, out
 
 
+@nb.njit(cache=True)
+def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
+                  g: float, h: float) -> float:
+    """``common.growth_share`` for one pair."""
+    a0 = wx * wx + wy * wy
+    b0 = wx * dx + wy * dy
+    if not (b0 > 0 and a0 > 0):
+        return 0.0
+    miss = math.sqrt(max(D2 - b0 * b0 / a0, 0.0))
+    G = g * min(b0 / a0, h)
+    share = (R + G - miss) / G if G > 0 else 1.0 * (miss <= R)
+    return min(1.0, max(0.0, share))
+
+
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> np.ndarray:
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
+           ) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1). cfg: constant velocity, reciprocal, half gap,
-    standing speed, horizon, standing horizon, margin, margin growth, w_partner, margin
-    growth of a partner."""
+    (``w_partner`` for a partner, else 1); keep: per pair, ``common.partner_course``.
+    cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
+    horizon, margin, margin growth, w_partner, margin growth of a partner, the fade."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
+    fade = cfg[10] > 0
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
@@ -371,6 +413,10 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, cfg) -> n
         hh = hs if parked else h
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
+        if fade and recip:
+            share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
+                                  row[9], hh)
+            row[9] = row[9] * (1.0 - keep[r] * (1.0 - share))
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -440,15 +486,16 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     p["guard_reciprocal"] == "half_gap", float(p["standing_speed"]), h, hs,
                     float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
                     float(p["margin_growth"] if p["margin_growth_partner"] is None
-                          else p["margin_growth_partner"])],
+                          else p["margin_growth_partner"]), bool(p["partner_growth_fade"])],
                    float)
     c = np.ascontiguousarray
+    keep = (partner_course(inp, i, j) if p["partner_growth_fade"] else np.zeros(len(i)))
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                 c(body_plans(inp)), body_h, cfg)
+                 c(body_plans(inp)), body_h, keep, cfg)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
@@ -489,7 +536,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
-                    float(p["lateral"]), float(p["commit"])])
+                    float(p["lateral"]), float(p["commit"]),
+                    p["ttc_aggregate_partner"] == "max"])
     best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf),
                                 np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]),
                                                      float), unit,
