@@ -19,6 +19,7 @@ a quiet machine only.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -83,16 +84,35 @@ class Busy:
         self.proc.wait()
 
 
-def run_world(path: Path, e: dict[str, str], repeat: int, busy: bool = False) -> float:
-    """Median wall of ``apfcc2d run WORLD --no-video --trajectory none``, warm."""
+def run_rounds(path: Path, settings: dict[str, dict[str, str]], repeat: int,
+               busy: bool = False) -> dict[str, list[float]]:
+    """Wall seconds of ``apfcc2d run WORLD --no-video --trajectory none`` under each setting,
+    warm, in ``repeat`` rounds that run every setting once, back to back: a round's runs
+    share the machine's state, so their ratio is fair where the load drifts."""
     with tempfile.TemporaryDirectory() as d:
         args = [*cli(), "run", str(path), "--no-video", "--trajectory", "none", "-o",
                 str(Path(d) / "run"), "--force", "--quiet"]
-        timed(args, e)  # warm: bytecode and numba's cache filled
-        if busy:
-            with Busy():
-                return statistics.median(timed(args, e)[0] for _ in range(repeat))
-        return statistics.median(timed(args, e)[0] for _ in range(repeat))
+        for e in settings.values():
+            timed(args, e)  # warm: bytecode and numba's cache filled
+        out: dict[str, list[float]] = {k: [] for k in settings}
+        with Busy() if busy else contextlib.nullcontext():
+            for _ in range(repeat):
+                for k, e in settings.items():
+                    out[k].append(timed(args, e)[0])
+        return out
+
+
+def loads_numba(path: Path) -> bool:
+    """Whether a ``[fast]`` run of the world imports numba (``-X importtime``)."""
+    with tempfile.TemporaryDirectory() as d:
+        args = [sys.executable, "-X", "importtime", "-m", "apfcc2d", "run", str(path),
+                "--no-video", "--trajectory", "none", "-o", str(Path(d) / "r"), "--quiet"]
+        return "numba" in imported(timed(args, env())[1])
+
+
+def paired(a: list[float], b: list[float]) -> float:
+    """The median over rounds of a's run over b's run."""
+    return statistics.median(x / y for x, y in zip(a, b, strict=True))
 
 
 def small_worlds(quick: bool) -> list[tuple[str, int]]:
@@ -105,20 +125,36 @@ def small_worlds(quick: bool) -> list[tuple[str, int]]:
     return [(n, k) for n, k in out if k <= SMALL]
 
 
+# each comparison beside its control: the same command twice, whose ratio is the noise
+QUIET = {"fast": {}, "numpy": {"APFCC2D_NUMBA": "0"}, "fast_again": {}}
+BUSY = {"busy_default": {}, "busy_one": {"NUMBA_NUM_THREADS": "1"}, "busy_default_again": {}}
+
+
+def measure_world(name: str, agents: int, repeat: int, busy: bool) -> dict:
+    """One small world's runs: [fast], numpy and [fast] again; on a busy core default
+    threads, one thread and default again; medians and paired ratios."""
+    path = ROOT / "worlds" / f"{name}.json"
+    runs = run_rounds(path, {k: env(**v) for k, v in QUIET.items()}, repeat)
+    if busy:
+        runs |= run_rounds(path, {k: env(**v) for k, v in BUSY.items()}, repeat, busy=True)
+    r = {"world": name, "agents": agents, "numba": loads_numba(path), "runs": runs}
+    r |= {k: statistics.median(v) for k, v in runs.items()}
+    r["ratio"] = paired(runs["fast"], runs["numpy"])
+    r["control"] = paired(runs["fast"], runs["fast_again"])
+    if busy:
+        r["busy_ratio"] = paired(runs["busy_default"], runs["busy_one"])
+        r["busy_control"] = paired(runs["busy_default"], runs["busy_default_again"])
+    return r
+
+
 def measure_small(quick: bool, repeat: int, names: list[str] | None = None,
                   busy: bool = True) -> list[dict]:
     rows = []
     for name, agents in small_worlds(quick):
-        if names is not None and name not in names:
-            continue
-        path = ROOT / "worlds" / f"{name}.json"
-        r = {"world": name, "agents": agents, "fast": run_world(path, env(), repeat),
-             "numpy": run_world(path, env(APFCC2D_NUMBA="0"), repeat)}
-        if busy:
-            r["busy_default"] = run_world(path, env(), repeat, busy=True)
-            r["busy_one"] = run_world(path, env(NUMBA_NUM_THREADS="1"), repeat, busy=True)
-        rows.append(r)
-        print(f"  {name}: {r}", flush=True)
+        if names is None or name in names:
+            rows.append(measure_world(name, agents, repeat, busy))
+            print(f"  {name}: {({k: v for k, v in rows[-1].items() if k != 'runs'})}",
+                  flush=True)
     return rows
 
 
@@ -227,15 +263,14 @@ def summary(r: dict) -> list[str]:
                  f"({f['one_ms'] / f['pyrvo_ms']:.2f}; default threads {f['default_ms']:.2f}) "
                  f"| <= 1.00 | {yes(f['one_ms'] <= f['pyrvo_ms'])} |")
     worst = max(small, key=lambda x: x["fast"])
-    ratio = max(x["fast"] / x["numpy"] for x in small)
     lines.append(f"| {len(small)} shipped worlds of <= {SMALL} agents, `--no-video "
                  f"--trajectory none`, warm, `[fast]` | slowest {worst['fast']:.2f} s "
                  f"(`{worst['world']}`) | < 1 s each | {yes(worst['fast'] < 1.0)} |")
-    lines.append(f"| the same, `[fast]` against `APFCC2D_NUMBA=0` | worst ratio {ratio:.2f} | "
-                 f"<= 1.00 (runs vary by about 5%) | {yes(ratio <= 1.05)} |")
-    busy = max(x["busy_default"] / x["busy_one"] for x in small)
-    lines.append(f"| the same with one core busy, default threads against one | worst ratio "
-                 f"{busy:.2f} | <= 1.00 (runs vary by about 5%) | {yes(busy <= 1.05)} |")
+    loaded = sum(x["numba"] for x in small)
+    lines.append(ratio_row(small, "ratio", "control", "the same, `[fast]` against "
+                           f"`APFCC2D_NUMBA=0` (numba loaded in {loaded} of {len(small)})"))
+    lines.append(ratio_row(small, "busy_ratio", "busy_control", "the same with one core "
+                           "busy, default threads against one"))
     ring = c["rings"][0]
     b = ring["busy_default"]["wall_s"] / ring["busy_one"]["wall_s"]
     lines.append(f"| Circle-{ring['n']} whole run with one core busy, default threads "
@@ -256,13 +291,25 @@ def summary(r: dict) -> list[str]:
     return lines
 
 
+def ratio_row(small: list[dict], key: str, control: str, what: str) -> str:
+    """A ratio's row: its worst world beside the worst of the same command run twice (the
+    noise of 40 comparisons), met when it is no worse than 1.00 or that noise."""
+    worst = max(small, key=lambda x: x[key])
+    noise = max(x[control] for x in small)
+    return (f"| {what} | worst ratio {worst[key]:.2f} (`{worst['world']}`); the same command "
+            f"twice: worst {noise:.2f} | <= 1.00, or no worse than the same command twice | "
+            f"{yes(worst[key] <= max(1.0, noise))} |")
+
+
 def small_table(small: list[dict]) -> list[str]:
-    lines = ["| world | agents | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio | busy core, default "
-             "threads s | busy core, one thread s | ratio |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| world | agents | numba loaded | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio | "
+             "control | busy core, default threads s | busy core, one thread s | ratio | "
+             "control |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for x in small:
-        lines.append(f"| `{x['world']}` | {x['agents']} | {x['fast']:.2f} | {x['numpy']:.2f} | "
-                     f"{x['fast'] / x['numpy']:.2f} | {x['busy_default']:.2f} | "
-                     f"{x['busy_one']:.2f} | {x['busy_default'] / x['busy_one']:.2f} |")
+        lines.append(f"| `{x['world']}` | {x['agents']} | {'yes' if x['numba'] else 'no'} | "
+                     f"{x['fast']:.2f} | {x['numpy']:.2f} | {x['ratio']:.2f} | "
+                     f"{x['control']:.2f} | {x['busy_default']:.2f} | {x['busy_one']:.2f} | "
+                     f"{x['busy_ratio']:.2f} | {x['busy_control']:.2f} |")
     return lines
 
 
@@ -273,9 +320,11 @@ def markdown(r: dict) -> str:
         f"({r['machine']}; {r['minutes']:.0f} minutes; each measurement its own `apfcc2d` "
         "process; Circle: dt 0.25, RVO2's parameters, pyrvo's stepping alone as its whole run, "
         "the median of one run each):", "", *summary(r), "",
-        "Small worlds (`apfcc2d run WORLD --no-video --trajectory none`, warm, median of "
-        f"{r['repeat']} runs each; the busy core is a Python loop that spins until the "
-        "benchmark ends):", "",
+        "Small worlds (`apfcc2d run WORLD --no-video --trajectory none`, warm; "
+        f"{r['repeat']} rounds, each running every setting once back to back; seconds are "
+        "medians over rounds, a ratio the median over rounds of the two runs' ratio; control: "
+        "the first setting run again in the same round, the noise; the busy core is a Python "
+        "loop that spins until its block ends):", "",
         *small_table(r["small"]), "", END])
 
 
@@ -300,11 +349,13 @@ def part(only: str, quick: bool, repeat: int, names: list[str] | None) -> None:
     print(f"{only}: commit {commit()}, load average {os.getloadavg()[0]:.2f}", flush=True)
     if only == "small":
         rows = measure_small(quick, repeat, names, busy=False)
-        print("| world | agents | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio |")
-        print("|---|---|---|---|---|")
+        print("| world | agents | numba loaded | `[fast]` s | `APFCC2D_NUMBA=0` s | ratio | "
+              "control |")
+        print("|---|---|---|---|---|---|---|")
         for x in rows:
-            print(f"| `{x['world']}` | {x['agents']} | {x['fast']:.2f} | {x['numpy']:.2f} | "
-                  f"{x['fast'] / x['numpy']:.2f} |")
+            print(f"| `{x['world']}` | {x['agents']} | {'yes' if x['numba'] else 'no'} | "
+                  f"{x['fast']:.2f} | {x['numpy']:.2f} | {x['ratio']:.2f} | "
+                  f"{x['control']:.2f} |")
     elif only == "startup":
         print(startup(2 if quick else 5))
     elif only == "cold":
