@@ -179,7 +179,9 @@ def test_integer_valued_floats_are_integers():
 
 
 def test_a_large_generated_world_validates_quickly():
-    t0 = time.perf_counter()
+    """Not quadratic in the agents: this process's CPU seconds, which other jobs on the
+    machine do not move (wall time did, under a load of 10)."""
+    t0 = time.process_time()
     w = build(parse('{"name": "x", "render": {"trails": false}, "generate": '
                     '{"type": "circle", "n": 20000, "radius": 6000}}'))
-    assert len(w.agents) == 20000 and time.perf_counter() - t0 < 20
+    assert len(w.agents) == 20000 and time.process_time() - t0 < 20

@@ -165,12 +165,13 @@ def test_a_second_writer_into_a_locked_folder_is_refused(tmp_path, capsys):
 # -- 3. geometry that would hang or crash the physics ----------------------------------------
 
 def validate(capsys, tmp_path: Path, doc: dict, *words: str) -> None:
-    """``validate`` refuses ``doc`` in one line holding ``words``, in well under a second."""
+    """``validate`` refuses ``doc`` in one line holding ``words``, in well under a second of
+    this process's CPU time (which a busy machine does not move, as it moves wall time)."""
     p = tmp_path / "w.json"
     p.write_text(json.dumps(doc))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     refused(capsys, main(["validate", str(p)]), str(p), *words)
-    assert time.perf_counter() - t0 < 5
+    assert time.process_time() - t0 < 5
 
 
 def square(half: float) -> list:
@@ -262,10 +263,10 @@ def test_counts_are_refused_before_anything_is_made(tmp_path, capsys):
 
 
 def test_a_sweep_of_ten_million_seeds_is_refused_from_the_count(tmp_path, capsys):
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: a busy machine does not move it
     refused(capsys, main(["sweep", tiny(tmp_path), "--seeds", "0-10000000", "-o",
                           str(tmp_path / "s")]), "--seeds", "more than")
-    assert time.perf_counter() - t0 < 2 and not (tmp_path / "s").exists()
+    assert time.process_time() - t0 < 2 and not (tmp_path / "s").exists()
 
 
 # -- 7. silent misbehaviour ------------------------------------------------------------------
