@@ -11,9 +11,14 @@ does not decide), what importing numba and loading its cached kernels costs
 of the run can pay the load back: a simulation says each step about how many steps it
 has left (``horizon``), and numba is loaded when numpy's time per step on such work, over
 those steps, would save at least ``LOAD_S`` at numba's ``SAVED`` share (a small crowd
-that has half its run to go and whose crowding thins out keeps numpy). numba is imported
-only then. The first compile of a process says so in one line (``compile_notice``), and a
-cache folder that cannot be written is reported once (``check_cache_dir``).
+that has half its run to go and whose crowding thins out keeps numpy). A site whose recent
+steps (``RECENT``, a moving average) predict ``EARLY`` times that saving over the steps left
+loads numba before ``LOAD_S`` is spent: a large crowd that starts spread out and then
+closes in would otherwise pay numpy's dearest steps while the spend catches up (Circle-250:
+0.67 s of numpy CPU before, about 0.1 s with it); a misprediction costs at most one load, on
+a run whose numpy time to come would have been several. numba is imported only then. The
+first compile of a process says so in one line (``compile_notice``), and a cache folder
+that cannot be written is reported once (``check_cache_dir``).
 
 >>> kernel("apfcc2d.no_such_module", "f") is None
 True
@@ -41,11 +46,16 @@ SAVED = 0.75
 # s: about what compiling the kernels a run needs from a cold cache takes on that machine
 # (tools/bench_paid.py's first run of a ring, cold against warm)
 COMPILE_S = 30
+# the early choice: a site's moving average of numpy's CPU seconds a step (weight RECENT for
+# the newest step, about the last 1 / RECENT steps), over at least MIN_STEPS steps, must
+# predict EARLY times LOAD_S saved over the steps left
+RECENT, MIN_STEPS, EARLY = 0.2, 5, 3.0
 _spent = {"s": 0.0}
 #: the run's clock as ``horizon`` sets it: steps so far, the step numpy was first charged,
 #: and the steps left (None: unknown, as outside a simulation: never the reason to wait)
 _clock: dict[str, Any] = {"step": 0, "first": None, "left": None}
-#: per call site (its own kernel, its own load): numpy's seconds, the step first charged
+#: per call site (its own kernel, its own load): numpy's seconds, the step first charged,
+#: the seconds of the step under way, and the moving average of past steps' seconds
 _sites: dict[str, list] = {}
 #: the sites that chose numba once (its load is then spent: they keep it)
 _paid: set[str] = set()
@@ -73,9 +83,9 @@ def pays(work: int, floor: int, site: str = "") -> bool:
     m = mode()
     if m != "auto":
         return m == "1"
-    if work < floor or _spent["s"] < LOAD_S:
+    if work < floor:
         return False
-    if site not in _paid and not _pays_back(site):
+    if site not in _paid and not (_spent["s"] >= LOAD_S and _pays_back(site) or _early(site)):
         return False
     _paid.add(site)  # its load is paid from here on: the site keeps numba
     return True
@@ -84,11 +94,20 @@ def pays(work: int, floor: int, site: str = "") -> bool:
 def _pays_back(site: str) -> bool:
     """Whether the steps left, at the site's numpy time per step on work above its floor
     so far, would save ``LOAD_S`` with numba."""
-    left, (spent, first) = _clock["left"], _sites.get(site, (0.0, None))
+    left, (spent, first) = _clock["left"], _sites.get(site, (0.0, None))[:2]
     if left is None or first is None:
         return True
     per_step = spent / max(1, _clock["step"] - first + 1)
     return SAVED * per_step * left >= LOAD_S
+
+
+def _early(site: str) -> bool:
+    """Whether the site's recent numpy seconds a step, over the steps left, predict
+    ``EARLY`` times the saving that pays the load (a run that says its steps left only)."""
+    left, at = _clock["left"], _sites.get(site)
+    if left is None or at is None or _clock["step"] - at[1] < MIN_STEPS:
+        return False
+    return SAVED * at[3] * left >= EARLY * LOAD_S
 
 
 def new_run() -> None:
@@ -97,9 +116,13 @@ def new_run() -> None:
 
 
 def horizon(steps_left: int | None) -> None:
-    """A simulation's step: about how many steps the run has left (None: unknown)."""
+    """A simulation's step: about how many steps the run has left (None: unknown); each
+    site's step under way joins its moving average."""
     _clock["step"] += 1
     _clock["left"] = steps_left
+    for at in _sites.values():  # the call sites, two at most: not agents
+        at[3] += RECENT * (at[2] - at[3])
+        at[2] = 0.0
 
 
 def counting() -> bool:
@@ -114,8 +137,9 @@ def charge(seconds: float, site: str = "") -> None:
     _spent["s"] += seconds
     if _clock["first"] is None:
         _clock["first"] = _clock["step"]
-    at = _sites.setdefault(site, [0.0, _clock["step"]])
+    at = _sites.setdefault(site, [0.0, _clock["step"], 0.0, 0.0])
     at[0] += seconds
+    at[2] += seconds
 
 
 def timed(fn: Callable[..., Any], *args: Any, site: str = "") -> Any:

@@ -117,6 +117,30 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
     assert fastpath.pays(10_000, 64)  # no run says how long it has left: spend alone
 
 
+def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monkeypatch):
+    """A crowd closing in: its recent steps, over the steps left, predict EARLY times the
+    saving that pays numba's load, so numba loads before numpy has spent LOAD_S; light
+    work, too few steps seen or no steps-left estimate keep the spend rule."""
+    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
+    monkeypatch.setattr(fastpath, "_paid", set())
+    per_step = fastpath.LOAD_S / 100  # 10 such steps spend far less than LOAD_S
+    for k in range(12):
+        fastpath.horizon(1000)
+        if k == 2:
+            assert not fastpath.pays(10_000, 64)  # too few steps seen to predict
+        fastpath.charge(per_step)
+        fastpath.charge(per_step / 20, "light")
+    assert fastpath._spent["s"] < fastpath.LOAD_S
+    assert fastpath.pays(10_000, 64)  # about 0.75 x 1000 x per_step: well over 3 x LOAD_S
+    assert not fastpath.pays(10_000, 64, "light")  # a twentieth of that cannot
+    monkeypatch.setattr(fastpath, "_paid", set())
+    fastpath.new_run()
+    assert not fastpath.pays(10_000, 64)  # steps left unknown: the spend rule alone
+
+
 def test_the_steps_left_are_the_duration_or_the_slowest_way_to_a_goal():
     from apfcc2d.sim.simulation import Simulation
     from apfcc2d.world import build
