@@ -14,9 +14,9 @@ those steps, would save at least ``LOAD_S`` at numba's ``SAVED`` share (a small 
 that has half its run to go and whose crowding thins out keeps numpy). A site whose recent
 steps (``RECENT``, a moving average) predict ``EARLY`` times that saving over the steps left
 loads numba before ``LOAD_S`` is spent: a large crowd that starts spread out and then
-closes in would otherwise pay numpy's dearest steps while the spend catches up (Circle-250:
-0.67 s of numpy CPU before, about 0.1 s with it); a misprediction costs at most one load, on
-a run whose numpy time to come would have been several. numba is imported only then. The
+closes in would otherwise pay numpy's dearest steps while the spend catches up; a
+misprediction costs at most one load, on a run whose numpy time to come would have been
+several. numba is imported only then. The
 first compile of a process says so in one line (``compile_notice``), and a cache folder
 that cannot be written is reported once (``check_cache_dir``).
 
