@@ -57,8 +57,10 @@ _clock: dict[str, Any] = {"step": 0, "first": None, "left": None}
 #: per call site (its own kernel, its own load): numpy's seconds, the step first charged,
 #: the seconds of the step under way, and the moving average of past steps' seconds
 _sites: dict[str, list] = {}
-#: the sites that chose numba once (its load is then spent: they keep it)
+#: the sites that chose numba once (its load is then spent: they keep it), and the step
+#: each chose it at (``chosen``: what tools/bench_step.py prints)
 _paid: set[str] = set()
+_chosen: dict[str, int] = {}
 _said: set[str] = set()
 _ready = {"numba": False}
 
@@ -87,8 +89,16 @@ def pays(work: int, floor: int, site: str = "") -> bool:
         return False
     if site not in _paid and not (_spent["s"] >= LOAD_S and _pays_back(site) or _early(site)):
         return False
+    if site not in _paid:
+        _chosen[site] = _clock["step"]
     _paid.add(site)  # its load is paid from here on: the site keeps numba
     return True
+
+
+def chosen() -> dict[str, tuple[int, float]]:
+    """Per call site that chose numba in ``auto``: the step, and numpy's CPU seconds
+    spent at that site in all (before the choice, and below its floor after it)."""
+    return {k: (v, _sites.get(k, [0.0])[0]) for k, v in _chosen.items()}
 
 
 def _pays_back(site: str) -> bool:

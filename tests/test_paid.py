@@ -126,6 +126,7 @@ def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monk
     monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
     monkeypatch.setattr(fastpath, "_sites", {})
     monkeypatch.setattr(fastpath, "_paid", set())
+    monkeypatch.setattr(fastpath, "_chosen", {})
     per_step = fastpath.LOAD_S / 100  # 10 such steps spend far less than LOAD_S
     for k in range(12):
         fastpath.horizon(1000)
@@ -135,6 +136,7 @@ def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monk
         fastpath.charge(per_step / 20, "light")
     assert fastpath._spent["s"] < fastpath.LOAD_S
     assert fastpath.pays(10_000, 64)  # about 0.75 x 1000 x per_step: well over 3 x LOAD_S
+    assert fastpath.chosen() == {"": (12, pytest.approx(12 * per_step))}
     assert not fastpath.pays(10_000, 64, "light")  # a twentieth of that cannot
     monkeypatch.setattr(fastpath, "_paid", set())
     fastpath.new_run()

@@ -2,9 +2,11 @@
 Python calls a step makes (cProfile's count, exact: the same code makes the same calls)
 and the CPU seconds of the step loop alone (``time.process_time``, the least of
 ``--repeat`` runs in this one process, after a warm-up run), with the path each call site
-took (numba loaded or not).
+took (numba loaded or not; where ``auto`` chose it, at which step and after how much of
+numpy's CPU time at that site).
 
-    python tools/bench_step.py [--worlds trap,office] [--repeat 3] [--numba auto|0|1]
+    python tools/bench_step.py [--worlds trap,office,path/to/world.json] [--repeat 3]
+        [--numba auto|0|1]
 
 Start-up, loading and writing files are not counted: ``tools/bench_paid.py`` measures
 the whole command as a user runs it. Compare two checkouts by these columns, not wall time.
@@ -45,6 +47,7 @@ def one_run(world) -> int:
     fastpath._spent["s"] = 0.0  # each run as a fresh process starts it: nothing spent yet
     fastpath._sites.clear()
     fastpath._paid.clear()
+    fastpath._chosen.clear()
     fastpath._clock.update(step=0, first=None, left=None)
     sim = Simulation(world)
     loop(sim, [])
@@ -52,23 +55,34 @@ def one_run(world) -> int:
 
 
 def measure(name: str, repeat: int) -> dict:
-    """Steps, Python calls per step and the least CPU ms per step of one world."""
+    """Steps, Python calls per step and the least CPU ms per step of one world (a shipped
+    world's name or a file's path), and where numba was chosen."""
+    from apfcc2d import fastpath
     from apfcc2d.world import load
 
-    world = load(ROOT / "worlds" / f"{name}.json")
+    world = load(Path(name) if name.endswith(".json") else ROOT / "worlds" / f"{name}.json")
     steps = one_run(world)  # warm: caches, first imports
-    best = float("inf")
+    best, chosen = float("inf"), None
     for _ in range(repeat):
         t0 = time.process_time()
         one_run(world)
         best = min(best, time.process_time() - t0)
+        chosen = chosen if chosen is not None else fastpath.chosen()
     prof = cProfile.Profile()
     prof.enable()
     one_run(world)
     prof.disable()
     calls = pstats.Stats(prof).total_calls
     return {"world": name, "steps": steps, "calls": calls / steps, "ms": 1e3 * best / steps,
-            "numba": "numba" in sys.modules}
+            "numba": "numba" in sys.modules, "chosen": chosen or {}}
+
+
+def row(r: dict) -> str:
+    """A world's row of the table."""
+    chosen = "; ".join(f"{site or 'union escape'} at step {k} after {s:.3f} s"
+                       for site, (k, s) in sorted(r["chosen"].items())) or "-"
+    return (f"| `{r['world']}` | {r['steps']} | {r['calls']:.0f} | {r['ms']:.3f} | "
+            f"{'yes' if r['numba'] else 'no'} | {chosen} |")
 
 
 def main() -> None:
@@ -87,12 +101,11 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores, "
           f"{Path(apfcc2d.__file__).parent}")
     if len(names) > 1:
-        print("| world | steps | Python calls / step | CPU ms / step | numba loaded |")
-        print("|---|---|---|---|---|")
+        print("| world | steps | Python calls / step | CPU ms / step | numba loaded | numba "
+              "chosen (auto: step, numpy CPU s at that site) |")
+        print("|---|---|---|---|---|---|")
     if len(names) == 1:
-        r = measure(names[0], a.repeat)
-        print(f"| `{r['world']}` | {r['steps']} | {r['calls']:.0f} | {r['ms']:.3f} | "
-              f"{'yes' if r['numba'] else 'no'} |", flush=True)
+        print(row(measure(names[0], a.repeat)), flush=True)
         return
     for name in names:  # each its own process: fastpath's clock and numba start afresh
         r = subprocess.run([sys.executable, __file__, "--worlds", name, "--repeat",
