@@ -87,15 +87,16 @@ UNION_PARAMS: dict[str, Param] = {
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),
     "ttc_aggregate_partner": Param(
-        "max", {"enum": ["max", "sum"]},
+        "sum", {"enum": ["max", "sum"]},
         "union, with ttc_aggregate sum: how the urgencies of partners that plan too "
-        "(``reciprocal``) combine: only the most urgent partner's counts, added to the "
-        "other bodies' sum, or summed like theirs. Each partner does its half of the "
-        "avoidance and the step guard keeps both to their half of the gap, so eight "
-        "partners' cones over one direction are not eight times the danger; summed, "
-        "braking beat every turn where many converge (navground's Antipodal: 20 agents "
-        "meeting at the centre). People blind to the robot keep the sum: crowded "
-        "directions cost more"),
+        "(``reciprocal``) combine: summed like the other bodies', or only the most "
+        "urgent partner's, added to the other bodies' sum. max (opt-in) trusts each "
+        "partner to do its half of the avoidance, so eight partners' cones over one "
+        "direction do not cost eight times; with exact sensing it lets crowds turn "
+        "where summed urgencies brake (navground's Antipodal, Corridor), but with noisy "
+        "sensing the partners' estimated velocities break that trust and dense rings "
+        "touch (circle_32 in tools/seed_robustness.py --sensing noisy). People blind to "
+        "the robot always keep the sum: crowded directions cost more"),
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
     "margin_growth_partner": Param(
