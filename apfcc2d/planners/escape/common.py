@@ -77,6 +77,10 @@ class PairColumns:
             setattr(self, name, table[:, k:k + 1])
         self.all_out = bool(out.all())
         self.any_standing, self.any_half = bool(q.standing.any()), bool(q.half.any())
+        self.all_half = self.any_half and bool(q.half.all())
+        # the rows of the rare branches, None where every row is one
+        self.standing_rows = None if q.standing.all() else np.flatnonzero(q.standing)
+        self.half_rows = None if self.all_half else np.flatnonzero(q.half)
 
     @classmethod
     def of(cls, q: Prediction) -> PairColumns:

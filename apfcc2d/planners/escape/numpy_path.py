@@ -70,37 +70,75 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     inverse needs no division and orders the same: ttc < h is rate > 1 / h. The per-pair
     terms come from ``Prediction.columns`` (a step's three calls share them)."""
     k = q.columns()
-    wx = k.scale * cx
-    wx -= k.ox
-    wy = k.scale * cy
-    wy -= k.oy
-    a = wx * wx
-    a += wy * wy
-    np.maximum(a, 1e-12, out=a)
-    b = wx * k.dx
-    b += wy * k.dy  # closing speed * D
+    a, b = _closing(cx, cy, k)
     rate = _entry_rate(a, b, k)
     if not k.all_out:
         rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
-        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
-        rate = np.where(q.standing[:, None] & moot, 0.0, rate)
+        _moot(rate, cx, cy, q, k)
     if dt <= 0:
         return rate, None
     return rate, _step_hits(cx, cy, a, b, q, k, dt)
 
 
+def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns) -> tuple[np.ndarray, np.ndarray]:
+    """|w|^2 (at least 1e-12) and w . d (closing speed * D) of w = scale c - offset, the
+    same products and sums as written out, in fewer buffers."""
+    wx = k.scale * cx
+    wx -= k.ox
+    wy = k.scale * cy
+    wy -= k.oy
+    a = wx * wx
+    t = wy * wy
+    a += t
+    np.maximum(a, 1e-12, out=a)
+    np.multiply(wy, k.dy, out=t)
+    wx *= k.dx
+    wx += t  # b = wx dx + wy dy
+    return a, wx
+
+
+def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
+          k: PairColumns) -> None:
+    """In place: 0 for a standing body's cone that the goal comes before (the candidate
+    reaches its goal first), on the standing rows alone (the others keep their rate)."""
+    s = k.standing_rows  # None: every pair stands
+    r, x, y, g = ((rate, cx, cy, q.to_goal) if s is None
+                  else (rate[s], cx[s], cy[s], q.to_goal[s]))
+    moot = (r > 0) & (g[:, None] * r <= np.sqrt(x * x + y * y))
+    rate[slice(None) if s is None else s] = np.where(moot, 0.0, r)
+
+
 def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float) -> np.ndarray:
     """Whether each candidate touches the pair's body within dt: the least gap within dt
-    lies at the closest approach b / a, or at dt if that lies beyond."""
+    lies at the closest approach b / a, or at dt if that lies beyond. A partner of the
+    guard (``guard_reciprocal``: its own choice is not predicted) is hit once the agent
+    crosses its half of the gap instead; the where of the two is spelt in bool
+    arithmetic (np.where on bools costs several of its passes)."""
+    if k.all_half:
+        return _own_half(cx, cy, k.dx, k.dy, k.room, dt)
     end = k.D2 - 2 * dt * b
     end += dt * dt * a
-    hit = np.where(b >= a * dt, end < k.t2, k.far_t2 * a < b * b)
+    beyond = b >= a * dt
+    hit = end < k.t2
+    hit &= beyond
+    far = k.far_t2 * a < b * b
+    far &= ~beyond
+    hit |= far
     hit &= b > 0
-    if k.any_half:  # ``guard_reciprocal``: a partner's own choice is not predicted
-        own = (cx * k.dx + cy * k.dy) * dt > k.room
-        hit = np.where(q.half[:, None], own, hit)
+    if k.any_half:
+        s = k.half_rows
+        hit[s] = _own_half(cx[s], cy[s], k.dx[s], k.dy[s], k.room[s], dt)
     return hit
+
+
+def _own_half(cx: np.ndarray, cy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+              room: np.ndarray, dt: float) -> np.ndarray:
+    """Whether each candidate carries the agent across its half of the gap within dt."""
+    own = cx * dx
+    own += cy * dy
+    own *= dt
+    return own > room
 
 
 def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
