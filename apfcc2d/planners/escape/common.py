@@ -4,6 +4,7 @@ set and its order, the tie tolerance and the shape of a choice.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cache
@@ -98,6 +99,30 @@ class PairColumns:
     def rows(self, sel, q: Prediction) -> PairColumns:
         """The pairs ``sel`` (``q``: their prediction)."""
         return PairColumns(self.table[sel], self.out[sel], q)
+
+
+_SCRATCH = threading.local()
+#: float64 elements of scratch memory a thread keeps between steps (a larger need gets
+#: fresh memory each call)
+KEEP = 1 << 22
+
+
+def scratch(shape: tuple[int, ...], count: int, first: int = 0) -> np.ndarray:
+    """(count, *shape) float buffers, slots first .. first + count - 1 of this thread's
+    scratch memory, kept from call to call: fresh memory the size of a (pairs, K)
+    temporary costs a page fault per 4 KiB on its first touch, more than the arithmetic
+    on it. Garbage until written: every user writes each element before it reads it, and
+    nothing it returns is a view of it. A caller that holds slots while a callee takes
+    lower ones asks first for the larger total, so the callee's never moves the memory."""
+    size = int(np.prod(shape))
+    need = (first + count) * size
+    buf = getattr(_SCRATCH, "buf", None)
+    if buf is None or len(buf) < need:
+        if need > KEEP:
+            return np.empty((count, *shape))
+        grown = 2 * len(buf) if buf is not None else 0
+        buf = _SCRATCH.buf = np.empty(min(max(need, grown), KEEP))
+    return buf[first * size:need].reshape(count, *shape)
 
 
 def body_plans(inp: PlannerInput) -> np.ndarray:

@@ -20,22 +20,24 @@ from apfcc2d.planners.escape.common import (
     directions,
     hot_input,
     predict,
+    scratch,
 )
 
 
-def _entry_rate(a, b, k: PairColumns):
+def _entry_rate(a, b, k: PairColumns, tmp: np.ndarray) -> np.ndarray:
     """1 / the first t >= 0 with |d - w t| <= R + g t, for pairs outside the disc (cc > 0):
     the smaller root of (a - g^2) t^2 - 2 (b + R g) t + cc is cc / (B + sqrt(disc)), so its
     inverse is (B + sqrt(disc)) / cc, a product with icc = 1 / cc (per pair): no division
-    per candidate. 0: never. In place where it can be: the temporaries are (pairs, K)."""
-    A, B = a - k.gg, b + k.Rg
-    disc = B * B
-    disc -= A * k.cc
-    sq = np.maximum(disc, 0.0)
+    per candidate. 0: never. The temporaries are (pairs, K): in the three scratch buffers
+    ``tmp``, only the result is fresh."""
+    A = np.subtract(a, k.gg, out=tmp[0])
+    B = np.add(b, k.Rg, out=tmp[1])
+    disc = np.multiply(B, B, out=tmp[2])
+    ok = A < -1e-9
+    disc -= np.multiply(A, k.cc, out=A)
+    sq = np.maximum(disc, 0.0, out=A)
     np.sqrt(sq, out=sq)
-    ok = B > 0
-    ok &= disc > 0
-    ok |= A < -1e-9
+    ok |= (B > 0) & (disc > 0)
     B += sq
     B *= k.icc
     return np.where(ok, B, 0.0)
@@ -68,33 +70,34 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     (``margin_growth_partner`` for a partner that plans too) (0: never,
     inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
     inverse needs no division and orders the same: ttc < h is rate > 1 / h. The per-pair
-    terms come from ``Prediction.columns`` (a step's three calls share them)."""
+    terms come from ``Prediction.columns`` (a step's three calls share them); the
+    temporaries live in ``scratch`` slots 0-4, the results are fresh."""
     k = q.columns()
-    a, b = _closing(cx, cy, k)
-    rate = _entry_rate(a, b, k)
+    buf = scratch(cx.shape, 5)
+    a, b = _closing(cx, cy, k, buf)
+    rate = _entry_rate(a, b, k, buf[2:])
     if not k.all_out:
         rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         _moot(rate, cx, cy, q, k)
     if dt <= 0:
         return rate, None
-    return rate, _step_hits(cx, cy, a, b, q, k, dt)
+    return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
 
 
-def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns) -> tuple[np.ndarray, np.ndarray]:
+def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
     """|w|^2 (at least 1e-12) and w . d (closing speed * D) of w = scale c - offset, the
-    same products and sums as written out, in fewer buffers."""
-    wx = k.scale * cx
+    same products and sums as written out, in buf[0] and buf[1] (buf[2], buf[3] scratch)."""
+    wx = np.multiply(k.scale, cx, out=buf[1])
     wx -= k.ox
-    wy = k.scale * cy
+    wy = np.multiply(k.scale, cy, out=buf[2])
     wy -= k.oy
-    a = wx * wx
-    t = wy * wy
-    a += t
+    a = np.multiply(wx, wx, out=buf[0])
+    a += np.multiply(wy, wy, out=buf[3])
     np.maximum(a, 1e-12, out=a)
-    np.multiply(wy, k.dy, out=t)
     wx *= k.dx
-    wx += t  # b = wx dx + wy dy
+    wx += np.multiply(wy, k.dy, out=buf[3])  # b = wx dx + wy dy
     return a, wx
 
 
@@ -109,20 +112,22 @@ def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
     rate[slice(None) if s is None else s] = np.where(moot, 0.0, r)
 
 
-def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float) -> np.ndarray:
+def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
+               ) -> np.ndarray:
     """Whether each candidate touches the pair's body within dt: the least gap within dt
     lies at the closest approach b / a, or at dt if that lies beyond. A partner of the
     guard (``guard_reciprocal``: its own choice is not predicted) is hit once the agent
-    crosses its half of the gap instead; the where of the two is spelt in bool
-    arithmetic (np.where on bools costs several of its passes)."""
+    crosses its half of the gap instead. The where of the two cases is spelt in bool
+    arithmetic (np.where on bools costs several passes); floats in the scratch ``tmp``."""
     if k.all_half:
-        return _own_half(cx, cy, k.dx, k.dy, k.room, dt)
-    end = k.D2 - 2 * dt * b
-    end += dt * dt * a
-    beyond = b >= a * dt
+        return _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp)
+    end = np.multiply(b, 2 * dt, out=tmp[0])  # D2 - 2 dt b + dt^2 a
+    np.subtract(k.D2, end, out=end)
+    end += np.multiply(a, dt * dt, out=tmp[1])
+    beyond = b >= np.multiply(a, dt, out=tmp[1])
     hit = end < k.t2
     hit &= beyond
-    far = k.far_t2 * a < b * b
+    far = np.multiply(k.far_t2, a, out=tmp[0]) < np.multiply(b, b, out=tmp[1])
     far &= ~beyond
     hit |= far
     hit &= b > 0
@@ -133,17 +138,22 @@ def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float) -> np.nda
 
 
 def _own_half(cx: np.ndarray, cy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-              room: np.ndarray, dt: float) -> np.ndarray:
-    """Whether each candidate carries the agent across its half of the gap within dt."""
-    own = cx * dx
-    own += cy * dy
+              room: np.ndarray, dt: float, tmp: np.ndarray | None = None) -> np.ndarray:
+    """Whether each candidate carries the agent across its half of the gap within dt
+    (floats in the scratch ``tmp`` if given)."""
+    own = np.multiply(cx, dx, out=None if tmp is None else tmp[0])
+    own += np.multiply(cy, dy, out=None if tmp is None else tmp[1])
     own *= dt
     return own > room
 
 
-def urgency(rate: np.ndarray, horizon: np.ndarray) -> np.ndarray:
-    """1/ttc - 1/horizon where positive, 1/ttc capped at 1e6 (a collision now)."""
-    return np.maximum(0.0, np.minimum(rate, 1e6) - 1.0 / horizon[:, None])
+def urgency(rate: np.ndarray, horizon: np.ndarray, out: np.ndarray | None = None
+            ) -> np.ndarray:
+    """1/ttc - 1/horizon where positive, 1/ttc capped at 1e6 (a collision now); into
+    ``out`` if given (``rate`` itself may be it: the same operations element by element)."""
+    u = np.minimum(rate, 1e6, out=out)
+    u -= 1.0 / horizon[:, None]
+    return np.maximum(0.0, u, out=u)
 
 
 def _starts(i: np.ndarray) -> np.ndarray:
@@ -166,19 +176,25 @@ def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
     return np.r_[cuts, len(i)]
 
 
-def aggregate(u: np.ndarray, st: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]
-              ) -> np.ndarray:
+def aggregate(u: np.ndarray, st: np.ndarray, scale: np.ndarray, p: Mapping[str, Any],
+              spare: np.ndarray | None = None) -> np.ndarray:
     """Per agent (its rows start at st), its pairs' urgencies u combined: summed
     (``ttc_aggregate``: crowded directions cost more) or the max; with
     ``ttc_aggregate_partner`` max, partners (scale 2) count by their most urgent alone,
-    added to the other bodies' sum."""
+    added to the other bodies' sum. ``spare``: a buffer of u's shape, which lets u be
+    overwritten (the partners' rows zeroed in place rather than np.where's copies)."""
     if p["ttc_aggregate"] != "sum":
         return np.maximum.reduceat(u, st, axis=0)
     if p["ttc_aggregate_partner"] != "max":
         return np.add.reduceat(u, st, axis=0)
-    part = (scale > 1.0)[:, None]
-    return (np.add.reduceat(np.where(part, 0.0, u), st, axis=0)
-            + np.maximum.reduceat(np.where(part, u, 0.0), st, axis=0))
+    part = scale > 1.0
+    if spare is None:
+        return (np.add.reduceat(np.where(part[:, None], 0.0, u), st, axis=0)
+                + np.maximum.reduceat(np.where(part[:, None], u, 0.0), st, axis=0))
+    np.copyto(spare, u)
+    spare[~part] = 0.0  # the partners alone
+    u[part] = 0.0  # the others alone
+    return np.add.reduceat(u, st, axis=0) + np.maximum.reduceat(spare, st, axis=0)
 
 
 def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
@@ -186,19 +202,23 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Per agent with pairs in ``q`` (rows sorted by agent): the agent, its pairs' urgency
     of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
-    hits (None without the guard), scored block by block."""
+    hits (None without the guard), scored block by block; the candidates of each block's
+    pairs gathered into ``scratch`` slots 5 and 6 (``collision_rate`` takes 0-4)."""
     cx, cy = cand[..., 0], cand[..., 1]
     rows, urg, hits = [], [], []
     cuts = _blocks(q.i, p["block"])
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
         sub = q if up - lo == len(q.i) else q.rows(slice(lo, up))  # one block: q's columns
-        rate, hit = collision_rate(cx[sub.i], cy[sub.i], sub, p, inp.dt if guard else 0.0)
-        u = urgency(rate, sub.horizon)
+        g = scratch((len(sub.i), cx.shape[1]), 2, first=5)
+        rate, hit = collision_rate(np.take(cx, sub.i, axis=0, out=g[0]),
+                                   np.take(cy, sub.i, axis=0, out=g[1]), sub, p,
+                                   inp.dt if guard else 0.0)
+        u = urgency(rate, sub.horizon, out=rate)  # rate is fresh: its own buffer
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
-            u = u * np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
+            u *= np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows.append(sub.i[st])
-        urg.append(aggregate(u, st, sub.scale, p))
+        urg.append(aggregate(u, st, sub.scale, p, spare=g[0]))
         if guard:
             hits.append(np.logical_or.reduceat(hit, st, axis=0))
     if len(rows) == 1:  # one block: nothing to join
