@@ -7,7 +7,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from functools import cache
+from functools import cache, cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -79,9 +79,18 @@ class PairColumns:
         self.all_out = bool(out.all())
         self.any_standing, self.any_half = bool(q.standing.any()), bool(q.half.any())
         self.all_half = self.any_half and bool(q.half.all())
-        # the rows of the rare branches, None where every row is one
-        self.standing_rows = None if q.standing.all() else np.flatnonzero(q.standing)
-        self.half_rows = None if self.all_half else np.flatnonzero(q.half)
+        self._standing, self._half = q.standing, q.half
+
+    @cached_property
+    def standing_rows(self) -> np.ndarray | None:
+        """The standing pairs' rows (None: every row), once (small worlds: microseconds
+        that count)."""
+        return None if self._standing.all() else np.flatnonzero(self._standing)
+
+    @cached_property
+    def half_rows(self) -> np.ndarray:
+        """The rows of the guard's partners (``guard_reciprocal`` half_gap), once."""
+        return np.flatnonzero(self._half)
 
     @classmethod
     def of(cls, q: Prediction) -> PairColumns:
@@ -107,22 +116,22 @@ _SCRATCH = threading.local()
 KEEP = 1 << 22
 
 
-def scratch(shape: tuple[int, ...], count: int, first: int = 0) -> np.ndarray:
+def scratch(shape: tuple[int, int], count: int, first: int = 0) -> np.ndarray:
     """(count, *shape) float buffers, slots first .. first + count - 1 of this thread's
     scratch memory, kept from call to call: fresh memory the size of a (pairs, K)
     temporary costs a page fault per 4 KiB on its first touch, more than the arithmetic
     on it. Garbage until written: every user writes each element before it reads it, and
     nothing it returns is a view of it. A caller that holds slots while a callee takes
     lower ones asks first for the larger total, so the callee's never moves the memory."""
-    size = int(np.prod(shape))
+    size = shape[0] * shape[1]  # np.prod costs microseconds
     need = (first + count) * size
     buf = getattr(_SCRATCH, "buf", None)
     if buf is None or len(buf) < need:
         if need > KEEP:
-            return np.empty((count, *shape))
+            return np.empty((count, shape[0], shape[1]))
         grown = 2 * len(buf) if buf is not None else 0
         buf = _SCRATCH.buf = np.empty(min(max(need, grown), KEEP))
-    return buf[first * size:need].reshape(count, *shape)
+    return buf[first * size:need].reshape(count, shape[0], shape[1])
 
 
 def body_plans(inp: PlannerInput) -> np.ndarray:
