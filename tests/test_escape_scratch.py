@@ -9,7 +9,7 @@ import pytest
 
 from apfcc2d.planners.apfcc_params import APFCC_PARAMS
 from apfcc2d.planners.contract import PlannerInput
-from apfcc2d.planners.escape import common
+from apfcc2d.planners.escape import common, numpy_path
 from apfcc2d.planners.escape.common import candidates, predict
 from apfcc2d.planners.escape.numpy_path import collision_rate, pair_terms_numpy
 
@@ -43,15 +43,21 @@ def plain(cx, cy, q, p, dt):
     ok = ((B > 0) & (disc > 0)) | (A < -1e-9)
     rate = np.where(ok, (B + np.sqrt(np.maximum(disc, 0.0))) * k.icc, 0.0)
     end = k.D2 - 2 * dt * b + dt * dt * a
+    moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
+    rate = np.where(q.standing[:, None] & moot, 0.0, rate)
     hit = np.where(b >= a * dt, end < k.t2, k.far_t2 * a < b * b) & (b > 0)
     own = (cx * k.dx + cy * k.dy) * dt > k.room
     return rate, np.where(q.half[:, None], own, hit), k.all_out
 
 
+@pytest.mark.parametrize("gather", [True, False])
 @pytest.mark.parametrize("seed", range(4))
-def test_rates_in_scratch_are_the_plain_expressions_whatever_it_held(seed):
+def test_rates_in_scratch_are_the_plain_expressions_whatever_it_held(seed, gather,
+                                                                    monkeypatch):
+    """Both ways of the rare branches: over all rows, and gathering their own rows."""
+    monkeypatch.setattr(numpy_path, "GATHER", 0 if gather else 1 << 30)
     inp, i, j, d = scene(seed)
-    p = {**P, "goal_aware": False}
+    p = dict(P)
     q = predict(inp, i, j, d, p, inp.v)
     assert q.half.any() and not q.half.all() and q.standing.any()
     cand = candidates(inp, inp.v, int(p["headings"]), int(p["speeds"]))

@@ -79,7 +79,7 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     if not k.all_out:
         rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
-        _moot(rate, cx, cy, q, k)
+        rate = _moot(rate, cx, cy, q, k)
     if dt <= 0:
         return rate, None
     return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
@@ -101,15 +101,23 @@ def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
     return a, wx
 
 
+#: (pairs, K) elements from which a rare branch gathers its own rows rather than running
+#: over all of them (below, the gathers' calls cost more than the passes they save)
+GATHER = 16384
+
+
 def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
-          k: PairColumns) -> None:
-    """In place: 0 for a standing body's cone that the goal comes before (the candidate
-    reaches its goal first), on the standing rows alone (the others keep their rate)."""
-    s = k.standing_rows  # None: every pair stands
-    r, x, y, g = ((rate, cx, cy, q.to_goal) if s is None
-                  else (rate[s], cx[s], cy[s], q.to_goal[s]))
-    moot = (r > 0) & (g[:, None] * r <= np.sqrt(x * x + y * y))
-    rate[slice(None) if s is None else s] = np.where(moot, 0.0, r)
+          k: PairColumns) -> np.ndarray:
+    """0 for a standing body's cone that the goal comes before (the candidate reaches its
+    goal first); on the standing rows alone (in place) for a large block."""
+    if rate.size < GATHER or k.standing_rows is None:
+        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
+        return np.where(q.standing[:, None] & moot, 0.0, rate)
+    s = k.standing_rows
+    r, x, y = rate[s], cx[s], cy[s]
+    moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(x * x + y * y))
+    rate[s] = np.where(moot, 0.0, r)
+    return rate
 
 
 def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
@@ -131,6 +139,8 @@ def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.n
     far &= ~beyond
     hit |= far
     hit &= b > 0
+    if k.any_half and hit.size < GATHER:
+        return np.where(q.half[:, None], _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp), hit)
     if k.any_half:
         s = k.half_rows
         hit[s] = _own_half(cx[s], cy[s], k.dx[s], k.dy[s], k.room[s], dt)
