@@ -275,7 +275,8 @@ def summary(r: dict) -> list[str]:
     b = ring["busy_default"]["wall_s"] / ring["busy_one"]["wall_s"]
     lines.append(f"| Circle-{ring['n']} whole run with one core busy, default threads "
                  f"against one | {ring['busy_default']['wall_s']:.1f} s against "
-                 f"{ring['busy_one']['wall_s']:.1f} s ({b:.2f}) | <= 1.00 | {yes(b <= 1.05)} |")
+                 f"{ring['busy_one']['wall_s']:.1f} s ({b:.2f}) | <= 1.00, within 5% (one run "
+                 f"each, no control) | {yes(b <= 1.05)} |")
     for k in r["cold"]:
         ok = k["cold_s"] < 15 if k["run"] == "crossing" else None
         lines.append(f"| first run from a cold numba cache: `{k['run']}`, `--no-video` | "
