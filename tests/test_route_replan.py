@@ -53,7 +53,6 @@ def test_sight_lines_measured_within_their_boxes_block_as_every_pair_measured_wo
     import numpy as np
 
     from apfcc2d.planners.capsules import closest_points, segment_distance
-    from apfcc2d.sim.route_follow import _segment_distance
     from apfcc2d.world import load
 
     sim = Simulation(load("worlds/office.json"))
@@ -76,8 +75,11 @@ def test_sight_lines_measured_within_their_boxes_block_as_every_pair_measured_wo
                   ).reshape(400, -1).any(axis=1)
     got = r._in_sight(p, q, rad)
     assert (got == want).all() and 0 < got.sum() < 400  # some lines free, some blocked
-    # the fused measure is capsules.segment_distance's, bit for bit
+    # the fused measure (one closest_points call) is four separate calls', bit for bit
     p0, p1, s0, s1 = (rng.normal(0, 5, (300, 2)) for _ in range(4))
     s1[:50] = s0[:50]  # segments that are points
-    assert _segment_distance(p0, p1, s0, s1).tobytes() == segment_distance(p0, p1, s0,
-                                                                           s1).tobytes()
+    four = np.minimum.reduce([closest_points(p0, s0, s1)[2], closest_points(p1, s0, s1)[2],
+                              closest_points(s0, p0, p1)[2], closest_points(s1, p0, p1)[2]])
+    fused = segment_distance(p0, p1, s0, s1)
+    assert (fused == 0).any()  # some cross
+    assert fused.tobytes() == np.where(fused == 0, 0.0, four).tobytes()

@@ -53,7 +53,9 @@ def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray
 
 def segment_distance(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray
                      ) -> np.ndarray:
-    """Row by row: the distance between segments p0-p1 and a-b (0 where they cross)."""
+    """Row by row: the distance between segments p0-p1 and a-b (0 where they cross): the
+    least of the four end-point-to-segment distances, measured in one ``closest_points``
+    call (each row's operations as four calls would make them: the same bits)."""
     def cross(u, v):
         return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
 
@@ -61,9 +63,9 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarra
     d1, d2 = cross(s, p0 - a), cross(s, p1 - a)
     d3, d4 = cross(r, a - p0), cross(r, b - p0)
     crosses = (d1 * d2 < 0) & (d3 * d4 < 0)
-    best = np.minimum.reduce([closest_points(p0, a, b)[2], closest_points(p1, a, b)[2],
-                              closest_points(a, p0, p1)[2], closest_points(b, p0, p1)[2]])
-    return np.where(crosses, 0.0, best)
+    _, _, d = closest_points(np.concatenate([p0, p1, a, b]), np.concatenate([a, a, p0, p0]),
+                             np.concatenate([b, b, p1, p1]))
+    return np.where(crosses, 0.0, d.reshape(4, -1).min(axis=0))
 
 
 def _ray_disc(p: np.ndarray, w: np.ndarray, c: np.ndarray, R: np.ndarray) -> np.ndarray:

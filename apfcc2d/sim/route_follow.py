@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from apfcc2d.planners.capsules import closest_points
+from apfcc2d.planners.capsules import closest_points, segment_distance
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.sim.standoff import Standoffs
 from apfcc2d.world import World
@@ -212,7 +212,7 @@ class Routes:
             cc = idx[jj]
             if kind == "caps":
                 sh, (a, b) = self.shapes, self.static_caps
-                d = _segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+                d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
             else:
                 _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
                 d = d - self.body_r[cc] - r[ii]
@@ -235,18 +235,3 @@ class Routes:
             out["circles"] = (c - rad, c + rad, circ)
         return out
 
-
-def _segment_distance(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray
-                      ) -> np.ndarray:
-    """``capsules.segment_distance`` row by row, bit for bit (the same operations on each
-    row), with its four point-to-segment measures in one ``closest_points`` call."""
-    def cross(u, v):
-        return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-
-    r, s = p1 - p0, b - a
-    d1, d2 = cross(s, p0 - a), cross(s, p1 - a)
-    d3, d4 = cross(r, a - p0), cross(r, b - p0)
-    crosses = (d1 * d2 < 0) & (d3 * d4 < 0)
-    _, _, d = closest_points(np.concatenate([p0, p1, a, b]), np.concatenate([a, a, p0, p0]),
-                             np.concatenate([b, b, p1, p1]))
-    return np.where(crosses, 0.0, d.reshape(4, -1).min(axis=0))
