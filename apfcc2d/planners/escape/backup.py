@@ -37,7 +37,8 @@ _TURN = np.array([-1.0, 0.0, 1.0])
 
 
 def headings(st: Steering, delta: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(n, K, S + 1) the heading along ``rollout``'s trajectories (its turn rule)."""
+    """(n, K, S + 1) the heading along ``rollout``'s trajectories: turning toward heading +
+    delta at the turn limit (a bicycle's from its speed and steering limit)."""
     h = np.diff(t)
     bike = (st.steer_max > 0)[:, None, None]
     lim = np.where(bike, np.abs(s[:, :, 1:]) * np.tan(st.steer_max)[:, None, None]

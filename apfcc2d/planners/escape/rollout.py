@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.planners.contract import PlannerInput, Steering
-from apfcc2d.planners.escape.backup import UNSAFE, survival
+from apfcc2d.planners.escape.backup import UNSAFE, headings, survival
 from apfcc2d.planners.escape.bounds import wall_gaps, wall_horizon
 from apfcc2d.planners.escape.common import Prediction, candidates, hot_input, predict
 from apfcc2d.planners.escape.numpy_path import (
@@ -115,16 +115,9 @@ def rollout(st: Steering, delta: np.ndarray, s_target: np.ndarray, t: np.ndarray
     s0 = st.speed[:, None, None]
     tgt = s_target[:, :, None]
     s = np.clip(tgt, s0 - a * t, s0 + a * t)
-    h = np.diff(t)
-    bike = (st.steer_max > 0)[:, None, None]
-    lim = np.where(bike, np.abs(s[:, :, 1:]) * np.tan(st.steer_max)[:, None, None]
-                   / st.wheel_base[:, None, None], st.omega_max[:, None, None])
-    turned = np.zeros(s.shape)
-    np.cumsum(lim * h, axis=2, out=turned[:, :, 1:])
-    theta = st.heading[:, None, None] + np.sign(delta)[:, :, None] * np.minimum(
-        turned, np.abs(delta)[:, :, None])
+    theta = headings(st, delta, s, t)
     mid = 0.5 * (theta[:, :, :-1] + theta[:, :, 1:])
-    step = s[:, :, 1:] * h
+    step = s[:, :, 1:] * np.diff(t)
     D = np.zeros((*s.shape, 2))
     np.cumsum(step * np.cos(mid), axis=2, out=D[:, :, 1:, 0])
     np.cumsum(step * np.sin(mid), axis=2, out=D[:, :, 1:, 1])
