@@ -11,12 +11,13 @@ does not decide), what importing numba and loading its cached kernels costs
 of the run can pay the load back: a simulation says each step about how many steps it
 has left (``horizon``), and numba is loaded when numpy's time per step on such work, over
 those steps, would save at least ``LOAD_S`` at numba's ``SAVED`` share (a small crowd
-that has half its run to go and whose crowding thins out keeps numpy). A site whose recent
-steps (``RECENT``, a moving average) predict ``EARLY`` times that saving over the steps left
-loads numba before ``LOAD_S`` is spent: a large crowd that starts spread out and then
-closes in would otherwise pay numpy's dearest steps while the spend catches up; a
-misprediction costs at most one load, on a run whose numpy time to come would have been
-several. numba is imported only then. The
+that has half its run to go and whose crowding thins out keeps numpy). When the call
+sites' recent steps together (``RECENT``, a moving average each; one load serves them all)
+predict ``EARLY`` times that saving over the steps left, numba loads before ``LOAD_S`` is
+spent: a large crowd that starts spread out and then closes in would otherwise pay numpy's
+dearest steps while the spend catches up; a misprediction costs at most one load, on a run
+whose numpy time to come would have been several. Once one site has loaded numba, another
+has only its own kernel to load (``KERNEL_S``). numba is imported only then. The
 first compile of a process says so in one line (``compile_notice``), and a cache folder
 that cannot be written is reported once (``check_cache_dir``).
 
@@ -50,6 +51,10 @@ COMPILE_S = 30
 # the newest step, about the last 1 / RECENT steps), over at least MIN_STEPS steps, must
 # predict EARLY times LOAD_S saved over the steps left
 RECENT, MIN_STEPS, EARLY = 0.2, 5, 3.0
+# s: a further call site's load once numba is in (its module and its kernel's first call:
+# 0.01 s measured for the neighbour grid after the union escape's kernel, against 0.31 s
+# for whichever kernel comes first: numba's target is set up once a process)
+KERNEL_S = 0.02
 _spent = {"s": 0.0}
 #: the run's clock as ``horizon`` sets it: steps so far, the step numpy was first charged,
 #: and the steps left (None: unknown, as outside a simulation: never the reason to wait)
@@ -87,12 +92,22 @@ def pays(work: int, floor: int, site: str = "") -> bool:
         return m == "1"
     if work < floor:
         return False
-    if site not in _paid and not (_spent["s"] >= LOAD_S and _pays_back(site) or _early(site)):
+    if site not in _paid and not _worth(site):
         return False
     if site not in _paid:
         _chosen[site] = _clock["step"]
     _paid.add(site)  # its load is paid from here on: the site keeps numba
     return True
+
+
+def _worth(site: str) -> bool:
+    """Whether loading numba for this site pays: once another site has loaded it, only
+    this site's own kernel is left to load (``KERNEL_S``); before, the whole ``LOAD_S``,
+    by numpy's spend or, early, by the recent steps of every site together (one load
+    serves them all)."""
+    if _paid:
+        return _pays_back(site, KERNEL_S)
+    return _spent["s"] >= LOAD_S and _pays_back(site, LOAD_S) or _early()
 
 
 def chosen() -> dict[str, tuple[int, float]]:
@@ -101,23 +116,25 @@ def chosen() -> dict[str, tuple[int, float]]:
     return {k: (v, _sites.get(k, [0.0])[0]) for k, v in _chosen.items()}
 
 
-def _pays_back(site: str) -> bool:
+def _pays_back(site: str, load: float) -> bool:
     """Whether the steps left, at the site's numpy time per step on work above its floor
-    so far, would save ``LOAD_S`` with numba."""
+    so far, would save ``load`` with numba."""
     left, (spent, first) = _clock["left"], _sites.get(site, (0.0, None))[:2]
     if left is None or first is None:
         return True
     per_step = spent / max(1, _clock["step"] - first + 1)
-    return SAVED * per_step * left >= LOAD_S
+    return SAVED * per_step * left >= load
 
 
-def _early(site: str) -> bool:
-    """Whether the site's recent numpy seconds a step, over the steps left, predict
-    ``EARLY`` times the saving that pays the load (a run that says its steps left only)."""
-    left, at = _clock["left"], _sites.get(site)
-    if left is None or at is None or _clock["step"] - at[1] < MIN_STEPS:
+def _early() -> bool:
+    """Whether the sites' recent numpy seconds a step (those seen for ``MIN_STEPS`` steps
+    at least, summed: one load serves every site), over the steps left, predict ``EARLY``
+    times the saving that pays the load (a run that says its steps left only)."""
+    left = _clock["left"]
+    if left is None:
         return False
-    return SAVED * at[3] * left >= EARLY * LOAD_S
+    recent = sum(at[3] for at in _sites.values() if _clock["step"] - at[1] >= MIN_STEPS)
+    return SAVED * recent * left >= EARLY * LOAD_S
 
 
 def new_run() -> None:

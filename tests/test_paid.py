@@ -108,8 +108,11 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
         fastpath.charge(fastpath.LOAD_S / 1000, "grid")  # another site, little work
     assert not fastpath.pays(10_000, 64)  # 25 more such steps cannot save the load
     fastpath.horizon(100)
+    assert not fastpath.pays(10_000, 64, "grid")  # nor the little work's, numba not in
     assert fastpath.pays(10_000, 64)  # 100 more can
-    assert not fastpath.pays(10_000, 64, "grid")  # but not the little work's own kernel
+    fastpath.horizon(10)  # numba is in: the little work's own kernel alone is left to load
+    assert fastpath.pays(10_000, 64, "grid") == (
+        fastpath.SAVED * fastpath.LOAD_S / 1000 * 10 >= fastpath.KERNEL_S)
     fastpath.horizon(1)
     assert fastpath.pays(10_000, 64)  # once loaded, a site keeps numba to the end
     assert not fastpath.pays(63, 64)  # above its floor
@@ -137,10 +140,37 @@ def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monk
     assert fastpath._spent["s"] < fastpath.LOAD_S
     assert fastpath.pays(10_000, 64)  # about 0.75 x 1000 x per_step: well over 3 x LOAD_S
     assert fastpath.chosen() == {"": (12, pytest.approx(12 * per_step))}
-    assert not fastpath.pays(10_000, 64, "light")  # a twentieth of that cannot
     monkeypatch.setattr(fastpath, "_paid", set())
+    monkeypatch.setattr(fastpath, "_sites", {"light": fastpath._sites["light"]})
+    assert not fastpath.pays(10_000, 64, "light")  # alone, a twentieth of that cannot
     fastpath.new_run()
     assert not fastpath.pays(10_000, 64)  # steps left unknown: the spend rule alone
+
+
+def _fresh(monkeypatch) -> None:
+    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
+    monkeypatch.setitem(fastpath._spent, "s", 0.0)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
+    monkeypatch.setattr(fastpath, "_paid", set())
+    monkeypatch.setattr(fastpath, "_chosen", {})
+
+
+@pytest.mark.parametrize("sites", [("",), ("", "grid")])
+def test_the_sites_recent_steps_together_load_numba_early(monkeypatch, sites):
+    """One load serves every call site: a site too light to load numba early on its own
+    does with a second as light beside it; after the first site chose numba the second
+    pays only its own kernel's load (KERNEL_S) and takes it at once."""
+    _fresh(monkeypatch)
+    need = fastpath.EARLY * fastpath.LOAD_S / (fastpath.SAVED * 1000)  # s a step, summed
+    for _ in range(20):  # the moving averages settle
+        fastpath.horizon(1000)
+        for site in sites:
+            fastpath.charge(0.6 * need, site)
+    assert fastpath._spent["s"] < fastpath.LOAD_S
+    assert fastpath.pays(10_000, 64) == (len(sites) == 2)  # 0.6 of the saving, or 1.2
+    assert fastpath.pays(10_000, 64, "grid") == (len(sites) == 2)
+    assert set(fastpath.chosen()) == ({"", "grid"} if len(sites) == 2 else set())
 
 
 def test_the_steps_left_are_the_duration_or_the_slowest_way_to_a_goal():

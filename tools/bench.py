@@ -197,7 +197,7 @@ def cli_rows(n: int, cap: float, orca: dict) -> dict:
     import bench_cli
 
     runs = [bench_cli.run_cli(n, DT, cap, threads) for threads in (0, 1)]
-    free = bench_cli.free_flow_recorded(n, DT)
+    free = bench_cli.free_flow_recorded(n, DT, cap)
     lines = [f"`apfcc2d run --no-video` on the ring of {n}, recording on (the whole process; "
              f"pyrvo: {orca['wall_s']:.1f} s of stepping):", "",
              "| numba threads | wall s | / pyrvo | sim s | arrived | contacts | "

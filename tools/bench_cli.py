@@ -86,18 +86,22 @@ class StepTimer:
         return []
 
 
-def free_flow_recorded(n: int, dt: float) -> float:
+def free_flow_recorded(n: int, dt: float, max_time: float) -> float:
     """Median ms per step over the first T_FREE simulated seconds of the ring, run as
-    ``apfcc2d run --no-video`` runs it (the default recorders, into a temporary folder)."""
+    ``apfcc2d run --no-video`` runs it (the default recorders, into a temporary folder):
+    the world of the whole Circle run (``max_time``), stopped after T_FREE, so that every
+    choice made from the run's length (numba's, ``apfcc2d.fastpath``) is the whole run's."""
     from apfcc2d.recording.recorders import default_recorders
     from apfcc2d.recording.runner import run
     from apfcc2d.world import build
 
     timer = StepTimer()
+    k = int(round(T_FREE / dt)) + 2  # the steps free_flow_ms reads, and the first
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "run"
         recs = default_recorders(out, False, True, True, None, "") + [timer]
-        run(build(world(n, dt, T_FREE + 2 * dt)), out, recorders=recs)
+        run(build(world(n, dt, max_time)), out, recorders=recs,
+            stop=lambda: int(len(timer.stamps) > k))
     return free_flow_ms(list(np.diff(timer.stamps)[1:]), dt)  # the first holds set-up
 
 
@@ -122,7 +126,7 @@ def main() -> None:
               f"{ours['arrived']}/{a.n}, contacts {ours['contacts']}, outputs "
               f"{ours['outputs_mb']} MB, peak RSS {ours['peak_rss_mb']:.0f} MB; wall-time "
               f"ratio apfcc2d / pyrvo {ours['wall_s'] / orca['wall_s']:.2f}", flush=True)
-    free = free_flow_recorded(a.n, a.dt)
+    free = free_flow_recorded(a.n, a.dt, a.max_time)
     print(f"free flow (t < {T_FREE:g} s), median ms per step: apfcc2d with recording "
           f"{free:.2f}, pyrvo {orca['ms_per_step_free']:.2f}, ratio "
           f"{free / orca['ms_per_step_free']:.2f}")

@@ -204,9 +204,10 @@ def cold(quick: bool) -> list[dict]:
 
 
 def free_flow(n: int, threads: int) -> float:
-    """bench_cli.free_flow_recorded in its own process on ``threads`` numba threads."""
+    """bench_cli.free_flow_recorded (the Circle-n run's first T_FREE s) in its own process
+    on ``threads`` numba threads."""
     code = (f"import sys; sys.path.insert(0, {str(ROOT / 'tools')!r}); import bench_cli; "
-            f"print(bench_cli.free_flow_recorded({n}, 0.25))")
+            f"print(bench_cli.free_flow_recorded({n}, 0.25, {CAPS.get(n, 100.0)}))")
     e = env(**({"NUMBA_NUM_THREADS": str(threads)} if threads else {}))
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=e, capture_output=True,
                          text=True, check=True)
