@@ -127,17 +127,17 @@ class ParquetTrajectoryWriter(StepBuffer):
         rows = self.used * self.m
         if rows == 0:
             return
-        b = self.buf[:rows]
+        b = self.buf[:, :rows]
         body = np.tile(self.body, self.used)
         cols = [pa.array(np.repeat(self.times[: self.used], self.m)), pa.array(body),
                 pa.DictionaryArray.from_arrays(pa.array(body), self.id_dict),
                 pa.DictionaryArray.from_arrays(pa.array(np.tile(self.kind_idx, self.used)),
                                                self.kind_dict)]
         def col(k: int, name: str) -> pa.Array:
-            return pa.array(b[:, k].astype(np.float32) if name in FLOAT32 else b[:, k])
+            return pa.array(b[k].astype(np.float32) if name in FLOAT32 else b[k])
 
         cols += [col(k, c) for k, c in enumerate(FLOATS)]
-        cols += [pa.array(b[:, 12].astype(np.int32)), pa.array(b[:, 13] != 0)]
+        cols += [pa.array(b[12].astype(np.int32)), pa.array(b[13] != 0)]
         cols += [col(14, TURNS[0]), col(15, TURNS[1])]
         self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema),
                                 row_group_size=rows)
