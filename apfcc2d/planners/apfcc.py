@@ -69,7 +69,8 @@ def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     d = inp.body_q[j] - inp.q[i]
     D = np.hypot(d[:, 0], d[:, 1])
     seen = D - inp.radius[i] - inp.body_r[j] < sensing_range(p)
-    i, j, d, D = i[seen], j[seen], d[seen], D[seen]
+    if not seen.all():  # mostly all: the neighbour search's reach is the range and radii
+        i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
     fallback = np.zeros((len(sign), 2))
