@@ -395,7 +395,7 @@ def main() -> None:
     r["minutes"] = (time.perf_counter() - t0) / 60
     r["machine"] = f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
     print(markdown(r))
-    print(f"(free flow: the first {T_FREE:g} simulated seconds)")
+    print(f"(free flow: the first {T_FREE:g} simulated seconds of the whole Circle run's world)")
     if a.write:
         write(r)
 
