@@ -14,9 +14,9 @@ import pytest
 from apfcc2d import fastpath
 from tests.conftest import ROOT, WORLDS
 
-HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
+HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba", "cv2")
 #: what --help and a usage error must not load either: they only parse
-PARSING = (*HEAVY, "numpy", "pymunk", "cv2", "jsonschema", "apfcc2d.apps.commands")
+PARSING = (*HEAVY, "numpy", "pymunk", "jsonschema", "apfcc2d.apps.commands")
 PROBE = f"""
 import json, sys
 from apfcc2d.apps.cli import main
@@ -38,7 +38,7 @@ def loaded(args: list[str], env: dict | None = None) -> tuple[list[str], str]:
 def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
     """--help imports none of the heavy packages; a run of a world without walls, shapes,
     trajectory or video none either (numba stays out until it pays); the default
-    recording brings pyarrow and matplotlib, which it uses."""
+    recording brings pyarrow and matplotlib, which it uses (OpenCV only with video)."""
     assert loaded(["--help"])[0] == []
     run = ["run", str(WORLDS / "head_on.json"), "--no-video", "-o", str(tmp_path / "a"),
            "--quiet"]
@@ -245,3 +245,18 @@ def test_the_paid_section_of_the_benchmarks_page_is_its_recorded_output():
                    len(bench_paid.END)]
     assert section == bench_paid.markdown(raw)
     assert f"at commit {raw['commit']}" in section
+
+
+def test_the_palette_is_opencvs_hsv_conversion_within_a_unit():
+    """The agents' colours, computed in numpy so that plots need no OpenCV, are OpenCV's
+    HSV to BGR conversion of the same hues within 1 of 255, and successive ids differ."""
+    import cv2
+
+    from apfcc2d.render.frame import palette
+
+    n = 500
+    hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)
+    hsv = np.stack([hue, np.full(n, 200, np.uint8), np.full(n, 210, np.uint8)], axis=1)
+    ref = cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
+    assert np.abs(palette(n) - ref).max() <= 1
+    assert (np.abs(np.diff(palette(n), axis=0)).sum(axis=1) > 30).all()

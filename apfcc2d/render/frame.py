@@ -102,12 +102,19 @@ def _nice_length(target: float) -> float:
 
 
 def palette(n: int) -> np.ndarray:
-    """n distinct BGR colours (golden-ratio hues), the same for an id on every frame."""
-    import cv2
-
-    hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)
-    hsv = np.stack([hue, np.full(n, 200, np.uint8), np.full(n, 210, np.uint8)], axis=1)
-    return cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
+    """n distinct BGR colours (golden-ratio hues, saturation 200 and value 210 of 255), the
+    same for an id on every frame; HSV to RGB in numpy (plots need no OpenCV)."""
+    hue = (np.arange(n) * 0.618033988749895 % 1.0 * 180).astype(np.uint8)  # OpenCV's 0-179
+    h = hue / 30.0  # sixths of the circle
+    k = np.floor(h).astype(int) % 6
+    f = (h - np.floor(h))[:, None]
+    s, v = 200 / 255, 210 / 255
+    p, q, t = np.full((n, 1), v * (1 - s)), v * (1 - s * f), v * (1 - s * (1 - f))
+    V = np.full((n, 1), v)
+    rgb = np.select([k[:, None] == i for i in range(6)],
+                    [np.hstack(c) for c in ((V, t, p), (q, V, p), (p, V, t), (p, q, V),
+                                            (t, p, V), (V, p, q))])
+    return np.rint(rgb[:, ::-1] * 255).astype(int)
 
 
 def _view(world: World, radius: np.ndarray, periodic: dict) -> tuple[np.ndarray, np.ndarray]:
