@@ -77,4 +77,4 @@ def read_task_events(path: Path) -> list[dict]:
     """tasks.parquet as a list of rows (dicts)."""
     import pyarrow.parquet as pq
 
-    return pq.read_table(path).to_pylist()
+    return pq.ParquetFile(path).read().to_pylist()  # read_table: pyarrow.dataset

@@ -251,9 +251,10 @@ def read_numeric(path: Path, columns: tuple[str, ...] = NUMERIC) -> dict[str, np
     lacks are left out), floats as float64."""
     import pyarrow.parquet as pq
 
-    names = set(pq.ParquetFile(path).schema_arrow.names)
+    pf = pq.ParquetFile(path)  # not pq.read_table: it imports pyarrow.dataset (0.12 s)
+    names = set(pf.schema_arrow.names)
     columns = tuple(c for c in columns if c in names)
-    table = pq.read_table(path, columns=list(columns))
+    table = pf.read(columns=list(columns))
     return {c: _wide(table.column(c).to_numpy()) for c in columns}
 
 
