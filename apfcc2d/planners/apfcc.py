@@ -54,6 +54,7 @@ class Pairs:
     d: np.ndarray  # (p, 2) agent centre -> body centre
     u: np.ndarray  # (p, 2) unit push away from the body
     fallback: np.ndarray  # (p, 2) fixed, antisymmetric direction for coincident centres
+    D: np.ndarray | None = None  # (p,) |d| (np.hypot), computed once for every user
 
 
 @dataclass
@@ -76,16 +77,19 @@ def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     fallback = np.zeros((len(sign), 2))
     fallback[:, 0] = sign
     apart = D > COINCIDENT
-    safeD = np.where(apart, D, 1.0)
-    u = np.where(apart[:, None], -d / safeD[:, None], fallback)
-    return Pairs(i, j, d, u, fallback)
+    if apart.all():  # mostly: what the np.where below gives, without its two passes
+        u = -d / D[:, None]
+    else:
+        safeD = np.where(apart, D, 1.0)
+        u = np.where(apart[:, None], -d / safeD[:, None], fallback)
+    return Pairs(i, j, d, u, fallback, D)
 
 
 def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
                    only: np.ndarray | None = None) -> np.ndarray:
     """Eq. (4) summed over each agent's pairs (each weighted by ``only``, if given), rho
     read as ``repulsion`` says."""
-    D = np.hypot(pairs.d[:, 0], pairs.d[:, 1])
+    D = np.hypot(pairs.d[:, 0], pairs.d[:, 1]) if pairs.D is None else pairs.D
     rho = pair_distance(D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     if only is not None:
@@ -131,7 +135,7 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
     ``closing_only``: repulsion from the bodies the agent closes in on (``closing_pairs``)."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     pairs = seen_pairs(inp, p)
-    only = closing_pairs(inp, pairs.i, pairs.j, pairs.d) if closing_only else None
+    only = closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D) if closing_only else None
     f_rep = pair_repulsion(inp, pairs, p, only)
     if p["walls"] and inp.bounds is not None:
         f_rep = f_rep + wall_repulsion(inp, p)

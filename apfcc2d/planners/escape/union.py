@@ -113,17 +113,18 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     return out
 
 
-def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
-                  ) -> np.ndarray:
+def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
+                  D: np.ndarray | None = None) -> np.ndarray:
     """``rep_closing_only``: each pair's weight on its repulsion, 0 for a body the agent
     does not close in on (one passing by or moving away does not deflect it). For a
     partner that plans too the weight is the cosine between the relative velocity and the
     line to it: a 0/1 test flicked on and off every step as two agents passed (each push
     turns the pair from closing to opening), and they zig-zagged past each other. Any other
     body closing in keeps the whole push: against people blind to the robot the cosine
-    cost CrowdNav++ collisions (2 more of its 250 cases, docs/crowdnav.md)."""
+    cost CrowdNav++ collisions (2 more of its 250 cases, docs/crowdnav.md). ``D``: |d|
+    where the caller has it."""
     w = inp.v[i] - inp.body_v[j]
     num = np.einsum("pc,pc->p", w, d)
-    den = np.hypot(w[:, 0], w[:, 1]) * np.hypot(d[:, 0], d[:, 1])
+    den = np.hypot(w[:, 0], w[:, 1]) * (np.hypot(d[:, 0], d[:, 1]) if D is None else D)
     cos = np.maximum(num, 0.0) / np.maximum(den, 1e-300)
     return np.where(body_plans(inp)[j], cos, 1.0 * (num > 0))
