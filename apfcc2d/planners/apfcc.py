@@ -26,10 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
 
+from apfcc2d import fastpath
 from apfcc2d.planners.apfcc_params import APF_PARAMS, APFCC_PARAMS
 from apfcc2d.planners.cones import COINCIDENT, Cones, collision_cones
 from apfcc2d.planners.contract import (
@@ -41,8 +43,13 @@ from apfcc2d.planners.contract import (
 )
 from apfcc2d.planners.escape import arrive_attraction, closing_pairs, union_escape
 from apfcc2d.planners.escape.bounds import wall_gaps
+from apfcc2d.planners.escape.common import body_plans
 from apfcc2d.planners.escape.lead import lead_pairs
 from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
+
+# pairs in a step from which the pair passes run as numba kernels, once numba pays (below,
+# numpy's passes cost little; small worlds never reach it)
+APF_PAIRS = 2048
 
 
 @dataclass
@@ -64,8 +71,34 @@ class ApfTerms:
     pairs: Pairs
 
 
+@cache
+def _kernels() -> tuple | None:
+    """``apf_kernel``'s (seen, repulsion) where ``fastpath`` allows it, else None."""
+    seen = fastpath.kernel("apfcc2d.planners.apf_kernel", "seen")
+    return None if seen is None else (seen, fastpath.kernel("apfcc2d.planners.apf_kernel",
+                                                            "repulsion"))
+
+
+def _fused(inp: PlannerInput) -> tuple | None:
+    """The kernels when numba pays for this step's pairs (site ``"apf"``)."""
+    return _kernels() if fastpath.pays(len(inp.pair_i), APF_PAIRS, "apf") else None
+
+
 def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     """The pairs whose surface gap is within the sensing range, with their directions."""
+    k = _fused(inp)
+    if k is not None:
+        c = np.ascontiguousarray
+        return Pairs(*k[0](inp.pair_i, inp.pair_j, c(inp.q, float), c(inp.body_q, float),
+                             c(inp.radius, float), c(inp.body_r, float), inp.self_body,
+                             sensing_range(p), COINCIDENT))
+    if len(inp.pair_i) >= APF_PAIRS and fastpath.numba_allowed():
+        return fastpath.timed(_seen_numpy, inp, p, site="apf")  # toward numba paying
+    return _seen_numpy(inp, p)
+
+
+def _seen_numpy(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
+    """``seen_pairs`` in numpy."""
     i, j = inp.pair_i, inp.pair_j
     d = inp.body_q[j] - inp.q[i]
     D = np.hypot(d[:, 0], d[:, 1])
@@ -135,8 +168,16 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
     ``closing_only``: repulsion from the bodies the agent closes in on (``closing_pairs``)."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
     pairs = seen_pairs(inp, p)
-    only = closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D) if closing_only else None
-    f_rep = pair_repulsion(inp, pairs, p, only)
+    k = _fused(inp) if p["repulsion"] in ("surface", "center") else None
+    if k is not None:  # the closing weights and the sums in one pass
+        c = np.ascontiguousarray
+        f_rep = k[1](inp.n, pairs.i, pairs.j, pairs.d, pairs.D, pairs.u, c(inp.radius, float),
+                     c(inp.body_r, float), p["repulsion"] == "surface", float(p["eta"]),
+                     float(p["d_rep"]), float(p["eps"]), closing_only, c(inp.v, float),
+                     c(inp.body_v, float), body_plans(inp))
+    else:
+        only = closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D) if closing_only else None
+        f_rep = pair_repulsion(inp, pairs, p, only)
     if p["walls"] and inp.bounds is not None:
         f_rep = f_rep + wall_repulsion(inp, p)
     if p["goal_fade"] is not None:
