@@ -96,12 +96,17 @@ def test_numpys_time_is_charged_in_cpu_time_so_a_busy_machine_does_not_load_numb
     assert fastpath._spent["s"] > 0.3 * work
 
 
-def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeypatch):
+def _fresh(monkeypatch) -> None:
     monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
     monkeypatch.setitem(fastpath._spent, "s", 0.0)
     monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
     monkeypatch.setattr(fastpath, "_sites", {})
     monkeypatch.setattr(fastpath, "_paid", set())
+    monkeypatch.setattr(fastpath, "_chosen", {})
+
+
+def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeypatch):
+    _fresh(monkeypatch)
     for _ in range(100):  # 100 steps of numpy above the floor, twice LOAD_S in all
         fastpath.horizon(25)
         fastpath.charge(fastpath.LOAD_S / 50)
@@ -124,12 +129,7 @@ def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monk
     """A crowd closing in: its recent steps, over the steps left, predict EARLY times the
     saving that pays numba's load, so numba loads before numpy has spent LOAD_S; light
     work, too few steps seen or no steps-left estimate keep the spend rule."""
-    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
-    monkeypatch.setitem(fastpath._spent, "s", 0.0)
-    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
-    monkeypatch.setattr(fastpath, "_sites", {})
-    monkeypatch.setattr(fastpath, "_paid", set())
-    monkeypatch.setattr(fastpath, "_chosen", {})
+    _fresh(monkeypatch)
     per_step = fastpath.LOAD_S / 100  # 10 such steps spend far less than LOAD_S
     for k in range(12):
         fastpath.horizon(1000)
@@ -145,15 +145,6 @@ def test_a_site_whose_recent_steps_predict_a_large_saving_loads_numba_early(monk
     assert not fastpath.pays(10_000, 64, "light")  # alone, a twentieth of that cannot
     fastpath.new_run()
     assert not fastpath.pays(10_000, 64)  # steps left unknown: the spend rule alone
-
-
-def _fresh(monkeypatch) -> None:
-    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
-    monkeypatch.setitem(fastpath._spent, "s", 0.0)
-    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
-    monkeypatch.setattr(fastpath, "_sites", {})
-    monkeypatch.setattr(fastpath, "_paid", set())
-    monkeypatch.setattr(fastpath, "_chosen", {})
 
 
 @pytest.mark.parametrize("sites", [("",), ("", "grid")])
