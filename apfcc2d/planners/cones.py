@@ -50,18 +50,7 @@ def collision_cones(
     d = np.asarray(d, dtype=float)
     w = np.asarray(w, dtype=float)
     R = np.broadcast_to(np.asarray(R, dtype=float), d.shape[:1])
-    D = np.hypot(d[:, 0], d[:, 1])
-    coincident = D <= COINCIDENT
-    safeD = np.where(coincident, 1.0, D)
-    u = -d / safeD[:, None]
-    if coincident.any():
-        fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
-        u[coincident] = fb[coincident]
-    inside = D <= R
-    ratio = np.where(inside, 1.0, R / np.maximum(D, R))  # cos(beta) = sin(half angle)
-    sin_b = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))  # = cos(half angle)
-    right = _rot(u, ratio, sin_b)
-    left = _rot(u, ratio, -sin_b)
+    D, u, inside, ratio, sin_b, right, left = _tangents(d, R, fallback)
     wn = np.hypot(w[:, 0], w[:, 1])
     wd = w[:, 0] * d[:, 0] + w[:, 1] * d[:, 1]
     # angle(w, d) < half-angle  <=>  w.d > |w| D cos(half angle); strict, so the rim is out
@@ -78,3 +67,27 @@ def collision_cones(
     cos_a = np.clip(wd / np.maximum(wn * D, 1e-300), -1.0, 1.0)
     depth = np.where(in_cone, 1.0 - np.arccos(cos_a) / np.maximum(half, 1e-300), 0.0)
     return Cones(inside, in_cone, normal, right, left, ttc, wd > 0.0, depth)
+
+
+def _tangents(d: np.ndarray, R: np.ndarray, fallback: np.ndarray | None) -> tuple:
+    """The cone's geometry that w does not enter: D, u, inside, cos and sin of beta, and
+    the right- and left-hand tangent normals."""
+    D = np.hypot(d[:, 0], d[:, 1])
+    coincident = D <= COINCIDENT
+    safeD = np.where(coincident, 1.0, D)
+    u = -d / safeD[:, None]
+    if coincident.any():
+        fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
+        u[coincident] = fb[coincident]
+    inside = D <= R
+    ratio = np.where(inside, 1.0, R / np.maximum(D, R))  # cos(beta) = sin(half angle)
+    sin_b = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))  # = cos(half angle)
+    return D, u, inside, ratio, sin_b, _rot(u, ratio, sin_b), _rot(u, ratio, -sin_b)
+
+
+def tangent_normals(d: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``collision_cones(d, w, R)``'s right and left, without the tests that need w (the
+    cones a step records for its video)."""
+    d = np.asarray(d, dtype=float)
+    R = np.broadcast_to(np.asarray(R, dtype=float), d.shape[:1])
+    return _tangents(d, R, None)[5:]

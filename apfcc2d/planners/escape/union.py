@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import fastpath
-from apfcc2d.planners.cones import collision_cones
+from apfcc2d.planners.cones import tangent_normals
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.common import body_plans
 from apfcc2d.planners.escape.numpy_path import choose_numpy
@@ -106,10 +106,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
                         n_cones=c.n_cones, n_inside=c.n_inside)
     if c.act.any():  # the cones the chosen velocity still lies in, for the video
         a, jj, R = i[c.act], j[c.act], c.R[c.act]
-        cones = collision_cones(d[c.act], c.v_star[a] - inp.body_v[jj], R)
+        right, left = tangent_normals(d[c.act], R)
         out.cone_i = a
-        out.cone_a = inp.body_q[jj] + R[:, None] * cones.right
-        out.cone_b = inp.body_q[jj] + R[:, None] * cones.left
+        out.cone_a = inp.body_q[jj] + R[:, None] * right
+        out.cone_b = inp.body_q[jj] + R[:, None] * left
     return out
 
 
