@@ -2,6 +2,7 @@
 what the engine and the planners' input make of them."""
 
 import math
+import sys
 
 import cv2
 import numpy as np
@@ -353,3 +354,22 @@ def test_shapes_move_by_their_position_and_bounce_by_their_reach():
     assert box[:, 0].max() <= 10 - math.sqrt(2) + 2 * 0.05 * 2  # turned back by its reach
     assert box[-1, 0] < box[:, 0].max()  # and going back
     assert np.allclose(xs[-1][1], [-5 + 80 * 0.05 - 0.05, -6], atol=0.06)
+
+
+def test_scipys_way_is_kept_and_read_back_without_scipy(monkeypatch, tmp_path):
+    from apfcc2d.world import routes
+
+    w = np.full((4, 4), np.inf)
+    for a, b, length in ((0, 2, 1.0), (0, 3, 1.0), (2, 1, 1.0), (3, 1, 1.0)):  # a tie
+        w[a, b] = w[b, a] = length
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path))
+    dist, pred = routes._scipy_shortest(w)
+    assert len(list(tmp_path.iterdir())) == 1
+    monkeypatch.setitem(sys.modules, "scipy.sparse", None)  # importing it now fails
+    monkeypatch.setitem(sys.modules, "scipy.sparse.csgraph", None)
+    again = routes._scipy_shortest(w)
+    assert again[0].dtype == dist.dtype and again[1].dtype == pred.dtype
+    assert again[0].tobytes() == dist.tobytes() and again[1].tobytes() == pred.tobytes()
+    w[0, 2] = w[2, 0] = 1.5  # another table is not read back: it needs scipy again
+    with pytest.raises(ImportError):
+        routes._scipy_shortest(w)

@@ -17,7 +17,9 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 import threading
 from collections import OrderedDict
 from typing import Any, NamedTuple
@@ -219,13 +221,37 @@ def _shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scipy_shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """scipy's Dijkstra over the edges of ``w``, in the order the routes gave them."""
+    """scipy's Dijkstra over the edges of ``w``, in the order the routes gave them; kept
+    between runs (``kept``) under w's bytes and scipy's version file, so a world whose
+    route ties is loaded again without scipy's import (most of ``door_crowd``'s loading)."""
+    file = kept.name("shortest", _scipy_version(), w.tobytes())
+    k = len(w)
+    data = kept.read(file)
+    if data is not None and len(data) == 12 * k:  # float64 distances, int32 predecessors
+        return (np.frombuffer(data, np.float64, k).copy(),
+                np.frombuffer(data, np.int32, k, 8 * k).copy())
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
     ii, jj = np.nonzero(np.triu(np.isfinite(w), 1))
     graph = coo_matrix((w[ii, jj], (ii, jj)), shape=w.shape).tocsr()
-    return dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if dist.dtype == np.float64 and pred.dtype == np.int32 and dist.shape == pred.shape == (k,):
+        kept.keep(file, dist.tobytes() + pred.tobytes())
+    return dist, pred
+
+
+def _scipy_version() -> bytes:
+    """The text of scipy's ``version.py`` (its version and git revision), found without
+    importing scipy (b"": not found, so nothing read back matches an installed one)."""
+    spec = importlib.util.find_spec("scipy")
+    if spec is None or spec.origin is None:
+        return b""
+    try:
+        with open(os.path.join(os.path.dirname(spec.origin), "version.py"), "rb") as f:
+            return f.read()
+    except OSError:
+        return b""
 
 
 def _merged(start, route: list, gap: float = 0.3) -> list:
