@@ -71,14 +71,16 @@ def _far(gaps: np.ndarray, cand: np.ndarray, p: Mapping[str, Any], dt: float) ->
             and least > c * dt * (1 + 1e-9))
 
 
-def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool
-               ) -> tuple[np.ndarray, np.ndarray]:
+def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard: bool,
+               gaps: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(n, K) urgency and step-guard hits of the candidates against the bounds, which stand
-    (horizon ``horizon_walls``): an escape must not drive the agent into a wall."""
+    (horizon ``horizon_walls``): an escape must not drive the agent into a wall. ``gaps``:
+    ``wall_gaps``' of these agents, if the caller has them (a step asks twice)."""
     if inp.bounds is None or not p["walls"]:
         z = np.zeros(cand.shape[:2])
         return z, z.astype(bool)
-    gaps = wall_gaps(inp)[0]
+    if gaps is None:
+        gaps = wall_gaps(inp)[0]
     if _far(gaps, cand, p, inp.dt if guard else 0.0):
         return np.zeros(cand.shape[:2]), np.zeros(cand.shape[:2], bool)
     toward = toward_walls(cand)  # speed toward each wall
@@ -97,11 +99,11 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     return urg, hit
 
 
-def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool
-             ) -> np.ndarray:
+def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool,
+             gaps: np.ndarray | None = None) -> np.ndarray:
     """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
-    ``threat_only``): they are scored even with no body near."""
+    ``threat_only``): they are scored even with no body near (``gaps``: as ``wall_costs``)."""
     if not p["threat_only"]:  # every agent is scored: the bounds decide nothing here
         return np.ones(inp.n, bool)
-    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard)
+    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard, gaps)
     return (w_urg[:, 0] > 0) | w_hit[:, 0]

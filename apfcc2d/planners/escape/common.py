@@ -251,12 +251,13 @@ def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
     return (u, *rotations(headings))  # rotations of u: no trig per agent
 
 
-def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int
-               ) -> np.ndarray:
+def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int,
+               dirs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
-    evenly from v_apf's direction (``directions``)."""
+    evenly from v_apf's direction (``directions``; ``dirs``: its result, if the caller has
+    it, which ``deviation`` reuses)."""
     n = inp.n
-    u, cos, sin = directions(inp, v_apf, headings)
+    u, cos, sin = directions(inp, v_apf, headings) if dirs is None else dirs
     ct, st = cos[None, :], sin[None, :]
     ux, uy = u[:, 0:1], u[:, 1:2]
     lev = inp.max_speed[:, None] * levels(speeds)[None, :]

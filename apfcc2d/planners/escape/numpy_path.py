@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.planners.contract import PlannerInput
-from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
+from apfcc2d.planners.escape.bounds import wall_costs, wall_gaps, wall_hot
 from apfcc2d.planners.escape.common import (
     TIE,
     Choice,
@@ -237,14 +237,15 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
 
 
 def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
-              p: Mapping[str, Any]) -> np.ndarray:
+              p: Mapping[str, Any], unit: np.ndarray | None = None) -> np.ndarray:
     """(n, K) how far each candidate strays from v_apf: |c - v_apf| with the part across
-    v_apf's direction u (the candidates' own frame) weighted by ``lateral``."""
+    v_apf's direction u (the candidates' own frame; ``unit``: ``directions``' u, if the
+    caller has it) weighted by ``lateral``."""
     cx, cy = cand[..., 0], cand[..., 1]
     ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]
     lat = float(p["lateral"])
     if lat != 1.0:  # along u, and across it weighted
-        u = directions(inp, v_apf, int(p["headings"]))[0]
+        u = directions(inp, v_apf, int(p["headings"]))[0] if unit is None else unit
         ux, uy = u[:, 0:1], u[:, 1:2]
         ex, ey = ex * ux + ey * uy, lat * (ey * ux - ex * uy)
     return np.sqrt(ex * ex + ey * ey)  # np.hypot is several times slower
@@ -282,13 +283,15 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
-                    p: Mapping[str, Any], guard: bool) -> np.ndarray:
-    """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
-    cost = deviation(inp, cand, v_apf, p)
+                    p: Mapping[str, Any], guard: bool, unit: np.ndarray | None = None,
+                    gaps: np.ndarray | None = None) -> np.ndarray:
+    """(n, K) cost of every candidate of the agents that have pairs in ``q`` (``unit``,
+    ``gaps``: ``directions``' u and ``wall_gaps``' gaps of these agents, if known)."""
+    cost = deviation(inp, cand, v_apf, p, unit)
     if float(p["commit"]) != 0.0:
         cost = cost + commitment(inp, cand, v_apf, p)
     walls = inp.bounds is not None and bool(p["walls"])
-    urg, bad = wall_costs(inp, cand, p, guard)
+    urg, bad = wall_costs(inp, cand, p, guard, gaps)
     if len(q.i):
         rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard)
         if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
@@ -347,7 +350,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     n = inp.n
     q = predict(inp, i, j, d, p, v_apf)
     n_cones = n_inside = np.zeros(n, np.int64)
-    hot = wall_hot(inp, v_apf, p, guard)
+    gaps = wall_gaps(inp)[0] if inp.bounds is not None and p["walls"] else None
+    hot = wall_hot(inp, v_apf, p, guard, gaps)
     act = np.zeros(0, bool)
     if len(q.i):
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
@@ -356,8 +360,10 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     if hot.any():
         h = np.flatnonzero(hot)
         sub, qh = _hot_rows(inp, q, hot, h)
-        cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
-        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+        dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
+        cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]), dirs)
+        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
+                                             None if gaps is None else gaps[h]))
         v_star[h] = cand[np.arange(len(h)), best[h]]
         if len(q.i) and best[h].any():  # v_star moved (candidate 0 is v_apf's copy)
             rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
