@@ -142,7 +142,8 @@ def test_route_exists_and_keeps_its_clearance():
     assert length < 2 * 24  # it goes round the trap, not the long way round the world
 
 
-def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_alone():
+def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_alone(
+        monkeypatch):
     from apfcc2d.world import routes
 
     doc = _trap(route="visibility", clearance=0.3)
@@ -150,6 +151,7 @@ def test_agents_of_one_growth_share_one_corner_graph_and_get_the_routes_it_gave_
                        "clearance": 0.3},
                       {"id": "v", "start": [-1, -12], "goal": [-1, 12], "route": "visibility",
                        "clearance": 0.6}]
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", "")  # every route searched: no kept routes
     routes._GRAPHS.clear()
     both = build(doc)
     assert len(routes._GRAPHS) == 2  # two growths (0.5 + 0.3, 0.5 + 0.6), not three agents
@@ -168,6 +170,8 @@ def test_which_corners_see_each_other_is_kept_between_runs_and_read_back_alike(
     routes._GRAPHS.clear()
     fresh = build(doc).agents[0].path
     monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path / "c"))
+    read = routes.kept.read  # whole routes are not read back here: each is searched
+    monkeypatch.setattr(routes.kept, "read", lambda f: None if f.startswith("route-") else read(f))
     tested, made = [], shapely.linestrings
 
     def counting(coords, *a, **k):
@@ -373,3 +377,27 @@ def test_scipys_way_is_kept_and_read_back_without_scipy(monkeypatch, tmp_path):
     w[0, 2] = w[2, 0] = 1.5  # another table is not read back: it needs scipy again
     with pytest.raises(ImportError):
         routes._scipy_shortest(w)
+
+
+def test_a_route_is_kept_between_runs_and_read_back_alike(tmp_path, monkeypatch):
+    from apfcc2d.world import routes
+
+    doc = _trap(route="visibility", clearance=0.3)
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", "")
+    fresh = build(doc).agents[0].path
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path / "c"))
+    searched, search = [], routes._search
+    monkeypatch.setattr(routes, "_search", lambda *a: searched.append(1) or search(*a))
+    assert build(doc).agents[0].path == fresh and build(doc).agents[0].path == fresh
+    assert len(searched) == 1  # searched once, read back the second time
+    (file,) = (tmp_path / "c").glob("route-*")
+    file.write_bytes(b"damaged")  # not float pairs: searched again
+    assert build(doc).agents[0].path == fresh and len(searched) == 2
+    doc["agents"][0]["clearance"] = 0.31  # another clearance: another route, searched
+    assert build(doc).agents[0].path != fresh and len(searched) == 3
+    walled = _trap(route="visibility", clearance=0.2)
+    walled["obstacles"].append({"id": "block", "shape": "polyline", "radius": 0.5,
+                                "points": [[-15, 8], [15, 8]]})
+    for _ in range(2):  # no route is kept too, and refused alike
+        assert refused(walled) == "agents[0].route: no route from start to goal with clearance 0.2"
+    assert len(searched) == 4

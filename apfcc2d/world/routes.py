@@ -22,6 +22,7 @@ import math
 import os
 import threading
 from collections import OrderedDict
+from functools import cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -144,7 +145,35 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     """The shortest route from start to goal keeping radius + clearance from every static
     geometry and from the bounds: the points after the start (the goal last), or None when
     there is none. A start or goal closer than that to the geometry is still allowed
-    to leave or reach it by a straight first or last leg (at the gap it has)."""
+    to leave or reach it by a straight first or last leg (at the gap it has). Kept between
+    runs (``kept``) under every byte it depends on: a route world loaded again skips the
+    search (its lines' tests, Dijkstra, the corners' centring)."""
+    import shapely
+
+    file = kept.name("route", _module_text(), shapely.geos_version_string.encode(),
+                     shapely.__version__.encode(), np.__version__.encode(), _scipy_version(),
+                     *(np.asarray(v, float).tobytes() for v in (start, goal, radius, clearance)),
+                     b"" if bounds is None else np.asarray(bounds, float).tobytes(),
+                     *(shapely.to_wkb(g) for g in geoms))
+    data = kept.read(file)
+    if data is not None and len(data) % 16 == 0:  # float64 pairs; empty: no route
+        return [tuple(p) for p in np.frombuffer(data, np.float64).reshape(-1, 2).tolist()] \
+            if data else None
+    route = _search(start, goal, geoms, bounds, radius, clearance)
+    kept.keep(file, b"" if route is None else np.array(route, np.float64).tobytes())
+    return route
+
+
+@cache
+def _module_text() -> bytes:
+    """This module's text: a change to the search is a new kept file."""
+    with open(__file__, "rb") as f:
+        return f.read()
+
+
+def _search(start, goal, geoms: list, bounds, radius: float, clearance: float
+            ) -> list[tuple[float, float]] | None:
+    """``visibility_route``'s search itself."""
     grow = radius + clearance
     g = _graph(geoms, bounds, grow)
     pts = np.concatenate([np.array([start, goal], float), g.corners])
