@@ -17,9 +17,12 @@ polygon contains the true grown disc: a line outside it keeps at least radius + 
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 import threading
 from collections import OrderedDict
+from functools import cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -142,7 +145,35 @@ def visibility_route(start, goal, geoms: list, bounds, radius: float,
     """The shortest route from start to goal keeping radius + clearance from every static
     geometry and from the bounds: the points after the start (the goal last), or None when
     there is none. A start or goal closer than that to the geometry is still allowed
-    to leave or reach it by a straight first or last leg (at the gap it has)."""
+    to leave or reach it by a straight first or last leg (at the gap it has). Kept between
+    runs (``kept``) under every byte it depends on: a route world loaded again skips the
+    search (its lines' tests, Dijkstra, the corners' centring)."""
+    import shapely
+
+    file = kept.name("route", _module_text(), shapely.geos_version_string.encode(),
+                     shapely.__version__.encode(), np.__version__.encode(), _scipy_version(),
+                     *(np.asarray(v, float).tobytes() for v in (start, goal, radius, clearance)),
+                     b"" if bounds is None else np.asarray(bounds, float).tobytes(),
+                     *(shapely.to_wkb(g) for g in geoms))
+    data = kept.read(file)
+    if data is not None and len(data) % 16 == 0:  # float64 pairs; empty: no route
+        return [tuple(p) for p in np.frombuffer(data, np.float64).reshape(-1, 2).tolist()] \
+            if data else None
+    route = _search(start, goal, geoms, bounds, radius, clearance)
+    kept.keep(file, b"" if route is None else np.array(route, np.float64).tobytes())
+    return route
+
+
+@cache
+def _module_text() -> bytes:
+    """This module's text: a change to the search is a new kept file."""
+    with open(__file__, "rb") as f:
+        return f.read()
+
+
+def _search(start, goal, geoms: list, bounds, radius: float, clearance: float
+            ) -> list[tuple[float, float]] | None:
+    """``visibility_route``'s search itself."""
     grow = radius + clearance
     g = _graph(geoms, bounds, grow)
     pts = np.concatenate([np.array([start, goal], float), g.corners])
@@ -219,13 +250,37 @@ def _shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scipy_shortest(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """scipy's Dijkstra over the edges of ``w``, in the order the routes gave them."""
+    """scipy's Dijkstra over the edges of ``w``, in the order the routes gave them; kept
+    between runs (``kept``) under w's bytes and scipy's version file, so a world whose
+    route ties is loaded again without scipy's import (most of ``door_crowd``'s loading)."""
+    file = kept.name("shortest", _scipy_version(), w.tobytes())
+    k = len(w)
+    data = kept.read(file)
+    if data is not None and len(data) == 12 * k:  # float64 distances, int32 predecessors
+        return (np.frombuffer(data, np.float64, k).copy(),
+                np.frombuffer(data, np.int32, k, 8 * k).copy())
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
     ii, jj = np.nonzero(np.triu(np.isfinite(w), 1))
     graph = coo_matrix((w[ii, jj], (ii, jj)), shape=w.shape).tocsr()
-    return dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if dist.dtype == np.float64 and pred.dtype == np.int32 and dist.shape == pred.shape == (k,):
+        kept.keep(file, dist.tobytes() + pred.tobytes())
+    return dist, pred
+
+
+def _scipy_version() -> bytes:
+    """The text of scipy's ``version.py`` (its version and git revision), found without
+    importing scipy (b"": not found, so nothing read back matches an installed one)."""
+    spec = importlib.util.find_spec("scipy")
+    if spec is None or spec.origin is None:
+        return b""
+    try:
+        with open(os.path.join(os.path.dirname(spec.origin), "version.py"), "rb") as f:
+            return f.read()
+    except OSError:
+        return b""
 
 
 def _merged(start, route: list, gap: float = 0.3) -> list:
