@@ -71,6 +71,7 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
                                                     for name in ("jam", "crowd")]
 CASES += [("crowdnav_circle", {"lead": 1.25}), ("turnstile", {})]  # lead and sweep discs
 CASES += [("crowd", {"threat_only": False})]  # every agent scored, walls or not
+CASES += [("crowdnav_circle", {"lane": 1.25, "w_lane": 2.0}), ("crowd", {"lane": 1.25})]
 
 
 @pytest.mark.parametrize(("name", "params"), CASES,

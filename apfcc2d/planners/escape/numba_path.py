@@ -44,6 +44,7 @@ from apfcc2d.planners.escape.common import (
     hot_input,
     partner_course,
 )
+from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
 from apfcc2d.planners.escape.numpy_path import SIDE, goal_unit
 
@@ -140,11 +141,12 @@ def _base(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: f
 @nb.njit(cache=True)
 def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: np.ndarray,
           lo: int, up: int, pf: np.ndarray, wu: float, wb: bool, cfg: np.ndarray,
-          col: np.ndarray) -> tuple[float, bool]:
+          col: np.ndarray, ex: float) -> tuple[float, bool]:
     """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own: its
     velocity and goal unit), as ``escape.candidate_costs`` scores it; (INF, True) if it
     fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
-    guard), lateral, commit, partners by max (``ttc_aggregate_partner``)."""
+    guard), lateral, commit, partners by max (``ttc_aggregate_partner``); ex: its cost
+    of the persons' paths ahead (``escape.lanes``, added to the base as numpy adds it)."""
     w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
     pmax = use_sum and cfg[7] > 0
     if wb:
@@ -170,7 +172,7 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     if pmax and m > 0:
         agg = agg + mx
     return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
-            + w * _merged(wu, agg, use_sum, walls)), False
+            + ex + w * _merged(wu, agg, use_sum, walls)), False
 
 
 @nb.njit(cache=True)
@@ -252,14 +254,14 @@ def _to_max(row: np.ndarray, mx: np.ndarray, kc: int) -> None:
 
 
 @nb.njit(cache=True)
-def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, wu, wb, cfg, col) -> float:
+def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, wu, wb, cfg, col, ex) -> float:
     """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
     guard (INF if neither does): every candidate farther than that from v_apf can be
     skipped."""
     T = INF
     for k in range(2):
         c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, own, lo, up, pf, wu[k], wb[k], cfg,
-                       col)
+                       col, ex[k])
         if not bad:
             T = min(T, c)
     return T
@@ -303,7 +305,7 @@ def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: fl
 
 @nb.njit(cache=True)
 def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg,
-                 act, best, out) -> None:
+                 act, best, out, ex) -> None:
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
@@ -323,8 +325,10 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
         lo, up = ptr[a], ptr[a + 1]
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
                     base, cfg[5], own[c], cfg[6])
+        for k in range(K):  # the persons' paths ahead (0 without: the same bits)
+            base[k] = base[k] + ex[c, k]
         T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, wu[c], wb[c], cfg,
-                   col) + TIE
+                   col, ex[c]) + TIE
         kc = 0
         for k in range(K):
             if base[k] + w * wu[c, k] <= T:
@@ -349,18 +353,19 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
 
 
 @nb.njit(cache=True, parallel=True)
-def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts):
+def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts, ex):
     """Per hot agent (c-th of ``hot``): its candidates, those that can still win
     (``_bound``) scored against all its pairs at once, the first within TIE of the least
     cost, and ``act``: its pairs whose cone the chosen velocity still lies in. Agents are
-    independent: runs of them go to numba's threads (the same bits on any number)."""
+    independent: runs of them go to numba's threads (the same bits on any number). ex:
+    (hot, K) the candidates' costs of the persons' paths ahead (``escape.lanes``)."""
     n = len(hot)
     best = np.zeros(n, np.int64)
     out = np.empty((n, 2))
     parts = min(n, parts)
     for t in nb.prange(parts):
         _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, own, unit, ms, ct,
-                     st, speeds, pf, wu, wb, cfg, act, best, out)
+                     st, speeds, pf, wu, wb, cfg, act, best, out, ex)
     return best, out
 
 
@@ -518,7 +523,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     in_cone, threat = threats(i, v_apf, pf, aware, dt)
     n_cones = np.bincount(i[in_cone], minlength=n)
     n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
-    hot = wall_hot(inp, v_apf, p, guard)
+    lanes = lane_pairs(inp, i, j, d, p)
+    hot = wall_hot(inp, v_apf, p, guard) | lane_hot(v_apf, lanes, n, p)
     hot[i[threat]] = True
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if not hot.any():
@@ -528,10 +534,13 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     heads, speeds = int(p["headings"]), int(p["speeds"])
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
+    cand = candidates(sub, v_apf[h], heads, speeds) if walls or lanes is not None else None
     if walls:
-        wu, wb = wall_costs(sub, candidates(sub, v_apf[h], heads, speeds), p, guard)
+        wu, wb = wall_costs(sub, cand, p, guard)
     else:
         wu, wb = np.zeros((len(h), K)), np.zeros((len(h), K), bool)
+    lh = hot_lanes(lanes, hot)
+    ex = np.zeros((len(h), K)) if lh is None else lane_costs(cand, lh, len(h), p)
     unit, ct, st = directions(sub, v_apf[h], heads)
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
@@ -543,5 +552,5 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                                      float), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
-                                 in_cone, 4 * nb.get_num_threads())
+                                 in_cone, 4 * nb.get_num_threads(), ex)
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)

@@ -22,6 +22,7 @@ from apfcc2d.planners.escape.common import (
     predict,
     scratch,
 )
+from apfcc2d.planners.escape.lanes import Lanes, hot_lanes, lane_costs, lane_hot, lane_pairs
 
 
 def _entry_rate(a, b, k: PairColumns, tmp: np.ndarray) -> np.ndarray:
@@ -282,11 +283,15 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
-                    p: Mapping[str, Any], guard: bool) -> np.ndarray:
-    """(n, K) cost of every candidate of the agents that have pairs in ``q``."""
+                    p: Mapping[str, Any], guard: bool, lanes: Lanes | None = None
+                    ) -> np.ndarray:
+    """(n, K) cost of every candidate of the agents that have pairs in ``q`` (and in
+    the persons' paths ahead ``lanes``, rows those agents')."""
     cost = deviation(inp, cand, v_apf, p)
     if float(p["commit"]) != 0.0:
         cost = cost + commitment(inp, cand, v_apf, p)
+    if lanes is not None:
+        cost = cost + lane_costs(cand, lanes, inp.n, p)
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard)
     if len(q.i):
@@ -347,7 +352,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     n = inp.n
     q = predict(inp, i, j, d, p, v_apf)
     n_cones = n_inside = np.zeros(n, np.int64)
-    hot = wall_hot(inp, v_apf, p, guard)
+    lanes = lane_pairs(inp, i, j, d, p)
+    hot = wall_hot(inp, v_apf, p, guard) | lane_hot(v_apf, lanes, n, p)
     act = np.zeros(0, bool)
     if len(q.i):
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
@@ -357,7 +363,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         h = np.flatnonzero(hot)
         sub, qh = _hot_rows(inp, q, hot, h)
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]))
-        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard))
+        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard,
+                                             hot_lanes(lanes, hot)))
         v_star[h] = cand[np.arange(len(h)), best[h]]
         if len(q.i) and best[h].any():  # v_star moved (candidate 0 is v_apf's copy)
             rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
