@@ -169,7 +169,8 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
 def test_union_escape_matches_its_scalar_reference(seed, variant):
     """escape="union" (the default) against reference.union_agent, candidate by candidate."""
     info = get_planner("apfcc")
-    p = {k: v.default for k, v in info.params.items()} | variant
+    # the reference does not model ``lane`` (tests/test_lanes.py checks it)
+    p = {k: v.default for k, v in info.params.items()} | {"lane": None} | variant
     rng = np.random.default_rng(100 + seed)
     inp = _random_scene(rng, 12, 10, spread=6.0)
     inp.bounds = np.array([[-8.0, -8.0], [8.0, 8.0]])

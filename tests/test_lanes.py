@@ -61,6 +61,7 @@ def test_only_walking_persons_have_a_lane() -> None:
     assert lanes_of(crossing(plans=True), p) is None  # another agent shares the avoidance
     assert lanes_of(crossing(person_v=(0.0, 0.1)), p) is None  # standing
     assert lanes_of(crossing(), params(lane=None)) is None  # off
+    assert lanes_of(crossing(), params(w_lane=0.0)) is None
 
 
 def test_passing_behind_costs_less_than_just_in_front() -> None:
@@ -80,7 +81,7 @@ def test_lane_turns_the_robot_out_of_a_walkers_path() -> None:
     planner = get_planner("apfcc").fn
     inp = crossing()
     inp.body_q = np.array([[0.0, 0.0], [2.0, -3.5]])
-    off = planner(inp, params())
+    off = planner(inp, params(lane=None))
     on = planner(inp, params(lane=1.25))
     assert np.allclose(off.command[0] / np.hypot(*off.command[0]), [1.0, 0.0], atol=1e-6)
     lanes = lanes_of(inp, params(lane=1.25))
