@@ -34,10 +34,10 @@ def test_a_partner_under_way_past_the_agent_grows_no_disc():
 
 def test_a_partner_held_up_keeps_part_of_its_growth():
     """The same course at half the speed: it may speed up or turn as soon as it can, so
-    its disc grows by the half of margin_growth_partner its course does not vouch for."""
+    its disc grows by the half of margin_growth its course does not vouch for."""
     inp, pred = _pair([-0.5, 0.0])
     assert partner_course(inp, np.array([0]), np.array([1])) == pytest.approx([0.5])
-    assert pred.growth[0] == pytest.approx(0.5 * P["margin_growth_partner"])
+    assert pred.growth[0] == pytest.approx(0.5 * P["margin_growth"])
 
 
 def test_standing_partners_in_a_jam_keep_their_whole_growth():
@@ -51,4 +51,4 @@ def test_standing_partners_in_a_jam_keep_their_whole_growth():
                        pair_i=np.array([0, 1]), pair_j=np.array([1, 0]),
                        self_body=np.arange(2), dt=0.1)
     pred = predict(inp, inp.pair_i, inp.pair_j, q[[1, 0]] - q, P, np.zeros((2, 2)))
-    assert pred.growth == pytest.approx([P["margin_growth_partner"]] * 2)
+    assert pred.growth == pytest.approx([P["margin_growth"]] * 2)

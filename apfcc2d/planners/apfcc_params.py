@@ -97,13 +97,10 @@ UNION_PARAMS: dict[str, Param] = {
         "sensing the partners' estimated velocities break that trust and dense rings "
         "touch (circle_32 in tools/seed_robustness.py --sensing noisy). People blind to "
         "the robot always keep the sum: crowded directions cost more"),
-    "margin_growth": Param(0.05, _NONNEG, "union: m/s by which a moving body's enlarged disc "
-                           "grows per second of look-ahead (it may change its velocity); a "
-                           "walking person's path ahead is also kept clear by ``lane``, so "
-                           "0.05 (0.1 before ``lane``; a partner keeps "
-                           "``margin_growth_partner``'s 0.1)"),
+    "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
+                           "grows per second of look-ahead (it may change its velocity)"),
     "margin_growth_partner": Param(
-        0.1, {"type": ["number", "null"], "minimum": 0},
+        None, {"type": ["number", "null"], "minimum": 0},
         "union: ``margin_growth`` for a partner that plans too (``reciprocal``), whose change "
         "of course is the half of the avoidance it shares (the step guard keeps both to "
         "their half of the gap whatever it does). 0 lifts navground's Corridor, where "
@@ -162,11 +159,11 @@ UNION_PARAMS: dict[str, Param] = {
                         "union: discs along each person's path ahead (``lead``)"),
     "lead_radius": Param(0.3, _POS, "union: radius (m) of the ``lead`` discs (CrowdNav++'s "
                          "0.3 m intrusion radius)"),
-    "lane": Param(1.25, {"type": ["number", "null"], "exclusiveMinimum": 0},
+    "lane": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                   "union: seconds of a walking person's path ahead (from it to q + v lane) "
                   "that a candidate pays for standing in (``escape.lanes``): CrowdNav++'s "
-                  "intrusion zone looks 1.25 s ahead; only bodies that do not plan and walk "
-                  "(people), never partners; null: off"),
+                  "intrusion zone looks 1.25 s ahead, e.g. 1.25; only bodies that do not plan and "
+                  "walk (people), never partners; null (the default): off"),
     "w_lane": Param(0.75, _NONNEG, "union, with ``lane``: the cost (m/s, the deviation's "
                     "scale) per second that a candidate keeps the agent in one person's path "
                     "ahead within ``lane_horizon``: a bounded cost, so it chooses between "
