@@ -22,6 +22,7 @@ from apfcc2d.planners.escape.common import (
     predict,
     scratch,
 )
+from apfcc2d.planners.escape.lanes import Lanes, hot_lanes, lane_costs, lane_hot, lane_pairs
 
 
 def _entry_rate(a, b, k: PairColumns, tmp: np.ndarray) -> np.ndarray:
@@ -284,12 +285,16 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool, unit: np.ndarray | None = None,
-                    gaps: np.ndarray | None = None) -> np.ndarray:
-    """(n, K) cost of every candidate of the agents that have pairs in ``q`` (``unit``,
-    ``gaps``: ``directions``' u and ``wall_gaps``' gaps of these agents, if known)."""
+                    gaps: np.ndarray | None = None, lanes: Lanes | None = None
+                    ) -> np.ndarray:
+    """(n, K) cost of every candidate of the agents that have pairs in ``q`` (and in
+    the persons' paths ahead ``lanes``, rows those agents'; ``unit``, ``gaps``:
+    ``directions``' u and ``wall_gaps``' gaps of these agents, if known)."""
     cost = deviation(inp, cand, v_apf, p, unit)
     if float(p["commit"]) != 0.0:
         cost = cost + commitment(inp, cand, v_apf, p)
+    if lanes is not None:
+        cost = cost + lane_costs(cand, lanes, inp.n, p)
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard, gaps)
     if len(q.i):
@@ -351,7 +356,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     q = predict(inp, i, j, d, p, v_apf)
     n_cones = n_inside = np.zeros(n, np.int64)
     gaps = wall_gaps(inp)[0] if inp.bounds is not None and p["walls"] else None
-    hot = wall_hot(inp, v_apf, p, guard, gaps)
+    lanes = lane_pairs(inp, i, j, d, p)
+    hot = wall_hot(inp, v_apf, p, guard, gaps) | lane_hot(v_apf, lanes, n, p)
     act = np.zeros(0, bool)
     if len(q.i):
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
@@ -363,7 +369,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]), dirs)
         best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
-                                             None if gaps is None else gaps[h]))
+                                             None if gaps is None else gaps[h],
+                                             hot_lanes(lanes, hot)))
         v_star[h] = cand[np.arange(len(h)), best[h]]
         if len(q.i) and best[h].any():  # v_star moved (candidate 0 is v_apf's copy)
             rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
