@@ -121,6 +121,14 @@ UNION_PARAMS: dict[str, Param] = {
         "packed jam cost nothing and RVO2's Circle-250 stood for good). "
         "In navground's 3 m Corridor the oncoming lanes' grown discs then no longer fill "
         "the width; false: every partner's disc grows"),
+    "partner_side": Param(
+        0.3, _NONNEG,
+        "union: m/s by which a partner's (``reciprocal``) velocity-obstacle apex moves along "
+        "the left normal of the line to it, so the relative motion is predicted to lean to "
+        "the agent's right: passing on the right costs less than passing on the left. The "
+        "partner adds the opposite vector along the opposite line, so both predict the "
+        "same motion (a side convention, as RVO's and navground's HL agents keep in "
+        "effect): oncoming lanes form and a ring turns one way; 0: off"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

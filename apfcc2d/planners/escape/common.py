@@ -171,10 +171,31 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, inp.v[i] - vb, D2, R, g, horizon))
         g = np.where(recip, g * fade, g)
-    return Prediction(i, d, scale, vb + np.where(recip[:, None], inp.v[i], 0.0),
-                      touch, standing, parked, horizon,
+    offset = vb + np.where(recip[:, None], inp.v[i], 0.0)
+    if float(p["partner_side"]) != 0.0:
+        offset = offset + side_shift(d, D, inp.v[i] - vb, R, recip, float(p["partner_side"]))
+    return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g)
+
+
+def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray,
+               recip: np.ndarray, side: float) -> np.ndarray:
+    """``partner_side``: (p, 2) added to a partner's apex offset, along the left normal of
+    the line d to it, so the predicted relative velocity leans to the agent's right and
+    passing on the right costs less than passing on the left. The partner, seeing the
+    agent along -d, adds the opposite vector: both predict the same relative motion, so
+    the one convention holds for any geometry without a word between them. The shift is
+    ``side`` m/s times (1 - m / R) clipped to [0, 1], m the signed miss (right positive)
+    of the pair's present relative velocity w0 (the same for both): whole for a pair on
+    a collision course or passing left, none once the present course passes right
+    clear of the disc R, so the lean chooses the side but eats no clearance."""
+    a0 = w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1]
+    sa = np.sqrt(a0)
+    m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.where(a0 > 0, sa, 1.0)
+    f = np.minimum(1.0, np.maximum(0.0, 1.0 - m / R))
+    k = side * f / np.maximum(D, 1e-12)
+    return np.where(recip[:, None], np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1), 0.0)
 
 
 def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
