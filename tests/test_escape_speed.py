@@ -31,7 +31,8 @@ VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth
             {"horizon_standing": None, "block": 7}, {"guard_reciprocal": "predicted"},
             {"lateral": 1.0, "w_partner": 1.0, "horizon_walls": None}, {"commit": 0.0},
             {"commit": 1.5, "margin_growth_partner": 0.2}, {"ttc_aggregate_partner": "max"},
-            {"partner_growth_fade": False}]
+            {"partner_growth_fade": False}, {"partner_side": 0.0},
+            {"partner_side": 0.6, "partner_side_time": 0.5}]
 
 
 def packed(n: int = 120) -> dict:

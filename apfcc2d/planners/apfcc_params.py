@@ -123,12 +123,21 @@ UNION_PARAMS: dict[str, Param] = {
         "the width; false: every partner's disc grows"),
     "partner_side": Param(
         0.3, _NONNEG,
-        "union: m/s by which a partner's (``reciprocal``) velocity-obstacle apex moves along "
-        "the left normal of the line to it, so the relative motion is predicted to lean to "
-        "the agent's right: passing on the right costs less than passing on the left. The "
-        "partner adds the opposite vector along the opposite line, so both predict the "
-        "same motion (a side convention, as RVO's and navground's HL agents keep in "
-        "effect): oncoming lanes form and a ring turns one way; 0: off"),
+        "union: a side convention among partners (``reciprocal``): m/s by which a "
+        "partner's velocity-obstacle apex moves along the left normal of the line to it, so "
+        "the relative motion is predicted to lean to the agent's right and passing on the "
+        "right costs less than on the left. The partner adds the opposite vector, so both "
+        "predict the same motion (as RVO's and navground's HL agents in effect keep right): "
+        "oncoming lanes form and a ring turns one way rather than jamming. Whole for a pair "
+        "meeting head-on (times cos^2 of the angle between the relative velocity and the "
+        "line to the partner) and fading as contact nears (``partner_side_time``); people "
+        "blind to the robot are not partners and are left alone; 0: off"),
+    "partner_side_time": Param(
+        2.0, _POS,
+        "union: seconds to the partner's disc (at the present closing speed) under which "
+        "``partner_side``'s lean fades linearly to 0: the side is chosen early, and near "
+        "contact the prediction is the plain one (with the lean kept whole to contact, "
+        "noisy sensing touched)"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

@@ -173,27 +173,32 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         g = np.where(recip, g * fade, g)
     offset = vb + np.where(recip[:, None], inp.v[i], 0.0)
     if float(p["partner_side"]) != 0.0:
-        offset = offset + side_shift(d, D, inp.v[i] - vb, R, recip, float(p["partner_side"]))
+        offset = offset + side_shift(d, D, inp.v[i] - vb, R, recip, float(p["partner_side"]),
+                                     float(p["partner_side_time"]))
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g)
 
 
 def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray,
-               recip: np.ndarray, side: float) -> np.ndarray:
+               recip: np.ndarray, side: float, lead: float) -> np.ndarray:
     """``partner_side``: (p, 2) added to a partner's apex offset, along the left normal of
     the line d to it, so the predicted relative velocity leans to the agent's right and
     passing on the right costs less than passing on the left. The partner, seeing the
-    agent along -d, adds the opposite vector: both predict the same relative motion, so
-    the one convention holds for any geometry without a word between them. The shift is
-    ``side`` m/s times (1 - m / R) clipped to [0, 1], m the signed miss (right positive)
-    of the pair's present relative velocity w0 (the same for both): whole for a pair on
-    a collision course or passing left, none once the present course passes right
-    clear of the disc R, so the lean chooses the side but eats no clearance."""
-    a0 = w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1]
-    sa = np.sqrt(a0)
-    m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.where(a0 > 0, sa, 1.0)
-    f = np.minimum(1.0, np.maximum(0.0, 1.0 - m / R))
+    agent along -d with the opposite relative velocity, adds the opposite vector: both
+    predict the same relative motion, so the convention holds without a word between
+    them. The shift is ``side`` m/s times cos^2 of the angle between the pair's present
+    relative velocity w0 and d (a convention for pairs meeting head-on: a crossing pair's
+    sides are set by the geometry), times min(1, t / ``partner_side_time``), t the time
+    until the disc R at the present closing speed (the side is chosen early; near
+    contact the prediction is the plain one, so the lean eats no clearance there); 0 for
+    a pair not closing in. Exact sensing lets it lean nearer, but with estimated
+    velocities that touched (tools/seed_robustness.py --sensing noisy)."""
+    b0 = d[:, 0] * w0[:, 0] + d[:, 1] * w0[:, 1]
+    sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
+    tg = np.maximum(D - R, 0.0) * D / np.where(b0 > 0, b0, 1.0)
+    cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
+    f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
     k = side * f / np.maximum(D, 1e-12)
     return np.where(recip[:, None], np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1), 0.0)
 

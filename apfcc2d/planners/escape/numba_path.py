@@ -387,7 +387,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
     (``w_partner`` for a partner, else 1); keep: per pair, ``common.partner_course``.
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
-    ``partner_side``."""
+    ``partner_side`` and ``partner_side_time``."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side = cfg[10] > 0, cfg[11]
@@ -410,9 +410,12 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
         row[2] = vby + (v[a, 1] if recip else 0.0)
         if side != 0.0:  # ``common.side_shift``
             w0x, w0y = v[a, 0] - vbx, v[a, 1] - vby
-            a0 = w0x * w0x + w0y * w0y
-            m = (d[r, 1] * w0x - d[r, 0] * w0y) / (math.sqrt(a0) if a0 > 0 else 1.0)
-            k = side * min(1.0, max(0.0, 1.0 - m / R)) / max(D, 1e-12)
+            b0 = d[r, 0] * w0x + d[r, 1] * w0y
+            sa = np.sqrt(w0x * w0x + w0y * w0y)
+            tg = max(D - R, 0.0) * D / (b0 if b0 > 0 else 1.0)
+            cos = max(b0, 0.0) / max(sa * D, 1e-12)
+            f = (min(1.0, tg / cfg[12]) if b0 > 0 else 1.0) * cos * cos
+            k = side * f / max(D, 1e-12)
             row[1] = row[1] + (-d[r, 1] * k if recip else 0.0)
             row[2] = row[2] + (d[r, 0] * k if recip else 0.0)
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
@@ -495,7 +498,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
                     float(p["margin_growth"] if p["margin_growth_partner"] is None
                           else p["margin_growth_partner"]), bool(p["partner_growth_fade"]),
-                    float(p["partner_side"])],
+                    float(p["partner_side"]), float(p["partner_side_time"])],
                    float)
     c = np.ascontiguousarray
     keep = (partner_course(inp, i, j) if p["partner_growth_fade"] else np.zeros(len(i)))
