@@ -172,16 +172,17 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         fade = 1.0 - keep * (1.0 - growth_share(d, inp.v[i] - vb, D2, R, g, horizon))
         g = np.where(recip, g * fade, g)
     offset = vb + np.where(recip[:, None], inp.v[i], 0.0)
-    if float(p["partner_side"]) != 0.0:
-        offset = offset + side_shift(d, D, inp.v[i] - vb, R, recip, float(p["partner_side"]),
-                                     float(p["partner_side_time"]))
+    if float(p["partner_side"]) != 0.0 and recip.any():  # partners only: others' bits kept
+        lean = side_shift(d, D, inp.v[i] - vb, R, float(p["partner_side"]),
+                          float(p["partner_side_time"]))
+        offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g)
 
 
-def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray,
-               recip: np.ndarray, side: float, lead: float) -> np.ndarray:
+def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side: float,
+               lead: float) -> np.ndarray:
     """``partner_side``: (p, 2) added to a partner's apex offset, along the left normal of
     the line d to it, so the predicted relative velocity leans to the agent's right and
     passing on the right costs less than passing on the left. The partner, seeing the
@@ -200,7 +201,7 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray,
     cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
     f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
     k = side * f / np.maximum(D, 1e-12)
-    return np.where(recip[:, None], np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1), 0.0)
+    return np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1)
 
 
 def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:

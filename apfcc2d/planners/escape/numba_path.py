@@ -408,7 +408,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
         row[0] = 2.0 if recip else 1.0
         row[1] = vbx + (v[a, 0] if recip else 0.0)
         row[2] = vby + (v[a, 1] if recip else 0.0)
-        if side != 0.0:  # ``common.side_shift``
+        if side != 0.0 and recip:  # ``common.side_shift``
             w0x, w0y = v[a, 0] - vbx, v[a, 1] - vby
             b0 = d[r, 0] * w0x + d[r, 1] * w0y
             sa = np.sqrt(w0x * w0x + w0y * w0y)
@@ -416,8 +416,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
             cos = max(b0, 0.0) / max(sa * D, 1e-12)
             f = (min(1.0, tg / cfg[12]) if b0 > 0 else 1.0) * cos * cos
             k = side * f / max(D, 1e-12)
-            row[1] = row[1] + (-d[r, 1] * k if recip else 0.0)
-            row[2] = row[2] + (d[r, 0] * k if recip else 0.0)
+            row[1] = row[1] + -d[r, 1] * k
+            row[2] = row[2] + d[r, 0] * k
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
         row[8] = touch ** 2
         row[9] = 0.0 if parked else (gp if recip else growth)
