@@ -113,6 +113,7 @@ def test_a_partners_urgency_counts_w_partner_of_a_blind_bodys():
 
     p = {k: v.default for k, v in APFCC_PARAMS.items()}
     p["margin_growth_partner"] = None  # both discs grow alike: only w_partner differs
+    p["partner_side"] = 0.0  # nor a partner's lean to the right
     q = np.array([[0.0, 0.0]])
     body_q = np.array([[0.0, 0.0], [4.0, 0.0]])
     body_v = np.array([[1.0, 0.0], [-1.0, 0.0]])

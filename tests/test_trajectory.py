@@ -1,6 +1,8 @@
 """trajectory.parquet and steps.parquet: the CSV's numbers, in row groups, valid after an
 interruption; the cones and contacts each step had."""
 
+import json
+
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -133,7 +135,10 @@ class Cones:
 def test_steps_file_holds_each_steps_contacts_and_cones(tmp_path):
     from apfcc2d.recording.recorders import StepInfo
 
-    world = load(WORLDS / "crossing.json")
+    doc = json.loads((WORLDS / "crossing.json").read_text())
+    # without the keep-right lean, whose choices leave every cone in crossing
+    doc["planner"] = {**doc.get("planner", {"type": "apfcc"}), "partner_side": 0.0}
+    world = build(doc)
     live, rec = Cones(), StepInfo(tmp_path)
     run(world, tmp_path, recorders=[rec, live])
     got = list(iter_step_info(tmp_path / "steps.parquet"))
