@@ -39,7 +39,7 @@ from bench_cli import run_cli, world  # noqa: E402
 PAGE, RAW = ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "benchmarks_paid.json"
 START, END = "<!-- paid -->", "<!-- /paid -->"
 PLACE = "<!-- paid tables: python tools/bench_paid.py --write puts them here -->"
-HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba")
+HEAVY = ("matplotlib", "pyarrow", "shapely", "scipy", "numba", "cv2")
 SMALL = 16  # agents: the small worlds of target 2
 CAPS = {250: 2000.0, 1000: 4000.0}
 
@@ -259,7 +259,8 @@ def summary(r: dict) -> list[str]:
                          f"({w / ring['pyrvo_s']:.2f}) | <= 1.00 (one thread) | "
                          f"{yes(w <= ring['pyrvo_s']) if key == 'one' else '-'} |")
     f = c["free"]
-    lines.append(f"| Circle-{f['n']} per step in free flow, recording on, one thread | "
+    lines.append(f"| Circle-{f['n']} per step in free flow (the whole run's first {T_FREE:g} s), "
+                 "recording on, one thread | "
                  f"{f['one_ms']:.2f} ms against pyrvo's {f['pyrvo_ms']:.2f} "
                  f"({f['one_ms'] / f['pyrvo_ms']:.2f}; default threads {f['default_ms']:.2f}) "
                  f"| <= 1.00 | {yes(f['one_ms'] <= f['pyrvo_ms'])} |")
