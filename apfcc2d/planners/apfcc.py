@@ -61,7 +61,7 @@ class Pairs:
     d: np.ndarray  # (p, 2) agent centre -> body centre
     u: np.ndarray  # (p, 2) unit push away from the body
     fallback: np.ndarray  # (p, 2) fixed, antisymmetric direction for coincident centres
-    D: np.ndarray | None = None  # (p,) |d| (np.hypot), computed once for every user
+    D: np.ndarray  # (p,) |d| (np.hypot), computed once for every user
 
 
 @dataclass
@@ -84,9 +84,9 @@ def _fused(inp: PlannerInput) -> tuple | None:
     return _kernels() if fastpath.pays(len(inp.pair_i), APF_PAIRS, "apf") else None
 
 
-def seen_pairs(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
-    """The pairs whose surface gap is within the sensing range, with their directions."""
-    k = _fused(inp)
+def seen_pairs(inp: PlannerInput, p: Mapping[str, Any], k: tuple | None = None) -> Pairs:
+    """The pairs whose surface gap is within the sensing range, with their directions
+    (``k``: ``_fused``'s kernels, when this step runs them)."""
     if k is not None:
         c = np.ascontiguousarray
         return Pairs(*k[0](inp.pair_i, inp.pair_j, c(inp.q, float), c(inp.body_q, float),
@@ -122,8 +122,7 @@ def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
                    only: np.ndarray | None = None) -> np.ndarray:
     """Eq. (4) summed over each agent's pairs (each weighted by ``only``, if given), rho
     read as ``repulsion`` says."""
-    D = np.hypot(pairs.d[:, 0], pairs.d[:, 1]) if pairs.D is None else pairs.D
-    rho = pair_distance(D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
+    rho = pair_distance(pairs.D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     if only is not None:
         mag = mag * only
@@ -167,9 +166,9 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
     """Attraction and repulsion per agent, and the pair geometry both planners share.
     ``closing_only``: repulsion from the bodies the agent closes in on (``closing_pairs``)."""
     f_att = attraction(inp.q, inp.goal, float(p["k"]), float(p["d_att"]))
-    pairs = seen_pairs(inp, p)
-    k = _fused(inp) if p["repulsion"] in ("surface", "center") else None
-    if k is not None:  # the closing weights and the sums in one pass
+    k = _fused(inp)  # once a step: the pairs' kernel and the sums' alike
+    pairs = seen_pairs(inp, p, k)
+    if k is not None and p["repulsion"] in ("surface", "center"):  # weights and sums
         c = np.ascontiguousarray
         f_rep = k[1](inp.n, pairs.i, pairs.j, pairs.d, pairs.D, pairs.u, c(inp.radius, float),
                      c(inp.body_r, float), p["repulsion"] == "surface", float(p["eta"]),
