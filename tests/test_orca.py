@@ -113,3 +113,27 @@ def test_vectorised_step_matches_the_scalar_reference_on_300_agents():
                                bounds=((-60, -60), (60, 60)))
         assert out.command[a] == pytest.approx(want, rel=1e-9, abs=1e-9)
     assert get_planner("apfcc").fn is g.fn
+
+
+def test_orca_bound_segments_are_the_walls_and_run_past_a_seam():
+    from apfcc2d.planners.orca_baseline import SEAM_REACH, bound_segments
+    a, b = bound_segments(np.array([[0.0, 0.0], [10.0, 5.0]]))
+    walls = {tuple(sorted([tuple(p), tuple(q)])) for p, q in zip(a, b, strict=True)}
+    assert walls == {((0.0, 0.0), (0.0, 5.0)), ((10.0, 0.0), (10.0, 5.0)),
+                     ((0.0, 0.0), (10.0, 0.0)), ((0.0, 5.0), (10.0, 5.0))}
+    a, b = bound_segments(np.array([[-np.inf, 0.0], [np.inf, 3.0]]))  # periodic in x
+    assert sorted(a[:, 1]) == [0.0, 3.0] and np.all(a[:, 1] == b[:, 1])
+    assert np.all(a[:, 0] < -SEAM_REACH + 1) and np.all(b[:, 0] > SEAM_REACH - 1)
+
+
+def test_orca_keeps_agents_off_a_corridors_walls():
+    """navground's Corridor (20 agents, walls 3 m apart, periodic in x): RVO2 sees the
+    bounds as obstacles, so no agent is pressed into a wall (before, ORCA did not see them
+    and pymunk held agents against the walls for thousands of steps)."""
+    pytest.importorskip("pyrvo")
+    doc = json.loads((WORLDS / "navground_corridor.json").read_text())
+    doc["planner"] = {"type": "orca"}
+    sim = Simulation(build(doc))
+    for _ in range(80):
+        sim.step()
+    assert sim.contact_kinds["wall"] == 0

@@ -69,6 +69,17 @@ AGENTS, RADIUS, SPEED, DT = 20, 0.3, 1.0, 0.1
 # 10, a small safety margin): with margin 0 its HL aims at touching and piles up.
 NG_COMMON = {"horizon": 10.0, "safety_margin": 0.05}
 NG_BEHAVIORS = {"HL": {"type": "HL", **NG_COMMON}, "ORCA": {"type": "ORCA", **NG_COMMON}}
+# apfcc2d's `orca` (RVO2 through pyrvo) given navground's ORCA's settings, so that its row is
+# the same algorithm with the same parameters: neighbours within the horizon (10 m), all of
+# them (navground's ORCA sets RVO2's maxNeighbors to 1000), time horizons 10 s (navground's
+# time_horizon and static_time_horizon defaults), and the safety margin once per pair:
+# navground's ORCA gives each neighbour radius + safety_margin (navground_core/src/behaviors/
+# orca.cpp, add_neighbor), while apfcc2d's adds the margin to every robot's own RVO2 radius,
+# so that between two robots it counts twice: half of navground's margin makes the same pair.
+ORCA_AS_NG = {"neighbor_dist": NG_COMMON["horizon"], "max_neighbors": 1000,
+              "time_horizon": 10.0, "time_horizon_obst": 10.0,
+              "safety_margin": NG_COMMON["safety_margin"] / 2}
+PLANNER_PARAMS = {"orca": ORCA_AS_NG}  # every other apfcc2d planner at its defaults
 
 # Runs in navground's interpreter: reads {scenario, behaviors, seeds, ...} on stdin, prints
 # per behaviour and seed the starts, each agent's task, positions, efficacy record and
@@ -281,8 +292,10 @@ def apfcc2d_positions(world: dict, folder: Path) -> tuple[np.ndarray, float, int
 
 
 def bench(scenario: str, seeds: list[int], planners: list[str], python: str,
-          params: dict | None = None) -> list[dict]:
-    """One row per navground behaviour and apfcc2d planner: means over the seeds."""
+          params: dict[str, dict] | None = None) -> list[dict]:
+    """One row per navground behaviour and apfcc2d planner: means over the seeds
+    (``params``: per planner, the parameters it is given beyond its defaults)."""
+    params = params or {}
     spec, steps, _ = SCENARIOS[scenario]
     ng = navground_runs(python, spec, steps, seeds)
     rows: dict[str, list] = {}
@@ -304,7 +317,7 @@ def bench(scenario: str, seeds: list[int], planners: list[str], python: str,
                         continue
                     w = apfcc2d_world(f"{scenario.lower()}_{seed}_{pl}", pos[0],
                                       np.asarray(r["headings"]), task, steps, pl,
-                                      params if pl == "apfcc" else None)
+                                      {**PLANNER_PARAMS.get(pl, {}), **params.get(pl, {})})
                     try:
                         ap, eff_own, contacts_own = apfcc2d_positions(w, Path(d))
                     except Refused as e:
@@ -398,13 +411,16 @@ def main() -> int:
     ap.add_argument("--navground-python", default=DEFAULT_NG,
                     help="an interpreter that imports navground")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="an apfcc parameter (JSON value) for a look; the page is not written")
+                    help="a planner parameter (JSON value) for a look, KEY for apfcc's or "
+                    "PLANNER.KEY for another's (orca.safety_margin=0.05); the page is not "
+                    "written")
     ap.add_argument("--no-page", action="store_true", help="print only")
     a = ap.parse_args()
-    params = {}
+    params: dict[str, dict] = {}
     for kv in a.set:
         key, _, val = kv.partition("=")
-        params[key] = json.loads(val)
+        pl, _, key = key.rpartition(".")
+        params.setdefault(pl or "apfcc", {})[key] = json.loads(val)
     names = a.scenarios.split(",")
     for s in names:
         if s not in SCENARIOS:

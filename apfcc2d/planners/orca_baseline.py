@@ -6,6 +6,8 @@ returns the agents' ones as velocity commands. Obstacles enter RVO2 as agents th
 their own velocity (RVO2 has no moving obstacles), so ORCA assumes they share the effort of
 avoiding: a weaker guarantee against non-reactive obstacles than against other agents.
 Static polygons and polylines enter RVO2 as obstacles (segments); moving ones are not seen.
+The world's bounds enter as four segments (a periodic axis has no walls: the two along it run
+far past the seam), so ORCA keeps agents off the walls as it keeps them off each other.
 
 pyrvo exchanges one agent per call, so this planner loops over bodies in Python every step;
 that cost is pyrvo's and is what the benchmark measures for it too.
@@ -165,9 +167,41 @@ def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo
     for b in rows[~own[rows]]:
         speed = float(np.hypot(*inp.body_v[b]))
         sim.set_agent_max_speed(int(rvo[b]), max(speed, 1e-6))
-    if _add_static_capsules(sim, inp):
+    walls = _add_static_capsules(sim, inp)
+    if inp.bounds is not None:
+        a, b = bound_segments(np.asarray(inp.bounds, float))
+        add_capsule_obstacles(sim, a, b, np.zeros(len(a)))
+        walls = walls or len(a) > 0
+    if walls:
         sim.process_obstacles()
     return sim
+
+
+#: how far the walls along a periodic axis run past the bounds' finite sides (m)
+SEAM_REACH = 1e4
+
+
+def bound_segments(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k, 2) ends of the bounds' walls: the four sides, less those across a periodic axis
+    (the planners' bounds are infinite there); a wall along such an axis runs
+    ``SEAM_REACH`` past the other walls' span."""
+    lo, hi = bounds
+    fin = np.isfinite(lo) & np.isfinite(hi)
+    span = np.where(fin, hi - lo, 0.0)
+    ends_lo = np.where(fin, lo, -SEAM_REACH - span)
+    ends_hi = np.where(fin, hi, SEAM_REACH + span)
+    a, b = [], []
+    for axis in (0, 1):  # the two walls across ``axis`` (x = lo, x = hi for axis 0)
+        if not fin[axis]:
+            continue
+        other = 1 - axis
+        for c in (lo[axis], hi[axis]):
+            p, q = np.empty(2), np.empty(2)
+            p[axis] = q[axis] = c
+            p[other], q[other] = ends_lo[other], ends_hi[other]
+            a.append(p)
+            b.append(q)
+    return np.reshape(a, (-1, 2)), np.reshape(b, (-1, 2))
 
 def _add_static_capsules(sim, inp: PlannerInput) -> bool:
     """The capsules that stand still at the first step (walls, polygons, the map) as RVO2
