@@ -42,7 +42,6 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
-    partner_course,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
@@ -129,12 +128,24 @@ def _base(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: f
     """``_dev`` plus ``numpy_path.commitment``: commit * max(0, -(u x c) sin(u, v)),
     (ox, oy) the agent's own velocity v, (gx, gy) u, the unit toward its goal (nothing
     added when commit is 0, as numpy adds nothing)."""
+    return _base_at(x, y, vx, vy, ux, uy, lat, gx, gy, commit, _side(ox, oy, gx, gy))
+
+
+@nb.njit(cache=True)
+def _side(ox: float, oy: float, gx: float, gy: float) -> float:
+    """``numpy_path.commitment``'s sin(u, v), 0 within SIDE of u's line (one per agent)."""
+    sp = np.sqrt(ox * ox + oy * oy)
+    side = (oy * gx - ox * gy) / (sp if sp > 0 else 1.0)
+    return side if abs(side) > SIDE else 0.0
+
+
+@nb.njit(cache=True)
+def _base_at(x: float, y: float, vx: float, vy: float, ux: float, uy: float, lat: float,
+             gx: float, gy: float, commit: float, side: float) -> float:
+    """``_base`` with the agent's ``_side`` given."""
     dev = _dev(x, y, vx, vy, ux, uy, lat)
     if commit == 0.0:
         return dev
-    sp = np.sqrt(ox * ox + oy * oy)
-    side = (oy * gx - ox * gy) / (sp if sp > 0 else 1.0)
-    side = side if abs(side) > SIDE else 0.0
     return dev + commit * max(0.0, -((y - vy) * gx - (x - vx) * gy) * side)
 
 
@@ -147,8 +158,8 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
     guard), lateral, commit, partners by max (``ttc_aggregate_partner``); ex: its cost
     of the persons' paths ahead (``escape.lanes``, added to the base as numpy adds it)."""
-    w, use_sum, walls, aware, dt = cfg[0], cfg[1] > 0, cfg[2] > 0, cfg[3] > 0, cfg[4]
-    pmax = use_sum and cfg[7] > 0
+    aware, dt = cfg[3] > 0, cfg[4]
+    pmax = cfg[1] > 0 and cfg[7] > 0
     if wb:
         return INF, True
     sp = np.sqrt(x * x + y * y) if aware else 0.0
@@ -161,7 +172,38 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
             mx = max(mx, u)
             u = 0.0
         col[r - lo] = u
-    m = up - lo
+    return _total(x, y, vx, vy, ux, uy, own, up - lo, wu, cfg, col, mx, ex), False
+
+
+@nb.njit(cache=True)
+def _cost_v(vx: float, vy: float, ux: float, uy: float, own: np.ndarray, lo: int, up: int,
+            pf: np.ndarray, u0: np.ndarray, h0: np.ndarray, wu: float, wb: bool,
+            cfg: np.ndarray, col: np.ndarray, ex: float) -> tuple[float, bool]:
+    """``_cost`` of v_apf itself (vx, vy), from its urgencies u0 and guard hits h0 per
+    pair row, which ``_threats`` found with the same ``_pair`` call."""
+    pmax = cfg[1] > 0 and cfg[7] > 0
+    if wb:
+        return INF, True
+    mx = 0.0
+    for r in range(lo, up):
+        u = u0[r]
+        if h0[r]:
+            return INF, True
+        if pmax and pf[r, 0] > 1.0:
+            mx = max(mx, u)
+            u = 0.0
+        col[r - lo] = u
+    return _total(vx, vy, vx, vy, ux, uy, own, up - lo, wu, cfg, col, mx, ex), False
+
+
+@nb.njit(cache=True)
+def _total(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: np.ndarray,
+           m: int, wu: float, cfg: np.ndarray, col: np.ndarray, mx: float, ex: float
+           ) -> float:
+    """``_cost``'s sum: the base, the persons' paths ex, and w_ttc times the m pairs'
+    urgencies col aggregated (the partners' max mx added) and merged with the walls'."""
+    w, use_sum, walls = cfg[0], cfg[1] > 0, cfg[2] > 0
+    pmax = use_sum and cfg[7] > 0
     agg = col[0] if m > 0 else 0.0
     if m > 1:
         if use_sum:
@@ -172,7 +214,7 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     if pmax and m > 0:
         agg = agg + mx
     return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
-            + ex + w * _merged(wu, agg, use_sum, walls)), False
+            + ex + w * _merged(wu, agg, use_sum, walls))
 
 
 @nb.njit(cache=True)
@@ -197,9 +239,9 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
         for lv in range(speeds):
             lev = ms * frac[lv]
             X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
+    side = _side(own[0], own[1], own[2], own[3])
     for k in range(len(X)):
-        base[k] = _base(X[k], Y[k], vx, vy, ux, uy, lat, own[0], own[1], own[2], own[3],
-                        commit)
+        base[k] = _base_at(X[k], Y[k], vx, vy, ux, uy, lat, own[2], own[3], commit, side)
 
 
 @nb.njit(cache=True)
@@ -209,7 +251,9 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
     """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
     guard hits or-ed into hits; with pmax a partner's urgency goes to mx (their max) and
     its row is 0. A pair outside its disc (nearly all) takes ``_pair``'s arithmetic as
-    selects, with no division, so the loop over candidates vectorises."""
+    selects, with no division, so the loop over candidates vectorises; what is constant
+    along a row (a standing body, a partner's half gap) picks the loop, so each computes
+    only what its row uses."""
     guard = dt > 0
     for r in range(lo, up):
         row = buf[r - lo]
@@ -224,23 +268,44 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
         D2, cc, t2, g, ih, tg = pf[r, 6], pf[r, 7], pf[r, 8], pf[r, 9], pf[r, 10], pf[r, 11]
         half, rm, icc, standing = pf[r, 12] > 0.0, pf[r, 13], pf[r, 15], aware and pf[r, 14] > 0
         share = pf[r, 16]
-        far_t2 = D2 - t2
-        for k in range(kc):
-            wx = sc * cx[k] - ox
-            wy = sc * cy[k] - oy
-            a = max(wx * wx + wy * wy, 1e-12)
-            b = wx * d0 + wy * d1
-            A = a - g * g
-            B = b + R * g
-            disc = B * B - A * cc
-            sq = np.sqrt(max(disc, 0.0))
-            rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
-            rate = 0.0 if standing & (rate > 0) & (tg * rate <= sp[k]) else rate
-            row[k] = max(0.0, min(rate, 1e6) - ih) * share
-            end = D2 - 2 * dt * b + dt * dt * a < t2
-            seen = (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
-            own = (cx[k] * d0 + cy[k] * d1) * dt > rm
-            hits[k] |= guard & (own if half else seen)
+        gg, Rg = g * g, R * g
+        if standing:
+            for k in range(kc):
+                wx = sc * cx[k] - ox
+                wy = sc * cy[k] - oy
+                a = max(wx * wx + wy * wy, 1e-12)
+                b = wx * d0 + wy * d1
+                A = a - gg
+                B = b + Rg
+                disc = B * B - A * cc
+                sq = np.sqrt(max(disc, 0.0))
+                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                rate = 0.0 if (rate > 0) & (tg * rate <= sp[k]) else rate
+                row[k] = max(0.0, min(rate, 1e6) - ih) * share
+        else:
+            for k in range(kc):
+                wx = sc * cx[k] - ox
+                wy = sc * cy[k] - oy
+                a = max(wx * wx + wy * wy, 1e-12)
+                b = wx * d0 + wy * d1
+                A = a - gg
+                B = b + Rg
+                disc = B * B - A * cc
+                sq = np.sqrt(max(disc, 0.0))
+                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                row[k] = max(0.0, min(rate, 1e6) - ih) * share
+        if guard and half:  # a partner: keep to half the gap
+            for k in range(kc):
+                hits[k] |= (cx[k] * d0 + cy[k] * d1) * dt > rm
+        elif guard:
+            far_t2 = D2 - t2
+            for k in range(kc):
+                wx = sc * cx[k] - ox
+                wy = sc * cy[k] - oy
+                a = max(wx * wx + wy * wy, 1e-12)
+                b = wx * d0 + wy * d1
+                end = D2 - 2 * dt * b + dt * dt * a < t2
+                hits[k] |= (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
         if pmax and sc > 1.0:
             _to_max(row, mx, kc)
 
@@ -254,16 +319,19 @@ def _to_max(row: np.ndarray, mx: np.ndarray, kc: int) -> None:
 
 
 @nb.njit(cache=True)
-def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, wu, wb, cfg, col, ex) -> float:
+def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, u0, h0, wu, wb, cfg, col, ex) -> float:
     """The least cost of v_apf and of standing still (candidates 0 and 1) that pass the
     guard (INF if neither does): every candidate farther than that from v_apf can be
-    skipped."""
+    skipped. v_apf's urgencies u0 and hits h0 per pair row are ``_threats``'s."""
     T = INF
-    for k in range(2):
-        c, bad = _cost(X[k], Y[k], X[0], Y[0], ux, uy, own, lo, up, pf, wu[k], wb[k], cfg,
-                       col, ex[k])
-        if not bad:
-            T = min(T, c)
+    c, bad = _cost_v(X[0], Y[0], ux, uy, own, lo, up, pf, u0, h0, wu[0], wb[0], cfg, col,
+                     ex[0])
+    if not bad:
+        T = c
+    c, bad = _cost(X[1], Y[1], X[0], Y[0], ux, uy, own, lo, up, pf, wu[1], wb[1], cfg, col,
+                   ex[1])
+    if not bad:
+        T = min(T, c)
     return T
 
 
@@ -289,27 +357,30 @@ def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
 
 @nb.njit(cache=True, parallel=True)
 def _threats(i: np.ndarray, vap: np.ndarray, pf: np.ndarray, aware: bool, dt: float
-             ) -> tuple[np.ndarray, np.ndarray]:
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``escape.threatened`` per pair row: v_apf's cone holds within the horizon, and
-    that or a step-guard hit (the threat)."""
+    that or a step-guard hit (the threat); and v_apf's urgency and hit per row, which
+    ``_bound`` takes rather than computing them again."""
     in_cone = np.zeros(len(i), np.bool_)
     threat = np.zeros(len(i), np.bool_)
+    u0, h0 = np.empty(len(i)), np.empty(len(i), np.bool_)
     for r in nb.prange(len(i)):
         x, y = vap[i[r], 0], vap[i[r], 1]
-        _, hit, rate = _pair(r, x, y, np.sqrt(x * x + y * y) if aware else 0.0, pf, aware,
-                             dt)
+        u0[r], h0[r], rate = _pair(r, x, y, np.sqrt(x * x + y * y) if aware else 0.0, pf,
+                                   aware, dt)
         in_cone[r] = rate > pf[r, 10]
-        threat[r] = in_cone[r] | hit
-    return in_cone, threat
+        threat[r] = in_cone[r] | h0[r]
+    return in_cone, threat, u0, h0
 
 
 @nb.njit(cache=True)
 def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg,
-                 act, best, out, ex) -> None:
+                 act, best, out, ex, u0, h0) -> None:
     """``_choose`` for the hot agents c0..c1, with scratch buffers of their own."""
     K = wu.shape[1]
     w, use_sum, aware, dt = cfg[0], cfg[1] > 0, cfg[3] > 0, cfg[4]
     pmax = use_sum and cfg[7] > 0
+    w_all, e_all = wu.shape[0] > 1, ex.shape[0] > 1  # else one row of zeros for all
     X, Y, base, mx = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
     S, hits = np.empty(K), np.empty(K, np.bool_)
@@ -323,16 +394,17 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
     for c in range(c0, c1):
         a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
+        wc, ec = c if w_all else 0, c if e_all else 0
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
                     base, cfg[5], own[c], cfg[6])
         for k in range(K):  # the persons' paths ahead (0 without: the same bits)
-            base[k] = base[k] + ex[c, k]
-        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, wu[c], wb[c], cfg,
-                   col, ex[c]) + TIE
+            base[k] = base[k] + ex[ec, k]
+        T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, u0, h0, wu[wc], wb[wc],
+                   cfg, col, ex[ec]) + TIE
         kc = 0
         for k in range(K):
-            if base[k] + w * wu[c, k] <= T:
-                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[c, k]
+            if base[k] + w * wu[wc, k] <= T:
+                sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[wc, k]
                 sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
                 kc += 1
         buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
@@ -345,27 +417,31 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
                     S[k] = S[k] + mx[k]
         else:
             S[:kc] = 0.0
-        k = _select(kc, sel, base, S, hits, wu[c], cfg)
+        k = _select(kc, sel, base, S, hits, wu[wc], cfg)
         best[c], out[c, 0], out[c, 1] = k, X[k], Y[k]
+        if k == 0:  # v_apf: act holds its cones already (``_threats``' in_cone)
+            continue
         speed = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
         for r in range(lo, up):
             act[r] = _pair(r, X[k], Y[k], speed, pf, aware, 0.0)[2] > pf[r, 10]
 
 
 @nb.njit(cache=True, parallel=True)
-def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts, ex):
+def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, parts, ex,
+            u0, h0):
     """Per hot agent (c-th of ``hot``): its candidates, those that can still win
     (``_bound``) scored against all its pairs at once, the first within TIE of the least
     cost, and ``act``: its pairs whose cone the chosen velocity still lies in. Agents are
     independent: runs of them go to numba's threads (the same bits on any number). ex:
-    (hot, K) the candidates' costs of the persons' paths ahead (``escape.lanes``)."""
+    (hot, K) the candidates' costs of the persons' paths ahead (``escape.lanes``); u0, h0:
+    v_apf's urgency and hit per pair row (``_threats``)."""
     n = len(hot)
     best = np.zeros(n, np.int64)
     out = np.empty((n, 2))
     parts = min(n, parts)
     for t in nb.prange(parts):
         _choose_part(t * n // parts, (t + 1) * n // parts, hot, ptr, vap, own, unit, ms, ct,
-                     st, speeds, pf, wu, wb, cfg, act, best, out, ex)
+                     st, speeds, pf, wu, wb, cfg, act, best, out, ex, u0, h0)
     return best, out
 
 
@@ -383,13 +459,24 @@ def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: floa
     return min(1.0, max(0.0, share))
 
 
+@nb.njit(cache=True)
+def _course(vx: float, vy: float, top: float) -> float:
+    """``common.partner_course`` for one pair: min(1, |v_j| / max(top_i, 1e-12)), with
+    np.minimum's and np.maximum's NaN rule."""
+    sp = np.sqrt(vx * vx + vy * vy)
+    den = top if (top >= 1e-12 or top != top) else 1e-12
+    k = sp / den
+    return 1.0 if (1.0 <= k) else k  # NaN: k
+
+
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, cfg
            ) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1); keep: per pair, ``common.partner_course``.
+    (``w_partner`` for a partner, else 1); ms: the agents' top speeds (for
+    ``common.partner_course``).
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
     ``partner_side`` and ``partner_side_time``."""
@@ -432,7 +519,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, keep, cfg
         if fade and recip:
             share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
                                   row[9], hh)
-            row[9] = row[9] * (1.0 - keep[r] * (1.0 - share))
+            keep = _course(body_v[b, 0], body_v[b, 1], ms[a])
+            row[9] = row[9] * (1.0 - keep * (1.0 - share))
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -506,13 +594,12 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["partner_side"]), float(p["partner_side_time"])],
                    float)
     c = np.ascontiguousarray
-    keep = (partner_course(inp, i, j) if p["partner_growth_fade"] else np.zeros(len(i)))
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                 c(body_plans(inp)), body_h, keep, cfg)
+                 c(body_plans(inp)), body_h, c(inp.max_speed, float), cfg)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
@@ -532,7 +619,7 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     pf = pair_table(inp, i, j, d, p, par)
     aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
     dt = float(inp.dt) if guard else 0.0
-    in_cone, threat = threats(i, v_apf, pf, aware, dt)
+    in_cone, threat, u0, h0 = threats(i, v_apf, pf, aware, dt)
     n_cones = np.bincount(i[in_cone], minlength=n)
     n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
     lanes = lane_pairs(inp, i, j, d, p)
@@ -549,10 +636,10 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     cand = candidates(sub, v_apf[h], heads, speeds) if walls or lanes is not None else None
     if walls:
         wu, wb = wall_costs(sub, cand, p, guard)
-    else:
-        wu, wb = np.zeros((len(h), K)), np.zeros((len(h), K), bool)
+    else:  # no walls: one row of zeros serves every agent (the same bits, no (n, K) fill)
+        wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)
     lh = hot_lanes(lanes, hot)
-    ex = np.zeros((len(h), K)) if lh is None else lane_costs(cand, lh, len(h), p)
+    ex = np.zeros((1, K)) if lh is None else lane_costs(cand, lh, len(h), p)
     unit, ct, st = directions(sub, v_apf[h], heads)
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
@@ -564,5 +651,5 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                                      float), unit,
                                  np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
-                                 in_cone, 4 * nb.get_num_threads(), ex)
+                                 in_cone, 4 * nb.get_num_threads(), ex, u0, h0)
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
