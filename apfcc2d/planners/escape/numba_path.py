@@ -33,6 +33,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from apfcc2d.planners.cones import COINCIDENT
 from apfcc2d.planners.contract import PlannerInput
 from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
 from apfcc2d.planners.escape.common import (
@@ -383,7 +384,7 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
     w_all, e_all = wu.shape[0] > 1, ex.shape[0] > 1  # else one row of zeros for all
     X, Y, base, mx = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     sel, cx, cy, sp = np.empty(K, np.int64), np.empty(K), np.empty(K), np.empty(K)
-    S, hits = np.empty(K), np.empty(K, np.bool_)
+    S, spk, hits = np.empty(K), np.empty(K), np.empty(K, np.bool_)
     m_max = 1
     for c in range(c0, c1):
         m_max = max(m_max, ptr[hot[c] + 1] - ptr[hot[c]])
@@ -401,11 +402,14 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
             base[k] = base[k] + ex[ec, k]
         T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, u0, h0, wu[wc], wb[wc],
                    cfg, col, ex[ec]) + TIE
+        if aware:  # the candidates' speeds, in a loop that vectorises
+            for k in range(K):
+                spk[k] = np.sqrt(X[k] * X[k] + Y[k] * Y[k])
         kc = 0
         for k in range(K):
             if base[k] + w * wu[wc, k] <= T:
                 sel[kc], cx[kc], cy[kc], hits[kc] = k, X[k], Y[k], wb[wc, k]
-                sp[kc] = np.sqrt(X[k] * X[k] + Y[k] * Y[k]) if aware else 0.0
+                sp[kc] = spk[k] if aware else 0.0
                 kc += 1
         buf = flat[: (up - lo) * kc].reshape((up - lo, kc))
         mx[:kc] = 0.0
@@ -653,3 +657,39 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                  pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
                                  in_cone, 4 * nb.get_num_threads(), ex, u0, h0)
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
+
+
+@nb.njit(cache=True)
+def _np_max(a: float, b: float) -> float:
+    """np.maximum of two floats: NaN if either is."""
+    return a if (a >= b or a != a) else b
+
+
+@nb.njit(cache=True)
+def cone_ends(i: np.ndarray, j: np.ndarray, d: np.ndarray, R: np.ndarray, act: np.ndarray,
+              body_q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``union_escape``'s cones for the video in one pass: the agent of each pair ``act``
+    and the right- and left-hand tangent points, body_q[j] + R ``cones.tangent_normals``,
+    with numpy's operations in its order (np.hypot is C's hypot in both)."""
+    n = 0
+    for r in range(len(act)):
+        n += act[r]
+    ci, ca, cb = np.empty(n, i.dtype), np.empty((n, 2)), np.empty((n, 2))
+    c = 0
+    for r in range(len(act)):
+        if not act[r]:
+            continue
+        d0, d1, Rr = d[r, 0], d[r, 1], R[r]
+        D = math.hypot(d0, d1)
+        coincident = D <= COINCIDENT
+        safe = 1.0 if coincident else D
+        u0, u1 = (1.0, 0.0) if coincident else (-d0 / safe, -d1 / safe)
+        ratio = 1.0 if D <= Rr else Rr / _np_max(D, Rr)
+        sb = np.sqrt(_np_max(0.0, 1.0 - ratio * ratio))
+        ns = -sb
+        qx, qy = body_q[j[r], 0], body_q[j[r], 1]
+        ci[c] = i[r]
+        ca[c, 0], ca[c, 1] = qx + Rr * (u0 * ratio - u1 * sb), qy + Rr * (u0 * sb + u1 * ratio)
+        cb[c, 0], cb[c, 1] = qx + Rr * (u0 * ratio - u1 * ns), qy + Rr * (u0 * ns + u1 * ratio)
+        c += 1
+    return ci, ca, cb

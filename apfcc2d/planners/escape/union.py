@@ -56,7 +56,7 @@ import numpy as np
 from apfcc2d import fastpath
 from apfcc2d.planners.cones import tangent_normals
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
-from apfcc2d.planners.escape.common import body_plans
+from apfcc2d.planners.escape.common import Choice, body_plans
 from apfcc2d.planners.escape.numpy_path import choose_numpy
 from apfcc2d.planners.escape.rollout import steer_choice
 
@@ -78,6 +78,12 @@ def _fused_kernel() -> Callable[..., Any] | None:
     """``numba_path.choose_numba`` where ``fastpath`` allows it: ``choose_numpy``'s
     choices, bit for bit, many times faster."""
     return fastpath.kernel("apfcc2d.planners.escape.numba_path", "choose_numba")
+
+
+@cache
+def _ends_kernel() -> Callable[..., Any] | None:
+    """``numba_path.cone_ends``: the cones for the video, numpy's bits in one pass."""
+    return fastpath.kernel("apfcc2d.planners.escape.numba_path", "cone_ends")
 
 
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
@@ -105,12 +111,20 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
     if c.act.any():  # the cones the chosen velocity still lies in, for the video
-        a, jj, R = i[c.act], j[c.act], c.R[c.act]
-        right, left = tangent_normals(d[c.act], R)
-        out.cone_i = a
-        out.cone_a = inp.body_q[jj] + R[:, None] * right
-        out.cone_b = inp.body_q[jj] + R[:, None] * left
+        out.cone_i, out.cone_a, out.cone_b = _cones(inp, i, j, d, c, fused is not None)
     return out
+
+
+def _cones(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray, c: Choice,
+           fused: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The agents and tangent points of the cones ``c.act`` (through ``cone_ends`` where
+    the fused kernel ran: numba is loaded, and it gives the same bits)."""
+    ends = _ends_kernel() if fused else None
+    if ends is not None:
+        return ends(i, j, d, c.R, c.act, inp.body_q)
+    a, jj, R = i[c.act], j[c.act], c.R[c.act]
+    right, left = tangent_normals(d[c.act], R)
+    return a, inp.body_q[jj] + R[:, None] * right, inp.body_q[jj] + R[:, None] * left
 
 
 def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
