@@ -43,6 +43,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    rotations,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
@@ -624,39 +625,89 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     aware = bool(p["goal_aware"]) and bool(pf[:, 14].any())
     dt = float(inp.dt) if guard else 0.0
     in_cone, threat, u0, h0 = threats(i, v_apf, pf, aware, dt)
-    n_cones = np.bincount(i[in_cone], minlength=n)
-    n_inside = np.bincount(i[pf[:, 7] <= 0], minlength=n)
     lanes = lane_pairs(inp, i, j, d, p)
     hot = wall_hot(inp, v_apf, p, guard) | lane_hot(v_apf, lanes, n, p)
-    hot[i[threat]] = True
+    n_cones, n_inside, ptr = _counts(i, in_cone, threat, pf, hot, n)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if not hot.any():
         return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
     h = np.flatnonzero(hot)
-    sub = hot_input(inp, h)
     heads, speeds = int(p["headings"]), int(p["speeds"])
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
-    cand = candidates(sub, v_apf[h], heads, speeds) if walls or lanes is not None else None
-    if walls:
-        wu, wb = wall_costs(sub, cand, p, guard)
-    else:  # no walls: one row of zeros serves every agent (the same bits, no (n, K) fill)
-        wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)
-    lh = hot_lanes(lanes, hot)
-    ex = np.zeros((1, K)) if lh is None else lane_costs(cand, lh, len(h), p)
-    unit, ct, st = directions(sub, v_apf[h], heads)
-    ptr = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
+    wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)  # no walls: one row serves all
+    ex = wu
+    if walls or lanes is not None:
+        sub = hot_input(inp, h)
+        cand = candidates(sub, v_apf[h], heads, speeds)
+        if walls:
+            wu, wb = wall_costs(sub, cand, p, guard)
+        lh = hot_lanes(lanes, hot)
+        ex = ex if lh is None else lane_costs(cand, lh, len(h), p)
+    unit, own, top = _hot_frames(inp, v_apf, h)
+    ct, st = rotations(heads)
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
                     float(p["lateral"]), float(p["commit"]),
                     p["ttc_aggregate_partner"] == "max"])
-    best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf),
-                                np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]),
-                                                     float), unit,
-                                 np.ascontiguousarray(sub.max_speed, float), ct, st, speeds,
-                                 pf, np.ascontiguousarray(wu), np.ascontiguousarray(wb), cfg,
-                                 in_cone, 4 * nb.get_num_threads(), ex, u0, h0)
+    best[h], v_star[h] = choose(h, ptr, np.ascontiguousarray(v_apf), own, unit, top, ct, st,
+                                speeds, pf, np.ascontiguousarray(wu),
+                                np.ascontiguousarray(wb), cfg, in_cone,
+                                4 * nb.get_num_threads(), ex, u0, h0)
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
+
+
+def _hot_frames(inp: PlannerInput, v_apf: np.ndarray, h: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hot agents' ``directions`` unit, (v, ``goal_unit``) and top speed: one kernel
+    on float64 input (numpy's bits), numpy's own functions otherwise."""
+    fields = (v_apf, inp.v, inp.q, inp.goal, inp.max_speed)
+    if all(x.dtype == np.float64 for x in fields):
+        return _frames(h, *(np.ascontiguousarray(x) for x in fields))
+    sub = hot_input(inp, h)
+    own = np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]), float)
+    return (directions(sub, v_apf[h], 1)[0], own,
+            np.ascontiguousarray(sub.max_speed, float))
+
+
+@nb.njit(cache=True)
+def _counts(i: np.ndarray, in_cone: np.ndarray, threat: np.ndarray, pf: np.ndarray,
+            hot: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per agent (np.bincount's): its pairs in a cone and inside their enlarged disc; each
+    agent's first pair row (ptr, rows sorted by agent); the threatened agents made hot."""
+    n_cones, n_inside = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    ptr = np.zeros(n + 1, np.int64)
+    for r in range(len(i)):
+        a = i[r]
+        n_cones[a] += in_cone[r]
+        n_inside[a] += pf[r, 7] <= 0
+        ptr[a + 1] += 1
+        if threat[r]:
+            hot[a] = True
+    for a in range(n):
+        ptr[a + 1] += ptr[a]
+    return n_cones, n_inside, ptr
+
+
+@nb.njit(cache=True)
+def _frames(h: np.ndarray, vap: np.ndarray, v: np.ndarray, q: np.ndarray, goal: np.ndarray,
+            ms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per hot agent h[c]: ``common.directions``' unit u (v_apf's direction, the goal's
+    for an agent the field leaves at rest, +x for neither), its velocity and
+    ``numpy_path.goal_unit`` (own), its top speed; numpy's operations in its order."""
+    nh = len(h)
+    unit, own, top = np.empty((nh, 2)), np.empty((nh, 4)), np.empty(nh)
+    for c in range(nh):
+        a = h[c]
+        vx, vy = vap[a, 0], vap[a, 1]
+        ex, ey = goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1]
+        bx, by = (vx, vy) if math.hypot(vx, vy) > 1e-9 else (ex, ey)
+        bl = math.hypot(bx, by)
+        unit[c, 0], unit[c, 1] = (bx / bl, by / bl) if bl > 0 else (1.0, 0.0)
+        dist = np.sqrt(ex * ex + ey * ey)
+        dd = dist if dist > 0 else 1.0
+        own[c, 0], own[c, 1], own[c, 2], own[c, 3] = v[a, 0], v[a, 1], ex / dd, ey / dd
+        top[c] = ms[a]
+    return unit, own, top
 
 
 @nb.njit(cache=True)
