@@ -42,8 +42,8 @@ def test_default_recorders_write_their_files(base_doc, tmp_path):
 
 
 def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, monkeypatch):
-    """Beyond MAX_ROWS the plots read every k-th step of the Parquet file (streamed); a
-    CSV that large is not plotted."""
+    """Beyond PLOT_ROWS the plots read every k-th step of the Parquet file (streamed); a
+    CSV beyond MAX_ROWS is not plotted."""
     import numpy as np
 
     from apfcc2d.render import plots
@@ -59,9 +59,14 @@ def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, m
     assert np.array_equal(np.unique(sub["t"]), steps[::3])
     assert np.array_equal(sub["x"], full["x"][(np.arange(rows) // m) % 3 == 0])
     monkeypatch.setattr(plots, "MAX_ROWS", rows // 3)
+    monkeypatch.setattr(plots, "PLOT_ROWS", rows // 3)
+    read = []
+    monkeypatch.setattr(plots, "every_kth_step", lambda *a: read.append(a[2]) or
+                        every_kth_step(*a))
     (tmp_path / "r" / "paths.png").unlink()
     assert plots.plot_run(path, tmp_path / "r", build(base_doc)) == ["paths.png", "forces.png"]
     assert (tmp_path / "r" / "paths.png").stat().st_size > 0
+    assert read == [-(-rows // (rows // 3))]  # streamed, every k-th step
     run(build(base_doc), tmp_path / "c", video=False, trajectory="csv")
     assert plots.plot_run(tmp_path / "c" / "trajectory.csv", tmp_path / "c",
                           build(base_doc)) == []

@@ -20,12 +20,12 @@ from apfcc2d.runfiles.trajectory import (
 from apfcc2d.world import World
 from apfcc2d.world.outlines import shape_geometry
 
-# Beyond MAX_ROWS rows a trajectory is too large to plot whole: the plots then draw every
-# k-th step of a Parquet file, streamed, about PLOT_ROWS rows in all (some 500 points a path
-# for 1000 bodies, more than a 770-pixel figure shows); a CSV that large is skipped (it is
-# the format for small runs)
+# Beyond PLOT_ROWS rows the plots draw every k-th step of a Parquet file, streamed, about
+# PLOT_ROWS rows in all (RVO2's Circle-250, 320,000 rows: every 2nd step, 640 points a path,
+# more than a 770-pixel figure shows; drawing and encoding every row cost it 0.1 s more); a
+# CSV of more than MAX_ROWS is skipped (it is the format for small runs)
 MAX_ROWS = 2_000_000
-PLOT_ROWS = 500_000
+PLOT_ROWS = 200_000
 PLOT_COLUMNS = ("t", "body", "x", "y", "fx", "fy")
 
 
@@ -45,7 +45,7 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
     if rows <= 0 or (rows > MAX_ROWS and not is_parquet(path)):
         return []
     m = len(world.agents) + len(world.obstacles)
-    if rows > MAX_ROWS:
+    if rows > PLOT_ROWS and is_parquet(path):
         tr = every_kth_step(path, m, -(-rows // PLOT_ROWS), PLOT_COLUMNS)
     else:  # the plotted columns only, not the trajectory's twenty
         tr = read_numeric(path, PLOT_COLUMNS) if is_parquet(path) else load_trajectory(path)
