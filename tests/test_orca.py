@@ -47,7 +47,7 @@ def test_orca_parameters_defaults_are_rvo2s_and_a_margin_keeps_clearance():
     base = _orca_crossing()
     # the documented defaults, spelled out, are the defaults: the same run, bit for bit
     same = _orca_crossing(neighbor_dist=15.0, max_neighbors=10, time_horizon=10.0,
-                          time_horizon_obst=10.0, safety_margin=0.0)
+                          time_horizon_obst=10.0, safety_margin=0.0, walls=False)
     assert same["agents"] == base["agents"]
     wide = _orca_crossing(safety_margin=0.3)
     assert wide["min_clearance"] > base["min_clearance"] + 0.1
@@ -126,13 +126,13 @@ def test_orca_bound_segments_are_the_walls_and_run_past_a_seam():
     assert np.all(a[:, 0] < -SEAM_REACH + 1) and np.all(b[:, 0] > SEAM_REACH - 1)
 
 
-def test_orca_keeps_agents_off_a_corridors_walls():
-    """navground's Corridor (20 agents, walls 3 m apart, periodic in x): RVO2 sees the
-    bounds as obstacles, so no agent is pressed into a wall (before, ORCA did not see them
-    and pymunk held agents against the walls for thousands of steps)."""
+def test_orca_walls_keep_agents_off_a_corridors_walls():
+    """navground's Corridor (20 agents, walls 3 m apart, periodic in x): with ``walls``
+    RVO2 sees the bounds as obstacles, so no agent is pressed into a wall (without, ORCA
+    does not see them and the engine holds agents against them: 63 contacts in 8 s)."""
     pytest.importorskip("pyrvo")
     doc = json.loads((WORLDS / "navground_corridor.json").read_text())
-    doc["planner"] = {"type": "orca"}
+    doc["planner"] = {"type": "orca", "walls": True}
     sim = Simulation(build(doc))
     for _ in range(80):
         sim.step()

@@ -76,7 +76,8 @@ NG_BEHAVIORS = {"HL": {"type": "HL", **NG_COMMON}, "ORCA": {"type": "ORCA", **NG
 # navground's ORCA gives each neighbour radius + safety_margin (navground_core/src/behaviors/
 # orca.cpp, add_neighbor), while apfcc2d's adds the margin to every robot's own RVO2 radius,
 # so that between two robots it counts twice: half of navground's margin makes the same pair.
-ORCA_AS_NG = {"neighbor_dist": NG_COMMON["horizon"], "max_neighbors": 1000,
+# The corridor's walls enter RVO2 as obstacles (``walls``), as navground's ORCA sees them.
+ORCA_AS_NG = {"walls": True, "neighbor_dist": NG_COMMON["horizon"], "max_neighbors": 1000,
               "time_horizon": 10.0, "time_horizon_obst": 10.0,
               "safety_margin": NG_COMMON["safety_margin"] / 2}
 PLANNER_PARAMS = {"orca": ORCA_AS_NG}  # every other apfcc2d planner at its defaults

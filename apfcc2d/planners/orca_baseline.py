@@ -6,8 +6,10 @@ returns the agents' ones as velocity commands. Obstacles enter RVO2 as agents th
 their own velocity (RVO2 has no moving obstacles), so ORCA assumes they share the effort of
 avoiding: a weaker guarantee against non-reactive obstacles than against other agents.
 Static polygons and polylines enter RVO2 as obstacles (segments); moving ones are not seen.
-The world's bounds enter as four segments (a periodic axis has no walls: the two along it run
-far past the seam), so ORCA keeps agents off the walls as it keeps them off each other.
+With ``walls`` the world's bounds enter as four segments (a periodic axis has no walls: the
+two along it run far past the seam), so ORCA keeps agents off the walls as it keeps them off
+each other; off by default, because RVO2's obstacle horizon makes an agent whose goal lies
+near a wall crawl toward it (at most gap / time_horizon_obst).
 
 pyrvo exchanges one agent per call, so this planner loops over bodies in Python every step;
 that cost is pyrvo's and is what the benchmark measures for it too.
@@ -44,6 +46,11 @@ ORCA_PARAMS: dict[str, Param] = {  # defaults: RVO2's examples (Circle: 15, 10, 
                          "CrowdNav++'s ORCA robot makes its RVO2 simulator once, in its "
                          "test's first step, so every later case sees each human with the "
                          "radius + 0.16 of that moment: 0.46 for most (docs/crowdnav.md)"),
+    "walls": Param(False, {"type": "boolean"},
+                   "the world's bounds as RVO2 obstacles (navground's ORCA sees its walls). "
+                   "Off: ORCA does not see them and the engine stops agents at them; on: "
+                   "an agent slows toward a wall within time_horizon_obst, goal or not "
+                   "(the suite's crossing: 19.8 -> 28.9 s)"),
     "pref_speed": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                         "preferred speed toward the goal (null: the agent's max_speed)"),
 }
@@ -168,7 +175,7 @@ def _build(pyrvo, inp: PlannerInput, p: Mapping[str, Any], rows: np.ndarray, rvo
         speed = float(np.hypot(*inp.body_v[b]))
         sim.set_agent_max_speed(int(rvo[b]), max(speed, 1e-6))
     walls = _add_static_capsules(sim, inp)
-    if inp.bounds is not None:
+    if p.get("walls") and inp.bounds is not None:
         a, b = bound_segments(np.asarray(inp.bounds, float))
         add_capsule_obstacles(sim, a, b, np.zeros(len(a)))
         walls = walls or len(a) > 0
