@@ -101,9 +101,14 @@ class RunMetrics:
         self.max_violation = np.zeros(n)
         #: this step's ``going`` and ``stuck`` as ``update`` left them (None: not yet)
         self._now: tuple[np.ndarray, np.ndarray] | None = None
+        #: every agent arrived before this step (``update``): nothing masked by ``going``
+        #: counts from here on, for good (arrivals latch), so those sums are skipped
+        self.over = False
 
     def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
         """Take the agents' positions and turn rates (after ``update`` of the same step)."""
+        if self.over:  # every sum below is masked by going: none changes any more
+            return
         going = self.going
         self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
                                       self.max_turn_rate)
@@ -130,7 +135,7 @@ class RunMetrics:
         self.t = t
         self.goal_dist = np.asarray(goal_dist, float).copy()
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
-        if self.prev_pos is not None:
+        if self.prev_pos is not None and not self.over:  # else each term is masked out
             e_acc, e_turn, step, speed, heading, has = force_terms(
                 self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
                 self.dt, self.mass)
@@ -156,6 +161,7 @@ class RunMetrics:
             self.inside_events += n_inside
         self._now = None
         self._now = (self.going, self.stuck)
+        self.over = not self._now[0].any()
 
     @property
     def going(self) -> np.ndarray:
@@ -174,6 +180,8 @@ class RunMetrics:
     def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
         """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
         below zero) of this step, for the agents that have not arrived before it."""
+        if self.over:  # each sum masked by going: unchanged
+            return
         going = self.going  # up to the arrival step
         self.steps += going
         self.discomfort_steps += going & (clearance < DISCOMFORT)
@@ -196,8 +204,10 @@ class RunMetrics:
 
         ``toward`` (n, 2): unit vectors to each agent's current target (0 at it)."""
         going = self.going  # arrived before this step: efficacy 0
-        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
+        if self.over:  # nobody counts: efficacy 0 and no deadlock, every sum unchanged
+            return np.zeros(self.n), viol, np.zeros(self.n, bool)
+        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         dead = self.stuck
         self.efficacy_sum += np.where(going, eff, 0.0)
         self.violation_steps += going & (viol > 0)

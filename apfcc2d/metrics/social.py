@@ -122,6 +122,20 @@ class SocialMetrics:
                stalled: np.ndarray) -> None:
         """One step: the agents' state (n rows), the persons' positions (p rows), which agents
         count this step (not arrived before it) and which are in a deadlock now."""
+        if going.any():  # else each sum adds 0 (and a step's intrusions are masked alike)
+            self._count(pos, vel, heading, omega, goal, person_pos, going, stalled)
+        # intrusions are judged once the future they look at has been recorded (CrowdNav++);
+        # without persons there is none to judge
+        if len(person_pos):
+            self._past.append((pos.copy(), person_pos.copy(), going.copy()))
+        if len(self._past) > self.k_future:
+            self._intrusion(self._past[0], [p for _, p, _ in self._past[1:]])
+            self._past.pop(0)
+
+    def _count(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray,
+               omega: np.ndarray, goal: np.ndarray, person_pos: np.ndarray,
+               going: np.ndarray, stalled: np.ndarray) -> None:
+        """``update``'s per-step sums (steps, zones, irregularity, standing, deadlock)."""
         g = going.astype(np.int64)
         self.steps += g
         if len(person_pos):
@@ -133,13 +147,6 @@ class SocialMetrics:
         speed = np.hypot(vel[:, 0], vel[:, 1])
         self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
         self.deadlock_steps += g * stalled
-        # intrusions are judged once the future they look at has been recorded (CrowdNav++);
-        # without persons there is none to judge
-        if len(person_pos):
-            self._past.append((pos.copy(), person_pos.copy(), going.copy()))
-        if len(self._past) > self.k_future:
-            self._intrusion(self._past[0], [p for _, p, _ in self._past[1:]])
-            self._past.pop(0)
 
     def _zones(self, pos: np.ndarray, person_pos: np.ndarray, g: np.ndarray) -> None:
         """Proxemic zones by the surface gap to the closest person (HuNavSim)."""

@@ -503,7 +503,7 @@ class Simulation:
         (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules)."""
         swept = np.full(self.n, np.inf)
         now = s.pos if s.unrolled is None else s.unrolled
-        if self._prev_pos is not None:
+        if self._prev_pos is not None and not self.metrics.over:  # over: swept unread
             prev = self._prev_pos
             # only pairs that could have met: the gap now, less the most any two bodies
             # moved toward each other this step (the others cannot be collisions)
