@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache, cached_property
 from typing import Any, NamedTuple
 
@@ -312,7 +312,12 @@ class Choice(NamedTuple):
 
 
 def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:
-    """The agents h alone (their rows of the per-agent fields)."""
-    return replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
-                   max_speed=inp.max_speed[h], self_body=inp.self_body[h],
-                   steer=None if inp.steer is None else inp.steer.rows(h))
+    """The agents h alone (their rows of the per-agent fields): a shallow copy with those
+    fields replaced (``dataclasses.replace`` runs the whole constructor, microseconds that
+    count in a small world's step)."""
+    sub = object.__new__(PlannerInput)
+    sub.__dict__.update(inp.__dict__)
+    sub.q, sub.v, sub.goal = inp.q[h], inp.v[h], inp.goal[h]
+    sub.radius, sub.max_speed, sub.self_body = inp.radius[h], inp.max_speed[h], inp.self_body[h]
+    sub.steer = None if inp.steer is None else inp.steer.rows(h)
+    return sub

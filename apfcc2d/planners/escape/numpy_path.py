@@ -209,12 +209,15 @@ def aggregate(u: np.ndarray, st: np.ndarray, scale: np.ndarray, p: Mapping[str, 
 
 
 def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
-                     p: Mapping[str, Any], guard: bool
+                     p: Mapping[str, Any], guard: bool, rates: list | None = None
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Per agent with pairs in ``q`` (rows sorted by agent): the agent, its pairs' urgency
     of each candidate (summed in ``np.add.reduceat``'s order, or the max) and the step-guard
     hits (None without the guard), scored block by block; the candidates of each block's
-    pairs gathered into ``scratch`` slots 5 and 6 (``collision_rate`` takes 0-4)."""
+    pairs gathered into ``scratch`` slots 5 and 6 (``collision_rate`` takes 0-4), the
+    urgencies made in slot 6 once the y's are used. ``rates``: a list that gets the
+    (pairs, K) collision rates when there is one block (the chosen velocity's cones are
+    read from them: no second ``collision_rate``)."""
     cx, cy = cand[..., 0], cand[..., 1]
     rows, urg, hits = [], [], []
     cuts = _blocks(q.i, p["block"])
@@ -224,7 +227,9 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
         rate, hit = collision_rate(np.take(cx, sub.i, axis=0, out=g[0]),
                                    np.take(cy, sub.i, axis=0, out=g[1]), sub, p,
                                    inp.dt if guard else 0.0)
-        u = urgency(rate, sub.horizon, out=rate)  # rate is fresh: its own buffer
+        u = urgency(rate, sub.horizon, out=g[1])  # the y's are read: the rates are kept
+        if rates is not None and up - lo == len(q.i):
+            rates.append(rate)
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
             u *= np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
@@ -285,11 +290,12 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool, unit: np.ndarray | None = None,
-                    gaps: np.ndarray | None = None, lanes: Lanes | None = None
-                    ) -> np.ndarray:
+                    gaps: np.ndarray | None = None, lanes: Lanes | None = None,
+                    rates: list | None = None) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q`` (and in
     the persons' paths ahead ``lanes``, rows those agents'; ``unit``, ``gaps``:
-    ``directions``' u and ``wall_gaps``' gaps of these agents, if known)."""
+    ``directions``' u and ``wall_gaps``' gaps of these agents, if known; ``rates``: as
+    ``pair_terms_numpy``)."""
     cost = deviation(inp, cand, v_apf, p, unit)
     if float(p["commit"]) != 0.0:
         cost = cost + commitment(inp, cand, v_apf, p)
@@ -298,7 +304,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     walls = inp.bounds is not None and bool(p["walls"])
     urg, bad = wall_costs(inp, cand, p, guard, gaps)
     if len(q.i):
-        rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard)
+        rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard, rates)
         if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
             urg, bad = u, (hit if guard else bad)  # 0 + u and False | hit: the same bits
         else:
@@ -319,7 +325,7 @@ def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[s
     rate, hit = collision_rate(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
                                inp.dt if guard else 0.0)
     in_cone = rate[:, 0] > 1.0 / q.horizon
-    inside = np.einsum("pc,pc->p", q.d, q.d) <= q.R * q.R
+    inside = ~q.columns().out  # D2 - R^2 <= 0 exactly when D2 <= R^2
     threat = in_cone | (hit[:, 0] if guard else False)
     return threat, in_cone, np.bincount(q.i[in_cone], minlength=inp.n), np.bincount(
         q.i[inside], minlength=inp.n)
@@ -368,11 +374,29 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         sub, qh = _hot_rows(inp, q, hot, h)
         dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]), dirs)
-        best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
-                                             None if gaps is None else gaps[h],
-                                             hot_lanes(lanes, hot)))
-        v_star[h] = cand[np.arange(len(h)), best[h]]
-        if len(q.i) and best[h].any():  # v_star moved (candidate 0 is v_apf's copy)
-            rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
-            act = rate[:, 0] > 1.0 / q.horizon  # else v_apf's cones, ``threatened``'s
+        rates: list = []
+        bh = best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
+                                                  None if gaps is None else gaps[h],
+                                                  hot_lanes(lanes, hot), rates))
+        v_star[h] = cand[np.arange(len(h)), bh]
+        if len(q.i) and bh.any():  # v_star moved (candidate 0 is v_apf's copy)
+            act = _star_cones(v_star, q, qh, hot, bh, rates, act, p)
     return Choice(best, v_star, act, q.R, n_cones, n_inside)
+
+
+def _star_cones(v_star: np.ndarray, q: Prediction, qh: Prediction, hot: np.ndarray,
+                bh: np.ndarray, rates: list, act: np.ndarray, p: Mapping[str, Any]
+                ) -> np.ndarray:
+    """The pairs whose cone v_star lies in within the horizon: a hot agent's from its
+    chosen candidate's column of the candidates' rates (v_star is that candidate: the
+    same arithmetic, the same bits), the others' v_apf's (``act``: ``threatened``'s);
+    with several memory blocks (no rates kept) ``collision_rate`` of v_star again."""
+    if len(rates) != 1:
+        rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+        return rate[:, 0] > 1.0 / q.horizon
+    mine = rates[0][np.arange(len(qh.i)), bh[qh.i]] > 1.0 / qh.horizon
+    if len(qh.i) == len(q.i):  # every pair is a hot agent's
+        return mine
+    act = act.copy()
+    act[hot[q.i]] = mine
+    return act
