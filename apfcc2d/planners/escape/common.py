@@ -76,9 +76,11 @@ class PairColumns:
         self.table, self.out = table, out
         for k, name in enumerate(COLUMNS):
             setattr(self, name, table[:, k:k + 1])
-        self.all_out = bool(out.all())
-        self.any_standing, self.any_half = bool(q.standing.any()), bool(q.half.any())
-        self.all_half = self.any_half and bool(q.half.all())
+        # counts, not .all() / .any(): those go through Python wrappers (microseconds)
+        self.all_out = int(np.count_nonzero(out)) == len(out)
+        halves = int(np.count_nonzero(q.half))
+        self.any_standing, self.any_half = bool(np.count_nonzero(q.standing)), halves > 0
+        self.all_half = self.any_half and halves == len(q.half)
         self._standing, self._half = q.standing, q.half
 
     @cached_property
@@ -152,6 +154,8 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     vb = inp.body_v[j] if p["predict"] == "constant_velocity" else np.zeros_like(d)
     plans = body_plans(inp)[j]
     recip = plans if p["reciprocal"] else np.zeros(len(i), bool)
+    partners = bool(np.count_nonzero(recip))
+    vi = inp.v[i] if partners else None  # the agents' own velocities, for partners only
     standing = np.hypot(vb[:, 0], vb[:, 1]) <= float(p["standing_speed"])
     parked = standing & ~plans  # a slow agent in a jam is planning, not parked
     h = float(p["horizon"])
@@ -167,14 +171,19 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     scale = np.where(recip, 2.0, 1.0)
     R, D2 = touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2
     g = growth(parked, scale, p)
-    if p["partner_growth_fade"] and recip.any():
+    if not partners:  # vb + 0.0 is vb bit for bit (a -0.0 becomes 0.0 alike)
+        offset = vb + 0.0
+        return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
+                          np.hypot(e[:, 0], e[:, 1]), half,
+                          0.5 * D * np.maximum(D - touch, 0.0), R, D2, g)
+    w0 = vi - vb  # the pair's present relative velocity
+    if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
-        fade = 1.0 - keep * (1.0 - growth_share(d, inp.v[i] - vb, D2, R, g, horizon))
+        fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
         g = np.where(recip, g * fade, g)
-    offset = vb + np.where(recip[:, None], inp.v[i], 0.0)
-    if float(p["partner_side"]) != 0.0 and recip.any():  # partners only: others' bits kept
-        lean = side_shift(d, D, inp.v[i] - vb, R, float(p["partner_side"]),
-                          float(p["partner_side_time"]))
+    offset = vb + np.where(recip[:, None], vi, 0.0)
+    if float(p["partner_side"]) != 0.0:  # partners only: others' bits kept
+        lean = side_shift(d, D, w0, R, float(p["partner_side"]), float(p["partner_side_time"]))
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
@@ -208,6 +217,8 @@ def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.nd
     """Per pair, how fast the enlarged disc grows: ``margin_growth``
     (``margin_growth_partner`` for a partner), 0 for a parked body."""
     gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
+    if float(gp) == float(p["margin_growth"]):  # one rate: the inner choice is moot
+        return np.where(parked, 0.0, float(gp))
     return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
 
 
