@@ -187,7 +187,7 @@ class RunMetrics:
         self.discomfort_steps += going & (clearance < DISCOMFORT)
         self.swept_collisions += going & (swept < 0.0)
 
-    def update_records(self, vel: np.ndarray, toward: np.ndarray, max_speed: np.ndarray,
+    def update_records(self, vel: np.ndarray, toward: np.ndarray | None, max_speed: np.ndarray,
                        clearance: np.ndarray, margin: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """This step's efficacy, safety violation and deadlock of every agent (after
@@ -202,7 +202,8 @@ class RunMetrics:
         - deadlock: not arrived and no progress for ``stuck_window``
           (navground_sim/src/agent.cpp: stuck since, ``World::get_agents_in_deadlock``).
 
-        ``toward`` (n, 2): unit vectors to each agent's current target (0 at it)."""
+        ``toward`` (n, 2): unit vectors to each agent's current target (0 at it); unread
+        (None will do) once every agent has arrived (``over``)."""
         going = self.going  # arrived before this step: efficacy 0
         viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
         if self.over:  # nobody counts: efficacy 0 and no deadlock, every sum unchanged

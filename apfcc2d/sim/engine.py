@@ -233,6 +233,7 @@ class Engine:
         self._bvf.set_float_buf(self._wvf)
         self._bf.set_float_buf(self._wf)
         self._native_ids = np.zeros(0, np.uint64)
+        self._native_bytes = b""
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
         if mb != self._M:
@@ -292,6 +293,7 @@ class Engine:
         self._sorted_ids = np.sort(ids)
         self._sorted_to_body = np.argsort(ids, kind="stable")
         self._native_ids = np.zeros(0, np.uint64)  # re-match on the next read
+        self._native_bytes = b""
 
     def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: str) -> None:
         for shape in arbiter.shapes:
@@ -315,11 +317,12 @@ class Engine:
         pb.get_space_bodies(self.space, _READ, self._rbuf)
         ids = np.frombuffer(self._rbuf.int_buf(), dtype=np.uint64)
         f = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64).reshape(-1, 4)
-        if not np.array_equal(ids, self._native_ids):  # native order changed: re-match ids
+        if ids.tobytes() != self._native_bytes:  # native order changed: re-match ids
             where = {int(v): r for r, v in enumerate(ids)}
             # _perm[k]: the native row of our body k (rows follow pymunk's own order)
             self._perm = np.array([where[int(v)] for v in self._order_ids], np.intp)
             self._native_ids = ids.copy()
+            self._native_bytes = ids.tobytes()
             self._wvf[:] = 0.0  # rows not ours (static bodies) write zero velocity and force
             self._wf[:] = 0.0
             self._wp[:] = f[:, 0:2]  # and their own position
@@ -335,9 +338,10 @@ class Engine:
         """A kinematic obstacle pushes with unlimited force and can squeeze an agent through
         a wall; put any agent that left the bounds back on them (rare: one batch write)."""
         a = self.pos[: self.n]
-        inside = np.clip(a, self._lo, self._hi)
-        if np.array_equal(inside, a):
+        within = (a >= self._lo) & (a <= self._hi)  # what clipping leaves as it is (NaN not)
+        if int(np.count_nonzero(within)) == within.size:
             return
+        inside = np.clip(a, self._lo, self._hi)
         self.pos[: self.n] = inside
         self._wp[self._perm] = self.pos[self._dyn]
         pb.set_space_bodies(self.space, _WRITE_P, self._bp)

@@ -72,8 +72,11 @@ class PlanMemo:
     def sensed(self, pos: np.ndarray, vel: np.ndarray) -> None:
         """A step's body state: whether every body stands as it did a step before."""
         last, self._state = self._state, (pos, vel)
+        # bytes, not np.array_equal (microseconds a step): the input is compared by its
+        # bytes anyway, so -0.0 against 0.0 only costs a planner call
         self.still = (last is not None and last[0].shape == pos.shape
-                      and np.array_equal(last[0], pos) and np.array_equal(last[1], vel))
+                      and last[0].tobytes() == pos.tobytes()
+                      and last[1].tobytes() == vel.tobytes())
         if not self.still:
             self._last.clear()
 

@@ -98,17 +98,18 @@ class Routes:
         behind = None
         for k in range(2):  # at most two points per step
             more = self.has_route & (self.route_at + 1 < self.route_len)
-            if not more.any():
+            if not np.count_nonzero(more):
                 break
             cur = self.route[rows, self.route_at]
-            dist = np.hypot(*(pos - cur).T)
+            to = pos - cur
+            dist = np.hypot(to[:, 0], to[:, 1])
             near = dist < self.waypoint_tol
             nxt = self.route[rows, np.minimum(self.route_at + 1, self.route_len - 1)]
             seen = np.zeros(self.n, bool)
-            cand = np.flatnonzero(more & ~near)
+            cand = (more & ~near).nonzero()[0]
             # the first time round, the sight of the current points (``_check_sight``'s) in
             # the same search: row by row, so each row is what a search of its own gives
-            far = np.flatnonzero(self.has_route & (dist > self.waypoint_tol)) if k == 0 \
+            far = (self.has_route & (dist > self.waypoint_tol)).nonzero()[0] if k == 0 \
                 else cand[:0]
             if len(cand) or len(far):
                 vis = self._in_sight(np.concatenate([pos[cand], pos[far]]),
@@ -118,7 +119,7 @@ class Routes:
                 if k == 0:
                     behind = (far, ~vis[len(cand):])
             step = more & (near | seen) & ~yielding
-            if not step.any():
+            if not np.count_nonzero(step):
                 break
             self.route_at = self.route_at + step
         self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
@@ -149,8 +150,9 @@ class Routes:
         for ``replan_steps``. ``behind``: (agents, blocked) already searched from the
         points they had before ``moved_on`` (only those who moved on are searched again)."""
         wp = self.route[rows, self.route_at]
-        d = np.hypot(*(pos - wp).T)
-        cand = np.flatnonzero(self.has_route & (d > self.waypoint_tol))
+        to = pos - wp
+        d = np.hypot(to[:, 0], to[:, 1])
+        cand = (self.has_route & (d > self.waypoint_tol)).nonzero()[0]
         blocked = np.zeros(self.n, bool)
         if behind is not None:
             blocked[behind[0]] = behind[1]
@@ -161,7 +163,7 @@ class Routes:
         closer = d < self.lost_best - REPLAN_PROGRESS
         self.lost_best = np.where(blocked, np.where(closer, d, self.lost_best), np.inf)
         self.lost = np.where(blocked & ~closer, self.lost + 1, 0)
-        due = np.flatnonzero(self.lost >= self.replan_steps)
+        due = (self.lost >= self.replan_steps).nonzero()[0]
         if len(due):
             self._replan(due, pos)
 

@@ -284,7 +284,8 @@ class Simulation:
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         seen_v = vel if last_v is None else np.concatenate([vel[:n], last_v])
         to_goal = pos[:n] - self.goal
-        gd = np.hypot(*(to_goal if self.torus is None else self.torus.image(to_goal)).T)
+        tg = to_goal if self.torus is None else self.torus.image(to_goal)
+        gd = np.hypot(tg[:, 0], tg[:, 1])
         reached = gd <= self.tol
         if self.tasks is not None:  # a task agent arrives when its task ends
             tk = self.tasks
@@ -489,6 +490,9 @@ class Simulation:
         toward each agent's current target (the short way on a torus), with the safety
         margin of its planner (its ``margin``; 0 for a planner without one)."""
         n = self.n
+        if self.metrics.over:  # nobody counts: efficacy 0, no direction needed
+            return self.metrics.update_records(s.vel[:n], None, self.max_speed, clearance,
+                                               self.safety_margin)
         e = self.routes.plan_goal - s.pos[:n]
         if self.torus is not None:
             e = self.torus.image(e)
@@ -507,7 +511,8 @@ class Simulation:
             prev = self._prev_pos
             # only pairs that could have met: the gap now, less the most any two bodies
             # moved toward each other this step (the others cannot be collisions)
-            step = np.hypot(*(now - prev).T).max() if len(prev) else 0.0
+            moved = now - prev
+            step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
             c = s.dist - touch < 2.0 * step
             if c.any():  # else no pair could have met: every swept gap stays inf
                 self._swept(s, c, prev, now, touch, swept)

@@ -87,12 +87,13 @@ class PairColumns:
     def standing_rows(self) -> np.ndarray | None:
         """The standing pairs' rows (None: every row), once (small worlds: microseconds
         that count)."""
-        return None if self._standing.all() else np.flatnonzero(self._standing)
+        s = self._standing
+        return None if int(np.count_nonzero(s)) == len(s) else s.nonzero()[0]
 
     @cached_property
     def half_rows(self) -> np.ndarray:
         """The rows of the guard's partners (``guard_reciprocal`` half_gap), once."""
-        return np.flatnonzero(self._half)
+        return self._half.nonzero()[0]
 
     @classmethod
     def of(cls, q: Prediction) -> PairColumns:
@@ -210,7 +211,10 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
     cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
     f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
     k = side * f / np.maximum(D, 1e-12)
-    return np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1)
+    out = np.empty((len(D), 2))  # np.stack's columns, without its wrappers
+    np.multiply(-d[:, 1], k, out=out[:, 0])
+    np.multiply(d[:, 0], k, out=out[:, 1])
+    return out
 
 
 def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:

@@ -172,7 +172,7 @@ def _starts(i: np.ndarray) -> np.ndarray:
     new = np.empty(len(i), bool)
     new[0] = True
     np.not_equal(i[1:], i[:-1], out=new[1:])
-    return np.flatnonzero(new)
+    return new.nonzero()[0]  # np.flatnonzero's, without its wrappers
 
 
 def _blocks(i: np.ndarray, block: int | None) -> np.ndarray:
@@ -224,8 +224,8 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
         sub = q if up - lo == len(q.i) else q.rows(slice(lo, up))  # one block: q's columns
         g = scratch((len(sub.i), cx.shape[1]), 2, first=5)
-        rate, hit = collision_rate(np.take(cx, sub.i, axis=0, out=g[0]),
-                                   np.take(cy, sub.i, axis=0, out=g[1]), sub, p,
+        rate, hit = collision_rate(cx.take(sub.i, axis=0, out=g[0]),
+                                   cy.take(sub.i, axis=0, out=g[1]), sub, p,
                                    inp.dt if guard else 0.0)
         u = urgency(rate, sub.horizon, out=g[1])  # the y's are read: the rates are kept
         if rates is not None and up - lo == len(q.i):
@@ -348,7 +348,7 @@ def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
         return inp, q
     rows = hot[q.i]
     qh = q.with_i(q.i) if rows.all() else q.rows(rows)  # all: q's columns, its own i
-    qh.i = (np.cumsum(hot) - 1)[qh.i]  # agent -> its row among the hot ones
+    qh.i = (hot.cumsum() - 1)[qh.i]  # agent -> its row among the hot ones
     return hot_input(inp, h), qh
 
 
@@ -370,7 +370,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         hot[q.i[threat]] = True
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if hot.any():
-        h = np.flatnonzero(hot)
+        h = hot.nonzero()[0]
         sub, qh = _hot_rows(inp, q, hot, h)
         dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]), dirs)
