@@ -22,6 +22,9 @@ from apfcc2d.apps.cli_options import (
 #: the module that runs the commands, loaded only once the arguments are parsed, so that
 #: ``apfcc2d --help`` (or a usage error) imports neither numpy nor the simulation
 COMMANDS_MODULE = "apfcc2d.apps.commands"
+#: ``apfcc2d run``'s own module: a run does not load the other commands (sweep, report,
+#: viewer, paper: some 10 ms of start-up)
+RUN_MODULE = "apfcc2d.apps.run_command"
 
 
 def _cones_every(text: str) -> int:
@@ -155,7 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Parse, then hand the arguments to the command (its exit status)."""
     args = build_parser().parse_args(argv)
-    return importlib.import_module(COMMANDS_MODULE).dispatch(args)
+    module = RUN_MODULE if args.fn == "run" else COMMANDS_MODULE
+    return importlib.import_module(module).dispatch(args)
 
 
 if __name__ == "__main__":  # pragma: no cover
