@@ -122,11 +122,16 @@ def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
                    only: np.ndarray | None = None) -> np.ndarray:
     """Eq. (4) summed over each agent's pairs (each weighted by ``only``, if given), rho
     read as ``repulsion`` says."""
-    rho = pair_distance(pairs.D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
-    mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    mag = _pair_magnitude(inp, pairs, p)
     if only is not None:
         mag = mag * only
     return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
+
+
+def _pair_magnitude(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any]) -> np.ndarray:
+    """Eq. (4)'s magnitude of each pair (rho as ``repulsion`` reads it)."""
+    rho = pair_distance(pairs.D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
+    return repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
 
 
 def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
@@ -147,10 +152,12 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     Its part pointing away from the goal is dropped, and what is left (sideways) is capped
     at |F_att| / (1 - d/fade), the attraction itself at the goal, so parked neighbours do
     not shove each other; the cap is unlimited at ``fade`` (continuous)."""
+    if f_rep.tobytes() == bytes(f_rep.nbytes):  # all +0.0: each row's side is +0.0 too
+        return f_rep
     e = inp.goal - inp.q
     to_goal = np.hypot(e[:, 0], e[:, 1])
     near = to_goal < fade
-    if not near.any():  # nobody near its goal: f_rep as it is (what the np.where gives)
+    if not np.count_nonzero(near):  # nobody near its goal: f_rep as it is (np.where's)
         return f_rep
     g = e / np.maximum(to_goal, 1e-12)[:, None]
     back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
@@ -175,13 +182,25 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
                      float(p["d_rep"]), float(p["eps"]), closing_only, c(inp.v, float),
                      c(inp.body_v, float), body_plans(inp))
     else:
-        only = closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D) if closing_only else None
-        f_rep = pair_repulsion(inp, pairs, p, only)
+        f_rep = _numpy_repulsion(inp, pairs, p, closing_only)
     if p["walls"] and inp.bounds is not None:
         f_rep = f_rep + wall_repulsion(inp, p)
     if p["goal_fade"] is not None:
         f_rep = goal_fade(inp, f_att, f_rep, float(p["goal_fade"]))
     return ApfTerms(f_att, f_rep, pairs)
+
+
+def _numpy_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
+                     closing_only: bool) -> np.ndarray:
+    """``pair_repulsion`` (weighted by ``closing_pairs`` with ``closing_only``); with no
+    pair within d_rep (most steps) the zeros it sums to (bincount's sums start at +0.0, so
+    a sum of zeros is +0.0 bit for bit), without the weights."""
+    mag = _pair_magnitude(inp, pairs, p)
+    if not np.count_nonzero(mag):
+        return np.zeros((inp.n, 2))
+    if closing_only:
+        mag = mag * closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D)
+    return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
 
 
 def apf(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
