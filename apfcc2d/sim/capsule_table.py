@@ -137,6 +137,7 @@ class CapsuleSearch:
         self.static_rows = shapes.static[self.cap]
         self._static_tree: cKDTree | None = None
         self.max_r = float(shapes.radius.max())
+        self._dense: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # agents -> every pair
 
     def _samples(self, a: np.ndarray, b: np.ndarray, rows: np.ndarray) -> np.ndarray:
         cap, f = self.cap[rows], self.frac[rows][:, None]
@@ -145,10 +146,18 @@ class CapsuleSearch:
     def pairs(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
         """(agent, capsule) candidates, sorted by (agent, capsule), unique."""
+        return self.pairs_dist(q, a, b)[:2]
+
+    def pairs_dist(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``pairs`` and each pair's distance from the agent's centre to the capsule's
+        segment (``closest_points``'), which the caller need not measure again."""
         c = self.shapes.c
         if len(q) * c <= DENSE_PAIRS:  # every pair measured: the trees' answer, row by row
-            i, k = np.repeat(np.arange(len(q)), c), np.tile(np.arange(c), len(q))
-            return self._within(q, a, b, i, k)
+            if len(q) not in self._dense:  # the same index arrays every step
+                self._dense[len(q)] = (np.repeat(np.arange(len(q)), c),
+                                       np.tile(np.arange(c), len(q)))
+            return self._within(q, a, b, *self._dense[len(q)])
         from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
 
         ask = self.reach + self.max_r + 0.5 * self.spacing
@@ -168,11 +177,12 @@ class CapsuleSearch:
         return self._within(q, a, b, key // self.shapes.c, key % self.shapes.c)
 
     def _within(self, q: np.ndarray, a: np.ndarray, b: np.ndarray, i: np.ndarray,
-                c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The candidate pairs (i, c) whose surface gap is below ``reach``."""
+                c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The candidate pairs (i, c) whose surface gap is below ``reach``, with their
+        centre-to-segment distances."""
         _, _, dist = closest_points(q[i], a[c], b[c])
         keep = dist - self.shapes.radius[c] < self.reach
-        return i[keep].astype(np.intp), c[keep].astype(np.intp)
+        return i[keep].astype(np.intp), c[keep].astype(np.intp), dist[keep]
 
 
 def _tree_pairs(q: np.ndarray, tree: cKDTree, r: float, cap: np.ndarray):

@@ -86,6 +86,9 @@ class Sensed:
     caps: tuple[np.ndarray, ...] | None = None
     ci: np.ndarray | None = None
     cc: np.ndarray | None = None
+    #: each (agent, capsule) pair's distance from the agent's centre to the segment (the
+    #: capsule search's own measure, so that the gaps are not measured twice)
+    cap_dist: np.ndarray | None = None
     #: periodic worlds: (p, 2) where each pair's body is seen, less its position (its
     #: image across the seam); None in a world without a seam
     shift: np.ndarray | None = None
@@ -207,6 +210,7 @@ class Simulation:
         self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
         self.shapes = Shapes.of(world, b)
         self.not_shape, self.cap_search = None, None  # set in worlds with shapes
+        self._placed: tuple[bytes, tuple] = (b"", ())  # the last placement's key, capsules
         if self.shapes is not None:  # walls and polygons: capsules, searched on their own
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
@@ -257,7 +261,15 @@ class Simulation:
             self.lidar_caps = CapsuleSearch(self.shapes, self.lidar.range)
 
     def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
-        caps = self.shapes.place(pos, vel, self.engine.angles())
+        """The capsules now: placed again only when their owners moved (the same owners'
+        positions, velocities and angles, bit for bit, place them the same: walls stand),
+        each step's arrays its own."""
+        ang = self.engine.angles()
+        j = self.shapes.body
+        key = pos[j].tobytes() + vel[j].tobytes() + ang[j].tobytes()
+        if key != self._placed[0]:
+            self._placed = (key, self.shapes.place(pos, vel, ang))
+        caps = tuple(x.copy() for x in self._placed[1])
         if self.routes.static_caps is None:
             self.routes.static_caps = caps[:2]
         return caps
@@ -297,7 +309,7 @@ class Simulation:
             reached = np.where(tk.has, tk.done, reached)
         self.arrived |= reached
         pi, pj, dist, shift = self._pairs(pos)
-        caps = ci = cc = None
+        caps = ci = cc = cap_dist = None
         if self.shapes is not None:
             keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
             pi, pj, dist = pi[keep], pj[keep], dist[keep]
@@ -308,13 +320,13 @@ class Simulation:
             self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
                                              self.routes.plan_goal)
         if caps is not None:
-            ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
+            ci, cc, cap_dist = self.cap_search.pairs_dist(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
         if self.engine.drive is not None:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
-                   shift=shift, unrolled=self._unroll(pos),
+                   cap_dist=cap_dist, shift=shift, unrolled=self._unroll(pos),
                    seen_vel=None if last_v is None else seen_v)
         walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
                                                 self.shapes.is_shape)
@@ -533,9 +545,12 @@ class Simulation:
         np.minimum.at(swept, pi, swept_gap(d_prev, d_now, touch[c]))
 
     def _cap_gaps(self, s: Sensed) -> np.ndarray:
-        """Surface gap of each (agent, capsule) pair."""
-        a, b = s.caps[0][s.cc], s.caps[1][s.cc]
-        _, _, d = closest_points(s.pos[s.ci], a, b)
+        """Surface gap of each (agent, capsule) pair (from the search's distances, which
+        are these very rows' ``closest_points``)."""
+        d = s.cap_dist
+        if d is None:
+            a, b = s.caps[0][s.cc], s.caps[1][s.cc]
+            _, _, d = closest_points(s.pos[s.ci], a, b)
         return d - self.radius[s.ci] - self.shapes.radius[s.cc]
 
     # -- phase 3 ---------------------------------------------------------------------------
