@@ -206,8 +206,8 @@ class Routes:
             self._boxes = self._static_boxes()
         lo, hi = np.minimum(p, q) - r[:, None], np.maximum(p, q) + r[:, None]
         for kind, (slo, shi, idx) in self._boxes.items():
-            near = ((lo[:, None, :] <= shi[None] + BOX_SLACK)
-                    & (hi[:, None, :] >= slo[None] - BOX_SLACK)).all(axis=2)
+            within = (lo[:, None, :] <= shi[None]) & (hi[:, None, :] >= slo[None])
+            near = within[..., 0] & within[..., 1]  # both axes (.all(axis=2)'s)
             ii, jj = np.nonzero(near)
             if not len(ii):
                 continue
@@ -222,7 +222,7 @@ class Routes:
         return ~blocked
 
     def _static_boxes(self) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The bounding boxes (low, high corners, grown by the radius) of the static
+        """The bounding boxes (low, high corners, grown by the radius and BOX_SLACK) of the static
         capsules and static circles, with their rows; they never move."""
         out = {}
         sh = self.shapes
@@ -235,5 +235,6 @@ class Routes:
         if len(circ):
             c, rad = self.bodies.start[circ], self.body_r[circ][:, None]
             out["circles"] = (c - rad, c + rad, circ)
-        return out
+        # with ``BOX_SLACK`` on, once: the same sums every test made
+        return {k: (lo - BOX_SLACK, hi + BOX_SLACK, idx) for k, (lo, hi, idx) in out.items()}
 

@@ -109,6 +109,10 @@ class Standoffs:
                   & (dist - self.radius[i] - self.radius[j] < AHEAD_GAP)
                   & ((d * e[i]).sum(1) > AHEAD_COS * dist)
                   & ((-d * e[j]).sum(1) > AHEAD_COS * dist))
+        if not np.count_nonzero(mutual):  # nobody faced (most steps): what the rest gives
+            self.best_r = np.full(n, np.inf)
+            self.stood_r = np.zeros(n, np.intp)
+            return np.zeros(n, bool)
         faced = np.zeros(n, bool)
         faced[i[mutual]] = True
         faced[j[mutual]] = True
