@@ -97,15 +97,15 @@ class PairColumns:
 
     @classmethod
     def of(cls, q: Prediction) -> PairColumns:
-        t = np.empty((len(q.i), len(COLUMNS)))
         R, D2, g = q.R, q.D2, q.growth
         cc = D2 - R * R
         out = cc > 0
         t2 = q.touch ** 2
-        for k, col in enumerate((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0],
-                                 q.d[:, 1], R, D2, g * g, R * g, cc,
-                                 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g)):
-            t[:, k] = col
+        # one array call copies the 15 columns (as rows of its (15, p) result; the table is
+        # its transpose, each column contiguous): 15 column writes cost more
+        t = np.array((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
+                      g * g, R * g, cc, 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g),
+                     float).T
         return cls(t, out, q)
 
     def rows(self, sel, q: Prediction) -> PairColumns:
