@@ -161,7 +161,7 @@ class RunMetrics:
             self.inside_events += n_inside
         self._now = None
         self._now = (self.going, self.stuck)
-        self.over = not self._now[0].any()
+        self.over = not np.count_nonzero(self._now[0])
 
     @property
     def going(self) -> np.ndarray:

@@ -122,7 +122,7 @@ class SocialMetrics:
                stalled: np.ndarray) -> None:
         """One step: the agents' state (n rows), the persons' positions (p rows), which agents
         count this step (not arrived before it) and which are in a deadlock now."""
-        if going.any():  # else each sum adds 0 (and a step's intrusions are masked alike)
+        if np.count_nonzero(going):  # else each sum adds 0 (a step's intrusions: masked)
             self._count(pos, vel, heading, omega, goal, person_pos, going, stalled)
         # intrusions are judged once the future they look at has been recorded (CrowdNav++);
         # without persons there is none to judge

@@ -103,14 +103,16 @@ def _seen_numpy(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     d = inp.body_q[j] - inp.q[i]
     D = np.hypot(d[:, 0], d[:, 1])
     seen = D - inp.radius[i] - inp.body_r[j] < sensing_range(p)
-    if not seen.all():  # mostly all: the neighbour search's reach is the range and radii
+    # mostly all: the neighbour search's reach is the range and radii
+    if np.count_nonzero(seen) < len(seen):
         i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
     fallback = np.zeros((len(sign), 2))
     fallback[:, 0] = sign
     apart = D > COINCIDENT
-    if apart.all():  # mostly: what the np.where below gives, without its two passes
+    # mostly: what the np.where below gives, without its two passes
+    if np.count_nonzero(apart) == len(apart):
         u = -d / D[:, None]
     else:
         safeD = np.where(apart, D, 1.0)

@@ -490,7 +490,7 @@ def contact_stops(v: np.ndarray, a: np.ndarray, b: np.ndarray, nrm: np.ndarray, 
     me, other = np.concatenate([a, b]), np.concatenate([b, a])  # both sides of a contact
     n_ = np.concatenate([nrm, -nrm])  # pointing at the partner
     agent = (me >= 0) & (me < n)
-    if not agent.any():
+    if not np.count_nonzero(agent):
         return v
     mi, oi, n_ = me[agent], other[agent], n_[agent]
     oi = np.where(oi >= 0, oi % m, oi)  # a ghost moves as its body does

@@ -120,7 +120,7 @@ class ObstacleMotion:
 
     def _scripted(self, pos: np.ndarray, dt: float) -> np.ndarray:
         v = self.vel.copy()
-        if self.has_wp.any():
+        if np.count_nonzero(self.has_wp):
             tgt = self.wp[self.rows, self.target]
             to = tgt - pos
             dist = np.hypot(to[:, 0], to[:, 1])
@@ -134,7 +134,7 @@ class ObstacleMotion:
             self.target = np.where(reach & ~(last & ~self.loop), (self.target + 1) % self.nwp,
                                    self.target)
             v = np.where(self.has_wp[:, None], wv, v)
-        if self.lo is not None and self.bounce.any():
+        if self.lo is not None and np.count_nonzero(self.bounce):
             nxt = pos + v * dt
             r = self.radius[:, None]
             low = (nxt - r < self.lo) & (v < 0)

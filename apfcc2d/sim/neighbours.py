@@ -52,7 +52,8 @@ def neighbour_pairs(
     if n == 0 or m < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
-    finite = np.isfinite(agent_pos).all() and np.isfinite(body_pos).all()
+    finite = (np.count_nonzero(np.isfinite(agent_pos)) == agent_pos.size
+              and np.count_nonzero(np.isfinite(body_pos)) == body_pos.size)
     if finite and n * m <= CHEAPEST_CELLS:
         return dense_pairs(agent_pos, body_pos, reach)
     big = finite and m >= GRID_BODIES

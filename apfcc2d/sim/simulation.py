@@ -492,7 +492,7 @@ class Simulation:
         if not self.world.stop_when_arrived:
             return left
         go = ~self.arrived
-        if not go.any():
+        if not np.count_nonzero(go):
             return 0
         eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
         return min(left, int(eta / self.world.dt) + 1)
@@ -526,7 +526,7 @@ class Simulation:
             moved = now - prev
             step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
             c = s.dist - touch < 2.0 * step
-            if c.any():  # else no pair could have met: every swept gap stays inf
+            if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
                 self._swept(s, c, prev, now, touch, swept)
             if cap_gaps is not None:  # capsules: the gap now
                 np.minimum.at(swept, s.ci, cap_gaps)
@@ -594,4 +594,5 @@ class Simulation:
 
     @property
     def done(self) -> bool:
-        return bool(self.world.stop_when_arrived and self.arrived.all())
+        return bool(self.world.stop_when_arrived
+                    and np.count_nonzero(self.arrived) == self.n)

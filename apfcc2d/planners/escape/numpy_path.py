@@ -347,7 +347,8 @@ def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
     if len(h) == inp.n:
         return inp, q
     rows = hot[q.i]
-    qh = q.with_i(q.i) if rows.all() else q.rows(rows)  # all: q's columns, its own i
+    every = np.count_nonzero(rows) == len(rows)
+    qh = q.with_i(q.i) if every else q.rows(rows)  # every: q's columns, its own i
     qh.i = (hot.cumsum() - 1)[qh.i]  # agent -> its row among the hot ones
     return hot_input(inp, h), qh
 
@@ -369,7 +370,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[q.i[threat]] = True
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
-    if hot.any():
+    if np.count_nonzero(hot):
         h = hot.nonzero()[0]
         sub, qh = _hot_rows(inp, q, hot, h)
         dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
@@ -379,7 +380,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                                   None if gaps is None else gaps[h],
                                                   hot_lanes(lanes, hot), rates))
         v_star[h] = cand[np.arange(len(h)), bh]
-        if len(q.i) and bh.any():  # v_star moved (candidate 0 is v_apf's copy)
+        if len(q.i) and np.count_nonzero(bh):  # v_star moved (candidate 0 is v_apf's copy)
             act = _star_cones(v_star, q, qh, hot, bh, rates, act, p)
     return Choice(best, v_star, act, q.R, n_cones, n_inside)
 
