@@ -140,8 +140,9 @@ class ObstacleMotion:
             low = (nxt - r < self.lo) & (v < 0)
             high = (nxt + r > self.hi) & (v > 0)
             flip = (low | high) & self.bounce[:, None]
-            self.vel = np.where(flip, -self.vel, self.vel)
-            v = np.where(flip, -v, v)
+            if np.count_nonzero(flip):  # else np.where would copy both as they are
+                self.vel = np.where(flip, -self.vel, self.vel)
+                v = np.where(flip, -v, v)
         return v
 
 

@@ -37,7 +37,7 @@ def dense_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
     n = min(agent_pos.shape[0], body_pos.shape[0])
     keep[np.arange(n), np.arange(n)] = False  # an agent's own body
     i, j = np.nonzero(keep)  # row-major: sorted by (i, j)
-    return i.astype(np.intp), j.astype(np.intp), np.sqrt(q[i, j])
+    return i.astype(np.intp, copy=False), j.astype(np.intp, copy=False), np.sqrt(q[i, j])
 
 
 def neighbour_pairs(
