@@ -186,6 +186,7 @@ class Simulation:
         self.tol, self.body_r = b.goal_tolerance, b.radius
         self.groups = _groups(world)
         self.memo = PlanMemo()  # a pure planner's last call while the world stands still
+        self._no_caps = Capsules.none()  # every step's empty capsules (frozen, empty arrays)
         #: each agent's safety margin (its planner's ``margin``; 0: none), for the records
         self.safety_margin = np.array([float(a.planner.params.get("margin") or 0.0)
                                        for a in world.agents], float)
@@ -400,7 +401,8 @@ class Simulation:
                            body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
                            body_agent=self.plans if s.body_plans is None else s.body_plans,
-                           body_image_of=s.body_image, steer=self._steering(sel))
+                           body_image_of=s.body_image, steer=self._steering(sel),
+                           caps=self._no_caps)
         if s.caps is None:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
