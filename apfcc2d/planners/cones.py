@@ -35,8 +35,12 @@ COINCIDENT = 1e-12  # centres closer than this have no direction between them
 
 
 def _rot(u: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Rotate rows of u counter-clockwise by the angle whose cosine and sine are c, s."""
-    return np.stack([u[:, 0] * c - u[:, 1] * s, u[:, 0] * s + u[:, 1] * c], axis=1)
+    """Rotate rows of u counter-clockwise by the angle whose cosine and sine are c, s
+    (written into the columns: np.stack's wrappers cost more than the arithmetic)."""
+    out = np.empty((len(u), 2))
+    np.subtract(u[:, 0] * c, u[:, 1] * s, out=out[:, 0])
+    np.add(u[:, 0] * s, u[:, 1] * c, out=out[:, 1])
+    return out
 
 
 def collision_cones(
@@ -76,7 +80,7 @@ def _tangents(d: np.ndarray, R: np.ndarray, fallback: np.ndarray | None) -> tupl
     coincident = D <= COINCIDENT
     safeD = np.where(coincident, 1.0, D)
     u = -d / safeD[:, None]
-    if coincident.any():
+    if np.count_nonzero(coincident):
         fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
         u[coincident] = fb[coincident]
     inside = D <= R
