@@ -134,8 +134,12 @@ class RunMetrics:
         """Take the agents' state at time t (positions after the previous step)."""
         self.t = t
         self.goal_dist = np.asarray(goal_dist, float).copy()
+        if self.over:  # all arrived before: only the minima and counts not masked move
+            self._unmasked(clearance, n_cones, n_inside)
+            self._now = (np.zeros(self.n, bool), np.zeros(self.n, bool))  # none goes or waits
+            return
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
-        if self.prev_pos is not None and not self.over:  # else each term is masked out
+        if self.prev_pos is not None:
             e_acc, e_turn, step, speed, heading, has = force_terms(
                 self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
                 self.dt, self.mass)
@@ -153,15 +157,22 @@ class RunMetrics:
         improved = goal_dist < self.best_dist - self.stuck_progress
         self.best_dist = np.where(improved, goal_dist, self.best_dist)
         self.last_progress = np.where(improved, t, self.last_progress)
+        self._unmasked(clearance, n_cones, n_inside)
+        self._now = None
+        self._now = (self.going, self.stuck)
+        self.over = not np.count_nonzero(self._now[0])
+
+    def _unmasked(self, clearance: np.ndarray | None, n_cones: np.ndarray | None,
+                  n_inside: np.ndarray | None) -> None:
+        """The sums every step adds, arrived or not: least clearance, cone steps, insides.
+        (Once all have arrived, the progress toward the goal and E no longer move: only
+        ``stuck`` read the progress, masked by the arrivals.)"""
         if clearance is not None:
             np.minimum(self.min_clearance, clearance, out=self.min_clearance)
         if n_cones is not None:
             self.cone_steps += n_cones > 0
         if n_inside is not None:
             self.inside_events += n_inside
-        self._now = None
-        self._now = (self.going, self.stuck)
-        self.over = not np.count_nonzero(self._now[0])
 
     @property
     def going(self) -> np.ndarray:
