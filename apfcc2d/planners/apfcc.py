@@ -141,6 +141,8 @@ def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
     (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
     gaps = wall_gaps(inp, None if p["repulsion"] == "surface" else np.zeros(inp.n))[0]
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    if not np.count_nonzero(mag):  # no side within d_rep: 0.0 - 0.0 on both axes
+        return np.zeros((inp.n, 2))
     wmag = np.where(gaps < sensing_range(p), mag, 0.0)
     out = np.empty((inp.n, 2))
     np.subtract(wmag[:, 0], wmag[:, 1], out=out[:, 0])

@@ -435,7 +435,8 @@ class Engine:
         if len(self._ghost_shift):
             ext_f[self.m :] = 0.0  # ghosts are kinematic: they move at their body's velocity
         vel[self._perm] = ext_v[self._dyn]
-        frc[self._perm] = ext_f[self._dyn]
+        if self.control != "velocity" or len(self._ghost_shift) or self.drive is not None:
+            frc[self._perm] = ext_f[self._dyn]  # velocity control: the zeros already there
         sub = self.dt / self.substeps
         pb.set_space_bodies(self.space, _WRITE_VF, self._bvf)
         self.space.step(sub)

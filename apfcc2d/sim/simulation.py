@@ -190,6 +190,7 @@ class Simulation:
         #: each agent's safety margin (its planner's ``margin``; 0: none), for the records
         self.safety_margin = np.array([float(a.planner.params.get("margin") or 0.0)
                                        for a in world.agents], float)
+        self.own = np.arange(self.n)  # the agents' own body rows (never written)
         self.group_of = np.zeros(self.n, np.intp)
         self.local = np.zeros(self.n, np.intp)
         self.velocity_output = np.zeros(self.n, bool)
@@ -389,7 +390,7 @@ class Simulation:
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
                pj: np.ndarray) -> PlannerInput:
         sel = slice(None) if idx is None else idx
-        own = np.arange(self.n) if idx is None else idx
+        own = self.own if idx is None else idx
         goal = self.routes.plan_goal[sel]
         if self.torus is not None:  # the goal's image nearest the agent: the short way
             goal = s.pos[:self.n][sel] + self.torus.image(goal - s.pos[:self.n][sel])
