@@ -101,9 +101,14 @@ class RunMetrics:
         self.max_violation = np.zeros(n)
         #: this step's ``going`` and ``stuck`` as ``update`` left them (None: not yet)
         self._now: tuple[np.ndarray, np.ndarray] | None = None
+        #: every agent arrived before this step (``update``): nothing masked by ``going``
+        #: counts from here on, for good (arrivals latch), so those sums are skipped
+        self.over = False
 
     def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
         """Take the agents' positions and turn rates (after ``update`` of the same step)."""
+        if self.over:  # every sum below is masked by going: none changes any more
+            return
         going = self.going
         self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
                                       self.max_turn_rate)
@@ -129,6 +134,10 @@ class RunMetrics:
         """Take the agents' state at time t (positions after the previous step)."""
         self.t = t
         self.goal_dist = np.asarray(goal_dist, float).copy()
+        if self.over:  # all arrived before: only the minima and counts not masked move
+            self._unmasked(clearance, n_cones, n_inside)
+            self._now = (np.zeros(self.n, bool), np.zeros(self.n, bool))  # none goes or waits
+            return
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
         if self.prev_pos is not None:
             e_acc, e_turn, step, speed, heading, has = force_terms(
@@ -148,14 +157,22 @@ class RunMetrics:
         improved = goal_dist < self.best_dist - self.stuck_progress
         self.best_dist = np.where(improved, goal_dist, self.best_dist)
         self.last_progress = np.where(improved, t, self.last_progress)
+        self._unmasked(clearance, n_cones, n_inside)
+        self._now = None
+        self._now = (self.going, self.stuck)
+        self.over = not np.count_nonzero(self._now[0])
+
+    def _unmasked(self, clearance: np.ndarray | None, n_cones: np.ndarray | None,
+                  n_inside: np.ndarray | None) -> None:
+        """The sums every step adds, arrived or not: least clearance, cone steps, insides.
+        (Once all have arrived, the progress toward the goal and E no longer move: only
+        ``stuck`` read the progress, masked by the arrivals.)"""
         if clearance is not None:
             np.minimum(self.min_clearance, clearance, out=self.min_clearance)
         if n_cones is not None:
             self.cone_steps += n_cones > 0
         if n_inside is not None:
             self.inside_events += n_inside
-        self._now = None
-        self._now = (self.going, self.stuck)
 
     @property
     def going(self) -> np.ndarray:
@@ -174,12 +191,14 @@ class RunMetrics:
     def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
         """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
         below zero) of this step, for the agents that have not arrived before it."""
+        if self.over:  # each sum masked by going: unchanged
+            return
         going = self.going  # up to the arrival step
         self.steps += going
         self.discomfort_steps += going & (clearance < DISCOMFORT)
         self.swept_collisions += going & (swept < 0.0)
 
-    def update_records(self, vel: np.ndarray, toward: np.ndarray, max_speed: np.ndarray,
+    def update_records(self, vel: np.ndarray, toward: np.ndarray | None, max_speed: np.ndarray,
                        clearance: np.ndarray, margin: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """This step's efficacy, safety violation and deadlock of every agent (after
@@ -194,10 +213,13 @@ class RunMetrics:
         - deadlock: not arrived and no progress for ``stuck_window``
           (navground_sim/src/agent.cpp: stuck since, ``World::get_agents_in_deadlock``).
 
-        ``toward`` (n, 2): unit vectors to each agent's current target (0 at it)."""
+        ``toward`` (n, 2): unit vectors to each agent's current target (0 at it); unread
+        (None will do) once every agent has arrived (``over``)."""
         going = self.going  # arrived before this step: efficacy 0
-        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
+        if self.over:  # nobody counts: efficacy 0 and no deadlock, every sum unchanged
+            return np.zeros(self.n), viol, np.zeros(self.n, bool)
+        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         dead = self.stuck
         self.efficacy_sum += np.where(going, eff, 0.0)
         self.violation_steps += going & (viol > 0)

@@ -103,14 +103,16 @@ def _seen_numpy(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     d = inp.body_q[j] - inp.q[i]
     D = np.hypot(d[:, 0], d[:, 1])
     seen = D - inp.radius[i] - inp.body_r[j] < sensing_range(p)
-    if not seen.all():  # mostly all: the neighbour search's reach is the range and radii
+    # mostly all: the neighbour search's reach is the range and radii
+    if np.count_nonzero(seen) < len(seen):
         i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
     sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
     fallback = np.zeros((len(sign), 2))
     fallback[:, 0] = sign
     apart = D > COINCIDENT
-    if apart.all():  # mostly: what the np.where below gives, without its two passes
+    # mostly: what the np.where below gives, without its two passes
+    if np.count_nonzero(apart) == len(apart):
         u = -d / D[:, None]
     else:
         safeD = np.where(apart, D, 1.0)
@@ -122,11 +124,16 @@ def pair_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
                    only: np.ndarray | None = None) -> np.ndarray:
     """Eq. (4) summed over each agent's pairs (each weighted by ``only``, if given), rho
     read as ``repulsion`` says."""
-    rho = pair_distance(pairs.D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
-    mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    mag = _pair_magnitude(inp, pairs, p)
     if only is not None:
         mag = mag * only
     return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
+
+
+def _pair_magnitude(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any]) -> np.ndarray:
+    """Eq. (4)'s magnitude of each pair (rho as ``repulsion`` reads it)."""
+    rho = pair_distance(pairs.D, inp.radius[pairs.i], inp.body_r[pairs.j], str(p["repulsion"]))
+    return repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
 
 
 def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
@@ -134,6 +141,8 @@ def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
     (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
     gaps = wall_gaps(inp, None if p["repulsion"] == "surface" else np.zeros(inp.n))[0]
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
+    if not np.count_nonzero(mag):  # no side within d_rep: 0.0 - 0.0 on both axes
+        return np.zeros((inp.n, 2))
     wmag = np.where(gaps < sensing_range(p), mag, 0.0)
     out = np.empty((inp.n, 2))
     np.subtract(wmag[:, 0], wmag[:, 1], out=out[:, 0])
@@ -147,10 +156,12 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     Its part pointing away from the goal is dropped, and what is left (sideways) is capped
     at |F_att| / (1 - d/fade), the attraction itself at the goal, so parked neighbours do
     not shove each other; the cap is unlimited at ``fade`` (continuous)."""
+    if f_rep.tobytes() == bytes(f_rep.nbytes):  # all +0.0: each row's side is +0.0 too
+        return f_rep
     e = inp.goal - inp.q
     to_goal = np.hypot(e[:, 0], e[:, 1])
     near = to_goal < fade
-    if not near.any():  # nobody near its goal: f_rep as it is (what the np.where gives)
+    if not np.count_nonzero(near):  # nobody near its goal: f_rep as it is (np.where's)
         return f_rep
     g = e / np.maximum(to_goal, 1e-12)[:, None]
     back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
@@ -175,13 +186,25 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
                      float(p["d_rep"]), float(p["eps"]), closing_only, c(inp.v, float),
                      c(inp.body_v, float), body_plans(inp))
     else:
-        only = closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D) if closing_only else None
-        f_rep = pair_repulsion(inp, pairs, p, only)
+        f_rep = _numpy_repulsion(inp, pairs, p, closing_only)
     if p["walls"] and inp.bounds is not None:
         f_rep = f_rep + wall_repulsion(inp, p)
     if p["goal_fade"] is not None:
         f_rep = goal_fade(inp, f_att, f_rep, float(p["goal_fade"]))
     return ApfTerms(f_att, f_rep, pairs)
+
+
+def _numpy_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
+                     closing_only: bool) -> np.ndarray:
+    """``pair_repulsion`` (weighted by ``closing_pairs`` with ``closing_only``); with no
+    pair within d_rep (most steps) the zeros it sums to (bincount's sums start at +0.0, so
+    a sum of zeros is +0.0 bit for bit), without the weights."""
+    mag = _pair_magnitude(inp, pairs, p)
+    if not np.count_nonzero(mag):
+        return np.zeros((inp.n, 2))
+    if closing_only:
+        mag = mag * closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D)
+    return sum_by_agent(inp.n, pairs.i, pairs.u * mag[:, None])
 
 
 def apf(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:

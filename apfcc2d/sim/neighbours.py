@@ -37,7 +37,7 @@ def dense_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
     n = min(agent_pos.shape[0], body_pos.shape[0])
     keep[np.arange(n), np.arange(n)] = False  # an agent's own body
     i, j = np.nonzero(keep)  # row-major: sorted by (i, j)
-    return i.astype(np.intp), j.astype(np.intp), np.sqrt(q[i, j])
+    return i.astype(np.intp, copy=False), j.astype(np.intp, copy=False), np.sqrt(q[i, j])
 
 
 def neighbour_pairs(
@@ -52,7 +52,8 @@ def neighbour_pairs(
     if n == 0 or m < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
-    finite = np.isfinite(agent_pos).all() and np.isfinite(body_pos).all()
+    finite = (np.count_nonzero(np.isfinite(agent_pos)) == agent_pos.size
+              and np.count_nonzero(np.isfinite(body_pos)) == body_pos.size)
     if finite and n * m <= CHEAPEST_CELLS:
         return dense_pairs(agent_pos, body_pos, reach)
     big = finite and m >= GRID_BODIES

@@ -86,6 +86,9 @@ class Sensed:
     caps: tuple[np.ndarray, ...] | None = None
     ci: np.ndarray | None = None
     cc: np.ndarray | None = None
+    #: each (agent, capsule) pair's distance from the agent's centre to the segment (the
+    #: capsule search's own measure, so that the gaps are not measured twice)
+    cap_dist: np.ndarray | None = None
     #: periodic worlds: (p, 2) where each pair's body is seen, less its position (its
     #: image across the seam); None in a world without a seam
     shift: np.ndarray | None = None
@@ -183,9 +186,11 @@ class Simulation:
         self.tol, self.body_r = b.goal_tolerance, b.radius
         self.groups = _groups(world)
         self.memo = PlanMemo()  # a pure planner's last call while the world stands still
+        self._no_caps = Capsules.none()  # every step's empty capsules (frozen, empty arrays)
         #: each agent's safety margin (its planner's ``margin``; 0: none), for the records
         self.safety_margin = np.array([float(a.planner.params.get("margin") or 0.0)
                                        for a in world.agents], float)
+        self.own = np.arange(self.n)  # the agents' own body rows (never written)
         self.group_of = np.zeros(self.n, np.intp)
         self.local = np.zeros(self.n, np.intp)
         self.velocity_output = np.zeros(self.n, bool)
@@ -207,6 +212,7 @@ class Simulation:
         self.plans = np.arange(self.m) < self.n  # bodies that avoid too: the agents
         self.shapes = Shapes.of(world, b)
         self.not_shape, self.cap_search = None, None  # set in worlds with shapes
+        self._placed: tuple[bytes, tuple] = (b"", ())  # the last placement's key, capsules
         if self.shapes is not None:  # walls and polygons: capsules, searched on their own
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
@@ -257,7 +263,15 @@ class Simulation:
             self.lidar_caps = CapsuleSearch(self.shapes, self.lidar.range)
 
     def _place_shapes(self, pos: np.ndarray, vel: np.ndarray):
-        caps = self.shapes.place(pos, vel, self.engine.angles())
+        """The capsules now: placed again only when their owners moved (the same owners'
+        positions, velocities and angles, bit for bit, place them the same: walls stand),
+        each step's arrays its own."""
+        ang = self.engine.angles()
+        j = self.shapes.body
+        key = pos[j].tobytes() + vel[j].tobytes() + ang[j].tobytes()
+        if key != self._placed[0]:
+            self._placed = (key, self.shapes.place(pos, vel, ang))
+        caps = tuple(x.copy() for x in self._placed[1])
         if self.routes.static_caps is None:
             self.routes.static_caps = caps[:2]
         return caps
@@ -284,7 +298,8 @@ class Simulation:
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
         seen_v = vel if last_v is None else np.concatenate([vel[:n], last_v])
         to_goal = pos[:n] - self.goal
-        gd = np.hypot(*(to_goal if self.torus is None else self.torus.image(to_goal)).T)
+        tg = to_goal if self.torus is None else self.torus.image(to_goal)
+        gd = np.hypot(tg[:, 0], tg[:, 1])
         reached = gd <= self.tol
         if self.tasks is not None:  # a task agent arrives when its task ends
             tk = self.tasks
@@ -296,7 +311,7 @@ class Simulation:
             reached = np.where(tk.has, tk.done, reached)
         self.arrived |= reached
         pi, pj, dist, shift = self._pairs(pos)
-        caps = ci = cc = None
+        caps = ci = cc = cap_dist = None
         if self.shapes is not None:
             keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
             pi, pj, dist = pi[keep], pj[keep], dist[keep]
@@ -307,13 +322,13 @@ class Simulation:
             self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
                                              self.routes.plan_goal)
         if caps is not None:
-            ci, cc = self.cap_search.pairs(pos[:n], caps[0], caps[1])
+            ci, cc, cap_dist = self.cap_search.pairs_dist(pos[:n], caps[0], caps[1])
         eng_h = np.zeros(self.m)
         if self.engine.drive is not None:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
-                   shift=shift, unrolled=self._unroll(pos),
+                   cap_dist=cap_dist, shift=shift, unrolled=self._unroll(pos),
                    seen_vel=None if last_v is None else seen_v)
         walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
                                                 self.shapes.is_shape)
@@ -375,7 +390,7 @@ class Simulation:
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
                pj: np.ndarray) -> PlannerInput:
         sel = slice(None) if idx is None else idx
-        own = np.arange(self.n) if idx is None else idx
+        own = self.own if idx is None else idx
         goal = self.routes.plan_goal[sel]
         if self.torus is not None:  # the goal's image nearest the agent: the short way
             goal = s.pos[:self.n][sel] + self.torus.image(goal - s.pos[:self.n][sel])
@@ -387,7 +402,8 @@ class Simulation:
                            body_r=self.body_r if s.body_r is None else s.body_r, pair_i=pi,
                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
                            body_agent=self.plans if s.body_plans is None else s.body_plans,
-                           body_image_of=s.body_image, steer=self._steering(sel))
+                           body_image_of=s.body_image, steer=self._steering(sel),
+                           caps=self._no_caps)
         if s.caps is None:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
@@ -479,7 +495,7 @@ class Simulation:
         if not self.world.stop_when_arrived:
             return left
         go = ~self.arrived
-        if not go.any():
+        if not np.count_nonzero(go):
             return 0
         eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
         return min(left, int(eta / self.world.dt) + 1)
@@ -489,6 +505,9 @@ class Simulation:
         toward each agent's current target (the short way on a torus), with the safety
         margin of its planner (its ``margin``; 0 for a planner without one)."""
         n = self.n
+        if self.metrics.over:  # nobody counts: efficacy 0, no direction needed
+            return self.metrics.update_records(s.vel[:n], None, self.max_speed, clearance,
+                                               self.safety_margin)
         e = self.routes.plan_goal - s.pos[:n]
         if self.torus is not None:
             e = self.torus.image(e)
@@ -503,13 +522,14 @@ class Simulation:
         (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules)."""
         swept = np.full(self.n, np.inf)
         now = s.pos if s.unrolled is None else s.unrolled
-        if self._prev_pos is not None:
+        if self._prev_pos is not None and not self.metrics.over:  # over: swept unread
             prev = self._prev_pos
             # only pairs that could have met: the gap now, less the most any two bodies
             # moved toward each other this step (the others cannot be collisions)
-            step = np.hypot(*(now - prev).T).max() if len(prev) else 0.0
+            moved = now - prev
+            step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
             c = s.dist - touch < 2.0 * step
-            if c.any():  # else no pair could have met: every swept gap stays inf
+            if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
                 self._swept(s, c, prev, now, touch, swept)
             if cap_gaps is not None:  # capsules: the gap now
                 np.minimum.at(swept, s.ci, cap_gaps)
@@ -528,9 +548,12 @@ class Simulation:
         np.minimum.at(swept, pi, swept_gap(d_prev, d_now, touch[c]))
 
     def _cap_gaps(self, s: Sensed) -> np.ndarray:
-        """Surface gap of each (agent, capsule) pair."""
-        a, b = s.caps[0][s.cc], s.caps[1][s.cc]
-        _, _, d = closest_points(s.pos[s.ci], a, b)
+        """Surface gap of each (agent, capsule) pair (from the search's distances, which
+        are these very rows' ``closest_points``)."""
+        d = s.cap_dist
+        if d is None:
+            a, b = s.caps[0][s.cc], s.caps[1][s.cc]
+            _, _, d = closest_points(s.pos[s.ci], a, b)
         return d - self.radius[s.ci] - self.shapes.radius[s.cc]
 
     # -- phase 3 ---------------------------------------------------------------------------
@@ -574,4 +597,5 @@ class Simulation:
 
     @property
     def done(self) -> bool:
-        return bool(self.world.stop_when_arrived and self.arrived.all())
+        return bool(self.world.stop_when_arrived
+                    and np.count_nonzero(self.arrived) == self.n)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache, cached_property
 from typing import Any, NamedTuple
 
@@ -76,33 +76,36 @@ class PairColumns:
         self.table, self.out = table, out
         for k, name in enumerate(COLUMNS):
             setattr(self, name, table[:, k:k + 1])
-        self.all_out = bool(out.all())
-        self.any_standing, self.any_half = bool(q.standing.any()), bool(q.half.any())
-        self.all_half = self.any_half and bool(q.half.all())
+        # counts, not .all() / .any(): those go through Python wrappers (microseconds)
+        self.all_out = int(np.count_nonzero(out)) == len(out)
+        halves = int(np.count_nonzero(q.half))
+        self.any_standing, self.any_half = bool(np.count_nonzero(q.standing)), halves > 0
+        self.all_half = self.any_half and halves == len(q.half)
         self._standing, self._half = q.standing, q.half
 
     @cached_property
     def standing_rows(self) -> np.ndarray | None:
         """The standing pairs' rows (None: every row), once (small worlds: microseconds
         that count)."""
-        return None if self._standing.all() else np.flatnonzero(self._standing)
+        s = self._standing
+        return None if int(np.count_nonzero(s)) == len(s) else s.nonzero()[0]
 
     @cached_property
     def half_rows(self) -> np.ndarray:
         """The rows of the guard's partners (``guard_reciprocal`` half_gap), once."""
-        return np.flatnonzero(self._half)
+        return self._half.nonzero()[0]
 
     @classmethod
     def of(cls, q: Prediction) -> PairColumns:
-        t = np.empty((len(q.i), len(COLUMNS)))
         R, D2, g = q.R, q.D2, q.growth
         cc = D2 - R * R
         out = cc > 0
         t2 = q.touch ** 2
-        for k, col in enumerate((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0],
-                                 q.d[:, 1], R, D2, g * g, R * g, cc,
-                                 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g)):
-            t[:, k] = col
+        # one array call copies the 15 columns (as rows of its (15, p) result; the table is
+        # its transpose, each column contiguous): 15 column writes cost more
+        t = np.array((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
+                      g * g, R * g, cc, 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g),
+                     float).T
         return cls(t, out, q)
 
     def rows(self, sel, q: Prediction) -> PairColumns:
@@ -152,6 +155,8 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     vb = inp.body_v[j] if p["predict"] == "constant_velocity" else np.zeros_like(d)
     plans = body_plans(inp)[j]
     recip = plans if p["reciprocal"] else np.zeros(len(i), bool)
+    partners = bool(np.count_nonzero(recip))
+    vi = inp.v[i] if partners else None  # the agents' own velocities, for partners only
     standing = np.hypot(vb[:, 0], vb[:, 1]) <= float(p["standing_speed"])
     parked = standing & ~plans  # a slow agent in a jam is planning, not parked
     h = float(p["horizon"])
@@ -167,14 +172,19 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     scale = np.where(recip, 2.0, 1.0)
     R, D2 = touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2
     g = growth(parked, scale, p)
-    if p["partner_growth_fade"] and recip.any():
+    if not partners:  # vb + 0.0 is vb bit for bit (a -0.0 becomes 0.0 alike)
+        offset = vb + 0.0
+        return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
+                          np.hypot(e[:, 0], e[:, 1]), half,
+                          0.5 * D * np.maximum(D - touch, 0.0), R, D2, g)
+    w0 = vi - vb  # the pair's present relative velocity
+    if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
-        fade = 1.0 - keep * (1.0 - growth_share(d, inp.v[i] - vb, D2, R, g, horizon))
+        fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
         g = np.where(recip, g * fade, g)
-    offset = vb + np.where(recip[:, None], inp.v[i], 0.0)
-    if float(p["partner_side"]) != 0.0 and recip.any():  # partners only: others' bits kept
-        lean = side_shift(d, D, inp.v[i] - vb, R, float(p["partner_side"]),
-                          float(p["partner_side_time"]))
+    offset = vb + np.where(recip[:, None], vi, 0.0)
+    if float(p["partner_side"]) != 0.0:  # partners only: others' bits kept
+        lean = side_shift(d, D, w0, R, float(p["partner_side"]), float(p["partner_side_time"]))
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
@@ -201,13 +211,18 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
     cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
     f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
     k = side * f / np.maximum(D, 1e-12)
-    return np.stack([-d[:, 1] * k, d[:, 0] * k], axis=1)
+    out = np.empty((len(D), 2))  # np.stack's columns, without its wrappers
+    np.multiply(-d[:, 1], k, out=out[:, 0])
+    np.multiply(d[:, 0], k, out=out[:, 1])
+    return out
 
 
 def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
     """Per pair, how fast the enlarged disc grows: ``margin_growth``
     (``margin_growth_partner`` for a partner), 0 for a parked body."""
     gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
+    if float(gp) == float(p["margin_growth"]):  # one rate: the inner choice is moot
+        return np.where(parked, 0.0, float(gp))
     return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
 
 
@@ -312,7 +327,12 @@ class Choice(NamedTuple):
 
 
 def hot_input(inp: PlannerInput, h: np.ndarray) -> PlannerInput:
-    """The agents h alone (their rows of the per-agent fields)."""
-    return replace(inp, q=inp.q[h], v=inp.v[h], goal=inp.goal[h], radius=inp.radius[h],
-                   max_speed=inp.max_speed[h], self_body=inp.self_body[h],
-                   steer=None if inp.steer is None else inp.steer.rows(h))
+    """The agents h alone (their rows of the per-agent fields): a shallow copy with those
+    fields replaced (``dataclasses.replace`` runs the whole constructor, microseconds that
+    count in a small world's step)."""
+    sub = object.__new__(PlannerInput)
+    sub.__dict__.update(inp.__dict__)
+    sub.q, sub.v, sub.goal = inp.q[h], inp.v[h], inp.goal[h]
+    sub.radius, sub.max_speed, sub.self_body = inp.radius[h], inp.max_speed[h], inp.self_body[h]
+    sub.steer = None if inp.steer is None else inp.steer.rows(h)
+    return sub
