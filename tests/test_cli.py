@@ -104,3 +104,18 @@ def test_a_closed_pipe_is_no_traceback(tmp_path):
                        capture_output=True, text=True, cwd=tmp_path,
                        env={**os.environ, "PYTHONPATH": str(WORLDS.parent)})
     assert r.stdout.startswith("{") and "Traceback" not in r.stderr
+
+
+def test_the_program_freezes_its_objects_before_it_ends(monkeypatch, capsys):
+    """main() without arguments is the program, which ends on return: it freezes its
+    objects so that the interpreter's last collection walks none of them; main(argv), a
+    call from Python, leaves the collector alone."""
+    import gc
+
+    gc.unfreeze()
+    assert main(["planners"]) == 0 and gc.get_freeze_count() == 0
+    monkeypatch.setattr(sys, "argv", ["apfcc2d", "planners"])
+    try:
+        assert main() == 0 and gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()

@@ -1,5 +1,8 @@
 """Recorders: the loop hands every step to each, in order; the default ones write the files."""
 
+import gc
+
+import apfcc2d.recording.runner as runner
 from apfcc2d.recording.runner import run
 from apfcc2d.world import build
 
@@ -71,3 +74,29 @@ def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, m
     assert plots.plot_run(tmp_path / "c" / "trajectory.csv", tmp_path / "c",
                           build(base_doc)) == []
     assert res.files[-1] == "metrics.json"
+
+
+def test_a_run_leaves_the_collector_as_it_found_it(base_doc, monkeypatch):
+    """run freezes the objects alive when its loop starts (fewer objects for every full
+    collection to walk) and thaws them after; a freeze made by someone else (before a
+    fork) is kept, and then run freezes nothing."""
+    seen: list[int] = []
+    loop = runner.loop
+
+    def counting(*args, **kwargs):
+        seen.append(gc.get_freeze_count())
+        return loop(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "loop", counting)
+    gc.unfreeze()
+    run(build(base_doc))
+    assert seen[0] > 0 and gc.get_freeze_count() == 0
+    try:
+        gc.freeze()
+        before = gc.get_freeze_count()
+        run(build(base_doc))
+        # nothing more frozen (the world built since would be), nothing thawed (frozen
+        # objects freed by their reference counts leave the count)
+        assert 0 < seen[1] <= before and 0 < gc.get_freeze_count() <= before
+    finally:
+        gc.unfreeze()

@@ -7,6 +7,7 @@ stderr naming the file, field and problem), 130 / 143 interrupted by SIGINT / SI
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 
 from apfcc2d import __version__
@@ -156,10 +157,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse, then hand the arguments to the command (its exit status)."""
+    """Parse, then hand the arguments to the command (its exit status). Without ``argv``
+    this is the program (the ``apfcc2d`` script, ``python -m apfcc2d``), which ends on
+    return: its objects are frozen first, so that the interpreter's last collection walks
+    none of them (0.3 s CPU after a Circle-250 run, with numba's and matplotlib's)."""
     args = build_parser().parse_args(argv)
     module = RUN_MODULE if args.fn == "run" else COMMANDS_MODULE
-    return importlib.import_module(module).dispatch(args)
+    status = importlib.import_module(module).dispatch(args)
+    if argv is None:
+        gc.freeze()
+    return status
 
 
 if __name__ == "__main__":  # pragma: no cover
