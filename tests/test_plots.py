@@ -4,6 +4,8 @@ is drawn (the command before clipping, in m/s or N by the control mode), and the
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -18,7 +20,7 @@ def figures(monkeypatch):
     """The figures plot_run makes, by file name, kept open for inspection."""
     made: dict[str, object] = {}
 
-    def keep(fig, path, plt):
+    def keep(fig, path):
         made[path.name] = fig
         return path.name
 
@@ -50,3 +52,21 @@ def test_the_plots_name_their_axes_units_and_what_they_draw(tmp_path, figures, c
     labels = [t.get_text() for t in forces.get_legend().get_texts()]
     assert f"{limit} (clipped above)" in labels
     assert {"east", "west"} <= set(labels)  # one line per agent, beside the limit
+
+
+def test_plot_run_draws_without_pyplot(tmp_path):
+    """The plots are drawn on Figure + Agg canvas objects: pyplot's import and its figure
+    registry are start-up time a run does not need (a fresh process: the suite may have
+    imported pyplot already)."""
+    doc = json.loads((WORLDS / "head_on.json").read_text())
+    doc.update(duration=1.0)
+    run(build(doc), tmp_path, video=False, plots=False)
+    probe = ("import json, sys\nfrom pathlib import Path\nfrom apfcc2d.render import plots\n"
+             "from apfcc2d.world import build\nd = Path(sys.argv[1])\n"
+             "w = build(json.loads((d / 'world.json').read_text()))\n"
+             "print(plots.plot_run(d / 'trajectory.parquet', d, w),"
+             " 'matplotlib.pyplot' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ["['paths.png',", "'forces.png']", "False"]
+    assert (tmp_path / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

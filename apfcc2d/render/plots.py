@@ -29,13 +29,26 @@ PLOT_ROWS = 200_000
 PLOT_COLUMNS = ("t", "body", "x", "y", "fx", "fy")
 
 
-def _mpl():
-    import matplotlib
+# PNG's zlib level: 1 encodes a Circle-250 paths.png in 0.06 s against level 6's 0.09 s,
+# the same pixels in a file 7% larger
+PNG_LEVEL = 1
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    return plt
+def _figure(figsize: tuple[float, float]):
+    """A figure on its own Agg canvas: matplotlib's objects without pyplot, whose import
+    and figure registry cost start-up time (the figure is freed with its last reference)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _subplots(figsize: tuple[float, float]):
+    """(figure, its one axes)."""
+    fig = _figure(figsize)
+    return fig, fig.subplots()
 
 
 def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
@@ -49,13 +62,12 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
         tr = every_kth_step(path, m, -(-rows // PLOT_ROWS), PLOT_COLUMNS)
     else:  # the plotted columns only, not the trajectory's twenty
         tr = read_numeric(path, PLOT_COLUMNS) if is_parquet(path) else load_trajectory(path)
-    plt = _mpl()
     n = len(world.agents)
     body = tr["body"].astype(int)
 
     colours = palette(n)[:, ::-1] / 255.0  # BGR to RGB
-    fig, ax = plt.subplots(figsize=(7, 7))
-    _paths(ax, plt, tr, body, world, colours)
+    fig, ax = _subplots((7, 7))
+    _paths(ax, tr, body, world, colours)
     if world.bounds is not None:
         (x0, y0), (x1, y1) = world.bounds
         ax.set_xlim(x0, x1)
@@ -67,10 +79,10 @@ def plot_run(path: Path, out_dir: Path, world: World) -> list[str]:
                  "tracks)", fontsize=9)
     if n <= 12:
         ax.legend(fontsize=7, loc="best")
-    names = [_save(fig, out_dir / "paths.png", plt)]
-    fig, ax = plt.subplots(figsize=(8, 4))
+    names = [_save(fig, out_dir / "paths.png")]
+    fig, ax = _subplots((8, 4))
     _commands(ax, tr, body, world, colours)
-    names.append(_save(fig, out_dir / "forces.png", plt))
+    names.append(_save(fig, out_dir / "forces.png"))
     return names
 
 
@@ -105,13 +117,13 @@ def _tracks(tr: dict[str, np.ndarray], body: np.ndarray, ids: np.ndarray) -> lis
     return np.split(xy[order], cuts[1:])
 
 
-def _paths(ax, plt, tr, body, world: World, colours: np.ndarray) -> None:
+def _paths(ax, tr, body, world: World, colours: np.ndarray) -> None:
     """Every path as one LineCollection per kind: one draw call, not one per agent."""
     from matplotlib.collections import LineCollection, PatchCollection
 
     n = len(world.agents)
     obs = world.obstacles
-    ax.add_collection(PatchCollection([_patch(plt, o) for o in obs], color="0.6", alpha=0.6))
+    ax.add_collection(PatchCollection([_patch(o) for o in obs], color="0.6", alpha=0.6))
     for a, ag in enumerate(world.agents):  # routes, thin and dashed
         if ag.path:
             xy = np.array([ag.start, *ag.path], float)
@@ -132,35 +144,38 @@ def _paths(ax, plt, tr, body, world: World, colours: np.ndarray) -> None:
     ax.autoscale_view()
 
 
-def _patch(plt, o):
+def _patch(o):
     """An obstacle's patch at t = 0: a circle, a polygon, or a polyline's thick outline."""
+    from matplotlib.patches import Circle, Polygon
+
     if o.shape == "circle":
-        return plt.Circle(o.position, o.radius)
+        return Circle(o.position, o.radius)
 
     g = shape_geometry(o)
     if o.shape == "polyline" and g.geom_type != "Polygon":
         g = g.buffer(max(float(o.radius or 0), 0.02))
-    return plt.Polygon(np.asarray(g.exterior.coords), closed=True)
+    return Polygon(np.asarray(g.exterior.coords), closed=True)
 
 
-def _save(fig, path: Path, plt) -> str:
+def _save(fig, path: Path) -> str:
     fig.tight_layout()
-    atomic_write_bytes_from(path, lambda f: fig.savefig(f, format="png", dpi=110))
-    plt.close(fig)
+    atomic_write_bytes_from(path, lambda f: fig.savefig(
+        f, format="png", dpi=110, pil_kwargs={"compress_level": PNG_LEVEL}))
     return path.name
 
 
 def paper_paths(path: Path, world: World, paths: dict[str, np.ndarray], planner: str,
                 experiment: str) -> None:
     """Figures 2-5 of the paper: the robot's path by reading, obstacle, cone circle, start, goal."""
-    plt = _mpl()
+    from matplotlib.patches import Circle
+
     a = world.agents[0]
-    fig, ax = plt.subplots(figsize=(5, 6))
+    fig, ax = _subplots((5, 6))
     for o in world.obstacles:
         R = a.radius + o.radius + float(a.planner.params.get("margin", 0.0))
-        ax.add_patch(plt.Circle(o.position, o.radius, color="0.55", label="obstacle"))
-        ax.add_patch(plt.Circle(o.position, R, fill=False, ls="--", color="0.3",
-                                label=f"cone circle R = {R:g}"))
+        ax.add_patch(Circle(o.position, o.radius, color="0.55", label="obstacle"))
+        ax.add_patch(Circle(o.position, R, fill=False, ls="--", color="0.3",
+                            label=f"cone circle R = {R:g}"))
     styles = {"surface": ("tab:blue", "-"), "center": ("tab:orange", "--")}
     for reading, xy in paths.items():
         c, ls = styles.get(reading, ("k", "-"))
@@ -176,14 +191,14 @@ def paper_paths(path: Path, world: World, paths: dict[str, np.ndarray], planner:
     ax.set_ylabel("y [m]")
     ax.set_title(f"{experiment.replace('_', ' ')}: {planner.upper()}")
     ax.legend(fontsize=7, loc="lower right")
-    _save(fig, path, plt)
+    _save(fig, path)
 
 
 def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], dt: float,
                  planner: str, mass: float = 1.0) -> None:
     """Figures 6-7: m|a|, m R omega^2 and their sum against time, one panel per reading."""
-    plt = _mpl()
-    fig, axes = plt.subplots(len(series), 1, figsize=(7, 2.6 * len(series)), squeeze=False)
+    fig = _figure((7, 2.6 * len(series)))
+    axes = fig.subplots(len(series), 1, squeeze=False)
     for ax, (reading, (t, xy)) in zip(axes[:, 0], series.items(), strict=True):
         f_acc, f_turn = force_series(xy, dt, mass)
         tt = t[1:]
@@ -196,4 +211,4 @@ def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], d
         ax.set_ylabel(f"force [N] (m = {mass:g} kg)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    _save(fig, path, plt)
+    _save(fig, path)
