@@ -78,19 +78,24 @@ def test_a_large_trajectory_is_plotted_from_every_kth_step(base_doc, tmp_path, m
 
 def test_a_run_leaves_the_collector_as_it_found_it(base_doc, monkeypatch):
     """run freezes the objects alive when its loop starts (fewer objects for every full
-    collection to walk) and thaws them after; a freeze made by someone else (before a
-    fork) is kept, and then run freezes nothing."""
+    collection to walk) and collects the young generation less often, then thaws them
+    and restores the threshold; a freeze made by someone else (before a fork) is kept, and
+    then run freezes nothing."""
     seen: list[int] = []
+    young: list[int] = []
     loop = runner.loop
 
     def counting(*args, **kwargs):
         seen.append(gc.get_freeze_count())
+        young.append(gc.get_threshold()[0])
         return loop(*args, **kwargs)
 
     monkeypatch.setattr(runner, "loop", counting)
     gc.unfreeze()
+    threshold = gc.get_threshold()
     run(build(base_doc))
     assert seen[0] > 0 and gc.get_freeze_count() == 0
+    assert young[0] == max(threshold[0], runner.YOUNG) and gc.get_threshold() == threshold
     try:
         gc.freeze()
         before = gc.get_freeze_count()
