@@ -37,16 +37,18 @@ def wall_gaps(inp: PlannerInput, radius: np.ndarray | None = None
     return gaps, INWARD
 
 
+#: the candidates' axis each side's speed is read from, and its sign (``toward_walls``;
+#: never written)
+_AXIS = np.array([0, 0, 1, 1])
+_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
 def toward_walls(cand: np.ndarray) -> np.ndarray:
     """(n, K, 4) each candidate's speed toward each side, -(c . inward): the normals are
-    axes, so the product is a copy of -x, x, -y, y (up to the sign of a zero, which no
-    comparison or clamp below sees)."""
-    toward = np.empty((*cand.shape[:2], 4))
-    np.negative(cand[..., 0], out=toward[..., 0])
-    toward[..., 1] = cand[..., 0]
-    np.negative(cand[..., 1], out=toward[..., 2])
-    toward[..., 3] = cand[..., 1]
-    return toward
+    axes, so the product is a copy of -x, x, -y, y, made by one gather and one product
+    (-1.0 * x is -x bit for bit; up to the sign of a zero, which no comparison or clamp
+    below sees)."""
+    return np.multiply(cand[..., _AXIS], _SIGN)
 
 
 def wall_horizon(p: Mapping[str, Any]) -> float:
@@ -84,26 +86,73 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     if _far(gaps, cand, p, inp.dt if guard else 0.0):
         return np.zeros(cand.shape[:2]), np.zeros(cand.shape[:2], bool)
     toward = toward_walls(cand)  # speed toward each wall
+    hit = _hits(toward, gaps, inp.dt) if guard else np.zeros(cand.shape[:2], bool)
+    return _urgency(inp, cand, toward, gaps, p), hit
+
+
+def _hits(toward: np.ndarray, gaps: np.ndarray, dt: float) -> np.ndarray:
+    """(n, K) the candidates that cross a side's gap within dt (the step guard)."""
+    return np.logical_or.reduce(toward * dt > gaps[:, None, :], axis=2)  # .any's, unwrapped
+
+
+def _urgency(inp: PlannerInput, cand: np.ndarray, toward: np.ndarray, gaps: np.ndarray,
+             p: Mapping[str, Any]) -> np.ndarray:
+    """(n, K) the sides' urgencies of the candidates (their speeds ``toward`` the sides),
+    summed or the largest (``ttc_aggregate``)."""
     room = gaps[:, None, :] - float(p["margin"])
     ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
     if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
-        e = inp.goal - inp.q
-        to_goal = np.hypot(e[:, 0], e[:, 1])[:, None, None]
-        travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
-        parked = to_goal <= 0.5 * inp.radius[:, None, None]  # there: walls count again
-        ttc = np.where((to_goal <= travel) & ~parked, np.inf, ttc)
-    hs = wall_horizon(p)
-    u = np.maximum(0.0, 1.0 / np.maximum(ttc, 1e-6) - 1.0 / hs)
-    urg = u.sum(axis=2) if p["ttc_aggregate"] == "sum" else u.max(axis=2)
-    hit = (toward * inp.dt > gaps[:, None, :]).any(axis=2) if guard else np.zeros_like(urg, bool)
-    return urg, hit
+        ttc = _goal_first(inp, cand, ttc)
+    u = np.maximum(ttc, 1e-6, out=ttc)  # 0 + max(0, 1 / ttc - 1 / hs), in place
+    np.divide(1.0, u, out=u)
+    u -= 1.0 / wall_horizon(p)
+    np.maximum(0.0, u, out=u)
+    return np.add.reduce(u, axis=2) if p["ttc_aggregate"] == "sum" else np.maximum.reduce(
+        u, axis=2)
+
+
+def _goal_first(inp: PlannerInput, cand: np.ndarray, ttc: np.ndarray) -> np.ndarray:
+    """``goal_aware``: no time to collision with a side the candidate reaches its goal
+    before, unless the agent is there already (parked: walls count again; a step whose
+    agents are all parked keeps every ttc, the where's own answer)."""
+    e = inp.goal - inp.q
+    to_goal = np.hypot(e[:, 0], e[:, 1])
+    parked = to_goal <= 0.5 * inp.radius
+    if np.count_nonzero(parked) == len(parked):
+        return ttc
+    travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
+    moot = (to_goal[:, None, None] <= travel) & ~parked[:, None, None]
+    return np.where(moot, np.inf, ttc)
+
+
+def _beyond(gaps: np.ndarray, toward: np.ndarray, p: Mapping[str, Any]) -> bool:
+    """Whether every candidate's room to every side exceeds what its speed toward that
+    side (at least 1e-12, as ``_urgency``'s divisor) covers within ``wall_horizon``, so
+    every urgency is 0 (exactly: ttc = room / speed >= the horizon, rounding is monotone
+    and 1e-9 covers the products' own; the goal only makes a ttc longer)."""
+    reach = np.maximum(toward, 1e-12)
+    reach *= wall_horizon(p) * (1 + 1e-9)
+    room = gaps[:, None, :] - float(p["margin"])
+    return int(np.count_nonzero(room > reach)) == reach.size
 
 
 def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool,
              gaps: np.ndarray | None = None) -> np.ndarray:
     """(n,) agents whose v_apf the bounds make urgent or stop (all, unless
-    ``threat_only``): they are scored even with no body near (``gaps``: as ``wall_costs``)."""
+    ``threat_only``): they are scored even with no body near (``gaps``: as ``wall_costs``).
+    Mostly no side is within v_apf's horizon (``_far``, ``_beyond``): then the step
+    guard's hits alone."""
     if not p["threat_only"]:  # every agent is scored: the bounds decide nothing here
         return np.ones(inp.n, bool)
-    w_urg, w_hit = wall_costs(inp, v_apf[:, None, :], p, guard, gaps)
-    return (w_urg[:, 0] > 0) | w_hit[:, 0]
+    if inp.bounds is None or not p["walls"]:
+        return np.zeros(inp.n, bool)
+    if gaps is None:
+        gaps = wall_gaps(inp)[0]
+    c = v_apf[:, None, :]
+    if _far(gaps, c, p, inp.dt if guard else 0.0):
+        return np.zeros(inp.n, bool)
+    toward = toward_walls(c)
+    hit = _hits(toward, gaps, inp.dt)[:, 0] if guard else np.zeros(inp.n, bool)
+    if _beyond(gaps, toward, p):
+        return hit
+    return (_urgency(inp, c, toward, gaps, p)[:, 0] > 0) | hit
