@@ -69,6 +69,9 @@ class ApfTerms:
     f_att: np.ndarray  # (n, 2)
     f_rep: np.ndarray  # (n, 2)
     pairs: Pairs
+    #: (n, 4) the agents' surface gaps to the bounds' sides (``wall_gaps``), where the walls'
+    #: repulsion measured them (else None): the escape scores its candidates against them
+    gaps: np.ndarray | None = None
 
 
 @cache
@@ -136,18 +139,28 @@ def _pair_magnitude(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any]) -> np
     return repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
 
 
-def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
+def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any], gaps: np.ndarray | None = None
+                   ) -> np.ndarray:
     """``walls``: the four sides of the bounds repel with eq. (4), from the agent's surface
-    (or centre), pushing inward. Agents pressed into the bounds by a crowd need it."""
-    gaps = wall_gaps(inp, None if p["repulsion"] == "surface" else np.zeros(inp.n))[0]
+    (or centre), pushing inward. Agents pressed into the bounds by a crowd need it.
+    ``gaps``: the (n, 4) gaps rho is read from, if the caller has them (``wall_rho``)."""
+    if gaps is None:
+        gaps = wall_rho(inp, p)
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
     if not np.count_nonzero(mag):  # no side within d_rep: 0.0 - 0.0 on both axes
         return np.zeros((inp.n, 2))
-    wmag = np.where(gaps < sensing_range(p), mag, 0.0)
+    if sensing_range(p) < float(p["d_rep"]):  # else a side out of sight has mag 0 already
+        mag = np.where(gaps < sensing_range(p), mag, 0.0)
     out = np.empty((inp.n, 2))
-    np.subtract(wmag[:, 0], wmag[:, 1], out=out[:, 0])
-    np.subtract(wmag[:, 2], wmag[:, 3], out=out[:, 1])
+    np.subtract(mag[:, 0], mag[:, 1], out=out[:, 0])
+    np.subtract(mag[:, 2], mag[:, 3], out=out[:, 1])
     return out
+
+
+def wall_rho(inp: PlannerInput, p: Mapping[str, Any]) -> np.ndarray:
+    """(n, 4) rho of the walls' repulsion: each side's gap from the agent's surface
+    (``repulsion`` surface: the union escape's own gaps) or centre."""
+    return wall_gaps(inp, None if p["repulsion"] == "surface" else np.zeros(inp.n))[0]
 
 
 def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
@@ -187,11 +200,14 @@ def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = Fals
                      c(inp.body_v, float), body_plans(inp))
     else:
         f_rep = _numpy_repulsion(inp, pairs, p, closing_only)
+    gaps = None
     if p["walls"] and inp.bounds is not None:
-        f_rep = f_rep + wall_repulsion(inp, p)
+        rho = wall_rho(inp, p)
+        f_rep = f_rep + wall_repulsion(inp, p, rho)
+        gaps = rho if p["repulsion"] == "surface" else None
     if p["goal_fade"] is not None:
         f_rep = goal_fade(inp, f_att, f_rep, float(p["goal_fade"]))
-    return ApfTerms(f_att, f_rep, pairs)
+    return ApfTerms(f_att, f_rep, pairs, gaps)
 
 
 def _numpy_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
@@ -345,8 +361,8 @@ def apfcc_union(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     paths ahead (``lead``)."""
     t = apf_terms(inp, p, closing_only=bool(p["rep_closing_only"]))
     f_att = t.f_att if p["arrive"] is None else arrive_attraction(inp, float(p["arrive"]))
-    inp_e, i, j, d = lead_pairs(inp, t.pairs.i, t.pairs.j, t.pairs.d, p)
-    return union_escape(inp_e, f_att, t.f_rep, i, j, d, p)
+    inp_e, i, j, d = lead_pairs(inp, t.pairs.i, t.pairs.j, t.pairs.d, p)  # the same agents
+    return union_escape(inp_e, f_att, t.f_rep, i, j, d, p, t.gaps)
 
 
 def _apfcc_output(p: Mapping[str, Any]) -> str:

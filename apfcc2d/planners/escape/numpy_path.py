@@ -354,15 +354,18 @@ def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
 
 
 def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
-                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool,
+                 gaps: np.ndarray | None = None) -> Choice:
     """Each hot agent's best candidate against the pairs (i, j, d) (rows sorted by agent),
     scored on the hot agents' rows alone: every row's costs are its own elementwise
     arithmetic, so the others' absence changes no bit, and an agent that is not hot keeps
-    v_apf (candidate 0, cost 0, the least)."""
+    v_apf (candidate 0, cost 0, the least). ``gaps``: the agents' ``wall_gaps``, if the
+    caller has them (APF-CC's wall repulsion measured them)."""
     n = inp.n
     q = predict(inp, i, j, d, p, v_apf)
     n_cones = n_inside = np.zeros(n, np.int64)
-    gaps = wall_gaps(inp)[0] if inp.bounds is not None and p["walls"] else None
+    if gaps is None and inp.bounds is not None and p["walls"]:
+        gaps = wall_gaps(inp)[0]
     lanes = lane_pairs(inp, i, j, d, p)
     hot = wall_hot(inp, v_apf, p, guard, gaps) | lane_hot(v_apf, lanes, n, p)
     act = np.zeros(0, bool)

@@ -87,8 +87,10 @@ def _ends_kernel() -> Callable[..., Any] | None:
 
 
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
-                 j: np.ndarray, d: np.ndarray, p: Mapping[str, Any]) -> PlannerOutput:
-    """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones."""
+                 j: np.ndarray, d: np.ndarray, p: Mapping[str, Any],
+                 gaps: np.ndarray | None = None) -> PlannerOutput:
+    """F = F_att + F_rep + F_CC with F_CC chosen against the union of the cones (``gaps``:
+    the agents' ``bounds.wall_gaps``, if the caller measured them)."""
     F = f_att + f_rep
     v_apf = clip_norm(F, inp.max_speed)
     if len(i) > 1 and (i[1:] < i[:-1]).any():  # rows by agent, for per-agent reductions
@@ -100,9 +102,9 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     if fused is not None:
         c = fused(*args)
     elif len(i) >= NUMBA_PAIRS and fastpath.numba_allowed():
-        c = fastpath.timed(choose_numpy, *args)  # numpy's time counts toward numba paying
+        c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
-        c = choose_numpy(*args)
+        c = choose_numpy(*args, gaps)
     f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
     if inp.steer is not None and p["rollout_step"] is not None and inp.steer.steered.any():
         f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
