@@ -20,12 +20,22 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Mapping
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoints, entry_points
 from typing import Any
 
 #: group -> {name: the one-line reason it was not loaded}
 BROKEN: dict[str, dict[str, str]] = {}
 _LOADED: set[str] = set()
+#: every installed package's entry points, read once a process (the planners' and the
+#: behaviours' groups both select from it: each read opens every distribution's metadata)
+_INSTALLED: list[EntryPoints] = []
+
+
+def _entry_points(group: str) -> EntryPoints:
+    """The group's entry points, as ``entry_points(group=group)`` gives them."""
+    if not _INSTALLED:
+        _INSTALLED.append(entry_points())
+    return _INSTALLED[0].select(group=group)
 
 
 def load_group(group: str, registry: Mapping[str, Any],
@@ -35,7 +45,7 @@ def load_group(group: str, registry: Mapping[str, Any],
         return []
     _LOADED.add(group)
     done = []
-    for ep in entry_points(group=group):
+    for ep in _entry_points(group):
         if ep.name in registry:
             continue  # a built-in or an earlier plugin keeps its name
         try:
