@@ -62,14 +62,15 @@ def wall_horizon(p: Mapping[str, Any]) -> float:
 def _far(gaps: np.ndarray, cand: np.ndarray, p: Mapping[str, Any], dt: float) -> bool:
     """Whether every candidate is too far from every side for any urgency or guard hit,
     so that ``wall_costs`` is zeros (the same bits: each urgency is max(0, negative)): a
-    speed toward a side is at most the largest |component| c, so a room of at least
-    c ``wall_horizon`` gives ttc >= the horizon (rounding is monotone; 1e-9 covers the
-    product's), and a gap of at least c dt no hit. Most steps of most agents are."""
+    speed toward a side is at most the largest |component| c, and ttc divides by at least
+    1e-12, so a room of at least max(c, 1e-12) ``wall_horizon`` gives ttc >= the horizon
+    (rounding is monotone; 1e-9 covers the product's), and a gap of at least c dt no hit.
+    Most steps of most agents are."""
     if not gaps.size:
         return True
-    c = float(np.abs(cand).max())
-    least = float(gaps.min())
-    return (least - float(p["margin"]) > c * wall_horizon(p) * (1 + 1e-9)
+    c = float(np.maximum.reduce(np.abs(cand), axis=None))  # .max()'s, unwrapped
+    least = float(np.minimum.reduce(gaps, axis=None))
+    return (least - float(p["margin"]) > max(c, 1e-12) * wall_horizon(p) * (1 + 1e-9)
             and least > c * dt * (1 + 1e-9))
 
 
