@@ -36,8 +36,12 @@ class Prediction:
     growth: np.ndarray  # the enlarged disc's growth rate (``margin_growth``, 0: parked)
 
     def rows(self, sel) -> Prediction:
-        """The pairs ``sel``, with their rows of the columns if those were made."""
-        sub = Prediction(**{k: v[sel] for k, v in self.__dict__.items() if k[0] != "_"})
+        """The pairs ``sel``, with their rows of the columns if those were made (a mask
+        as the indices it keeps: one count, not one per field)."""
+        if isinstance(sel, np.ndarray) and sel.dtype == bool:
+            sel = sel.nonzero()[0]
+        sub = object.__new__(Prediction)  # the dataclass's __init__ sets these alone
+        sub.__dict__.update({k: v[sel] for k, v in self.__dict__.items() if k[0] != "_"})
         cols = self.__dict__.get("_columns")
         if cols is not None:
             sub._columns = cols.rows(sel, sub)
@@ -74,8 +78,8 @@ class PairColumns:
 
     def __init__(self, table: np.ndarray, out: np.ndarray, q: Prediction) -> None:
         self.table, self.out = table, out
-        for k, name in enumerate(COLUMNS):
-            setattr(self, name, table[:, k:k + 1])
+        # (p, 1) views of the table's columns, in COLUMNS' order (one iteration, no slices)
+        self.__dict__.update(zip(COLUMNS, table.T[:, :, None], strict=True))
         # counts, not .all() / .any(): those go through Python wrappers (microseconds)
         self.all_out = int(np.count_nonzero(out)) == len(out)
         halves = int(np.count_nonzero(q.half))
