@@ -97,7 +97,8 @@ def capsule_ttc(p: np.ndarray, w: np.ndarray, a: np.ndarray, b: np.ndarray,
     s0 = np.einsum("ij,ij->i", p - a, nrm)
     ws = np.einsum("ij,ij->i", w, nrm)
     side = np.where(s0 >= 0, 1.0, -1.0)
-    ts = (side * R - s0) / np.where(ws != 0, ws, np.inf)
+    with np.errstate(over="ignore"):  # a grazing ray's huge ts is as good as inf
+        ts = (side * R - s0) / np.where(ws != 0, ws, np.inf)
     tsafe = np.where(np.isfinite(ts), ts, 0.0)
     along = np.einsum("ij,ij->i", p + tsafe[:, None] * w - a, u)
     hit = (L > 0) & (ws != 0) & (ts >= 0) & (along >= 0) & (along <= L) & (np.abs(s0) >= R)
