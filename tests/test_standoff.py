@@ -84,7 +84,8 @@ def test_of_two_robots_facing_each_other_the_one_nearer_its_goal_steps_back():
     aims, s = _pair_aims([[0.0, 0.0], [1.2, 0.0]], [[5.0, 0.0], [-3.0, 0.0]],
                          after + hold + 1)
     assert (aims[:after, 1] == [-3.0, 0.0]).all() and (aims[:, 0] == [5.0, 0.0]).all()
-    assert np.allclose(aims[after: after + hold, 1], [1.2 + so.RETREAT_DIST, 0.0])
+    # back and to its right (it faces -x: its right is +y)
+    assert np.allclose(aims[after: after + hold, 1], [1.2 + so.RETREAT_DIST, so.YIELD_ASIDE])
     assert (aims[after + hold:, 1] == [-3.0, 0.0]).all()
     assert s.yields.tolist() == [0, 1] and s.retreats.tolist() == [0, 1]
     # equal distances: the higher index yields; a goal-only agent never does
@@ -136,3 +137,24 @@ def test_two_robots_in_a_doorway_one_yields_and_both_arrive():
     sim = run(True)
     assert sim.arrived.all() and sim.routes.standoffs.yields.sum() == 1
     assert int(sim.engine.contacts.sum()) == 0
+
+
+def test_the_robot_that_yields_steps_aside_and_the_door_clears_at_once():
+    """Whichever lines the two come on, one yield is enough: the yielding robot's retreat
+    point lies ``YIELD_ASIDE`` to its right of straight back (where the other, once
+    through, would find it standing in its way and the standoff would start again)."""
+    for ya, yb in ((-0.2, 0.0), (0.0, 0.2), (-0.1, 0.3), (0.1, 0.2)):
+        doc = _door_doc()
+        doc["agents"][0].update(start=[-3, ya], goal=[3, ya + 0.3])
+        doc["agents"][1].update(start=[3, yb], goal=[-3, yb - 0.3])
+        sim = Simulation(build(doc))
+        backs = []
+        while not sim.done and sim.t < doc["duration"]:
+            sim.step()
+            so = sim.routes.standoffs
+            if so.yielding.any():
+                backs.append(so.back[so.yielding][0].copy())
+        assert sim.arrived.all() and sim.routes.standoffs.yields.sum() == 1, (ya, yb)
+        assert int(sim.engine.contacts.sum()) == 0
+        assert sim.t < 20.0
+        assert abs(backs[0][1]) > 0.6  # off the door's axis (y = 0), not straight back

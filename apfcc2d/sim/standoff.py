@@ -8,7 +8,9 @@ the one of lower priority, and the other keeps its place. Priority is the distan
 go along the route, the farther first: the heuristic of prioritised multi-robot planning
 (van den Berg and Overmars, IROS 2005), since the robot with most still to go is the one
 whose delay lengthens the makespan. Ties go to the lower index. Only a route agent yields,
-so one facing a goal-only agent yields whatever its priority."""
+so one facing a goal-only agent yields whatever its priority. The one that yields steps
+back and to its right (``YIELD_ASIDE``): straight back it would wait on the other's way out
+of the door, and the standoff would start again a step later."""
 
 from __future__ import annotations
 
@@ -25,6 +27,9 @@ PROGRESS = 0.1
 RETREAT_FOR = 4.0
 #: how far back (m) the retreat point lies, away from where the robot was heading
 RETREAT_DIST = 1.0
+#: how far (m) to its right a robot yielding to another robot steps, beside the step back:
+#: straight back is where the other comes through the door, and waiting there blocks it
+YIELD_ASIDE = 1.0
 #: a person counts as ahead within this surface gap (m) and 60 degrees of the heading
 AHEAD_GAP = 0.6
 AHEAD_COS = 0.5
@@ -67,10 +72,12 @@ class Standoffs:
         # start (inf, 0), which is what the test below would leave them
         start = (self._person_standoffs(q, vel, d, dist, pi, pj, e, gd) if self.any_person
                  else np.zeros(self.n, bool))
-        if self.between_agents:
-            start |= self._robot_standoffs(q, d, dist, pi, pj, e, gd, start)
+        yields = (self._robot_standoffs(q, d, dist, pi, pj, e, gd, start)
+                  if self.between_agents else np.zeros(self.n, bool))
+        start |= yields
         if start.any():
-            self.back[start] = q[start] - RETREAT_DIST * e[start]
+            aside = YIELD_ASIDE * yields[:, None] * np.stack([e[:, 1], -e[:, 0]], axis=1)
+            self.back[start] = (q - RETREAT_DIST * e + aside)[start]
             self.left[start] = self.hold
             self.stood[start] = 0
             self.retreats += start
