@@ -208,15 +208,20 @@ def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
     return t if t >= 0 else math.inf
 
 
-def _side_lean(d: Vec, w0: Vec, R: float, side: float, lead: float) -> float:
+def _side_lean(d: Vec, w0: Vec, R: float, side: float, lead: float, keep: bool) -> float:
     """``partner_side``'s shift over |d| along d's left normal: side cos^2(w0, d)
-    min(1, t / lead) / |d|, t the time to the disc R at the closing speed; 0 not closing."""
+    min(1, t / lead) / |d|, t the time to the disc R at the closing speed, times
+    clip(1 + m / R, -1, 1) with ``keep``, m = (w0 x d) / |w0| the present course's miss on
+    the lean's side; 0 not closing."""
     D = math.hypot(*d)
     b0 = d[0] * w0[0] + d[1] * w0[1]
     if b0 <= 0:
         return 0.0
-    cos = b0 / max(math.hypot(*w0) * D, 1e-12)
-    return side * min(1.0, max(D - R, 0.0) * D / b0 / lead) * cos * cos / max(D, 1e-12)
+    sa = math.hypot(*w0)
+    cos = b0 / max(sa * D, 1e-12)
+    kept = min(1.0, max(-1.0, 1.0 + (w0[0] * d[1] - w0[1] * d[0]) / max(sa, 1e-12) / R))
+    return (side * min(1.0, max(D - R, 0.0) * D / b0 / lead) * cos * cos / max(D, 1e-12)
+            * (kept if keep else 1.0))
 
 
 def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
@@ -242,7 +247,8 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
         if plans and p["reciprocal"] and p.get("partner_side", 0.0):  # lean to the right
             lean = _side_lean(d, (v[0] - v_o[0], v[1] - v_o[1]), radius + r_o + p["margin"],
-                              p["partner_side"], p["partner_side_time"])
+                              p["partner_side"], p["partner_side_time"],
+                              p.get("partner_side_keep", False))
             off = (off[0] - lean * d[1], off[1] + lean * d[0])
         s = 2.0 if (plans and p["reciprocal"]) else 1.0
         w = (s * c[0] - off[0], s * c[1] - off[1])

@@ -11,6 +11,7 @@ import pytest
 from apfcc2d.planners.escape import numpy_path as escape
 from apfcc2d.planners.escape import union
 from apfcc2d.planners.escape.common import Choice
+from apfcc2d.presets import SENSING_PRESETS
 from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
@@ -25,14 +26,15 @@ def numba_wherever_installed(monkeypatch):
     """APFCC2D_NUMBA=1: the kernels on every step, whatever the work (by default numba
     waits until it pays)."""
     monkeypatch.setenv("APFCC2D_NUMBA", "1")
-SKIP = {"jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
+SKIP = {"circle_16_jitter+noisy": 4.0, "jam": 0.0, "crowdnav_circle": 1.0}  # seconds before the agents meet
 VARIANTS = [{}, {"ttc_aggregate": "min"}, {"goal_aware": False}, {"margin_growth": 0.0},
             {"step_guard": False}, {"reciprocal": False, "predict": "standing"},
             {"horizon_standing": None, "block": 7}, {"guard_reciprocal": "predicted"},
             {"lateral": 1.0, "w_partner": 1.0, "horizon_walls": None}, {"commit": 0.0},
             {"commit": 1.5, "margin_growth_partner": 0.2}, {"ttc_aggregate_partner": "max"},
             {"partner_growth_fade": False}, {"partner_side": 0.0},
-            {"partner_side": 0.6, "partner_side_time": 0.5}]
+            {"partner_side": 0.6, "partner_side_time": 0.5},
+            {"partner_side_keep": False}]
 
 
 def packed(n: int = 120) -> dict:
@@ -45,7 +47,11 @@ def packed(n: int = 120) -> dict:
 
 
 def world(name: str) -> dict:
-    return packed() if name == "jam" else json.loads((ROOT / "worlds" / f"{name}.json").read_text())
+    """A shipped world by name ("+noisy": under the noisy sensing preset), or the jam."""
+    base, _, noisy = name.partition("+")
+    doc = packed() if base == "jam" else json.loads(
+        (ROOT / "worlds" / f"{base}.json").read_text())
+    return {**doc, "sensing": SENSING_PRESETS["noisy"]} if noisy else doc
 
 
 def choice_calls(doc: dict, params: dict, steps: int, monkeypatch, skip: int = 0
@@ -72,6 +78,7 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
                                                     for name in ("jam", "crowd")]
 CASES += [("crowdnav_circle", {"lead": 1.25}), ("turnstile", {})]  # lead and sweep discs
 CASES += [("crowd", {"threat_only": False})]  # every agent scored, walls or not
+CASES += [("circle_16_jitter+noisy", {})]  # estimated velocities and their spreads
 CASES += [("crowdnav_circle", {"lane": 1.25, "w_lane": 2.0}), ("crowd", {"lane": 1.25})]
 
 
@@ -84,6 +91,7 @@ def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypat
     calls = choice_calls(doc, params, 8, monkeypatch, skip)
     assert calls
     assert name not in ("crowd", "door_crowd") or all(c[0].bounds is not None for c in calls)
+    assert "+noisy" not in name or all(c[0].body_vspread.max() > 0 for c in calls)
     for args in calls:
         ref = escape.choose_numpy(*args)
         for threads in (False, True):  # the serial kernels and the parallel ones

@@ -166,7 +166,8 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
                                      {"commit": 2.0, "margin_growth_partner": 0.3},
                                      {"ttc_aggregate_partner": "max"},
                                      {"partner_growth_fade": False}, {"partner_side": 0.0},
-                                     {"partner_side": 0.6, "partner_side_time": 0.5}])
+                                     {"partner_side": 0.6, "partner_side_time": 0.5},
+                                     {"partner_side_keep": False}])
 def test_union_escape_matches_its_scalar_reference(seed, variant):
     """escape="union" (the default) against reference.union_agent, candidate by candidate."""
     info = get_planner("apfcc")

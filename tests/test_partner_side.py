@@ -69,3 +69,62 @@ def test_the_lean_is_the_same_relative_motion_for_both_and_fades():
     apart = _pair([6.0, 0.0], [-1.0, 0.0], [1.0, 0.0])
     assert apart.offset.ravel() == pytest.approx(_pair([6.0, 0.0], [-1.0, 0.0], [1.0, 0.0],
                                                        side=0.0).offset.ravel())
+
+
+def _lean(d, va, vb, keep=True, vspread=None):
+    """a's apex shift by the lean (its offset less the offset without it)."""
+    def pair(side):
+        q = np.array([[0.0, 0.0], d])
+        v = np.array([va, vb])
+        inp = PlannerInput(q=q, v=v, goal=np.array([[20.0, 0.0], [-20.0, 0.0]]),
+                           radius=np.full(2, 0.3), max_speed=np.ones(2), body_q=q, body_v=v,
+                           body_r=np.full(2, 0.3), pair_i=np.array([0, 1]),
+                           pair_j=np.array([1, 0]), self_body=np.arange(2), dt=0.1,
+                           body_vspread=vspread)
+        p = P | {"partner_side": side, "partner_side_keep": keep}
+        return predict(inp, inp.pair_i, inp.pair_j, q[[1, 0]] - q, p, v).offset
+    return (pair(0.3) - pair(0.0))[0]
+
+
+def test_the_kept_side_follows_the_present_miss():
+    """Head-on 10 m apart, b's line m to a's right (a passes it on the left, against the
+    convention): the lean is whole for m = 0, 0 for m = R (0.7 m) and reversed (pointing
+    the other way, at its full size) for m >= 2 R; with a velocity spread the miss it
+    leaves in doubt counts as none."""
+    def at(m, **kw):
+        return _lean([10.0, -m], [1.0, 0.0], [-1.0, 0.0], **kw)
+    whole = at(0.0)
+    assert whole[1] > 0.25
+    assert np.abs(at(0.7)).max() == pytest.approx(0.0, abs=1e-12)
+    assert at(1.6)[1] < -0.25
+    assert at(1.6, keep=False)[1] > 0.25
+    # 2 D sigma / |w0| (|w0| = 2 m/s, sigma 0.1 m/s) of the 1.6 m miss is doubt
+    doubt = at(1.6, vspread=np.array([0.0, 0.1]))
+    counts = 1.6 - 2 * np.hypot(10.0, 1.6) * 0.1 / 2.0
+    assert doubt[1] == pytest.approx(at(1.6, keep=False)[1] * (1 - counts / 0.7), rel=1e-9)
+
+
+def _sway(keep: bool, offset: float) -> float:
+    """How far a strays sideways (max - min of its lateral position) passing b."""
+    doc = {"name": "meet", "dt": 0.1, "duration": 20, "control": "velocity",
+           "planner": {"type": "apfcc", "partner_side_keep": keep},
+           "agents": [{"id": "a", "start": [0, 0], "goal": [12, 0], "radius": 0.3},
+                      {"id": "b", "start": [12, -offset], "goal": [0, -offset],
+                       "radius": 0.3}]}
+    sim = Simulation(build(doc))
+    ys = []
+    for _ in range(100):
+        s = sim.observe()
+        ys.append(float(s.pos[0, 1]))
+        assert s.contacts == 0
+        sim.advance(s)
+    return max(ys) - min(ys)
+
+
+def test_a_pass_already_clear_on_the_left_is_not_swung_to_the_right():
+    """b's line 0.8 m to a's right: they already pass clear (0.6 m of radii) on the
+    left. Without keeping that side the convention swings a left and right across its
+    line; with it a keeps its line."""
+    assert P["partner_side_keep"]
+    assert _sway(True, 0.8) < 0.02
+    assert _sway(False, 0.8) > 0.1

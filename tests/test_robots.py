@@ -297,6 +297,25 @@ def test_kalman_track_spread_shrinks_and_velocity_noise_is_small():
     assert max(spreads) < 0.05
 
 
+def test_velocity_spread_is_the_tracks_and_none_for_a_told_velocity():
+    """The planners' ``body_vspread``: an estimated velocity's spread starts at the new
+    track's prior (2 m/s), shrinks as sightings come, and is the track's sqrt(P_vv); a
+    velocity told (``velocity: true``), even under position noise, has none."""
+    cfg = {"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.05,
+           "latency": 0.0}
+    p = Perception([{**cfg, "velocity": "estimated"}, {**cfg, "velocity": "true"}], 0.1, 1,
+                   np.full(3, 0.3))
+    pos, vel = np.array([[0.0, 0.0], [0.0, 3.0], [2.0, 0.0]]), np.zeros((3, 2))
+    pi, pj = np.array([0, 1]), np.array([2, 2])
+    first = p.perceive(pos, vel, np.zeros(3), pi, pj).vspread
+    later = [p.perceive(pos, vel, np.zeros(3), pi, pj) for _ in range(30)][-1]
+    assert first[0] == pytest.approx(2.0)
+    assert 0.0 < later.vspread[0] < 0.3
+    at, _ = p.tracks.find(np.array([0 * 3 + 2]))
+    assert later.vspread[0] == pytest.approx(np.sqrt(p.tracks.P[at[0], 2]))
+    assert first[1] == 0.0 and later.vspread[1] == 0.0
+
+
 def test_an_agent_behind_a_moving_body_does_not_count_on_it():
     p = _perception(fov=240.0)
     q_self = np.zeros((3, 2))

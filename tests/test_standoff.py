@@ -107,15 +107,17 @@ def test_a_queue_or_robots_passing_is_no_standoff():
 
 def _door_doc() -> dict:
     """Two robots (radius 0.5) swap sides through a door 1.4 m wide (one body: two would
-    need 2 m) in a wall along x = 0, each by a waypoint in the door."""
+    need 2 m) in a wall along x = 0, each by a waypoint in the door. (Lines 0.3 m apart
+    the other way, a at 0.2 and b at -0.1, no longer stand off: each already passes on
+    one side, and ``partner_side_keep`` lets them keep it.)"""
     wall = {"shape": "polyline", "radius": 0.1}
     return {"name": "robot_door", "dt": DT, "duration": 30, "seed": 0,
             "control": "velocity", "bounds": {"min": [-5, -4], "max": [5, 4]},
             "obstacles": [dict(wall, id="s", points=[[0, -4], [0, -0.8]]),
                           dict(wall, id="n", points=[[0, 0.8], [0, 4]])],
-            "agents": [{"id": "a", "start": [-3, 0.2], "goal": [3, 0.5],
+            "agents": [{"id": "a", "start": [-3, 0.0], "goal": [3, 0.3],
                         "waypoints": [[0, 0]]},
-                       {"id": "b", "start": [3, -0.1], "goal": [-3, -0.4],
+                       {"id": "b", "start": [3, 0.1], "goal": [-3, -0.2],
                         "waypoints": [[0, 0]]}]}
 
 

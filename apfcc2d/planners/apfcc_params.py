@@ -138,6 +138,18 @@ UNION_PARAMS: dict[str, Param] = {
         "``partner_side``'s lean fades linearly to 0: the side is chosen early, and near "
         "contact the prediction is the plain one (with the lean kept whole to contact, "
         "noisy sensing touched)"),
+    "partner_side_keep": Param(
+        True, {"type": "boolean"},
+        "union: ``partner_side`` keeps the side a pass has already taken: with m the "
+        "signed miss of the pair's present course (positive on the lean's side), the lean "
+        "is scaled by clip(1 + m / R, -1, 1), R the enlarged radius, so it is whole for a "
+        "course through the partner or already on its side, 0 for one passing R the other "
+        "way, and reversed beyond 2 R: a convention does not fight a pass both have "
+        "already begun the other way. With estimated velocities (``sensing``) m counts "
+        "only beyond 2 D sigma_v / |w0| (D the distance, sigma_v the partner's velocity "
+        "spread, w0 the relative velocity), the miss its spread leaves in doubt: a side "
+        "read from noise would flip with it. False: the lean is the same whatever the "
+        "course"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

@@ -230,7 +230,9 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
         body_agent=None if inp.body_agent is None else np.concatenate(
             [inp.body_agent, np.zeros(len(vd.q), bool)]),
         body_image_of=None if inp.body_image_of is None else np.concatenate(
-            [inp.body_image_of, np.full(len(vd.q), -1, np.intp)]))
+            [inp.body_image_of, np.full(len(vd.q), -1, np.intp)]),
+        body_vspread=None if inp.body_vspread is None else np.concatenate(
+            [inp.body_vspread, np.zeros(len(vd.q))]))
 
 
 def capsule_terms(inp: PlannerInput, p: Mapping[str, Any]

@@ -107,6 +107,10 @@ class PlannerInput:
     #: the agents' own steering (heading, speed, limits) when any is steered; None: all
     #: holonomic
     steer: Steering | None = None
+    #: (m,) 1-sigma spread of each body's velocity as perceived (m/s; 0: known exactly),
+    #: from its track (``sim.sensors``): how far a course read from it can be trusted;
+    #: None: every velocity exact
+    body_vspread: np.ndarray | None = None
 
     @property
     def n(self) -> int:

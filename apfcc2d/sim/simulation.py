@@ -81,6 +81,7 @@ class Sensed:
     body_v: np.ndarray | None = None
     body_r: np.ndarray | None = None
     body_plans: np.ndarray | None = None  # which rows of that table plan (agents)
+    body_vspread: np.ndarray | None = None  # each row's velocity spread (perception)
     # polygons and polylines (None in a world of circles): capsules (a, b, va, vb) in world
     # coordinates, and the (agent, capsule) pairs within reach
     caps: tuple[np.ndarray, ...] | None = None
@@ -384,7 +385,8 @@ class Simulation:
             body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
                                    + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
             body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
-                                       .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]))
+                                       .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]),
+            body_vspread=np.concatenate([np.zeros(self.m), p.vspread]))
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
@@ -403,7 +405,7 @@ class Simulation:
                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
                            body_agent=self.plans if s.body_plans is None else s.body_plans,
                            body_image_of=s.body_image, steer=self._steering(sel),
-                           caps=self._no_caps)
+                           caps=self._no_caps, body_vspread=s.body_vspread)
         if s.caps is None:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a

@@ -188,7 +188,9 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         g = np.where(recip, g * fade, g)
     offset = vb + np.where(recip[:, None], vi, 0.0)
     if float(p["partner_side"]) != 0.0:  # partners only: others' bits kept
-        lean = side_shift(d, D, w0, R, float(p["partner_side"]), float(p["partner_side_time"]))
+        vs = None if inp.body_vspread is None else inp.body_vspread[j]
+        lean = side_shift(d, D, w0, R, float(p["partner_side"]), float(p["partner_side_time"]),
+                          bool(p["partner_side_keep"]), vs)
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
@@ -196,7 +198,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
 
 
 def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side: float,
-               lead: float) -> np.ndarray:
+               lead: float, keep: bool = False, vs: np.ndarray | None = None) -> np.ndarray:
     """``partner_side``: (p, 2) added to a partner's apex offset, along the left normal of
     the line d to it, so the predicted relative velocity leans to the agent's right and
     passing on the right costs less than passing on the left. The partner, seeing the
@@ -208,12 +210,20 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
     until the disc R at the present closing speed (the side is chosen early; near
     contact the prediction is the plain one, so the lean eats no clearance there); 0 for
     a pair not closing in. Exact sensing lets it lean nearer, but with estimated
-    velocities that touched (tools/seed_robustness.py --sensing noisy)."""
+    velocities that touched (tools/seed_robustness.py --sensing noisy). ``keep``
+    (``partner_side_keep``) scales it by clip(1 + m / R, -1, 1), m the miss of the
+    present course on the lean's side, less its doubt 2 D vs / |w0| where ``vs`` (the
+    partners' velocity spreads) is given."""
     b0 = d[:, 0] * w0[:, 0] + d[:, 1] * w0[:, 1]
     sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
     tg = np.maximum(D - R, 0.0) * D / np.where(b0 > 0, b0, 1.0)
     cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
     f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
+    if keep:  # ``partner_side_keep``: m, the present course's miss on the lean's side
+        m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
+        if vs is not None:  # only the part of the miss its velocity's spread resolves
+            m = np.sign(m) * np.maximum(np.abs(m) - 2.0 * D * vs / np.maximum(sa, 1e-12), 0.0)
+        f = f * np.clip(1.0 + m / R, -1.0, 1.0)
     k = side * f / np.maximum(D, 1e-12)
     out = np.empty((len(D), 2))  # np.stack's columns, without its wrappers
     np.multiply(-d[:, 1], k, out=out[:, 0])

@@ -51,7 +51,9 @@ def lead_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                   body_agent=np.concatenate([plans, np.zeros(len(new_q), bool)]),
                   body_horizon=np.concatenate([old_h, new_h]),
                   body_capsule=None if inp.body_capsule is None else np.concatenate(
-                      [inp.body_capsule, np.full(len(new_q), -1, inp.body_capsule.dtype)]))
+                      [inp.body_capsule, np.full(len(new_q), -1, inp.body_capsule.dtype)]),
+                  body_vspread=None if inp.body_vspread is None else np.concatenate(
+                      [inp.body_vspread, np.zeros(len(new_q))]))
     all_i = np.concatenate([i, new_i])
     order = np.argsort(all_i, kind="stable")  # each agent's own pairs, then the new ones
     all_j = np.concatenate([j, m + np.arange(len(new_q))])[order]

@@ -475,19 +475,19 @@ def _course(vx: float, vy: float, top: float) -> float:
 
 
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, cfg
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg
            ) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
     (``w_partner`` for a partner, else 1); ms: the agents' top speeds (for
-    ``common.partner_course``).
+    ``common.partner_course``); body_s: the bodies' velocity spreads (``body_vspread``).
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
-    ``partner_side`` and ``partner_side_time``."""
+    ``partner_side``, ``partner_side_time`` and ``partner_side_keep``."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
-    fade, side = cfg[10] > 0, cfg[11]
+    fade, side, keep = cfg[10] > 0, cfg[11], cfg[13] > 0
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
@@ -512,6 +512,11 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, cfg
             tg = max(D - R, 0.0) * D / (b0 if b0 > 0 else 1.0)
             cos = max(b0, 0.0) / max(sa * D, 1e-12)
             f = (min(1.0, tg / cfg[12]) if b0 > 0 else 1.0) * cos * cos
+            if keep:
+                m = (d[r, 1] * w0x - d[r, 0] * w0y) / max(sa, 1e-12)
+                u = 2.0 * D * body_s[b] / max(sa, 1e-12)
+                m = math.copysign(max(abs(m) - u, 0.0), m)
+                f = f * min(1.0, max(-1.0, 1.0 + m / R))
             k = side * f / max(D, 1e-12)
             row[1] = row[1] + -d[r, 1] * k
             row[2] = row[2] + d[r, 0] * k
@@ -524,8 +529,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, cfg
         if fade and recip:
             share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
                                   row[9], hh)
-            keep = _course(body_v[b, 0], body_v[b, 1], ms[a])
-            row[9] = row[9] * (1.0 - keep * (1.0 - share))
+            kept = _course(body_v[b, 0], body_v[b, 1], ms[a])
+            row[9] = row[9] * (1.0 - kept * (1.0 - share))
         row[10] = 1.0 / hh
         row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
         row[12] = 1.0 if (recip and hg) else 0.0
@@ -596,15 +601,23 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["margin"]), float(p["margin_growth"]), float(p["w_partner"]),
                     float(p["margin_growth"] if p["margin_growth_partner"] is None
                           else p["margin_growth_partner"]), bool(p["partner_growth_fade"]),
-                    float(p["partner_side"]), float(p["partner_side_time"])],
+                    float(p["partner_side"]), float(p["partner_side_time"]),
+                    bool(p["partner_side_keep"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
+    body_s = (_no_spread(len(inp.body_q)) if inp.body_vspread is None
+              else c(inp.body_vspread, float))
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                 c(body_plans(inp)), body_h, c(inp.max_speed, float), cfg)
+                 c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg)
+
+
+def _no_spread(m: int) -> np.ndarray:
+    """(m,) zeros: every velocity exact."""
+    return np.zeros(m)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,

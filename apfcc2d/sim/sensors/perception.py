@@ -69,6 +69,8 @@ class Perceived:
     v: np.ndarray  # (s, 2) perceived velocities
     spread: np.ndarray  # (s,) 1-sigma uncertainty of each position (m)
     age: np.ndarray  # (s,) seconds since the body was last seen (0: seen now)
+    #: (s,) 1-sigma uncertainty of each velocity (m/s; 0 for a velocity told, not estimated)
+    vspread: np.ndarray | None = None
 
 
 class Perception:
@@ -180,10 +182,10 @@ class Perception:
         x, v, P = self.tracks.update(si.astype(np.int64) * m + sj, z, self.sigma[si],
                                      self.k, self.memory, rv[slot[seen], sj],
                                      ~self.estimated[si])
-        known, q, vq, spread, age = self._coast(pi, pj, seen, x, v, P, m)
+        known, q, vq, spread, age, vspread = self._coast(pi, pj, seen, x, v, P, m)
         q = q + vq * (self.lag[pi[known]] * self.dt)[:, None]  # latency compensation
         self.k += 1
-        return Perceived(known, q, vq, spread, age)
+        return Perceived(known, q, vq, spread, age, vspread)
 
     @staticmethod
     def _occluded(pi: np.ndarray, bearing: np.ndarray, D: np.ndarray, r: np.ndarray,
@@ -213,18 +215,20 @@ class Perception:
         on at their last velocity, as a tracker keeps a target it loses for a moment. An
         agent that sidesteps or backs off then still knows who stood there a moment ago.
         Returns (mask over the pairs, positions, velocities, position spreads (1 sigma),
-        ages in s)."""
+        ages in s, velocity spreads (1 sigma))."""
         at, found = self.tracks.find(pi.astype(np.int64) * m + pj)
         age = np.where(found, (self.k - self.tracks.last[at]) * self.dt if found.any() else 0.0,
                        0.0)
         coast = ~seen & found & (age <= TRACK_MEMORY)
-        q, vq, pxx = np.zeros((len(pi), 2)), np.zeros((len(pi), 2)), np.zeros(len(pi))
-        q[seen], vq[seen], pxx[seen] = x, v, P[:, 0]
+        q, vq = np.zeros((len(pi), 2)), np.zeros((len(pi), 2))
+        pxx, pvv = np.zeros(len(pi)), np.zeros(len(pi))
+        q[seen], vq[seen], pxx[seen], pvv[seen] = x, v, P[:, 0], P[:, 2]
         if coast.any():
             q[coast], vq[coast], Pc = self.tracks.predicted(at[coast], age[coast])
-            pxx[coast] = Pc[:, 0]
+            pxx[coast], pvv[coast] = Pc[:, 0], Pc[:, 2]
         known = seen | coast
-        return known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known]
+        return (known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known],
+                np.sqrt(pvv[known]))
 
 
 def walled(pi: np.ndarray, me: np.ndarray, it: np.ndarray, w: Walls, active: np.ndarray
