@@ -70,3 +70,29 @@ def test_plot_run_draws_without_pyplot(tmp_path):
                          text=True, check=True).stdout.split()
     assert out == ["['paths.png',", "'forces.png']", "False"]
     assert (tmp_path / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_plot_is_drawn_once_when_saved(tmp_path):
+    """tight_layout leaves a placeholder layout engine, for which savefig would draw the
+    whole figure once more before drawing it for the file; ``_save`` removes it."""
+    fig, ax = plots._subplots((3, 3))
+    ax.plot([0, 1], [0, 1])
+    draws = []
+    draw = fig.draw
+    fig.draw = lambda renderer: (draws.append(1), draw(renderer))
+    plots._save(fig, tmp_path / "one.png")
+    assert len(draws) == 1
+    assert (tmp_path / "one.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_matplotlib_imported_for_the_plots_keeps_its_docstrings_after():
+    """``_figure`` imports matplotlib without its setters' property tables (``kwdoc``, most
+    of its import) and puts ``kwdoc`` back: an Artist defined later has its table, and
+    kwdoc works (a fresh process: the suite may have imported matplotlib already)."""
+    probe = ("from apfcc2d.render import plots\nplots._figure((1, 1))\n"
+             "import matplotlib.artist as a\nfrom matplotlib.lines import Line2D\n"
+             "class Mine(a.Artist):\n    def set_mine(self, v):\n        'Mine.'\n"
+             "print('mine' in Mine.set.__doc__, 'linewidth' in a.kwdoc(Line2D))\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["True", "True"]

@@ -37,12 +37,28 @@ PNG_LEVEL = 1
 def _figure(figsize: tuple[float, float]):
     """A figure on its own Agg canvas: matplotlib's objects without pyplot, whose import
     and figure registry cost start-up time (the figure is freed with its last reference)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+    FigureCanvasAgg, Figure = _matplotlib()
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
     return fig
+
+
+def _matplotlib():
+    """(FigureCanvasAgg, Figure), imported with ``matplotlib.artist.kwdoc`` answering ""
+    meanwhile: each Artist class matplotlib defines builds its ``set`` docstring, a table
+    of every setter's documentation, from it (0.1 s CPU of the 0.3 its import costs), a
+    docstring a run never reads; kwdoc is put back after (an Artist defined later has its
+    table). The drawing does not depend on it: the same PNG bytes."""
+    import matplotlib.artist as artist
+
+    kwdoc = artist.kwdoc
+    artist.kwdoc = lambda _: ""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    finally:
+        artist.kwdoc = kwdoc
+    return FigureCanvasAgg, Figure
 
 
 def _subplots(figsize: tuple[float, float]):
@@ -158,7 +174,12 @@ def _patch(o):
 
 
 def _save(fig, path: Path) -> str:
+    """The figure laid out tight, as a PNG. tight_layout leaves a placeholder layout engine
+    behind, for which savefig would draw the whole figure once more before the drawing it
+    saves (0.04 s CPU for Circle-250's two plots); without an engine it draws once, the
+    same pixels."""
     fig.tight_layout()
+    fig.set_layout_engine(None)
     atomic_write_bytes_from(path, lambda f: fig.savefig(
         f, format="png", dpi=110, pil_kwargs={"compress_level": PNG_LEVEL}))
     return path.name
