@@ -28,6 +28,8 @@ True
 from __future__ import annotations
 
 import importlib
+import importlib.machinery
+import importlib.util
 import os
 import sys
 import tempfile
@@ -231,6 +233,38 @@ def compile_notice() -> None:
     event.register("numba:compile", Notice())
 
 
+def _blas_alone() -> None:
+    """scipy's two BLAS/LAPACK extensions, loaded by their files under their own names,
+    before numba sets its target up: numba only checks that they import (its linear
+    algebra calls into them), and importing them by name runs ``scipy.linalg``'s
+    ``__init__`` first, which a run never uses (0.11 s CPU of Circle-250's 4.2). Nothing is
+    done when ``scipy.linalg`` is in already, or a file is not where scipy keeps it: numba
+    then imports them its own way."""
+    try:
+        import scipy
+    except ImportError:
+        return
+    if "scipy.linalg" in sys.modules:
+        return
+    folder = os.path.join(os.path.dirname(scipy.__file__), "linalg")
+    for name in ("cython_blas", "cython_lapack"):
+        full = f"scipy.linalg.{name}"
+        path = next((p for s in importlib.machinery.EXTENSION_SUFFIXES
+                     if os.path.isfile(p := os.path.join(folder, name + s))), None)
+        if full in sys.modules or path is None:
+            continue
+        spec = importlib.util.spec_from_file_location(full, path)
+        if spec is None or spec.loader is None:
+            return
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[full] = module
+        try:
+            spec.loader.exec_module(module)
+        except ImportError:  # numba imports it its own way, and says what fails
+            del sys.modules[full]
+            return
+
+
 def kernel(module: str, name: str) -> Callable[..., Any] | None:
     """``module.name`` if numba may be used and the module imports (numba installed),
     else None: the caller then takes its numpy path."""
@@ -239,6 +273,7 @@ def kernel(module: str, name: str) -> Callable[..., Any] | None:
     try:
         if not _ready["numba"]:
             check_cache_dir()
+            _blas_alone()
             importlib.import_module("numba")
             compile_notice()
             _ready["numba"] = True

@@ -211,6 +211,23 @@ def test_an_unwritable_numba_cache_is_said_once_and_the_run_is_the_same(tmp_path
     assert strip[0] == strip[1]
 
 
+def test_numba_loads_without_scipy_linalg_and_its_linear_algebra_still_works():
+    """A kernel loaded through ``fastpath`` leaves ``scipy.linalg`` unimported (numba only
+    checks that scipy's BLAS and LAPACK extensions import; ``_blas_alone`` loads them by
+    their files), and a numba function calling BLAS (np.dot) and LAPACK (inv) still runs
+    (a fresh process: the suite imports scipy.linalg elsewhere)."""
+    pytest.importorskip("numba")
+    probe = ("import sys, numpy as np\nfrom apfcc2d import fastpath\n"
+             "assert fastpath.kernel('apfcc2d.sim.neighbour_grid', '_pairs') is not None\n"
+             "import numba\nf = numba.njit(lambda a: np.dot(a, np.linalg.inv(a)))\n"
+             "ok = bool(np.allclose(f(np.array([[2.0, 1.0], [1.0, 3.0]])), np.eye(2)))\n"
+             "print('scipy.linalg' in sys.modules, ok)\n")
+    env = {**__import__("os").environ, "APFCC2D_NUMBA": "1"}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
+                         text=True, env=env, check=True).stdout.split()
+    assert out == ["False", "True"]
+
+
 def test_cones_every_refuses_a_negative_count(capsys):
     from apfcc2d.apps.cli import main
 
