@@ -72,3 +72,20 @@ def _social_kd(a: np.ndarray, b: np.ndarray, reach: float):
     sdm = cKDTree(a).sparse_distance_matrix(cKDTree(b), reach, output_type="ndarray")
     order = np.lexsort((sdm["j"], sdm["i"]))
     return sdm["i"][order].astype(np.intp), sdm["j"][order].astype(np.intp)
+
+
+def test_grid_pairs_come_back_with_numpys_own_dtypes() -> None:
+    """A kernel loaded from numba's cache makes its arrays with an unpickled copy of the
+    dtype, for which np.minimum.at is many times slower; grid_pairs hands numpy's own
+    (the second process loads the kernel from the cache the first one left)."""
+    import subprocess
+    import sys
+
+    probe = ("import numpy as np\nfrom apfcc2d.sim.neighbour_grid import grid_pairs\n"
+             "i, j, d = grid_pairs(np.zeros((2, 2)) + [[0, 0], [1, 0]], np.array([[0.0, 0.0],"
+             " [1.0, 0.0]]), 2.0)\nprint(len(d), d.dtype is np.dtype(np.float64), "
+             "i.dtype is np.dtype(np.intp), j.dtype is np.dtype(np.intp))\n")
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                             check=True).stdout.split()
+        assert out == ["2", "True", "True", "True"]

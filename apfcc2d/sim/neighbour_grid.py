@@ -96,7 +96,12 @@ def _pairs(a: np.ndarray, body: np.ndarray, reach: float):
 
 def grid_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(agent i, body j, centre distance) with distance <= reach, i != j, sorted by (i, j)."""
+    """(agent i, body j, centre distance) with distance <= reach, i != j, sorted by (i, j).
+
+    The distances come back viewed with numpy's own float64 dtype: an array made by a
+    kernel loaded from numba's cache carries an unpickled copy of it, for which
+    ``np.minimum.at`` (the simulation's clearance per agent, on these distances) takes a
+    path 15 times slower (0.09 s CPU of a Circle-250 run); the same bytes."""
     i, j, d = _pairs(np.ascontiguousarray(agent_pos, float),
                      np.ascontiguousarray(body_pos, float), float(reach))
-    return i.astype(np.intp), j.astype(np.intp), d
+    return i.astype(np.intp), j.astype(np.intp), d.view(np.float64)
