@@ -3,8 +3,9 @@ order, with the same distances, bit for bit (tests/test_neighbours.py checks it)
 
 Bodies are binned into square cells of side at least ``reach`` (a counting sort); an
 agent's pairs lie in the 3 x 3 cells around its own. Distances are sqrt(dx^2 + dy^2) and
-the cut-off dx^2 + dy^2 <= reach^2, as cKDTree's. Two passes (count, then fill) size the
-output exactly. Measured on the states of a 1000-agent Circle run, about half the time of
+the cut-off dx^2 + dy^2 <= reach^2, as cKDTree's. One pass fills an output sized by
+the bodies of each agent's 3 x 3 cells (a bound, counted from the bins), then cut to the
+pairs found. Measured on the states of a 1000-agent Circle run, about half the time of
 building two k-d trees and sorting their sparse matrix (0.24 against 0.44 ms in free
 flow, 0.89 against 1.71 ms in the central jam).
 """
@@ -42,9 +43,9 @@ def _bin(body: np.ndarray, lo: np.ndarray, size: float, nx: int, ny: int
 
 
 @nb.njit(cache=True)
-def _scan(a, body, start, members, lo, size, nx, ny, reach, i, out_j, out_d, at, fill):
+def _scan(a, body, start, members, lo, size, nx, ny, reach, i, out_j, out_d, at):
     """Agent i's bodies within reach (not its own), written from ``at`` sorted by body
-    index if ``fill``; returns the new end."""
+    index; returns the new end."""
     r2 = reach * reach
     cx, cy = _cell(a[i, 0], a[i, 1], lo, size, nx, ny)
     first = at
@@ -57,12 +58,11 @@ def _scan(a, body, start, members, lo, size, nx, ny, reach, i, out_j, out_d, at,
                 q = dx * dx + dy * dy
                 if j == i or q > r2:
                     continue
-                if fill:
-                    k = at  # insertion by body index: a few dozen per agent
-                    while k > first and out_j[k - 1] > j:
-                        out_j[k], out_d[k] = out_j[k - 1], out_d[k - 1]
-                        k -= 1
-                    out_j[k], out_d[k] = j, np.sqrt(q)
+                k = at  # insertion by body index: a few dozen per agent
+                while k > first and out_j[k - 1] > j:
+                    out_j[k], out_d[k] = out_j[k - 1], out_d[k - 1]
+                    k -= 1
+                out_j[k], out_d[k] = j, np.sqrt(q)
                 at += 1
     return at
 
@@ -79,19 +79,28 @@ def _pairs(a: np.ndarray, body: np.ndarray, reach: float):
     nx = int((hi[0] - lo[0]) / size) + 1
     ny = int((hi[1] - lo[1]) / size) + 1
     start, members = _bin(body, lo, size, nx, ny)
-    none_j, none_d = np.empty(0, np.int64), np.empty(0)
+    cap = 0  # at most the members of each agent's 3 x 3 cells: one scan fills exactly
+    for i in range(len(a)):
+        cap += _around(a, i, start, lo, size, nx, ny)
+    out_j, out_d = np.empty(cap, np.int64), np.empty(cap)
     count = np.zeros(len(a) + 1, np.int64)
     for i in range(len(a)):
-        count[i + 1] = _scan(a, body, start, members, lo, size, nx, ny, reach, i, none_j,
-                             none_d, count[i], False)
+        count[i + 1] = _scan(a, body, start, members, lo, size, nx, ny, reach, i, out_j,
+                             out_d, count[i])
     out_i = np.empty(count[-1], np.int64)
-    out_j = np.empty(count[-1], np.int64)
-    out_d = np.empty(count[-1])
     for i in range(len(a)):
-        _scan(a, body, start, members, lo, size, nx, ny, reach, i, out_j, out_d, count[i],
-              True)
         out_i[count[i]:count[i + 1]] = i
-    return out_i, out_j, out_d
+    return out_i, out_j[: count[-1]].copy(), out_d[: count[-1]].copy()
+
+
+@nb.njit(cache=True)
+def _around(a, i, start, lo, size, nx, ny) -> int:
+    """How many bodies the 3 x 3 cells around agent i hold (its own included)."""
+    cx, cy = _cell(a[i, 0], a[i, 1], lo, size, nx, ny)
+    m = 0
+    for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+        m += start[gx * ny + min(cy + 2, ny)] - start[gx * ny + max(cy - 1, 0)]
+    return m
 
 
 def grid_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
