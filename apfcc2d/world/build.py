@@ -3,6 +3,7 @@ field converted, then checked (``checks``)."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 from pathlib import Path
@@ -326,7 +327,12 @@ def _planner_block(p: PlannerSpec) -> dict[str, Any]:
 
 
 def _agent_doc(a: AgentSpec) -> dict[str, Any]:
-    d = {**dataclasses.asdict(a), "planner": _planner_block(a.planner)}
+    """An agent's block: asdict's, its planner as ``_planner_block``. asdict runs on a copy
+    without the planner: it would deep-copy every parameter one by one (most of a
+    Circle-250 world.json's 0.06 s CPU) for a value replaced at once."""
+    bare = copy.copy(a)
+    object.__setattr__(bare, "planner", None)  # the copy's own field (a is frozen)
+    d = {**dataclasses.asdict(bare), "planner": _planner_block(a.planner)}
     del d["path"]  # derived (from waypoints or route)
     for key in ("waypoints", "route", "task"):
         if d[key] is None:
