@@ -143,3 +143,24 @@ def test_threads_are_used_where_they_cost_less_per_pair(monkeypatch) -> None:
         par = pick.parallel(big)
         pick.note(par, big, cost[par] * big)
     assert pick.parallel(big)
+
+
+def test_the_kernels_get_contiguous_pairs_from_the_dense_search(monkeypatch) -> None:
+    """The dense neighbour search gives its pairs as strided views (np.nonzero's), which
+    numpy's ``seen`` passes on (as in an ``auto`` run's steps before the apf kernels pay);
+    the fused kernels get them contiguous, so each loads (or compiles) one version, not
+    one per layout."""
+    from apfcc2d.planners import apfcc
+
+    seen = []
+
+    def spy(*args):
+        seen.append(all(a.flags.c_contiguous for a in args[2:4]))
+        return numba_kernel.choose_numba(*args)
+
+    monkeypatch.setattr(apfcc, "_fused", lambda inp: None)  # numpy's seen: views pass
+    monkeypatch.setattr(union, "_fused_kernel", lambda: spy)
+    sim = Simulation(build(world("circle_16")))
+    for _ in range(5):
+        sim.advance(sim.observe())
+    assert seen and all(seen)

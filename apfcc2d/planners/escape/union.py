@@ -97,8 +97,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         order = np.argsort(i, kind="stable")
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
-    args = (inp, v_apf, i, j, d, p, guard)
     fused = _fused_kernel() if fastpath.pays(len(i), NUMBA_PAIRS) else None
+    if fused is not None:  # one layout for the kernels (the dense pairs are views): one
+        i, j = np.ascontiguousarray(i), np.ascontiguousarray(j)  # load each, not two
+    args = (inp, v_apf, i, j, d, p, guard)
     if fused is not None:
         c = fused(*args)
     elif len(i) >= NUMBA_PAIRS and fastpath.numba_allowed():
