@@ -52,13 +52,19 @@ def _matplotlib():
     import matplotlib.artist as artist
 
     kwdoc = artist.kwdoc
-    artist.kwdoc = lambda _: ""
+    artist.kwdoc = _no_table
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     finally:
-        artist.kwdoc = kwdoc
+        if kwdoc is not _no_table:  # else another thread's import put it there: it puts
+            artist.kwdoc = kwdoc  # the real one back
     return FigureCanvasAgg, Figure
+
+
+def _no_table(_) -> str:
+    """``kwdoc`` while matplotlib is imported (``_matplotlib``): no table."""
+    return ""
 
 
 def _subplots(figsize: tuple[float, float]):
