@@ -51,7 +51,11 @@ def _matplotlib():
     table). The drawing does not depend on it: the same PNG bytes."""
     import matplotlib.artist as artist
 
-    kwdoc = artist.kwdoc
+    kwdoc = getattr(artist, "kwdoc", None)
+    if kwdoc is None:  # a matplotlib without it: the plain import
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        return FigureCanvasAgg, Figure
     artist.kwdoc = _no_table
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
