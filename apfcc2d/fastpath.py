@@ -38,11 +38,12 @@ from collections.abc import Callable
 from typing import Any
 
 # s: about what importing numba and loading the cached kernels a run uses costs on the
-# project's 2-core machine (0.31 s import, 0.05 s the module, 0.37 s the first call of
-# the union escape's kernel, measured warm); numpy must have spent this much CPU time
+# project's 2-core machine (0.44 s CPU measured warm in round 15, import and the first
+# step on the kernels, after scipy.linalg's start-up left it and each kernel loaded one
+# version; 0.73 s before); numpy must have spent this much CPU time
 # (``timed``: the thread's, which a busy machine inflates far less than the wall) on work
 # above a floor before numba pays
-LOAD_S = 0.75
+LOAD_S = 0.45
 # the share of numpy's time numba's kernels save where the choice is close (0.69 to 0.79
 # measured on circle_16, junction and pillars_ring; more for large crowds)
 SAVED = 0.75
