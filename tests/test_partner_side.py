@@ -12,16 +12,21 @@ from apfcc2d.world import build
 P = {k: v.default for k, v in APFCC_PARAMS.items()}
 
 
+def _head_on(offset: float, **planner) -> Simulation:
+    """a bound for +x and b for -x, 12 m apart, b's line ``offset`` m to a's right."""
+    doc = {"name": "meet", "dt": 0.1, "duration": 20, "control": "velocity",
+           "planner": {"type": "apfcc", **planner},
+           "agents": [{"id": "a", "start": [0, 0], "goal": [12, 0], "radius": 0.3},
+                      {"id": "b", "start": [12, -offset], "goal": [0, -offset],
+                       "radius": 0.3}]}
+    return Simulation(build(doc))
+
+
 def _meeting(side: float, offset: float) -> tuple[float, int]:
     """Two agents met head-on, b's line ``offset`` m to a's right (so the geometry alone
     favours a's passing on the left): a's lateral position when they are level (> 0: on
     the left of its line) and the contacts."""
-    doc = {"name": "meet", "dt": 0.1, "duration": 20, "control": "velocity",
-           "planner": {"type": "apfcc", "partner_side": side},
-           "agents": [{"id": "a", "start": [0, 0], "goal": [12, 0], "radius": 0.3},
-                      {"id": "b", "start": [12, -offset], "goal": [0, -offset],
-                       "radius": 0.3}]}
-    sim = Simulation(build(doc))
+    sim = _head_on(offset, partner_side=side)
     for _ in range(200):
         s = sim.observe()
         if s.pos[0, 0] >= s.pos[1, 0]:  # level with each other
@@ -106,12 +111,7 @@ def test_the_kept_side_follows_the_present_miss():
 
 def _sway(keep: bool, offset: float) -> float:
     """How far a strays sideways (max - min of its lateral position) passing b."""
-    doc = {"name": "meet", "dt": 0.1, "duration": 20, "control": "velocity",
-           "planner": {"type": "apfcc", "partner_side_keep": keep},
-           "agents": [{"id": "a", "start": [0, 0], "goal": [12, 0], "radius": 0.3},
-                      {"id": "b", "start": [12, -offset], "goal": [0, -offset],
-                       "radius": 0.3}]}
-    sim = Simulation(build(doc))
+    sim = _head_on(offset, partner_side_keep=keep)
     ys = []
     for _ in range(100):
         s = sim.observe()
