@@ -451,6 +451,24 @@ def _choose(hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, wb, cfg, act, 
 
 
 @nb.njit(cache=True)
+def _lean(dx: float, dy: float, w0x: float, w0y: float, D: float, R: float, side: float,
+          lead: float, keep: bool, spread: float) -> float:
+    """``common.side_shift`` for one pair, over |d| (the shift is k times d's left
+    normal)."""
+    b0 = dx * w0x + dy * w0y
+    sa = np.sqrt(w0x * w0x + w0y * w0y)
+    tg = max(D - R, 0.0) * D / (b0 if b0 > 0 else 1.0)
+    cos = max(b0, 0.0) / max(sa * D, 1e-12)
+    f = (min(1.0, tg / lead) if b0 > 0 else 1.0) * cos * cos
+    if keep:
+        m = (dy * w0x - dx * w0y) / max(sa, 1e-12)
+        u = 2.0 * D * spread / max(sa, 1e-12)
+        m = math.copysign(max(abs(m) - u, 0.0), m)
+        f = f * min(1.0, max(-1.0, 1.0 + m / R))
+    return side * f / max(D, 1e-12)
+
+
+@nb.njit(cache=True)
 def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
                   g: float, h: float) -> float:
     """``common.growth_share`` for one pair."""
@@ -506,18 +524,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[1] = vbx + (v[a, 0] if recip else 0.0)
         row[2] = vby + (v[a, 1] if recip else 0.0)
         if side != 0.0 and recip:  # ``common.side_shift``
-            w0x, w0y = v[a, 0] - vbx, v[a, 1] - vby
-            b0 = d[r, 0] * w0x + d[r, 1] * w0y
-            sa = np.sqrt(w0x * w0x + w0y * w0y)
-            tg = max(D - R, 0.0) * D / (b0 if b0 > 0 else 1.0)
-            cos = max(b0, 0.0) / max(sa * D, 1e-12)
-            f = (min(1.0, tg / cfg[12]) if b0 > 0 else 1.0) * cos * cos
-            if keep:
-                m = (d[r, 1] * w0x - d[r, 0] * w0y) / max(sa, 1e-12)
-                u = 2.0 * D * body_s[b] / max(sa, 1e-12)
-                m = math.copysign(max(abs(m) - u, 0.0), m)
-                f = f * min(1.0, max(-1.0, 1.0 + m / R))
-            k = side * f / max(D, 1e-12)
+            k = _lean(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D, R, side, cfg[12],
+                      keep, body_s[b])
             row[1] = row[1] + -d[r, 1] * k
             row[2] = row[2] + d[r, 0] * k
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
@@ -607,17 +615,12 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
               else c(inp.body_horizon, float))
-    body_s = (_no_spread(len(inp.body_q)) if inp.body_vspread is None
+    body_s = (np.zeros(len(inp.body_q)) if inp.body_vspread is None
               else c(inp.body_vspread, float))
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
                  c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg)
-
-
-def _no_spread(m: int) -> np.ndarray:
-    """(m,) zeros: every velocity exact."""
-    return np.zeros(m)
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,

@@ -98,11 +98,10 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
     fused = _fused_kernel() if fastpath.pays(len(i), NUMBA_PAIRS) else None
+    args = (inp, v_apf, i, j, d, p, guard)
     if fused is not None:  # one layout for the kernels (the dense pairs are views): one
         i, j = np.ascontiguousarray(i), np.ascontiguousarray(j)  # load each, not two
-    args = (inp, v_apf, i, j, d, p, guard)
-    if fused is not None:
-        c = fused(*args)
+        c = fused(inp, v_apf, i, j, d, p, guard)
     elif len(i) >= NUMBA_PAIRS and fastpath.numba_allowed():
         c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
