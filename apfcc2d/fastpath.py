@@ -266,6 +266,32 @@ def _blas_alone() -> None:
             return
 
 
+def _quick_loads() -> None:
+    """numba's cache loads without the target's ``refresh`` first: ``Cache.load_overload``
+    refreshes the context (imports and installs every typing and lowering registry of
+    numba: 0.1 s CPU of Circle-250's 0.22 for its 9 kernels), which only compiling reads;
+    a load needs the runtime (NRT) up, which is kept. A cache miss compiles, and the
+    compiler refreshes both contexts itself (``CompilerBase``), so nothing is lost. Left
+    alone when ``Cache.load_overload`` is not numba's known one (it has no
+    ``_load_overload`` to call, or it was replaced already)."""
+    try:
+        from numba.core import caching
+        from numba.core.runtime import rtsys
+    except ImportError:
+        return
+    cache = caching.Cache
+    if not hasattr(cache, "_load_overload") or getattr(cache.load_overload, "quick", False):
+        return
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+    load_overload.quick = True  # type: ignore[attr-defined]
+    cache.load_overload = load_overload
+
+
 def kernel(module: str, name: str) -> Callable[..., Any] | None:
     """``module.name`` if numba may be used and the module imports (numba installed),
     else None: the caller then takes its numpy path."""
@@ -276,6 +302,7 @@ def kernel(module: str, name: str) -> Callable[..., Any] | None:
             check_cache_dir()
             _blas_alone()
             importlib.import_module("numba")
+            _quick_loads()
             compile_notice()
             _ready["numba"] = True
         try:

@@ -177,3 +177,26 @@ def test_run_set_changes_one_run_and_world_json_records_it(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and all(x in err[0] for x in words), err
         assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize("argv, env, want", [
+    (None, {}, ["1", "50000"]),  # the program: one BLAS thread, a large young generation
+    (None, {"OPENBLAS_NUM_THREADS": "2"}, ["2", "50000"]),  # the user's own count kept
+    (["planners"], {}, ["unset", "700"]),  # a caller of main(argv) keeps its own settings
+])
+def test_the_program_starts_with_one_blas_thread_and_few_collections(argv, env, want):
+    """``apfcc2d`` as a program sets OPENBLAS_NUM_THREADS (unless set) before numpy loads
+    and raises the collector's young threshold (``cli._program_start``); ``main(argv)``
+    called from Python changes neither (a fresh process each)."""
+    import os
+
+    probe = ("import gc, os, sys\nsys.argv = ['apfcc2d', 'planners']\n"
+             "from apfcc2d.apps.cli import main\n"
+             f"main({argv!r})\nimport numpy\n"
+             "print('ANSWER', os.environ.get('OPENBLAS_NUM_THREADS', 'unset'), "
+             "gc.get_threshold()[0])\n")
+    base = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         env={**base, **env}, check=True).stdout
+    (line,) = [ln for ln in out.splitlines() if ln.startswith("ANSWER ")]
+    assert line.split()[1:] == want

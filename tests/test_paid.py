@@ -268,3 +268,24 @@ def test_the_palette_is_opencvs_hsv_conversion_within_a_unit():
     ref = cv2.cvtColor(hsv[None], cv2.COLOR_HSV2BGR)[0].astype(int)
     assert np.abs(palette(n) - ref).max() <= 1
     assert (np.abs(np.diff(palette(n), axis=0)).sum(axis=1) > 30).all()
+
+
+def test_cached_kernels_load_without_numbas_registries_and_compiling_still_works():
+    """A kernel loaded from numba's cache through ``fastpath`` leaves numba's typing and
+    lowering registries unloaded (``_quick_loads``: the load does not refresh the target
+    context), gives the numpy path's answer, and a function numba must compile afterwards
+    still compiles (the compiler refreshes the contexts itself); a fresh process."""
+    pytest.importorskip("numba")
+    probe = ("import sys, numpy as np\nfrom apfcc2d import fastpath\n"
+             "f = fastpath.kernel('apfcc2d.sim.neighbour_grid', '_pairs')\n"
+             "from apfcc2d.sim.neighbour_grid import grid_pairs\nfrom apfcc2d.sim import "
+             "neighbours\nq = np.random.default_rng(1).uniform(0, 20, (60, 2))\n"
+             "a = grid_pairs(q[:40], q, 3.0)\nprint('numba.np.polynomial.polynomial_functions' in sys.modules)\n"
+             "b = neighbours.dense_pairs(q[:40], q, 3.0)\n"
+             "same = all(np.array_equal(x, y) for x, y in zip(a, b))\n"
+             "import numba\ng = numba.njit(lambda v: np.sort(v)[::-1].cumsum())\n"
+             "print(same, g(np.array([1.0, 3.0, 2.0])).tolist() == [3.0, 5.0, 6.0])\n")
+    env = {**__import__("os").environ, "APFCC2D_NUMBA": "1"}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
+                         text=True, env=env, check=True).stdout.split()
+    assert out == ["False", "True", "True"]

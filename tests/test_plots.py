@@ -87,12 +87,18 @@ def test_a_plot_is_drawn_once_when_saved(tmp_path):
 
 def test_matplotlib_imported_for_the_plots_keeps_its_docstrings_after():
     """``_figure`` imports matplotlib without its setters' property tables (``kwdoc``, most
-    of its import) and puts ``kwdoc`` back: an Artist defined later has its table, and
-    kwdoc works (a fresh process: the suite may have imported matplotlib already)."""
+    of its import) nor ``set``'s signatures, and puts both back: an Artist defined later
+    has its table and signature, kwdoc works, and a class imported meanwhile still has
+    its own ``set``, which sets its properties (a fresh process: the suite may have
+    imported matplotlib already)."""
     probe = ("from apfcc2d.render import plots\nplots._figure((1, 1))\n"
+             "import inspect\n"
              "import matplotlib.artist as a\nfrom matplotlib.lines import Line2D\n"
              "class Mine(a.Artist):\n    def set_mine(self, v):\n        'Mine.'\n"
-             "print('mine' in Mine.set.__doc__, 'linewidth' in a.kwdoc(Line2D))\n")
+             "line = Line2D([0], [0])\nline.set(linewidth=3)\n"
+             "print('mine' in Mine.set.__doc__, 'linewidth' in a.kwdoc(Line2D),\n"
+             "      'mine' in inspect.signature(Mine.set).parameters,\n"
+             "      Line2D.set is not a.Artist.set, line.get_linewidth() == 3)\n")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True).stdout.split()
-    assert out == ["True", "True"]
+    assert out == ["True"] * 5

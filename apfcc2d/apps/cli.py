@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import os
 
 from apfcc2d import __version__
 from apfcc2d.apps.cli_options import (
@@ -26,6 +27,15 @@ COMMANDS_MODULE = "apfcc2d.apps.commands"
 #: ``apfcc2d run``'s own module: a run does not load the other commands (sweep, report,
 #: viewer, paper: some 10 ms of start-up)
 RUN_MODULE = "apfcc2d.apps.run_command"
+#: the program's young-generation threshold for the cyclic collector (Python's is 700): its
+#: start-up (numpy, pyarrow, pymunk, then numba and matplotlib) makes objects that nearly
+#: all live to the end, which collections every 700 only walk again (0.03 s CPU of a
+#: Circle-250 run); a step's objects die by their reference counts
+PROGRAM_YOUNG = 50_000
+#: BLAS threads for the program, unless the environment says: OpenBLAS (numpy's and
+#: scipy's, each its own) starts a thread per core at import, and a run's arrays are
+#: (n, 2), never a product that a second thread would share (0.05 s CPU at start-up)
+BLAS_THREADS = "1"
 
 
 def _cones_every(text: str) -> int:
@@ -156,6 +166,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _program_start() -> None:
+    """The program's own settings, before numpy loads (``PROGRAM_YOUNG``,
+    ``BLAS_THREADS``); a caller of ``main(argv)`` keeps its own."""
+    old = gc.get_threshold()
+    gc.set_threshold(max(old[0], PROGRAM_YOUNG), *old[1:])
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", BLAS_THREADS)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, then hand the arguments to the command (its exit status). Without ``argv``
     this is the program (the ``apfcc2d`` script, ``python -m apfcc2d``), which ends on
@@ -163,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     none of them (0.3 s CPU after a Circle-250 run, with numba's and matplotlib's)."""
     args = build_parser().parse_args(argv)
     module = RUN_MODULE if args.fn == "run" else COMMANDS_MODULE
+    if argv is None:
+        _program_start()
     status = importlib.import_module(module).dispatch(args)
     if argv is None:
         gc.freeze()
