@@ -38,12 +38,12 @@ from collections.abc import Callable
 from typing import Any
 
 # s: about what importing numba and loading the cached kernels a run uses costs on the
-# project's 2-core machine (0.44 s CPU measured warm in round 15, import and the first
-# step on the kernels, after scipy.linalg's start-up left it and each kernel loaded one
-# version; 0.73 s before); numpy must have spent this much CPU time
-# (``timed``: the thread's, which a busy machine inflates far less than the wall) on work
-# above a floor before numba pays
-LOAD_S = 0.45
+# project's 2-core machine (round 16, Circle-250 warm: 0.23 s CPU through the program,
+# import 0.13 and its 9 kernels' loads 0.10 (``_quick_loads``, one BLAS thread), about 0.32
+# from Python with OpenBLAS's threads; 0.44 s in round 15, 0.73 before); numpy must have
+# spent this much CPU time (``timed``: the thread's, which a busy machine inflates far
+# less than the wall) on work above a floor before numba pays
+LOAD_S = 0.3
 # the share of numpy's time numba's kernels save where the choice is close (0.69 to 0.79
 # measured on circle_16, junction and pillars_ring; more for large crowds)
 SAVED = 0.75
@@ -53,7 +53,7 @@ COMPILE_S = 30
 # the early choice: a site's moving average of numpy's CPU seconds a step (weight RECENT for
 # the newest step, about the last 1 / RECENT steps), over at least MIN_STEPS steps, must
 # predict EARLY times LOAD_S saved over the steps left
-RECENT, MIN_STEPS, EARLY = 0.2, 5, 3.0
+RECENT, MIN_STEPS, EARLY = 0.2, 5, 1.5
 # s: a further call site's load once numba is in (its module and its kernel's first call:
 # 0.01 s measured for the neighbour grid after the union escape's kernel, against 0.31 s
 # for whichever kernel comes first: numba's target is set up once a process)

@@ -112,9 +112,9 @@ def test_numba_waits_for_a_run_whose_steps_left_cannot_pay_its_load_back(monkeyp
         fastpath.charge(fastpath.LOAD_S / 50)
         fastpath.charge(fastpath.LOAD_S / 1000, "grid")  # another site, little work
     assert not fastpath.pays(10_000, 64)  # 25 more such steps cannot save the load
-    fastpath.horizon(100)
+    fastpath.horizon(80)  # under EARLY x LOAD_S of saving from both sites' recent steps
     assert not fastpath.pays(10_000, 64, "grid")  # nor the little work's, numba not in
-    assert fastpath.pays(10_000, 64)  # 100 more can
+    assert fastpath.pays(10_000, 64)  # 80 more can
     fastpath.horizon(10)  # numba is in: the little work's own kernel alone is left to load
     assert fastpath.pays(10_000, 64, "grid") == (
         fastpath.SAVED * fastpath.LOAD_S / 1000 * 10 >= fastpath.KERNEL_S)
