@@ -113,6 +113,13 @@ def _worth(site: str) -> bool:
     return _spent["s"] >= LOAD_S and _pays_back(site, LOAD_S) or _early()
 
 
+def loaded() -> bool:
+    """Whether numba is in already (a site chose it, or ``APFCC2D_NUMBA=1``): a kernel
+    of light work, which would never pay the whole ``LOAD_S`` itself, then costs only its
+    own load (``KERNEL_S``); ``pays`` with a site of its own still decides."""
+    return _ready["numba"] and numba_allowed()
+
+
 def chosen() -> dict[str, tuple[int, float]]:
     """Per call site that chose numba in ``auto``: the step, and numpy's CPU seconds
     spent at that site in all (before the choice, and below its floor after it)."""

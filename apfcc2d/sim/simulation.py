@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,16 @@ from apfcc2d.sim.sensors.perception import Perception
 from apfcc2d.world import World, WorldError
 from apfcc2d.world.bodies import Bodies
 from apfcc2d.world.robot import effective_sensing
+
+# pairs in a step from which, numba being in, the gaps kernel runs (``_pair_gaps``); it
+# costs its own load once (``fastpath.KERNEL_S``), and numpy's dozen passes are cheap below
+GAP_PAIRS = 64
+
+
+@cache
+def _gap_kernel() -> Callable[..., Any] | None:
+    """``gap_kernel.pair_gaps`` where ``fastpath`` allows it (the numpy path's bits)."""
+    return fastpath.kernel("apfcc2d.sim.gap_kernel", "pair_gaps")
 
 
 @dataclass
@@ -464,9 +475,7 @@ class Simulation:
         fastpath.horizon(self._steps_left(s.goal_dist) if fastpath.counting() else None)
         out = self.plan(s)
         n = self.n
-        clearance = np.full(n, np.inf)
-        touch = self.radius[s.pi] + self.body_r[s.pj]
-        np.minimum.at(clearance, s.pi, s.dist - touch)
+        clearance, touch, swept = self._pair_gaps(s)
         cap_gaps = self._cap_gaps(s) if s.caps is not None and len(s.ci) else None
         if cap_gaps is not None:
             np.minimum.at(clearance, s.ci, cap_gaps)
@@ -476,7 +485,7 @@ class Simulation:
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
                             out.n_cones, out.n_inside)
         self.metrics.update_turns(path[:n], s.omega[:n])
-        self._account_gaps(s, touch, clearance, cap_gaps)
+        self._account_gaps(s, touch, clearance, cap_gaps, swept)
         records = self._records(s, clearance)
         m = self.metrics
         goal = self.goal if self.tasks is None else np.where(
@@ -518,25 +527,59 @@ class Simulation:
         return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
                                            self.safety_margin)
 
-    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray,
-                      cap_gaps: np.ndarray | None = None) -> None:
+    def _pair_gaps(self, s: Sensed) -> tuple[np.ndarray, np.ndarray | None,
+                                             np.ndarray | None]:
+        """(clearance, touch, swept): each agent's least surface gap over its pairs now,
+        with each pair's radius sum (None where the kernel ran) and its least swept gap
+        over the step (None: ``_account_gaps`` measures it). Once numba is in
+        (``fastpath.loaded``), in a world without a seam, one kernel does both
+        (``gap_kernel``: the same bits)."""
+        kernel = None
+        if s.shift is None and s.unrolled is None and fastpath.loaded() and fastpath.pays(
+                len(s.pi), GAP_PAIRS, "gaps"):
+            kernel = _gap_kernel()
+        if kernel is not None:
+            on = self._prev_pos is not None and not self.metrics.over
+            prev = self._prev_pos if on else s.pos
+            c = np.ascontiguousarray  # one layout and type (the dense pairs are views):
+            f = float  # one signature to load, never one to compile mid-run
+            clearance, swept = kernel(self.n, c(s.pi, np.intp), c(s.pj, np.intp),
+                                      c(s.dist, f), c(self.radius, f), c(self.body_r, f),
+                                      c(prev, f), c(s.pos, f), on)
+            return clearance, None, swept
+        clearance = np.full(self.n, np.inf)
+        touch = self.radius[s.pi] + self.body_r[s.pj]
+        np.minimum.at(clearance, s.pi, s.dist - touch)
+        return clearance, touch, None
+
+    def _account_gaps(self, s: Sensed, touch: np.ndarray | None, clearance: np.ndarray,
+                      cap_gaps: np.ndarray | None = None,
+                      swept: np.ndarray | None = None) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here
-        (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules)."""
-        swept = np.full(self.n, np.inf)
+        (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules;
+        ``swept``: the pairs' swept gaps, if ``_pair_gaps``' kernel measured them)."""
         now = s.pos if s.unrolled is None else s.unrolled
-        if self._prev_pos is not None and not self.metrics.over:  # over: swept unread
-            prev = self._prev_pos
-            # only pairs that could have met: the gap now, less the most any two bodies
-            # moved toward each other this step (the others cannot be collisions)
-            moved = now - prev
-            step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
-            c = s.dist - touch < 2.0 * step
-            if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
-                self._swept(s, c, prev, now, touch, swept)
-            if cap_gaps is not None:  # capsules: the gap now
-                np.minimum.at(swept, s.ci, cap_gaps)
+        counted = self._prev_pos is not None and not self.metrics.over  # over: swept unread
+        if swept is None:
+            swept = np.full(self.n, np.inf)
+            if counted:
+                self._swept_pairs(s, touch, now, swept)
+        if counted and cap_gaps is not None:  # capsules: the gap now
+            np.minimum.at(swept, s.ci, cap_gaps)
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = now
+
+    def _swept_pairs(self, s: Sensed, touch: np.ndarray, now: np.ndarray,
+                     swept: np.ndarray) -> None:
+        """The pairs' swept gaps into ``swept``: only pairs that could have met, whose gap
+        now is under the most any two bodies moved toward each other this step (the others
+        cannot be collisions)."""
+        prev = self._prev_pos
+        moved = now - prev
+        step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
+        c = s.dist - touch < 2.0 * step
+        if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
+            self._swept(s, c, prev, now, touch, swept)
 
     def _swept(self, s: Sensed, c: np.ndarray, prev: np.ndarray, now: np.ndarray,
                touch: np.ndarray, swept: np.ndarray) -> None:
