@@ -58,3 +58,22 @@ def test_the_kernels_give_the_numpy_paths_bits(monkeypatch, seed, change):
     assert np.abs(slow[0]).sum() > 0 and len(slow[2]) > 0
     if "sensing_range" in change:  # some pairs out of range: the kernel's compaction
         assert len(slow[2]) < len(inp.pair_i)
+
+
+def test_once_numba_is_in_the_kernels_take_small_steps_too(monkeypatch):
+    """``auto``: below APF_PAIRS the pair passes stay numpy while numba is out (its load
+    would not pay), and run as kernels from APF_LOADED_PAIRS once another site loaded it;
+    below that floor numpy still runs."""
+    monkeypatch.delenv("APFCC2D_NUMBA", raising=False)
+    monkeypatch.setattr(fastpath, "_clock", {"step": 0, "first": None, "left": None})
+    monkeypatch.setattr(fastpath, "_sites", {})
+    monkeypatch.setattr(fastpath, "_chosen", {})
+    monkeypatch.setattr(fastpath, "_paid", {"union"})  # a site chose numba before
+    inp = crowd(0, 10)
+    assert apfcc.APF_LOADED_PAIRS <= len(inp.pair_i) < apfcc.APF_PAIRS
+    monkeypatch.setattr(fastpath, "loaded", lambda: False)
+    assert apfcc._fused(inp) is None
+    monkeypatch.setattr(fastpath, "loaded", lambda: True)
+    assert apfcc._fused(inp) is not None
+    few = crowd(0, 2)
+    assert len(few.pair_i) < apfcc.APF_LOADED_PAIRS and apfcc._fused(few) is None

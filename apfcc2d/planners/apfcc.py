@@ -50,6 +50,11 @@ from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitu
 # pairs in a step from which the pair passes run as numba kernels, once numba pays (below,
 # numpy's passes cost little; small worlds never reach it)
 APF_PAIRS = 2048
+# the floor once numba is in (another site loaded it, ``fastpath.loaded``): then only the
+# kernels' own load is left to pay, and they take about half of numpy's time at any size
+# (75 pairs: 32 against 63 us a step; 457: 43 against 106; Circle-250's pair passes 0.21
+# -> 0.14 s CPU)
+APF_LOADED_PAIRS = 64
 
 
 @dataclass
@@ -83,8 +88,10 @@ def _kernels() -> tuple | None:
 
 
 def _fused(inp: PlannerInput) -> tuple | None:
-    """The kernels when numba pays for this step's pairs (site ``"apf"``)."""
-    return _kernels() if fastpath.pays(len(inp.pair_i), APF_PAIRS, "apf") else None
+    """The kernels when numba pays for this step's pairs (site ``"apf"``; from
+    ``APF_LOADED_PAIRS`` once numba is in)."""
+    floor = APF_LOADED_PAIRS if fastpath.loaded() else APF_PAIRS
+    return _kernels() if fastpath.pays(len(inp.pair_i), floor, "apf") else None
 
 
 def seen_pairs(inp: PlannerInput, p: Mapping[str, Any], k: tuple | None = None) -> Pairs:
