@@ -227,6 +227,18 @@ class RunMetrics:
                                       self.max_violation)
         return eff, viol, dead
 
+    def records_by(self, kernel, vel: np.ndarray, e: np.ndarray, max_speed: np.ndarray,
+                   clearance: np.ndarray, margin: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``update_records`` through ``kernel`` (``records_kernel.records``, the same
+        bits), ``e`` each agent's vector to its target (``toward`` before it is a unit);
+        not once every agent has arrived (``over``)."""
+        c, f = np.ascontiguousarray, float
+        eff, viol = kernel(c(vel, f), c(e, f), c(max_speed, f), c(clearance, f), c(margin, f),
+                           c(self.going, bool), self.efficacy_sum, self.violation_steps,
+                           self.max_violation)
+        return eff, viol, self.stuck
+
     @property
     def stuck(self) -> np.ndarray:
         """No progress of stuck_progress toward the goal for stuck_window seconds."""

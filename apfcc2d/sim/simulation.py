@@ -57,6 +57,18 @@ from apfcc2d.world.robot import effective_sensing
 GAP_PAIRS = 64
 
 
+# agents from which, numba being in, the per-agent records run as kernels (``records_kernel``)
+AGENT_KERNELS = 64
+
+
+@cache
+def _records_kernels() -> tuple | None:
+    """(``records_kernel.records``, ``slowest_eta``) where ``fastpath`` allows them."""
+    records = fastpath.kernel("apfcc2d.metrics.records_kernel", "records")
+    eta = fastpath.kernel("apfcc2d.metrics.records_kernel", "slowest_eta")
+    return None if records is None or eta is None else (records, eta)
+
+
 @cache
 def _gap_kernel() -> Callable[..., Any] | None:
     """``gap_kernel.pair_gaps`` where ``fastpath`` allows it (the numpy path's bits)."""
@@ -505,11 +517,22 @@ class Simulation:
         left = self.world.steps - self.k
         if not self.world.stop_when_arrived:
             return left
+        k = self._agent_kernels()
+        if k is not None:  # the same value in one pass
+            eta = float(k[1](goal_dist, self.max_speed, self.arrived))
+            return 0 if eta < 0 else min(left, int(eta / self.world.dt) + 1)
         go = ~self.arrived
         if not np.count_nonzero(go):
             return 0
         eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
         return min(left, int(eta / self.world.dt) + 1)
+
+    def _agent_kernels(self) -> tuple | None:
+        """``records_kernel``'s (records, slowest_eta) once numba is in and the crowd is
+        large enough (``AGENT_KERNELS``, site ``"records"``), else None (numpy)."""
+        if not (fastpath.loaded() and fastpath.pays(self.n, AGENT_KERNELS, "records")):
+            return None
+        return _records_kernels()
 
     def _records(self, s: Sensed, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
         """Efficacy, safety violation and deadlock of this step (navground's records):
@@ -522,6 +545,10 @@ class Simulation:
         e = self.routes.plan_goal - s.pos[:n]
         if self.torus is not None:
             e = self.torus.image(e)
+        k = self._agent_kernels()
+        if k is not None:
+            return self.metrics.records_by(k[0], s.vel[:n], e, self.max_speed, clearance,
+                                           self.safety_margin)
         d = np.hypot(e[:, 0], e[:, 1])
         toward = e / np.where(d > 0, d, 1.0)[:, None]
         return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
