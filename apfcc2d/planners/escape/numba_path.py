@@ -483,10 +483,27 @@ def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: floa
 
 
 @nb.njit(cache=True)
-def _course(vx: float, vy: float, top: float) -> float:
-    """``common.partner_course`` for one pair: min(1, |v_j| / max(top_i, 1e-12)), with
-    np.minimum's and np.maximum's NaN rule."""
-    sp = np.sqrt(vx * vx + vy * vy)
+def _one_side(q: np.ndarray, goal: np.ndarray, body_v: np.ndarray, cv: bool,
+              s_speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_table``'s values that depend on the agent or the body alone, once each rather
+    than once per pair (the same arithmetic, the same bits): each agent's distance to its
+    goal; whether each body stands (its predicted velocity's norm at most s_speed) and
+    its speed |v_j| (``_course``'s)."""
+    to_goal = np.empty(len(q))
+    for a in range(len(q)):
+        to_goal[a] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
+    still, speed = np.empty(len(body_v), np.bool_), np.empty(len(body_v))
+    for b in range(len(body_v)):
+        vx, vy = body_v[b, 0], body_v[b, 1]
+        still[b] = (math.hypot(vx, vy) if cv else math.hypot(0.0, 0.0)) <= s_speed
+        speed[b] = np.sqrt(vx * vx + vy * vy)
+    return to_goal, still, speed
+
+
+@nb.njit(cache=True)
+def _course(sp: float, top: float) -> float:
+    """``common.partner_course`` for one pair, sp the body's speed |v_j| (``_one_side``):
+    min(1, sp / max(top_i, 1e-12)), with np.minimum's and np.maximum's NaN rule."""
     den = top if (top >= 1e-12 or top != top) else 1e-12
     k = sp / den
     return 1.0 if (1.0 <= k) else k  # NaN: k
@@ -506,13 +523,14 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep = cfg[10] > 0, cfg[11], cfg[13] > 0
+    to_goal, still, speed = _one_side(q, goal, body_v, cv, s_speed)
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
         plan = plans[b]
         recip = plan and rec
-        standing = math.hypot(vbx, vby) <= s_speed
+        standing = still[b]
         parked = standing and not plan
         touch = radius[a] + body_r[b]
         D = math.hypot(d[r, 0], d[r, 1])
@@ -537,10 +555,10 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         if fade and recip:
             share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
                                   row[9], hh)
-            kept = _course(body_v[b, 0], body_v[b, 1], ms[a])
+            kept = _course(speed[b], ms[a])
             row[9] = row[9] * (1.0 - kept * (1.0 - share))
         row[10] = 1.0 / hh
-        row[11] = math.hypot(goal[a, 0] - q[a, 0], goal[a, 1] - q[a, 1])
+        row[11] = to_goal[a]
         row[12] = 1.0 if (recip and hg) else 0.0
         row[13] = 0.5 * D * max(D - touch, 0.0)
         row[14] = 1.0 if standing else 0.0
