@@ -11,7 +11,12 @@ import pytest
 pytest.importorskip("numba")
 
 from apfcc2d import fastpath  # noqa: E402
-from apfcc2d.metrics.records_kernel import records, slowest_eta  # noqa: E402
+from apfcc2d.metrics.records_kernel import (  # noqa: E402
+    motion_terms,
+    progress_terms,
+    records,
+    slowest_eta,
+)
 from apfcc2d.metrics.run_metrics import RunMetrics  # noqa: E402
 from apfcc2d.sim.simulation import AGENT_KERNELS, Simulation  # noqa: E402
 from apfcc2d.world import build  # noqa: E402
@@ -84,8 +89,48 @@ def test_a_run_with_safety_margins_is_the_same_with_the_kernels(monkeypatch):
             left.append(sim._steps_left(sim.metrics.goal_dist))
             sim.advance(step)
         m = sim.metrics
-        out.append([m.efficacy_sum, m.violation_steps, m.max_violation, np.array(left)])
+        out.append([m.efficacy_sum, m.violation_steps, m.max_violation, np.array(left), m.E,
+                    m.E_acc, m.E_turn, m.length, m.min_clearance, m.cone_steps,
+                    m.inside_events, m.best_dist, m.last_progress, m.arrival_time])
     assert fastpath.loaded() is False  # the last run's was numpy's
     for a, b in zip(*out, strict=True):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
     assert out[1][1].sum() > 0 and out[1][2].max() > 0  # margins were entered
+
+
+SUMS = ("E", "E_acc", "E_turn", "length", "prev_speed", "prev_heading", "has_heading",
+        "arrival_time", "arrived", "best_dist", "last_progress", "min_clearance",
+        "cone_steps", "inside_events")
+
+
+def test_the_update_kernels_give_the_numpy_paths_bits():
+    """``RunMetrics.update`` with ``motion_terms`` and ``progress_terms`` against numpy
+    over steps where agents stand, turn back, arrive, stall and see nobody: every sum,
+    ``going`` and ``stuck`` the same."""
+    rng = np.random.default_rng(5)
+    n = 120
+    mass = rng.uniform(1, 3, n)
+    fast, slow = (RunMetrics(n, 0.25, mass, 2.0, 0.1) for _ in range(2))
+    pos = rng.uniform(-10, 10, (n, 2))
+    arrived = np.zeros(n, bool)
+    dist = np.hypot(*pos.T)
+    for k in range(20):
+        move = rng.normal(0, 0.4, (n, 2))
+        move[:10] = 0.0  # standing: no heading
+        move[10:20] *= (-1) ** k  # back and forth: turns of pi
+        pos = pos + move
+        arrived |= rng.random(n) < 0.05
+        dist = np.hypot(*pos.T) if k < 4 else dist  # no progress after step 4: stalls
+        clearance = np.where(rng.random(n) < 0.2, np.inf, rng.uniform(0, 2, n))
+        cones, inside = rng.integers(0, 3, n), rng.integers(0, 2, n)
+        t = 0.25 * k
+        fast.update(t, pos, dist, arrived, clearance, cones, inside, motion_terms,
+                    progress_terms)
+        slow.update(t, pos, dist, arrived, clearance, cones, inside)
+        for name in SUMS:
+            a, b = getattr(fast, name), getattr(slow, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (k, name)
+        for a, b in zip(fast._now, slow._now, strict=True):
+            assert a.tobytes() == b.tobytes()
+        assert fast.over == slow.over
+    assert slow.stuck.any() and slow.arrived.any() and slow.E_turn.max() > 0

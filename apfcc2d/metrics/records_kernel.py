@@ -1,5 +1,6 @@
-"""navground's per-step records (``RunMetrics.update_records``) and the run's steps-left
-estimate (``Simulation._steps_left``) as numba kernels, bit for bit the numpy path: each
+"""navground's per-step records (``RunMetrics.update_records``), the step of E and path
+length (``RunMetrics.update``, numpy's arctan2 given) and the run's steps-left estimate
+(``Simulation._steps_left``) as numba kernels, bit for bit the numpy path: each
 value with numpy's operations in its order, without fast-math (einsum's two-term sum starts
 at 0.0; np.maximum keeps its first argument when >= or NaN; np.max keeps a NaN), so the
 records and metrics are the same (tests/test_records_kernel.py compares them). A step's
@@ -9,8 +10,12 @@ once numba is in (``fastpath.loaded``).
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
+
+STILL = 1e-9  # ``run_metrics._STILL``: speed below which a heading is undefined
 
 
 @nb.njit(cache=True)
@@ -54,3 +59,61 @@ def slowest_eta(goal_dist: np.ndarray, max_speed: np.ndarray, arrived: np.ndarra
         top = x if not seen else _max(top, x)
         seen = True
     return top if seen else -1.0
+
+
+@nb.njit(cache=True)
+def motion_terms(prev_pos: np.ndarray, pos: np.ndarray, heading: np.ndarray, dt: float,
+                 mass: np.ndarray, moving: np.ndarray, prev_speed: np.ndarray,
+                 prev_heading: np.ndarray, has_heading: np.ndarray, e_acc: np.ndarray,
+                 e_turn: np.ndarray, length: np.ndarray, total: np.ndarray) -> None:
+    """``RunMetrics.update``'s step of E and path length (``run_metrics.force_terms`` per
+    agent, ``heading`` numpy's arctan2 of the step's displacement), the sums updated in
+    place for the agents ``moving``; ``total`` = e_acc + e_turn."""
+    for a in range(len(pos)):
+        d0, d1 = pos[a, 0] - prev_pos[a, 0], pos[a, 1] - prev_pos[a, 1]
+        step = np.hypot(d0, d1)
+        speed = step / dt
+        turn = abs((heading[a] - prev_heading[a] + math.pi) % (2 * math.pi) - math.pi)
+        acc = mass[a] * abs(speed - prev_speed[a])
+        rot = mass[a] * 0.5 * (speed + prev_speed[a]) * turn \
+            if (has_heading[a] and speed > STILL) else 0.0
+        e_acc[a] = e_acc[a] + (acc if moving[a] else 0.0)
+        e_turn[a] = e_turn[a] + (rot if moving[a] else 0.0)
+        length[a] = length[a] + (step if moving[a] else 0.0)
+        prev_speed[a] = speed
+        has = speed > STILL
+        prev_heading[a] = heading[a] if has else prev_heading[a]
+        has_heading[a] = has
+        total[a] = e_acc[a] + e_turn[a]
+
+
+@nb.njit(cache=True)
+def _min(a: float, b: float) -> float:
+    """np.minimum of two floats (numpy's scalar_min: a if a <= b or a is NaN)."""
+    return a if (a <= b or a != a) else b
+
+
+@nb.njit(cache=True)
+def progress_terms(t: float, goal_dist: np.ndarray, now: np.ndarray, arrived: np.ndarray,
+                   arrival_time: np.ndarray, best_dist: np.ndarray,
+                   last_progress: np.ndarray, stuck_progress: float, stuck_window: float,
+                   clearance: np.ndarray, min_clearance: np.ndarray, n_cones: np.ndarray,
+                   cone_steps: np.ndarray, n_inside: np.ndarray, inside_events: np.ndarray,
+                   going: np.ndarray, stuck: np.ndarray) -> int:
+    """``RunMetrics.update`` after E: arrivals (``now``) latched with their time, progress
+    toward the goal, the unmasked sums (``_unmasked``), and this step's ``going`` and
+    ``stuck``, in place; returns how many go."""
+    count = 0
+    for a in range(len(goal_dist)):
+        if now[a] and not arrived[a]:
+            arrival_time[a] = t
+        arrived[a] = arrived[a] or now[a]
+        if goal_dist[a] < best_dist[a] - stuck_progress:
+            best_dist[a], last_progress[a] = goal_dist[a], t
+        min_clearance[a] = _min(min_clearance[a], clearance[a])
+        cone_steps[a] += n_cones[a] > 0
+        inside_events[a] += n_inside[a]
+        going[a] = not arrived[a] or arrival_time[a] == t
+        stuck[a] = not arrived[a] and t - last_progress[a] >= stuck_window
+        count += going[a]
+    return count

@@ -130,8 +130,10 @@ class RunMetrics:
 
     def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
                clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
-               n_inside: np.ndarray | None = None) -> None:
-        """Take the agents' state at time t (positions after the previous step)."""
+               n_inside: np.ndarray | None = None, motion=None, progress=None) -> None:
+        """Take the agents' state at time t (positions after the previous step);
+        ``motion``, ``progress``: ``records_kernel.motion_terms`` and ``progress_terms``
+        for the step of E and the rest (the same bits)."""
         self.t = t
         self.goal_dist = np.asarray(goal_dist, float).copy()
         if self.over:  # all arrived before: only the minima and counts not masked move
@@ -139,7 +141,9 @@ class RunMetrics:
             self._now = (np.zeros(self.n, bool), np.zeros(self.n, bool))  # none goes or waits
             return
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
-        if self.prev_pos is not None:
+        if self.prev_pos is not None and motion is not None:
+            self._motion_by(motion, pos, moving)
+        elif self.prev_pos is not None:
             e_acc, e_turn, step, speed, heading, has = force_terms(
                 self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
                 self.dt, self.mass)
@@ -149,8 +153,14 @@ class RunMetrics:
             self.prev_speed = speed
             self.prev_heading = np.where(has, heading, self.prev_heading)
             self.has_heading = has
-        self.E = self.E_acc + self.E_turn
+            self.E = self.E_acc + self.E_turn
+        else:
+            self.E = self.E_acc + self.E_turn
         self.prev_pos = pos.copy()
+        if progress is not None and clearance is not None and n_cones is not None \
+                and n_inside is not None:
+            self._progress_by(progress, t, arrived, clearance, n_cones, n_inside)
+            return
         newly = arrived & ~self.arrived
         self.arrival_time[newly] = t
         self.arrived |= arrived
@@ -161,6 +171,39 @@ class RunMetrics:
         self._now = None
         self._now = (self.going, self.stuck)
         self.over = not np.count_nonzero(self._now[0])
+
+    def _motion_by(self, kernel, pos: np.ndarray, moving: np.ndarray) -> None:
+        """``force_terms`` and its sums through ``kernel`` (``records_kernel.motion_terms``):
+        numpy's arctan2 of the displacement (its own loop, which numba's would not match
+        bit for bit), the rest in one pass; E, its terms, the length and the previous
+        speed and heading updated in place."""
+        c, f = np.ascontiguousarray, float
+        pos = c(pos, f)
+        ds = pos - self.prev_pos
+        heading = np.arctan2(ds[:, 1], ds[:, 0])
+        self.prev_speed = c(self.prev_speed, f)
+        self.prev_heading = c(self.prev_heading, f)
+        self.has_heading = c(self.has_heading, bool)
+        kernel(c(self.prev_pos, f), pos, heading, float(self.dt), self.mass, c(moving, bool),
+               self.prev_speed, self.prev_heading, self.has_heading, self.E_acc,
+               self.E_turn, self.length, self.E)
+
+    def _progress_by(self, kernel, t: float, arrived: np.ndarray, clearance: np.ndarray,
+                     n_cones: np.ndarray, n_inside: np.ndarray) -> None:
+        """``update``'s arrivals, progress, unmasked sums, ``going`` and ``stuck``
+        through ``kernel`` (``records_kernel.progress_terms``), in place."""
+        c = np.ascontiguousarray
+        going, stuck = np.empty(self.n, bool), np.empty(self.n, bool)
+        for name in ("best_dist", "last_progress"):  # np.where's arrays before: float64
+            setattr(self, name, c(getattr(self, name), float))
+        count = kernel(float(t), self.goal_dist, c(arrived, bool), self.arrived,
+                       self.arrival_time, self.best_dist, self.last_progress,
+                       float(self.stuck_progress), float(self.stuck_window),
+                       c(clearance, float), self.min_clearance, c(n_cones, np.int64),
+                       self.cone_steps, c(n_inside, np.int64), self.inside_events, going,
+                       stuck)
+        self._now = (going, stuck)
+        self.over = not count
 
     def _unmasked(self, clearance: np.ndarray | None, n_cones: np.ndarray | None,
                   n_inside: np.ndarray | None) -> None:

@@ -63,10 +63,11 @@ AGENT_KERNELS = 64
 
 @cache
 def _records_kernels() -> tuple | None:
-    """(``records_kernel.records``, ``slowest_eta``) where ``fastpath`` allows them."""
-    records = fastpath.kernel("apfcc2d.metrics.records_kernel", "records")
-    eta = fastpath.kernel("apfcc2d.metrics.records_kernel", "slowest_eta")
-    return None if records is None or eta is None else (records, eta)
+    """``records_kernel``'s (records, slowest_eta, motion_terms, progress_terms) where
+    ``fastpath`` allows them."""
+    k = tuple(fastpath.kernel("apfcc2d.metrics.records_kernel", name)
+              for name in ("records", "slowest_eta", "motion_terms", "progress_terms"))
+    return None if any(f is None for f in k) else k
 
 
 @cache
@@ -494,8 +495,9 @@ class Simulation:
         if self.tasks is not None:  # a new target, or standing at one: progress restarts
             self.metrics.restart_progress(self.tasks.renew, self.t)
         path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
+        k = self._agent_kernels()
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
-                            out.n_cones, out.n_inside)
+                            out.n_cones, out.n_inside, *(() if k is None else k[2:]))
         self.metrics.update_turns(path[:n], s.omega[:n])
         self._account_gaps(s, touch, clearance, cap_gaps, swept)
         records = self._records(s, clearance)
@@ -528,8 +530,8 @@ class Simulation:
         return min(left, int(eta / self.world.dt) + 1)
 
     def _agent_kernels(self) -> tuple | None:
-        """``records_kernel``'s (records, slowest_eta) once numba is in and the crowd is
-        large enough (``AGENT_KERNELS``, site ``"records"``), else None (numpy)."""
+        """``records_kernel``'s kernels (``_records_kernels``) once numba is in and the
+        crowd is large enough (``AGENT_KERNELS``, site ``"records"``), else None."""
         if not (fastpath.loaded() and fastpath.pays(self.n, AGENT_KERNELS, "records")):
             return None
         return _records_kernels()
