@@ -16,6 +16,7 @@ from apfcc2d.metrics.records_kernel import (  # noqa: E402
     progress_terms,
     records,
     slowest_eta,
+    turn_terms,
 )
 from apfcc2d.metrics.run_metrics import RunMetrics  # noqa: E402
 from apfcc2d.sim.simulation import AGENT_KERNELS, Simulation  # noqa: E402
@@ -91,7 +92,8 @@ def test_a_run_with_safety_margins_is_the_same_with_the_kernels(monkeypatch):
         m = sim.metrics
         out.append([m.efficacy_sum, m.violation_steps, m.max_violation, np.array(left), m.E,
                     m.E_acc, m.E_turn, m.length, m.min_clearance, m.cone_steps,
-                    m.inside_events, m.best_dist, m.last_progress, m.arrival_time])
+                    m.inside_events, m.best_dist, m.last_progress, m.arrival_time,
+                    m.jerk_sq, m.turn_total, m.max_turn_rate])
     assert fastpath.loaded() is False  # the last run's was numpy's
     for a, b in zip(*out, strict=True):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
@@ -100,13 +102,15 @@ def test_a_run_with_safety_margins_is_the_same_with_the_kernels(monkeypatch):
 
 SUMS = ("E", "E_acc", "E_turn", "length", "prev_speed", "prev_heading", "has_heading",
         "arrival_time", "arrived", "best_dist", "last_progress", "min_clearance",
-        "cone_steps", "inside_events")
+        "cone_steps", "inside_events", "max_turn_rate", "jerk_sq", "jerk_steps",
+        "turn_total", "_dir", "_hist")
 
 
 def test_the_update_kernels_give_the_numpy_paths_bits():
-    """``RunMetrics.update`` with ``motion_terms`` and ``progress_terms`` against numpy
-    over steps where agents stand, turn back, arrive, stall and see nobody: every sum,
-    ``going`` and ``stuck`` the same."""
+    """``RunMetrics.update`` and ``update_turns`` with ``motion_terms``,
+    ``progress_terms`` and ``turn_terms`` against numpy over steps where agents stand,
+    turn back, arrive, stall and see nobody: every sum, ``going`` and ``stuck`` the
+    same."""
     rng = np.random.default_rng(5)
     n = 120
     mass = rng.uniform(1, 3, n)
@@ -127,10 +131,17 @@ def test_the_update_kernels_give_the_numpy_paths_bits():
         fast.update(t, pos, dist, arrived, clearance, cones, inside, motion_terms,
                     progress_terms)
         slow.update(t, pos, dist, arrived, clearance, cones, inside)
+        omega = rng.normal(0, 1, n)
+        fast.update_turns(pos, omega, turn_terms)
+        slow.update_turns(pos, omega)
         for name in SUMS:
             a, b = getattr(fast, name), getattr(slow, name)
+            if a is None or b is None:
+                assert a is b, (k, name)
+                continue
             assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (k, name)
         for a, b in zip(fast._now, slow._now, strict=True):
             assert a.tobytes() == b.tobytes()
         assert fast.over == slow.over
     assert slow.stuck.any() and slow.arrived.any() and slow.E_turn.max() > 0
+    assert slow.turn_total.max() > 3 and slow.jerk_sq.min() >= 0

@@ -117,3 +117,26 @@ def progress_terms(t: float, goal_dist: np.ndarray, now: np.ndarray, arrived: np
         stuck[a] = not arrived[a] and t - last_progress[a] >= stuck_window
         count += going[a]
     return count
+
+
+@nb.njit(cache=True)
+def turn_terms(pos: np.ndarray, omega: np.ndarray, going: np.ndarray, hist: np.ndarray,
+               direction: np.ndarray, d: np.ndarray, dt3: float, max_turn_rate: np.ndarray,
+               jerk_sq: np.ndarray, jerk_steps: np.ndarray, turn_total: np.ndarray) -> None:
+    """``RunMetrics.update_turns`` once three positions are kept and a direction is known:
+    ``d`` numpy's arctan2 of the step's displacement (pos - hist[2]); the sums, the
+    direction and the history (oldest first) updated in place."""
+    for a in range(len(pos)):
+        if going[a]:
+            max_turn_rate[a] = _max(max_turn_rate[a], abs(omega[a]))
+        j0 = (pos[a, 0] - 3 * hist[2, a, 0] + 3 * hist[1, a, 0] - hist[0, a, 0]) / dt3
+        j1 = (pos[a, 1] - 3 * hist[2, a, 1] + 3 * hist[1, a, 1] - hist[0, a, 1]) / dt3
+        jerk_sq[a] = jerk_sq[a] + ((j0 * j0 + j1 * j1) if going[a] else 0.0)
+        jerk_steps[a] += going[a]
+        moving = np.hypot(pos[a, 0] - hist[2, a, 0], pos[a, 1] - hist[2, a, 1]) > STILL
+        turn = abs((d[a] - direction[a] + math.pi) % (2 * math.pi) - math.pi)
+        use = going[a] and moving and not np.isnan(direction[a])
+        turn_total[a] = turn_total[a] + (turn if use else 0.0)
+        direction[a] = d[a] if moving else direction[a]
+        for k in range(2):
+            hist[0, a, k], hist[1, a, k], hist[2, a, k] = hist[1, a, k], hist[2, a, k], pos[a, k]

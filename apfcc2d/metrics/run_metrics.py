@@ -105,11 +105,16 @@ class RunMetrics:
         #: counts from here on, for good (arrivals latch), so those sums are skipped
         self.over = False
 
-    def update_turns(self, pos: np.ndarray, omega: np.ndarray) -> None:
-        """Take the agents' positions and turn rates (after ``update`` of the same step)."""
+    def update_turns(self, pos: np.ndarray, omega: np.ndarray, kernel=None) -> None:
+        """Take the agents' positions and turn rates (after ``update`` of the same step);
+        ``kernel``: ``records_kernel.turn_terms`` (the same bits), once a direction is
+        known."""
         if self.over:  # every sum below is masked by going: none changes any more
             return
         going = self.going
+        if kernel is not None and self._dir is not None:
+            self._turns_by(kernel, pos, omega, going)
+            return
         self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
                                       self.max_turn_rate)
         if self._hist is None:
@@ -171,6 +176,19 @@ class RunMetrics:
         self._now = None
         self._now = (self.going, self.stuck)
         self.over = not np.count_nonzero(self._now[0])
+
+    def _turns_by(self, kernel, pos: np.ndarray, omega: np.ndarray, going: np.ndarray) -> None:
+        """``update_turns`` through ``kernel`` (``records_kernel.turn_terms``): numpy's
+        arctan2 of the displacement, the rest in one pass, in place."""
+        c, f = np.ascontiguousarray, float
+        pos = c(pos, f)
+        ds = pos - self._hist[2]
+        d = np.arctan2(ds[:, 1], ds[:, 0])
+        for name in ("max_turn_rate", "_dir", "_hist"):  # np.where's arrays before
+            setattr(self, name, c(getattr(self, name), f))
+        kernel(pos, c(omega, f), c(going, bool), self._hist, self._dir, d,
+               float(self.dt**3), self.max_turn_rate, self.jerk_sq, self.jerk_steps,
+               self.turn_total)
 
     def _motion_by(self, kernel, pos: np.ndarray, moving: np.ndarray) -> None:
         """``force_terms`` and its sums through ``kernel`` (``records_kernel.motion_terms``):

@@ -63,10 +63,11 @@ AGENT_KERNELS = 64
 
 @cache
 def _records_kernels() -> tuple | None:
-    """``records_kernel``'s (records, slowest_eta, motion_terms, progress_terms) where
-    ``fastpath`` allows them."""
+    """``records_kernel``'s (records, slowest_eta, motion_terms, progress_terms,
+    turn_terms) where ``fastpath`` allows them."""
     k = tuple(fastpath.kernel("apfcc2d.metrics.records_kernel", name)
-              for name in ("records", "slowest_eta", "motion_terms", "progress_terms"))
+              for name in ("records", "slowest_eta", "motion_terms", "progress_terms",
+                           "turn_terms"))
     return None if any(f is None for f in k) else k
 
 
@@ -497,8 +498,8 @@ class Simulation:
         path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
         k = self._agent_kernels()
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
-                            out.n_cones, out.n_inside, *(() if k is None else k[2:]))
-        self.metrics.update_turns(path[:n], s.omega[:n])
+                            out.n_cones, out.n_inside, *(() if k is None else k[2:4]))
+        self.metrics.update_turns(path[:n], s.omega[:n], None if k is None else k[4])
         self._account_gaps(s, touch, clearance, cap_gaps, swept)
         records = self._records(s, clearance)
         m = self.metrics
