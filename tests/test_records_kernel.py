@@ -145,3 +145,28 @@ def test_the_update_kernels_give_the_numpy_paths_bits():
         assert fast.over == slow.over
     assert slow.stuck.any() and slow.arrived.any() and slow.E_turn.max() > 0
     assert slow.turn_total.max() > 3 and slow.jerk_sq.min() >= 0
+
+
+def test_the_social_kernel_gives_the_numpy_paths_bits():
+    """``SocialMetrics.update`` with ``social_terms`` against numpy, persons about (the
+    zones stay numpy's): steps, irregularity, standing and deadlock the same."""
+    from apfcc2d.metrics.records_kernel import social_terms
+    from apfcc2d.metrics.social import SocialMetrics
+
+    rng = np.random.default_rng(6)
+    n, p = 80, 6
+    start, goal = rng.uniform(-10, 10, (n, 2)), rng.uniform(-10, 10, (n, 2))
+    fast, slow = (SocialMetrics(n, 0.25, np.full(n, 0.3), np.arange(p), np.full(p, 0.3),
+                                None, start, goal) for _ in range(2))
+    for _ in range(6):
+        pos, vel = rng.uniform(-10, 10, (n, 2)), rng.normal(0, 1, (n, 2))
+        vel[:8] = 0.0  # standing still
+        heading, omega = rng.uniform(-4, 4, n), rng.normal(0, 0.5, n) * (np.arange(n) > 4)
+        going, stalled = rng.random(n) < 0.8, rng.random(n) < 0.3
+        people = rng.uniform(-10, 10, (p, 2))
+        fast.update(pos, vel, heading, omega, goal, people, going, stalled, social_terms)
+        slow.update(pos, vel, heading, omega, goal, people, going, stalled)
+    for name in ("steps", "irregularity", "not_moving", "deadlock_steps", "zone_steps"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+    assert slow.not_moving.sum() > 0 and slow.deadlock_steps.sum() > 0

@@ -140,3 +140,20 @@ def turn_terms(pos: np.ndarray, omega: np.ndarray, going: np.ndarray, hist: np.n
         direction[a] = d[a] if moving else direction[a]
         for k in range(2):
             hist[0, a, k], hist[1, a, k], hist[2, a, k] = hist[1, a, k], hist[2, a, k], pos[a, k]
+
+
+@nb.njit(cache=True)
+def social_terms(going: np.ndarray, goal_angle: np.ndarray, heading: np.ndarray,
+                 vel: np.ndarray, omega: np.ndarray, stalled: np.ndarray, still_speed: float,
+                 still_turn: float, steps: np.ndarray, irregularity: np.ndarray,
+                 not_moving: np.ndarray, deadlock_steps: np.ndarray) -> None:
+    """``SocialMetrics._count``'s sums but the zones, in place: ``goal_angle`` numpy's
+    arctan2 of the ray to the goal."""
+    for a in range(len(going)):
+        g = 1 if going[a] else 0
+        steps[a] += g
+        ang = abs((goal_angle[a] - heading[a] + math.pi) % (2 * math.pi) - math.pi)
+        irregularity[a] = irregularity[a] + (ang if going[a] else 0.0)
+        speed = np.hypot(vel[a, 0], vel[a, 1])
+        not_moving[a] += g * ((speed < still_speed) and (abs(omega[a]) < still_turn))
+        deadlock_steps[a] += g * stalled[a]

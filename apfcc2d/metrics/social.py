@@ -119,11 +119,13 @@ class SocialMetrics:
 
     def update(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray, omega: np.ndarray,
                goal: np.ndarray, person_pos: np.ndarray, going: np.ndarray,
-               stalled: np.ndarray) -> None:
+               stalled: np.ndarray, kernel=None) -> None:
         """One step: the agents' state (n rows), the persons' positions (p rows), which agents
-        count this step (not arrived before it) and which are in a deadlock now."""
+        count this step (not arrived before it) and which are in a deadlock now;
+        ``kernel``: ``records_kernel.social_terms`` for the sums but the zones (the same
+        bits)."""
         if np.count_nonzero(going):  # else each sum adds 0 (a step's intrusions: masked)
-            self._count(pos, vel, heading, omega, goal, person_pos, going, stalled)
+            self._count(pos, vel, heading, omega, goal, person_pos, going, stalled, kernel)
         # intrusions are judged once the future they look at has been recorded (CrowdNav++);
         # without persons there is none to judge
         if len(person_pos):
@@ -134,15 +136,22 @@ class SocialMetrics:
 
     def _count(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray,
                omega: np.ndarray, goal: np.ndarray, person_pos: np.ndarray,
-               going: np.ndarray, stalled: np.ndarray) -> None:
+               going: np.ndarray, stalled: np.ndarray, kernel=None) -> None:
         """``update``'s per-step sums (steps, zones, irregularity, standing, deadlock)."""
         g = going.astype(np.int64)
-        self.steps += g
         if len(person_pos):
             self._zones(pos, person_pos, g)
         # path irregularity: heading against the ray to the goal (SocNavBench)
         ray = goal - pos if self.torus is None else self.torus.image(goal - pos)
-        ang = np.abs((np.arctan2(ray[:, 1], ray[:, 0]) - heading + np.pi) % (2 * np.pi) - np.pi)
+        to_goal = np.arctan2(ray[:, 1], ray[:, 0])
+        if kernel is not None:
+            c, f = np.ascontiguousarray, float
+            kernel(c(going, bool), to_goal, c(heading, f), c(vel, f), c(omega, f),
+                   c(stalled, bool), STILL_SPEED, STILL_TURN, self.steps, self.irregularity,
+                   self.not_moving, self.deadlock_steps)
+            return
+        self.steps += g
+        ang = np.abs((to_goal - heading + np.pi) % (2 * np.pi) - np.pi)
         self.irregularity += np.where(going, ang, 0.0)
         speed = np.hypot(vel[:, 0], vel[:, 1])
         self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))

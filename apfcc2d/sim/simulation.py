@@ -64,10 +64,10 @@ AGENT_KERNELS = 64
 @cache
 def _records_kernels() -> tuple | None:
     """``records_kernel``'s (records, slowest_eta, motion_terms, progress_terms,
-    turn_terms) where ``fastpath`` allows them."""
+    turn_terms, social_terms) where ``fastpath`` allows them."""
     k = tuple(fastpath.kernel("apfcc2d.metrics.records_kernel", name)
               for name in ("records", "slowest_eta", "motion_terms", "progress_terms",
-                           "turn_terms"))
+                           "turn_terms", "social_terms"))
     return None if any(f is None for f in k) else k
 
 
@@ -506,7 +506,7 @@ class Simulation:
         goal = self.goal if self.tasks is None else np.where(
             self.tasks.has[:, None], self.tasks.target, self.goal)
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
-                        s.pos[self.persons], m.going, m.stuck)
+                        s.pos[self.persons], m.going, m.stuck, None if k is None else k[5])
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
