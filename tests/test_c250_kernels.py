@@ -40,7 +40,8 @@ def test_cone_ends_equal_numpys(seed: int) -> None:
 
 
 def test_partner_course_in_the_table_equals_numpys() -> None:
-    """``_course`` is ``common.partner_course`` per pair, NaN and zero speeds included."""
+    """``_course`` of the bodies' speeds (``_one_side``) is ``common.partner_course`` per
+    pair, NaN and zero speeds included."""
     rng = np.random.default_rng(7)
     vj = rng.normal(0.0, 1.5, (50, 2))
     vj[0] = 0.0
@@ -54,7 +55,8 @@ def test_partner_course_in_the_table_equals_numpys() -> None:
 
     idx = np.arange(50)
     want = partner_course(Inp, idx, idx)
-    got = np.array([numba_path._course(vj[k, 0], vj[k, 1], top[k]) for k in idx])
+    speed = numba_path._one_side(np.zeros((1, 2)), np.ones((1, 2)), vj, True, 0.0)[2]
+    got = np.array([numba_path._course(speed[k], top[k]) for k in idx])
     assert np.array_equal(got, want, equal_nan=True)
     assert np.isnan(got[1]) and np.isnan(got[3]) and got[0] == 0.0
 
