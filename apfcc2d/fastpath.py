@@ -38,12 +38,12 @@ from collections.abc import Callable
 from typing import Any
 
 # s: about what importing numba and loading the cached kernels a run uses costs on the
-# project's 2-core machine (0.44 s CPU measured warm in round 15, import and the first
-# step on the kernels, after scipy.linalg's start-up left it and each kernel loaded one
-# version; 0.73 s before); numpy must have spent this much CPU time
-# (``timed``: the thread's, which a busy machine inflates far less than the wall) on work
-# above a floor before numba pays
-LOAD_S = 0.45
+# project's 2-core machine (round 16, Circle-250 warm: 0.23 s CPU through the program,
+# import 0.13 and its 9 kernels' loads 0.10 (``_quick_loads``, one BLAS thread), about 0.32
+# from Python with OpenBLAS's threads; 0.44 s in round 15, 0.73 before); numpy must have
+# spent this much CPU time (``timed``: the thread's, which a busy machine inflates far
+# less than the wall) on work above a floor before numba pays
+LOAD_S = 0.3
 # the share of numpy's time numba's kernels save where the choice is close (0.69 to 0.79
 # measured on circle_16, junction and pillars_ring; more for large crowds)
 SAVED = 0.75
@@ -53,7 +53,7 @@ COMPILE_S = 30
 # the early choice: a site's moving average of numpy's CPU seconds a step (weight RECENT for
 # the newest step, about the last 1 / RECENT steps), over at least MIN_STEPS steps, must
 # predict EARLY times LOAD_S saved over the steps left
-RECENT, MIN_STEPS, EARLY = 0.2, 5, 3.0
+RECENT, MIN_STEPS, EARLY = 0.2, 5, 1.5
 # s: a further call site's load once numba is in (its module and its kernel's first call:
 # 0.01 s measured for the neighbour grid after the union escape's kernel, against 0.31 s
 # for whichever kernel comes first: numba's target is set up once a process)
@@ -111,6 +111,13 @@ def _worth(site: str) -> bool:
     if _paid:
         return _pays_back(site, KERNEL_S)
     return _spent["s"] >= LOAD_S and _pays_back(site, LOAD_S) or _early()
+
+
+def loaded() -> bool:
+    """Whether numba is in already (a site chose it, or ``APFCC2D_NUMBA=1``): a kernel
+    of light work, which would never pay the whole ``LOAD_S`` itself, then costs only its
+    own load (``KERNEL_S``); ``pays`` with a site of its own still decides."""
+    return _ready["numba"] and numba_allowed()
 
 
 def chosen() -> dict[str, tuple[int, float]]:
@@ -266,6 +273,32 @@ def _blas_alone() -> None:
             return
 
 
+def _quick_loads() -> None:
+    """numba's cache loads without the target's ``refresh`` first: ``Cache.load_overload``
+    refreshes the context (imports and installs every typing and lowering registry of
+    numba: 0.1 s CPU of Circle-250's 0.22 for its 9 kernels), which only compiling reads;
+    a load needs the runtime (NRT) up, which is kept. A cache miss compiles, and the
+    compiler refreshes both contexts itself (``CompilerBase``), so nothing is lost. Left
+    alone when ``Cache.load_overload`` is not numba's known one (it has no
+    ``_load_overload`` to call, or it was replaced already)."""
+    try:
+        from numba.core import caching
+        from numba.core.runtime import rtsys
+    except ImportError:
+        return
+    cache = caching.Cache
+    if not hasattr(cache, "_load_overload") or getattr(cache.load_overload, "quick", False):
+        return
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+    load_overload.quick = True  # type: ignore[attr-defined]
+    cache.load_overload = load_overload
+
+
 def kernel(module: str, name: str) -> Callable[..., Any] | None:
     """``module.name`` if numba may be used and the module imports (numba installed),
     else None: the caller then takes its numpy path."""
@@ -276,6 +309,7 @@ def kernel(module: str, name: str) -> Callable[..., Any] | None:
             check_cache_dir()
             _blas_alone()
             importlib.import_module("numba")
+            _quick_loads()
             compile_notice()
             _ready["numba"] = True
         try:

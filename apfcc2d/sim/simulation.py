@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,30 @@ from apfcc2d.sim.sensors.perception import Perception
 from apfcc2d.world import World, WorldError
 from apfcc2d.world.bodies import Bodies
 from apfcc2d.world.robot import effective_sensing
+
+# pairs in a step from which, numba being in, the gaps kernel runs (``_pair_gaps``); it
+# costs its own load once (``fastpath.KERNEL_S``), and numpy's dozen passes are cheap below
+GAP_PAIRS = 64
+
+
+# agents from which, numba being in, the per-agent records run as kernels (``records_kernel``)
+AGENT_KERNELS = 64
+
+
+@cache
+def _records_kernels() -> tuple | None:
+    """``records_kernel``'s (records, slowest_eta, motion_terms, progress_terms,
+    turn_terms, social_terms) where ``fastpath`` allows them."""
+    k = tuple(fastpath.kernel("apfcc2d.metrics.records_kernel", name)
+              for name in ("records", "slowest_eta", "motion_terms", "progress_terms",
+                           "turn_terms", "social_terms"))
+    return None if any(f is None for f in k) else k
+
+
+@cache
+def _gap_kernel() -> Callable[..., Any] | None:
+    """``gap_kernel.pair_gaps`` where ``fastpath`` allows it (the numpy path's bits)."""
+    return fastpath.kernel("apfcc2d.sim.gap_kernel", "pair_gaps")
 
 
 @dataclass
@@ -464,25 +489,24 @@ class Simulation:
         fastpath.horizon(self._steps_left(s.goal_dist) if fastpath.counting() else None)
         out = self.plan(s)
         n = self.n
-        clearance = np.full(n, np.inf)
-        touch = self.radius[s.pi] + self.body_r[s.pj]
-        np.minimum.at(clearance, s.pi, s.dist - touch)
+        clearance, touch, swept = self._pair_gaps(s)
         cap_gaps = self._cap_gaps(s) if s.caps is not None and len(s.ci) else None
         if cap_gaps is not None:
             np.minimum.at(clearance, s.ci, cap_gaps)
         if self.tasks is not None:  # a new target, or standing at one: progress restarts
             self.metrics.restart_progress(self.tasks.renew, self.t)
         path = s.pos if s.unrolled is None else s.unrolled  # lengths across the seam
+        k = self._agent_kernels()
         self.metrics.update(self.t, path[:n], s.goal_dist, self.arrived, clearance,
-                            out.n_cones, out.n_inside)
-        self.metrics.update_turns(path[:n], s.omega[:n])
-        self._account_gaps(s, touch, clearance, cap_gaps)
+                            out.n_cones, out.n_inside, *(() if k is None else k[2:4]))
+        self.metrics.update_turns(path[:n], s.omega[:n], None if k is None else k[4])
+        self._account_gaps(s, touch, clearance, cap_gaps, swept)
         records = self._records(s, clearance)
         m = self.metrics
         goal = self.goal if self.tasks is None else np.where(
             self.tasks.has[:, None], self.tasks.target, self.goal)
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
-                        s.pos[self.persons], m.going, m.stuck)
+                        s.pos[self.persons], m.going, m.stuck, None if k is None else k[5])
         seen = None if s.perceived is None else (s.pi[s.perceived.seen], s.perceived.q)
         view = None if self.perception is None else self.perception.view.copy()
         return Step(self.k, self.t, s.pos, s.vel, s.obstacle_velocity, self.arrived.copy(), out,
@@ -496,11 +520,22 @@ class Simulation:
         left = self.world.steps - self.k
         if not self.world.stop_when_arrived:
             return left
+        k = self._agent_kernels()
+        if k is not None:  # the same value in one pass
+            eta = float(k[1](goal_dist, self.max_speed, self.arrived))
+            return 0 if eta < 0 else min(left, int(eta / self.world.dt) + 1)
         go = ~self.arrived
         if not np.count_nonzero(go):
             return 0
         eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
         return min(left, int(eta / self.world.dt) + 1)
+
+    def _agent_kernels(self) -> tuple | None:
+        """``records_kernel``'s kernels (``_records_kernels``) once numba is in and the
+        crowd is large enough (``AGENT_KERNELS``, site ``"records"``), else None."""
+        if not (fastpath.loaded() and fastpath.pays(self.n, AGENT_KERNELS, "records")):
+            return None
+        return _records_kernels()
 
     def _records(self, s: Sensed, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
         """Efficacy, safety violation and deadlock of this step (navground's records):
@@ -513,30 +548,68 @@ class Simulation:
         e = self.routes.plan_goal - s.pos[:n]
         if self.torus is not None:
             e = self.torus.image(e)
+        k = self._agent_kernels()
+        if k is not None:
+            return self.metrics.records_by(k[0], s.vel[:n], e, self.max_speed, clearance,
+                                           self.safety_margin)
         d = np.hypot(e[:, 0], e[:, 1])
         toward = e / np.where(d > 0, d, 1.0)[:, None]
         return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
                                            self.safety_margin)
 
-    def _account_gaps(self, s: Sensed, touch: np.ndarray, clearance: np.ndarray,
-                      cap_gaps: np.ndarray | None = None) -> None:
+    def _pair_gaps(self, s: Sensed) -> tuple[np.ndarray, np.ndarray | None,
+                                             np.ndarray | None]:
+        """(clearance, touch, swept): each agent's least surface gap over its pairs now,
+        with each pair's radius sum (None where the kernel ran) and its least swept gap
+        over the step (None: ``_account_gaps`` measures it). Once numba is in
+        (``fastpath.loaded``), in a world without a seam, one kernel does both
+        (``gap_kernel``: the same bits)."""
+        kernel = None
+        if s.shift is None and s.unrolled is None and fastpath.loaded() and fastpath.pays(
+                len(s.pi), GAP_PAIRS, "gaps"):
+            kernel = _gap_kernel()
+        if kernel is not None:
+            on = self._prev_pos is not None and not self.metrics.over
+            prev = self._prev_pos if on else s.pos
+            c = np.ascontiguousarray  # one layout and type (the dense pairs are views):
+            f = float  # one signature to load, never one to compile mid-run
+            clearance, swept = kernel(self.n, c(s.pi, np.intp), c(s.pj, np.intp),
+                                      c(s.dist, f), c(self.radius, f), c(self.body_r, f),
+                                      c(prev, f), c(s.pos, f), on)
+            return clearance, None, swept
+        clearance = np.full(self.n, np.inf)
+        touch = self.radius[s.pi] + self.body_r[s.pj]
+        np.minimum.at(clearance, s.pi, s.dist - touch)
+        return clearance, touch, None
+
+    def _account_gaps(self, s: Sensed, touch: np.ndarray | None, clearance: np.ndarray,
+                      cap_gaps: np.ndarray | None = None,
+                      swept: np.ndarray | None = None) -> None:
         """Discomfort and CrowdNav's swept collisions over the step that led here
-        (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules)."""
-        swept = np.full(self.n, np.inf)
+        (``cap_gaps``: each (agent, capsule) pair's gap now, None without capsules;
+        ``swept``: the pairs' swept gaps, if ``_pair_gaps``' kernel measured them)."""
         now = s.pos if s.unrolled is None else s.unrolled
-        if self._prev_pos is not None and not self.metrics.over:  # over: swept unread
-            prev = self._prev_pos
-            # only pairs that could have met: the gap now, less the most any two bodies
-            # moved toward each other this step (the others cannot be collisions)
-            moved = now - prev
-            step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
-            c = s.dist - touch < 2.0 * step
-            if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
-                self._swept(s, c, prev, now, touch, swept)
-            if cap_gaps is not None:  # capsules: the gap now
-                np.minimum.at(swept, s.ci, cap_gaps)
+        counted = self._prev_pos is not None and not self.metrics.over  # over: swept unread
+        if swept is None:
+            swept = np.full(self.n, np.inf)
+            if counted:
+                self._swept_pairs(s, touch, now, swept)
+        if counted and cap_gaps is not None:  # capsules: the gap now
+            np.minimum.at(swept, s.ci, cap_gaps)
         self.metrics.update_gaps(clearance, swept)
         self._prev_pos = now
+
+    def _swept_pairs(self, s: Sensed, touch: np.ndarray, now: np.ndarray,
+                     swept: np.ndarray) -> None:
+        """The pairs' swept gaps into ``swept``: only pairs that could have met, whose gap
+        now is under the most any two bodies moved toward each other this step (the others
+        cannot be collisions)."""
+        prev = self._prev_pos
+        moved = now - prev
+        step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
+        c = s.dist - touch < 2.0 * step
+        if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
+            self._swept(s, c, prev, now, touch, swept)
 
     def _swept(self, s: Sensed, c: np.ndarray, prev: np.ndarray, now: np.ndarray,
                touch: np.ndarray, swept: np.ndarray) -> None:
