@@ -224,6 +224,23 @@ def _side_lean(d: Vec, w0: Vec, R: float, side: float, lead: float, keep: bool) 
             * (kept if keep else 1.0))
 
 
+def _pinned(d: Vec, w0: Vec, q_o: Vec, r_o: float, R: float, bounds, p) -> bool:
+    """``partner_room``: the partner's room to the bounds along the way it avoids to (d's
+    left normal, or its opposite for a course missing by more than R the other way; the
+    side of the miss without a lean) is under partner_room * R."""
+    D = max(math.hypot(*d), 1e-12)
+    m = (d[1] * w0[0] - d[0] * w0[1]) / max(math.hypot(*w0), 1e-12)
+    s = 1.0 if m > (-R if p.get("partner_side", 0.0) else 0.0) else -1.0
+    n = (-d[1] * s / D, d[0] * s / D)
+    room = math.inf
+    for ax in (0, 1):
+        if n[ax] > 0:
+            room = min(room, (bounds[1][ax] - r_o - q_o[ax]) / n[ax])
+        elif n[ax] < 0:
+            room = min(room, (bounds[0][ax] + r_o - q_o[ax]) / n[ax])
+    return max(room, 0.0) < p["partner_room"] * R
+
+
 def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
                     bounds, dt: float, u: Vec) -> tuple[float, bool]:
     """|c - v_apf| (its part across u, v_apf's direction, weighted by ``lateral``) +
@@ -244,21 +261,25 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     most = 0.0
     for q_o, v_o, r_o, plans, keep in seen:
         d = (q_o[0] - q[0], q_o[1] - q[1])
-        off = (v_o[0] + v[0], v_o[1] + v[1]) if (plans and p["reciprocal"]) else v_o
-        if plans and p["reciprocal"] and p.get("partner_side", 0.0):  # lean to the right
+        shares = plans and p["reciprocal"]
+        if shares and bounds is not None and p.get("partner_room"):
+            shares = not _pinned(d, (v[0] - v_o[0], v[1] - v_o[1]), q_o, r_o,
+                                radius + r_o + p["margin"], bounds, p)
+        off = (v_o[0] + v[0], v_o[1] + v[1]) if shares else v_o
+        if shares and p.get("partner_side", 0.0):  # lean to the right
             lean = _side_lean(d, (v[0] - v_o[0], v[1] - v_o[1]), radius + r_o + p["margin"],
                               p["partner_side"], p["partner_side_time"],
                               p.get("partner_side_keep", False))
             off = (off[0] - lean * d[1], off[1] + lean * d[0])
-        s = 2.0 if (plans and p["reciprocal"]) else 1.0
+        s = 2.0 if shares else 1.0
         w = (s * c[0] - off[0], s * c[1] - off[1])
         standing = math.hypot(*v_o) <= p["standing_speed"]
         parked = standing and not plans
         gp = p["margin_growth_partner"]
         gp = p["margin_growth"] if gp is None else gp
-        g = 0.0 if parked else (gp if (plans and p["reciprocal"]) else p["margin_growth"])
+        g = 0.0 if parked else (gp if shares else p["margin_growth"])
         h = p["horizon_standing"] if (parked and p["horizon_standing"]) else p["horizon"]
-        if plans and p["reciprocal"] and p.get("partner_growth_fade") and g > 0:
+        if shares and p.get("partner_growth_fade") and g > 0:
             # a partner passing clear on the present course: its disc grows less
             w0 = (v[0] - v_o[0], v[1] - v_o[1])
             b0, a0 = w0[0] * d[0] + w0[1] * d[1], w0[0] ** 2 + w0[1] ** 2
@@ -273,9 +294,9 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
-        share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0
+        share = p["w_partner"] if shares else 1.0
         u_o = share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h)
-        if pmax and plans and p["reciprocal"]:  # partners: the most urgent one alone
+        if pmax and shares:  # partners: the most urgent one alone
             most = max(most, u_o)
         else:
             urg = add(urg, u_o)
@@ -283,7 +304,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         b = w[0] * d[0] + w[1] * d[1]
         tt = min(max(b / a, 0.0), dt)
         gap2 = d[0] ** 2 + d[1] ** 2 - 2 * tt * b + tt * tt * a
-        if plans and p["reciprocal"] and p["guard_reciprocal"] == "half_gap":  # half the gap
+        if shares and p["guard_reciprocal"] == "half_gap":  # half the gap
             D = math.hypot(*d)
             hit = (c[0] * d[0] + c[1] * d[1]) * dt > 0.5 * D * max(D - radius - r_o, 0.0)
         else:

@@ -10,7 +10,7 @@ import pytest
 
 from apfcc2d.planners.escape import numpy_path as escape
 from apfcc2d.planners.escape import union
-from apfcc2d.planners.escape.common import Choice
+from apfcc2d.planners.escape.common import Choice, body_plans, pinned
 from apfcc2d.presets import SENSING_PRESETS
 from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
@@ -79,7 +79,14 @@ CASES = [(name, {}) for name in ("jam", "crowd", "circle_32_jitter", "crowdnav_c
 CASES += [("crowdnav_circle", {"lead": 1.25}), ("turnstile", {})]  # lead and sweep discs
 CASES += [("crowd", {"threat_only": False})]  # every agent scored, walls or not
 CASES += [("circle_16_jitter+noisy", {})]  # estimated velocities and their spreads
+CASES += [("navground_corridor", {}), ("navground_corridor", {"partner_side": 0.0})]  # pins
 CASES += [("crowdnav_circle", {"lane": 1.25, "w_lane": 2.0}), ("crowd", {"lane": 1.25})]
+
+
+def _pins(inp, v_apf, i, j, d, p) -> np.ndarray:
+    """The partner pairs ``partner_room`` pins to the walls (not shared with)."""
+    R = inp.radius[i] + inp.body_r[j] + float(p["margin"])
+    return body_plans(inp)[j] & pinned(inp, j, d, inp.v[i] - inp.body_v[j], R, p)
 
 
 @pytest.mark.parametrize(("name", "params"), CASES,
@@ -92,6 +99,7 @@ def test_fused_kernel_chooses_bit_identically(name: str, params: dict, monkeypat
     assert calls
     assert name not in ("crowd", "door_crowd") or all(c[0].bounds is not None for c in calls)
     assert "+noisy" not in name or all(c[0].body_vspread.max() > 0 for c in calls)
+    assert name != "navground_corridor" or any(_pins(*c[:6]).any() for c in calls)
     for args in calls:
         ref = escape.choose_numpy(*args)
         for threads in (False, True):  # the serial kernels and the parallel ones

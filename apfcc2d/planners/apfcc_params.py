@@ -150,6 +150,16 @@ UNION_PARAMS: dict[str, Param] = {
         "spread, w0 the relative velocity), the miss its spread leaves in doubt: a side "
         "read from noise would flip with it. False: the lean is the same whatever the "
         "course"),
+    "partner_room": Param(
+        0.5, {"type": ["number", "null"], "minimum": 0},
+        "union: a partner (``reciprocal``) pinned to the bounds is not shared with: when its "
+        "room to them along the way it would avoid to (its side of the pass, as "
+        "``partner_side`` and ``partner_side_keep`` set it) is under this fraction of R, "
+        "the enlarged radius, it cannot take its half of the pair's avoidance (RVO's "
+        "half: R / 2 across a head-on meeting, hence 0.5), and the agent avoids it as a "
+        "body of known velocity, taking the whole. In navground's Corridor agents against "
+        "a wall backed away from an oncoming partner at the wall, each expecting the other "
+        "to take half; null: every partner shares"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),

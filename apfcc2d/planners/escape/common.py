@@ -168,6 +168,8 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     e = inp.goal[i] - inp.q[i]
     touch = inp.radius[i] + inp.body_r[j]
     D = np.hypot(d[:, 0], d[:, 1])
+    if partners and inp.bounds is not None and p["partner_room"] is not None:
+        recip = recip & ~pinned(inp, j, d, vi - vb, touch + float(p["margin"]), p)
     half = recip & (p["guard_reciprocal"] == "half_gap")
     horizon = np.where(parked, hs, h)
     if inp.body_horizon is not None:  # a prediction that holds only so far (escape.lead)
@@ -195,6 +197,35 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g)
+
+
+def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, w0: np.ndarray, R: np.ndarray,
+           p: Mapping[str, Any]) -> np.ndarray:
+    """``partner_room``: (p,) bool, partners whose room to the bounds along the way they
+    avoid to is under ``partner_room`` R. That way is the left normal n of the line d to
+    the partner (the partner passes on the agent's left, as ``partner_side`` leans), or -n
+    once the present course misses by more than R the other way (where
+    ``partner_side_keep`` turns the lean round; without a lean, the side of the miss)."""
+    D = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
+    m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
+    turn = -R if float(p["partner_side"]) != 0.0 else 0.0
+    s = np.where(m > turn, 1.0, -1.0) / np.maximum(D, 1e-12)
+    room = ray_room(inp.body_q[j], inp.body_r[j], -d[:, 1] * s, d[:, 0] * s, inp.bounds)
+    return room < float(p["partner_room"]) * R
+
+
+def ray_room(q: np.ndarray, r: np.ndarray, nx: np.ndarray, ny: np.ndarray,
+             bounds: np.ndarray) -> np.ndarray:
+    """(p,) how far discs (centres q, radii r) can move along the unit (nx, ny) before they
+    touch the bounds (inf along a periodic axis, whose bounds are infinite)."""
+    lo, hi = bounds
+    out = np.full(len(q), np.inf)
+    for ax, n in ((0, nx), (1, ny)):  # the two axes, not bodies
+        wall = np.where(n > 0, hi[ax] - r, np.where(n < 0, lo[ax] + r, np.inf))
+        t = (wall - q[:, ax]) / np.where(n != 0, n, 1.0)
+        np.minimum(out, np.where(n != 0, t, np.inf), out=out)
+    return np.maximum(out, 0.0)
 
 
 def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side: float,

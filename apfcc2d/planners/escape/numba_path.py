@@ -469,6 +469,24 @@ def _lean(dx: float, dy: float, w0x: float, w0y: float, D: float, R: float, side
 
 
 @nb.njit(cache=True)
+def _pinned(dx: float, dy: float, w0x: float, w0y: float, R: float, qx: float, qy: float,
+            r: float, bounds: np.ndarray, turn: float, k: float) -> bool:
+    """``common.pinned`` for one pair (``common.ray_room`` inline)."""
+    D = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+    sa = math.sqrt(w0x * w0x + w0y * w0y)
+    m = (dy * w0x - dx * w0y) / max(sa, 1e-12)
+    s = (1.0 if m > turn else -1.0) / D
+    room = np.inf
+    for ax in range(2):
+        n, c = (-dy * s, qx) if ax == 0 else (dx * s, qy)
+        if n > 0:
+            room = min(room, (bounds[1, ax] - r - c) / n)
+        elif n < 0:
+            room = min(room, (bounds[0, ax] + r - c) / n)
+    return max(room, 0.0) < k * R
+
+
+@nb.njit(cache=True)
 def _growth_share(dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
                   g: float, h: float) -> float:
     """``common.growth_share`` for one pair."""
@@ -493,8 +511,8 @@ def _course(vx: float, vy: float, top: float) -> float:
 
 
 @nb.njit(cache=True, parallel=True)
-def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg
-           ) -> np.ndarray:
+def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
+           body_q, bounds) -> np.ndarray:
     """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
@@ -502,10 +520,11 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     ``common.partner_course``); body_s: the bodies' velocity spreads (``body_vspread``).
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
-    ``partner_side``, ``partner_side_time`` and ``partner_side_keep``."""
+    ``partner_side``, ``partner_side_time``, ``partner_side_keep`` and ``partner_room``
+    (negative: off); body_q, bounds: for ``partner_room`` (infinite bounds: none)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
-    fade, side, keep = cfg[10] > 0, cfg[11], cfg[13] > 0
+    fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
     pf = np.empty((len(i), 17))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
@@ -519,6 +538,10 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         R = touch + margin
         D2 = d[r, 0] ** 2 + d[r, 1] ** 2
         cc = D2 - R * R
+        if recip and pin >= 0.0:  # ``common.pinned``
+            recip = not _pinned(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, R,
+                                body_q[b, 0], body_q[b, 1], body_r[b], bounds,
+                                -R if side != 0.0 else 0.0, pin)
         row = pf[r]
         row[0] = 2.0 if recip else 1.0
         row[1] = vbx + (v[a, 0] if recip else 0.0)
@@ -599,6 +622,10 @@ def _kernels(par: bool) -> tuple:
     return _table_serial, _threats_serial, _choose_serial
 
 
+#: the bounds ``_table`` is given in a world without them (never written)
+_NO_BOUNDS = np.array([[-np.inf, -np.inf], [np.inf, np.inf]])
+
+
 def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                p: Mapping[str, Any], par: bool = False) -> np.ndarray:
     """``_table`` (or its serial twin) for the pairs (i, j, d) of ``inp``."""
@@ -610,7 +637,9 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["margin_growth"] if p["margin_growth_partner"] is None
                           else p["margin_growth_partner"]), bool(p["partner_growth_fade"]),
                     float(p["partner_side"]), float(p["partner_side_time"]),
-                    bool(p["partner_side_keep"])],
+                    bool(p["partner_side_keep"]),
+                    -1.0 if inp.bounds is None or p["partner_room"] is None
+                    else float(p["partner_room"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
@@ -620,7 +649,9 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     table = _kernels(par)[0]
     return table(i, j, c(d, float), c(inp.q, float), c(inp.v, float), c(inp.goal, float),
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
-                 c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg)
+                 c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg,
+                 c(inp.body_q, float), _NO_BOUNDS if inp.bounds is None
+                 else c(inp.bounds, float))
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
