@@ -294,7 +294,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         t = entry_time(d, w, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
-        share = p["w_partner"] if shares else 1.0
+        share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0  # pinned too
         u_o = share * max(0.0, 1.0 / max(t, 1e-6) - 1.0 / h)
         if pmax and shares:  # partners: the most urgent one alone
             most = max(most, u_o)

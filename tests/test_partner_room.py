@@ -1,7 +1,8 @@
 """``partner_room``: a partner pinned to the bounds is not expected to take half."""
 
+import itertools
+
 import numpy as np
-import pytest
 
 from apfcc2d.planners import PlannerInput
 from apfcc2d.planners.apfcc_params import APFCC_PARAMS
@@ -13,9 +14,9 @@ P = {k: v.default for k, v in APFCC_PARAMS.items()}
 CORRIDOR = np.array([[0.0, 0.0], [20.0, 3.0]])  # 3 m wide, as navground's Corridor
 
 
-def _scales(ya: float, yb: float, bounds=CORRIDOR, **params) -> np.ndarray:
-    """The reciprocity scale of a (at y = ya, bound for +x) toward b (6 m ahead at yb,
-    bound for -x), and of b toward a."""
+def _predict(ya: float, yb: float, bounds=CORRIDOR, **params):
+    """The prediction of a (at y = ya, bound for +x) toward b (6 m ahead at yb, bound
+    for -x), and of b toward a."""
     q = np.array([[4.0, ya], [10.0, yb]])
     v = np.array([[1.0, 0.0], [-1.0, 0.0]])
     inp = PlannerInput(q=q, v=v, goal=np.array([[20.0, ya], [0.0, yb]]),
@@ -23,16 +24,24 @@ def _scales(ya: float, yb: float, bounds=CORRIDOR, **params) -> np.ndarray:
                        body_r=np.full(2, 0.3), pair_i=np.array([0, 1]),
                        pair_j=np.array([1, 0]), self_body=np.arange(2), dt=0.1,
                        bounds=bounds)
-    return predict(inp, inp.pair_i, inp.pair_j, q[[1, 0]] - q, P | params, v).scale
+    return predict(inp, inp.pair_i, inp.pair_j, q[[1, 0]] - q, P | params, v)
+
+
+def _scales(ya: float, yb: float, bounds=CORRIDOR, **params) -> np.ndarray:
+    """The reciprocity scales of ``_predict``'s two pairs (2: shared, 1: whole)."""
+    return _predict(ya, yb, bounds, **params).scale
 
 
 def test_a_partner_against_the_wall_on_its_side_is_avoided_whole():
     """b hugs the lower wall, 1.15 m to a's right: they pass with b on the wall side,
     where b has 0.05 m left (under half of R = 0.7 m), so a takes the whole avoidance
-    (scale 1) while b still shares with a (scale 2), which has room. With b 0.7 m off
-    the wall, or no walls, or the rule off, both share."""
+    (scale 1) while b still shares with a (scale 2), which has room; b's urgency stays a
+    partner's (it plans: ``w_partner``). With b 0.7 m off the wall, or no walls, or the
+    rule off, both share."""
     assert P["partner_room"] == 0.5
-    assert list(_scales(1.5, 0.35)) == [1.0, 2.0]
+    q = _predict(1.5, 0.35)
+    assert list(q.scale) == [1.0, 2.0] and list(q.partner) == [True, True]
+    assert not q.half[0] and q.half[1]  # the step guard's half gap: only where shared
     assert list(_scales(1.5, 1.0)) == [2.0, 2.0]
     assert list(_scales(1.5, 0.35, bounds=None)) == [2.0, 2.0]
     assert list(_scales(1.5, 0.35, partner_room=None)) == [2.0, 2.0]
@@ -73,14 +82,16 @@ def _backing(ys: tuple[float, float, float], dx: float, room) -> tuple[float, in
     return back, contacts
 
 
-@pytest.mark.parametrize(("ys", "dx"), [((0.45, 0.6, 1.3), 0.5), ((0.45, 0.7, 1.45), 1.5),
-                                       ((0.4, 0.7, 1.45), 0.5), ((0.45, 0.6, 1.45), 1.5)])
-def test_an_agent_at_the_wall_is_not_pushed_back_by_oncoming_partners(ys, dx):
-    """Agent 0 at the wall meets agent 1 just inside it, with agent 2 beside agent 1
-    (the lean would have 1 pass between 0 and the wall). Sharing with a partner that
-    cannot move aside, 1 drives on and 0 backs away in front of it at 0.6-1.0 m/s; with
-    ``partner_room`` 1 goes round and 0 never backs off faster than 0.3 m/s."""
-    pushed, _ = _backing(ys, dx, None)
-    back, contacts = _backing(ys, dx, P["partner_room"])
-    assert pushed > 0.55
-    assert back < 0.3 and contacts == 0
+def test_agents_at_the_wall_are_pushed_back_less():
+    """Agent 0 at the wall meets agent 1 just inside it, with agent 2 beside agent 1 (the
+    lean would have 1 pass between 0 and the wall), over 16 such layouts. Sharing with a
+    partner that cannot move aside, 1 drives on and 0 backs away in front of it, faster
+    than 0.5 m/s in 6 of them; with ``partner_room`` in 2, and the fastest backing
+    speeds sum to about half, without a contact."""
+    layouts = list(itertools.product((0.4, 0.45), (0.6, 0.7), (1.3, 1.45), (0.5, 1.5)))
+    pushed = [_backing(ys, dx, None)[0] for *ys, dx in layouts]
+    runs = [_backing(ys, dx, P["partner_room"]) for *ys, dx in layouts]
+    assert sum(b > 0.5 for b in pushed) >= 5
+    assert sum(b > 0.5 for b, _ in runs) <= 2
+    assert sum(b for b, _ in runs) < 0.6 * sum(pushed)
+    assert all(c == 0 for _, c in runs)

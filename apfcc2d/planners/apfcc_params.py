@@ -157,7 +157,9 @@ UNION_PARAMS: dict[str, Param] = {
         "``partner_side`` and ``partner_side_keep`` set it) is under this fraction of R, "
         "the enlarged radius, it cannot take its half of the pair's avoidance (RVO's "
         "half: R / 2 across a head-on meeting, hence 0.5), and the agent avoids it as a "
-        "body of known velocity, taking the whole. In navground's Corridor agents against "
+        "body of known velocity, taking the whole (its urgency still a partner's, "
+        "``w_partner``: it plans, and moves where it can; at full weight, noisy sensing "
+        "drove agents into the walls). In navground's Corridor agents against "
         "a wall backed away from an oncoming partner at the wall, each expecting the other "
         "to take half; null: every partner shares"),
     "headings": Param(32, {"type": "integer", "minimum": 4, "maximum": 720},

@@ -34,6 +34,8 @@ class Prediction:
     R: np.ndarray  # touch + ``margin``: the enlarged disc's radius
     D2: np.ndarray  # |d|^2
     growth: np.ndarray  # the enlarged disc's growth rate (``margin_growth``, 0: parked)
+    partner: np.ndarray  # a body that plans too (``reciprocal``): urgency at ``w_partner``,
+    # whether shared with (scale 2) or pinned (``partner_room``)
 
     def rows(self, sel) -> Prediction:
         """The pairs ``sel``, with their rows of the columns if those were made (a mask
@@ -168,6 +170,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     e = inp.goal[i] - inp.q[i]
     touch = inp.radius[i] + inp.body_r[j]
     D = np.hypot(d[:, 0], d[:, 1])
+    partner = recip
     if partners and inp.bounds is not None and p["partner_room"] is not None:
         recip = recip & ~pinned(inp, j, d, vi - vb, touch + float(p["margin"]), p)
     half = recip & (p["guard_reciprocal"] == "half_gap")
@@ -182,7 +185,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         offset = vb + 0.0
         return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                           np.hypot(e[:, 0], e[:, 1]), half,
-                          0.5 * D * np.maximum(D - touch, 0.0), R, D2, g)
+                          0.5 * D * np.maximum(D - touch, 0.0), R, D2, g, partner)
     w0 = vi - vb  # the pair's present relative velocity
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
@@ -196,7 +199,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
-                      R, D2, g)
+                      R, D2, g, partner)
 
 
 def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, w0: np.ndarray, R: np.ndarray,

@@ -538,6 +538,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         R = touch + margin
         D2 = d[r, 0] ** 2 + d[r, 1] ** 2
         cc = D2 - R * R
+        partner = recip  # its urgency at w_partner, pinned or not
         if recip and pin >= 0.0:  # ``common.pinned``
             recip = not _pinned(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, R,
                                 body_q[b, 0], body_q[b, 1], body_r[b], bounds,
@@ -568,7 +569,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[13] = 0.5 * D * max(D - touch, 0.0)
         row[14] = 1.0 if standing else 0.0
         row[15] = 1.0 / (cc if cc > 0 else 1.0)
-        row[16] = wp if recip else 1.0
+        row[16] = wp if partner else 1.0
     return pf
 
 

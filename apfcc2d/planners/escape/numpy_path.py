@@ -231,7 +231,7 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
         if rates is not None and up - lo == len(q.i):
             rates.append(rate)
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
-            u *= np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
+            u *= np.where(sub.partner, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows.append(sub.i[st])
         urg.append(aggregate(u, st, sub.scale, p, spare=g[0]))

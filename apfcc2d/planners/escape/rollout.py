@@ -194,7 +194,7 @@ def pair_costs(D: np.ndarray, path: np.ndarray, t: np.ndarray, q: Prediction,
         rate, hit = pair_rates(D, path, t, sub, p, dt)
         u = urgency(rate, sub.horizon)
         if float(p["w_partner"]) != 1.0:
-            u = u * np.where(sub.scale > 1.0, float(p["w_partner"]), 1.0)[:, None]
+            u = u * np.where(sub.partner, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows = sub.i[st]
         urg[rows] = aggregate(u, st, sub.scale, p)
