@@ -102,3 +102,41 @@ def test_matplotlib_imported_for_the_plots_keeps_its_docstrings_after():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["True"] * 5
+
+
+def test_the_fixed_margins_keep_every_label_inside_the_figure(tmp_path, monkeypatch):
+    """Run plots take ``MARGINS`` rather than tight_layout: tick labels of five characters
+    (-1000) at either end of the axes, the axis labels and the title still lie inside
+    both figures."""
+    made = {}
+
+    def keep(fig, path):
+        made[path.name] = fig
+        return real(fig, path)
+
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", keep)
+    doc = json.loads((WORLDS / "head_on.json").read_text())
+    for a, x in zip(doc["agents"], (-1000.0, 1000.0), strict=True):
+        a["start"], a["goal"] = [x, 0.0], [-x, 0.0]
+    doc.update(duration=3.0)
+    doc.pop("bounds", None)
+    world = build(doc)
+    run(world, tmp_path, video=False, plots=False)
+    plots.plot_run(tmp_path / "trajectory.parquet", tmp_path, world)
+    for name, fig in made.items():
+        fig.canvas.draw()  # at the figure's own dpi, which fig.bbox is in
+        renderer = fig.canvas.get_renderer()
+        ax = fig.axes[0]
+        (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        texts = [t for t in ax.get_xticklabels() if x0 <= t.get_position()[0] <= x1]
+        texts += [t for t in ax.get_yticklabels() if y0 <= t.get_position()[1] <= y1]
+        texts += [ax.xaxis.label, ax.yaxis.label, ax.title]  # the ticks drawn, and the rest
+        box = fig.bbox
+        for t in texts:
+            if not t.get_text() or not t.get_visible():
+                continue
+            e = t.get_window_extent(renderer)
+            assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1, (
+                name, t.get_text())
+    assert any("1000" in t.get_text() for t in made["paths.png"].axes[0].get_xticklabels())

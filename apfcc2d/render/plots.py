@@ -195,13 +195,32 @@ def _patch(o):
     return Polygon(np.asarray(g.exterior.coords), closed=True)
 
 
+#: inches of a run plot's margins (left, bottom, right, top): room for tick labels of up to
+#: six characters (half of one at the x axis' right end), the axis labels and the title at
+#: their font sizes. tight_layout measured every tick label for that, laying the figure's
+#: text out once more (0.12 s CPU of Circle-250's two plots; the paper's figures keep it)
+MARGINS = (0.8, 0.55, 0.25, 0.35)
+
+
 def _save(fig, path: Path) -> str:
-    """The figure laid out tight, as a PNG. tight_layout leaves a placeholder layout engine
-    behind, for which savefig would draw the whole figure once more before the drawing it
-    saves (0.04 s CPU for Circle-250's two plots); without an engine it draws once, the
-    same pixels."""
+    """A run plot as a PNG, with ``MARGINS`` as its subplot parameters."""
+    w, h = fig.get_size_inches()
+    left, bottom, right, top = MARGINS
+    fig.subplots_adjust(left=left / w, bottom=bottom / h, right=1 - right / w, top=1 - top / h)
+    return _write(fig, path)
+
+
+def _save_tight(fig, path: Path) -> str:
+    """A paper figure laid out tight, as a PNG. tight_layout leaves a placeholder layout
+    engine behind, for which savefig would draw the whole figure once more before the
+    drawing it saves; without an engine it draws once, the same pixels."""
     fig.tight_layout()
     fig.set_layout_engine(None)
+    return _write(fig, path)
+
+
+def _write(fig, path: Path) -> str:
+    """The figure's PNG, written whole or not at all; its name."""
     atomic_write_bytes_from(path, lambda f: fig.savefig(
         f, format="png", dpi=110, pil_kwargs={"compress_level": PNG_LEVEL}))
     return path.name
@@ -234,7 +253,7 @@ def paper_paths(path: Path, world: World, paths: dict[str, np.ndarray], planner:
     ax.set_ylabel("y [m]")
     ax.set_title(f"{experiment.replace('_', ' ')}: {planner.upper()}")
     ax.legend(fontsize=7, loc="lower right")
-    _save(fig, path)
+    _save_tight(fig, path)
 
 
 def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], dt: float,
@@ -254,4 +273,4 @@ def paper_forces(path: Path, series: dict[str, tuple[np.ndarray, np.ndarray]], d
         ax.set_ylabel(f"force [N] (m = {mass:g} kg)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    _save(fig, path)
+    _save_tight(fig, path)
