@@ -35,6 +35,14 @@ def loaded(args: list[str], env: dict | None = None) -> tuple[list[str], str]:
     return json.loads(line[len("LOADED "):]), r.stderr
 
 
+def _numba_probe(code: str) -> list[str]:
+    """What ``code`` prints, run in a fresh process with ``APFCC2D_NUMBA=1`` (the suite
+    has imported and loaded modules a probe must see unloaded)."""
+    env = {**__import__("os").environ, "APFCC2D_NUMBA": "1"}
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, env=env, check=True).stdout.split()
+
+
 def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
     """--help imports none of the heavy packages; a run of a world without walls, shapes,
     trajectory or video none either (numba stays out until it pays); the default
@@ -222,10 +230,7 @@ def test_numba_loads_without_scipy_linalg_and_its_linear_algebra_still_works():
              "import numba\nf = numba.njit(lambda a: np.dot(a, np.linalg.inv(a)))\n"
              "ok = bool(np.allclose(f(np.array([[2.0, 1.0], [1.0, 3.0]])), np.eye(2)))\n"
              "print('scipy.linalg' in sys.modules, ok)\n")
-    env = {**__import__("os").environ, "APFCC2D_NUMBA": "1"}
-    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
-                         text=True, env=env, check=True).stdout.split()
-    assert out == ["False", "True"]
+    assert _numba_probe(probe) == ["False", "True"]
 
 
 def test_cones_every_refuses_a_negative_count(capsys):
@@ -285,7 +290,4 @@ def test_cached_kernels_load_without_numbas_registries_and_compiling_still_works
              "same = all(np.array_equal(x, y) for x, y in zip(a, b))\n"
              "import numba\ng = numba.njit(lambda v: np.sort(v)[::-1].cumsum())\n"
              "print(same, g(np.array([1.0, 3.0, 2.0])).tolist() == [3.0, 5.0, 6.0])\n")
-    env = {**__import__("os").environ, "APFCC2D_NUMBA": "1"}
-    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
-                         text=True, env=env, check=True).stdout.split()
-    assert out == ["False", "True", "True"]
+    assert _numba_probe(probe) == ["False", "True", "True"]
