@@ -86,7 +86,8 @@ CASES += [("crowdnav_circle", {"lane": 1.25, "w_lane": 2.0}), ("crowd", {"lane":
 def _pins(inp, v_apf, i, j, d, p) -> np.ndarray:
     """The partner pairs ``partner_room`` pins to the walls (not shared with)."""
     R = inp.radius[i] + inp.body_r[j] + float(p["margin"])
-    return body_plans(inp)[j] & pinned(inp, j, d, inp.v[i] - inp.body_v[j], R, p)
+    D = np.hypot(d[:, 0], d[:, 1])
+    return body_plans(inp)[j] & pinned(inp, j, d, D, inp.v[i] - inp.body_v[j], R, p)
 
 
 @pytest.mark.parametrize(("name", "params"), CASES,

@@ -171,23 +171,24 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     e = inp.goal[i] - inp.q[i]
     touch = inp.radius[i] + inp.body_r[j]
     D = np.hypot(d[:, 0], d[:, 1])
+    R = touch + float(p["margin"])
+    w0 = vi - vb if partners else None  # the pair's present relative velocity
     partner = recip
     if partners and inp.bounds is not None and p["partner_room"] is not None:
-        recip = recip & ~pinned(inp, j, d, vi - vb, touch + float(p["margin"]), p)
+        recip = recip & ~pinned(inp, j, d, D, w0, R, p)
     half = recip & (p["guard_reciprocal"] == "half_gap")
     horizon = np.where(parked, hs, h)
     if inp.body_horizon is not None:  # a prediction that holds only so far (escape.lead)
         bh = inp.body_horizon[j]
         horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
     scale = np.where(recip, 2.0, 1.0)
-    R, D2 = touch + float(p["margin"]), d[:, 0] ** 2 + d[:, 1] ** 2
+    D2 = d[:, 0] ** 2 + d[:, 1] ** 2
     g = growth(parked, scale, p)
     if not partners:  # vb + 0.0 is vb bit for bit (a -0.0 becomes 0.0 alike)
         offset = vb + 0.0
         return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                           np.hypot(e[:, 0], e[:, 1]), half,
                           0.5 * D * np.maximum(D - touch, 0.0), R, D2, g, partner)
-    w0 = vi - vb  # the pair's present relative velocity
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
@@ -203,14 +204,14 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                       R, D2, g, partner)
 
 
-def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, w0: np.ndarray, R: np.ndarray,
-           p: Mapping[str, Any]) -> np.ndarray:
+def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, D: np.ndarray, w0: np.ndarray,
+           R: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
     """``partner_room``: (p,) bool, partners whose room to the bounds along the way they
     avoid to is under ``partner_room`` R. That way is the left normal n of the line d to
     the partner (the partner passes on the agent's left, as ``partner_side`` leans), or -n
     once the present course misses by more than R the other way (where
-    ``partner_side_keep`` turns the lean round; without a lean, the side of the miss)."""
-    D = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    ``partner_side_keep`` turns the lean round; without a lean, the side of the miss);
+    D = |d|, w0 the pair's relative velocity."""
     sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
     m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
     turn = -R if float(p["partner_side"]) != 0.0 else 0.0

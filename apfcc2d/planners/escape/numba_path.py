@@ -469,16 +469,15 @@ def _lean(dx: float, dy: float, w0x: float, w0y: float, D: float, R: float, side
 
 
 @nb.njit(cache=True)
-def _pinned(dx: float, dy: float, w0x: float, w0y: float, R: float, qx: float, qy: float,
-            r: float, bounds: np.ndarray, turn: float, k: float) -> bool:
-    """``common.pinned`` for one pair (``common.ray_room`` inline)."""
-    D = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+def _pinned(dx: float, dy: float, D: float, w0x: float, w0y: float, R: float, q: np.ndarray,
+            r: float, bounds: np.ndarray, side: float, k: float) -> bool:
+    """``common.pinned`` for one pair (``common.ray_room`` inline), q the partner's centre."""
     sa = math.sqrt(w0x * w0x + w0y * w0y)
     m = (dy * w0x - dx * w0y) / max(sa, 1e-12)
-    s = (1.0 if m > turn else -1.0) / D
+    s = (1.0 if m > (-R if side != 0.0 else 0.0) else -1.0) / max(D, 1e-12)
     room = np.inf
     for ax in range(2):
-        n, c = (-dy * s, qx) if ax == 0 else (dx * s, qy)
+        n, c = (-dy * s, q[0]) if ax == 0 else (dx * s, q[1])
         if n > 0:
             room = min(room, (bounds[1, ax] - r - c) / n)
         elif n < 0:
@@ -558,9 +557,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         cc = D2 - R * R
         partner = recip  # its urgency at w_partner, pinned or not
         if recip and pin >= 0.0:  # ``common.pinned``
-            recip = not _pinned(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, R,
-                                body_q[b, 0], body_q[b, 1], body_r[b], bounds,
-                                -R if side != 0.0 else 0.0, pin)
+            recip = not _pinned(d[r, 0], d[r, 1], D, v[a, 0] - vbx, v[a, 1] - vby, R,
+                                body_q[b], body_r[b], bounds, side, pin)
         row = pf[r]
         row[0] = 2.0 if recip else 1.0
         row[1] = vbx + (v[a, 0] if recip else 0.0)
