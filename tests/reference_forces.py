@@ -242,11 +242,11 @@ def _pinned(d: Vec, w0: Vec, q_o: Vec, r_o: float, R: float, bounds, p) -> bool:
 
 
 def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p,
-                    bounds, dt: float, u: Vec) -> tuple[float, bool]:
+                    bounds, dt: float, u: Vec) -> tuple[float, bool, bool]:
     """|c - v_apf| (its part across u, v_apf's direction, weighted by ``lateral``) +
     commit (-(u x c) sin(u, v))+ +
     w_ttc * sum (1/ttc - 1/h)+ over bodies (a partner's at ``w_partner``) and walls, and
-    the step guard's verdict."""
+    the step guard's verdicts: any, and the walls'."""
     e = (c[0] - v_apf[0], c[1] - v_apf[1])
     along, across = e[0] * u[0] + e[1] * u[1], e[1] * u[0] - e[0] * u[1]
     cost, urg, bad = math.hypot(along, p["lateral"] * across), 0.0, False
@@ -311,6 +311,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
             hit = b > 0 and gap2 < (radius + r_o) ** 2
         bad = bad or (dt > 0 and p["step_guard"] and hit)
     urg += most
+    wall_bad = False
     if bounds is not None and p["walls"]:
         (x0, y0), (x1, y1) = bounds
         for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),
@@ -322,8 +323,8 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
                 t = math.inf
             hs = p["horizon_walls"] or p["horizon_standing"] or p["horizon"]
             urg = add(urg, max(0.0, 1.0 / max(t, 1e-6) - 1.0 / hs))
-            bad = bad or (dt > 0 and p["step_guard"] and toward * dt > gap)
-    return cost + p["w_ttc"] * urg, bad
+            wall_bad = wall_bad or (dt > 0 and p["step_guard"] and toward * dt > gap)
+    return cost + p["w_ttc"] * urg, bad or wall_bad, wall_bad
 
 
 def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
@@ -369,7 +370,10 @@ def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, othe
     u = (math.cos(a0), math.sin(a0))
     scored = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt, u)
               for c in cands]
-    strict = not all(bad for _, bad in scored)  # the guard excludes, unless it excludes all
-    costs = [math.inf if (bad and strict) else cost for cost, bad in scored]
+    # the guard excludes, unless it excludes all; then the walls' still, unless they do
+    strict = not all(bad for _, bad, _ in scored)
+    walls = not all(wall for _, _, wall in scored)
+    costs = [math.inf if ((bad and strict) or (wall and walls)) else cost
+             for cost, bad, wall in scored]
     best = next(n for n, c in enumerate(costs) if c <= min(costs) + 1e-9)
     return cands[best]

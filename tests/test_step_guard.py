@@ -150,3 +150,40 @@ def test_repulsion_is_weighted_by_how_directly_the_agent_closes_in():
                            body_agent=np.array([True] + [plans] * 4))
         w = closing_pairs(inp, np.zeros(4, np.intp), np.arange(1, 5), body_q[1:] - q)
         assert w == pytest.approx(weights), plans
+
+
+def boxed_crowd(rng: np.random.Generator, dt: float) -> PlannerInput:
+    """12 agents (radius 0.3) among 12 obstacles rushing about at up to ~5 m/s, all dropped
+    without overlap in a 6 m box, with random goals: crowds in which every candidate of an
+    agent can fail the step guard against some body."""
+    q: list[np.ndarray] = []
+    while len(q) < 24:
+        x = rng.uniform(0.3, 5.7, 2)
+        if all(np.hypot(*(x - y)) > 0.6 + rng.uniform(0, 0.1) for y in q):
+            q.append(x)
+    pos, v = np.array(q), rng.normal(0, 1.0, (24, 2))
+    ii, jj = np.meshgrid(np.arange(12), np.arange(24), indexing="ij")
+    keep = ii != jj
+    body_v = v * np.r_[np.ones(12), np.full(12, 2.5)][:, None]
+    return PlannerInput(pos[:12], v[:12], rng.uniform(0.3, 5.7, (12, 2)), np.full(12, 0.3),
+                        np.ones(12), pos, body_v, np.full(24, 0.3), ii[keep], jj[keep],
+                        np.arange(12), dt=dt, bounds=np.array([[0.0, 0.0], [6.0, 6.0]]),
+                        body_agent=np.r_[np.ones(12, bool), np.zeros(12, bool)])
+
+
+@pytest.mark.parametrize("path", ["0", "1"])
+def test_a_crowd_pressing_in_never_buys_a_step_through_a_wall(path: str, monkeypatch) -> None:
+    """Where every candidate fails the guard against bodies, the guard gives up on them,
+    but not on the walls: standing still crosses none. With the walls' guard dropped as
+    well, 10 agents of these 200 crowds (2400 agents) stepped through a wall at dt 0.5."""
+    if path == "1":
+        pytest.importorskip("numba")
+    monkeypatch.setenv("APFCC2D_NUMBA", path)
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()}
+    for seed in range(200):
+        rng = np.random.default_rng(seed)
+        inp = boxed_crowd(rng, float(rng.choice([0.1, 0.25, 0.5])))
+        end = inp.q + clip_norm(info.fn(inp, p).command, inp.max_speed) * inp.dt
+        gap = [np.minimum(x - 0.3, 5.7 - x).min(axis=1) for x in (inp.q, end)]
+        assert not ((gap[1] < 0) & (gap[1] < gap[0])).any(), seed

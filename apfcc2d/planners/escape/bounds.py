@@ -91,6 +91,17 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     return _urgency(inp, cand, toward, gaps, p), hit
 
 
+def guarded(bad: np.ndarray, wall_bad: np.ndarray) -> np.ndarray:
+    """(n, K) the candidates the step guard rules out: those that fail it, unless every
+    one of the agent's does (a body may close in whatever the agent does); even then those
+    that cross a wall, unless every one does (walls stand: standing still crosses none, so
+    a crowd pressing in never buys a step into a wall)."""
+    every = bad.all(axis=1, keepdims=True)
+    if not every.any():
+        return bad
+    return np.where(every, wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
+
+
 def _hits(toward: np.ndarray, gaps: np.ndarray, dt: float) -> np.ndarray:
     """(n, K) the candidates that cross a side's gap within dt (the step guard)."""
     return np.logical_or.reduce(toward * dt > gaps[:, None, :], axis=2)  # .any's, unwrapped

@@ -338,18 +338,21 @@ def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, u0, h0, wu, wb, cfg, col, ex
 
 
 @nb.njit(cache=True)
-def _select(kc: int, sel, base, S, hits, wu_a, cfg) -> int:
+def _select(kc: int, sel, base, S, hits, wu_a, wb_a, cfg) -> int:
     """``escape.first_best`` over the scored candidates: costs base + w urgency, INF for
-    a guard hit unless all hit; the first within TIE of the least."""
+    a guard hit unless all hit (then for a wall hit, unless all hit a wall:
+    ``bounds.guarded``); the first within TIE of the least."""
     w, use_sum, walls = cfg[0], cfg[1] > 0, cfg[2] > 0
-    all_bad = True
+    all_bad, all_wall = True, True
     for c in range(kc):
         all_bad &= hits[c]
+        all_wall &= wb_a[sel[c]]
     least = INF
     for c in range(kc):
         k = sel[c]
         urg = _merged(wu_a[k], S[c], use_sum, walls)
-        S[c] = INF if (hits[c] and not all_bad) else base[k] + w * urg
+        off = (not all_wall and wb_a[k]) if all_bad else hits[c]
+        S[c] = INF if off else base[k] + w * urg
         least = min(least, S[c])
     c = 0
     while S[c] > least + TIE:
@@ -422,7 +425,7 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
                     S[k] = S[k] + mx[k]
         else:
             S[:kc] = 0.0
-        k = _select(kc, sel, base, S, hits, wu[wc], cfg)
+        k = _select(kc, sel, base, S, hits, wu[wc], wb[wc], cfg)
         best[c], out[c, 0], out[c, 1] = k, X[k], Y[k]
         if k == 0:  # v_apf: act holds its cones already (``_threats``' in_cone)
             continue

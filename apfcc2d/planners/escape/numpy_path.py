@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d.planners.contract import PlannerInput
-from apfcc2d.planners.escape.bounds import wall_costs, wall_gaps, wall_hot
+from apfcc2d.planners.escape.bounds import guarded, wall_costs, wall_gaps, wall_hot
 from apfcc2d.planners.escape.common import (
     TIE,
     Choice,
@@ -302,7 +302,8 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     if lanes is not None:
         cost = cost + lane_costs(cand, lanes, inp.n, p)
     walls = inp.bounds is not None and bool(p["walls"])
-    urg, bad = wall_costs(inp, cand, p, guard, gaps)
+    urg, wall_bad = wall_costs(inp, cand, p, guard, gaps)
+    bad = wall_bad
     if len(q.i):
         rows, u, hit = pair_terms_numpy(inp, cand, q, p, guard, rates)
         if not walls and len(rows) == len(urg):  # every row scored, nothing to merge into
@@ -311,9 +312,10 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
             red = np.add if p["ttc_aggregate"] == "sum" else np.maximum
             urg[rows] = red(urg[rows], u)
             if guard:
+                bad = wall_bad.copy()
                 bad[rows] |= hit
     cost += float(p["w_ttc"]) * urg
-    return np.where(bad & ~bad.all(axis=1, keepdims=True), np.inf, cost)
+    return np.where(guarded(bad, wall_bad), np.inf, cost)
 
 
 def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],

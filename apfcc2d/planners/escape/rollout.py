@@ -43,7 +43,7 @@ import numpy as np
 
 from apfcc2d.planners.contract import PlannerInput, Steering
 from apfcc2d.planners.escape.backup import UNSAFE, headings, survival
-from apfcc2d.planners.escape.bounds import wall_gaps, wall_horizon
+from apfcc2d.planners.escape.bounds import guarded, wall_gaps, wall_horizon
 from apfcc2d.planners.escape.common import Prediction, candidates, hot_input, predict
 from apfcc2d.planners.escape.numpy_path import (
     _blocks,
@@ -271,9 +271,9 @@ def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     w1, s_eff, e = first_step(sub.steer, delta, s_t, inp.dt)
     t = sample_times(inp.dt, float(p["horizon"]), float(p["rollout_step"]))
     D, path, _ = rollout(sub.steer, delta, s_eff, t)
-    urg, bad = wall_costs(sub, D, path, t, p, guard)
+    urg, wall_bad = wall_costs(sub, D, path, t, p, guard)
     u_p, b_p = pair_costs(D, path, t, qh, p, inp.dt if guard else 0.0, len(h))
-    urg, bad = urg + u_p, bad | b_p
+    urg, bad = urg + u_p, wall_bad | b_p
     hot = (urg[:, 0] > 0) | bad[:, 0] | (not p["threat_only"])
     base = deviation(sub, cand, v_apf[h], p)
     if float(p["commit"]) != 0.0:
@@ -284,8 +284,7 @@ def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         cost = cost + UNSAFE / np.maximum(
             escape_time(inp, i, j, d, p, sub.steer, delta, s_eff), 1e-3)
     bad &= ok
-    none = (bad | ~ok).all(axis=1, keepdims=True)
-    cost = np.where((bad & ~none) | ~ok, np.inf, cost)
+    cost = np.where(guarded(bad | ~ok, (wall_bad & ok) | ~ok) | ~ok, np.inf, cost)
     best = first_best(cost)[hot]
     hh = np.flatnonzero(hot)
     u = command(sub.steer.rows(hot), w1[hh, best], s_eff[hh, best], e[hh, best])
