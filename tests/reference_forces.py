@@ -246,7 +246,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     """|c - v_apf| (its part across u, v_apf's direction, weighted by ``lateral``) +
     commit (-(u x c) sin(u, v))+ +
     w_ttc * sum (1/ttc - 1/h)+ over bodies (a partner's at ``w_partner``) and walls, and
-    the step guard's verdicts: any, and the walls'."""
+    the step guard's verdicts: any, and the walls' and still bodies'."""
     e = (c[0] - v_apf[0], c[1] - v_apf[1])
     along, across = e[0] * u[0] + e[1] * u[1], e[1] * u[0] - e[0] * u[1]
     cost, urg, bad = math.hypot(along, p["lateral"] * across), 0.0, False
@@ -258,7 +258,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
     to_goal = math.dist(q, goal)
     add = (lambda a, b: a + b) if p["ttc_aggregate"] == "sum" else max
     pmax = p["ttc_aggregate"] == "sum" and p.get("ttc_aggregate_partner") == "max"
-    most = 0.0
+    most, wall_bad = 0.0, False
     for q_o, v_o, r_o, plans, keep in seen:
         d = (q_o[0] - q[0], q_o[1] - q[1])
         shares = plans and p["reciprocal"]
@@ -310,8 +310,9 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
         else:
             hit = b > 0 and gap2 < (radius + r_o) ** 2
         bad = bad or (dt > 0 and p["step_guard"] and hit)
+        if parked and not shares and off[0] == 0.0 and off[1] == 0.0:  # stands, as walls do
+            wall_bad = wall_bad or (dt > 0 and p["step_guard"] and hit)
     urg += most
-    wall_bad = False
     if bounds is not None and p["walls"]:
         (x0, y0), (x1, y1) = bounds
         for gap, toward in ((q[0] - x0 - radius, -c[0]), (x1 - q[0] - radius, c[0]),

@@ -3,6 +3,8 @@ whatever the others choose (``guard_reciprocal: "half_gap"``)."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 
@@ -186,4 +188,46 @@ def test_a_crowd_pressing_in_never_buys_a_step_through_a_wall(path: str, monkeyp
         inp = boxed_crowd(rng, float(rng.choice([0.1, 0.25, 0.5])))
         end = inp.q + clip_norm(info.fn(inp, p).command, inp.max_speed) * inp.dt
         gap = [np.minimum(x - 0.3, 5.7 - x).min(axis=1) for x in (inp.q, end)]
+        assert not ((gap[1] < 0) & (gap[1] < gap[0])).any(), seed
+
+
+def fenced_crowd(rng: np.random.Generator, dt: float) -> PlannerInput:
+    """12 agents just above a fence of still discs along y = 0 (a body that stands for
+    good, as a map wall's pieces do), 12 obstacles above them rushing down at 1-4 m/s."""
+    posts = np.array([[x, 0.0] for x in np.arange(0.0, 6.01, 0.4)])
+    q: list[np.ndarray] = []
+    while len(q) < 24:
+        x = rng.uniform([0.3, 0.62], [5.7, 1.6] if len(q) < 12 else [5.7, 3.0])
+        if all(np.hypot(*(x - y)) > 0.6 + rng.uniform(0, 0.1) for y in q):
+            q.append(x)
+    v = np.vstack([rng.normal(0, 1.0, (12, 2)),
+                   np.c_[rng.normal(0, 1, 12), rng.uniform(-4, -1, 12)], np.zeros_like(posts)])
+    pos, n = np.vstack([q, posts]), 24 + len(posts)
+    ii, jj = np.meshgrid(np.arange(12), np.arange(n), indexing="ij")
+    keep = ii != jj
+    return PlannerInput(pos[:12], v[:12], rng.uniform([0.3, 0.6], [5.7, 5.7], (12, 2)),
+                        np.full(12, 0.3), np.ones(12), pos, v, np.full(n, 0.3), ii[keep],
+                        jj[keep], np.arange(12), dt=dt,
+                        body_agent=np.r_[np.ones(12, bool), np.zeros(n - 12, bool)])
+
+
+def test_nor_a_step_into_a_body_that_stands_for_good(monkeypatch) -> None:
+    """Where every candidate fails the guard, the bodies that stand for good (parked, at
+    velocity 0: map walls and shapes become such discs) keep theirs, as the walls do; the
+    numba path chooses the same. With only the bounds kept, 22 agents of these 200 crowds
+    stepped into the fence."""
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()}
+    paths = ["0", "1"] if importlib.util.find_spec("numba") else ["0"]
+    for seed in range(200):
+        rng = np.random.default_rng(seed)
+        inp = fenced_crowd(rng, float(rng.choice([0.1, 0.25, 0.5])))
+        got = []
+        for path in paths:
+            monkeypatch.setenv("APFCC2D_NUMBA", path)
+            got.append(clip_norm(info.fn(inp, p).command, inp.max_speed))
+        assert all(np.array_equal(g, got[0]) for g in got), seed
+        posts = inp.body_q[24:]
+        gap = [(np.hypot(*(x[:, None] - posts[None]).transpose(2, 0, 1)) - 0.6).min(axis=1)
+               for x in (inp.q, inp.q + got[0] * inp.dt)]
         assert not ((gap[1] < 0) & (gap[1] < gap[0])).any(), seed

@@ -94,8 +94,9 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
 def guarded(bad: np.ndarray, wall_bad: np.ndarray) -> np.ndarray:
     """(n, K) the candidates the step guard rules out: those that fail it, unless every
     one of the agent's does (a body may close in whatever the agent does); even then those
-    that cross a wall, unless every one does (walls stand: standing still crosses none, so
-    a crowd pressing in never buys a step into a wall)."""
+    that cross a wall (``wall_bad``: the bounds, and bodies that stand for good), unless
+    every one does (walls stand: standing still crosses none, so a crowd pressing in never
+    buys a step into a wall)."""
     every = bad.all(axis=1, keepdims=True)
     if not every.any():
         return bad

@@ -338,26 +338,44 @@ def _bound(lo: int, up: int, X, Y, ux, uy, own, pf, u0, h0, wu, wb, cfg, col, ex
 
 
 @nb.njit(cache=True)
-def _select(kc: int, sel, base, S, hits, wu_a, wb_a, cfg) -> int:
+def _select(kc: int, sel, base, S, hits, wu_a, wb_a, cfg, X, Y, lo, up, pf) -> int:
     """``escape.first_best`` over the scored candidates: costs base + w urgency, INF for
-    a guard hit unless all hit (then for a wall hit, unless all hit a wall:
-    ``bounds.guarded``); the first within TIE of the least."""
+    a guard hit unless all hit (then for a hit of a wall or of a body that stands for
+    good, unless all hit one: ``bounds.guarded``); the first within TIE of the least."""
     w, use_sum, walls = cfg[0], cfg[1] > 0, cfg[2] > 0
-    all_bad, all_wall = True, True
+    all_bad = True
     for c in range(kc):
         all_bad &= hits[c]
-        all_wall &= wb_a[sel[c]]
+    if all_bad:  # ``numpy_path.with_still_bodies``
+        all_still = True
+        for c in range(kc):
+            k = sel[c]
+            hits[c] = wb_a[k] or _still_hit(lo, up, X[k], Y[k], pf, cfg[4])
+            all_still &= hits[c]
+        if all_still:
+            hits[:kc] = False
     least = INF
     for c in range(kc):
         k = sel[c]
         urg = _merged(wu_a[k], S[c], use_sum, walls)
-        off = (not all_wall and wb_a[k]) if all_bad else hits[c]
-        S[c] = INF if off else base[k] + w * urg
+        S[c] = INF if hits[c] else base[k] + w * urg
         least = min(least, S[c])
     c = 0
     while S[c] > least + TIE:
         c += 1
     return sel[c]
+
+
+@nb.njit(cache=True)
+def _still_hit(lo: int, up: int, x: float, y: float, pf: np.ndarray, dt: float) -> bool:
+    """Whether candidate (x, y) fails the step guard against a body of rows lo..up that
+    stands for good (parked, offset 0: a map wall, a shape), which standing still never
+    fails."""
+    for r in range(lo, up):
+        if pf[r, 17] > 0 and pf[r, 1] == 0.0 and pf[r, 2] == 0.0:
+            if _pair(r, x, y, 0.0, pf, False, dt)[1]:
+                return True
+    return False
 
 
 @nb.njit(cache=True, parallel=True)
@@ -425,7 +443,7 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
                     S[k] = S[k] + mx[k]
         else:
             S[:kc] = 0.0
-        k = _select(kc, sel, base, S, hits, wu[wc], wb[wc], cfg)
+        k = _select(kc, sel, base, S, hits, wu[wc], wb[wc], cfg, X, Y, lo, up, pf)
         best[c], out[c, 0], out[c, 1] = k, X[k], Y[k]
         if k == 0:  # v_apf: act holds its cones already (``_threats``' in_cone)
             continue
@@ -532,10 +550,10 @@ def _course(sp: float, top: float) -> float:
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
            body_q, bounds) -> np.ndarray:
-    """(p, 17) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
+    """(p, 18) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1); ms: the agents' top speeds (for
+    (``w_partner`` for a partner, else 1), parked (0/1); ms: the agents' top speeds (for
     ``common.partner_course``); body_s: the bodies' velocity spreads (``body_vspread``).
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
@@ -545,7 +563,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
     to_goal, still, speed = _one_side(q, goal, body_v, cv, s_speed)
-    pf = np.empty((len(i), 17))
+    pf = np.empty((len(i), 18))
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
@@ -589,6 +607,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[14] = 1.0 if standing else 0.0
         row[15] = 1.0 / (cc if cc > 0 else 1.0)
         row[16] = wp if partner else 1.0
+        row[17] = 1.0 if parked else 0.0
     return pf
 
 

@@ -315,7 +315,29 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                 bad = wall_bad.copy()
                 bad[rows] |= hit
     cost += float(p["w_ttc"]) * urg
+    if guard and len(q.i):
+        wall_bad = with_still_bodies(inp, cand, q, p, bad, wall_bad)
     return np.where(guarded(bad, wall_bad), np.inf, cost)
+
+
+def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
+                      p: Mapping[str, Any], bad: np.ndarray, wall_bad: np.ndarray
+                      ) -> np.ndarray:
+    """``wall_bad`` with, for the agents every candidate of which fails the guard, the
+    hits against bodies predicted to stand for good (parked, at velocity 0: map walls,
+    shapes): like the bounds, standing still never fails them (rare: only those agents'
+    pairs are scored again)."""
+    every = bad.all(axis=1)
+    if not every.any():
+        return wall_bad
+    sel = every[q.i] & q.parked & (q.offset[:, 0] == 0.0) & (q.offset[:, 1] == 0.0)
+    if not sel.any():
+        return wall_bad
+    sub = q.rows(sel)
+    _, hit = collision_rate(cand[sub.i, :, 0], cand[sub.i, :, 1], sub, p, inp.dt)
+    out = wall_bad.copy()
+    np.logical_or.at(out, sub.i, hit)
+    return out
 
 
 def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[str, Any],

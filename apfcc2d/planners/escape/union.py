@@ -33,8 +33,9 @@ is that of RVO2's first version and of time-to-collision forces, Karamouzas et a
 The step guard checks a body's straight motion over dt; against a partner that plans too
 (``guard_reciprocal``), whose choice this step cannot be predicted, the agent keeps to its
 half of the surface gap instead, so two agents that both do cannot touch at any dt. The
-guard is strict (unless every candidate fails it, and even then for the walls, which
-standing still never crosses): no urgency, however large, buys a touch.
+guard is strict (unless every candidate fails it, and even then for the walls and the
+bodies that stand for good, which standing still never fails): no urgency, however large,
+buys a touch.
 When v_apf lies in no cone within the horizon it is its own best candidate and F_CC = 0:
 away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
 zero), so an agent slows, waits or backs off when no full-speed way out exists.
