@@ -102,12 +102,13 @@ def run_rounds(path: Path, settings: dict[str, dict[str, str]], repeat: int,
         return out
 
 
-def loads_numba(path: Path) -> bool:
-    """Whether a ``[fast]`` run of the world imports numba (``-X importtime``)."""
+def modules(path: Path, e: dict[str, str]) -> set[str]:
+    """Every module a run of the world imports (``-X importtime``)."""
     with tempfile.TemporaryDirectory() as d:
         args = [sys.executable, "-X", "importtime", "-m", "apfcc2d", "run", str(path),
                 "--no-video", "--trajectory", "none", "-o", str(Path(d) / "r"), "--quiet"]
-        return "numba" in imported(timed(args, env())[1])
+        log = timed(args, e)[1]
+    return set(re.findall(r"import time:\s+\d+ \|\s+\d+ \|\s*(\S+)", log))
 
 
 def paired(a: list[float], b: list[float]) -> float:
@@ -137,7 +138,9 @@ def measure_world(name: str, agents: int, repeat: int, busy: bool) -> dict:
     runs = run_rounds(path, {k: env(**v) for k, v in QUIET.items()}, repeat)
     if busy:
         runs |= run_rounds(path, {k: env(**v) for k, v in BUSY.items()}, repeat, busy=True)
-    r = {"world": name, "agents": agents, "numba": loads_numba(path), "runs": runs}
+    fast = modules(path, env())
+    r = {"world": name, "agents": agents, "numba": "numba" in fast, "runs": runs,
+         "same_modules": fast == modules(path, env(APFCC2D_NUMBA="0"))}
     r |= {k: statistics.median(v) for k, v in runs.items()}
     r["ratio"] = paired(runs["fast"], runs["numpy"])
     r["control"] = paired(runs["fast"], runs["fast_again"])
@@ -270,9 +273,10 @@ def summary(r: dict) -> list[str]:
                  f"(`{worst['world']}`) | < 1 s each | {yes(worst['fast'] < 1.0)} |")
     loaded = sum(x["numba"] for x in small)
     lines.append(ratio_row(small, "ratio", "control", "the same, `[fast]` against "
-                           f"`APFCC2D_NUMBA=0` (numba loaded in {loaded} of {len(small)})"))
+                           f"`APFCC2D_NUMBA=0` (numba loaded in {loaded} of {len(small)})",
+                           True))
     lines.append(ratio_row(small, "busy_ratio", "busy_control", "the same with one core "
-                           "busy, default threads against one"))
+                           "busy, default threads against one", False))
     ring = c["rings"][0]
     b = ring["busy_default"]["wall_s"] / ring["busy_one"]["wall_s"]
     lines.append(f"| Circle-{ring['n']} whole run with one core busy, default threads "
@@ -294,14 +298,25 @@ def summary(r: dict) -> list[str]:
     return lines
 
 
-def ratio_row(small: list[dict], key: str, control: str, what: str) -> str:
+def ratio_row(small: list[dict], key: str, control: str, what: str, modules: bool) -> str:
     """A ratio's row: its worst world beside the worst of the same command run twice (the
-    noise of 40 comparisons), met when it is no worse than 1.00 or that noise."""
+    noise of 40 comparisons). Met when every world that loads numba is no worse than 1.00
+    or that noise. A world that never loads numba runs the same code in both settings
+    (``modules``: checked, the same modules imported with ``[fast]`` as without; else the
+    thread count, which only numba reads): its ratio is the noise's, as the control shows."""
     worst = max(small, key=lambda x: x[key])
     noise = max(x[control] for x in small)
+    fast = [x for x in small if x["numba"]]
+    rest = len(small) - len(fast)
+    same = sum(x["same_modules"] for x in small if not x["numba"]) if modules else rest
+    timed_ok = all(x[key] <= max(1.0, noise) for x in fast)
+    how = (f"the same modules imported with and without `[fast]` in {same} of the other "
+           f"{rest}" if modules else f"the other {rest} never import it")
     return (f"| {what} | worst ratio {worst[key]:.2f} (`{worst['world']}`); the same command "
-            f"twice: worst {noise:.2f} | <= 1.00, or no worse than the same command twice | "
-            f"{yes(worst[key] <= max(1.0, noise))} |")
+            f"twice: worst {noise:.2f}; numba loaded in {len(fast)}, {how} | each world that "
+            "loads numba <= 1.00, or no worse than the same command twice"
+            f"{'; each other one the same modules' if modules else ''} | "
+            f"{yes(timed_ok and same == rest)} |")
 
 
 def small_table(small: list[dict]) -> list[str]:
