@@ -75,7 +75,7 @@ UNION_PARAMS: dict[str, Param] = {
                      "gives up only 1 - cos a of the progress, braking all that it takes "
                      "off; 1: |c - v_apf|, which makes a 30 degree turn cost as much as "
                      "halving the speed"),
-    "commit": Param(0.5, _NONNEG, "union: a hysteresis on the side of passing: with u the "
+    "commit": Param(2.0, _NONNEG, "union: a hysteresis on the side of passing: with u the "
                     "goal's direction and v the agent's own velocity, a candidate lying "
                     "further than v_apf toward the other side of u than v pays commit * that "
                     "distance * |sin(u, v)| (a turn under about 1 degree is on no side), so of "
