@@ -86,12 +86,13 @@ def test_agents_at_the_wall_are_pushed_back_less():
     """Agent 0 at the wall meets agent 1 just inside it, with agent 2 beside agent 1 (the
     lean would have 1 pass between 0 and the wall), over 16 such layouts. Sharing with a
     partner that cannot move aside, 1 drives on and 0 backs away in front of it, faster
-    than 0.5 m/s in 6 of them; with ``partner_room`` in 2, and the fastest backing
-    speeds sum to about half, without a contact."""
+    than 0.5 m/s in 3 of them (6 with ``commit`` 0.5, its default until round 17); with
+    ``partner_room`` in 2, and the fastest backing speeds sum to under 0.6 of theirs,
+    without a contact."""
     layouts = list(itertools.product((0.4, 0.45), (0.6, 0.7), (1.3, 1.45), (0.5, 1.5)))
     pushed = [_backing(ys, dx, None)[0] for *ys, dx in layouts]
     runs = [_backing(ys, dx, P["partner_room"]) for *ys, dx in layouts]
-    assert sum(b > 0.5 for b in pushed) >= 5
+    assert sum(b > 0.5 for b in pushed) >= 3
     assert sum(b > 0.5 for b, _ in runs) <= 2
     assert sum(b for b, _ in runs) < 0.6 * sum(pushed)
     assert all(c == 0 for _, c in runs)
