@@ -91,16 +91,17 @@ def wall_costs(inp: PlannerInput, cand: np.ndarray, p: Mapping[str, Any], guard:
     return _urgency(inp, cand, toward, gaps, p), hit
 
 
-def guarded(bad: np.ndarray, wall_bad: np.ndarray) -> np.ndarray:
+def guarded(bad: np.ndarray, wall_bad: np.ndarray, every: np.ndarray | None = None
+            ) -> np.ndarray:
     """(n, K) the candidates the step guard rules out: those that fail it, unless every
     one of the agent's does (a body may close in whatever the agent does); even then those
     that cross a wall (``wall_bad``: the bounds, and bodies that stand for good), unless
     every one does (walls stand: standing still crosses none, so a crowd pressing in never
     buys a step into a wall)."""
-    every = bad.all(axis=1, keepdims=True)
+    every = bad.all(axis=1) if every is None else every  # (n,): the caller's, if it has it
     if not every.any():
         return bad
-    return np.where(every, wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
+    return np.where(every[:, None], wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
 
 
 def _hits(toward: np.ndarray, gaps: np.ndarray, dt: float) -> np.ndarray:

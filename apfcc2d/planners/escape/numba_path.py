@@ -604,10 +604,9 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[11] = to_goal[a]
         row[12] = 1.0 if (recip and hg) else 0.0
         row[13] = 0.5 * D * max(D - touch, 0.0)
-        row[14] = 1.0 if standing else 0.0
+        row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15] = 1.0 / (cc if cc > 0 else 1.0)
         row[16] = wp if partner else 1.0
-        row[17] = 1.0 if parked else 0.0
     return pf
 
 

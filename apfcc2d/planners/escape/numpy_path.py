@@ -315,21 +315,19 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                 bad = wall_bad.copy()
                 bad[rows] |= hit
     cost += float(p["w_ttc"]) * urg
-    if guard and len(q.i):
-        wall_bad = with_still_bodies(inp, cand, q, p, bad, wall_bad)
-    return np.where(guarded(bad, wall_bad), np.inf, cost)
+    every = bad.all(axis=1)
+    if guard and len(q.i) and every.any():
+        wall_bad = with_still_bodies(inp, cand, q, p, every, wall_bad)
+    return np.where(guarded(bad, wall_bad, every), np.inf, cost)
 
 
 def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
-                      p: Mapping[str, Any], bad: np.ndarray, wall_bad: np.ndarray
+                      p: Mapping[str, Any], every: np.ndarray, wall_bad: np.ndarray
                       ) -> np.ndarray:
-    """``wall_bad`` with, for the agents every candidate of which fails the guard, the
-    hits against bodies predicted to stand for good (parked, at velocity 0: map walls,
-    shapes): like the bounds, standing still never fails them (rare: only those agents'
-    pairs are scored again)."""
-    every = bad.all(axis=1)
-    if not every.any():
-        return wall_bad
+    """``wall_bad`` with, for the agents every candidate of which fails the guard
+    (``every``), the hits against bodies predicted to stand for good (parked, at velocity
+    0: map walls, shapes): like the bounds, standing still never fails them (rare: only
+    those agents' pairs are scored again)."""
     sel = every[q.i] & q.parked & (q.offset[:, 0] == 0.0) & (q.offset[:, 1] == 0.0)
     if not sel.any():
         return wall_bad
