@@ -208,6 +208,25 @@ def entry_time(d: Vec, w: Vec, R: float, g: float) -> float:
     return t if t >= 0 else math.inf
 
 
+def _dead_end(t: float, c: Vec, q: Vec, radius: float, bounds, d: Vec, w: Vec, v_o: Vec,
+              R: float, g: float) -> float:
+    """The candidate c stops where it meets the bounds, at tw; if its collision t comes
+    later, the body comes on: the earlier of t and tw + its entry into the stopped agent's
+    disc, grown by then."""
+    (x0, y0), (x1, y1) = bounds
+    tw = math.inf
+    for ax, lo, hi in ((0, x0, x1), (1, y0, y1)):
+        if c[ax] > 0:
+            tw = min(tw, ((hi - radius) - q[ax]) / c[ax])
+        elif c[ax] < 0:
+            tw = min(tw, ((lo + radius) - q[ax]) / c[ax])
+    tw = max(tw, 0.0)
+    if not (t > tw and math.isfinite(tw)):
+        return t
+    dw = (d[0] - w[0] * tw, d[1] - w[1] * tw)
+    return min(t, tw + entry_time(dw, (-v_o[0], -v_o[1]), R + g * tw, g))
+
+
 def _side_lean(d: Vec, w0: Vec, R: float, side: float, lead: float, keep: bool) -> float:
     """``partner_side``'s shift over |d| along d's left normal: side cos^2(w0, d)
     min(1, t / lead) / |d|, t the time to the disc R at the closing speed, times
@@ -292,6 +311,8 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
                 share = 0.0
             g *= 1.0 - keep * (1.0 - share)  # keep: how far the partner keeps its course
         t = entry_time(d, w, radius + r_o + p["margin"], g)
+        if bounds is not None and not shares and not standing:  # it ends at the bounds
+            t = _dead_end(t, c, q, radius, bounds, d, w, v_o, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf
         share = p["w_partner"] if (plans and p["reciprocal"]) else 1.0  # pinned too

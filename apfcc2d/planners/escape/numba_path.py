@@ -100,6 +100,8 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
     else:
         ttc = 0.0 if b > 0 else _entry_time(a, b, cc, R, g)
         rate = 1.0 / ttc if ttc > 0 else INF
+    if pf[r, 22] > 0.0:  # a moving body that comes on while the agent stands at a wall
+        rate = _dead_end(r, x, y, rate, pf)
     if aware and pf[r, 14] > 0.0 and rate > 0 and tg * rate <= sp:
         rate = 0.0  # a standing body past the goal
     u = min(rate, 1e6) - ih
@@ -111,6 +113,29 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
             end = D2 - 2 * dt * b + dt * dt * a < t2
             hit = (b > 0) & (end if b >= a * dt else (D2 - t2) * a < b * b)
     return max(0.0, u) * pf[r, 16], hit, rate
+
+
+@nb.njit(cache=True)
+def _dead_end(r: int, x: float, y: float, rate: float, pf: np.ndarray) -> float:
+    """``numpy_path.dead_end_rate`` for one pair and candidate (x, y): the candidate's
+    time to the bounds tw (the agent's room in pf[r, 18:22]), and if its collision comes
+    later, the earlier of it and tw + the body's own entry into the disc grown by then."""
+    tx = pf[r, 20] / x if x > 0 else (pf[r, 18] / x if x < 0 else INF)
+    ty = pf[r, 21] / y if y > 0 else (pf[r, 19] / y if y < 0 else INF)
+    tw = max(min(tx, ty), 0.0)
+    ttc = 1.0 / rate if rate > 0 else INF
+    if not (ttc > tw and tw < INF):
+        return rate
+    vx, vy, g = pf[r, 1], pf[r, 2], pf[r, 9]
+    dwx = pf[r, 3] - (x - vx) * tw
+    dwy = pf[r, 4] - (y - vy) * tw
+    Rw = pf[r, 5] + g * tw
+    b2 = -(vx * dwx + vy * dwy)
+    cc2 = dwx * dwx + dwy * dwy - Rw * Rw
+    tau = 0.0 if (cc2 <= 0) & (b2 > 0) else _entry_time(max(vx * vx + vy * vy, 1e-12), b2,
+                                                         cc2, Rw, g)
+    end = tw + tau
+    return max(rate, 1.0 / end if end > 0 else INF)
 
 
 @nb.njit(cache=True)
@@ -259,7 +284,7 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
     guard = dt > 0
     for r in range(lo, up):
         row = buf[r - lo]
-        if pf[r, 7] <= 0:  # within the enlarged disc: the slow path
+        if pf[r, 7] <= 0 or pf[r, 22] > 0:  # within the disc, or a dead end: the slow path
             for k in range(kc):
                 row[k], hit, _ = _pair(r, cx[k], cy[k], sp[k], pf, aware, dt)
                 hits[k] |= hit
@@ -550,11 +575,13 @@ def _course(sp: float, top: float) -> float:
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
            body_q, bounds) -> np.ndarray:
-    """(p, 18) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
+    """(p, 23) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1), parked (0/1); ms: the agents' top speeds (for
-    ``common.partner_course``); body_s: the bodies' velocity spreads (``body_vspread``).
+    (``w_partner`` for a partner, else 1), parked (0/1), the agent's room to its bounds
+    (4, ``common.dead_ends``) and whether the pair may end at them (0/1); ms: the agents'
+    top speeds (for ``common.partner_course``); body_s: the bodies' velocity spreads
+    (``body_vspread``).
     cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
     horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
     ``partner_side``, ``partner_side_time``, ``partner_side_keep`` and ``partner_room``
@@ -563,7 +590,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
     to_goal, still, speed = _one_side(q, goal, body_v, cv, s_speed)
-    pf = np.empty((len(i), 18))
+    pf, walled = np.empty((len(i), 23)), np.isfinite(bounds).any()
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
@@ -607,7 +634,18 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15] = 1.0 / (cc if cc > 0 else 1.0)
         row[16] = wp if partner else 1.0
+        _wall_room(row, radius[a], q[a], bounds, walled and not recip and not standing)
     return pf
+
+
+@nb.njit(cache=True)
+def _wall_room(row: np.ndarray, ra: float, qa: np.ndarray, bounds: np.ndarray,
+               dead: bool) -> None:
+    """``common.dead_ends`` for one pair: the agent's room to its bounds less its radius
+    into row[18:22], and whether its candidates may end at them into row[22]."""
+    row[18], row[19] = (bounds[0, 0] + ra) - qa[0], (bounds[0, 1] + ra) - qa[1]
+    row[20], row[21] = (bounds[1, 0] - ra) - qa[0], (bounds[1, 1] - ra) - qa[1]
+    row[22] = 1.0 if dead else 0.0
 
 
 _threats_serial, _choose_serial = _serial(_threats), _serial(_choose)

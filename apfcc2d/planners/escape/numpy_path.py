@@ -79,11 +79,50 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     rate = _entry_rate(a, b, k, buf[2:])
     if not k.all_out:
         rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
+    if q.dead is not None and np.count_nonzero(q.dead):
+        rate = dead_end_rate(rate, cx, cy, q, k)
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         rate = _moot(rate, cx, cy, q, k)
     if dt <= 0:
         return rate, None
     return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
+
+
+def wall_time(cx: np.ndarray, cy: np.ndarray, room: np.ndarray) -> np.ndarray:
+    """(pairs, K) when each candidate takes the agent to its bounds (inf: never; room:
+    ``Prediction.wall_room``)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(cx > 0, room[:, 2:3] / cx, np.where(cx < 0, room[:, 0:1] / cx, np.inf))
+        ty = np.where(cy > 0, room[:, 3:4] / cy, np.where(cy < 0, room[:, 1:2] / cy, np.inf))
+    return np.maximum(np.minimum(tx, ty), 0.0)
+
+
+def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
+                  k: PairColumns) -> np.ndarray:
+    """A candidate ends where it meets the bounds: if that comes before its collision
+    with a moving body (``Prediction.dead``), the agent stands at the wall from then on
+    and the body comes on, so the collision is at tw + the body's own entry time into
+    the disc grown meanwhile, if that is sooner. Fleeing a body into a corner looked
+    safe to the cone (its apex keeps going through the wall) and was how robots parked
+    in ``corner_goals``' corners were run over (24 seeds: 95 contacts, 42 with this)."""
+    tw = wall_time(cx, cy, q.wall_room)
+    with np.errstate(divide="ignore"):
+        ttc = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
+    mask = q.dead[:, None] & (ttc > tw) & (tw < np.inf)
+    if not np.count_nonzero(mask):
+        return rate
+    tw = np.where(mask, tw, 0.0)
+    vx, vy = k.ox, k.oy  # a body not shared with: the offset is its velocity
+    dwx = k.dx - (cx - vx) * tw
+    dwy = k.dy - (cy - vy) * tw
+    Rw = k.R + k.growth * tw
+    b2 = -(vx * dwx + vy * dwy)
+    cc2 = dwx * dwx + dwy * dwy - Rw * Rw
+    tau = np.where((cc2 <= 0) & (b2 > 0), 0.0,
+                   _entry_time(np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, k.growth))
+    end = tw + tau
+    later = np.where(end > 0, 1.0 / np.where(end > 0, end, 1.0), np.inf)
+    return np.where(mask, np.maximum(rate, later), rate)
 
 
 def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
