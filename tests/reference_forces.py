@@ -311,7 +311,7 @@ def _candidate_cost(c: Vec, q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec
                 share = 0.0
             g *= 1.0 - keep * (1.0 - share)  # keep: how far the partner keeps its course
         t = entry_time(d, w, radius + r_o + p["margin"], g)
-        if bounds is not None and not shares and not standing:  # it ends at the bounds
+        if bounds is not None and not plans and not standing:  # it ends at the bounds
             t = _dead_end(t, c, q, radius, bounds, d, w, v_o, radius + r_o + p["margin"], g)
         if p["goal_aware"] and standing and math.isfinite(t) and to_goal <= t * math.hypot(*c):
             t = math.inf

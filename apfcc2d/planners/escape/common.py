@@ -36,7 +36,7 @@ class Prediction:
     growth: np.ndarray  # the enlarged disc's growth rate (``margin_growth``, 0: parked)
     partner: np.ndarray  # a body that plans too (``reciprocal``): urgency at ``w_partner``,
     # whether shared with (scale 2) or pinned (``partner_room``)
-    dead: np.ndarray | None = None  # a moving body not shared with, in a world with bounds
+    dead: np.ndarray | None = None  # a moving body that does not plan, in a world with bounds
     wall_room: np.ndarray | None = None  # (p, 4) the agent's centre to its bounds less its
     # radius: (x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y (``dead_ends``)
 
@@ -193,7 +193,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                           np.hypot(e[:, 0], e[:, 1]), half,
                           0.5 * D * np.maximum(D - touch, 0.0), R, D2, g, partner,
-                          *dead_ends(inp, i, recip, standing))
+                          *dead_ends(inp, i, plans, standing))
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
@@ -206,20 +206,21 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
-                      R, D2, g, partner, *dead_ends(inp, i, recip, standing))
+                      R, D2, g, partner, *dead_ends(inp, i, plans, standing))
 
 
-def dead_ends(inp: PlannerInput, i: np.ndarray, recip: np.ndarray, standing: np.ndarray
+def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.ndarray
               ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """(dead, wall_room): the pairs whose candidates may end at the bounds (a moving body
-    not shared with: it comes on while the agent stands at a wall), and each pair's
-    agent's room to its bounds (``Prediction.wall_room``); (None, None) without bounds."""
+    that does not plan: it comes on while the agent stands at a wall; a partner, pinned
+    or not, avoids too), and each pair's agent's room to its bounds
+    (``Prediction.wall_room``); (None, None) without bounds."""
     if inp.bounds is None:
         return None, None
     (x0, y0), (x1, y1) = np.asarray(inp.bounds, float)
     r, x, y = inp.radius[i], inp.q[i, 0], inp.q[i, 1]
     room = np.stack([(x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y], axis=1)
-    return ~recip & ~standing, room
+    return ~plans & ~standing, room
 
 
 def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, D: np.ndarray, w0: np.ndarray,

@@ -634,7 +634,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15] = 1.0 / (cc if cc > 0 else 1.0)
         row[16] = wp if partner else 1.0
-        _wall_room(row, radius[a], q[a], bounds, walled and not recip and not standing)
+        _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
     return pf
 
 

@@ -100,11 +100,11 @@ def wall_time(cx: np.ndarray, cy: np.ndarray, room: np.ndarray) -> np.ndarray:
 def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
                   k: PairColumns) -> np.ndarray:
     """A candidate ends where it meets the bounds: if that comes before its collision
-    with a moving body (``Prediction.dead``), the agent stands at the wall from then on
-    and the body comes on, so the collision is at tw + the body's own entry time into
-    the disc grown meanwhile, if that is sooner. Fleeing a body into a corner looked
-    safe to the cone (its apex keeps going through the wall) and was how robots parked
-    in ``corner_goals``' corners were run over (24 seeds: 95 contacts, 42 with this)."""
+    with a moving body that does not plan (``Prediction.dead``), the agent stands at the
+    wall from then on and the body comes on, so the collision is at tw + the body's own
+    entry time into the disc grown meanwhile, if that is sooner. Fleeing a body into a
+    corner looked safe to the cone (its apex keeps going through the wall): so robots
+    parked in ``corner_goals``' corners were run over (docs/crowdnav.md)."""
     tw = wall_time(cx, cy, q.wall_room)
     with np.errstate(divide="ignore"):
         ttc = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
@@ -112,7 +112,7 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
     if not np.count_nonzero(mask):
         return rate
     tw = np.where(mask, tw, 0.0)
-    vx, vy = k.ox, k.oy  # a body not shared with: the offset is its velocity
+    vx, vy = k.ox, k.oy  # a body that does not plan: the offset is its velocity
     dwx = k.dx - (cx - vx) * tw
     dwy = k.dy - (cy - vy) * tw
     Rw = k.R + k.growth * tw
