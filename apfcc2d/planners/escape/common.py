@@ -215,7 +215,7 @@ def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.
     that does not plan: it comes on while the agent stands at a wall; a partner, pinned
     or not, avoids too), and each pair's agent's room to its bounds
     (``Prediction.wall_room``); (None, None) without bounds."""
-    if inp.bounds is None:
+    if inp.bounds is None or not np.isfinite(inp.bounds).any():  # none, or a torus
         return None, None
     (x0, y0), (x1, y1) = np.asarray(inp.bounds, float)
     r, x, y = inp.radius[i], inp.q[i, 0], inp.q[i, 1]

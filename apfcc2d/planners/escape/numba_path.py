@@ -277,8 +277,9 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
           pmax: bool, mx: np.ndarray) -> None:
     """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
     guard hits or-ed into hits; with pmax a partner's urgency goes to mx (their max) and
-    its row is 0. A pair outside its disc (nearly all) takes ``_pair``'s arithmetic as
-    selects, with no division, so the loop over candidates vectorises; what is constant
+    its row is 0. A pair outside its disc that is no dead end (``_dead_end``: nearly all)
+    takes ``_pair``'s arithmetic as selects, with no division, so the loop over
+    candidates vectorises; what is constant
     along a row (a standing body, a partner's half gap) picks the loop, so each computes
     only what its row uses."""
     guard = dt > 0

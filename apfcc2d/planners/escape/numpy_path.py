@@ -69,7 +69,8 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     """(pairs, K): 1 / the time at which each candidate (cx, cy) reaches the pair's
     enlarged disc, which grows by ``margin_growth`` per second for moving bodies
     (``margin_growth_partner`` for a partner that plans too) (0: never,
-    inf: inside and closing); and, if dt > 0, whether it touches the body within dt. The
+    inf: inside and closing), sooner where the candidate ends at the bounds
+    (``dead_end_rate``); and, if dt > 0, whether it touches the body within dt. The
     inverse needs no division and orders the same: ttc < h is rate > 1 / h. The per-pair
     terms come from ``Prediction.columns`` (a step's three calls share them); the
     temporaries live in ``scratch`` slots 0-4, the results are fresh."""
@@ -113,13 +114,14 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
         return rate
     tw = np.where(mask, tw, 0.0)
     vx, vy = k.ox, k.oy  # a body that does not plan: the offset is its velocity
-    dwx = k.dx - (cx - vx) * tw
-    dwy = k.dy - (cy - vy) * tw
-    Rw = k.R + k.growth * tw
-    b2 = -(vx * dwx + vy * dwy)
-    cc2 = dwx * dwx + dwy * dwy - Rw * Rw
-    tau = np.where((cc2 <= 0) & (b2 > 0), 0.0,
-                   _entry_time(np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, k.growth))
+    with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
+        dwx = k.dx - (cx - vx) * tw
+        dwy = k.dy - (cy - vy) * tw
+        Rw = k.R + k.growth * tw
+        b2 = -(vx * dwx + vy * dwy)
+        cc2 = dwx * dwx + dwy * dwy - Rw * Rw
+        tau = np.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
+            np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, k.growth))
     end = tw + tau
     later = np.where(end > 0, 1.0 / np.where(end > 0, end, 1.0), np.inf)
     return np.where(mask, np.maximum(rate, later), rate)

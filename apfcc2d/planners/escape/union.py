@@ -29,7 +29,9 @@ from every cone it is still the best candidate: the term only chooses between wa
 
 ttc(c) is the time until c carries the agent onto a body's enlarged disc, the body moving
 on at its current velocity (the velocity obstacle of van den Berg et al.; the sampled cost
-is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014).
+is that of RVO2's first version and of time-to-collision forces, Karamouzas et al. 2014);
+in a world with bounds c stops where it meets them, and a moving body that does not plan
+comes on (``numpy_path.dead_end_rate``: fleeing into a corner is no way out).
 The step guard checks a body's straight motion over dt; against a partner that plans too
 (``guard_reciprocal``), whose choice this step cannot be predicted, the agent keeps to its
 half of the surface gap instead, so two agents that both do cannot touch at any dt. The
@@ -40,9 +42,9 @@ When v_apf lies in no cone within the horizon it is its own best candidate and F
 away from everybody the planner is the APF. Braking is part of the set (slower speeds, and
 zero), so an agent slows, waits or backs off when no full-speed way out exists.
 
-Each choice is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No Python loop over
-agents or pairs: only over memory blocks of about ``block`` pairs. With numba installed the
-same choice runs as fused kernels (``numba_path.choose_numba``, bit for bit
+Each choice but the dead end is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARAMS``). No
+Python loop over agents or pairs: only over memory blocks of about ``block`` pairs. With
+numba installed the same choice runs as fused kernels (``numba_path.choose_numba``, bit for bit
 ``numpy_path.choose_numpy``) once the work pays for them (``fastpath.pays``: at least
 ``NUMBA_PAIRS`` pairs in a step).
 """
