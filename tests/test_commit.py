@@ -83,3 +83,35 @@ def test_commitment_charges_the_other_side_alone():
     assert c[0] == 0.0 and c[1] == 0.0 and (c[2:][~right] < 1e-12).all()
     assert left.any() and right.any()
     assert c[2:][right] == pytest.approx(0.5 * 0.5 * -cand[0, 2:, 1][right])
+
+
+def _ahead(turned: float, partner: bool) -> PlannerInput:
+    """An agent turned 20 degrees to one side, a body dead ahead walking toward it: a
+    partner that plans too, or a person that does not."""
+    a = turned * np.deg2rad(20.0)
+    return PlannerInput(q=np.zeros((1, 2)), v=0.8 * np.array([[np.cos(a), np.sin(a)]]),
+                        goal=np.array([[10.0, 0.0]]), radius=np.array([0.3]),
+                        max_speed=np.array([1.0]), body_q=np.array([[0.0, 0.0], [3.0, 0.0]]),
+                        body_v=np.array([[0.0, 0.0], [-0.5, 0.0]]), body_r=np.array([0.3, 0.3]),
+                        pair_i=np.array([0]), pair_j=np.array([1]), self_body=np.array([0]),
+                        dt=0.1, body_agent=np.array([True, partner]))
+
+
+@pytest.mark.parametrize("partner", [True, False])
+def test_commit_person_weighs_a_walker_that_does_not_plan_alone(partner):
+    """``commit_person`` replaces ``commit`` only where a person, who does not reciprocate,
+    threatens: turned left toward a person met head-on, at commit_person 0 the agent
+    chooses as without any commitment (the tie-break's right), whatever ``commit`` says;
+    toward a partner ``commit`` holds and commit_person changes nothing."""
+    info = get_planner("apfcc")
+    p = {k: v.default for k, v in info.params.items()} | {"partner_side": 0.0}
+    inp = _ahead(1.0, partner)
+
+    def cmd(**kw):
+        return info.fn(inp, {**p, **kw}).command[0]
+
+    free, held = cmd(commit=0.0, commit_person=0.0), cmd(commit=2.0, commit_person=2.0)
+    assert np.sign(free[1]) == -1.0 and np.sign(held[1]) == 1.0  # the term decides here
+    got = cmd(commit=2.0, commit_person=0.0)
+    assert np.array_equal(got, held if partner else free)
+    assert np.array_equal(cmd(commit=2.0, commit_person=None), held)

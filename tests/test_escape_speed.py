@@ -81,6 +81,8 @@ CASES += [("crowd", {"threat_only": False})]  # every agent scored, walls or not
 CASES += [("circle_16_jitter+noisy", {})]  # estimated velocities and their spreads
 CASES += [("navground_corridor", {}), ("navground_corridor", {"partner_side": 0.0})]  # pins
 CASES += [("crowdnav_circle", {"lane": 1.25, "w_lane": 2.0}), ("crowd", {"lane": 1.25})]
+CASES += [("crowdnav_circle", {"commit": 0.0, "commit_person": 3.0}),  # persons' commit
+          ("crowdnav_circle", {"lane": 1.25, "commit_person": 0.0})]
 
 
 def _pins(inp, v_apf, i, j, d, p) -> np.ndarray:

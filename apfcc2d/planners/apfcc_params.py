@@ -83,6 +83,16 @@ UNION_PARAMS: dict[str, Param] = {
                     "met head-on), the one it already turned to wins and it does not swap "
                     "sides every step; v_apf never pays, so away from every cone nothing "
                     "changes; 0: off"),
+    "commit_person": Param(
+        0.5, {"type": ["number", "null"], "minimum": 0},
+        "union: ``commit`` for an agent that a walking body that does not plan threatens "
+        "(v_apf enters its cone within the horizon, or touches it this step, or stands in "
+        "its path ahead with ``lane``): a person blind to the agent does not keep to a side "
+        "as a partner (``reciprocal``) does, so a side held against it stays right only as "
+        "long as its own course does, and the agent must be free to swap sooner; against "
+        "partners and bodies that stand (walls, shapes, parked bodies) the whole "
+        "``commit`` holds. With 2 for both, CrowdNav's noisy robot touched 11 of 500 "
+        "(7 at 0.5); null: ``commit`` for every body"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),

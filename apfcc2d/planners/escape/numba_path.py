@@ -47,7 +47,7 @@ from apfcc2d.planners.escape.common import (
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
-from apfcc2d.planners.escape.numpy_path import SIDE, goal_unit
+from apfcc2d.planners.escape.numpy_path import SIDE, commit_rates, goal_unit
 
 INF = np.inf
 # pairs in a step from which the parallel kernels beat the serial ones on 2 cores
@@ -158,8 +158,9 @@ def _cost(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: n
     """(cost, False) of candidate (x, y) for the agent of pair rows lo..up (own: its
     velocity and goal unit), as ``escape.candidate_costs`` scores it; (INF, True) if it
     fails the step guard. cfg: w_ttc, sum (1) or max (0), walls, goal_aware, dt (0: no
-    guard), lateral, commit, partners by max (``ttc_aggregate_partner``); ex: its cost
-    of the persons' paths ahead (``escape.lanes``, added to the base as numpy adds it)."""
+    guard), lateral, (unused: own[4] is the agent's ``commit_rates``), partners by max
+    (``ttc_aggregate_partner``); ex: its cost of the persons' paths ahead
+    (``escape.lanes``, added to the base as numpy adds it)."""
     aware, dt = cfg[3] > 0, cfg[4]
     pmax = cfg[1] > 0 and cfg[7] > 0
     if wb:
@@ -215,7 +216,7 @@ def _total(x: float, y: float, vx: float, vy: float, ux: float, uy: float, own: 
                 agg = max(agg, col[r])
     if pmax and m > 0:
         agg = agg + mx
-    return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], cfg[6])
+    return (_base(x, y, vx, vy, ux, uy, cfg[5], own[0], own[1], own[2], own[3], own[4])
             + ex + w * _merged(wu, agg, use_sum, walls))
 
 
@@ -231,9 +232,10 @@ def _merged(wu: float, agg: float, use_sum: bool, walls: bool) -> float:
 @nb.njit(cache=True)
 def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.ndarray,
                 st: np.ndarray, frac: np.ndarray, X: np.ndarray, Y: np.ndarray,
-                base: np.ndarray, lat: float, own: np.ndarray, commit: float) -> None:
+                base: np.ndarray, lat: float, own: np.ndarray) -> None:
     """All of one agent's candidates (``escape.candidates``'s, in its order) and their
-    deviations from v_apf with the commitment (``_base``; own: velocity, goal unit)."""
+    deviations from v_apf with the commitment (``_base``; own: velocity, goal unit,
+    commit)."""
     X[0], Y[0], X[1], Y[1] = vx, vy, 0.0, 0.0
     speeds = len(frac)
     for h in range(len(ct)):
@@ -243,7 +245,7 @@ def _candidates(vx: float, vy: float, ux: float, uy: float, ms: float, ct: np.nd
             X[2 + h * speeds + lv], Y[2 + h * speeds + lv] = hx * lev, hy * lev
     side = _side(own[0], own[1], own[2], own[3])
     for k in range(len(X)):
-        base[k] = _base_at(X[k], Y[k], vx, vy, ux, uy, lat, own[2], own[3], commit, side)
+        base[k] = _base_at(X[k], Y[k], vx, vy, ux, uy, lat, own[2], own[3], own[4], side)
 
 
 @nb.njit(cache=True)
@@ -419,7 +421,7 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
         lo, up = ptr[a], ptr[a + 1]
         wc, ec = c if w_all else 0, c if e_all else 0
         _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
-                    base, cfg[5], own[c], cfg[6])
+                    base, cfg[5], own[c])
         for k in range(K):  # the persons' paths ahead (0 without: the same bits)
             base[k] = base[k] + ex[ec, k]
         T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, u0, h0, wu[wc], wb[wc],
@@ -711,7 +713,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     dt = float(inp.dt) if guard else 0.0
     in_cone, threat, u0, h0 = threats(i, v_apf, pf, aware, dt)
     lanes = lane_pairs(inp, i, j, d, p)
-    hot = wall_hot(inp, v_apf, p, guard) | lane_hot(v_apf, lanes, n, p)
+    in_lane = lane_hot(v_apf, lanes, n, p)
+    hot = wall_hot(inp, v_apf, p, guard) | in_lane
     n_cones, n_inside, ptr = _counts(i, in_cone, threat, pf, hot, n)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if not hot.any():
@@ -729,7 +732,7 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
             wu, wb = wall_costs(sub, cand, p, guard)
         lh = hot_lanes(lanes, hot)
         ex = ex if lh is None else lane_costs(cand, lh, len(h), p)
-    unit, own, top = _hot_frames(inp, v_apf, h)
+    unit, own, top = _hot_frames(inp, v_apf, h, _commits(inp, i, j, pf, threat, p, in_lane))
     ct, st = rotations(heads)
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
                     float(p["lateral"]), float(p["commit"]),
@@ -741,15 +744,24 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
 
 
-def _hot_frames(inp: PlannerInput, v_apf: np.ndarray, h: np.ndarray
+def _commits(inp: PlannerInput, i: np.ndarray, j: np.ndarray, pf: np.ndarray,
+             threat: np.ndarray, p: Mapping[str, Any], in_lane: np.ndarray) -> np.ndarray:
+    """(n,) each agent's ``commit``, ``numpy_path.commit_rates``'s (a walker: neither a
+    partner nor parked, pf[:, 17])."""
+    walker = ~(body_plans(inp)[j] & bool(p["reciprocal"])) & (pf[:, 17] == 0)
+    rates = commit_rates(inp.n, i, walker, threat, p, in_lane)
+    return np.full(inp.n, float(p["commit"])) if rates is None else rates
+
+
+def _hot_frames(inp: PlannerInput, v_apf: np.ndarray, h: np.ndarray, commits: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The hot agents' ``directions`` unit, (v, ``goal_unit``) and top speed: one kernel
-    on float64 input (numpy's bits), numpy's own functions otherwise."""
+    """The hot agents' ``directions`` unit, (v, ``goal_unit``, ``commits``) and top
+    speed: one kernel on float64 input (numpy's bits), numpy's own functions otherwise."""
     fields = (v_apf, inp.v, inp.q, inp.goal, inp.max_speed)
     if all(x.dtype == np.float64 for x in fields):
-        return _frames(h, *(np.ascontiguousarray(x) for x in fields))
+        return _frames(h, *(np.ascontiguousarray(x) for x in fields), commits)
     sub = hot_input(inp, h)
-    own = np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub)]), float)
+    own = np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub), commits[h, None]]), float)
     return (directions(sub, v_apf[h], 1)[0], own,
             np.ascontiguousarray(sub.max_speed, float))
 
@@ -775,12 +787,13 @@ def _counts(i: np.ndarray, in_cone: np.ndarray, threat: np.ndarray, pf: np.ndarr
 
 @nb.njit(cache=True)
 def _frames(h: np.ndarray, vap: np.ndarray, v: np.ndarray, q: np.ndarray, goal: np.ndarray,
-            ms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            ms: np.ndarray, cm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per hot agent h[c]: ``common.directions``' unit u (v_apf's direction, the goal's
-    for an agent the field leaves at rest, +x for neither), its velocity and
-    ``numpy_path.goal_unit`` (own), its top speed; numpy's operations in its order."""
+    for an agent the field leaves at rest, +x for neither), its velocity,
+    ``numpy_path.goal_unit`` and commit cm (own), its top speed; numpy's operations in
+    its order."""
     nh = len(h)
-    unit, own, top = np.empty((nh, 2)), np.empty((nh, 4)), np.empty(nh)
+    unit, own, top = np.empty((nh, 2)), np.empty((nh, 5)), np.empty(nh)
     for c in range(nh):
         a = h[c]
         vx, vy = vap[a, 0], vap[a, 1]
@@ -791,6 +804,7 @@ def _frames(h: np.ndarray, vap: np.ndarray, v: np.ndarray, q: np.ndarray, goal: 
         dist = np.sqrt(ex * ex + ey * ey)
         dd = dist if dist > 0 else 1.0
         own[c, 0], own[c, 1], own[c, 2], own[c, 3] = v[a, 0], v[a, 1], ex / dd, ey / dd
+        own[c, 4] = cm[a]
         top[c] = ms[a]
     return unit, own, top
 

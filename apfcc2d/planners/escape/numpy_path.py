@@ -271,13 +271,14 @@ def goal_unit(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
 
 
 def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
-               p: Mapping[str, Any]) -> np.ndarray:
+               p: Mapping[str, Any], rate: np.ndarray | None = None) -> np.ndarray:
     """(n, K) ``commit`` * max(0, -(u x (c - v_apf)) sin(u, v)), v the agent's own
     velocity, u the direction of its goal (which, unlike v_apf's, repulsion does not
     turn): a candidate that lies further than v_apf toward the other side of u than v pays
     for how far, so of two near-equal ways out, left and right, the one on the side the
     agent already moves to wins and it does not swap sides every step; v_apf pays nothing,
-    so away from every cone it stays the best."""
+    so away from every cone it stays the best. ``rate``: (n, 1) each agent's own
+    ``commit`` (``commit_rates``), if they differ."""
     cx, cy = cand[..., 0], cand[..., 1]
     ux, uy = goal_unit(inp)
     vx, vy = inp.v[:, 0:1], inp.v[:, 1:2]
@@ -285,20 +286,36 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
     side = (vy * ux - vx * uy) / np.where(sp > 0, sp, 1.0)  # sin of v's angle from u
     side = np.where(np.abs(side) > SIDE, side, 0.0)  # along u: on no side yet
     ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]  # v_apf itself never pays
-    return float(p["commit"]) * np.maximum(0.0, -(ey * ux - ex * uy) * side)
+    k = float(p["commit"]) if rate is None else rate
+    return k * np.maximum(0.0, -(ey * ux - ex * uy) * side)
+
+
+def commit_rates(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
+                 p: Mapping[str, Any], lane: np.ndarray | None = None) -> np.ndarray | None:
+    """(n,) each agent's ``commit``: ``commit_person`` for one that a walking body that
+    does not plan threatens (pairs (i) ``threatened``'s threat and ``walker``: neither a
+    partner nor parked; ``lane``: the agents v_apf puts in a walking person's path ahead),
+    whose course, not a shared convention, decides which side stays free; ``commit`` for
+    the others. None: one value for all (``commit_person`` null or equal)."""
+    cp, c = p.get("commit_person"), float(p["commit"])
+    if cp is None or float(cp) == c:
+        return None
+    person = np.zeros(n, bool) if lane is None else lane.copy()
+    person[i[threat & walker]] = True
+    return np.where(person, float(cp), c)
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
                     p: Mapping[str, Any], guard: bool, unit: np.ndarray | None = None,
                     gaps: np.ndarray | None = None, lanes: Lanes | None = None,
-                    rates: list | None = None) -> np.ndarray:
+                    rates: list | None = None, commits: np.ndarray | None = None
+                    ) -> np.ndarray:
     """(n, K) cost of every candidate of the agents that have pairs in ``q`` (and in
     the persons' paths ahead ``lanes``, rows those agents'; ``unit``, ``gaps``:
     ``directions``' u and ``wall_gaps``' gaps of these agents, if known; ``rates``: as
-    ``pair_terms_numpy``)."""
-    cost = deviation(inp, cand, v_apf, p, unit)
-    if float(p["commit"]) != 0.0:
-        cost = cost + commitment(inp, cand, v_apf, p)
+    ``pair_terms_numpy``; ``commits``: these agents' ``commit_rates``, if they differ)."""
+    cost = with_commitment(inp, cand, v_apf, p, deviation(inp, cand, v_apf, p, unit),
+                           commits)
     if lanes is not None:
         cost = cost + lane_costs(cand, lanes, inp.n, p)
     walls = inp.bounds is not None and bool(p["walls"])
@@ -319,6 +336,20 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     if guard and len(q.i) and every.any():
         wall_bad = with_still_bodies(inp, cand, q, p, every, wall_bad)
     return np.where(guarded(bad, wall_bad, every), np.inf, cost)
+
+
+def with_commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
+                    p: Mapping[str, Any], dev: np.ndarray, commits: np.ndarray | None
+                    ) -> np.ndarray:
+    """The deviations ``dev`` with the ``commitment`` added (at each agent's own
+    ``commits``, if given), unless every agent's commit is 0 (nothing added)."""
+    if commits is None:
+        if float(p["commit"]) == 0.0:
+            return dev
+        return dev + commitment(inp, cand, v_apf, p)
+    if not np.count_nonzero(commits):
+        return dev
+    return dev + commitment(inp, cand, v_apf, p, commits[:, None])
 
 
 def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
@@ -389,11 +420,13 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     if gaps is None and inp.bounds is not None and p["walls"]:
         gaps = wall_gaps(inp)[0]
     lanes = lane_pairs(inp, i, j, d, p)
-    hot = wall_hot(inp, v_apf, p, guard, gaps) | lane_hot(v_apf, lanes, n, p)
-    act = np.zeros(0, bool)
+    in_lane = lane_hot(v_apf, lanes, n, p)
+    hot = wall_hot(inp, v_apf, p, guard, gaps) | in_lane
+    act, commits = np.zeros(0, bool), None
     if len(q.i):
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[q.i[threat]] = True
+        commits = commit_rates(n, q.i, ~q.partner & ~q.parked, threat, p, in_lane)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if np.count_nonzero(hot):
         h = hot.nonzero()[0]
@@ -403,7 +436,8 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         rates: list = []
         bh = best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
                                                   None if gaps is None else gaps[h],
-                                                  hot_lanes(lanes, hot), rates))
+                                                  hot_lanes(lanes, hot), rates,
+                                                  None if commits is None else commits[h]))
         v_star[h] = cand[np.arange(len(h)), bh]
         if len(q.i) and np.count_nonzero(bh):  # v_star moved (candidate 0 is v_apf's copy)
             act = _star_cones(v_star, q, qh, hot, bh, rates, act, p)

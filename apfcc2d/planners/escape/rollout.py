@@ -51,10 +51,12 @@ from apfcc2d.planners.escape.numpy_path import (
     _inside_rate,
     _starts,
     aggregate,
-    commitment,
+    commit_rates,
     deviation,
     first_best,
+    threatened,
     urgency,
+    with_commitment,
 )
 
 _STILL = 1e-9
@@ -254,6 +256,16 @@ def escape_time(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["backup_growth"]))
 
 
+def _commits(sub: PlannerInput, v_apf: np.ndarray, qh: Prediction, p: Mapping[str, Any],
+             guard: bool) -> np.ndarray | None:
+    """The steered agents' ``commit_rates``: as the union's, by the bodies whose cone
+    v_apf itself enters (or touches this step), held straight (None: one for all)."""
+    if not len(qh.i) or p.get("commit_person") in (None, p["commit"]):
+        return None
+    threat = threatened(sub, v_apf, qh, p, guard)[0]
+    return commit_rates(sub.n, qh.i, ~qh.partner & ~qh.parked, threat, p)
+
+
 def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
                  d: np.ndarray, p: Mapping[str, Any], guard: bool
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -275,9 +287,8 @@ def steer_choice(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     u_p, b_p = pair_costs(D, path, t, qh, p, inp.dt if guard else 0.0, len(h))
     urg, bad = urg + u_p, wall_bad | b_p
     hot = (urg[:, 0] > 0) | bad[:, 0] | (not p["threat_only"])
-    base = deviation(sub, cand, v_apf[h], p)
-    if float(p["commit"]) != 0.0:
-        base = base + commitment(sub, cand, v_apf[h], p)
+    base = with_commitment(sub, cand, v_apf[h], p, deviation(sub, cand, v_apf[h], p),
+                           _commits(sub, v_apf[h], qh, p, guard))
     reps = delta.shape[1] // cand.shape[1]
     cost = np.tile(base, (1, reps)) + float(p["w_ttc"]) * urg
     if p["backup"] is not None:
