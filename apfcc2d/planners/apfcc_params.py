@@ -91,8 +91,8 @@ UNION_PARAMS: dict[str, Param] = {
         "as a partner (``reciprocal``) does, so a side held against it stays right only as "
         "long as its own course does, and the agent must be free to swap sooner; against "
         "partners and bodies that stand (walls, shapes, parked bodies) the whole "
-        "``commit`` holds. With 2 for both, CrowdNav's noisy robot touched 11 of 500 "
-        "(7 at 0.5); null: ``commit`` for every body"),
+        "``commit`` holds (with 2 against people too, CrowdNav's noisy robot collided in 11 "
+        "of 500 cases, 7 with 0.5); null: ``commit`` for every body"),
     "ttc_aggregate": Param("sum", {"enum": ["min", "sum"]},
                            "union: a candidate's urgency summed over every cone it enters "
                            "(crowded directions cost more) or from its earliest cone alone"),
