@@ -362,18 +362,18 @@ def _closing_gate(q: Vec, v: Vec, q_o: Vec, v_o: Vec, plans: bool) -> float:
 
 
 def _commit_for(q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p, dt: float,
-                u: Vec):
+                u: Vec, bounds=None):
     """p with ``commit_person`` for ``commit`` if a walking body that does not plan (not a
-    partner, not parked) threatens v_apf: its cone within the horizon (an urgency), or a
-    touch this step (the guard)."""
+    partner, not parked) threatens v_apf: its cone within the horizon (an urgency, ended
+    at the bounds as ``_dead_end`` ends it), or a touch this step (the guard)."""
     cp = p.get("commit_person")
     if cp is None:
         return p
     walkers = [s for s in seen if not (s[3] and p["reciprocal"])
                and not (math.hypot(*s[1]) <= p["standing_speed"] and not s[3])]
     alone = {**p, "commit": 0.0, "walls": False, "w_ttc": 1.0}
-    urg, bad, _ = _candidate_cost(v_apf, q, v, goal, radius, v_apf, walkers, alone, None, dt,
-                                  u)
+    urg, bad, _ = _candidate_cost(v_apf, q, v, goal, radius, v_apf, walkers, alone, bounds,
+                                  dt, u)
     return {**p, "commit": cp} if (urg > 0 or bad) else p
 
 
@@ -406,7 +406,7 @@ def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, othe
          math.sin(a0 + 2 * math.pi * k / H) * max_speed * lv / L)
         for k in heading_steps(H) for lv in range(1, L + 1)]
     u = (math.cos(a0), math.sin(a0))
-    p = _commit_for(q, v, goal, radius, v_apf, seen, p, dt, u)
+    p = _commit_for(q, v, goal, radius, v_apf, seen, p, dt, u, bounds)
     scored = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt, u)
               for c in cands]
     # the guard excludes, unless it excludes all; then the walls' still, unless they do
