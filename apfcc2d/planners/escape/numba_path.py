@@ -279,11 +279,10 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
           pmax: bool, mx: np.ndarray) -> None:
     """Pair rows lo..up against candidates (cx, cy)[:kc]: urgencies into buf's rows, step-
     guard hits or-ed into hits; with pmax a partner's urgency goes to mx (their max) and
-    its row is 0. A pair outside its disc that is no dead end (``_dead_end``: nearly all)
-    takes ``_pair``'s arithmetic as selects, with no division, so the loop over
-    candidates vectorises; what is constant
-    along a row (a standing body, a partner's half gap) picks the loop, so each computes
-    only what its row uses."""
+    its row is 0. A pair outside its disc and no dead end (``_dead_end``; nearly all) takes
+    ``_pair``'s arithmetic as selects, with no division, so the loop over candidates
+    vectorises; what is constant along a row (a standing body, a partner's half gap)
+    picks the loop, so each computes only what its row uses."""
     guard = dt > 0
     for r in range(lo, up):
         row = buf[r - lo]
@@ -581,14 +580,13 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     """(p, 23) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
     D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
     half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1), parked (0/1), the agent's room to its bounds
-    (4, ``common.dead_ends``) and whether the pair may end at them (0/1); ms: the agents'
-    top speeds (for ``common.partner_course``); body_s: the bodies' velocity spreads
-    (``body_vspread``).
-    cfg: constant velocity, reciprocal, half gap, standing speed, horizon, standing
-    horizon, margin, margin growth, w_partner, margin growth of a partner, the fade,
-    ``partner_side``, ``partner_side_time``, ``partner_side_keep`` and ``partner_room``
-    (negative: off); body_q, bounds: for ``partner_room`` (infinite bounds: none)."""
+    (``w_partner`` for a partner, else 1), parked (0/1), ``common.dead_ends`` (4 + 1);
+    ms: the agents' top speeds (``common.partner_course``); body_s: the bodies' velocity
+    spreads (``body_vspread``). cfg: constant velocity, reciprocal, half gap, standing
+    speed, horizon, standing horizon, margin, margin growth, w_partner, margin growth of
+    a partner, the fade, ``partner_side``, ``partner_side_time``, ``partner_side_keep``,
+    ``partner_room`` (negative: off); body_q, bounds: for ``partner_room`` and the dead
+    ends (infinite bounds: none)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
