@@ -27,6 +27,8 @@ True
 
 from __future__ import annotations
 
+import glob
+import hashlib
 import importlib
 import importlib.machinery
 import importlib.util
@@ -35,6 +37,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import cache
 from typing import Any
 
 # s: about what importing numba and loading the cached kernels a run uses costs on the
@@ -297,6 +300,35 @@ def _quick_loads() -> None:
 
     load_overload.quick = True  # type: ignore[attr-defined]
     cache.load_overload = load_overload
+
+
+@cache
+def cached(module: str, name: str) -> bool:
+    """Whether numba's cache holds the kernel ``module.name`` compiled since its source
+    last changed, by a look at the cache's files (numba is not imported): its index file,
+    in the folder numba would use (``NUMBA_CACHE_DIR``'s, else the source's
+    ``__pycache__`` or the user's cache), newer than the source. A wrong answer is only
+    ever "no" (an index older than an unchanged source), which costs speed, not a compile:
+    a small world then keeps numpy rather than compiling for about ``COMPILE_S``."""
+    try:
+        spec = importlib.util.find_spec(module)
+        numba_in = importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):
+        return False
+    if not numba_in or spec is None or not spec.origin or not os.path.isfile(spec.origin):
+        return False
+    src = os.path.abspath(spec.origin)
+    folder = os.path.dirname(src)
+    sub = f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"
+    user = os.environ.get("NUMBA_CACHE_DIR", "")
+    home = os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache")
+    places = [os.path.join(user, sub)] if user else [
+        os.path.join(folder, "__pycache__"), os.path.join(home, "numba", sub)]
+    stem = os.path.splitext(os.path.basename(src))[0]
+    pattern = f"{stem}.{name}-*.py{sys.version_info[0]}{sys.version_info[1]}.nbi"
+    since = os.stat(src).st_mtime
+    return any(os.stat(f).st_mtime >= since
+               for place in places for f in glob.glob(os.path.join(place, pattern)))
 
 
 def kernel(module: str, name: str) -> Callable[..., Any] | None:

@@ -80,3 +80,25 @@ def test_robots_parked_in_corners_are_not_run_over(seed: int) -> None:
     w = load(ROOT / "worlds" / "corner_goals.json", {"seed": seed})
     s = run(w, None, video=False, trajectory=False, plots=False).metrics["summary"]
     assert (s["contacts"], s["arrived"]) == (0, 4)
+
+
+def test_dead_rows_alone_give_every_row_its_own_bits() -> None:
+    """``dead_end_rate`` works on the dead rows alone when other rows (partners) share
+    the block: each row's rates are those of the same row scored alone, and the dead
+    ends do move some of them (the test is not vacuous)."""
+    p, moved = params(), 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        inp = boxed_crowd(rng, 0.1)
+        i, j = inp.pair_i, inp.pair_j
+        d = inp.body_q[j] - inp.q[i]
+        q = predict(inp, i, j, d, p, np.zeros((inp.n, 2)))
+        assert q.dead.any() and not q.dead.all()  # obstacles and partners in one block
+        cx, cy = rng.uniform(-1.5, 1.5, (2, len(i), 16))
+        whole = collision_rate(cx, cy, q, p)[0]
+        for sel in (q.dead, ~q.dead):
+            alone = collision_rate(cx[sel], cy[sel], q.rows(sel), p)[0]
+            assert np.array_equal(whole[sel], alone), seed
+        q.dead = np.zeros_like(q.dead)
+        moved += int(np.count_nonzero(collision_rate(cx, cy, q, p)[0] != whole))
+    assert moved > 0

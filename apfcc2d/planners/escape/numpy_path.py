@@ -12,6 +12,7 @@ import numpy as np
 from apfcc2d.planners.contract import PlannerInput
 from apfcc2d.planners.escape.bounds import guarded, wall_costs, wall_gaps, wall_hot
 from apfcc2d.planners.escape.common import (
+    COLUMNS,
     TIE,
     Choice,
     PairColumns,
@@ -105,23 +106,42 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
     wall from then on and the body comes on, so the collision is at tw + the body's own
     entry time into the disc grown meanwhile, if that is sooner. Fleeing a body into a
     corner looked safe to the cone (its apex keeps going through the wall): so robots
-    parked in ``corner_goals``' corners were run over (docs/crowdnav.md)."""
-    tw = wall_time(cx, cy, q.wall_room)
+    parked in ``corner_goals``' corners were run over (docs/crowdnav.md). On the dead rows
+    alone where others are among them (map walls, standing bodies, partners): each
+    element's arithmetic is its own, so the same bits."""
+    dead = q.dead
+    if int(np.count_nonzero(dead)) == len(dead):
+        return _dead_rows(rate, cx, cy, q.wall_room, k.table)
+    s = dead.nonzero()[0]
+    out = rate.copy()
+    out[s] = _dead_rows(rate[s], cx[s], cy[s], q.wall_room[s], k.table[s])
+    return out
+
+
+#: the ``PairColumns`` a dead end reads (a body that does not plan: the offset is its velocity)
+_DEAD_COLUMNS = tuple(COLUMNS.index(c) for c in ("ox", "oy", "dx", "dy", "R", "growth"))
+
+
+def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarray,
+               table: np.ndarray) -> np.ndarray:
+    """``dead_end_rate`` on rows that are all dead (``table``: their ``PairColumns``
+    table, in ``COLUMNS``' order)."""
+    tw = wall_time(cx, cy, room)
     with np.errstate(divide="ignore"):
         ttc = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
-    mask = q.dead[:, None] & (ttc > tw) & (tw < np.inf)
+    mask = (ttc > tw) & (tw < np.inf)
     if not np.count_nonzero(mask):
         return rate
     tw = np.where(mask, tw, 0.0)
-    vx, vy = k.ox, k.oy  # a body that does not plan: the offset is its velocity
+    vx, vy, dx, dy, R, g = (table[:, c:c + 1] for c in _DEAD_COLUMNS)
     with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
-        dwx = k.dx - (cx - vx) * tw
-        dwy = k.dy - (cy - vy) * tw
-        Rw = k.R + k.growth * tw
+        dwx = dx - (cx - vx) * tw
+        dwy = dy - (cy - vy) * tw
+        Rw = R + g * tw
         b2 = -(vx * dwx + vy * dwy)
         cc2 = dwx * dwx + dwy * dwy - Rw * Rw
         tau = np.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
-            np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, k.growth))
+            np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
     end = tw + tau
     later = np.where(end > 0, 1.0 / np.where(end > 0, end, 1.0), np.inf)
     return np.where(mask, np.maximum(rate, later), rate)

@@ -46,7 +46,7 @@ Each choice but the dead end is a parameter of ``apfcc`` (see ``apfcc.APFCC_PARA
 Python loop over agents or pairs: only over memory blocks of about ``block`` pairs. With
 numba installed the same choice runs as fused kernels (``numba_path.choose_numba``, bit for bit
 ``numpy_path.choose_numpy``) once the work pays for them (``fastpath.pays``: at least
-``NUMBA_PAIRS`` pairs in a step).
+``NUMBA_PAIRS`` pairs in a step, or any once numba's cache holds them).
 """
 
 from __future__ import annotations
@@ -64,8 +64,13 @@ from apfcc2d.planners.escape.common import Choice, body_plans
 from apfcc2d.planners.escape.numpy_path import choose_numpy
 from apfcc2d.planners.escape.rollout import steer_choice
 
-# pairs in a step from which the kernels beat numpy (tools/bench_paid.py's kernel sweep)
+# pairs in a step from which the kernels may pay a compile (a cold numba cache: about
+# fastpath.COMPILE_S) as well as their load
 NUMBA_PAIRS = 64
+# the floor once numba's cache holds the fused kernel: the kernels beat numpy at every size
+# measured (12 pairs as at 240, docs/benchmarks.md), so only the load decides
+# (``fastpath.pays``): a long small world (``corner_goals``' 1200 steps) pays it back
+WARM_PAIRS = 1
 
 
 def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
@@ -77,17 +82,28 @@ def arrive_attraction(inp: PlannerInput, arrive: float) -> np.ndarray:
     return e * (s / np.maximum(dist, 1e-12))[:, None]
 
 
+_KERNELS = "apfcc2d.planners.escape.numba_path"
+
+
 @cache
 def _fused_kernel() -> Callable[..., Any] | None:
     """``numba_path.choose_numba`` where ``fastpath`` allows it: ``choose_numpy``'s
     choices, bit for bit, many times faster."""
-    return fastpath.kernel("apfcc2d.planners.escape.numba_path", "choose_numba")
+    return fastpath.kernel(_KERNELS, "choose_numba")
+
+
+def _floor() -> int:
+    """The union escape's floor for numba (``fastpath.pays``): ``WARM_PAIRS`` once numba's
+    cache holds its fused kernel, else ``NUMBA_PAIRS``: a small world never compiles."""
+    if not fastpath.numba_allowed() or not fastpath.cached(_KERNELS, "_choose_serial"):
+        return NUMBA_PAIRS
+    return WARM_PAIRS
 
 
 @cache
 def _ends_kernel() -> Callable[..., Any] | None:
     """``numba_path.cone_ends``: the cones for the video, numpy's bits in one pass."""
-    return fastpath.kernel("apfcc2d.planners.escape.numba_path", "cone_ends")
+    return fastpath.kernel(_KERNELS, "cone_ends")
 
 
 def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.ndarray,
@@ -101,12 +117,13 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         order = np.argsort(i, kind="stable")
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
-    fused = _fused_kernel() if fastpath.pays(len(i), NUMBA_PAIRS) else None
+    floor = _floor()
+    fused = _fused_kernel() if fastpath.pays(len(i), floor) else None
     args = (inp, v_apf, i, j, d, p, guard)
     if fused is not None:  # one layout for the kernels (the dense pairs are views): one
         i, j = np.ascontiguousarray(i), np.ascontiguousarray(j)  # load each, not two
         c = fused(inp, v_apf, i, j, d, p, guard)
-    elif len(i) >= NUMBA_PAIRS and fastpath.numba_allowed():
+    elif len(i) >= floor and fastpath.numba_allowed():
         c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
         c = choose_numpy(*args, gaps)
