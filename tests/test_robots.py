@@ -249,26 +249,38 @@ def test_perceived_bodies_are_grown_by_what_the_robot_does_not_know():
 
 # -- tracks: memory, Kalman, latency compensation, reciprocity ---------------------------------
 
-def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped():
-    """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity for
-    TRACK_MEMORY seconds, with a spread that grows; then forgotten."""
-    from apfcc2d.sim.sensors.perception import TRACK_MEMORY
+@pytest.mark.parametrize("agents, speed, kept", [(1, 0.5, "BODY_MEMORY"),
+                                                 (2, 0.5, "TRACK_MEMORY"),
+                                                 (1, 0.1, "TRACK_MEMORY")])
+def test_a_body_out_of_sight_is_remembered_on_its_track_then_dropped(agents: int,
+                                                                     speed: float,
+                                                                     kept: str) -> None:
+    """Seen ahead, then behind the agent (outside its fov): coasted at its last velocity,
+    with a spread that grows; then forgotten. A walking body that does not plan is kept
+    BODY_MEMORY seconds (a person following a robot that cannot see behind it: CrowdNav's
+    10 humans under the noisy preset were touched in 10 of 100 cases, 6 with it); another
+    agent, which changes course as it avoids, and a body slower than SEE_SPEED, which may
+    turn any way, TRACK_MEMORY seconds."""
+    from apfcc2d.sim.sensors import perception
 
-    p = _perception(fov=90.0)
-    v = np.array([[0.0, 0.0], [0.5, 0.0], [0, 0], [0, 0]])
+    base = {"range": None, "fov": 90.0, "occlusion": False, "position_noise": 0.0,
+            "velocity": "true", "latency": 0.0}
+    p = Perception([base] * agents, 0.1, 0, np.full(4, 0.5))
+    v = np.array([[0.0, 0.0], [speed, 0.0], [0, 0], [0, 0]])
     got = []
-    for k in range(60):
+    for k in range(100):
         heading = np.zeros(4) if k < 5 else np.full(4, np.pi)  # turns its back at step 5
-        pos = np.array([[0.0, 0.0], [3.0 + 0.05 * k, 0.0], [0, 0], [0, 0]])
+        pos = np.array([[0.0, 0.0], [3.0 + speed * 0.1 * k, 0.0], [0, 0], [0, 9.0]])
         got.append(p.perceive(pos, v, heading, np.zeros(1, np.intp), np.array([1])))
     assert all(g.seen[0] and g.age[0] == 0 for g in got[:5])
-    memory = int(round(TRACK_MEMORY / 0.1))
+    memory = int(round(getattr(perception, kept) / 0.1))
     coasted = got[5:5 + memory]
     assert all(g.seen[0] for g in coasted)
-    want = [3.0 + 0.05 * k for k in range(5, 5 + memory)]
+    want = [3.0 + speed * 0.1 * k for k in range(5, 5 + memory)]
     assert [g.q[0, 0] for g in coasted] == pytest.approx(want)
     assert np.all(np.diff([g.spread[0] for g in coasted]) > 0)
     assert not any(g.seen[0] for g in got[5 + memory:])
+    assert perception.BODY_MEMORY > perception.TRACK_MEMORY
 
 
 def test_latency_is_compensated_along_the_perceived_velocity():

@@ -25,7 +25,14 @@ body j) that the neighbour search found:
   others the sighting and the true velocity (of capture time);
 - memory: a body out of sight (behind the agent, hidden, beyond range) whose track is at
   most TRACK_MEMORY old is still perceived, coasted on at its last velocity, its spread
-  growing as the filter predicts: a robot that turns away from a body still avoids it;
+  growing as the filter predicts: a robot that turns away from a body still avoids it. A
+  walking body that does not plan (a person, an obstacle: faster than SEE_SPEED and than
+  two sigma of its velocity) is kept BODY_MEMORY: it keeps its course, and a person
+  following a robot whose field of view leaves its back blind ran into it when the robot
+  braked or turned once the track was gone (CrowdNav's 10 humans under ``--sensing
+  noisy``: 10 of 100 cases touched, 6 with it). Another agent changes course as it avoids
+  (kept longer, its stale track cost ``circle_32`` clean runs) and a standing body may
+  turn any way, so theirs is TRACK_MEMORY;
 - latency compensation: the picture is carried forward by the latency along each body's
   perceived velocity, as a robot's tracker does before it plans.
 
@@ -54,7 +61,8 @@ from apfcc2d.sim.sensors.lidar import Walls
 from apfcc2d.sim.sensors.tracks import Tracks
 from apfcc2d.world.robot import effective_sensing
 
-TRACK_MEMORY = 2.0  # s
+TRACK_MEMORY = 2.0  # s: how long a track out of sight is kept
+BODY_MEMORY = 4.0  # s: the same for a walking body that does not plan
 NOISE_STREAM = 14
 SCAN_SPEED = 0.05  # m/s: a holonomic agent slower than this stands, and scans
 SEE_SPEED = 0.2  # m/s: a body slower than this may be looking any way
@@ -100,6 +108,7 @@ class Perception:
         self.view = np.zeros(n)  # where each agent's sensor points this step
         self.steered = np.zeros(n, bool) if steered is None else steered
         self.memory = int(round(TRACK_MEMORY / dt))
+        self.body_memory = int(round(BODY_MEMORY / dt))
         self.torus = None  # periodic worlds: ``planners.torus.Torus``, positions unrolled
 
     def _look(self, heading: np.ndarray, vel: np.ndarray) -> np.ndarray:
@@ -180,12 +189,19 @@ class Perception:
             z = z + self.sigma[si][:, None] * self.rng.standard_normal(z.shape)
         m = pos.shape[0]
         x, v, P = self.tracks.update(si.astype(np.int64) * m + sj, z, self.sigma[si],
-                                     self.k, self.memory, rv[slot[seen], sj],
+                                     self.k, self._memory(m), rv[slot[seen], sj],
                                      ~self.estimated[si])
         known, q, vq, spread, age, vspread = self._coast(pi, pj, seen, x, v, P, m)
         q = q + vq * (self.lag[pi[known]] * self.dt)[:, None]  # latency compensation
         self.k += 1
         return Perceived(known, q, vq, spread, age, vspread)
+
+    def _memory(self, m: int) -> np.ndarray:
+        """Per kept track, the steps it is kept unseen: ``TRACK_MEMORY``'s for an agent,
+        ``BODY_MEMORY``'s for a body that does not plan (keys agent * m + body)."""
+        t = self.tracks
+        return np.where((t.keys % m >= self.n) & _moving(t.v, t.P), self.body_memory,
+                        self.memory)
 
     @staticmethod
     def _occluded(pi: np.ndarray, bearing: np.ndarray, D: np.ndarray, r: np.ndarray,
@@ -219,7 +235,9 @@ class Perception:
         at, found = self.tracks.find(pi.astype(np.int64) * m + pj)
         age = np.where(found, (self.k - self.tracks.last[at]) * self.dt if found.any() else 0.0,
                        0.0)
-        coast = ~seen & found & (age <= TRACK_MEMORY)
+        t = self.tracks
+        mover = (pj >= self.n) & found & (_moving(t.v[at], t.P[at]) if len(t.keys) else False)
+        coast = ~seen & found & (age <= np.where(mover, BODY_MEMORY, TRACK_MEMORY))
         q, vq = np.zeros((len(pi), 2)), np.zeros((len(pi), 2))
         pxx, pvv = np.zeros(len(pi)), np.zeros(len(pi))
         q[seen], vq[seen], pxx[seen], pvv[seen] = x, v, P[:, 0], P[:, 2]
@@ -229,6 +247,14 @@ class Perception:
         known = seen | coast
         return (known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known],
                 np.sqrt(pvv[known]))
+
+
+def _moving(v: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Per track: whether it walks (faster than ``SEE_SPEED`` and than two standard
+    deviations of its velocity, ``P[:, 2]`` its variance): a standing body's noisy
+    sightings give it a small velocity that is not one."""
+    speed = np.hypot(v[:, 0], v[:, 1])
+    return (speed > SEE_SPEED) & (speed * speed > 4.0 * P[:, 2])
 
 
 def walled(pi: np.ndarray, me: np.ndarray, it: np.ndarray, w: Walls, active: np.ndarray
