@@ -49,9 +49,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from apfcc2d.planners.capsules import segment_distance
+from apfcc2d.planners.torus import Torus
 from apfcc2d.sim.kinematics import wrap
 from apfcc2d.sim.sensors.lidar import Walls
-from apfcc2d.sim.sensors.tracks import Tracks
+from apfcc2d.sim.sensors.tracks import Bounce, Tracks
 from apfcc2d.world.robot import effective_sensing
 
 TRACK_MEMORY = 2.0  # s
@@ -77,7 +78,8 @@ class Perception:
     """One run's sensors: per-agent settings, the ring buffer of past states, the tracks."""
 
     def __init__(self, cfg: list[dict | None], dt: float, seed: int, body_r: np.ndarray,
-                 ring_size: int | None = None, steered: np.ndarray | None = None) -> None:
+                 ring_size: int | None = None, steered: np.ndarray | None = None,
+                 bounds: np.ndarray | None = None) -> None:
         n = len(cfg)
         exact = {"range": None, "fov": 360.0, "occlusion": False, "position_noise": 0.0,
                  "velocity": "true", "latency": 0.0, "scan_rate": 0.0}
@@ -94,7 +96,9 @@ class Perception:
         self.rng = np.random.default_rng([seed, NOISE_STREAM])
         self.k = 0
         self._ring: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.tracks = Tracks(dt)
+        #: (2, 2) the walls, min and max rows (inf: none); tracks bounce off them
+        self.walls = None if bounds is None else Bounce(bounds[0], bounds[1], body_r)
+        self.tracks = Tracks(dt, self.walls)
         self.scan = np.zeros(n)
         self.scan_rate = np.array([b.get("scan_rate", 0.0) for b in c], float)
         self.view = np.zeros(n)  # where each agent's sensor points this step
@@ -143,7 +147,8 @@ class Perception:
         cfg = [effective_sensing(world.sensing, a.sensing) for a in world.agents]
         if all(b is None for b in cfg):
             return None
-        return cls(cfg, world.dt, world.seed, body_r, steered=steered)
+        return cls(cfg, world.dt, world.seed, body_r, steered=steered,
+                   bounds=walls_of(world.bounds, Torus.of(world.periodic)))
 
     def _remember(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray) -> None:
         if self._ring is None:
@@ -184,6 +189,8 @@ class Perception:
                                      ~self.estimated[si])
         known, q, vq, spread, age, vspread = self._coast(pi, pj, seen, x, v, P, m)
         q = q + vq * (self.lag[pi[known]] * self.dt)[:, None]  # latency compensation
+        if self.walls is not None and len(q):  # not on through a wall meanwhile
+            q, vq = self.walls.fold(q, vq, pi[known].astype(np.int64) * m + pj[known])
         self.k += 1
         return Perceived(known, q, vq, spread, age, vspread)
 
@@ -229,6 +236,17 @@ class Perception:
         known = seen | coast
         return (known, q[known], vq[known], np.sqrt(pxx[known]), np.where(seen, 0.0, age)[known],
                 np.sqrt(pvv[known]))
+
+
+def walls_of(bounds, torus: Torus | None) -> np.ndarray | None:
+    """(2, 2) the world's bounds as walls (rows min, max), inf on a periodic axis (no wall
+    across a seam); None without bounds."""
+    if bounds is None:
+        return None
+    b = np.array(bounds, float)
+    if torus is not None:
+        b = np.where(torus.axes, np.array([[-np.inf], [np.inf]]), b)
+    return b
 
 
 def walled(pi: np.ndarray, me: np.ndarray, it: np.ndarray, w: Walls, active: np.ndarray

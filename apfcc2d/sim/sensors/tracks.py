@@ -34,8 +34,9 @@ class Tracks:
     """Kalman tracks keyed by int64 (agent * m + body), kept sorted by key; sightings come
     at whole steps of ``dt``."""
 
-    def __init__(self, dt: float) -> None:
+    def __init__(self, dt: float, walls: Bounce | None = None) -> None:
         self.dt = dt
+        self.walls = walls  # the bounds bodies bounce off (None: none)
         self.keys = np.zeros(0, np.int64)
         self.x = np.zeros((0, 2))
         self.v = np.zeros((0, 2))
@@ -52,8 +53,10 @@ class Tracks:
     def predicted(self, at: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, ...]:
         """Tracks ``at`` carried ``gap`` seconds on: (x, v, P)."""
         g = gap[:, None]
-        x = self.x[at] + self.v[at] * g
-        return x, self.v[at].copy(), predict_cov(self.P[at], gap, self.dt)
+        x, v = self.x[at] + self.v[at] * g, self.v[at].copy()
+        if self.walls is not None and len(at):
+            x, v = self.walls.fold(x, v, self.keys[at])
+        return x, v, predict_cov(self.P[at], gap, self.dt)
 
     def update(self, key: np.ndarray, z: np.ndarray, sigma: np.ndarray, k: int,
                memory_steps: int | None = None, v_true: np.ndarray | None = None,
@@ -85,6 +88,33 @@ class Tracks:
         inv = np.empty_like(order)
         inv[order] = np.arange(len(order))
         return x[inv], v[inv], P[inv]
+
+
+class Bounce:
+    """The bounds as a tracker knows them: a body cannot go on through a wall. A track
+    carried on (to a sighting, over a gap unseen, over the latency) past where its disc
+    meets a bound is reflected there, its velocity across the wall reversed, as a body
+    that bounces does; the constant-velocity prediction would put it beyond the wall,
+    moving on away from the agents in front of it, and the filter took several sightings
+    to turn (the obstacles bouncing in ``corner_goals`` came back onto robots parked at
+    the walls while still perceived as moving away). The reflection keeps the covariance
+    (x -> 2 b - x, v -> -v flips both signs). Periodic axes have no walls (inf)."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, body_r: np.ndarray) -> None:
+        self.lo, self.hi, self.body_r = lo, hi, body_r
+
+    def fold(self, x: np.ndarray, v: np.ndarray, key: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """(x, v) reflected off the bounds where x lies beyond them moving on into them
+        (once per axis; key: the tracks' keys, agent * m + body, for the body's radius)."""
+        r = self.body_r[key % len(self.body_r)][:, None]
+        lo, hi = self.lo + r, self.hi - r
+        low, high = (x < lo) & (v < 0), (x > hi) & (v > 0)
+        out = low | high
+        if not np.count_nonzero(out):
+            return x, v
+        x = np.where(low, 2 * lo - x, np.where(high, 2 * hi - x, x))
+        return x, np.where(out, -v, v)
 
 
 def predict_cov(P: np.ndarray, gap: np.ndarray, dt: float) -> np.ndarray:
