@@ -187,7 +187,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
     scale = np.where(recip, 2.0, 1.0)
     D2 = d[:, 0] ** 2 + d[:, 1] ** 2
-    g = growth(parked, scale, p)
+    g = spread_growth(growth(parked, scale, p), inp, j, recip | parked, p)
     if not partners:  # vb + 0.0 is vb bit for bit (a -0.0 becomes 0.0 alike)
         offset = vb + 0.0
         return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
@@ -293,6 +293,19 @@ def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.nd
     if float(gp) == float(p["margin_growth"]):  # one rate: the inner choice is moot
         return np.where(parked, 0.0, float(gp))
     return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
+
+
+def spread_growth(g: np.ndarray, inp: PlannerInput, j: np.ndarray, skip: np.ndarray,
+                  p: Mapping[str, Any]) -> np.ndarray:
+    """The growth rates g with ``spread_growth`` standard deviations of each body's
+    estimated velocity added (at most ``spread_growth_max``), but for the pairs ``skip``
+    (partners, which avoid too, and parked bodies): the cones extrapolate the estimate,
+    and the body may move as far off it as its spread says. g itself without spreads."""
+    k = float(p["spread_growth"])
+    if inp.body_vspread is None or k == 0.0:
+        return g
+    add = k * np.minimum(inp.body_vspread[j], float(p["spread_growth_max"]))
+    return np.where(skip, g, g + add)
 
 
 def growth_share(d: np.ndarray, w0: np.ndarray, D2: np.ndarray, R: np.ndarray,

@@ -585,8 +585,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     spreads (``body_vspread``). cfg: constant velocity, reciprocal, half gap, standing
     speed, horizon, standing horizon, margin, margin growth, w_partner, margin growth of
     a partner, the fade, ``partner_side``, ``partner_side_time``, ``partner_side_keep``,
-    ``partner_room`` (negative: off); body_q, bounds: for ``partner_room`` and the dead
-    ends (infinite bounds: none)."""
+    ``partner_room`` (negative: off), ``spread_growth`` and ``spread_growth_max``; body_q,
+    bounds: for ``partner_room`` and the dead ends (infinite bounds: none)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
@@ -620,6 +620,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
         row[8] = touch ** 2
         row[9] = 0.0 if parked else (gp if recip else growth)
+        if not (recip or parked) and cfg[15] != 0.0:  # ``common.spread_growth``
+            row[9] = row[9] + cfg[15] * min(body_s[b], cfg[16])
         hh = hs if parked else h
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
@@ -716,7 +718,8 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     float(p["partner_side"]), float(p["partner_side_time"]),
                     bool(p["partner_side_keep"]),
                     -1.0 if inp.bounds is None or p["partner_room"] is None
-                    else float(p["partner_room"])],
+                    else float(p["partner_room"]), float(p["spread_growth"]),
+                    float(p["spread_growth_max"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
