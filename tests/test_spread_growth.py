@@ -16,10 +16,9 @@ from tests.test_step_guard import boxed_crowd
 
 
 def params(**kw) -> dict:
-    """apfcc's defaults with ``spread_growth`` on (1 sigma per second, at most 0.5 m/s)."""
+    """apfcc's defaults (``spread_growth`` 1 sigma per second), at most 0.5 m/s."""
     info = get_planner("apfcc")
-    on = {"spread_growth": 1.0, "spread_growth_max": 0.5}
-    return {**{k: v.default for k, v in info.params.items()}, **on, **kw}
+    return {**{k: v.default for k, v in info.params.items()}, "spread_growth_max": 0.5, **kw}
 
 
 def passing(vspread: np.ndarray | None) -> PlannerInput:
@@ -70,7 +69,6 @@ def test_both_paths_give_the_same_bits_with_spreads(monkeypatch):
     if importlib.util.find_spec("numba") is None:
         pytest.skip("numba is not installed (the [fast] extra)")
     info, p = get_planner("apfcc"), params()
-    assert get_planner("apfcc").params["spread_growth"].default == 0.0  # opt-in
     moved = 0
     for seed in range(200):
         rng = np.random.default_rng(seed)

@@ -110,14 +110,14 @@ UNION_PARAMS: dict[str, Param] = {
     "margin_growth": Param(0.1, _NONNEG, "union: m/s by which a moving body's enlarged disc "
                            "grows per second of look-ahead (it may change its velocity)"),
     "spread_growth": Param(
-        0.0, _NONNEG,
+        1.0, _NONNEG,
         "union, under sensing with estimated velocities: a moving body that does not plan "
         "(an obstacle, a person, an agent that cannot see this one; not a partner, not a "
         "parked body) grows its disc by this many standard deviations of its estimated "
         "velocity (``body_vspread``) per second of look-ahead, on top of ``margin_growth``: "
         "the cones extrapolate an estimate, and the body may move as far off it as its "
-        "spread says. 0 (off): opt-in, since it makes robots slower and one noisy social "
-        "world time out (docs/crowdnav.md); exact sensing has no spread"),
+        "spread says (CrowdNav's noisy robot: 7 collisions of 500 became 1, "
+        "docs/crowdnav.md). 0: off; exact sensing has no spread"),
     "spread_growth_max": Param(
         0.25, _NONNEG,
         "union: the most (m/s) that ``spread_growth`` adds: a track seen once or twice has "
