@@ -81,34 +81,11 @@ def test_lane_turns_the_robot_out_of_a_walkers_path() -> None:
     planner = get_planner("apfcc").fn
     inp = crossing()
     inp.body_q = np.array([[0.0, 0.0], [2.0, -3.5]])
-    p = params(lane=1.25, w_lane=0.75)  # the default 0.25 only decides between ways out
     off = planner(inp, params(lane=None))
-    on = planner(inp, p)
+    on = planner(inp, params(lane=1.25))
     assert np.allclose(off.command[0] / np.hypot(*off.command[0]), [1.0, 0.0], atol=1e-6)
-    lanes = lanes_of(inp, p)
+    lanes = lanes_of(inp, params(lane=1.25))
+    p = params(lane=1.25)
     before = lane_costs(off.command[None], lanes, 1, p)[0, 0]
     after = lane_costs(on.command[None], lanes, 1, p)[0, 0]
     assert before > 0.0 and after < before
-
-
-def test_lane_is_on_by_default_for_people_only() -> None:
-    """The default planner pays for a walker's path ahead (``lane`` 1.25 s at ``w_lane``
-    0.25, round 19): of two ways round a person walking across its course, it takes the one
-    behind the person, where without the lane it turns ahead of it, the way the person
-    walks; a partner (another agent that plans) has no lane, so against it the default
-    command is bit for bit the one with ``lane`` off."""
-    planner = get_planner("apfcc").fn
-    p = params()
-    assert p["lane"] == 1.25 and p["w_lane"] == 0.25
-    inp = crossing()
-    inp.body_q = np.array([[0.0, 0.0], [1.5, -1.75]])  # walking up at 1 m/s, close
-    on, off = planner(inp, p), planner(inp, params(lane=None))
-    lanes = lanes_of(inp, p)
-    assert off.n_cones[0] == 1 and off.command[0, 1] > 0.5  # ahead of it, up with it
-    assert lane_costs(off.command[None], lanes, 1, p)[0, 0] > 0.1
-    assert on.command[0, 1] < -0.5  # behind it: out of its path ahead
-    assert lane_costs(on.command[None], lanes, 1, p)[0, 0] == 0.0
-    partner = crossing(plans=True)
-    partner.body_q = inp.body_q
-    assert np.array_equal(planner(partner, p).command,
-                          planner(partner, params(lane=None)).command)

@@ -224,17 +224,15 @@ UNION_PARAMS: dict[str, Param] = {
                         "union: discs along each person's path ahead (``lead``)"),
     "lead_radius": Param(0.3, _POS, "union: radius (m) of the ``lead`` discs (CrowdNav++'s "
                          "0.3 m intrusion radius)"),
-    "lane": Param(1.25, {"type": ["number", "null"], "exclusiveMinimum": 0},
+    "lane": Param(None, {"type": ["number", "null"], "exclusiveMinimum": 0},
                   "union: seconds of a walking person's path ahead (from it to q + v lane) "
                   "that a candidate pays for standing in (``escape.lanes``): CrowdNav++'s "
-                  "intrusion zone looks 1.25 s ahead; only bodies that do not plan and walk "
-                  "(people), never partners, so worlds without people do not change; null: off"),
-    "w_lane": Param(0.25, _NONNEG, "union, with ``lane``: the cost (m/s, the deviation's "
+                  "intrusion zone looks 1.25 s ahead, e.g. 1.25; only bodies that do not plan and "
+                  "walk (people), never partners; null (the default): off"),
+    "w_lane": Param(0.75, _NONNEG, "union, with ``lane``: the cost (m/s, the deviation's "
                     "scale) per second that a candidate keeps the agent in one person's path "
                     "ahead within ``lane_horizon``: a bounded cost, so it chooses between "
-                    "ways out and forbids none; more keeps out of more paths but waits longer "
-                    "where people converge (CrowdNav's five humans: 10.22 s at 0.25, 10.50 s "
-                    "at 0.5, 10.90 s at 0.75 with margin_growth 0.05)"),
+                    "ways out and forbids none"),
     "lane_horizon": Param(2.0, _POS, "union, with ``lane``: seconds over which a candidate's "
                           "time in the persons' paths ahead is counted"),
     "lane_radius": Param(0.3, _NONNEG, "union, with ``lane``: added to the agent's radius, "
