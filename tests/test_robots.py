@@ -405,3 +405,21 @@ def test_a_standing_holonomic_agent_scans_and_sees_what_is_behind_it():
     assert first and first[0] * 0.1 <= np.pi / 1.5 + 0.1
     assert seen_steps(0.0, (0.0, 0.0)) == []
     assert seen_steps(1.5, (1.0, 0.0)) == []
+
+
+@pytest.mark.parametrize("velocity", ["true", "estimated"])
+def test_only_an_estimated_velocity_has_a_spread(velocity: str) -> None:
+    """A body coasted out of sight: an agent told the velocities reports no velocity spread
+    (``spread_growth`` would grow the disc of a velocity it knows: CrowdNav++'s robot,
+    told velocities within its 5 m range, touched in 3 of its 250 test cases against 1);
+    an agent that estimates them reports the filter's."""
+    base = {"range": None, "fov": 90.0, "occlusion": False, "position_noise": 0.05,
+            "velocity": velocity, "latency": 0.0}
+    p = Perception([base], 0.1, 0, np.full(4, 0.5))
+    v = np.array([[0.0, 0.0], [0.5, 0.0], [0, 0], [0, 0]])
+    for k in range(10):
+        heading = np.zeros(4) if k < 5 else np.full(4, np.pi)  # turns its back at step 5
+        pos = np.array([[0.0, 0.0], [3.0 + 0.05 * k, 0.0], [0, 0], [0, 9.0]])
+        got = p.perceive(pos, v, heading, np.zeros(1, np.intp), np.array([1]))
+    assert got.seen[0] and got.age[0] > 0  # coasted
+    assert (got.vspread[0] > 0) == (velocity == "estimated")

@@ -201,6 +201,10 @@ class Perception:
         if self.walls is not None and len(q):  # not on through a wall meanwhile
             q, vq = self.walls.fold(q, vq, pi[known].astype(np.int64) * m + pj[known])
         self.k += 1
+        # the velocity's spread is what an estimate leaves in doubt: an agent told the
+        # velocities has none (a track it coasts keeps the velocity it was told), so
+        # ``spread_growth`` and ``partner_side_keep`` see exact velocities there
+        vspread = np.where(self.estimated[pi[known]], vspread, 0.0)
         return Perceived(known, q, vq, spread, age, vspread)
 
     def _memory(self, m: int) -> np.ndarray:
