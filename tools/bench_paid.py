@@ -111,6 +111,12 @@ def modules(path: Path, e: dict[str, str]) -> set[str]:
     return set(re.findall(r"import time:\s+\d+ \|\s+\d+ \|\s*(\S+)", log))
 
 
+def loads_numba(names: set[str]) -> bool:
+    """Whether a run imported numba: any of its modules (``-X importtime`` need not list
+    the package's own line, as when ``fastpath`` imports it partway through a step)."""
+    return any(n == "numba" or n.startswith("numba.") for n in names)
+
+
 def paired(a: list[float], b: list[float]) -> float:
     """The median over rounds of a's run over b's run."""
     return statistics.median(x / y for x, y in zip(a, b, strict=True))
@@ -139,7 +145,7 @@ def measure_world(name: str, agents: int, repeat: int, busy: bool) -> dict:
     if busy:
         runs |= run_rounds(path, {k: env(**v) for k, v in BUSY.items()}, repeat, busy=True)
     fast = modules(path, env())
-    r = {"world": name, "agents": agents, "numba": "numba" in fast, "runs": runs,
+    r = {"world": name, "agents": agents, "numba": loads_numba(fast), "runs": runs,
          "same_modules": fast == modules(path, env(APFCC2D_NUMBA="0"))}
     r |= {k: statistics.median(v) for k, v in runs.items()}
     r["ratio"] = paired(runs["fast"], runs["numpy"])
