@@ -577,16 +577,14 @@ def _course(sp: float, top: float) -> float:
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
            body_q, bounds) -> np.ndarray:
-    """(p, 23) per-pair columns, ``escape.predict`` per pair: scale, offset x y, d x y, R,
-    D2, cc = D2 - R^2, touch^2, growth, 1/horizon (at most the body's ``body_h``), to_goal,
-    half (0/1), room, standing (0/1), 1/cc (1 inside), the urgency's share of w_ttc
-    (``w_partner`` for a partner, else 1), parked (0/1), ``common.dead_ends`` (4 + 1);
-    ms: the agents' top speeds (``common.partner_course``); body_s: the bodies' velocity
-    spreads (``body_vspread``). cfg: constant velocity, reciprocal, half gap, standing
-    speed, horizon, standing horizon, margin, margin growth, w_partner, margin growth of
-    a partner, the fade, ``partner_side``, ``partner_side_time``, ``partner_side_keep``,
-    ``partner_room`` (negative: off), ``spread_growth`` and ``spread_growth_max``; body_q,
-    bounds: for ``partner_room`` and the dead ends (infinite bounds: none)."""
+    """(p, 23) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
+    touch^2, growth, 1/horizon (<= the body's ``body_h``), to_goal, half, room, standing,
+    1/cc (1 inside), the share of w_ttc (``w_partner`` for a partner), parked, the dead
+    ends (4 + 1); ms: top speeds; body_s: ``body_vspread``. cfg: constant velocity,
+    reciprocal, half gap, standing speed, horizon, standing horizon, margin, growth,
+    w_partner, partner growth, fade, ``partner_side`` and its time and keep,
+    ``partner_room`` (< 0: off), ``spread_growth`` and its max; body_q, bounds: for
+    ``partner_room`` and the dead ends (infinite bounds: none)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
@@ -630,13 +628,11 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
                                   row[9], hh)
             kept = _course(speed[b], ms[a])
             row[9] = row[9] * (1.0 - kept * (1.0 - share))
-        row[10] = 1.0 / hh
-        row[11] = to_goal[a]
+        row[10], row[11] = 1.0 / hh, to_goal[a]
         row[12] = 1.0 if (recip and hg) else 0.0
         row[13] = 0.5 * D * max(D - touch, 0.0)
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
-        row[15] = 1.0 / (cc if cc > 0 else 1.0)
-        row[16] = wp if partner else 1.0
+        row[15], row[16] = 1.0 / (cc if cc > 0 else 1.0), (wp if partner else 1.0)
         _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
     return pf
 
