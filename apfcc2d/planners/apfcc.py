@@ -44,6 +44,7 @@ from apfcc2d.planners.contract import (
 from apfcc2d.planners.escape import arrive_attraction, closing_pairs, union_escape
 from apfcc2d.planners.escape.bounds import wall_gaps
 from apfcc2d.planners.escape.common import body_plans
+from apfcc2d.planners.escape.groups import detour
 from apfcc2d.planners.escape.lead import lead_pairs
 from apfcc2d.planners.fields import attraction, pair_distance, repulsion_magnitude, sum_by_agent
 
@@ -367,6 +368,7 @@ def apfcc_union(inp: PlannerInput, p: Mapping[str, Any]) -> PlannerOutput:
     ``rep_closing_only``), F_CC from ``escape.union_escape``, which also sees the people's
     paths ahead (``lead``)."""
     t = apf_terms(inp, p, closing_only=bool(p["rep_closing_only"]))
+    inp = detour(inp, t.pairs.i, t.pairs.j, p)  # round groups of people standing together
     f_att = t.f_att if p["arrive"] is None else arrive_attraction(inp, float(p["arrive"]))
     inp_e, i, j, d = lead_pairs(inp, t.pairs.i, t.pairs.j, t.pairs.d, p)  # the same agents
     return union_escape(inp_e, f_att, t.f_rep, i, j, d, p, t.gaps)

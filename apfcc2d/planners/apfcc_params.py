@@ -238,6 +238,12 @@ UNION_PARAMS: dict[str, Param] = {
     "lane_radius": Param(0.3, _NONNEG, "union, with ``lane``: added to the agent's radius, "
                          "the distance (m, centre to the path) that counts as in a person's "
                          "path (CrowdNav++'s 0.3 m)"),
+    "group_gap": Param(1.5, _NONNEG, "union: people standing closer than this (m, surface "
+                       "to surface) to each other stand together, and an agent goes round "
+                       "the group rather than through it (``escape.groups``); 0: off"),
+    "group_speed": Param(0.5, _NONNEG, "union, with ``group_gap``: people slower than this "
+                         "(m/s) stand in their group (a member steps aside to let others by; "
+                         "walking is faster)"),
     "sweep": Param(2.0, {"type": ["number", "null"], "exclusiveMinimum": 0},
                    "union: seconds of a turning shape's corner sweep that count as "
                    "occupied (its corners turned about the centre of rotation, kept clear "

@@ -111,6 +111,10 @@ class PlannerInput:
     #: from its track (``sim.sensors``): how far a course read from it can be trusted;
     #: None: every velocity exact
     body_vspread: np.ndarray | None = None
+    #: (m,) bool: bodies that are people (the world's pedestrians, and the tracks of
+    #: them), which stand together in groups (``escape.groups``); None: no one is known
+    #: to be a person
+    body_person: np.ndarray | None = None
 
     @property
     def n(self) -> int:

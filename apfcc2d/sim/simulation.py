@@ -107,6 +107,7 @@ class Sensed:
     body_r: np.ndarray | None = None
     body_plans: np.ndarray | None = None  # which rows of that table plan (agents)
     body_vspread: np.ndarray | None = None  # each row's velocity spread (perception)
+    body_person: np.ndarray | None = None  # which rows of that table are people
     # polygons and polylines (None in a world of circles): capsules (a, b, va, vb) in world
     # coordinates, and the (agent, capsule) pairs within reach
     caps: tuple[np.ndarray, ...] | None = None
@@ -263,6 +264,11 @@ class Simulation:
         members = [g.members for g in self.motion.pedestrians]
         self.persons = (np.concatenate(members).astype(np.intp) if members
                         else np.zeros(0, np.intp))
+        #: (m,) which bodies are people (None: no one is, and planners are told nothing)
+        self.is_person = None
+        if len(self.persons):
+            self.is_person = np.zeros(self.m, bool)
+            self.is_person[self.persons] = True
         rng = None if self.perception is None else self.perception.range
         self.metrics.social = SocialMetrics(self.n, self.world.dt, self.radius, self.persons,
                                             self.body_r[self.persons], rng, b.start[: self.n],
@@ -397,7 +403,9 @@ class Simulation:
             body_v=np.concatenate([s.vel, s.vel[j]]),
             body_r=np.concatenate([self.body_r, self.body_r[j]]),
             body_plans=np.concatenate([self.plans, self.plans[j]]),
-            body_image=np.concatenate([np.full(self.m, -1, np.intp), j]))
+            body_image=np.concatenate([np.full(self.m, -1, np.intp), j]),
+            body_person=None if self.is_person is None else np.concatenate(
+                [self.is_person, self.is_person[j]]))
 
     def _perceived(self, s: Sensed) -> Sensed:
         """The planners' view under perception: the seen pairs, each with its own row of a
@@ -411,7 +419,9 @@ class Simulation:
                                    + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
             body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
                                        .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]),
-            body_vspread=np.concatenate([np.zeros(self.m), p.vspread]))
+            body_vspread=np.concatenate([np.zeros(self.m), p.vspread]),
+            body_person=None if self.is_person is None else np.concatenate(
+                [self.is_person, self.is_person[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------
     def _input(self, s: Sensed, idx: np.ndarray | None, pi: np.ndarray,
@@ -430,7 +440,9 @@ class Simulation:
                            pair_j=pj, self_body=own, bounds=self.bounds, dt=self.world.dt,
                            body_agent=self.plans if s.body_plans is None else s.body_plans,
                            body_image_of=s.body_image, steer=self._steering(sel),
-                           caps=self._no_caps, body_vspread=s.body_vspread)
+                           caps=self._no_caps, body_vspread=s.body_vspread,
+                           body_person=(self.is_person if s.body_person is None
+                                        else s.body_person))
         if s.caps is None:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
