@@ -423,3 +423,28 @@ def test_only_an_estimated_velocity_has_a_spread(velocity: str) -> None:
         got = p.perceive(pos, v, heading, np.zeros(1, np.intp), np.array([1]))
     assert got.seen[0] and got.age[0] > 0  # coasted
     assert (got.vspread[0] > 0) == (velocity == "estimated")
+
+
+@pytest.mark.parametrize("rate", [1.5, 0.0])
+def test_a_moving_holonomic_agent_glances_back_at_a_walker_it_remembers(rate: float) -> None:
+    """fov 240: a person walks 2 m behind an agent at its speed. Seen while the agent faces
+    it, it is lost once the agent faces its course (its back is blind); a holonomic agent
+    that may turn its view (scan_rate > 0) then looks back, no further than keeps ahead in
+    view, and sees the person again; with scan_rate 0 it only remembers it."""
+    p = _perception(fov=240.0, scan_rate=rate)
+    vel = np.zeros((4, 2))
+    vel[:2] = [1.0, 0.0]
+    ages, views = [], []
+    for k in range(20):
+        pos = np.array([[0.1 * k, 0.0], [0.1 * k - 2.0, 0.0], [0, 9.0], [9.0, 9.0]])
+        heading = np.full(4, np.pi if k < 5 else 0.0)
+        got = p.perceive(pos, vel, heading, np.zeros(1, np.intp), np.array([1]))
+        ages.append(float(got.age[0]) if got.seen[0] else None)
+        views.append(float(p.view[0]))
+    later = ages[8:]
+    if rate:
+        assert all(a == 0.0 for a in later)  # seen again, step after step
+        assert max(abs(v) for v in views[5:]) <= np.radians(60.0) + 1e-9  # ahead in view
+    else:
+        assert all(a is not None and a > 0 for a in later)  # coasted only
+        assert all(v == 0.0 for v in views[5:])

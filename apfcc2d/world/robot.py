@@ -94,7 +94,10 @@ SENSING_DOC = {
                "carried forward along the perceived velocities",
     "scan_rate": "a holonomic agent that stands (so has no direction of motion to look along) "
                  "sweeps its field of view round at this rate (rad/s; 0: it keeps looking "
-                 "the way it last moved): nothing comes up on a waiting robot unseen",
+                 "the way it last moved): nothing comes up on a waiting robot unseen; one "
+                 "that moves turns its view off its course, by at most half its blind sector "
+                 "(ahead stays in view), toward the nearest walker within 3 m that it "
+                 "remembers but no longer sees (0: neither)",
 }
 
 

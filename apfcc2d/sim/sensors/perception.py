@@ -12,7 +12,8 @@ body j) that the neighbour search found:
   agents: their heading; holonomic agents: their direction of motion,
   ``kinematics.HeadingTrack``; a holonomic agent that stands sweeps its view round at
   ``scan_rate``: its heading says nothing then, and a robot parked facing a corner would
-  otherwise be blind to the room);
+  otherwise be blind to the room; one that moves glances back at a walker it remembers
+  but no longer sees, ``_glance``);
 - occlusion: j is hidden when one nearer disc k (centre nearer than j's) covers j's whole
   angular interval, |bearing_j - bearing_k| + asin(r_j / D_j) <= asin(r_k / D_k), tested
   over all pairs of pairs of each agent at once (several discs that together cover j, each
@@ -65,6 +66,8 @@ from apfcc2d.world.robot import effective_sensing
 TRACK_MEMORY = 2.0  # s: how long a track out of sight is kept
 BODY_MEMORY = 4.0  # s: the same for a walking body that does not plan
 NOISE_STREAM = 14
+GLANCE_RANGE = 3.0  # m: remembered walkers farther than this are not looked back at
+GLANCE_EDGE = np.radians(10.0)  # how far inside the view's edge a glance brings a walker
 SCAN_SPEED = 0.05  # m/s: a holonomic agent slower than this stands, and scans
 SEE_SPEED = 0.2  # m/s: a body slower than this may be looking any way
 
@@ -108,6 +111,10 @@ class Perception:
         self.walls = None if bounds is None else Bounce(bounds[0], bounds[1], body_r)
         self.tracks = Tracks(dt, self.walls)
         self.scan = np.zeros(n)
+        #: rad: how far a moving holonomic agent may turn its view off its course to look
+        #: back at a remembered walker (``_glance``): half its blind sector, at most a
+        #: quarter turn, so that ahead stays in view
+        self.glance_max = np.minimum(np.pi - self.half_fov, np.pi / 2)
         self.scan_rate = np.array([b.get("scan_rate", 0.0) for b in c], float)
         self.view = np.zeros(n)  # where each agent's sensor points this step
         self.steered = np.zeros(n, bool) if steered is None else steered
@@ -115,15 +122,52 @@ class Perception:
         self.body_memory = int(round(BODY_MEMORY / dt))
         self.torus = None  # periodic worlds: ``planners.torus.Torus``, positions unrolled
 
-    def _look(self, heading: np.ndarray, vel: np.ndarray) -> np.ndarray:
+    def _look(self, heading: np.ndarray, vel: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """Where each sensor points (``view``): the heading, but a holonomic agent that
-        stands (its heading then says nothing) sweeps its view round at ``scan_rate``."""
+        stands (its heading then says nothing) sweeps its view round at ``scan_rate``, and
+        one that moves glances back at a remembered walker now in its blind sector
+        (``_glance``)."""
         n = self.n
         still = ~self.steered & (np.hypot(vel[:n, 0], vel[:n, 1]) <= SCAN_SPEED)
         self.scan = np.where(still, self.scan + self.scan_rate * self.dt, 0.0)
         out = heading.copy()
-        out[:n] = wrap(out[:n] + self.scan)
+        out[:n] = wrap(out[:n] + self.scan + np.where(still, 0.0, self._glance(heading, pos)))
         self.view = out[:n].copy()
+        return out
+
+    def _glance(self, heading: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """(n,) how far each holonomic agent turns its view toward the nearest walker
+        within GLANCE_RANGE that it remembers but no longer sees, once that walker's
+        predicted bearing lies in its blind sector: just enough to bring it to the edge of
+        the view, at most ``glance_max`` (a holonomic robot's sensor need not face its
+        course). A person following a robot whose back is blind otherwise stays unseen
+        until its track is dropped, and the robot then brakes in front of it."""
+        out = np.zeros(self.n)
+        t = self.tracks
+        if not len(t.keys) or not (self.scan_rate > 0).any():
+            return out
+        m = pos.shape[0]
+        agent, body = t.keys // m, t.keys % m
+        gap = (self.k - t.last) * self.dt
+        pick = np.flatnonzero((gap > 0) & (body >= self.n) & _moving(t.v, t.P))
+        pick = pick[~self.steered[agent[pick]] & (self.scan_rate[agent[pick]] > 0)]
+        if not len(pick):
+            return out
+        x, _, _ = t.predicted(pick, gap[pick])
+        a = agent[pick]
+        d = x - pos[a]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        off = wrap(np.arctan2(d[:, 1], d[:, 0]) - heading[a])
+        hidden = (np.abs(off) > self.half_fov[a]) & (dist <= GLANCE_RANGE)
+        if not hidden.any():
+            return out
+        a, off, dist = a[hidden], off[hidden], dist[hidden]
+        first = np.lexsort((dist, a))  # per agent, its nearest first
+        a, off = a[first], off[first]
+        lead = np.r_[True, a[1:] != a[:-1]]
+        turn = np.minimum(np.abs(off[lead]) - self.half_fov[a[lead]] + GLANCE_EDGE,
+                          self.glance_max[a[lead]])
+        out[a[lead]] = np.sign(off[lead]) * turn
         return out
 
     def uncertainty(self, agent: np.ndarray, v: np.ndarray, spread: np.ndarray | None = None
@@ -171,7 +215,7 @@ class Perception:
                  pj: np.ndarray, walls: Walls | None = None) -> Perceived:
         """This step's perception of the pairs (pi, pj), from the true state of every body
         (pos, vel (m, 2), heading (m,)); call once per step, in order."""
-        self._remember(pos, vel, self._look(heading, vel))
+        self._remember(pos, vel, self._look(heading, vel, pos))
         rp, rv, rh = self._ring
         slot = (np.maximum(self.k - self.lag, 0) % self.size)[pi]
         me, it = rp[slot, pi], rp[slot, pj]
