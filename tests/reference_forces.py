@@ -369,12 +369,27 @@ def _commit_for(q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p, d
     cp = p.get("commit_person")
     if cp is None:
         return p
+    person = _person(q, v, goal, radius, v_apf, seen, p, dt, u, bounds)
+    return {**p, "commit": cp} if person else p
+
+
+def _person(q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p, dt: float,
+            u: Vec, bounds=None) -> bool:
+    """Whether a walking body that does not plan (not a partner, not parked) threatens
+    v_apf (``_commit_for``'s test; ``heading_warp``'s agents too)."""
     walkers = [s for s in seen if not (s[3] and p["reciprocal"])
                and not (math.hypot(*s[1]) <= p["standing_speed"] and not s[3])]
     alone = {**p, "commit": 0.0, "walls": False, "w_ttc": 1.0}
     urg, bad, _ = _candidate_cost(v_apf, q, v, goal, radius, v_apf, walkers, alone, bounds,
                                   dt, u)
-    return {**p, "commit": cp} if (urg > 0 or bad) else p
+    return bool(urg > 0 or bad)
+
+
+def heading_angle(k: int, h: int, warp: float) -> float:
+    """Heading step k of h: 2 pi k / h evenly, pi (|k| / (h / 2)) ** warp on k's side."""
+    if warp == 1.0:
+        return 2 * math.pi * k / h
+    return math.copysign(math.pi * (abs(k) / (h / 2)) ** warp, k)
 
 
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,
@@ -401,11 +416,13 @@ def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, othe
     base = v_apf if math.hypot(*v_apf) > 1e-9 else (goal[0] - q[0], goal[1] - q[1])
     a0 = math.atan2(base[1], base[0])
     H, L = p["headings"], p["speeds"]
-    cands = [v_apf, (0.0, 0.0)] + [
-        (math.cos(a0 + 2 * math.pi * k / H) * max_speed * lv / L,
-         math.sin(a0 + 2 * math.pi * k / H) * max_speed * lv / L)
-        for k in heading_steps(H) for lv in range(1, L + 1)]
     u = (math.cos(a0), math.sin(a0))
+    warp = (p["heading_warp"] if _person(q, v, goal, radius, v_apf, seen, p, dt, u, bounds)
+            else 1.0)
+    cands = [v_apf, (0.0, 0.0)] + [
+        (math.cos(a0 + heading_angle(k, H, warp)) * max_speed * lv / L,
+         math.sin(a0 + heading_angle(k, H, warp)) * max_speed * lv / L)
+        for k in heading_steps(H) for lv in range(1, L + 1)]
     p = _commit_for(q, v, goal, radius, v_apf, seen, p, dt, u, bounds)
     scored = [_candidate_cost(c, q, v, goal, radius, v_apf, seen, p, bounds, dt, u)
               for c in cands]

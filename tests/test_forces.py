@@ -171,7 +171,9 @@ def test_vectorised_planner_matches_scalar_reference(seed, name, variant):
                                      {"partner_room": None}, {"partner_room": 3.0},
                                      {"partner_room": 3.0, "partner_side": 0.0},
                                      {"commit_person": None},
-                                     {"commit": 0.0, "commit_person": 3.0}])
+                                     {"commit": 0.0, "commit_person": 3.0},
+                                     {"heading_warp": 1.0},
+                                     {"heading_warp": 2.0, "commit_person": None}])
 def test_union_escape_matches_its_scalar_reference(seed, variant):
     """escape="union" (the default) against reference.union_agent, candidate by candidate."""
     info = get_planner("apfcc")

@@ -351,10 +351,16 @@ def heading_order(headings: int) -> np.ndarray:
 
 
 @cache
-def rotations(headings: int) -> tuple[np.ndarray, np.ndarray]:
-    """The cos and sin of the ``heading_order`` rotations, once per ``headings`` (shared by
-    every step: never written)."""
-    th = 2 * np.pi * heading_order(headings) / headings
+def rotations(headings: int, warp: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The cos and sin of the ``heading_order`` rotations, once per ``headings`` and
+    ``warp`` (shared by every step: never written). Step k of h = headings / 2 turns by
+    pi (k / h) ** warp: evenly at 1, finer near the APF direction above it, where the
+    deviation is small and the choice between two close ways out is made."""
+    if warp == 1.0:
+        th = 2 * np.pi * heading_order(headings) / headings
+    else:
+        s = heading_order(headings) / (headings / 2)
+        th = np.pi * np.sign(s) * np.abs(s) ** warp
     return np.cos(th), np.sin(th)
 
 
@@ -364,25 +370,47 @@ def levels(speeds: int) -> np.ndarray:
     return np.arange(1, speeds + 1) / speeds
 
 
-def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int,
+               warp: float | np.ndarray = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(n, 2) unit of v_apf's direction (the goal's, for an agent the field leaves at rest)
-    and the cos and sin of the ``headings`` rotations from it, in ``heading_order``."""
+    and the cos and sin of the ``headings`` rotations from it, in ``heading_order``
+    (``rotations``' ``warp``; (n,) a warp per agent: (n, headings) rotations)."""
     sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
     base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
     bl = np.hypot(base[:, 0], base[:, 1])
     u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
-    return (u, *rotations(headings))  # rotations of u: no trig per agent
+    if np.ndim(warp) == 0:
+        return (u, *rotations(headings, float(warp)))  # rotations of u: no trig per agent
+    return (u, *agent_rotations(headings, np.asarray(warp, float)))
+
+
+def agent_rotations(headings: int, warp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, headings) cos and sin of each agent's ``rotations`` at its own ``warp``."""
+    cos, sin = np.empty((len(warp), headings)), np.empty((len(warp), headings))
+    for w in np.unique(warp):  # one or two values: not a loop over agents
+        rows = warp == w
+        cos[rows], sin[rows] = rotations(headings, float(w))
+    return cos, sin
+
+
+def person_warps(person: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """(n,) each agent's ``heading_warp``: the warp for one that a walking body that does
+    not plan threatens (``person``, as ``commit_person`` reads it), even spacing (1) for
+    the others: among partners, which share the avoidance, the warp touched under noisy
+    sensing (``tools/seed_robustness.py --sensing noisy --seeds 36``: 211 of 216, 216
+    evenly)."""
+    return np.where(person, float(p["heading_warp"]), 1.0)
 
 
 def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int,
-               dirs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+               dirs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+               warp: float | np.ndarray = 1.0) -> np.ndarray:
     """(n, K, 2): v_apf, standing still, then ``headings`` x ``speeds`` velocities spread
-    evenly from v_apf's direction (``directions``; ``dirs``: its result, if the caller has
-    it, which ``deviation`` reuses)."""
+    from v_apf's direction (``directions`` with ``warp``; ``dirs``: its result, if the
+    caller has it, which ``deviation`` reuses)."""
     n = inp.n
-    u, cos, sin = directions(inp, v_apf, headings) if dirs is None else dirs
-    ct, st = cos[None, :], sin[None, :]
+    u, cos, sin = directions(inp, v_apf, headings, warp) if dirs is None else dirs
+    ct, st = (cos, sin) if cos.ndim == 2 else (cos[None, :], sin[None, :])
     ux, uy = u[:, 0:1], u[:, 1:2]
     lev = inp.max_speed[:, None] * levels(speeds)[None, :]
     buf = np.empty((2, n, 2 + headings * speeds))  # x and y planes: cand[..., 0] contiguous

@@ -39,15 +39,15 @@ from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
 from apfcc2d.planners.escape.common import (
     TIE,
     Choice,
+    agent_rotations,
     body_plans,
     candidates,
     directions,
     hot_input,
-    rotations,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
-from apfcc2d.planners.escape.numpy_path import SIDE, commit_rates, goal_unit
+from apfcc2d.planners.escape.numpy_path import SIDE, commit_rates, goal_unit, warped
 
 INF = np.inf
 # pairs in a step from which the parallel kernels beat the serial ones on 2 cores
@@ -445,8 +445,8 @@ def _choose_part(c0, c1, hot, ptr, vap, own, unit, ms, ct, st, speeds, pf, wu, w
         a = hot[c]
         lo, up = ptr[a], ptr[a + 1]
         wc, ec = c if w_all else 0, c if e_all else 0
-        _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct, st, frac, X, Y,
-                    base, cfg[5], own[c])
+        _candidates(vap[a, 0], vap[a, 1], unit[c, 0], unit[c, 1], ms[c], ct[c], st[c], frac,
+                    X, Y, base, cfg[5], own[c])
         for k in range(K):  # the persons' paths ahead (0 without: the same bits)
             base[k] = base[k] + ex[ec, k]
         T = _bound(lo, up, X, Y, unit[c, 0], unit[c, 1], own[c], pf, u0, h0, wu[wc], wb[wc],
@@ -757,19 +757,20 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
     h = np.flatnonzero(hot)
     heads, speeds = int(p["headings"]), int(p["speeds"])
+    warps = warped(inp, i, j, _walkers(inp, j, pf, p), threat, in_lane, p)[h]
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
     wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)  # no walls: one row serves all
     ex = wu
     if walls or lanes is not None:
         sub = hot_input(inp, h)
-        cand = candidates(sub, v_apf[h], heads, speeds)
+        cand = candidates(sub, v_apf[h], heads, speeds, warp=warps)
         if walls:
             wu, wb = wall_costs(sub, cand, p, guard)
         lh = hot_lanes(lanes, hot)
         ex = ex if lh is None else lane_costs(cand, lh, len(h), p)
     unit, own, top = _hot_frames(inp, v_apf, h, _commits(inp, i, j, pf, threat, p, in_lane))
-    ct, st = rotations(heads)
+    ct, st = agent_rotations(heads, warps)  # (hot, headings): each agent's own
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
                     float(p["lateral"]), float(p["commit"]),
                     p["ttc_aggregate_partner"] == "max"])
@@ -780,12 +781,17 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
 
 
+def _walkers(inp: PlannerInput, j: np.ndarray, pf: np.ndarray, p: Mapping[str, Any]
+             ) -> np.ndarray:
+    """(p,) the pairs whose body walks without planning: neither a partner nor parked
+    (pf[:, 17]), ``commit_rates``' and ``persons``' walker."""
+    return ~(body_plans(inp)[j] & bool(p["reciprocal"])) & (pf[:, 17] == 0)
+
+
 def _commits(inp: PlannerInput, i: np.ndarray, j: np.ndarray, pf: np.ndarray,
              threat: np.ndarray, p: Mapping[str, Any], in_lane: np.ndarray) -> np.ndarray:
-    """(n,) each agent's ``commit``, ``numpy_path.commit_rates``'s (a walker: neither a
-    partner nor parked, pf[:, 17])."""
-    walker = ~(body_plans(inp)[j] & bool(p["reciprocal"])) & (pf[:, 17] == 0)
-    rates = commit_rates(inp.n, i, walker, threat, p, in_lane)
+    """(n,) each agent's ``commit``, ``numpy_path.commit_rates``'s."""
+    rates = commit_rates(inp.n, i, _walkers(inp, j, pf, p), threat, p, in_lane)
     return np.full(inp.n, float(p["commit"])) if rates is None else rates
 
 

@@ -20,6 +20,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    person_warps,
     predict,
     scratch,
 )
@@ -361,9 +362,31 @@ def commit_rates(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
     cp, c = p.get("commit_person"), float(p["commit"])
     if cp is None or float(cp) == c:
         return None
+    return np.where(persons(n, i, walker, threat, lane), float(cp), c)
+
+
+def persons(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
+            lane: np.ndarray | None = None) -> np.ndarray:
+    """(n,) the agents that a walking body that does not plan threatens (pairs (i)
+    ``threatened``'s threat and ``walker``; ``lane``: the agents v_apf puts in a walking
+    person's path ahead): ``commit_person``'s and ``heading_warp``'s agents."""
     person = np.zeros(n, bool) if lane is None else lane.copy()
     person[i[threat & walker]] = True
-    return np.where(person, float(cp), c)
+    return person
+
+
+def warped(inp: PlannerInput, i: np.ndarray, j: np.ndarray, walker: np.ndarray,
+           threat: np.ndarray, lane: np.ndarray | None, p: Mapping[str, Any]) -> np.ndarray:
+    """(n,) each agent's ``heading_warp`` (``common.person_warps``): a holonomic agent that
+    a walking body of told velocity (spread 0) threatens warps. Against an estimated
+    velocity the cone's edge is uncertain by more than the finer steps, and a steered
+    robot does not hold a heading to them; both touched more with the warp
+    (``tools/suite_variants.py``: unicycle 40 to 37 of 46 worlds, noisy 0 to 1 contact)."""
+    told = walker if inp.body_vspread is None else walker & (inp.body_vspread[j] == 0)
+    person = persons(inp.n, i, told, threat, lane)
+    if inp.steer is not None:
+        person &= ~inp.steer.steered
+    return person_warps(person, p)
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
@@ -483,16 +506,18 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     lanes = lane_pairs(inp, i, j, d, p)
     in_lane = lane_hot(v_apf, lanes, n, p)
     hot = wall_hot(inp, v_apf, p, guard, gaps) | in_lane
-    act, commits = np.zeros(0, bool), None
+    act, commits, threat = np.zeros(0, bool), None, np.zeros(0, bool)
     if len(q.i):
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[q.i[threat]] = True
         commits = commit_rates(n, q.i, ~q.partner & ~q.parked, threat, p, in_lane)
+    warps = warped(inp, q.i, j, ~q.partner & ~q.parked, threat, in_lane, p)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if np.count_nonzero(hot):
         h = hot.nonzero()[0]
         sub, qh = _hot_rows(inp, q, hot, h)
-        dirs = directions(sub, v_apf[h], int(p["headings"]))  # candidates' and deviation's
+        dirs = directions(sub, v_apf[h], int(p["headings"]),  # candidates' and deviation's
+                          warps[h])
         cand = candidates(sub, v_apf[h], int(p["headings"]), int(p["speeds"]), dirs)
         rates: list = []
         bh = best[h] = first_best(candidate_costs(sub, cand, v_apf[h], qh, p, guard, dirs[0],
