@@ -386,10 +386,11 @@ def _person(q: Vec, v: Vec, goal: Vec, radius: float, v_apf: Vec, seen, p, dt: f
 
 
 def heading_angle(k: int, h: int, warp: float) -> float:
-    """Heading step k of h: 2 pi k / h evenly, pi (|k| / (h / 2)) ** warp on k's side."""
-    if warp == 1.0:
+    """Heading step k of h: 2 pi k / h, but (pi / 2) (|k| / (h / 4)) ** warp on k's side
+    within the front quarter (|k| < h / 4)."""
+    if warp == 1.0 or abs(k) >= h / 4:
         return 2 * math.pi * k / h
-    return math.copysign(math.pi * (abs(k) / (h / 2)) ** warp, k)
+    return math.copysign(0.5 * math.pi * (abs(k) / (h / 4)) ** warp, k)
 
 
 def union_agent(q: Vec, v: Vec, goal: Vec, radius: float, max_speed: float, others,

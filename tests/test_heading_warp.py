@@ -29,8 +29,11 @@ def test_even_at_one_finer_ahead_above():
     right = ang[np.argsort(-order)][16:31]  # steps -1 .. -15
     assert np.allclose(right, -left)  # symmetric: ties still go right
     assert 0 < left[0] < 0.6 * 2 * np.pi / 32  # the first turn finer than even spacing
-    assert np.all(np.diff(left) > 0) and np.diff(left)[-1] > 2 * np.pi / 32  # the last coarser
-    assert np.isclose(abs(ang[order == -16][0]), np.pi)  # and straight back
+    assert np.all(np.diff(left) > 0)
+    even = 2 * np.pi * order / 32
+    back = np.abs(order) >= 8  # from 90 degrees on: the even headings, bit for bit
+    assert np.array_equal(cos[back], np.cos(even[back]))
+    assert np.array_equal(sin[back], np.sin(even[back]))
 
 
 def meeting(plans: bool, at: list[float], v: list[float]) -> PlannerInput:

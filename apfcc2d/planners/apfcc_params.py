@@ -190,13 +190,16 @@ UNION_PARAMS: dict[str, Param] = {
                       "union: candidate headings, evenly spread from the APF command's; more "
                       "is finer but slower"),
     "heading_warp": Param(1.25, {"type": "number", "minimum": 1},
-                          "union: the headings' spacing: step k of h = headings / 2 turns "
-                          "by pi (k / h) ** heading_warp from the APF command's direction, "
-                          "so they lie finer near it (at 32 headings the first 5.6 degrees "
-                          "from it and 7.8 apart, the last 14), where deviations are small "
-                          "and a way out just past a body's cone is chosen (CrowdNav++'s "
-                          "250 cases: 16.04 s to 15.71 s; 1.5 touched partners under noisy "
-                          "sensing); 1: evenly spread"),
+                          "union: the headings' spacing within 90 degrees of the APF "
+                          "command's direction: step k < q = headings / 4 turns by "
+                          "90 (k / q) ** heading_warp degrees, so they lie finer near it "
+                          "(at 32 headings and 1.25: 6.7, 15.9, 26.4, ...; 11.25 evenly), "
+                          "where deviations are small and a way out just past a body's cone "
+                          "is chosen; beyond 90 degrees they stay even. Only for a "
+                          "holonomic agent under way that a walking body of told velocity "
+                          "threatens (``numpy_path.warped``: with partners, estimated "
+                          "velocities and steered robots the warp touched). CrowdNav++'s "
+                          "250 cases: 16.04 s to 15.83 s, no collision; 1: evenly spread"),
     "speeds": Param(5, {"type": "integer", "minimum": 1, "maximum": 100},
                     "union: candidate speeds max_speed * l / speeds, l = 1..speeds (and 0)"),
     "reciprocal": Param(True, {"type": "boolean"}, "union: share the avoidance half and "

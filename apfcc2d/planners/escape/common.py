@@ -353,14 +353,17 @@ def heading_order(headings: int) -> np.ndarray:
 @cache
 def rotations(headings: int, warp: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """The cos and sin of the ``heading_order`` rotations, once per ``headings`` and
-    ``warp`` (shared by every step: never written). Step k of h = headings / 2 turns by
-    pi (k / h) ** warp: evenly at 1, finer near the APF direction above it, where the
-    deviation is small and the choice between two close ways out is made."""
-    if warp == 1.0:
-        th = 2 * np.pi * heading_order(headings) / headings
-    else:
-        s = heading_order(headings) / (headings / 2)
-        th = np.pi * np.sign(s) * np.abs(s) ** warp
+    ``warp`` (shared by every step: never written). Step k turns by 2 pi k / headings,
+    but within the front quarter, |k| < q = headings / 4, by (pi / 2) (k / q) ** warp:
+    finer near the APF direction, where the deviation is small and the choice between two
+    close ways out is made; from 90 degrees on the even steps are kept (the even set's
+    headings along the walls of a corner were the way out of robots parked there:
+    ``corner_goals`` seed 20 was run over with the whole circle warped)."""
+    k = heading_order(headings)
+    th = 2 * np.pi * k / headings
+    if warp != 1.0:  # the front quarter turns warped; from 90 degrees on, evenly
+        s = k / (headings / 4)
+        th = np.where(np.abs(s) < 1, 0.5 * np.pi * np.sign(s) * np.abs(s) ** warp, th)
     return np.cos(th), np.sin(th)
 
 

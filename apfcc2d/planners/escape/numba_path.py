@@ -757,7 +757,7 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
     h = np.flatnonzero(hot)
     heads, speeds = int(p["headings"]), int(p["speeds"])
-    warps = warped(inp, i, j, _walkers(inp, j, pf, p), threat, in_lane, p)[h]
+    warps = warped(inp, v_apf, i, j, _walkers(inp, j, pf, p), threat, in_lane, p)[h]
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
     wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)  # no walls: one row serves all

@@ -375,15 +375,21 @@ def persons(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
     return person
 
 
-def warped(inp: PlannerInput, i: np.ndarray, j: np.ndarray, walker: np.ndarray,
-           threat: np.ndarray, lane: np.ndarray | None, p: Mapping[str, Any]) -> np.ndarray:
-    """(n,) each agent's ``heading_warp`` (``common.person_warps``): a holonomic agent that
-    a walking body of told velocity (spread 0) threatens warps. Against an estimated
-    velocity the cone's edge is uncertain by more than the finer steps, and a steered
-    robot does not hold a heading to them; both touched more with the warp
-    (``tools/suite_variants.py``: unicycle 40 to 37 of 46 worlds, noisy 0 to 1 contact)."""
+def warped(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
+           walker: np.ndarray, threat: np.ndarray, lane: np.ndarray | None,
+           p: Mapping[str, Any]) -> np.ndarray:
+    """(n,) each agent's ``heading_warp`` (``common.person_warps``): a holonomic agent under
+    way (v_apf at least half its top speed) that a walking body of told velocity (spread
+    0) threatens warps. An agent held at its goal prefers no direction (v_apf about 0),
+    and there the even set's headings along the walls of a corner are its ways out
+    (corner_goals seed 20: 12 contacts with the warp); against an estimated velocity the
+    cone's edge is uncertain by more than the finer steps, and a steered robot does not
+    hold a heading to them: both touched more with the warp (``tools/suite_variants.py``:
+    unicycle 40 to 37 of 46 worlds, noisy 0 to 1 contact)."""
     told = walker if inp.body_vspread is None else walker & (inp.body_vspread[j] == 0)
     person = persons(inp.n, i, told, threat, lane)
+    sp2 = v_apf[:, 0] * v_apf[:, 0] + v_apf[:, 1] * v_apf[:, 1]
+    person &= sp2 >= 0.25 * inp.max_speed * inp.max_speed
     if inp.steer is not None:
         person &= ~inp.steer.steered
     return person_warps(person, p)
@@ -511,7 +517,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         threat, act, n_cones, n_inside = threatened(inp, v_apf, q, p, guard)
         hot[q.i[threat]] = True
         commits = commit_rates(n, q.i, ~q.partner & ~q.parked, threat, p, in_lane)
-    warps = warped(inp, q.i, j, ~q.partner & ~q.parked, threat, in_lane, p)
+    warps = warped(inp, v_apf, q.i, j, ~q.partner & ~q.parked, threat, in_lane, p)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if np.count_nonzero(hot):
         h = hot.nonzero()[0]
