@@ -80,12 +80,13 @@ def detour(inp: PlannerInput, i: np.ndarray, j: np.ndarray, p: Mapping[str, Any]
     keep = label >= 0
     if not keep.any():
         return inp
-    turn, reach = _round(inp, si[keep], sj[keep], label[keep], gap, float(p["margin"]))
+    e = inp.goal - inp.q
+    far = np.hypot(e[:, 0], e[:, 1])
+    turn, reach = _round(inp, e, far, si[keep], sj[keep], label[keep], gap,
+                         float(p["margin"]))
     moved = np.isfinite(turn)
     if not moved.any():
         return inp
-    e = inp.goal - inp.q
-    far = np.hypot(e[:, 0], e[:, 1])
     c, s_ = np.cos(np.where(moved, turn, 0.0)), np.sin(np.where(moved, turn, 0.0))
     way = np.stack([c * e[:, 0] - s_ * e[:, 1], s_ * e[:, 0] + c * e[:, 1]], axis=1)
     moved &= ~_walled(inp, way * (np.minimum(reach, far) / np.maximum(far, 1e-12))[:, None],
@@ -95,14 +96,13 @@ def detour(inp: PlannerInput, i: np.ndarray, j: np.ndarray, p: Mapping[str, Any]
     return replace(inp, goal=np.where(moved[:, None], inp.q + way, inp.goal))
 
 
-def _round(inp: PlannerInput, ag: np.ndarray, j: np.ndarray, label: np.ndarray,
-           gap: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
+def _round(inp: PlannerInput, e: np.ndarray, far: np.ndarray, ag: np.ndarray, j: np.ndarray,
+           label: np.ndarray, gap: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """(n,) each agent's turn (rad) from its goal's direction to the nearer side of the
     group its way passes through (inf: none), and how far that group's farthest person
-    is. Seen from the agent, each person's disc grown by the agent's radius and margin
-    spans its bearing +- asin(R / distance); a group spans the widest either side."""
-    e = inp.goal - inp.q
-    far = np.hypot(e[:, 0], e[:, 1])
+    is (``e``, ``far``: each agent's way to its goal and its length). Seen from the agent,
+    each person's disc grown by the agent's radius and margin spans its bearing
+    +- asin(R / distance); a group spans the widest either side."""
     g = e[ag] / np.maximum(far[ag], 1e-12)[:, None]
     w = inp.body_q[j] - inp.q[ag]
     dist = np.hypot(w[:, 0], w[:, 1])
