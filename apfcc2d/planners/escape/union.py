@@ -63,6 +63,7 @@ from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.common import Choice, body_plans
 from apfcc2d.planners.escape.numpy_path import choose_numpy
 from apfcc2d.planners.escape.rollout import steer_choice
+from apfcc2d.planners.escape.steer_guard import brake_to_turn
 
 # pairs in a step from which the kernels may pay a compile (a cold numba cache: about
 # fastpath.COMPILE_S) as well as their load
@@ -132,6 +133,11 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
         rows, u = steer_choice(inp, v_apf, i, j, d, p, guard)
         f_cc[rows] = u - F[rows]
+    if guard and inp.steer is not None:  # the command as the steered really drive it
+        cmd = F + f_cc
+        braked = brake_to_turn(inp, cmd, i, j, d, p)
+        if braked is not cmd:
+            f_cc = braked - F
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
     if c.act.any():  # the cones the chosen velocity still lies in, for the video

@@ -1,0 +1,105 @@
+"""Steered robots' step guard on the command they really drive (``escape.steer_guard``): a
+unicycle that would curve into a standing body while it turns, or could not brake short of
+it, turns on the spot instead."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from apfcc2d.planners.contract import PlannerInput
+from apfcc2d.planners.escape.steer_guard import TURN_ONLY, brake_to_turn, first_step
+from apfcc2d.sim import kinematics as km
+from apfcc2d.world import build
+
+P = {"standing_speed": 0.2}
+WORLDS = Path(__file__).resolve().parents[1] / "worlds"
+
+
+def _limits(n: int = 1, **kin) -> km.Limits:
+    w = build({"name": "t", "agents": [
+        {"id": f"a{i}", "start": [3 * i, 0], "goal": [3 * i, 5],
+         "kinematics": {"type": "unicycle", "max_angular_speed": 2.0, **kin}}
+        for i in range(n)]})
+    return km.Limits.of(w, np.full(n, 1.0), np.full(n, 0.3))
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_the_first_step_is_the_drive_and_the_engines_chord(reverse):
+    rng = np.random.default_rng(5)
+    n, dt = 40, 0.05
+    lim = _limits(n, reverse=reverse)
+    heading, speed = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 1.0, n)
+    u = rng.normal(0, 1, (n, 2))
+    w, s = first_step(lim.steering(heading, speed, np.zeros(n)), u, dt)
+    s_drive, omega = km.drive(u, heading, speed, dt, lim)
+    mid = heading + 0.5 * omega * dt
+    np.testing.assert_allclose(s, s_drive, atol=1e-12)
+    np.testing.assert_allclose(w, s_drive[:, None] * np.c_[np.cos(mid), np.sin(mid)],
+                               atol=1e-12)
+
+
+def _facing_a_post(gap: float, speed: float, command: list[float],
+                   heading: float = -0.5 * math.pi) -> tuple[PlannerInput, np.ndarray]:
+    """A unicycle at the origin (heading south at ``speed``, unless told) above a standing
+    post whose surface is ``gap`` below its own."""
+    lim = _limits()
+    st = lim.steering(np.array([heading]), np.array([speed]), np.zeros(1))
+    post = np.array([0.0, -(0.3 + 0.5 + gap)])
+    return PlannerInput(
+        q=np.zeros((1, 2)), v=speed * np.array([[math.cos(heading), math.sin(heading)]]), goal=np.array([[-5.0, 0.0]]),
+        radius=np.array([0.3]), max_speed=np.array([1.0]),
+        body_q=np.array([[0.0, 0.0], post]), body_v=np.zeros((2, 2)),
+        body_r=np.array([0.3, 0.5]), pair_i=np.array([0]), pair_j=np.array([1]),
+        self_body=np.array([0]), dt=0.05, steer=st), np.array(command, float)
+
+
+def _guard(inp: PlannerInput, command: np.ndarray) -> np.ndarray:
+    """The guard on one command (its rows, or the very array given if none changes)."""
+    d = inp.body_q[inp.pair_j] - inp.q[inp.pair_i]
+    return brake_to_turn(inp, command, inp.pair_i, inp.pair_j, d, P)
+
+
+def test_a_unicycle_told_to_go_along_a_post_it_faces_turns_on_the_spot():
+    """Heading at it at 0.6 m/s, 5 cm off, told to go west: the command keeps its
+    direction (so the robot turns toward it) and asks for no speed (so it brakes)."""
+    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0])
+    out = _guard(inp, u[None, :])[0]
+    assert np.hypot(*out) == pytest.approx(TURN_ONLY)
+    assert math.atan2(out[1], out[0]) == pytest.approx(math.pi)
+    s, omega = km.drive(out[None, :], inp.steer.heading, inp.steer.speed, inp.dt, _limits())
+    assert s[0] < 0.6 and omega[0] < 0  # slows, and turns clockwise toward west
+
+
+def test_far_from_the_post_or_turned_away_the_command_is_kept():
+    for gap, u, heading in ((2.0, [-1.0, 0.0], -0.5 * math.pi),  # far
+                            (0.05, [1.0, 0.2], 0.0)):  # heading east, along it and away
+        inp, cmd = _facing_a_post(gap, 0.6, u, heading)
+        c = cmd[None, :]
+        assert _guard(inp, c) is c
+
+
+def test_a_walking_body_is_left_to_the_cones():
+    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0])
+    inp.body_v[1] = [1.0, 0.0]  # the post walks: not this guard's
+    c = u[None, :]
+    assert _guard(inp, c) is c
+
+
+def test_a_unicycle_passing_a_person_in_the_narrow_hallway_keeps_off_its_walls(tmp_path):
+    """The shipped hallway (2 m wide), a pedestrian passing, sensing noisy: the unicycle,
+    pushed toward the wall, curved into it while it turned to back away (seed 4: a
+    contact, min clearance -0.01 m). Now it turns on the spot and keeps its margin."""
+    from apfcc2d.apps.cli import main
+
+    out = tmp_path / "run"
+    code = main(["run", str(WORLDS / "social_narrow_hallway.json"), "--set", "seed=4", "--sensing",
+                 "noisy", "--kinematics", "unicycle", "--no-video", "--trajectory", "none",
+                 "-o", str(out), "--quiet"])
+    s = json.loads((out / "metrics.json").read_text())["summary"]
+    assert code == 0 and s["contacts"] == 0 and s["all_arrived"]
+    assert s["min_clearance"] > 0.05
