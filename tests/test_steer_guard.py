@@ -23,19 +23,20 @@ WORLDS = Path(__file__).resolve().parents[1] / "worlds"
 def _limits(n: int = 1, **kin) -> km.Limits:
     w = build({"name": "t", "agents": [
         {"id": f"a{i}", "start": [3 * i, 0], "goal": [3 * i, 5],
-         "kinematics": {"type": "unicycle", "max_angular_speed": 2.0, **kin}}
+         "kinematics": kin or {"type": "unicycle", "max_angular_speed": 2.0}}
         for i in range(n)]})
     return km.Limits.of(w, np.full(n, 1.0), np.full(n, 0.3))
 
 
-@pytest.mark.parametrize("reverse", [False, True])
-def test_the_first_step_is_the_drive_and_the_engines_chord(reverse):
+@pytest.mark.parametrize("kin", [{}, {"type": "unicycle", "reverse": True},
+                                 {"type": "bicycle", "max_steering_angle": 0.6}])
+def test_the_first_step_is_the_drive_and_the_engines_chord(kin):
     rng = np.random.default_rng(5)
     n, dt = 40, 0.05
-    lim = _limits(n, reverse=reverse)
+    lim = _limits(n, **kin)
     heading, speed = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 1.0, n)
     u = rng.normal(0, 1, (n, 2))
-    w, s = first_step(lim.steering(heading, speed, np.zeros(n)), u, dt)
+    w, s, _ = first_step(lim.steering(heading, speed, np.zeros(n)), u, dt)
     s_drive, omega = km.drive(u, heading, speed, dt, lim)
     mid = heading + 0.5 * omega * dt
     np.testing.assert_allclose(s, s_drive, atol=1e-12)
@@ -64,15 +65,28 @@ def _guard(inp: PlannerInput, command: np.ndarray) -> np.ndarray:
     return brake_to_turn(inp, command, inp.pair_i, inp.pair_j, d, P)
 
 
-def test_a_unicycle_told_to_go_along_a_post_it_faces_turns_on_the_spot():
-    """Heading at it at 0.6 m/s, 5 cm off, told to go west: the command keeps its
-    direction (so the robot turns toward it) and asks for no speed (so it brakes)."""
-    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0])
+def test_a_unicycle_curving_toward_a_post_slows_to_what_it_can_stop_from():
+    """Heading south-west at 0.6 m/s, 5 cm above a post, told to go west: it would speed up
+    along its heading while it turns. The command keeps its direction (it still turns
+    toward west) and asks only for the speed from which it can brake short of the post."""
+    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0], heading=-0.75 * math.pi)
+    out = _guard(inp, u[None, :])
+    assert math.atan2(out[0, 1], out[0, 0]) == pytest.approx(math.pi)
+    assert np.hypot(*out[0]) < 1.0
+    w, s, _ = first_step(inp.steer, out, inp.dt)
+    a = float(inp.steer.a_max[0])
+    assert s[0] > 0.4  # not a stop: it slows
+    assert -w[0, 1] * (inp.dt + 0.5 * s[0] / a) <= 0.05 + 1e-9  # and brakes short of it
+    s0, _ = km.drive(u[None, :], inp.steer.heading, inp.steer.speed, inp.dt, _limits())
+    assert s0[0] > s[0]
+
+
+def test_a_unicycle_at_a_post_it_faces_turns_on_the_spot():
+    inp, u = _facing_a_post(0.0, 0.0, [-1.0, -0.3], heading=-0.6 * math.pi)
     out = _guard(inp, u[None, :])[0]
     assert np.hypot(*out) == pytest.approx(TURN_ONLY)
-    assert math.atan2(out[1], out[0]) == pytest.approx(math.pi)
     s, omega = km.drive(out[None, :], inp.steer.heading, inp.steer.speed, inp.dt, _limits())
-    assert s[0] < 0.6 and omega[0] < 0  # slows, and turns clockwise toward west
+    assert s[0] == pytest.approx(0.0, abs=1e-6) and omega[0] < 0  # turns toward it, standing
 
 
 def test_far_from_the_post_or_turned_away_the_command_is_kept():
@@ -103,3 +117,15 @@ def test_a_unicycle_passing_a_person_in_the_narrow_hallway_keeps_off_its_walls(t
     s = json.loads((out / "metrics.json").read_text())["summary"]
     assert code == 0 and s["contacts"] == 0 and s["all_arrived"]
     assert s["min_clearance"] > 0.05
+
+
+def test_a_bicycle_keeps_its_command():
+    """A bicycle cannot turn standing: held short of the post it would stand there for
+    good, so the guard leaves it alone."""
+    w = build({"name": "t", "agents": [{"id": "a", "start": [0, 0], "goal": [-5, 0],
+                                         "kinematics": {"type": "bicycle"}}]})
+    lim = km.Limits.of(w, np.full(1, 1.0), np.full(1, 0.3))
+    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0], heading=-0.75 * math.pi)
+    inp.steer = lim.steering(inp.steer.heading, inp.steer.speed, np.zeros(1))
+    c = u[None, :]
+    assert _guard(inp, c) is c

@@ -42,6 +42,11 @@ class Capsules:
         return len(self.r)
 
 
+#: a bicycle, which cannot turn standing, drives at least |u| times this while it turns
+#: toward a command behind it (``sim.kinematics.drive``; the planners' own model of it too)
+BICYCLE_CREEP = 0.25
+
+
 @dataclass(frozen=True)
 class Steering:
     """What a planner knows of its agents' own steering (``sim.kinematics``), per agent of

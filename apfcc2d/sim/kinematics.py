@@ -47,13 +47,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apfcc2d.planners.contract import Steering
+from apfcc2d.planners.contract import BICYCLE_CREEP, Steering
 from apfcc2d.world.robot import STEERED_ACCELERATION
 
 HOLONOMIC, UNICYCLE, DIFF_DRIVE, BICYCLE = 0, 1, 2, 3
 MODELS = {"holonomic": HOLONOMIC, "unicycle": UNICYCLE, "diff_drive": DIFF_DRIVE,
           "bicycle": BICYCLE}
-BICYCLE_CREEP = 0.25  # a bicycle turning toward a goal behind it drives at |u| * this
 _STILL = 1e-9
 
 

@@ -15,8 +15,13 @@ the chord of the step), and the robot must be able to stop short of every standi
 sees (walls, pillars, people standing) after that step: its approach toward the body over
 one step plus its braking distance s^2 / (2 a) stays within the gap to the body's disc
 (radius sum: the planning radius, the tracking margin included). Where it cannot, the
-command keeps its direction but asks for no speed: the robot brakes and turns toward it in
-place (what a robot's local controller does at a wall). Moving bodies are the cones' work.
+command keeps its direction (the robot still turns toward it) and asks only for the fastest
+speed from which it can; at a wall it faces, none: it turns on the spot (what a robot's
+local controller does at a wall). Moving bodies are the cones' work.
+
+Not for bicycles: one cannot turn standing, nor back away, so a bicycle held short of a wall
+within its turning circle would stand there for good (social worlds, 5 seeds: arrivals 127
+-> 114 of 130 with the guard, as the contacts fell 11 -> 0); they keep the holonomic guard.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from apfcc2d.planners.contract import PlannerInput, Steering
+from apfcc2d.planners.contract import BICYCLE_CREEP, PlannerInput, Steering
 
 #: the speed (m/s) of a command that only turns the robot: ``drive`` reads its direction
 #: (a command of speed 0 turns nowhere) and drives |u| cos e, which rounds to a stop
@@ -38,10 +43,12 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def first_step(st: Steering, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def first_step(st: Steering, u: np.ndarray, dt: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(k, 2) the velocity of the first step of commands u (k, 2) as ``drive`` maps them
-    (the engine moves the body along the chord, heading + omega dt / 2), and (k,) its
-    forward speed."""
+    (the engine moves the body along the chord, heading + omega dt / 2), (k,) its forward
+    speed, and (k,) the speed ``drive`` aims at before the acceleration limit (|u| times
+    a factor of u's direction alone)."""
     sp = np.hypot(u[:, 0], u[:, 1])
     moving = sp > _STILL
     e = np.where(moving, _wrap(np.arctan2(u[:, 1], u[:, 0]) - st.heading), 0.0)
@@ -49,40 +56,59 @@ def first_step(st: Steering, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     e = np.where(back, _wrap(e - np.pi), e)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(st.gain * ae, st.omega_max), ae / dt)
-    along = np.where(back, -sp, sp) * np.cos(e)
+    bike = st.steer_max > 0
+    along = np.where(back, -sp, sp) * np.where(bike, np.maximum(np.cos(e), BICYCLE_CREEP),
+                                              np.cos(e))
     s_star = np.clip(along, np.where(st.reverse, -st.v_max, 0.0), st.v_max)
     s = np.clip(s_star, st.speed - st.a_max * dt, st.speed + st.a_max * dt)
     s = np.where(st.reverse, s, np.maximum(s, 0.0))
+    turn = np.where(bike, np.abs(s) * np.tan(st.steer_max) / st.wheel_base, np.inf)
+    omega = np.clip(omega, -turn, turn)
     mid = st.heading + 0.5 * omega * dt
-    return s[:, None] * np.stack([np.cos(mid), np.sin(mid)], axis=1), s
+    return s[:, None] * np.stack([np.cos(mid), np.sin(mid)], axis=1), s, s_star
+
+
+def safe_speed(closing: np.ndarray, gap: np.ndarray, dt: float, a_max: np.ndarray
+               ) -> np.ndarray:
+    """The largest speed x whose approach over one step and its braking distance,
+    c x (dt + x / 2a), stays within ``gap`` (c: the approach per unit speed, > 0)."""
+    g = np.maximum(gap, 0.0)
+    root = np.sqrt(dt * dt + 2.0 * g / (closing * a_max))
+    return 2.0 * g / (closing * (dt + root))
 
 
 def brake_to_turn(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
                   d: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-    """``command`` (n, 2 velocities) with the steered agents that could not stop short of a
-    standing body after their command's first step turned to ``TURN_ONLY`` (a copy if any
-    changes)."""
+    """``command`` (n, 2 velocities) with each steered agent that could not stop short of
+    a standing body after its command's first step slowed to the fastest speed that can
+    (at least ``TURN_ONLY``, so that it still turns toward it); a copy if any changes."""
     st = inp.steer
     if st is None or inp.dt <= 0 or not len(i):
         return command
     bv = inp.body_v[j]
-    near = st.steered[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
+    turns_standing = st.steered & (st.steer_max <= 0)  # not a bicycle: see the module
+    near = turns_standing[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
     if not near.any():
         return command
     a = i[near]
-    w, s = first_step(st.rows(a), command[a], inp.dt)
+    sub = st.rows(a)
+    w, s, s_star = first_step(sub, command[a], inp.dt)
     dd = d[near]
     D = np.maximum(np.hypot(dd[:, 0], dd[:, 1]), 1e-12)
-    closing = np.einsum("pc,pc->p", w, dd) / D
-    stop_time = inp.dt + 0.5 * np.abs(s) / np.maximum(st.a_max[a], 1e-12)
+    c = np.einsum("pc,pc->p", w, dd) / (D * np.maximum(np.abs(s), 1e-300))  # per m/s
     gap = D - inp.radius[a] - inp.body_r[j[near]]
-    bad = (closing > 0) & (closing * stop_time > gap)
+    bad = (c > 0) & (c * np.abs(s) * (inp.dt + 0.5 * np.abs(s) / sub.a_max) > gap)
     if not bad.any():
         return command
+    fast = safe_speed(c[bad], gap[bad], inp.dt, sub.a_max[bad])
     rows = np.unique(a[bad])
+    order = np.argsort(a[bad], kind="stable")
+    limit = np.minimum.reduceat(fast[order], np.searchsorted(a[bad][order], rows))
+    aim = np.abs(s_star[bad][order][np.searchsorted(a[bad][order], rows)])
     u = command[rows]
     sp = np.hypot(u[:, 0], u[:, 1])
+    scale = np.where(aim > limit, limit / np.maximum(aim, 1e-300), 1.0)
+    new = np.maximum(sp * scale, TURN_ONLY) / np.maximum(sp, 1e-300)
     out = command.copy()
-    out[rows] = np.where((sp > _STILL)[:, None], u * (TURN_ONLY / np.maximum(sp, 1e-300))[:, None],
-                         u)
+    out[rows] = np.where((sp > _STILL)[:, None], u * new[:, None], u)
     return out
