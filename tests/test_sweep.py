@@ -70,6 +70,17 @@ def test_resume_skips_finished_rows(tmp_path, capsys):
     assert "4 of 4 runs already finished" in capsys.readouterr().out
 
 
+def test_a_world_with_a_map_image_sweeps_from_any_folder(tmp_path, monkeypatch):
+    """The image is found beside the world file, as ``run`` finds it: the sweep's check
+    of the first job read it from the working folder and refused every such world."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "s"
+    assert main(["sweep", str(WORLDS / "map_office.json"), "--seeds", "0", "-j", "1",
+                 "-o", str(out), "--quiet"]) == 0
+    (row,) = _rows(out / "results.csv")
+    assert row["error"] == "" and row["all_arrived"] == "True"
+
+
 def test_a_failing_run_is_a_row_with_its_error(tmp_path):
     job = jobs(SMALL[:1], ["apfcc"], [0], {})[0]
     job["world"] = str(tmp_path / "gone.json")

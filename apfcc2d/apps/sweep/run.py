@@ -58,7 +58,7 @@ def check_sweep(worlds: list[str], planners: list[str], seeds: list[int],
     for job in jobs(worlds, planners, seeds[:1], sets):
         try:
             check_runnable(build(apply(json.loads(Path(job["world"]).read_text()),
-                                       job["planner"], job["seed"], job["set"])))
+                                       job["planner"], job["seed"], job["set"]), job["world"]))
         except (WorldError, SweepError) as e:
             raise SweepError(f"--set {json.dumps(job['set'])} on {job['world']}: {e}") from None
 
