@@ -76,10 +76,24 @@ _said: set[str] = set()
 _ready = {"numba": False}
 
 
+#: ``os.environ``'s own table and its key for ``APFCC2D_NUMBA`` (CPython's ``_Environ``):
+#: one dict look-up a call, where ``os.environ.get`` encodes and decodes (a step asks
+#: about ten times: 6% of a small world's Python calls); None: ``os.environ.get``
+_ENV = getattr(os.environ, "_data", None)
+_KEY = (os.environ.encodekey("APFCC2D_NUMBA")  # type: ignore[attr-defined]
+        if _ENV is not None and hasattr(os.environ, "encodekey") else None)
+#: the mode of each raw value seen (the variable may change between calls: tests set it)
+_MODES: dict[Any, str] = {}
+
+
 def mode() -> str:
     """``APFCC2D_NUMBA``: "0" (numpy), "1" (numba above each floor) or "auto"."""
-    m = os.environ.get("APFCC2D_NUMBA", "auto").strip().lower()
-    return m if m in ("0", "1") else "auto"
+    raw = _ENV.get(_KEY) if _KEY is not None else os.environ.get("APFCC2D_NUMBA")
+    m = _MODES.get(raw)
+    if m is None:
+        text = os.environ.get("APFCC2D_NUMBA", "auto").strip().lower()
+        m = _MODES[raw] = text if text in ("0", "1") else "auto"
+    return m
 
 
 def numba_allowed() -> bool:

@@ -28,6 +28,7 @@ import math
 import time
 import types
 from collections.abc import Mapping
+from functools import cache
 from typing import Any
 
 import numba as nb
@@ -35,7 +36,7 @@ import numpy as np
 
 from apfcc2d.planners.cones import COINCIDENT
 from apfcc2d.planners.contract import PlannerInput
-from apfcc2d.planners.escape.bounds import wall_costs, wall_hot
+from apfcc2d.planners.escape.bounds import wall_costs, wall_gaps, wall_hot
 from apfcc2d.planners.escape.common import (
     TIE,
     Choice,
@@ -44,6 +45,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    rotations,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
@@ -731,16 +733,19 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
-                 d: np.ndarray, p: Mapping[str, Any], guard: bool) -> Choice:
-    """``escape.choose_numpy`` through the kernels (rows sorted by agent)."""
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool,
+                 gaps: np.ndarray | None = None) -> Choice:
+    """``escape.choose_numpy`` through the kernels (rows sorted by agent; ``gaps``: as
+    ``choose_numpy``'s)."""
     par, t0 = _pick.parallel(len(i)), time.perf_counter()
-    c = _choose_with(inp, v_apf, i, j, d, p, guard, par)
+    c = _choose_with(inp, v_apf, i, j, d, p, guard, gaps, par)
     _pick.note(par, len(i), time.perf_counter() - t0)
     return c
 
 
 def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
-                 d: np.ndarray, p: Mapping[str, Any], guard: bool, par: bool) -> Choice:
+                 d: np.ndarray, p: Mapping[str, Any], guard: bool,
+                 gaps: np.ndarray | None, par: bool) -> Choice:
     """``choose_numba`` on the parallel kernels or on their serial twins."""
     n = inp.n
     _, threats, choose = _kernels(par)
@@ -750,7 +755,9 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     in_cone, threat, u0, h0 = threats(i, v_apf, pf, aware, dt)
     lanes = lane_pairs(inp, i, j, d, p)
     in_lane = lane_hot(v_apf, lanes, n, p)
-    hot = wall_hot(inp, v_apf, p, guard) | in_lane
+    if gaps is None and inp.bounds is not None and p["walls"]:  # measured once, as numpy's
+        gaps = wall_gaps(inp)[0]
+    hot = wall_hot(inp, v_apf, p, guard, gaps) | in_lane
     n_cones, n_inside, ptr = _counts(i, in_cone, threat, pf, hot, n)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
     if not hot.any():
@@ -758,7 +765,7 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     h = np.flatnonzero(hot)
     heads, speeds = int(p["headings"]), int(p["speeds"])
     warps = warped(inp, v_apf, i, j, _walkers(inp, j, pf, p), threat, in_lane, p)
-    warps = np.ones(len(h)) if np.ndim(warps) == 0 else warps[h]
+    warps = warps if np.ndim(warps) == 0 else warps[h]  # scalar: one table serves all
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
     wu, wb = np.zeros((1, K)), np.zeros((1, K), bool)  # no walls: one row serves all
@@ -767,11 +774,12 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         sub = hot_input(inp, h)
         cand = candidates(sub, v_apf[h], heads, speeds, warp=warps)
         if walls:
-            wu, wb = wall_costs(sub, cand, p, guard)
+            wu, wb = wall_costs(sub, cand, p, guard, None if gaps is None else gaps[h])
         lh = hot_lanes(lanes, hot)
         ex = ex if lh is None else lane_costs(cand, lh, len(h), p)
     unit, own, top = _hot_frames(inp, v_apf, h, _commits(inp, i, j, pf, threat, p, in_lane))
-    ct, st = agent_rotations(heads, warps)  # (hot, headings): each agent's own
+    ct, st = (_tiled(heads, float(warps), len(h)) if np.ndim(warps) == 0  # (hot, headings)
+              else agent_rotations(heads, warps))
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
                     float(p["lateral"]), float(p["commit"]),
                     p["ttc_aggregate_partner"] == "max"])
@@ -780,6 +788,14 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                 np.ascontiguousarray(wb), cfg, in_cone,
                                 4 * nb.get_num_threads(), ex, u0, h0)
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
+
+
+@cache
+def _tiled(headings: int, warp: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """``rotations(headings, warp)`` as (rows, headings) tables, every row the same (what
+    ``agent_rotations`` gives at one warp), made once per size: read-only for the kernel."""
+    cos, sin = rotations(headings, warp)
+    return np.tile(cos, (rows, 1)), np.tile(sin, (rows, 1))
 
 
 def _walkers(inp: PlannerInput, j: np.ndarray, pf: np.ndarray, p: Mapping[str, Any]

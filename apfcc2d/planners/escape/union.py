@@ -122,7 +122,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     args = (inp, v_apf, i, j, d, p, guard)
     if fused is not None:  # one layout for the kernels (the dense pairs are views): one
         i, j = np.ascontiguousarray(i), np.ascontiguousarray(j)  # load each, not two
-        c = fused(inp, v_apf, i, j, d, p, guard)
+        c = fused(inp, v_apf, i, j, d, p, guard, gaps)
     elif len(i) >= floor and fastpath.numba_allowed():
         c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
