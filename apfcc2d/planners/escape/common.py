@@ -390,7 +390,9 @@ def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int,
 def agent_rotations(headings: int, warp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(n, headings) cos and sin of each agent's ``rotations`` at its own ``warp``."""
     cos, sin = np.empty((len(warp), headings)), np.empty((len(warp), headings))
-    for w in np.unique(warp):  # one or two values: not a loop over agents
+    # the values as a set, not np.unique: its first call imports numpy.ma (18 ms CPU, in
+    # a small world's step: numba's early choice read it as the step's work)
+    for w in set(warp.tolist()):  # one or two values: not a loop over agents
         rows = warp == w
         cos[rows], sin[rows] = rotations(headings, float(w))
     return cos, sin
