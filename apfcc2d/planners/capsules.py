@@ -25,7 +25,6 @@ Scalar references (slow, by bisection on the convex distance along a ray):
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -221,7 +220,7 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
     pi = np.concatenate([inp.pair_i, vd.i])
     pj = np.concatenate([inp.pair_j, extra])
     order = np.argsort(pi, kind="stable")  # pairs stay grouped by agent
-    return dataclasses.replace(
+    return _replaced(
         inp, body_q=np.concatenate([inp.body_q, vd.q]),
         body_v=np.concatenate([inp.body_v, vd.v]),
         body_r=np.concatenate([inp.body_r, vd.r]),
@@ -233,6 +232,16 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
             [inp.body_image_of, np.full(len(vd.q), -1, np.intp)]),
         body_vspread=None if inp.body_vspread is None else np.concatenate(
             [inp.body_vspread, np.zeros(len(vd.q))]))
+
+
+def _replaced(inp: PlannerInput, **fields: Any) -> PlannerInput:
+    """``dataclasses.replace(inp, **fields)`` as a shallow copy with those fields set (the
+    constructor's run over every field costs microseconds a step that a small world
+    counts; ``PlannerInput`` has no ``__post_init__``)."""
+    sub = object.__new__(PlannerInput)
+    sub.__dict__.update(inp.__dict__)
+    sub.__dict__.update(fields)
+    return sub
 
 
 def capsule_terms(inp: PlannerInput, p: Mapping[str, Any]

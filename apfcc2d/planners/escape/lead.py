@@ -104,6 +104,8 @@ def _corners_ahead(inp: PlannerInput, p: Mapping[str, Any]) -> Discs | None:
     caps = inp.caps
     if p.get("sweep") is None or len(caps.pair_i) == 0:
         return None
+    if not np.count_nonzero(caps.va != caps.vb):  # no capsule turns (walls stand): omega 0
+        return None
     i, k = caps.pair_i, caps.pair_c
     ab, dv = caps.a[k] - caps.b[k], caps.va[k] - caps.vb[k]
     L2 = np.einsum("pc,pc->p", ab, ab)

@@ -128,13 +128,13 @@ def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarra
     """``dead_end_rate`` on rows that are all dead (``table``: their ``PairColumns``
     table, in ``COLUMNS``' order)."""
     tw = wall_time(cx, cy, room)
-    with np.errstate(divide="ignore"):
-        ttc = np.where(rate > 0, 1.0 / np.where(rate > 0, rate, 1.0), np.inf)
+    pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
+    ttc = np.where(pos, 1.0 / np.where(pos, rate, 1.0), np.inf)
     mask = (ttc > tw) & (tw < np.inf)
     if not np.count_nonzero(mask):
         return rate
     tw = np.where(mask, tw, 0.0)
-    vx, vy, dx, dy, R, g = (table[:, c:c + 1] for c in _DEAD_COLUMNS)
+    vx, vy, dx, dy, R, g = table[:, _DEAD_COLUMNS].T[:, :, None]  # (p, 1) columns
     with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
         dwx = dx - (cx - vx) * tw
         dwy = dy - (cy - vy) * tw
