@@ -249,6 +249,9 @@ def sensing_range(params: Mapping[str, Any]) -> float:
 
 def clip_norm(x: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
     """Scale rows of x down to at most ``limit`` in length (rows of zero stay zero)."""
-    n = np.linalg.norm(x, axis=1)
+    if x.ndim == 2 and x.shape[1] == 2:  # np.linalg.norm's sqrt(x0 x0 + x1 x1), unwrapped
+        n = np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1])
+    else:
+        n = np.linalg.norm(x, axis=1)
     scale = np.minimum(1.0, np.asarray(limit) / np.maximum(n, 1e-300))
     return x * scale[:, None]

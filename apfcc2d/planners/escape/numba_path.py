@@ -764,7 +764,8 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
     h = np.flatnonzero(hot)
     heads, speeds = int(p["headings"]), int(p["speeds"])
-    warps = warped(inp, v_apf, i, j, _walkers(inp, j, pf, p), threat, in_lane, p)
+    walkers = _walkers(inp, j, pf, p)  # warped's and _commits' alike
+    warps = warped(inp, v_apf, i, j, walkers, threat, in_lane, p)
     warps = warps if np.ndim(warps) == 0 else warps[h]  # scalar: one table serves all
     K = 2 + heads * speeds
     walls = inp.bounds is not None and bool(p["walls"])
@@ -777,7 +778,7 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
             wu, wb = wall_costs(sub, cand, p, guard, None if gaps is None else gaps[h])
         lh = hot_lanes(lanes, hot)
         ex = ex if lh is None else lane_costs(cand, lh, len(h), p)
-    unit, own, top = _hot_frames(inp, v_apf, h, _commits(inp, i, j, pf, threat, p, in_lane))
+    unit, own, top = _hot_frames(inp, v_apf, h, _commits(inp, i, walkers, threat, p, in_lane))
     ct, st = (_tiled(heads, float(warps), len(h)) if np.ndim(warps) == 0  # (hot, headings)
               else agent_rotations(heads, warps))
     cfg = np.array([float(p["w_ttc"]), p["ttc_aggregate"] == "sum", walls, aware, dt,
@@ -805,10 +806,11 @@ def _walkers(inp: PlannerInput, j: np.ndarray, pf: np.ndarray, p: Mapping[str, A
     return ~(body_plans(inp)[j] & bool(p["reciprocal"])) & (pf[:, 17] == 0)
 
 
-def _commits(inp: PlannerInput, i: np.ndarray, j: np.ndarray, pf: np.ndarray,
-             threat: np.ndarray, p: Mapping[str, Any], in_lane: np.ndarray) -> np.ndarray:
-    """(n,) each agent's ``commit``, ``numpy_path.commit_rates``'s."""
-    rates = commit_rates(inp.n, i, _walkers(inp, j, pf, p), threat, p, in_lane)
+def _commits(inp: PlannerInput, i: np.ndarray, walkers: np.ndarray, threat: np.ndarray,
+             p: Mapping[str, Any], in_lane: np.ndarray) -> np.ndarray:
+    """(n,) each agent's ``commit``, ``numpy_path.commit_rates``'s (``walkers``: the pairs'
+    ``_walkers``)."""
+    rates = commit_rates(inp.n, i, walkers, threat, p, in_lane)
     return np.full(inp.n, float(p["commit"])) if rates is None else rates
 
 
@@ -816,9 +818,10 @@ def _hot_frames(inp: PlannerInput, v_apf: np.ndarray, h: np.ndarray, commits: np
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The hot agents' ``directions`` unit, (v, ``goal_unit``, ``commits``) and top
     speed: one kernel on float64 input (numpy's bits), numpy's own functions otherwise."""
-    fields = (v_apf, inp.v, inp.q, inp.goal, inp.max_speed)
-    if all(x.dtype == np.float64 for x in fields):
-        return _frames(h, *(np.ascontiguousarray(x) for x in fields), commits)
+    f64, c = np.float64, np.ascontiguousarray  # no generators: calls a small step counts
+    if (v_apf.dtype == f64 and inp.v.dtype == f64 and inp.q.dtype == f64
+            and inp.goal.dtype == f64 and inp.max_speed.dtype == f64):
+        return _frames(h, c(v_apf), c(inp.v), c(inp.q), c(inp.goal), c(inp.max_speed), commits)
     sub = hot_input(inp, h)
     own = np.ascontiguousarray(np.hstack([sub.v, *goal_unit(sub), commits[h, None]]), float)
     return (directions(sub, v_apf[h], 1)[0], own,
