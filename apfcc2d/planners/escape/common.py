@@ -39,6 +39,8 @@ class Prediction:
     dead: np.ndarray | None = None  # a moving body that does not plan, in a world with bounds
     wall_room: np.ndarray | None = None  # (p, 4) the agent's centre to its bounds less its
     # radius: (x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y (``dead_ends``)
+    goal: np.ndarray | None = None  # (p, 3) ``goal_first``: the agent's goal - q (x, y) and
+    # |goal - q|^2 - r^2, on the pairs the rule covers (``goal_rows``); None: none
 
     def rows(self, sel) -> Prediction:
         """The pairs ``sel``, with their rows of the columns if those were made (a mask
@@ -193,7 +195,8 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                           np.hypot(e[:, 0], e[:, 1]), half,
                           0.5 * D * np.maximum(D - touch, 0.0), R, D2, g, partner,
-                          *dead_ends(inp, i, plans, standing))
+                          *dead_ends(inp, i, plans, standing),
+                          goal_rows(inp, i, e, plans, standing, p))
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
@@ -206,7 +209,27 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
         offset = np.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
-                      R, D2, g, partner, *dead_ends(inp, i, plans, standing))
+                      R, D2, g, partner, *dead_ends(inp, i, plans, standing),
+                      goal_rows(inp, i, e, plans, standing, p))
+
+
+def goal_rows(inp: PlannerInput, i: np.ndarray, e: np.ndarray, plans: np.ndarray,
+              standing: np.ndarray, p: Mapping[str, Any]) -> np.ndarray | None:
+    """``goal_first``: (p, 3) per pair the agent's goal - q (e) and |e|^2 - r^2 (r its
+    radius: > 0 while its body does not cover the goal), that term -1 where the rule does
+    not hold (a body that plans or stands, an agent on its goal); None if it holds for
+    none (the same bits as without the rule)."""
+    if not p["goal_first"]:
+        return None
+    r = inp.radius[i]
+    gcc = (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) - r * r
+    on = ~plans & ~standing & (gcc > 0)
+    if not np.count_nonzero(on):
+        return None
+    out = np.empty((len(i), 3))
+    out[:, 0], out[:, 1] = e[:, 0], e[:, 1]
+    out[:, 2] = np.where(on, gcc, -1.0)
+    return out
 
 
 def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.ndarray

@@ -86,6 +86,8 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
         rate = dead_end_rate(rate, cx, cy, q, k)
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         rate = _moot(rate, cx, cy, q, k)
+    if q.goal is not None:  # ``goal_first``: a walker's cone past the goal is moot
+        rate = goal_first(rate, cx, cy, q.goal)
     if dt <= 0:
         return rate, None
     return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
@@ -181,6 +183,22 @@ def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
     moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(x * x + y * y))
     rate[s] = np.where(moot, 0.0, r)
     return rate
+
+
+def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarray
+               ) -> np.ndarray:
+    """0 where a candidate's straight path covers the agent's goal (|e - c t| <= r for
+    some t > 0, e = goal - q: the earlier root t0 of |c|^2 t^2 - 2 (e . c) t + gcc, gcc =
+    |e|^2 - r^2 > 0, exists and is positive) before it enters the pair's disc (rate t0 <
+    1, as rate (e . c - sqrt(disc)) < |c|^2: no division): the agent arrives and stops
+    there first (``goal_first``; ``goal``: ``Prediction.goal``, gcc < 0 off)."""
+    ex, ey, gcc = goal[:, 0:1], goal[:, 1:2], goal[:, 2:3]
+    ec = ex * cx + ey * cy
+    c2 = cx * cx + cy * cy
+    disc = ec * ec - c2 * gcc
+    with np.errstate(invalid="ignore"):
+        moot = (gcc > 0) & (ec > 0) & (disc >= 0) & (rate * (ec - np.sqrt(disc)) < c2)
+    return np.where(moot, 0.0, rate)
 
 
 def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
