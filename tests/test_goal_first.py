@@ -45,11 +45,16 @@ def test_a_person_crossing_behind_the_goal_is_no_reason_to_brake():
     assert np.allclose(on, [1.0, 0.0])
 
 
-@pytest.mark.parametrize("goal_x, plans", [(6.0, False), (1.5, True)])
-def test_hits_before_the_goal_and_partners_are_as_before(goal_x, plans):
-    """The same person with the goal beyond the crossing, or an agent that plans (which
-    avoids as well) in its place: the rule changes nothing."""
-    off, on = commands(crossing(goal_x, [2.5, -1.6], [0.0, 0.7], plans))
+@pytest.mark.parametrize("goal_x, at, v, plans", [
+    (6.0, [2.5, -1.6], [0.0, 0.7], False),  # the crossing comes before the goal
+    (1.5, [2.5, -1.6], [0.0, 0.7], True),  # an agent that plans (it avoids as well)
+    (3.5, [4.5, -3.15], [0.0, 0.7], False),  # behind a goal reached only in 3.2 s
+])
+def test_hits_before_the_goal_partners_and_late_goals_are_as_before(goal_x, at, v, plans):
+    """A person crossing before the goal, an agent that plans in its place, or a person
+    crossing behind a goal the straight path covers only after ``goal_first`` seconds:
+    the rule changes nothing, and the robot does not keep straight on."""
+    off, on = commands(crossing(goal_x, at, v, plans))
     assert np.array_equal(off, on)
     assert not np.allclose(on, [1.0, 0.0])
 

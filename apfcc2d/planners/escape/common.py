@@ -40,7 +40,7 @@ class Prediction:
     wall_room: np.ndarray | None = None  # (p, 4) the agent's centre to its bounds less its
     # radius: (x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y (``dead_ends``)
     goal: np.ndarray | None = None  # (p, 3) ``goal_first``: the agent's goal - q (x, y) and
-    # |goal - q|^2 - r^2, on the pairs the rule covers (``goal_rows``); None: none
+    # |goal - q|^2 - r^2 (-1 where the rule does not hold: ``goal_rows``); None: nowhere
 
     def rows(self, sel) -> Prediction:
         """The pairs ``sel``, with their rows of the columns if those were made (a mask
@@ -219,7 +219,7 @@ def goal_rows(inp: PlannerInput, i: np.ndarray, e: np.ndarray, plans: np.ndarray
     radius: > 0 while its body does not cover the goal), that term -1 where the rule does
     not hold (a body that plans or stands, an agent on its goal); None if it holds for
     none (the same bits as without the rule)."""
-    if not p["goal_first"]:
+    if p["goal_first"] is None:
         return None
     r = inp.radius[i]
     gcc = (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) - r * r

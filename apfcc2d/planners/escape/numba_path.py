@@ -104,7 +104,8 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
         rate = _dead_end(r, x, y, rate, pf)
     if aware and pf[r, 14] > 0.0 and rate > 0 and tg * rate <= sp:
         rate = 0.0  # a standing body past the goal
-    if pf[r, 25] > 0.0 and _goal_first(x, y, rate, pf[r, 23], pf[r, 24], pf[r, 25]):
+    if pf[r, 25] > 0.0 and _goal_first(x, y, rate, pf[r, 23], pf[r, 24], pf[r, 25],
+                                       pf[r, 26]):
         rate = 0.0  # a walker's cone past the goal the candidate covers
     u = min(rate, 1e6) - ih
     hit = False
@@ -118,13 +119,15 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
 
 
 @nb.njit(cache=True)
-def _goal_first(x: float, y: float, rate: float, ex: float, ey: float, gcc: float) -> bool:
+def _goal_first(x: float, y: float, rate: float, ex: float, ey: float, gcc: float,
+                within: float) -> bool:
     """``numpy_path.goal_first`` for one candidate (x, y) of a pair it covers (gcc > 0):
-    its path covers the goal before it enters the disc."""
+    its path covers the goal within ``within`` seconds and before it enters the disc."""
     ec = ex * x + ey * y
     c2 = x * x + y * y
     disc = ec * ec - c2 * gcc
-    return (ec > 0) & (disc >= 0) & (rate * (ec - np.sqrt(max(disc, 0.0))) < c2)
+    t0 = ec - np.sqrt(max(disc, 0.0))
+    return (ec > 0) & (disc >= 0) & (t0 <= within * c2) & (rate * t0 < c2)
 
 
 @nb.njit(cache=True)
@@ -324,7 +327,7 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
                 rate = 0.0 if (rate > 0) & (tg * rate <= sp[k]) else rate
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         elif pf[r, 25] > 0.0:  # ``goal_first``: a walker's cone past the goal is moot
-            ex, ey, gcc = pf[r, 23], pf[r, 24], pf[r, 25]
+            ex, ey, gcc, within = pf[r, 23], pf[r, 24], pf[r, 25], pf[r, 26]
             for k in range(kc):
                 wx = sc * cx[k] - ox
                 wy = sc * cy[k] - oy
@@ -335,7 +338,7 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
                 disc = B * B - A * cc
                 sq = np.sqrt(max(disc, 0.0))
                 rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
-                rate = 0.0 if _goal_first(cx[k], cy[k], rate, ex, ey, gcc) else rate
+                rate = 0.0 if _goal_first(cx[k], cy[k], rate, ex, ey, gcc, within) else rate
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         else:
             for k in range(kc):
@@ -603,20 +606,20 @@ def _course(sp: float, top: float) -> float:
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
            body_q, bounds) -> np.ndarray:
-    """(p, 26) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
+    """(p, 27) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
     touch^2, growth, 1/horizon (<= the body's ``body_h``), to_goal, half, room, standing,
     1/cc (1 inside), the share of w_ttc (``w_partner`` for a partner), parked, the dead
-    ends (4 + 1), ``goal_first``'s goal - q and |goal - q|^2 - r^2 (-1: off); ms: top
+    ends (4 + 1), ``goal_first``'s goal - q, |goal - q|^2 - r^2 (-1: off) and time; ms: top
     speeds; body_s: ``body_vspread``. cfg: constant velocity, reciprocal, half gap,
     standing speed, horizon, standing horizon, margin, growth, w_partner, partner growth,
     fade, ``partner_side`` and its time and keep, ``partner_room`` (< 0: off),
-    ``spread_growth`` and its max, ``goal_first``; body_q, bounds: for
+    ``spread_growth`` and its max, ``goal_first`` (< 0: off); body_q, bounds: for
     ``partner_room`` and the dead ends (infinite bounds: none)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
     to_goal, still, speed = _one_side(q, goal, body_v, cv, s_speed)
-    pf, walled, first = np.empty((len(i), 26)), np.isfinite(bounds).any(), cfg[17] > 0
+    pf, walled, first = np.empty((len(i), 27)), np.isfinite(bounds).any(), cfg[17] >= 0
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
@@ -662,13 +665,14 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[15], row[16] = 1.0 / (cc if cc > 0 else 1.0), (wp if partner else 1.0)
         _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
         _goal_row(row, goal[a], q[a], radius[a], first and not plan and not standing)
+        row[26] = cfg[17]
     return pf
 
 
 @nb.njit(cache=True)
 def _goal_row(row: np.ndarray, goal: np.ndarray, qa: np.ndarray, ra: float, on: bool
               ) -> None:
-    """``common.goal_rows`` for one pair, into row[23:26]."""
+    """``common.goal_rows`` for one pair, into row[23:26] (its time: row[26])."""
     ex, ey = goal[0] - qa[0], goal[1] - qa[1]
     gcc = (ex * ex + ey * ey) - ra * ra
     row[23], row[24] = ex, ey
@@ -753,7 +757,8 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     bool(p["partner_side_keep"]),
                     -1.0 if inp.bounds is None or p["partner_room"] is None
                     else float(p["partner_room"]), float(p["spread_growth"]),
-                    float(p["spread_growth_max"]), bool(p["goal_first"])],
+                    float(p["spread_growth_max"]),
+                    -1.0 if p["goal_first"] is None else float(p["goal_first"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None

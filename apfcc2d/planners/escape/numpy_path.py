@@ -87,7 +87,7 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         rate = _moot(rate, cx, cy, q, k)
     if q.goal is not None:  # ``goal_first``: a walker's cone past the goal is moot
-        rate = goal_first(rate, cx, cy, q.goal)
+        rate = goal_first(rate, cx, cy, q.goal, float(p["goal_first"]))
     if dt <= 0:
         return rate, None
     return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
@@ -185,19 +185,21 @@ def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
     return rate
 
 
-def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarray
-               ) -> np.ndarray:
+def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarray,
+               within: float) -> np.ndarray:
     """0 where a candidate's straight path covers the agent's goal (|e - c t| <= r for
     some t > 0, e = goal - q: the earlier root t0 of |c|^2 t^2 - 2 (e . c) t + gcc, gcc =
-    |e|^2 - r^2 > 0, exists and is positive) before it enters the pair's disc (rate t0 <
-    1, as rate (e . c - sqrt(disc)) < |c|^2: no division): the agent arrives and stops
-    there first (``goal_first``; ``goal``: ``Prediction.goal``, gcc < 0 off)."""
+    |e|^2 - r^2 > 0, exists and is positive) ``within`` seconds and before it enters
+    the pair's disc (rate t0 < 1, as rate (e . c - sqrt(disc)) < |c|^2: no division):
+    the agent arrives and stops there first (``goal_first``; ``goal``:
+    ``Prediction.goal``, gcc < 0 off)."""
     ex, ey, gcc = goal[:, 0:1], goal[:, 1:2], goal[:, 2:3]
     ec = ex * cx + ey * cy
     c2 = cx * cx + cy * cy
     disc = ec * ec - c2 * gcc
     with np.errstate(invalid="ignore"):
-        moot = (gcc > 0) & (ec > 0) & (disc >= 0) & (rate * (ec - np.sqrt(disc)) < c2)
+        t0 = ec - np.sqrt(disc)
+        moot = (gcc > 0) & (ec > 0) & (disc >= 0) & (t0 <= within * c2) & (rate * t0 < c2)
     return np.where(moot, 0.0, rate)
 
 
