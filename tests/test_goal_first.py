@@ -27,7 +27,8 @@ def crossing(goal_x: float, at: list[float], v: list[float], plans: bool = False
                         np.array([0.3]), np.array([1.0]), np.array([[0.0, 0.0], at]),
                         np.array([[0.0, 0.0], v]), np.array([0.3, 0.3]), np.array([0]),
                         np.array([1]), np.array([0]), dt=0.25,
-                        body_agent=np.array([True, plans]))
+                        body_agent=np.array([True, plans]),
+                        body_person=np.array([False, not plans]))
 
 
 def commands(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
@@ -81,6 +82,7 @@ def test_both_paths_give_the_same_bits_with_the_rule(walled, monkeypatch):
     for seed in range(60):
         inp = boxed_crowd(np.random.default_rng(seed), 0.25)
         inp.goal = inp.q + (inp.goal - inp.q) * 0.3  # goals within about 1.5 m
+        inp.body_person = np.r_[np.zeros(12, bool), np.ones(12, bool)]  # walkers: people
         if not walled:
             inp.bounds = None
         got = []
@@ -90,3 +92,14 @@ def test_both_paths_give_the_same_bits_with_the_rule(walled, monkeypatch):
         assert np.array_equal(got[0], got[1]), seed
         moved += not np.array_equal(got[0], info.fn(inp, {**p, "goal_first": False}).command)
     assert moved > 5
+
+
+def test_a_moving_obstacle_that_is_no_person_keeps_its_cone():
+    """The same crossing by a moving obstacle that is not a person (``body_person``
+    False: a cart, a bouncing disc, a partner's track): its course is not trusted past
+    the goal, and the robot does not keep straight on."""
+    inp = crossing(1.5, [2.5, -1.6], [0.0, 0.7])
+    inp.body_person = np.array([False, False])
+    off, on = commands(inp)
+    assert np.array_equal(off, on)
+    assert not np.allclose(on, [1.0, 0.0])

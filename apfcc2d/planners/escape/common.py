@@ -196,7 +196,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                           np.hypot(e[:, 0], e[:, 1]), half,
                           0.5 * D * np.maximum(D - touch, 0.0), R, D2, g, partner,
                           *dead_ends(inp, i, plans, standing),
-                          goal_rows(inp, i, e, plans, standing, p))
+                          goal_rows(inp, i, j, e, plans, standing, p))
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
@@ -210,20 +210,31 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g, partner, *dead_ends(inp, i, plans, standing),
-                      goal_rows(inp, i, e, plans, standing, p))
+                      goal_rows(inp, i, j, e, plans, standing, p))
 
 
-def goal_rows(inp: PlannerInput, i: np.ndarray, e: np.ndarray, plans: np.ndarray,
-              standing: np.ndarray, p: Mapping[str, Any]) -> np.ndarray | None:
+def person_pairs(inp: PlannerInput, j: np.ndarray) -> np.ndarray:
+    """(p,) bool: the pairs whose body is a person (``PlannerInput.body_person``; rows
+    appended after it, virtual discs, are no one)."""
+    out = np.zeros(len(j), bool)
+    if inp.body_person is not None:
+        keep = j < len(inp.body_person)
+        out[keep] = inp.body_person[j[keep]]
+    return out
+
+
+def goal_rows(inp: PlannerInput, i: np.ndarray, j: np.ndarray, e: np.ndarray,
+              plans: np.ndarray, standing: np.ndarray, p: Mapping[str, Any]
+              ) -> np.ndarray | None:
     """``goal_first``: (p, 3) per pair the agent's goal - q (e) and |e|^2 - r^2 (r its
     radius: > 0 while its body does not cover the goal), that term -1 where the rule does
-    not hold (a body that plans or stands, an agent on its goal); None if it holds for
-    none (the same bits as without the rule)."""
-    if p["goal_first"] is None:
+    not hold (a body that plans, stands or is no person, an agent on its goal); None if
+    it holds for none (the same bits as without the rule)."""
+    if p["goal_first"] is None or inp.body_person is None:
         return None
     r = inp.radius[i]
     gcc = (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) - r * r
-    on = ~plans & ~standing & (gcc > 0)
+    on = person_pairs(inp, j) & ~plans & ~standing & (gcc > 0)
     if not np.count_nonzero(on):
         return None
     out = np.empty((len(i), 3))

@@ -44,6 +44,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    person_pairs,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
 from apfcc2d.planners.escape.numba_sums import _pairwise, _reduce
@@ -605,7 +606,7 @@ def _course(sp: float, top: float) -> float:
 
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
-           body_q, bounds) -> np.ndarray:
+           body_q, bounds, person) -> np.ndarray:
     """(p, 27) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
     touch^2, growth, 1/horizon (<= the body's ``body_h``), to_goal, half, room, standing,
     1/cc (1 inside), the share of w_ttc (``w_partner`` for a partner), parked, the dead
@@ -614,7 +615,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
     standing speed, horizon, standing horizon, margin, growth, w_partner, partner growth,
     fade, ``partner_side`` and its time and keep, ``partner_room`` (< 0: off),
     ``spread_growth`` and its max, ``goal_first`` (< 0: off); body_q, bounds: for
-    ``partner_room`` and the dead ends (infinite bounds: none)."""
+    ``partner_room`` and the dead ends (infinite bounds: none); person: (p,) the pairs
+    whose body is a person (``common.person_pairs``)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
@@ -664,7 +666,8 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15], row[16] = 1.0 / (cc if cc > 0 else 1.0), (wp if partner else 1.0)
         _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
-        _goal_row(row, goal[a], q[a], radius[a], first and not plan and not standing)
+        _goal_row(row, goal[a], q[a], radius[a],
+                  first and person[r] and not plan and not standing)
         row[26] = cfg[17]
     return pf
 
@@ -770,7 +773,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
                  c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg,
                  c(inp.body_q, float), _NO_BOUNDS if inp.bounds is None
-                 else c(inp.bounds, float))
+                 else c(inp.bounds, float), person_pairs(inp, j))
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
