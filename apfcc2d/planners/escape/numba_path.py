@@ -45,6 +45,7 @@ from apfcc2d.planners.escape.common import (
     candidates,
     directions,
     hot_input,
+    person_pairs,
     rotations,
 )
 from apfcc2d.planners.escape.lanes import hot_lanes, lane_costs, lane_hot, lane_pairs
@@ -106,6 +107,9 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
         rate = _dead_end(r, x, y, rate, pf)
     if aware and pf[r, 14] > 0.0 and rate > 0 and tg * rate <= sp:
         rate = 0.0  # a standing body past the goal
+    if pf[r, 25] > 0.0 and _goal_first(x, y, rate, pf[r, 23], pf[r, 24], pf[r, 25],
+                                       pf[r, 26]):
+        rate = 0.0  # a walker's cone past the goal the candidate covers
     u = min(rate, 1e6) - ih
     hit = False
     if dt > 0:
@@ -115,6 +119,18 @@ def _pair(r: int, x: float, y: float, sp: float, pf: np.ndarray, aware: bool, dt
             end = D2 - 2 * dt * b + dt * dt * a < t2
             hit = (b > 0) & (end if b >= a * dt else (D2 - t2) * a < b * b)
     return max(0.0, u) * pf[r, 16], hit, rate
+
+
+@nb.njit(cache=True)
+def _goal_first(x: float, y: float, rate: float, ex: float, ey: float, gcc: float,
+                within: float) -> bool:
+    """``numpy_path.goal_first`` for one candidate (x, y) of a pair it covers (gcc > 0):
+    its path covers the goal within ``within`` seconds and before it enters the disc."""
+    ec = ex * x + ey * y
+    c2 = x * x + y * y
+    disc = ec * ec - c2 * gcc
+    t0 = ec - np.sqrt(max(disc, 0.0))
+    return (ec > 0) & (disc >= 0) & (t0 <= within * c2) & (rate * t0 < c2)
 
 
 @nb.njit(cache=True)
@@ -312,6 +328,20 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
                 sq = np.sqrt(max(disc, 0.0))
                 rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
                 rate = 0.0 if (rate > 0) & (tg * rate <= sp[k]) else rate
+                row[k] = max(0.0, min(rate, 1e6) - ih) * share
+        elif pf[r, 25] > 0.0:  # ``goal_first``: a walker's cone past the goal is moot
+            ex, ey, gcc, within = pf[r, 23], pf[r, 24], pf[r, 25], pf[r, 26]
+            for k in range(kc):
+                wx = sc * cx[k] - ox
+                wy = sc * cy[k] - oy
+                a = max(wx * wx + wy * wy, 1e-12)
+                b = wx * d0 + wy * d1
+                A = a - gg
+                B = b + Rg
+                disc = B * B - A * cc
+                sq = np.sqrt(max(disc, 0.0))
+                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                rate = 0.0 if _goal_first(cx[k], cy[k], rate, ex, ey, gcc, within) else rate
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         else:
             for k in range(kc):
@@ -578,20 +608,22 @@ def _course(sp: float, top: float) -> float:
 
 @nb.njit(cache=True, parallel=True)
 def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_s, cfg,
-           body_q, bounds) -> np.ndarray:
-    """(p, 23) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
+           body_q, bounds, person) -> np.ndarray:
+    """(p, 27) per-pair columns, ``escape.predict``'s: scale, offset x y, d x y, R, D2, cc,
     touch^2, growth, 1/horizon (<= the body's ``body_h``), to_goal, half, room, standing,
     1/cc (1 inside), the share of w_ttc (``w_partner`` for a partner), parked, the dead
-    ends (4 + 1); ms: top speeds; body_s: ``body_vspread``. cfg: constant velocity,
-    reciprocal, half gap, standing speed, horizon, standing horizon, margin, growth,
-    w_partner, partner growth, fade, ``partner_side`` and its time and keep,
-    ``partner_room`` (< 0: off), ``spread_growth`` and its max; body_q, bounds: for
-    ``partner_room`` and the dead ends (infinite bounds: none)."""
+    ends (4 + 1), ``goal_first``'s goal - q, |goal - q|^2 - r^2 (-1: off) and time; ms: top
+    speeds; body_s: ``body_vspread``. cfg: constant velocity, reciprocal, half gap,
+    standing speed, horizon, standing horizon, margin, growth, w_partner, partner growth,
+    fade, ``partner_side`` and its time and keep, ``partner_room`` (< 0: off),
+    ``spread_growth`` and its max, ``goal_first`` (< 0: off); body_q, bounds: for
+    ``partner_room`` and the dead ends (infinite bounds: none); person: (p,) the pairs
+    whose body is a person (``common.person_pairs``)."""
     cv, rec, hg, s_speed = cfg[0] > 0, cfg[1] > 0, cfg[2] > 0, cfg[3]
     h, hs, margin, growth, wp, gp = cfg[4], cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     fade, side, keep, pin = cfg[10] > 0, cfg[11], cfg[13] > 0, cfg[14]
     to_goal, still, speed = _one_side(q, goal, body_v, cv, s_speed)
-    pf, walled = np.empty((len(i), 23)), np.isfinite(bounds).any()
+    pf, walled, first = np.empty((len(i), 27)), np.isfinite(bounds).any(), cfg[17] >= 0
     for r in nb.prange(len(i)):
         a, b = i[r], j[r]
         vbx, vby = (body_v[b, 0], body_v[b, 1]) if cv else (0.0, 0.0)
@@ -636,7 +668,20 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15], row[16] = 1.0 / (cc if cc > 0 else 1.0), (wp if partner else 1.0)
         _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
+        _goal_row(row, goal[a], q[a], radius[a],
+                  first and person[r] and not plan and not standing)
+        row[26] = cfg[17]
     return pf
+
+
+@nb.njit(cache=True)
+def _goal_row(row: np.ndarray, goal: np.ndarray, qa: np.ndarray, ra: float, on: bool
+              ) -> None:
+    """``common.goal_rows`` for one pair, into row[23:26] (its time: row[26])."""
+    ex, ey = goal[0] - qa[0], goal[1] - qa[1]
+    gcc = (ex * ex + ey * ey) - ra * ra
+    row[23], row[24] = ex, ey
+    row[25] = gcc if (on and gcc > 0) else -1.0
 
 
 @nb.njit(cache=True)
@@ -717,7 +762,8 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                     bool(p["partner_side_keep"]),
                     -1.0 if inp.bounds is None or p["partner_room"] is None
                     else float(p["partner_room"]), float(p["spread_growth"]),
-                    float(p["spread_growth_max"])],
+                    float(p["spread_growth_max"]),
+                    -1.0 if p["goal_first"] is None else float(p["goal_first"])],
                    float)
     c = np.ascontiguousarray
     body_h = (np.full(len(inp.body_q), np.nan) if inp.body_horizon is None
@@ -729,7 +775,7 @@ def pair_table(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
                  c(inp.radius, float), c(inp.body_v, float), c(inp.body_r, float),
                  c(body_plans(inp)), body_h, c(inp.max_speed, float), body_s, cfg,
                  c(inp.body_q, float), _NO_BOUNDS if inp.bounds is None
-                 else c(inp.bounds, float))
+                 else c(inp.bounds, float), person_pairs(inp, j))
 
 
 def choose_numba(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
