@@ -189,8 +189,8 @@ def virtual_discs(inp: PlannerInput) -> VirtualDiscs:
     ends."""
     caps = inp.caps
     i, k = caps.pair_i, caps.pair_c
-    a, b = caps.a[k], caps.b[k]
-    c, t, dist = closest_points(inp.q[i], a, b)
+    c, t, dist = caps.near if caps.near is not None else closest_points(
+        inp.q[i], caps.a[k], caps.b[k])
     keep = ((t > 0.0) & (t < 1.0)) | ((t == 1.0) & caps.own_b[k])
     C = len(caps)
     key = i * C + k  # pairs are sorted by (agent, capsule)

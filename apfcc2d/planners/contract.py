@@ -32,6 +32,10 @@ class Capsules:
     prev: np.ndarray  # (c,) the capsule ending where this one starts, or -1
     pair_i: np.ndarray  # (pc,) agent (index into this call's agents)
     pair_c: np.ndarray  # (pc,) capsule
+    #: each pair's closest point on its segment and that point's parameter, as the
+    #: simulator's capsule search measured them (``closest_points`` of these very rows:
+    #: not measured twice); None: ``virtual_discs`` measures them
+    near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def none(cls) -> Capsules:

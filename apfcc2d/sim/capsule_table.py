@@ -152,6 +152,13 @@ class CapsuleSearch:
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``pairs`` and each pair's distance from the agent's centre to the capsule's
         segment (``closest_points``'), which the caller need not measure again."""
+        i, c, near = self.pairs_near(q, a, b)
+        return i, c, near[2]
+
+    def pairs_near(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """``pairs`` and each pair's ``closest_points`` (point, parameter, distance), which
+        the caller need not measure again (``Capsules.near``)."""
         c = self.shapes.c
         if len(q) * c <= DENSE_PAIRS:  # every pair measured: the trees' answer, row by row
             if len(q) not in self._dense:  # the same index arrays every step
@@ -177,12 +184,13 @@ class CapsuleSearch:
         return self._within(q, a, b, key // self.shapes.c, key % self.shapes.c)
 
     def _within(self, q: np.ndarray, a: np.ndarray, b: np.ndarray, i: np.ndarray,
-                c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                c: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         """The candidate pairs (i, c) whose surface gap is below ``reach``, with their
-        centre-to-segment distances."""
-        _, _, dist = closest_points(q[i], a[c], b[c])
+        closest points, parameters and centre-to-segment distances."""
+        pt, t, dist = closest_points(q[i], a[c], b[c])
         keep = dist - self.shapes.radius[c] < self.reach
-        return i[keep].astype(np.intp), c[keep].astype(np.intp), dist[keep]
+        return (i[keep].astype(np.intp), c[keep].astype(np.intp),
+                (pt[keep], t[keep], dist[keep]))
 
 
 def _tree_pairs(q: np.ndarray, tree: cKDTree, r: float, cap: np.ndarray):

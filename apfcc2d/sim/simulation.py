@@ -116,6 +116,8 @@ class Sensed:
     #: each (agent, capsule) pair's distance from the agent's centre to the segment (the
     #: capsule search's own measure, so that the gaps are not measured twice)
     cap_dist: np.ndarray | None = None
+    #: those pairs' closest points, parameters and distances (``Capsules.near``)
+    cap_near: tuple[np.ndarray, ...] | None = None
     #: periodic worlds: (p, 2) where each pair's body is seen, less its position (its
     #: image across the seam); None in a world without a seam
     shift: np.ndarray | None = None
@@ -343,7 +345,7 @@ class Simulation:
             reached = np.where(tk.has, tk.done, reached)
         self.arrived |= reached
         pi, pj, dist, shift = self._pairs(pos)
-        caps = ci = cc = cap_dist = None
+        caps = ci = cc = cap_dist = near = None
         if self.shapes is not None:
             keep = self.not_shape[pj]  # shapes are seen as capsules, not as their centre
             pi, pj, dist = pi[keep], pj[keep], dist[keep]
@@ -354,13 +356,14 @@ class Simulation:
             self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
                                              self.routes.plan_goal)
         if caps is not None:
-            ci, cc, cap_dist = self.cap_search.pairs_dist(pos[:n], caps[0], caps[1])
+            ci, cc, near = self.cap_search.pairs_near(pos[:n], caps[0], caps[1])
+            cap_dist = near[2]
         eng_h = np.zeros(self.m)
         if self.engine.drive is not None:
             eng_h[: n] = self.engine.heading
         heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
-                   cap_dist=cap_dist, shift=shift, unrolled=self._unroll(pos),
+                   cap_dist=cap_dist, cap_near=near, shift=shift, unrolled=self._unroll(pos),
                    seen_vel=None if last_v is None else seen_v)
         walls = None if caps is None else Walls(ci, cc, caps[0], caps[1], self.shapes.radius,
                                                 self.shapes.is_shape)
@@ -447,13 +450,14 @@ class Simulation:
             return inp
         # The one hook for shapes: capsules in, and each (agent, capsule) pair appended as a
         # virtual disc, so every disc-based planner avoids them unchanged.
-        ci, cc = s.ci, s.cc
+        ci, cc, near = s.ci, s.cc, s.cap_near
         if idx is not None:
             mask = self.group_of[ci] == self.group_of[idx[0]]
             ci, cc = self.local[ci[mask]], cc[mask]
+            near = None if near is None else tuple(x[mask] for x in near)
         a, b, va, vb = s.caps
         sh = self.shapes
-        inp.caps = Capsules(a, b, sh.radius, va, vb, sh.own_b, sh.prev, ci, cc)
+        inp.caps = Capsules(a, b, sh.radius, va, vb, sh.own_b, sh.prev, ci, cc, near)
         inp.body_is_shape = sh.is_shape
         return with_virtual_discs(inp)
 
