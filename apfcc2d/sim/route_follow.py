@@ -123,13 +123,16 @@ class Routes:
                 break
             self.route_at = self.route_at + step
         self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
-        self._check_sight(pos, rows, behind, self.route_at != at0)
+        wp = self.route[rows, self.route_at]
+        e = wp - pos
+        d = np.hypot(e[:, 0], e[:, 1])  # |pos - wp| too: hypot takes no sign
+        if self._check_sight(pos, wp, d, behind, self.route_at != at0):  # routes replanned
+            wp = self.route[rows, self.route_at]
+            e = wp - pos
+            d = np.hypot(e[:, 0], e[:, 1])
         # The planner's goal: toward the current point, as far away as the goal is along
         # the route (an attraction that fades near every waypoint would stall the agent
         # before each door); the goal itself once it is the current point.
-        wp = self.route[rows, self.route_at]
-        e = wp - pos
-        d = np.hypot(e[:, 0], e[:, 1])
         far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
         last = self.route_at + 1 >= self.route_len
         self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
@@ -141,17 +144,15 @@ class Routes:
             back = self.standoffs.yielding & ~yielding & (self.route_at > 0)
             self.route_at = self.route_at - back
 
-    def _check_sight(self, pos: np.ndarray, rows: np.ndarray,
+    def _check_sight(self, pos: np.ndarray, wp: np.ndarray, d: np.ndarray,
                      behind: tuple[np.ndarray, np.ndarray] | None = None,
-                     moved_on: np.ndarray | None = None) -> None:
+                     moved_on: np.ndarray | None = None) -> bool:
         """Count the steps each agent has been behind static geometry from its current
-        point (the straight line to it crosses a wall: not an agent beside a door jamb,
-        whose line only grazes it) without coming closer to it; re-plan those that have
-        for ``replan_steps``. ``behind``: (agents, blocked) already searched from the
-        points they had before ``moved_on`` (only those who moved on are searched again)."""
-        wp = self.route[rows, self.route_at]
-        to = pos - wp
-        d = np.hypot(to[:, 0], to[:, 1])
+        point ``wp`` (at distance ``d``; the straight line to it crosses a wall: not an
+        agent beside a door jamb, whose line only grazes it) without coming closer to it;
+        re-plan those that have for ``replan_steps`` (True: some were). ``behind``:
+        (agents, blocked) already searched from the points they had before ``moved_on``
+        (only those who moved on are searched again)."""
         cand = (self.has_route & (d > self.waypoint_tol)).nonzero()[0]
         blocked = np.zeros(self.n, bool)
         if behind is not None:
@@ -166,6 +167,7 @@ class Routes:
         due = (self.lost >= self.replan_steps).nonzero()[0]
         if len(due):
             self._replan(due, pos)
+        return bool(len(due))
 
     def _replan(self, due: np.ndarray, pos: np.ndarray) -> None:
         """New visibility routes from where the agents ``due`` stand (an event, not every

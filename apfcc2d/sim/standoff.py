@@ -110,16 +110,17 @@ class Standoffs:
         (see the module's docstring). Arrays over the pairs."""
         n = self.n
         a = np.flatnonzero(pj < n)
+        # the agent pairs within the gap first (most steps none: the rest is all False)
+        a = a[dist[a] - self.radius[pi[a]] - self.radius[pj[a]] < AHEAD_GAP]
+        if not len(a):
+            return self._none_faced()
         i, j, d, dist = pi[a], pj[a], d[a], dist[a]
         free = self.left == 0
         mutual = (free[i] & free[j] & (i != j)
-                  & (dist - self.radius[i] - self.radius[j] < AHEAD_GAP)
                   & ((d * e[i]).sum(1) > AHEAD_COS * dist)
                   & ((-d * e[j]).sum(1) > AHEAD_COS * dist))
-        if not np.count_nonzero(mutual):  # nobody faced (most steps): what the rest gives
-            self.best_r = np.full(n, np.inf)
-            self.stood_r = np.zeros(n, np.intp)
-            return np.zeros(n, bool)
+        if not np.count_nonzero(mutual):
+            return self._none_faced()
         faced = np.zeros(n, bool)
         faced[i[mutual]] = True
         faced[j[mutual]] = True
@@ -143,3 +144,9 @@ class Standoffs:
             self.yields += out
             self.yielding |= out
         return out
+
+    def _none_faced(self) -> np.ndarray:
+        """No pair of agents faces each other (most steps): what the full rule leaves."""
+        self.best_r = np.full(self.n, np.inf)
+        self.stood_r = np.zeros(self.n, np.intp)
+        return np.zeros(self.n, bool)

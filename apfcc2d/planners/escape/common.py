@@ -251,9 +251,10 @@ def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.
     (``Prediction.wall_room``); (None, None) without bounds."""
     if inp.bounds is None or not np.isfinite(inp.bounds).any():  # none, or a torus
         return None, None
-    (x0, y0), (x1, y1) = np.asarray(inp.bounds, float)
-    r, x, y = inp.radius[i], inp.q[i, 0], inp.q[i, 1]
-    room = np.stack([(x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y], axis=1)
+    b = np.asarray(inp.bounds, float)
+    r, q = inp.radius[i][:, None], inp.q[i]
+    # the columns (x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y, as two blocks
+    room = np.concatenate([(b[0] + r) - q, (b[1] - r) - q], axis=1)
     return ~plans & ~standing, room
 
 
