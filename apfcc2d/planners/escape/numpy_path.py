@@ -60,9 +60,14 @@ def _entry_time(a, b, cc, R, g):
     disc = B * B - A * cc
     sq = np.sqrt(np.maximum(disc, 0.0))
     small = np.abs(A) < 1e-9
-    root = np.where(small, np.where(B > 0, cc / np.maximum(2 * B, 1e-12), np.inf),
-                    (B - sq) / np.where(small, 1.0, A))
-    hit = np.where(small, B > 0, np.where(A > 0, (B > 0) & (disc > 0), True))
+    closing = B > 0
+    hit = np.where(A > 0, closing & (disc > 0), True)
+    if not np.count_nonzero(small):  # no linear row (mostly): np.where's other branch
+        root = (B - sq) / A
+    else:
+        root = np.where(small, np.where(closing, cc / np.maximum(2 * B, 1e-12), np.inf),
+                        (B - sq) / np.where(small, 1.0, A))
+        hit = np.where(small, closing, hit)
     return np.where(hit & (root >= 0), root, np.inf)
 
 
@@ -146,7 +151,8 @@ def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarra
         tau = np.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
             np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
     end = tw + tau
-    later = np.where(end > 0, 1.0 / np.where(end > 0, end, 1.0), np.inf)
+    ahead = end > 0
+    later = np.where(ahead, 1.0 / np.where(ahead, end, 1.0), np.inf)
     return np.where(mask, np.maximum(rate, later), rate)
 
 
