@@ -34,8 +34,8 @@ def dense_pairs(agent_pos: np.ndarray, body_pos: np.ndarray, reach: float
     dy = agent_pos[:, None, 1] - body_pos[None, :, 1]
     q = dx * dx + dy * dy
     keep = q <= reach * reach
-    n = min(agent_pos.shape[0], body_pos.shape[0])
-    keep[np.arange(n), np.arange(n)] = False  # an agent's own body
+    n, m = min(agent_pos.shape[0], body_pos.shape[0]), body_pos.shape[0]
+    keep.reshape(-1)[: n * (m + 1) : m + 1] = False  # an agent's own body: (k, k), k < n
     i, j = np.nonzero(keep)  # row-major: sorted by (i, j)
     return i.astype(np.intp, copy=False), j.astype(np.intp, copy=False), np.sqrt(q[i, j])
 

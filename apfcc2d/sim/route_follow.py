@@ -64,6 +64,7 @@ class Routes:
         self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
                                           np.zeros((self.n, 1))], axis=1)
         self.route_at = np.zeros(self.n, np.intp)
+        self._rows = np.arange(self.n)  # every agent's row (never written)
         self.plan_goal = self.route[:, 0].copy()
         self.waypoint_tol = self.radius + 0.5
         self.world, self._geoms = world, None
@@ -91,7 +92,7 @@ class Routes:
         straight line to it). Given every body's position and velocity and the neighbour
         pairs, an agent in a standoff with a person or another agent steps back
         (``standoff``)."""
-        rows = np.arange(self.n)
+        rows = self._rows
         at0 = self.route_at
         yielding = (self.standoffs.yielding.copy() if self.standoffs is not None
                     else np.zeros(self.n, bool))

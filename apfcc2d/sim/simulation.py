@@ -358,10 +358,12 @@ class Simulation:
         if caps is not None:
             ci, cc, near = self.cap_search.pairs_near(pos[:n], caps[0], caps[1])
             cap_dist = near[2]
-        eng_h = np.zeros(self.m)
-        if self.engine.drive is not None:
+        if self.engine.drive is None:  # nobody steered: every heading from its velocity
+            heading, omega = self.headings.update(vel)
+        else:
+            eng_h = np.zeros(self.m)
             eng_h[: n] = self.engine.heading
-        heading, omega = self.headings.update(vel, self.steered, eng_h)
+            heading, omega = self.headings.update(vel, self.steered, eng_h)
         s = Sensed(pos, vel, obs_v, gd, pi, pj, dist, heading, omega, caps=caps, ci=ci, cc=cc,
                    cap_dist=cap_dist, cap_near=near, shift=shift, unrolled=self._unroll(pos),
                    seen_vel=None if last_v is None else seen_v)
