@@ -64,6 +64,7 @@ class Routes:
         self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
                                           np.zeros((self.n, 1))], axis=1)
         self.route_at = np.zeros(self.n, np.intp)
+        self._rows = np.arange(self.n)  # every agent's row (never written)
         self.plan_goal = self.route[:, 0].copy()
         self.waypoint_tol = self.radius + 0.5
         self.world, self._geoms = world, None
@@ -91,7 +92,7 @@ class Routes:
         straight line to it). Given every body's position and velocity and the neighbour
         pairs, an agent in a standoff with a person or another agent steps back
         (``standoff``)."""
-        rows = np.arange(self.n)
+        rows = self._rows
         at0 = self.route_at
         yielding = (self.standoffs.yielding.copy() if self.standoffs is not None
                     else np.zeros(self.n, bool))
@@ -123,13 +124,16 @@ class Routes:
                 break
             self.route_at = self.route_at + step
         self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
-        self._check_sight(pos, rows, behind, self.route_at != at0)
+        wp = self.route[rows, self.route_at]
+        e = wp - pos
+        d = np.hypot(e[:, 0], e[:, 1])  # |pos - wp| too: hypot takes no sign
+        if self._check_sight(pos, wp, d, behind, self.route_at != at0):  # routes replanned
+            wp = self.route[rows, self.route_at]
+            e = wp - pos
+            d = np.hypot(e[:, 0], e[:, 1])
         # The planner's goal: toward the current point, as far away as the goal is along
         # the route (an attraction that fades near every waypoint would stall the agent
         # before each door); the goal itself once it is the current point.
-        wp = self.route[rows, self.route_at]
-        e = wp - pos
-        d = np.hypot(e[:, 0], e[:, 1])
         far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
         last = self.route_at + 1 >= self.route_len
         self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
@@ -141,17 +145,15 @@ class Routes:
             back = self.standoffs.yielding & ~yielding & (self.route_at > 0)
             self.route_at = self.route_at - back
 
-    def _check_sight(self, pos: np.ndarray, rows: np.ndarray,
+    def _check_sight(self, pos: np.ndarray, wp: np.ndarray, d: np.ndarray,
                      behind: tuple[np.ndarray, np.ndarray] | None = None,
-                     moved_on: np.ndarray | None = None) -> None:
+                     moved_on: np.ndarray | None = None) -> bool:
         """Count the steps each agent has been behind static geometry from its current
-        point (the straight line to it crosses a wall: not an agent beside a door jamb,
-        whose line only grazes it) without coming closer to it; re-plan those that have
-        for ``replan_steps``. ``behind``: (agents, blocked) already searched from the
-        points they had before ``moved_on`` (only those who moved on are searched again)."""
-        wp = self.route[rows, self.route_at]
-        to = pos - wp
-        d = np.hypot(to[:, 0], to[:, 1])
+        point ``wp`` (at distance ``d``; the straight line to it crosses a wall: not an
+        agent beside a door jamb, whose line only grazes it) without coming closer to it;
+        re-plan those that have for ``replan_steps`` (True: some were). ``behind``:
+        (agents, blocked) already searched from the points they had before ``moved_on``
+        (only those who moved on are searched again)."""
         cand = (self.has_route & (d > self.waypoint_tol)).nonzero()[0]
         blocked = np.zeros(self.n, bool)
         if behind is not None:
@@ -166,6 +168,7 @@ class Routes:
         due = (self.lost >= self.replan_steps).nonzero()[0]
         if len(due):
             self._replan(due, pos)
+        return bool(len(due))
 
     def _replan(self, due: np.ndarray, pos: np.ndarray) -> None:
         """New visibility routes from where the agents ``due`` stand (an event, not every
