@@ -318,42 +318,18 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
         gg, Rg = g * g, R * g
         if standing:
             for k in range(kc):
-                wx = sc * cx[k] - ox
-                wy = sc * cy[k] - oy
-                a = max(wx * wx + wy * wy, 1e-12)
-                b = wx * d0 + wy * d1
-                A = a - gg
-                B = b + Rg
-                disc = B * B - A * cc
-                sq = np.sqrt(max(disc, 0.0))
-                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                rate = _cone_rate(cx[k], cy[k], sc, ox, oy, d0, d1, gg, Rg, cc, icc)
                 rate = 0.0 if (rate > 0) & (tg * rate <= sp[k]) else rate
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         elif pf[r, 25] > 0.0:  # ``goal_first``: a walker's cone past the goal is moot
             ex, ey, gcc, within = pf[r, 23], pf[r, 24], pf[r, 25], pf[r, 26]
             for k in range(kc):
-                wx = sc * cx[k] - ox
-                wy = sc * cy[k] - oy
-                a = max(wx * wx + wy * wy, 1e-12)
-                b = wx * d0 + wy * d1
-                A = a - gg
-                B = b + Rg
-                disc = B * B - A * cc
-                sq = np.sqrt(max(disc, 0.0))
-                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                rate = _cone_rate(cx[k], cy[k], sc, ox, oy, d0, d1, gg, Rg, cc, icc)
                 rate = 0.0 if _goal_first(cx[k], cy[k], rate, ex, ey, gcc, within) else rate
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         else:
             for k in range(kc):
-                wx = sc * cx[k] - ox
-                wy = sc * cy[k] - oy
-                a = max(wx * wx + wy * wy, 1e-12)
-                b = wx * d0 + wy * d1
-                A = a - gg
-                B = b + Rg
-                disc = B * B - A * cc
-                sq = np.sqrt(max(disc, 0.0))
-                rate = (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
+                rate = _cone_rate(cx[k], cy[k], sc, ox, oy, d0, d1, gg, Rg, cc, icc)
                 row[k] = max(0.0, min(rate, 1e6) - ih) * share
         if guard and half:  # a partner: keep to half the gap
             for k in range(kc):
@@ -369,6 +345,22 @@ def _rows(lo: int, up: int, cx: np.ndarray, cy: np.ndarray, sp: np.ndarray, kc: 
                 hits[k] |= (b > 0) & (end if b >= a * dt else far_t2 * a < b * b)
         if pmax and sc > 1.0:
             _to_max(row, mx, kc)
+
+
+@nb.njit(cache=True, inline="always")
+def _cone_rate(x: float, y: float, sc: float, ox: float, oy: float, d0: float, d1: float,
+               gg: float, Rg: float, cc: float, icc: float) -> float:
+    """``_pair``'s entry rate of candidate (x, y) into a pair's cone, outside its disc,
+    as selects (no division): inlined into ``_rows``' loops, so each still vectorises."""
+    wx = sc * x - ox
+    wy = sc * y - oy
+    a = max(wx * wx + wy * wy, 1e-12)
+    b = wx * d0 + wy * d1
+    A = a - gg
+    B = b + Rg
+    disc = B * B - A * cc
+    sq = np.sqrt(max(disc, 0.0))
+    return (B + sq) * icc if ((B > 0) & (disc > 0)) | (A < -1e-9) else 0.0
 
 
 @nb.njit(cache=True)
