@@ -33,7 +33,7 @@ def crossing(goal_x: float, at: list[float], v: list[float], plans: bool = False
 
 def commands(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
     info = get_planner("apfcc")
-    return (info.fn(inp, params(goal_first=False)).command[0],
+    return (info.fn(inp, params(goal_first=None)).command[0],
             info.fn(inp, params()).command[0])
 
 
@@ -90,7 +90,7 @@ def test_both_paths_give_the_same_bits_with_the_rule(walled, monkeypatch):
             monkeypatch.setenv("APFCC2D_NUMBA", path)
             got.append(info.fn(inp, p).command)
         assert np.array_equal(got[0], got[1]), seed
-        moved += not np.array_equal(got[0], info.fn(inp, {**p, "goal_first": False}).command)
+        moved += not np.array_equal(got[0], info.fn(inp, {**p, "goal_first": None}).command)
     assert moved > 5
 
 

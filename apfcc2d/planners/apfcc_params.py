@@ -204,13 +204,15 @@ UNION_PARAMS: dict[str, Param] = {
                         "union: seconds; a candidate whose straight path covers the goal "
                         "(passes it within the agent's radius) within this time ends "
                         "there, so a walking body's cone that it would enter only after "
-                        "that is no threat to it (the agent has arrived); only for bodies "
-                        "that do not plan, only while the agent is not yet on its goal, "
-                        "and only this soon: a crawl that reaches the goal late trusts a "
-                        "person's course too far (``social_entering_elevator`` seeds 1 and "
-                        "3 crept into the door and took 3 s longer without the limit). "
-                        "CrowdNav++'s 250 cases: 15.72 s to 15.28 s, no more collisions "
-                        "(the robot braked for people crossing behind its goal); null: off"),
+                        "that is no threat to it (the agent has arrived); only for people "
+                        "(``body_person``: not partners, carts or bouncing obstacles, "
+                        "whose courses are not a person's walk), only while the agent is "
+                        "not yet on its goal, and only this soon: a crawl that reaches "
+                        "the goal late trusts a person's course too far "
+                        "(``social_entering_elevator`` seeds 1 and 3 crept into the door "
+                        "and took 3 s longer without the limit). CrowdNav++'s 250 cases: "
+                        "15.72 s to 15.28 s, no more collisions (the robot braked for "
+                        "people crossing behind its goal); null: off"),
     "speeds": Param(5, {"type": "integer", "minimum": 1, "maximum": 100},
                     "union: candidate speeds max_speed * l / speeds, l = 1..speeds (and 0)"),
     "reciprocal": Param(True, {"type": "boolean"}, "union: share the avoidance half and "

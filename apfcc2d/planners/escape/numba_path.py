@@ -28,7 +28,7 @@ import math
 import time
 import types
 from collections.abc import Mapping
-from functools import cache
+from functools import lru_cache
 from typing import Any
 
 import numba as nb
@@ -829,10 +829,12 @@ def _choose_with(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
     return Choice(best, v_star, in_cone, pf[:, 5], n_cones, n_inside)
 
 
-@cache
+@lru_cache(maxsize=64)
 def _tiled(headings: int, warp: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
     """``rotations(headings, warp)`` as (rows, headings) tables, every row the same (what
-    ``agent_rotations`` gives at one warp), made once per size: read-only for the kernel."""
+    ``agent_rotations`` gives at one warp), made once per size: read-only for the kernel.
+    The hot agents' count changes step by step, so only the recent sizes are kept (a run
+    through every size up to 1000 would otherwise hold 286 MB)."""
     cos, sin = rotations(headings, warp)
     return np.tile(cos, (rows, 1)), np.tile(sin, (rows, 1))
 
