@@ -29,7 +29,8 @@ def _limits(n: int = 1, **kin) -> km.Limits:
 
 
 @pytest.mark.parametrize("kin", [{}, {"type": "unicycle", "reverse": True},
-                                 {"type": "bicycle", "max_steering_angle": 0.6}])
+                                 {"type": "bicycle", "max_steering_angle": 0.6},
+                                 {"type": "diff_drive", "max_wheel_speed": 0.6}])
 def test_the_first_step_is_the_drive_and_the_engines_chord(kin):
     rng = np.random.default_rng(5)
     n, dt = 40, 0.05

@@ -46,9 +46,11 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 def first_step(st: Steering, u: np.ndarray, dt: float
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(k, 2) the velocity of the first step of commands u (k, 2) as ``drive`` maps them
-    (the engine moves the body along the chord, heading + omega dt / 2), (k,) its forward
-    speed, and (k,) the speed ``drive`` aims at before the acceleration limit (|u| times
-    a factor of u's direction alone)."""
+    (the engine moves the body along the chord, heading + omega dt / 2; a diff drive's
+    wheel limit included), (k,) its forward speed, and (k,) the speed ``drive`` aims at
+    before the acceleration limit. A limit on the turn rate's change
+    (``max_angular_acceleration``, none by default) is not in ``Steering``: with one, the
+    first step turns less than this says."""
     sp = np.hypot(u[:, 0], u[:, 1])
     moving = sp > _STILL
     e = np.where(moving, _wrap(np.arctan2(u[:, 1], u[:, 0]) - st.heading), 0.0)
@@ -60,8 +62,16 @@ def first_step(st: Steering, u: np.ndarray, dt: float
     along = np.where(back, -sp, sp) * np.where(bike, np.maximum(np.cos(e), BICYCLE_CREEP),
                                               np.cos(e))
     s_star = np.clip(along, np.where(st.reverse, -st.v_max, 0.0), st.v_max)
+    dd = np.isfinite(st.wheel_max)  # a diff drive: its wheels share one speed limit
+    if dd.any():
+        half = 0.5 * st.wheel_base
+        cap = np.maximum(st.wheel_max - np.abs(omega) * half, 0.0)
+        s_star = np.where(dd, np.clip(s_star, -cap, cap), s_star)
     s = np.clip(s_star, st.speed - st.a_max * dt, st.speed + st.a_max * dt)
     s = np.where(st.reverse, s, np.maximum(s, 0.0))
+    if dd.any():
+        room = np.maximum(st.wheel_max - np.abs(s), 0.0) / np.where(dd, half, 1.0)
+        omega = np.where(dd, np.clip(omega, -room, room), omega)
     turn = np.where(bike, np.abs(s) * np.tan(st.steer_max) / st.wheel_base, np.inf)
     omega = np.clip(omega, -turn, turn)
     mid = st.heading + 0.5 * omega * dt
