@@ -641,8 +641,7 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
                       keep, body_s[b])
             row[1] = row[1] + -d[r, 1] * k
             row[2] = row[2] + d[r, 0] * k
-        row[3], row[4], row[5], row[6], row[7] = d[r, 0], d[r, 1], R, D2, cc
-        row[8] = touch ** 2
+        row[3], row[4], row[5], row[6], row[7], row[8] = d[r, 0], d[r, 1], R, D2, cc, touch**2
         row[9] = 0.0 if parked else (gp if recip else growth)
         if not (recip or parked) and cfg[15] != 0.0:  # ``common.spread_growth``
             row[9] = row[9] + cfg[15] * min(body_s[b], cfg[16])
@@ -650,30 +649,37 @@ def _table(i, j, d, q, v, goal, radius, body_v, body_r, plans, body_h, ms, body_
         if not math.isnan(body_h[b]):  # a prediction that holds only so far
             hh = min(hh, body_h[b])
         if fade and recip:
-            share = _growth_share(d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
-                                  row[9], hh)
-            kept = _course(speed[b], ms[a])
-            row[9] = row[9] * (1.0 - kept * (1.0 - share))
-        row[10], row[11] = 1.0 / hh, to_goal[a]
-        row[12] = 1.0 if (recip and hg) else 0.0
+            row[9] = _faded(row[9], d[r, 0], d[r, 1], v[a, 0] - vbx, v[a, 1] - vby, D2, R,
+                            hh, speed[b], ms[a])
+        row[10], row[11], row[12] = 1.0 / hh, to_goal[a], (1.0 if (recip and hg) else 0.0)
         row[13] = 0.5 * D * max(D - touch, 0.0)
         row[14], row[17] = (1.0 if standing else 0.0), (1.0 if parked else 0.0)
         row[15], row[16] = 1.0 / (cc if cc > 0 else 1.0), (wp if partner else 1.0)
         _wall_room(row, radius[a], q[a], bounds, walled and not plan and not standing)
         _goal_row(row, goal[a], q[a], radius[a],
-                  first and person[r] and not plan and not standing)
-        row[26] = cfg[17]
+                  first and person[r] and not plan and not standing, cfg[17])
     return pf
 
 
 @nb.njit(cache=True)
-def _goal_row(row: np.ndarray, goal: np.ndarray, qa: np.ndarray, ra: float, on: bool
-              ) -> None:
-    """``common.goal_rows`` for one pair, into row[23:26] (its time: row[26])."""
+def _faded(g: float, dx: float, dy: float, wx: float, wy: float, D2: float, R: float,
+           hh: float, speed: float, top: float) -> float:
+    """A partner's growth g as far as its course needs it (``common.growth_share``), and
+    only as far as it is under way (``_course``)."""
+    share = _growth_share(dx, dy, wx, wy, D2, R, g, hh)
+    return g * (1.0 - _course(speed, top) * (1.0 - share))
+
+
+@nb.njit(cache=True)
+def _goal_row(row: np.ndarray, goal: np.ndarray, qa: np.ndarray, ra: float, on: bool,
+              within: float) -> None:
+    """``common.goal_rows`` for one pair, into row[23:26], and its time ``within`` into
+    row[26]."""
     ex, ey = goal[0] - qa[0], goal[1] - qa[1]
     gcc = (ex * ex + ey * ey) - ra * ra
     row[23], row[24] = ex, ey
     row[25] = gcc if (on and gcc > 0) else -1.0
+    row[26] = within
 
 
 @nb.njit(cache=True)
