@@ -116,13 +116,20 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
     corner looked safe to the cone (its apex keeps going through the wall): so robots
     parked in ``corner_goals``' corners were run over (docs/crowdnav.md). On the dead rows
     alone where others are among them (map walls, standing bodies, partners): each
-    element's arithmetic is its own, so the same bits."""
+    element's arithmetic is its own, so the same bits. Only walls met within the
+    horizon: one met later gives a rate of at most 1 / horizon, which every reader of
+    the rates (the urgency, the cones within the horizon) reads as none, as it reads
+    the rate it would raise."""
     dead = q.dead
     if int(np.count_nonzero(dead)) == len(dead):
-        return _dead_rows(rate, cx, cy, q.wall_room, k.table)
+        return _dead_rows(rate, cx, cy, q.wall_room, k.table, q.horizon)
     s = dead.nonzero()[0]
+    sub = rate[s]
+    got = _dead_rows(sub, cx[s], cy[s], q.wall_room[s], k.table[s], q.horizon[s])
+    if got is sub:  # no dead row's rate moved
+        return rate
     out = rate.copy()
-    out[s] = _dead_rows(rate[s], cx[s], cy[s], q.wall_room[s], k.table[s])
+    out[s] = got
     return out
 
 
@@ -131,13 +138,15 @@ _DEAD_COLUMNS = tuple(COLUMNS.index(c) for c in ("ox", "oy", "dx", "dy", "R", "g
 
 
 def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarray,
-               table: np.ndarray) -> np.ndarray:
+               table: np.ndarray, horizon: np.ndarray) -> np.ndarray:
     """``dead_end_rate`` on rows that are all dead (``table``: their ``PairColumns``
-    table, in ``COLUMNS``' order)."""
+    table, in ``COLUMNS``' order; ``horizon``: theirs); ``rate`` itself if none moves.
+    A wall met at tw >= horizon is skipped: the dead end's rate 1 / (tw + tau) is then at
+    most 1 / horizon (a sum of non-negative terms and a division round monotonically)."""
     tw = wall_time(cx, cy, room)
     pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
     ttc = np.where(pos, 1.0 / np.where(pos, rate, 1.0), np.inf)
-    mask = (ttc > tw) & (tw < np.inf)
+    mask = (ttc > tw) & (tw < horizon[:, None])
     if not np.count_nonzero(mask):
         return rate
     tw = np.where(mask, tw, 0.0)
