@@ -115,21 +115,22 @@ class RunMetrics:
         if kernel is not None and self._dir is not None:
             self._turns_by(kernel, pos, omega, going)
             return
-        self.max_turn_rate = np.where(going, np.maximum(self.max_turn_rate, np.abs(omega)),
-                                      self.max_turn_rate)
+        # in place where going (np.where's values, one pass): the others keep theirs
+        np.maximum(self.max_turn_rate, np.abs(omega), out=self.max_turn_rate, where=going)
         if self._hist is None:
             self._hist = np.repeat(pos[None], 3, 0)
             return
         h = self._hist
         jerk = (pos - 3 * h[2] + 3 * h[1] - h[0]) / self.dt**3
-        self.jerk_sq += np.where(going, (jerk**2).sum(1), 0.0)
+        np.add(self.jerk_sq, (jerk**2).sum(1), out=self.jerk_sq, where=going)  # += 0.0 else
         self.jerk_steps += going
         ds = pos - h[2]
         moving = np.hypot(ds[:, 0], ds[:, 1]) > _STILL
         d = np.arctan2(ds[:, 1], ds[:, 0])
         if self._dir is not None:
             turn = np.abs((d - self._dir + math.pi) % (2 * math.pi) - math.pi)
-            self.turn_total += np.where(going & moving & ~np.isnan(self._dir), turn, 0.0)
+            np.add(self.turn_total, turn, out=self.turn_total,
+                   where=going & moving & ~np.isnan(self._dir))
         self._dir = np.where(moving, d, np.nan if self._dir is None else self._dir)
         self._hist = np.concatenate([h[1:], pos[None]])
 
@@ -140,7 +141,7 @@ class RunMetrics:
         ``motion``, ``progress``: ``records_kernel.motion_terms`` and ``progress_terms``
         for the step of E and the rest (the same bits)."""
         self.t = t
-        self.goal_dist = np.asarray(goal_dist, float).copy()
+        self.goal_dist = np.array(goal_dist, float)  # a copy
         if self.over:  # all arrived before: only the minima and counts not masked move
             self._unmasked(clearance, n_cones, n_inside)
             self._now = (np.zeros(self.n, bool), np.zeros(self.n, bool))  # none goes or waits
@@ -152,9 +153,10 @@ class RunMetrics:
             e_acc, e_turn, step, speed, heading, has = force_terms(
                 self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
                 self.dt, self.mass)
-            self.E_acc += np.where(moving, e_acc, 0.0)
-            self.E_turn += np.where(moving, e_turn, 0.0)
-            self.length += np.where(moving, step, 0.0)
+            # where moving (the others' sums + 0.0 are those sums: all >= +0.0)
+            np.add(self.E_acc, e_acc, out=self.E_acc, where=moving)
+            np.add(self.E_turn, e_turn, out=self.E_turn, where=moving)
+            np.add(self.length, step, out=self.length, where=moving)
             self.prev_speed = speed
             self.prev_heading = np.where(has, heading, self.prev_heading)
             self.has_heading = has
@@ -282,10 +284,9 @@ class RunMetrics:
             return np.zeros(self.n), viol, np.zeros(self.n, bool)
         eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         dead = self.stuck
-        self.efficacy_sum += np.where(going, eff, 0.0)
+        self.efficacy_sum += eff  # 0.0 where not going already
         self.violation_steps += going & (viol > 0)
-        self.max_violation = np.where(going, np.maximum(self.max_violation, viol),
-                                      self.max_violation)
+        np.maximum(self.max_violation, viol, out=self.max_violation, where=going)
         return eff, viol, dead
 
     def records_by(self, kernel, vel: np.ndarray, e: np.ndarray, max_speed: np.ndarray,

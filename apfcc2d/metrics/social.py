@@ -152,7 +152,7 @@ class SocialMetrics:
             return
         self.steps += g
         ang = np.abs((to_goal - heading + np.pi) % (2 * np.pi) - np.pi)
-        self.irregularity += np.where(going, ang, 0.0)
+        np.add(self.irregularity, ang, out=self.irregularity, where=going)  # >= 0 sums
         speed = np.hypot(vel[:, 0], vel[:, 1])
         self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
         self.deadlock_steps += g * stalled
