@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.metrics.social import SocialMetrics, run_totals
 
 _STILL = 1e-9  # speed below which a heading is undefined
@@ -55,7 +56,7 @@ def force_terms(prev_pos: np.ndarray, pos: np.ndarray, prev_speed: np.ndarray,
     turn = np.abs((heading - prev_heading + math.pi) % (2 * math.pi) - math.pi)
     turning = has_heading & (speed > _STILL)
     e_acc = mass * np.abs(speed - prev_speed)
-    e_turn = np.where(turning, mass * 0.5 * (speed + prev_speed) * turn, 0.0)
+    e_turn = npf.where(turning, mass * 0.5 * (speed + prev_speed) * turn, 0.0)
     return e_acc, e_turn, step, speed, heading, speed > _STILL
 
 
@@ -131,8 +132,8 @@ class RunMetrics:
             turn = np.abs((d - self._dir + math.pi) % (2 * math.pi) - math.pi)
             np.add(self.turn_total, turn, out=self.turn_total,
                    where=going & moving & ~np.isnan(self._dir))
-        self._dir = np.where(moving, d, np.nan if self._dir is None else self._dir)
-        self._hist = np.concatenate([h[1:], pos[None]])
+        self._dir = npf.where(moving, d, np.nan if self._dir is None else self._dir)
+        self._hist = npf.concatenate([h[1:], pos[None]])
 
     def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
                clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
@@ -158,7 +159,7 @@ class RunMetrics:
             np.add(self.E_turn, e_turn, out=self.E_turn, where=moving)
             np.add(self.length, step, out=self.length, where=moving)
             self.prev_speed = speed
-            self.prev_heading = np.where(has, heading, self.prev_heading)
+            self.prev_heading = npf.where(has, heading, self.prev_heading)
             self.has_heading = has
             self.E = self.E_acc + self.E_turn
         else:
@@ -172,12 +173,12 @@ class RunMetrics:
         self.arrival_time[newly] = t
         self.arrived |= arrived
         improved = goal_dist < self.best_dist - self.stuck_progress
-        self.best_dist = np.where(improved, goal_dist, self.best_dist)
-        self.last_progress = np.where(improved, t, self.last_progress)
+        self.best_dist = npf.where(improved, goal_dist, self.best_dist)
+        self.last_progress = npf.where(improved, t, self.last_progress)
         self._unmasked(clearance, n_cones, n_inside)
         self._now = None
         self._now = (self.going, self.stuck)
-        self.over = not np.count_nonzero(self._now[0])
+        self.over = not npf.count_nonzero(self._now[0])
 
     def _turns_by(self, kernel, pos: np.ndarray, omega: np.ndarray, going: np.ndarray) -> None:
         """``update_turns`` through ``kernel`` (``records_kernel.turn_terms``): numpy's
@@ -248,8 +249,8 @@ class RunMetrics:
         """Agents with a new target (a task's next one), or standing at one as their task
         says: progress toward the goal counts afresh, and standing is not being stuck."""
         self._now = None
-        self.best_dist = np.where(who, np.inf, self.best_dist)
-        self.last_progress = np.where(who, t, self.last_progress)
+        self.best_dist = npf.where(who, np.inf, self.best_dist)
+        self.last_progress = npf.where(who, t, self.last_progress)
 
     def update_gaps(self, clearance: np.ndarray, swept: np.ndarray) -> None:
         """Discomfort (clearance under DISCOMFORT) and CrowdNav-rule collisions (swept gap
@@ -279,10 +280,10 @@ class RunMetrics:
         ``toward`` (n, 2): unit vectors to each agent's current target (0 at it); unread
         (None will do) once every agent has arrived (``over``)."""
         going = self.going  # arrived before this step: efficacy 0
-        viol = np.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
+        viol = npf.where(margin > 0, np.maximum(0.0, margin - clearance), 0.0)
         if self.over:  # nobody counts: efficacy 0 and no deadlock, every sum unchanged
             return np.zeros(self.n), viol, np.zeros(self.n, bool)
-        eff = np.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
+        eff = npf.where(going, np.einsum("ij,ij->i", vel, toward) / max_speed, 0.0)
         dead = self.stuck
         self.efficacy_sum += eff  # 0.0 where not going already
         self.violation_steps += going & (viol > 0)
@@ -325,7 +326,7 @@ def force_series(positions: np.ndarray, dt: float, mass: float = 1.0
     for k in range(1, len(p)):
         e_acc, e_turn, _, speed, h, has_now = force_terms(
             p[k - 1 : k], p[k : k + 1], speed, heading, has, dt, m)
-        heading = np.where(has_now, h, heading)
+        heading = npf.where(has_now, h, heading)
         has = has_now
         f_acc[k - 1], f_turn[k - 1] = e_acc[0] / dt, e_turn[0] / dt
     return f_acc, f_turn

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.torus import Torus
 
 ZONES = (("intimate", 0.0, 0.45), ("personal", 0.45, 1.2), ("social", 1.2, 3.6))  # HuNavSim
@@ -62,7 +63,7 @@ def _pairs(a: np.ndarray, b: np.ndarray, reach: float, torus: Torus | None = Non
         rows = max(1, DENSE_CELLS // len(b))
         parts = [_dense(a[lo:lo + rows], b, reach, torus, lo)  # memory blocks, not agents
                  for lo in range(0, len(a), rows)]
-        return np.concatenate([i for i, _ in parts]), np.concatenate([j for _, j in parts])
+        return npf.concatenate([i for i, _ in parts]), npf.concatenate([j for _, j in parts])
     if len(a) * len(b) <= DENSE_CELLS and np.isfinite(a).all() and np.isfinite(b).all():
         return _dense(a, b, reach)
     from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
@@ -124,7 +125,7 @@ class SocialMetrics:
         count this step (not arrived before it) and which are in a deadlock now;
         ``kernel``: ``records_kernel.social_terms`` for the sums but the zones (the same
         bits)."""
-        if np.count_nonzero(going):  # else each sum adds 0 (a step's intrusions: masked)
+        if npf.count_nonzero(going):  # else each sum adds 0 (a step's intrusions: masked)
             self._count(pos, vel, heading, omega, goal, person_pos, going, stalled, kernel)
         # intrusions are judged once the future they look at has been recorded (CrowdNav++);
         # without persons there is none to judge
@@ -175,7 +176,7 @@ class SocialMetrics:
         zone = self.radius + ITR_MARGIN
         best = np.full(self.n, np.inf)
         p = len(seen_at)
-        every = np.concatenate(future)  # the next k steps' persons, one after another
+        every = npf.concatenate(future)  # the next k steps' persons, one after another
         if self._dense_at_once(len(q), p, every):
             # the pairs _pairs finds step by step (the same dense cut-off), in one matrix
             i, jj = _dense(q, every, float(zone.max()), self.torus)
@@ -186,7 +187,7 @@ class SocialMetrics:
                 self._hits(best, q, seen_at, fut[j], i, j, zone)
         hit = going & np.isfinite(best)
         self.intrusions += hit
-        self.intrusion_dist += np.where(hit, best, 0.0)
+        self.intrusion_dist += npf.where(hit, best, 0.0)
 
     def _dense_at_once(self, n: int, p: int, every: np.ndarray) -> bool:
         """Whether ``_pairs`` takes each future step densely (so all of them can go in one

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import fastpath
+from apfcc2d import npfast as npf
 from apfcc2d.planners.apfcc_params import APF_PARAMS, APFCC_PARAMS
 from apfcc2d.planners.cones import COINCIDENT, Cones, collision_cones
 from apfcc2d.planners.contract import (
@@ -115,19 +116,19 @@ def _seen_numpy(inp: PlannerInput, p: Mapping[str, Any]) -> Pairs:
     D = np.hypot(d[:, 0], d[:, 1])
     seen = D - inp.radius[i] - inp.body_r[j] < sensing_range(p)
     # mostly all: the neighbour search's reach is the range and radii
-    if np.count_nonzero(seen) < len(seen):
+    if npf.count_nonzero(seen) < len(seen):
         i, j, d, D = i[seen], j[seen], d[seen], D[seen]
     # Unit push away from the body; coincident centres get a fixed, antisymmetric direction.
-    sign = np.where(inp.self_body[i] < j, 1.0, -1.0)
+    sign = npf.where(inp.self_body[i] < j, 1.0, -1.0)
     fallback = np.zeros((len(sign), 2))
     fallback[:, 0] = sign
     apart = D > COINCIDENT
     # mostly: what the np.where below gives, without its two passes
-    if np.count_nonzero(apart) == len(apart):
+    if npf.count_nonzero(apart) == len(apart):
         u = -d / D[:, None]
     else:
-        safeD = np.where(apart, D, 1.0)
-        u = np.where(apart[:, None], -d / safeD[:, None], fallback)
+        safeD = npf.where(apart, D, 1.0)
+        u = npf.where(apart[:, None], -d / safeD[:, None], fallback)
     return Pairs(i, j, d, u, fallback, D)
 
 
@@ -155,10 +156,10 @@ def wall_repulsion(inp: PlannerInput, p: Mapping[str, Any], gaps: np.ndarray | N
     if gaps is None:
         gaps = wall_rho(inp, p)
     mag = repulsion_magnitude(gaps, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
-    if not np.count_nonzero(mag):  # no side within d_rep: 0.0 - 0.0 on both axes
+    if not npf.count_nonzero(mag):  # no side within d_rep: 0.0 - 0.0 on both axes
         return np.zeros((inp.n, 2))
     if sensing_range(p) < float(p["d_rep"]):  # else a side out of sight has mag 0 already
-        mag = np.where(gaps < sensing_range(p), mag, 0.0)
+        mag = npf.where(gaps < sensing_range(p), mag, 0.0)
     out = np.empty((inp.n, 2))
     np.subtract(mag[:, 0], mag[:, 1], out=out[:, 0])
     np.subtract(mag[:, 2], mag[:, 3], out=out[:, 1])
@@ -182,7 +183,7 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     e = inp.goal - inp.q
     to_goal = np.hypot(e[:, 0], e[:, 1])
     near = to_goal < fade
-    if not np.count_nonzero(near):  # nobody near its goal: f_rep as it is (np.where's)
+    if not npf.count_nonzero(near):  # nobody near its goal: f_rep as it is (np.where's)
         return f_rep
     g = e / np.maximum(to_goal, 1e-12)[:, None]
     back = np.minimum(0.0, np.einsum("ij,ij->i", f_rep, g))
@@ -190,7 +191,7 @@ def goal_fade(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray,
     cap = np.hypot(f_att[:, 0], f_att[:, 1]) / np.maximum(1.0 - to_goal / fade, 1e-12)
     mag = np.hypot(side[:, 0], side[:, 1])
     side = side * np.minimum(1.0, cap / np.maximum(mag, 1e-12))[:, None]
-    return np.where(near[:, None], side, f_rep)
+    return npf.where(near[:, None], side, f_rep)
 
 
 def apf_terms(inp: PlannerInput, p: Mapping[str, Any], closing_only: bool = False
@@ -224,7 +225,7 @@ def _numpy_repulsion(inp: PlannerInput, pairs: Pairs, p: Mapping[str, Any],
     pair within d_rep (most steps) the zeros it sums to (bincount's sums start at +0.0, so
     a sum of zeros is +0.0 bit for bit), without the weights."""
     mag = _pair_magnitude(inp, pairs, p)
-    if not np.count_nonzero(mag):
+    if not npf.count_nonzero(mag):
         return np.zeros((inp.n, 2))
     if closing_only:
         mag = mag * closing_pairs(inp, pairs.i, pairs.j, pairs.d, pairs.D)
@@ -245,7 +246,7 @@ def cone_test_velocity(inp: PlannerInput, apf_cmd: np.ndarray, mode: str) -> np.
     if mode != "velocity":
         return apf_cmd
     moving = np.hypot(inp.v[:, 0], inp.v[:, 1]) > 1e-9
-    return np.where(moving[:, None], inp.v, apf_cmd)
+    return npf.where(moving[:, None], inp.v, apf_cmd)
 
 
 def goal_aware_radius(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.ndarray,
@@ -254,7 +255,7 @@ def goal_aware_radius(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.nda
     stay reachable, so that body's cone shrinks to pass through the goal, never below the
     radius sum."""
     goal_gap = np.hypot(*(inp.goal[i] - inp.body_q[j]).T)
-    return np.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
+    return npf.where(standing, np.minimum(R, np.maximum(touch, goal_gap)), R)
 
 
 def goal_before_collision(inp: PlannerInput, i: np.ndarray, w: np.ndarray,
@@ -262,8 +263,8 @@ def goal_before_collision(inp: PlannerInput, i: np.ndarray, w: np.ndarray,
     """``goal_aware``: pairs whose collision lies beyond the agent's goal (an obstacle just
     past the goal would otherwise keep the agent circling it)."""
     to_goal = np.hypot(*(inp.goal[i] - inp.q[i]).T)
-    ttc = np.where(cones.in_cone, cones.ttc, 0.0)  # inf only outside cones
-    entry = np.where(cones.in_cone, ttc * np.hypot(w[:, 0], w[:, 1]), np.inf)
+    ttc = npf.where(cones.in_cone, cones.ttc, 0.0)  # inf only outside cones
+    entry = npf.where(cones.in_cone, ttc * np.hypot(w[:, 0], w[:, 1]), np.inf)
     return to_goal <= entry
 
 
@@ -275,7 +276,7 @@ def urgency_gain(ttc: np.ndarray, urgency: float) -> np.ndarray:
 def rim_gain(depth: np.ndarray, inside: np.ndarray, rim: float) -> np.ndarray:
     """``rim``: the force grows from 0 at the cone's rim to full over ``rim`` of the
     half-angle, so it does not flick on and off there (no effect inside the disc)."""
-    return np.where(~inside, np.clip(depth / rim, 0.0, 1.0), 1.0)
+    return npf.where(~inside, np.clip(depth / rim, 0.0, 1.0), 1.0)
 
 
 def horizon_fade(ttc: np.ndarray, horizon: float) -> np.ndarray:

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import PlannerInput, sensing_range
 from apfcc2d.planners.fields import repulsion_magnitude, sum_by_agent
 
@@ -44,7 +45,7 @@ def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)
     t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(L2, TINY), 0.0, 1.0)
-    t = np.where(L2 > 0, t, 0.0)
+    t = npf.where(L2 > 0, t, 0.0)
     c = a + t[:, None] * ab
     e = p - c
     return c, t, np.hypot(e[:, 0], e[:, 1])
@@ -62,9 +63,9 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarra
     d1, d2 = cross(s, p0 - a), cross(s, p1 - a)
     d3, d4 = cross(r, a - p0), cross(r, b - p0)
     crosses = (d1 * d2 < 0) & (d3 * d4 < 0)
-    _, _, d = closest_points(np.concatenate([p0, p1, a, b]), np.concatenate([a, a, p0, p0]),
-                             np.concatenate([b, b, p1, p1]))
-    return np.where(crosses, 0.0, d.reshape(4, -1).min(axis=0))
+    _, _, d = closest_points(npf.concatenate([p0, p1, a, b]), npf.concatenate([a, a, p0, p0]),
+                             npf.concatenate([b, b, p1, p1]))
+    return npf.where(crosses, 0.0, d.reshape(4, -1).min(axis=0))
 
 
 def _ray_disc(p: np.ndarray, w: np.ndarray, c: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -76,7 +77,7 @@ def _ray_disc(p: np.ndarray, w: np.ndarray, c: np.ndarray, R: np.ndarray) -> np.
     disc = B * B - A * C
     t = (-B - np.sqrt(np.maximum(disc, 0.0))) / np.maximum(A, TINY)
     ok = (A > 0) & (disc >= 0) & (t >= 0)
-    return np.where(ok, t, np.inf)
+    return npf.where(ok, t, np.inf)
 
 
 def capsule_ttc(p: np.ndarray, w: np.ndarray, a: np.ndarray, b: np.ndarray,
@@ -95,14 +96,14 @@ def capsule_ttc(p: np.ndarray, w: np.ndarray, a: np.ndarray, b: np.ndarray,
     nrm = np.stack([-u[:, 1], u[:, 0]], axis=1)
     s0 = np.einsum("ij,ij->i", p - a, nrm)
     ws = np.einsum("ij,ij->i", w, nrm)
-    side = np.where(s0 >= 0, 1.0, -1.0)
+    side = npf.where(s0 >= 0, 1.0, -1.0)
     with np.errstate(over="ignore"):  # a grazing ray's huge ts is as good as inf
-        ts = (side * R - s0) / np.where(ws != 0, ws, np.inf)
-    tsafe = np.where(np.isfinite(ts), ts, 0.0)
+        ts = (side * R - s0) / npf.where(ws != 0, ws, np.inf)
+    tsafe = npf.where(np.isfinite(ts), ts, 0.0)
     along = np.einsum("ij,ij->i", p + tsafe[:, None] * w - a, u)
     hit = (L > 0) & (ws != 0) & (ts >= 0) & (along >= 0) & (along <= L) & (np.abs(s0) >= R)
-    t = np.minimum(t, np.where(hit, ts, np.inf))
-    return np.where(dist <= R, 0.0, t)
+    t = np.minimum(t, npf.where(hit, ts, np.inf))
+    return npf.where(dist <= R, 0.0, t)
 
 
 @dataclass
@@ -147,13 +148,13 @@ def capsule_cones(p: np.ndarray, a: np.ndarray, b: np.ndarray, R: np.ndarray | f
     hi = np.maximum(hi_a, hi_b)
     lo_from_a, hi_from_a = lo_a <= lo_b, hi_a >= hi_b
     toc = np.arctan2((c - p)[:, 1], (c - p)[:, 0])
-    lo = np.where(inside, toc - base, lo)
-    hi = np.where(inside, toc - base, hi)
+    lo = npf.where(inside, toc - base, lo)
+    hi = npf.where(inside, toc - base, hi)
     right, left = _unit(base + lo), _unit(base + hi)
     ta = np.sqrt(np.maximum(Da * Da - R * R, 0.0))
     tb = np.sqrt(np.maximum(Db * Db - R * R, 0.0))
-    right_point = p + right * np.where(lo_from_a, ta, tb)[:, None]
-    left_point = p + left * np.where(hi_from_a, ta, tb)[:, None]
+    right_point = p + right * npf.where(lo_from_a, ta, tb)[:, None]
+    left_point = p + left * npf.where(hi_from_a, ta, tb)[:, None]
     half = 0.5 * (hi - lo)
     axis = _unit(base + 0.5 * (lo + hi))
     if w is None:
@@ -197,7 +198,7 @@ def virtual_discs(inp: PlannerInput) -> VirtualDiscs:
     prev = caps.prev[k]
     want = i * C + np.maximum(prev, 0)
     at = np.minimum(np.searchsorted(key, want), len(key) - 1)
-    t_prev = np.where((key[at] == want) & (prev >= 0), t[at], np.nan)
+    t_prev = npf.where((key[at] == want) & (prev >= 0), t[at], np.nan)
     keep |= (t == 0.0) & ((prev < 0) | (t_prev == 1.0))
     i, k, c, t, dist = i[keep], k[keep], c[keep], t[keep], dist[keep]
     v = caps.va[k] + t[:, None] * (caps.vb[k] - caps.va[k])
@@ -217,20 +218,20 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
     body_capsule = (np.full(m, -1, np.intp) if inp.body_capsule is None
                     else inp.body_capsule)
     extra = m + np.arange(len(vd.i))
-    pi = np.concatenate([inp.pair_i, vd.i])
-    pj = np.concatenate([inp.pair_j, extra])
+    pi = npf.concatenate([inp.pair_i, vd.i])
+    pj = npf.concatenate([inp.pair_j, extra])
     order = np.argsort(pi, kind="stable")  # pairs stay grouped by agent
     return _replaced(
-        inp, body_q=np.concatenate([inp.body_q, vd.q]),
-        body_v=np.concatenate([inp.body_v, vd.v]),
-        body_r=np.concatenate([inp.body_r, vd.r]),
+        inp, body_q=npf.concatenate([inp.body_q, vd.q]),
+        body_v=npf.concatenate([inp.body_v, vd.v]),
+        body_r=npf.concatenate([inp.body_r, vd.r]),
         pair_i=pi[order], pair_j=pj[order],
-        body_capsule=np.concatenate([body_capsule, vd.cap]),
-        body_agent=None if inp.body_agent is None else np.concatenate(
+        body_capsule=npf.concatenate([body_capsule, vd.cap]),
+        body_agent=None if inp.body_agent is None else npf.concatenate(
             [inp.body_agent, np.zeros(len(vd.q), bool)]),
-        body_image_of=None if inp.body_image_of is None else np.concatenate(
+        body_image_of=None if inp.body_image_of is None else npf.concatenate(
             [inp.body_image_of, np.full(len(vd.q), -1, np.intp)]),
-        body_vspread=None if inp.body_vspread is None else np.concatenate(
+        body_vspread=None if inp.body_vspread is None else npf.concatenate(
             [inp.body_vspread, np.zeros(len(vd.q))]))
 
 
@@ -255,7 +256,7 @@ def capsule_terms(inp: PlannerInput, p: Mapping[str, Any]
     u = e / np.maximum(D, 1e-12)[:, None]
     rho = vd.gap if p.get("repulsion", "surface") == "surface" else D
     mag = repulsion_magnitude(rho, float(p["eta"]), float(p["d_rep"]), float(p["eps"]))
-    mag = np.where(vd.gap < sensing_range(p), mag, 0.0)
+    mag = npf.where(vd.gap < sensing_range(p), mag, 0.0)
     return sum_by_agent(inp.n, vd.i, u * mag[:, None]), vd
 
 
@@ -273,8 +274,8 @@ def virtual_cone_edges(inp: PlannerInput, i: np.ndarray, j: np.ndarray, R: np.nd
         cap = inp.body_capsule[j]
         virtual = cap >= 0
     caps = inp.caps
-    a = np.where(virtual[:, None], caps.a[np.maximum(cap, 0)] if len(caps) else 0.0,
+    a = npf.where(virtual[:, None], caps.a[np.maximum(cap, 0)] if len(caps) else 0.0,
                  inp.body_q[j])
-    b = np.where(virtual[:, None], caps.b[np.maximum(cap, 0)] if len(caps) else 0.0,
+    b = npf.where(virtual[:, None], caps.b[np.maximum(cap, 0)] if len(caps) else 0.0,
                  inp.body_q[j])
     return virtual, capsule_cones(inp.q[i], a, b, R, w)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apfcc2d import npfast as npf
+
 
 @dataclass
 class Cones:
@@ -60,16 +62,16 @@ def collision_cones(
     # angle(w, d) < half-angle  <=>  w.d > |w| D cos(half angle); strict, so the rim is out
     in_cone = (~inside) & (wn > 0.0) & (wd > wn * D * sin_b)
     cross = d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0]
-    normal = np.where((cross > 0.0)[:, None], left, right)
-    normal = np.where(inside[:, None], u, normal)
+    normal = npf.where((cross > 0.0)[:, None], left, right)
+    normal = npf.where(inside[:, None], u, normal)
     # Entry time: smallest t >= 0 with |d - w t| = R (exists exactly when in the cone).
     a = np.maximum(wn * wn, 1e-300)
     disc = np.maximum(0.0, wd * wd - a * (D * D - R * R))
-    ttc = np.where(in_cone, (wd - np.sqrt(disc)) / a, np.inf)
-    ttc = np.where(inside, 0.0, ttc)
+    ttc = npf.where(in_cone, (wd - np.sqrt(disc)) / a, np.inf)
+    ttc = npf.where(inside, 0.0, ttc)
     half = np.arcsin(np.minimum(1.0, ratio))
     cos_a = np.clip(wd / np.maximum(wn * D, 1e-300), -1.0, 1.0)
-    depth = np.where(in_cone, 1.0 - np.arccos(cos_a) / np.maximum(half, 1e-300), 0.0)
+    depth = npf.where(in_cone, 1.0 - np.arccos(cos_a) / np.maximum(half, 1e-300), 0.0)
     return Cones(inside, in_cone, normal, right, left, ttc, wd > 0.0, depth)
 
 
@@ -78,13 +80,13 @@ def _tangents(d: np.ndarray, R: np.ndarray, fallback: np.ndarray | None) -> tupl
     the right- and left-hand tangent normals."""
     D = np.hypot(d[:, 0], d[:, 1])
     coincident = D <= COINCIDENT
-    safeD = np.where(coincident, 1.0, D)
+    safeD = npf.where(coincident, 1.0, D)
     u = -d / safeD[:, None]
-    if np.count_nonzero(coincident):
+    if npf.count_nonzero(coincident):
         fb = np.tile([1.0, 0.0], (d.shape[0], 1)) if fallback is None else fallback
         u[coincident] = fb[coincident]
     inside = D <= R
-    ratio = np.where(inside, 1.0, R / np.maximum(D, R))  # cos(beta) = sin(half angle)
+    ratio = npf.where(inside, 1.0, R / np.maximum(D, R))  # cos(beta) = sin(half angle)
     sin_b = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))  # = cos(half angle)
     return D, u, inside, ratio, sin_b, _rot(u, ratio, sin_b), _rot(u, ratio, -sin_b)
 

@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from apfcc2d import npfast as npf
+
 
 def attraction(q: np.ndarray, goal: np.ndarray, k: float, d_att: float) -> np.ndarray:
     e = q - goal
     dist = np.hypot(e[:, 0], e[:, 1])
     far = dist > d_att
-    if not np.count_nonzero(far):  # every scale 1.0: x * 1.0 is x, bit for bit
+    if not npf.count_nonzero(far):  # every scale 1.0: x * 1.0 is x, bit for bit
         return -k * e
-    scale = np.where(far, d_att / np.where(far, dist, 1.0), 1.0)
+    scale = npf.where(far, d_att / npf.where(far, dist, 1.0), 1.0)
     return -k * e * scale[:, None]
 
 
@@ -24,10 +26,10 @@ def repulsion_magnitude(rho: np.ndarray, eta: float, d_rep: float, eps: float) -
     """eta (1/rho - 1/d_rep) / rho^2 for rho < d_rep, else 0; rho floored at eps (nothing
     within d_rep, the usual step: the zeros np.where gives, without the arithmetic)."""
     near = rho < d_rep
-    if not np.count_nonzero(near):
+    if not npf.count_nonzero(near):
         return np.zeros(np.shape(rho))
     r = np.maximum(rho, eps)
-    return np.where(near, eta * (1.0 / r - 1.0 / d_rep) / (r * r), 0.0)
+    return npf.where(near, eta * (1.0 / r - 1.0 / d_rep) / (r * r), 0.0)
 
 
 def pair_distance(D: np.ndarray, r_agent: np.ndarray, r_body: np.ndarray, mode: str) -> np.ndarray:

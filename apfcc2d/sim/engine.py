@@ -22,6 +22,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.torus import Torus
 from apfcc2d.sim import kinematics as km
 from apfcc2d.world import World
@@ -107,8 +108,8 @@ class Engine:
         lo = np.array(self.world.bounds[0]) + r[:, None]
         hi = np.array(self.world.bounds[1]) - r[:, None]
         if self.torus is not None:
-            lo = np.where(self.torus.axes, -np.inf, lo)
-            hi = np.where(self.torus.axes, np.inf, hi)
+            lo = npf.where(self.torus.axes, -np.inf, lo)
+            hi = npf.where(self.torus.axes, np.inf, hi)
         return lo, hi
 
     def _add_bodies(self, bodies: Bodies) -> None:
@@ -182,7 +183,7 @@ class Engine:
     def _extend(self, a: np.ndarray) -> np.ndarray:
         """Rows of every body (m, 2) with their ghosts' rows after them."""
         g = len(self._ghost_shift) // max(self.m, 1)
-        return a if not g else np.concatenate([a, np.tile(a, (g, 1))])
+        return a if not g else npf.concatenate([a, np.tile(a, (g, 1))])
 
     def _sync_ghosts(self) -> None:
         """Bodies that left the periodic interval wrapped back into it, and every ghost at
@@ -339,7 +340,7 @@ class Engine:
         a wall; put any agent that left the bounds back on them (rare: one batch write)."""
         a = self.pos[: self.n]
         within = (a >= self._lo) & (a <= self._hi)  # what clipping leaves as it is (NaN not)
-        if int(np.count_nonzero(within)) == within.size:
+        if int(npf.count_nonzero(within)) == within.size:
             return
         inside = np.clip(a, self._lo, self._hi)
         self.pos[: self.n] = inside
@@ -349,7 +350,7 @@ class Engine:
     def _body_index(self, ids: np.ndarray) -> np.ndarray:
         """Body index of each pymunk body id, -1 for bodies that are not ours (walls)."""
         at = np.minimum(np.searchsorted(self._sorted_ids, ids), len(self._sorted_ids) - 1)
-        return np.where(self._sorted_ids[at] == ids, self._sorted_to_body[at], -1)
+        return npf.where(self._sorted_ids[at] == ids, self._sorted_to_body[at], -1)
 
     def respect_contacts(self, v: np.ndarray) -> np.ndarray:
         """Under velocity control, drop the part of each agent's commanded velocity that
@@ -381,8 +382,8 @@ class Engine:
         mag = np.hypot(dv[:, 0], dv[:, 1])
         step = self.max_accel * self.dt
         over = mag > step  # the others keep their velocity bit for bit
-        scale = np.where(over, step / np.maximum(mag, 1e-300), 1.0)
-        return np.where(over[:, None], self.vel[: self.n] + dv * scale[:, None], v)
+        scale = npf.where(over, step / np.maximum(mag, 1e-300), 1.0)
+        return npf.where(over[:, None], self.vel[: self.n] + dv * scale[:, None], v)
 
     def agent_force(self, command: np.ndarray) -> np.ndarray:
         """Force on each agent under force control: the command clipped to max_force, plus
@@ -396,11 +397,11 @@ class Engine:
         over = s > self.max_speed
         capped = v_next * (self.max_speed / np.maximum(s, 1e-300))[:, None]
         f_cap = (capped - v) * (self.mass / self.dt)[:, None]
-        f = np.where(over[:, None], f_cap, f)
+        f = npf.where(over[:, None], f_cap, f)
         if self._accel_limited:  # |f| / m <= max_acceleration, drag included
             mag = np.hypot(f[:, 0], f[:, 1])
             top = self.max_accel * self.mass
-            f = np.where((mag > top)[:, None], f * (top / np.maximum(mag, 1e-300))[:, None], f)
+            f = npf.where((mag > top)[:, None], f * (top / np.maximum(mag, 1e-300))[:, None], f)
         return f
 
     def step(self, command: np.ndarray, obstacle_velocity: np.ndarray,
@@ -427,7 +428,7 @@ class Engine:
             if velocity_output is not None and velocity_output.any():
                 want = self.agent_velocity(command)
                 reach = (want - self.vel[:n]) * (self.mass / self.dt)[:, None]
-                cmd = np.where(velocity_output[:, None], reach, command)
+                cmd = npf.where(velocity_output[:, None], reach, command)
             ordered_f[:n] = self.agent_force(cmd)
         if self.drive is not None:
             self._steer(command, velocity_output, ordered_v, ordered_f)
@@ -468,15 +469,15 @@ class Engine:
             u = self.agent_velocity(km.force_to_velocity(
                 command, self.vel[:n], self.mass, self.max_force, self.world.drag, self.dt))
             if velocity_output is not None and velocity_output.any():
-                u = np.where(velocity_output[:, None], self.agent_velocity(command), u)
+                u = npf.where(velocity_output[:, None], self.agent_velocity(command), u)
         s, w = km.drive(u, self.heading, self.speed, self.dt, self.drive, self.omega)
         v = km.chord_velocity(s, self.heading, w, self.dt)
         ordered_v[:n][k] = v[k]
         ordered_f[:n][k] = 0.0
         ordered_v[:n][k] = self.respect_contacts(ordered_v)[:n][k]
-        self.speed = np.where(k, s, 0.0)
-        self.omega = np.where(k, w, 0.0)
-        self.heading = np.where(k, km.wrap(self.heading + w * self.dt), self.heading)
+        self.speed = npf.where(k, s, 0.0)
+        self.omega = npf.where(k, w, 0.0)
+        self.heading = npf.where(k, km.wrap(self.heading + w * self.dt), self.heading)
 
 
 def contact_stops(v: np.ndarray, a: np.ndarray, b: np.ndarray, nrm: np.ndarray, n: int,
@@ -488,19 +489,19 @@ def contact_stops(v: np.ndarray, a: np.ndarray, b: np.ndarray, nrm: np.ndarray, 
     pymunk lists arbiters in the order of a hash set keyed by memory addresses, which
     differs between processes; an agent's corrections are summed in an order of their own
     (partner, normal), so that the same world gives the same bits in every process."""
-    me, other = np.concatenate([a, b]), np.concatenate([b, a])  # both sides of a contact
-    n_ = np.concatenate([nrm, -nrm])  # pointing at the partner
+    me, other = npf.concatenate([a, b]), npf.concatenate([b, a])  # both sides of a contact
+    n_ = npf.concatenate([nrm, -nrm])  # pointing at the partner
     agent = (me >= 0) & (me < n)
-    if not np.count_nonzero(agent):
+    if not npf.count_nonzero(agent):
         return v
     mi, oi, n_ = me[agent], other[agent], n_[agent]
-    oi = np.where(oi >= 0, oi % m, oi)  # a ghost moves as its body does
+    oi = npf.where(oi >= 0, oi % m, oi)  # a ghost moves as its body does
     order = np.lexsort((n_[:, 1], n_[:, 0], oi, mi))
     mi, oi, n_ = mi[order], oi[order], n_[order]
-    v_other = np.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
+    v_other = npf.where((oi >= 0)[:, None], v[np.maximum(oi, 0)], 0.0)
     approach = np.einsum("ij,ij->i", v[mi] - v_other, n_)
     # two agents share the correction; against an obstacle or wall an agent takes it all
-    share = np.where((oi >= 0) & (oi < n), 0.5, 1.0)
+    share = npf.where((oi >= 0) & (oi < n), 0.5, 1.0)
     out = v.copy()
     np.add.at(out, mi, -(share * np.maximum(approach, 0.0))[:, None] * n_)  # in that order
     return out

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import BICYCLE_CREEP, Steering
 from apfcc2d.world.robot import STEERED_ACCELERATION
 
@@ -137,30 +138,30 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     them)."""
     speed = np.hypot(u[:, 0], u[:, 1])
     moving = speed > _STILL
-    e = np.where(moving, wrap(np.arctan2(u[:, 1], u[:, 0]) - heading), 0.0)
+    e = npf.where(moving, wrap(np.arctan2(u[:, 1], u[:, 0]) - heading), 0.0)
     back = lim.reverse & (np.abs(e) > 0.5 * np.pi)  # followed backwards: turn the back to u
     if back.any():
-        e = np.where(back, wrap(e - np.pi), e)
+        e = npf.where(back, wrap(e - np.pi), e)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
     if omega_prev is not None and np.isfinite(lim.alpha_max).any():
         turn_step = lim.alpha_max * dt
         omega = np.clip(omega, omega_prev - turn_step, omega_prev + turn_step)
-    along = np.where(back, -speed, speed) * np.cos(e)
+    along = npf.where(back, -speed, speed) * np.cos(e)
     bike = lim.model == BICYCLE
-    along = np.where(bike, speed * np.maximum(np.cos(e), BICYCLE_CREEP), along)
-    s_star = np.clip(along, np.where(lim.reverse, -lim.v_max, 0.0), lim.v_max)
+    along = npf.where(bike, speed * np.maximum(np.cos(e), BICYCLE_CREEP), along)
+    s_star = np.clip(along, npf.where(lim.reverse, -lim.v_max, 0.0), lim.v_max)
     half = 0.5 * lim.wheel_base
     dd = lim.model == DIFF_DRIVE
     cap = np.maximum(lim.wheel_max - np.abs(omega) * half, 0.0)
-    s_star = np.where(dd, np.clip(s_star, -cap, cap), s_star)
+    s_star = npf.where(dd, np.clip(s_star, -cap, cap), s_star)
     step = lim.a_max * dt
     s = np.clip(s_star, s_prev - step, s_prev + step)
-    s = np.where(lim.reverse, s, np.maximum(s, 0.0))
-    room = np.maximum(lim.wheel_max - np.abs(s), 0.0) / np.where(dd, half, 1.0)
-    omega = np.where(dd, np.clip(omega, -room, room), omega)
-    turn = s * np.tan(lim.steer_max) / np.where(bike, lim.wheel_base, 1.0)
-    omega = np.where(bike, np.clip(omega, -turn, turn), omega)
+    s = npf.where(lim.reverse, s, np.maximum(s, 0.0))
+    room = np.maximum(lim.wheel_max - np.abs(s), 0.0) / npf.where(dd, half, 1.0)
+    omega = npf.where(dd, np.clip(omega, -room, room), omega)
+    turn = s * np.tan(lim.steer_max) / npf.where(bike, lim.wheel_base, 1.0)
+    omega = npf.where(bike, np.clip(omega, -turn, turn), omega)
     return s, omega
 
 
@@ -187,9 +188,9 @@ def initial_heading(world, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """Each agent's heading at t = 0: its ``heading``, else facing its goal (0 if the goal
     is its start)."""
     d = goal - start
-    face = np.where(np.hypot(d[:, 0], d[:, 1]) > _STILL, np.arctan2(d[:, 1], d[:, 0]), 0.0)
+    face = npf.where(np.hypot(d[:, 0], d[:, 1]) > _STILL, np.arctan2(d[:, 1], d[:, 0]), 0.0)
     given = np.array([np.nan if a.heading is None else a.heading for a in world.agents], float)
-    return np.where(np.isnan(given), face, given)
+    return npf.where(np.isnan(given), face, given)
 
 
 class HeadingTrack:
@@ -207,9 +208,9 @@ class HeadingTrack:
         """Take one step's velocities (m, 2); ``steered`` (m,) bool rows take
         ``engine_heading`` (m,) instead. Returns copies of (heading, turn rate)."""
         moving = np.hypot(vel[:, 0], vel[:, 1]) > 1e-6
-        new = np.where(moving, np.arctan2(vel[:, 1], vel[:, 0]), self.heading)
+        new = npf.where(moving, np.arctan2(vel[:, 1], vel[:, 0]), self.heading)
         if steered is not None:
-            new = np.where(steered, engine_heading, new)
+            new = npf.where(steered, engine_heading, new)
         if self.k > 0:
             self.omega = wrap(new - self.heading) / self.dt
         self.heading = new

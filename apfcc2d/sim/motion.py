@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.behaviors import Crowd, Walls, get_behavior, goal_list
 from apfcc2d.behaviors.crowd import CROWDNAV_PP_GOAL
 from apfcc2d.behaviors.tasks import TaskTable, ahead_in
@@ -50,15 +51,15 @@ class ObstacleMotion:
             [o.waypoints is not None and tuple(o.position) == tuple(o.waypoints[0]) for o in obs],
             bool,
         ).reshape(k)
-        self.target = np.where(at_first, 1 % self.nwp, 0).astype(np.intp)
+        self.target = npf.where(at_first, 1 % self.nwp, 0).astype(np.intp)
         self.done = np.zeros(k, bool)
         self.torus = Torus.of(world.periodic)
         if world.bounds is not None:
             self.lo = np.array(world.bounds[0], float)
             self.hi = np.array(world.bounds[1], float)
             if self.torus is not None:  # nothing to bounce off across a seam
-                self.lo = np.where(self.torus.axes, -np.inf, self.lo)
-                self.hi = np.where(self.torus.axes, np.inf, self.hi)
+                self.lo = npf.where(self.torus.axes, -np.inf, self.lo)
+                self.hi = npf.where(self.torus.axes, np.inf, self.hi)
         else:
             self.lo = self.hi = None
         self.rows = np.arange(k)
@@ -100,7 +101,7 @@ class ObstacleMotion:
                  if g.events is not None]
         if not parts:
             return None
-        return tuple(np.concatenate(c) for c in zip(*parts, strict=True))
+        return tuple(npf.concatenate(c) for c in zip(*parts, strict=True))
 
     def _images(self, pos: np.ndarray, vel: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -108,7 +109,7 @@ class ObstacleMotion:
         shift (the engine's ghosts), so a pedestrian sees bodies across the seam."""
         m, shifts = len(pos), self.torus.shifts()
         sign = self.torus.ghost_sign(pos)
-        q = np.concatenate([pos] + [pos + sh * sign for sh in shifts])
+        q = npf.concatenate([pos] + [pos + sh * sign for sh in shifts])
         g = len(shifts) + 1
         return q, np.tile(vel, (g, 1)), np.tile(np.arange(m), g)
 
@@ -120,29 +121,29 @@ class ObstacleMotion:
 
     def _scripted(self, pos: np.ndarray, dt: float) -> np.ndarray:
         v = self.vel.copy()
-        if np.count_nonzero(self.has_wp):
+        if npf.count_nonzero(self.has_wp):
             tgt = self.wp[self.rows, self.target]
             to = tgt - pos
             dist = np.hypot(to[:, 0], to[:, 1])
             step = self.speed * dt
             reach = self.has_wp & ~self.done & (dist <= step + 1e-12)
             heading = to * (self.speed / np.maximum(dist, 1e-300))[:, None]
-            wv = np.where(reach[:, None], to / dt, heading)
+            wv = npf.where(reach[:, None], to / dt, heading)
             wv[self.done] = 0.0
             last = self.target == self.nwp - 1
             self.done |= reach & last & ~self.loop
-            self.target = np.where(reach & ~(last & ~self.loop), (self.target + 1) % self.nwp,
+            self.target = npf.where(reach & ~(last & ~self.loop), (self.target + 1) % self.nwp,
                                    self.target)
-            v = np.where(self.has_wp[:, None], wv, v)
-        if self.lo is not None and np.count_nonzero(self.bounce):
+            v = npf.where(self.has_wp[:, None], wv, v)
+        if self.lo is not None and npf.count_nonzero(self.bounce):
             nxt = pos + v * dt
             r = self.radius[:, None]
             low = (nxt - r < self.lo) & (v < 0)
             high = (nxt + r > self.hi) & (v > 0)
             flip = (low | high) & self.bounce[:, None]
-            if np.count_nonzero(flip):  # else np.where would copy both as they are
-                self.vel = np.where(flip, -self.vel, self.vel)
-                v = np.where(flip, -v, v)
+            if npf.count_nonzero(flip):  # else np.where would copy both as they are
+                self.vel = npf.where(flip, -self.vel, self.vel)
+                v = npf.where(flip, -v, v)
         return v
 
 
@@ -210,7 +211,7 @@ class _PedestrianGroup:
             to_goal = torus.image(to_goal)
         reached = np.hypot(*to_goal.T) < self.tol
         more = (self.at + 1 < self.count) | self.loop
-        self.at = np.where(reached & more, (self.at + 1) % self.count, self.at)
+        self.at = npf.where(reached & more, (self.at + 1) % self.count, self.at)
         renew = reached & ~more & (self.ng_kind > 0)
         if self.gc_every.any() and self.k > 0:  # CrowdNav++'s goal changes midway
             t = self.k * dt
@@ -228,7 +229,7 @@ class _PedestrianGroup:
                                             (self.k - 1) * dt, dt,
                                             None if torus is None else torus.image,
                                             ahead_in(None if torus is None else torus.period))
-            goal = np.where(self.tasks.has[:, None], self.tasks.target, goal)
+            goal = npf.where(self.tasks.has[:, None], self.tasks.target, goal)
         if torus is not None:
             q = pos[self.members]
             goal = q + torus.image(goal - q)
@@ -243,9 +244,9 @@ class _PedestrianGroup:
         out = np.zeros((len(who), 2))
         todo = np.arange(len(who))
         goals = self.goals[np.arange(len(self.rows)), self.at]
-        others = np.concatenate([pos, goals])  # (m + k, 2)
-        r_other = np.concatenate([radius, radius[self.members]])
-        me = np.concatenate([self.members[who][:, None],
+        others = npf.concatenate([pos, goals])  # (m + k, 2)
+        r_other = npf.concatenate([radius, radius[self.members]])
+        me = npf.concatenate([self.members[who][:, None],
                              (len(pos) + who)[:, None]], axis=1)  # the member's own rows
         for _ in range(rounds):
             w = who[todo]
@@ -255,7 +256,7 @@ class _PedestrianGroup:
             noise = (u[..., :2] - 0.5) * (self.ng_noise[w] * self.ng_speed[w])[:, None, None]
             ring = (self.ng_c[w, None] + self.ng_r[w, None, None]
                     * np.stack([np.cos(ang), np.sin(ang)], -1) + noise)
-            cand = np.where((self.ng_kind[w] == 1)[:, None, None], box, ring)  # (t, b, 2)
+            cand = npf.where((self.ng_kind[w] == 1)[:, None, None], box, ring)  # (t, b, 2)
             d = np.hypot(*(cand[:, :, None] - others[None, None]).transpose(3, 0, 1, 2))
             need = radius[self.members[w]][:, None, None] + r_other + self.ng_clear[w, None, None]
             own = np.zeros((len(w), 1, len(others)), bool)
@@ -309,4 +310,4 @@ def static_walls(world: World, bodies: Bodies) -> Walls:
         a.append(box)
         b.append(ends)
         r.append(np.zeros(len(box)))
-    return Walls(np.concatenate(a), np.concatenate(b), np.concatenate(r), owners)
+    return Walls(npf.concatenate(a), npf.concatenate(b), npf.concatenate(r), owners)

@@ -11,6 +11,7 @@ from functools import cache
 import numpy as np
 
 from apfcc2d import fastpath
+from apfcc2d import npfast as npf
 
 # agents x bodies up to which the dense matrix is the cheapest; up to DENSE_CELLS (256 x
 # 256: 0.35 against the trees' 0.2 ms) it spares scipy's import (0.34 s) until the numba
@@ -52,8 +53,8 @@ def neighbour_pairs(
     if n == 0 or m < 2:
         e = np.zeros(0, np.intp)
         return e, e, np.zeros(0)
-    finite = (np.count_nonzero(np.isfinite(agent_pos)) == agent_pos.size
-              and np.count_nonzero(np.isfinite(body_pos)) == body_pos.size)
+    finite = (npf.count_nonzero(np.isfinite(agent_pos)) == agent_pos.size
+              and npf.count_nonzero(np.isfinite(body_pos)) == body_pos.size)
     if finite and n * m <= CHEAPEST_CELLS:
         return dense_pairs(agent_pos, body_pos, reach)
     big = finite and m >= GRID_BODIES
@@ -124,7 +125,7 @@ def periodic_pairs(
     m = body_pos.shape[0]
     shifts = torus.shifts()
     sign = torus.ghost_sign(body_pos)
-    images = np.concatenate([body_pos] + [body_pos + s * sign for s in shifts])
+    images = npf.concatenate([body_pos] + [body_pos + s * sign for s in shifts])
     i, row, dist = neighbour_pairs(agent_pos, images, reach)
     j = row % m
     keep = i != j

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.capsules import closest_points, segment_distance
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.sim.standoff import Standoffs
@@ -61,7 +62,7 @@ class Routes:
         self.route_len = np.array([max(1, len(a.path)) for a in world.agents], np.intp)
         # length of the route from each of its points to the goal
         seg = np.hypot(*np.diff(self.route, axis=1).transpose(2, 0, 1))
-        self.route_rest = np.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
+        self.route_rest = npf.concatenate([np.cumsum(seg[:, ::-1], axis=1)[:, ::-1],
                                           np.zeros((self.n, 1))], axis=1)
         self.route_at = np.zeros(self.n, np.intp)
         self._rows = np.arange(self.n)  # every agent's row (never written)
@@ -99,7 +100,7 @@ class Routes:
         behind = None
         for k in range(2):  # at most two points per step
             more = self.has_route & (self.route_at + 1 < self.route_len)
-            if not np.count_nonzero(more):
+            if not npf.count_nonzero(more):
                 break
             cur = self.route[rows, self.route_at]
             to = pos - cur
@@ -113,17 +114,17 @@ class Routes:
             far = (self.has_route & (dist > self.waypoint_tol)).nonzero()[0] if k == 0 \
                 else cand[:0]
             if len(cand) or len(far):
-                vis = self._in_sight(np.concatenate([pos[cand], pos[far]]),
-                                     np.concatenate([nxt[cand], cur[far]]),
-                                     np.concatenate([self.sight_r[cand], np.zeros(len(far))]))
+                vis = self._in_sight(npf.concatenate([pos[cand], pos[far]]),
+                                     npf.concatenate([nxt[cand], cur[far]]),
+                                     npf.concatenate([self.sight_r[cand], np.zeros(len(far))]))
                 seen[cand] = vis[: len(cand)]
                 if k == 0:
                     behind = (far, ~vis[len(cand):])
             step = more & (near | seen) & ~yielding
-            if not np.count_nonzero(step):
+            if not npf.count_nonzero(step):
                 break
             self.route_at = self.route_at + step
-        self.lost_best = np.where(self.route_at != at0, np.inf, self.lost_best)  # new point
+        self.lost_best = npf.where(self.route_at != at0, np.inf, self.lost_best)  # new point
         wp = self.route[rows, self.route_at]
         e = wp - pos
         d = np.hypot(e[:, 0], e[:, 1])  # |pos - wp| too: hypot takes no sign
@@ -136,7 +137,7 @@ class Routes:
         # before each door); the goal itself once it is the current point.
         far = (d + self.route_rest[rows, self.route_at]) / np.maximum(d, 1e-9)
         last = self.route_at + 1 >= self.route_len
-        self.plan_goal = np.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
+        self.plan_goal = npf.where((last | ~self.has_route)[:, None], wp, pos + e * far[:, None])
         if self.standoffs is not None and body_pos is not None:
             self.plan_goal = self.standoffs.aim(pos, body_pos, body_vel, pi, pj,
                                                 self.plan_goal)
@@ -163,8 +164,8 @@ class Routes:
         if len(cand):
             blocked[cand] = ~self._in_sight(pos[cand], wp[cand], np.zeros(len(cand)))
         closer = d < self.lost_best - REPLAN_PROGRESS
-        self.lost_best = np.where(blocked, np.where(closer, d, self.lost_best), np.inf)
-        self.lost = np.where(blocked & ~closer, self.lost + 1, 0)
+        self.lost_best = npf.where(blocked, npf.where(closer, d, self.lost_best), np.inf)
+        self.lost = npf.where(blocked & ~closer, self.lost + 1, 0)
         due = (self.lost >= self.replan_steps).nonzero()[0]
         if len(due):
             self._replan(due, pos)
@@ -187,15 +188,15 @@ class Routes:
             k = len(route)
             if k > self.route.shape[1]:
                 grow = k - self.route.shape[1]
-                self.route = np.concatenate(
+                self.route = npf.concatenate(
                     [self.route, np.repeat(self.route[:, -1:], grow, axis=1)], axis=1)
-                self.route_rest = np.concatenate(
+                self.route_rest = npf.concatenate(
                     [self.route_rest, np.zeros((self.n, grow))], axis=1)
             self.route[i, :k] = route
             self.route[i, k:] = route[-1]
             seg = np.hypot(*np.diff(self.route[i, :k], axis=0).T)
             self.route_rest[i] = 0.0
-            self.route_rest[i, :k] = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+            self.route_rest[i, :k] = npf.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
             self.route_len[i], self.route_at[i] = k, 0
 
     def _in_sight(self, p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:

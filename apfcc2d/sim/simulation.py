@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import fastpath
+from apfcc2d import npfast as npf
 from apfcc2d.behaviors.tasks import TaskTable, ahead_in
 from apfcc2d.metrics.run_metrics import RunMetrics, swept_gap
 from apfcc2d.metrics.social import SocialMetrics
@@ -234,7 +235,7 @@ class Simulation:
         self.bounds = None if world.bounds is None else np.array(world.bounds, float)
         self.torus = Torus.of(world.periodic)
         if self.torus is not None and self.bounds is not None:  # no walls across a seam
-            self.bounds = np.where(self.torus.axes, np.array([[-np.inf], [np.inf]]),
+            self.bounds = npf.where(self.torus.axes, np.array([[-np.inf], [np.inf]]),
                                    self.bounds)
         self._unrolled: np.ndarray | None = None  # periodic: positions without the wrap
         self._wrapped: np.ndarray | None = None
@@ -264,7 +265,7 @@ class Simulation:
     def _social(self, b: Bodies) -> None:
         """The social measures' accumulator: persons are the pedestrians (``behavior``)."""
         members = [g.members for g in self.motion.pedestrians]
-        self.persons = (np.concatenate(members).astype(np.intp) if members
+        self.persons = (npf.concatenate(members).astype(np.intp) if members
                         else np.zeros(0, np.intp))
         #: (m,) which bodies are people (None: no one is, and planners are told nothing)
         self.is_person = None
@@ -330,7 +331,7 @@ class Simulation:
         last_v = vel[n:].copy() if self.world.observed_velocity == "last_step" else None
         obs_v = self.motion.velocities(pos[n:], self.world.dt, pos, vel)
         vel[n:] = obs_v  # what the sensors see: the obstacles' velocity for this step
-        seen_v = vel if last_v is None else np.concatenate([vel[:n], last_v])
+        seen_v = vel if last_v is None else npf.concatenate([vel[:n], last_v])
         to_goal = pos[:n] - self.goal
         tg = to_goal if self.torus is None else self.torus.image(to_goal)
         gd = np.hypot(tg[:, 0], tg[:, 1])
@@ -341,8 +342,8 @@ class Simulation:
             self.task_events = tk.update(pos[:n], vel[:n], self.t, self.world.dt,
                                          None if torus is None else torus.image,
                                          ahead_in(None if torus is None else torus.period))
-            gd = np.where(tk.has, tk.dist, gd)
-            reached = np.where(tk.has, tk.done, reached)
+            gd = npf.where(tk.has, tk.dist, gd)
+            reached = npf.where(tk.has, tk.done, reached)
         self.arrived |= reached
         pi, pj, dist, shift = self._pairs(pos)
         caps = ci = cc = cap_dist = near = None
@@ -353,7 +354,7 @@ class Simulation:
         if self.routes.active:
             self.routes.advance(pos[:n], pos, vel, pi, pj)
         if self.tasks is not None:  # the planner goes for the task's target
-            self.routes.plan_goal = np.where(self.tasks.has[:, None], self.tasks.target,
+            self.routes.plan_goal = npf.where(self.tasks.has[:, None], self.tasks.target,
                                              self.routes.plan_goal)
         if caps is not None:
             ci, cc, near = self.cap_search.pairs_near(pos[:n], caps[0], caps[1])
@@ -404,12 +405,12 @@ class Simulation:
         pj = s.pj.copy()
         pj[across] = self.m + np.arange(len(across), dtype=np.intp)
         return dataclasses.replace(
-            s, pj=pj, shift=None, body_q=np.concatenate([s.pos, s.pos[j] + s.shift[across]]),
-            body_v=np.concatenate([s.vel, s.vel[j]]),
-            body_r=np.concatenate([self.body_r, self.body_r[j]]),
-            body_plans=np.concatenate([self.plans, self.plans[j]]),
-            body_image=np.concatenate([np.full(self.m, -1, np.intp), j]),
-            body_person=None if self.is_person is None else np.concatenate(
+            s, pj=pj, shift=None, body_q=npf.concatenate([s.pos, s.pos[j] + s.shift[across]]),
+            body_v=npf.concatenate([s.vel, s.vel[j]]),
+            body_r=npf.concatenate([self.body_r, self.body_r[j]]),
+            body_plans=npf.concatenate([self.plans, self.plans[j]]),
+            body_image=npf.concatenate([np.full(self.m, -1, np.intp), j]),
+            body_person=None if self.is_person is None else npf.concatenate(
                 [self.is_person, self.is_person[j]]))
 
     def _perceived(self, s: Sensed) -> Sensed:
@@ -419,13 +420,13 @@ class Simulation:
         rows = self.m + np.arange(int(seen.sum()), dtype=np.intp)
         return dataclasses.replace(
             s, pi=s.pi[seen], pj=rows, dist=s.dist[seen], perceived=None,
-            body_q=np.concatenate([s.pos, p.q]), body_v=np.concatenate([s.vel, p.v]),
-            body_r=np.concatenate([self.body_r, self.body_r[s.pj[seen]]
+            body_q=npf.concatenate([s.pos, p.q]), body_v=npf.concatenate([s.vel, p.v]),
+            body_r=npf.concatenate([self.body_r, self.body_r[s.pj[seen]]
                                    + self.perception.uncertainty(s.pi[seen], p.v, p.spread)]),
-            body_plans=np.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
+            body_plans=npf.concatenate([self.plans, self.plans[s.pj[seen]] & self.perception
                                        .seen_by_them(s.pi[seen], s.pos[s.pi[seen]], p.q, p.v)]),
-            body_vspread=np.concatenate([np.zeros(self.m), p.vspread]),
-            body_person=None if self.is_person is None else np.concatenate(
+            body_vspread=npf.concatenate([np.zeros(self.m), p.vspread]),
+            body_person=None if self.is_person is None else npf.concatenate(
                 [self.is_person, self.is_person[s.pj[seen]]]))
 
     # -- phase 2 ---------------------------------------------------------------------------
@@ -491,9 +492,9 @@ class Simulation:
             o = self._call(gi, self._input(s, g.idx, self.local[s.pi[mask]], s.pj[mask]))
             out.put(g.idx, o)
             parts.append((g.idx, o))
-        out.cone_i = np.concatenate([idx[o.cone_i] for idx, o in parts])
-        out.cone_a = np.concatenate([o.cone_a for _, o in parts])
-        out.cone_b = np.concatenate([o.cone_b for _, o in parts])
+        out.cone_i = npf.concatenate([idx[o.cone_i] for idx, o in parts])
+        out.cone_a = npf.concatenate([o.cone_a for _, o in parts])
+        out.cone_b = npf.concatenate([o.cone_b for _, o in parts])
         return out
 
     def _call(self, gi: int, inp: PlannerInput) -> PlannerOutput:
@@ -521,7 +522,7 @@ class Simulation:
         self._account_gaps(s, touch, clearance, cap_gaps, swept)
         records = self._records(s, clearance)
         m = self.metrics
-        goal = self.goal if self.tasks is None else np.where(
+        goal = self.goal if self.tasks is None else npf.where(
             self.tasks.has[:, None], self.tasks.target, self.goal)
         m.social.update(s.pos[:n], s.vel[:n], s.heading[:n], s.omega[:n], goal,
                         s.pos[self.persons], m.going, m.stuck, None if k is None else k[5])
@@ -543,7 +544,7 @@ class Simulation:
             eta = float(k[1](goal_dist, self.max_speed, self.arrived))
             return 0 if eta < 0 else min(left, int(eta / self.world.dt) + 1)
         go = ~self.arrived
-        if not np.count_nonzero(go):
+        if not npf.count_nonzero(go):
             return 0
         eta = float(np.max(goal_dist[go] / np.maximum(self.max_speed[go], 1e-9)))
         return min(left, int(eta / self.world.dt) + 1)
@@ -571,7 +572,7 @@ class Simulation:
             return self.metrics.records_by(k[0], s.vel[:n], e, self.max_speed, clearance,
                                            self.safety_margin)
         d = np.hypot(e[:, 0], e[:, 1])
-        toward = e / np.where(d > 0, d, 1.0)[:, None]
+        toward = e / npf.where(d > 0, d, 1.0)[:, None]
         return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
                                            self.safety_margin)
 
@@ -626,7 +627,7 @@ class Simulation:
         moved = now - prev
         step = np.hypot(moved[:, 0], moved[:, 1]).max() if len(prev) else 0.0
         c = s.dist - touch < 2.0 * step
-        if np.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
+        if npf.count_nonzero(c):  # else no pair could have met: every swept gap stays inf
             self._swept(s, c, prev, now, touch, swept)
 
     def _swept(self, s: Sensed, c: np.ndarray, prev: np.ndarray, now: np.ndarray,
@@ -691,4 +692,4 @@ class Simulation:
     @property
     def done(self) -> bool:
         return bool(self.world.stop_when_arrived
-                    and np.count_nonzero(self.arrived) == self.n)
+                    and npf.count_nonzero(self.arrived) == self.n)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from apfcc2d import npfast as npf
+
 #: below this speed (m/s) a person waits (creeping toward a blocked door included)
 PERSON_WAITS = 0.1
 #: seconds a robot must come no closer to its goal, with a waiting person ahead of it,
@@ -84,7 +86,7 @@ class Standoffs:
         going = self.left > 0
         self.left = np.maximum(self.left - 1, 0)
         self.yielding &= self.left > 0
-        return np.where(going[:, None], self.back, goal)
+        return npf.where(going[:, None], self.back, goal)
 
     def _person_standoffs(self, q: np.ndarray, vel: np.ndarray, d: np.ndarray,
                           dist: np.ndarray, pi: np.ndarray, pj: np.ndarray, e: np.ndarray,
@@ -98,8 +100,8 @@ class Standoffs:
         faced[pi[ahead]] = True
         faced &= self.eligible & (self.left == 0)
         closer = gd < self.best - PROGRESS
-        self.best = np.where(faced, np.where(closer, gd, self.best), np.inf)
-        self.stood = np.where(faced & ~closer, self.stood + 1, 0)
+        self.best = npf.where(faced, npf.where(closer, gd, self.best), np.inf)
+        self.stood = npf.where(faced & ~closer, self.stood + 1, 0)
         return self.stood >= self.after
 
     def _robot_standoffs(self, q: np.ndarray, d: np.ndarray, dist: np.ndarray,
@@ -119,14 +121,14 @@ class Standoffs:
         mutual = (free[i] & free[j] & (i != j)
                   & ((d * e[i]).sum(1) > AHEAD_COS * dist)
                   & ((-d * e[j]).sum(1) > AHEAD_COS * dist))
-        if not np.count_nonzero(mutual):
+        if not npf.count_nonzero(mutual):
             return self._none_faced()
         faced = np.zeros(n, bool)
         faced[i[mutual]] = True
         faced[j[mutual]] = True
         closer = gd < self.best_r - PROGRESS
-        self.best_r = np.where(faced, np.where(closer, gd, self.best_r), np.inf)
-        self.stood_r = np.where(faced & ~closer, self.stood_r + 1, 0)
+        self.best_r = npf.where(faced, npf.where(closer, gd, self.best_r), np.inf)
+        self.stood_r = npf.where(faced & ~closer, self.stood_r + 1, 0)
         stuck = self.stood_r >= self.after
         k = mutual & stuck[i] & stuck[j]
         i, j = i[k], j[k]

@@ -9,13 +9,14 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import PlannerInput
 
 
 def distance_until(ttc: np.ndarray, speed: np.ndarray) -> np.ndarray:
     """How far an agent travels at ``speed`` before the collision (inf: none ahead)."""
     finite = np.isfinite(ttc)
-    return np.where(finite, np.where(finite, ttc, 0.0) * speed, np.inf)
+    return npf.where(finite, npf.where(finite, ttc, 0.0) * speed, np.inf)
 
 
 #: the inward normals of the bounds' four sides, in ``wall_gaps``' order (never written)
@@ -101,7 +102,7 @@ def guarded(bad: np.ndarray, wall_bad: np.ndarray, every: np.ndarray | None = No
     every = bad.all(axis=1) if every is None else every  # (n,): the caller's, if it has it
     if not every.any():
         return bad
-    return np.where(every[:, None], wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
+    return npf.where(every[:, None], wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
 
 
 def _hits(toward: np.ndarray, gaps: np.ndarray, dt: float) -> np.ndarray:
@@ -114,7 +115,7 @@ def _urgency(inp: PlannerInput, cand: np.ndarray, toward: np.ndarray, gaps: np.n
     """(n, K) the sides' urgencies of the candidates (their speeds ``toward`` the sides),
     summed or the largest (``ttc_aggregate``)."""
     room = gaps[:, None, :] - float(p["margin"])
-    ttc = np.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
+    ttc = npf.where(toward > 0, np.maximum(room, 0.0) / np.maximum(toward, 1e-12), np.inf)
     if p["goal_aware"]:  # a goal near a wall comes first: on the way there the wall is moot
         ttc = _goal_first(inp, cand, ttc)
     u = np.maximum(ttc, 1e-6, out=ttc)  # 0 + max(0, 1 / ttc - 1 / hs), in place
@@ -132,11 +133,11 @@ def _goal_first(inp: PlannerInput, cand: np.ndarray, ttc: np.ndarray) -> np.ndar
     e = inp.goal - inp.q
     to_goal = np.hypot(e[:, 0], e[:, 1])
     parked = to_goal <= 0.5 * inp.radius
-    if np.count_nonzero(parked) == len(parked):
+    if npf.count_nonzero(parked) == len(parked):
         return ttc
     travel = distance_until(ttc, np.hypot(cand[..., 0], cand[..., 1])[..., None])
     moot = (to_goal[:, None, None] <= travel) & ~parked[:, None, None]
-    return np.where(moot, np.inf, ttc)
+    return npf.where(moot, np.inf, ttc)
 
 
 def _beyond(gaps: np.ndarray, toward: np.ndarray, p: Mapping[str, Any]) -> bool:
@@ -147,7 +148,7 @@ def _beyond(gaps: np.ndarray, toward: np.ndarray, p: Mapping[str, Any]) -> bool:
     reach = np.maximum(toward, 1e-12)
     reach *= wall_horizon(p) * (1 + 1e-9)
     room = gaps[:, None, :] - float(p["margin"])
-    return int(np.count_nonzero(room > reach)) == reach.size
+    return int(npf.count_nonzero(room > reach)) == reach.size
 
 
 def wall_hot(inp: PlannerInput, v_apf: np.ndarray, p: Mapping[str, Any], guard: bool,

@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import PlannerInput
 
 
@@ -89,9 +90,9 @@ class PairColumns:
         # (p, 1) views of the table's columns, in COLUMNS' order (one iteration, no slices)
         self.__dict__.update(zip(COLUMNS, table.T[:, :, None], strict=True))
         # counts, not .all() / .any(): those go through Python wrappers (microseconds)
-        self.all_out = int(np.count_nonzero(out)) == len(out)
-        halves = int(np.count_nonzero(q.half))
-        self.any_standing, self.any_half = bool(np.count_nonzero(q.standing)), halves > 0
+        self.all_out = int(npf.count_nonzero(out)) == len(out)
+        halves = int(npf.count_nonzero(q.half))
+        self.any_standing, self.any_half = bool(npf.count_nonzero(q.standing)), halves > 0
         self.all_half = self.any_half and halves == len(q.half)
         self._standing, self._half = q.standing, q.half
 
@@ -100,7 +101,7 @@ class PairColumns:
         """The standing pairs' rows (None: every row), once (small worlds: microseconds
         that count)."""
         s = self._standing
-        return None if int(np.count_nonzero(s)) == len(s) else s.nonzero()[0]
+        return None if int(npf.count_nonzero(s)) == len(s) else s.nonzero()[0]
 
     @cached_property
     def half_rows(self) -> np.ndarray:
@@ -116,7 +117,7 @@ class PairColumns:
         # one array call copies the 15 columns (as rows of its (15, p) result; the table is
         # its transpose, each column contiguous): 15 column writes cost more
         t = np.array((q.scale, q.offset[:, 0], q.offset[:, 1], q.d[:, 0], q.d[:, 1], R, D2,
-                      g * g, R * g, cc, 1.0 / np.where(out, cc, 1.0), t2, D2 - t2, q.room, g),
+                      g * g, R * g, cc, 1.0 / npf.where(out, cc, 1.0), t2, D2 - t2, q.room, g),
                      float).T
         return cls(t, out, q)
 
@@ -168,7 +169,7 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     vb = inp.body_v[j] if p["predict"] == "constant_velocity" else np.zeros_like(d)
     plans = body_plans(inp)[j]
     recip = plans if p["reciprocal"] else np.zeros(len(i), bool)
-    partners = bool(np.count_nonzero(recip))
+    partners = bool(npf.count_nonzero(recip))
     vi = inp.v[i] if partners else None  # the agents' own velocities, for partners only
     standing = np.hypot(vb[:, 0], vb[:, 1]) <= float(p["standing_speed"])
     parked = standing & ~plans  # a slow agent in a jam is planning, not parked
@@ -183,11 +184,11 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     if partners and inp.bounds is not None and p["partner_room"] is not None:
         recip = recip & ~pinned(inp, j, d, D, w0, R, p)
     half = recip & (p["guard_reciprocal"] == "half_gap")
-    horizon = np.where(parked, hs, h)
+    horizon = npf.where(parked, hs, h)
     if inp.body_horizon is not None:  # a prediction that holds only so far (escape.lead)
         bh = inp.body_horizon[j]
-        horizon = np.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
-    scale = np.where(recip, 2.0, 1.0)
+        horizon = npf.where(np.isnan(bh), horizon, np.minimum(horizon, bh))
+    scale = npf.where(recip, 2.0, 1.0)
     D2 = d[:, 0] ** 2 + d[:, 1] ** 2
     g = spread_growth(growth(parked, scale, p), inp, j, recip | parked, p)
     if not partners:  # vb + 0.0 is vb bit for bit (a -0.0 becomes 0.0 alike)
@@ -200,13 +201,13 @@ def predict(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray,
     if p["partner_growth_fade"]:
         keep = partner_course(inp, i, j)  # how far each partner keeps a course of its own
         fade = 1.0 - keep * (1.0 - growth_share(d, w0, D2, R, g, horizon))
-        g = np.where(recip, g * fade, g)
-    offset = vb + np.where(recip[:, None], vi, 0.0)
+        g = npf.where(recip, g * fade, g)
+    offset = vb + npf.where(recip[:, None], vi, 0.0)
     if float(p["partner_side"]) != 0.0:  # partners only: others' bits kept
         vs = None if inp.body_vspread is None else inp.body_vspread[j]
         lean = side_shift(d, D, w0, R, float(p["partner_side"]), float(p["partner_side_time"]),
                           bool(p["partner_side_keep"]), vs)
-        offset = np.where(recip[:, None], offset + lean, offset)
+        offset = npf.where(recip[:, None], offset + lean, offset)
     return Prediction(i, d, scale, offset, touch, standing, parked, horizon,
                       np.hypot(e[:, 0], e[:, 1]), half, 0.5 * D * np.maximum(D - touch, 0.0),
                       R, D2, g, partner, *dead_ends(inp, i, plans, standing),
@@ -235,11 +236,11 @@ def goal_rows(inp: PlannerInput, i: np.ndarray, j: np.ndarray, e: np.ndarray,
     r = inp.radius[i]
     gcc = (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]) - r * r
     on = person_pairs(inp, j) & ~plans & ~standing & (gcc > 0)
-    if not np.count_nonzero(on):
+    if not npf.count_nonzero(on):
         return None
     out = np.empty((len(i), 3))
     out[:, 0], out[:, 1] = e[:, 0], e[:, 1]
-    out[:, 2] = np.where(on, gcc, -1.0)
+    out[:, 2] = npf.where(on, gcc, -1.0)
     return out
 
 
@@ -254,7 +255,7 @@ def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.
     b = np.asarray(inp.bounds, float)
     r, q = inp.radius[i][:, None], inp.q[i]
     # the columns (x0 + r) - x, (y0 + r) - y, (x1 - r) - x, (y1 - r) - y, as two blocks
-    room = np.concatenate([(b[0] + r) - q, (b[1] - r) - q], axis=1)
+    room = npf.concatenate([(b[0] + r) - q, (b[1] - r) - q], axis=1)
     return ~plans & ~standing, room
 
 
@@ -269,7 +270,7 @@ def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, D: np.ndarray, w0: n
     sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
     m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
     turn = -R if float(p["partner_side"]) != 0.0 else 0.0
-    s = np.where(m > turn, 1.0, -1.0) / np.maximum(D, 1e-12)
+    s = npf.where(m > turn, 1.0, -1.0) / np.maximum(D, 1e-12)
     room = ray_room(inp.body_q[j], inp.body_r[j], -d[:, 1] * s, d[:, 0] * s, inp.bounds)
     return room < float(p["partner_room"]) * R
 
@@ -281,9 +282,9 @@ def ray_room(q: np.ndarray, r: np.ndarray, nx: np.ndarray, ny: np.ndarray,
     lo, hi = bounds
     out = np.full(len(q), np.inf)
     for ax, n in ((0, nx), (1, ny)):  # the two axes, not bodies
-        wall = np.where(n > 0, hi[ax] - r, np.where(n < 0, lo[ax] + r, np.inf))
-        t = (wall - q[:, ax]) / np.where(n != 0, n, 1.0)
-        np.minimum(out, np.where(n != 0, t, np.inf), out=out)
+        wall = npf.where(n > 0, hi[ax] - r, npf.where(n < 0, lo[ax] + r, np.inf))
+        t = (wall - q[:, ax]) / npf.where(n != 0, n, 1.0)
+        np.minimum(out, npf.where(n != 0, t, np.inf), out=out)
     return np.maximum(out, 0.0)
 
 
@@ -306,9 +307,9 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
     partners' velocity spreads) is given."""
     b0 = d[:, 0] * w0[:, 0] + d[:, 1] * w0[:, 1]
     sa = np.sqrt(w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1])
-    tg = np.maximum(D - R, 0.0) * D / np.where(b0 > 0, b0, 1.0)
+    tg = np.maximum(D - R, 0.0) * D / npf.where(b0 > 0, b0, 1.0)
     cos = np.maximum(b0, 0.0) / np.maximum(sa * D, 1e-12)
-    f = np.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
+    f = npf.where(b0 > 0, np.minimum(1.0, tg / lead), 1.0) * cos * cos
     if keep:  # ``partner_side_keep``: m, the present course's miss on the lean's side
         m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
         if vs is not None:  # only the part of the miss its velocity's spread resolves
@@ -326,8 +327,8 @@ def growth(parked: np.ndarray, scale: np.ndarray, p: Mapping[str, Any]) -> np.nd
     (``margin_growth_partner`` for a partner), 0 for a parked body."""
     gp = p["margin_growth"] if p["margin_growth_partner"] is None else p["margin_growth_partner"]
     if float(gp) == float(p["margin_growth"]):  # one rate: the inner choice is moot
-        return np.where(parked, 0.0, float(gp))
-    return np.where(parked, 0.0, np.where(scale > 1.0, float(gp), float(p["margin_growth"])))
+        return npf.where(parked, 0.0, float(gp))
+    return npf.where(parked, 0.0, npf.where(scale > 1.0, float(gp), float(p["margin_growth"])))
 
 
 def spread_growth(g: np.ndarray, inp: PlannerInput, j: np.ndarray, skip: np.ndarray,
@@ -340,7 +341,7 @@ def spread_growth(g: np.ndarray, inp: PlannerInput, j: np.ndarray, skip: np.ndar
     if inp.body_vspread is None or k == 0.0:
         return g
     add = k * np.minimum(inp.body_vspread[j], float(p["spread_growth_max"]))
-    return np.where(skip, g, g + add)
+    return npf.where(skip, g, g + add)
 
 
 def growth_share(d: np.ndarray, w0: np.ndarray, D2: np.ndarray, R: np.ndarray,
@@ -356,11 +357,11 @@ def growth_share(d: np.ndarray, w0: np.ndarray, D2: np.ndarray, R: np.ndarray,
     a0 = w0[:, 0] * w0[:, 0] + w0[:, 1] * w0[:, 1]
     b0 = w0[:, 0] * d[:, 0] + w0[:, 1] * d[:, 1]
     closing = (b0 > 0) & (a0 > 0)
-    a0 = np.where(closing, a0, 1.0)
+    a0 = npf.where(closing, a0, 1.0)
     miss = np.sqrt(np.maximum(D2 - b0 * b0 / a0, 0.0))
     G = g * np.minimum(b0 / a0, h)
-    share = np.where(G > 0, (R + G - miss) / np.where(G > 0, G, 1.0), 1.0 * (miss <= R))
-    return np.where(closing, np.minimum(1.0, np.maximum(0.0, share)), 0.0)
+    share = npf.where(G > 0, (R + G - miss) / npf.where(G > 0, G, 1.0), 1.0 * (miss <= R))
+    return npf.where(closing, np.minimum(1.0, np.maximum(0.0, share)), 0.0)
 
 
 def partner_course(inp: PlannerInput, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -381,7 +382,7 @@ def heading_order(headings: int) -> np.ndarray:
     costs the smaller turn wins, and the right-hand one (clockwise) before the left. This is
     the deterministic tie-break of exactly symmetric meetings: pass on the right."""
     k = np.arange(1, headings)
-    steps = np.where(k % 2 == 1, -(k + 1) // 2, k // 2)
+    steps = npf.where(k % 2 == 1, -(k + 1) // 2, k // 2)
     return np.r_[0, steps]
 
 
@@ -398,7 +399,7 @@ def rotations(headings: int, warp: float = 1.0) -> tuple[np.ndarray, np.ndarray]
     th = 2 * np.pi * k / headings
     if warp != 1.0:  # the front quarter turns warped; from 90 degrees on, evenly
         s = k / (headings / 4)
-        th = np.where(np.abs(s) < 1, 0.5 * np.pi * np.sign(s) * np.abs(s) ** warp, th)
+        th = npf.where(np.abs(s) < 1, 0.5 * np.pi * np.sign(s) * np.abs(s) ** warp, th)
     return np.cos(th), np.sin(th)
 
 
@@ -414,9 +415,9 @@ def directions(inp: PlannerInput, v_apf: np.ndarray, headings: int,
     and the cos and sin of the ``headings`` rotations from it, in ``heading_order``
     (``rotations``' ``warp``; (n,) a warp per agent: (n, headings) rotations)."""
     sp = np.hypot(v_apf[:, 0], v_apf[:, 1])
-    base = np.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
+    base = npf.where((sp > 1e-9)[:, None], v_apf, inp.goal - inp.q)
     bl = np.hypot(base[:, 0], base[:, 1])
-    u = np.where((bl > 0)[:, None], base / np.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
+    u = npf.where((bl > 0)[:, None], base / npf.where(bl > 0, bl, 1.0)[:, None], [1.0, 0.0])
     if np.ndim(warp) == 0:
         return (u, *rotations(headings, float(warp)))  # rotations of u: no trig per agent
     return (u, *agent_rotations(headings, np.asarray(warp, float)))
@@ -439,7 +440,7 @@ def person_warps(person: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
     the others: among partners, which share the avoidance, the warp touched under noisy
     sensing (``tools/seed_robustness.py --sensing noisy --seeds 36``: 211 of 216, 216
     evenly)."""
-    return np.where(person, float(p["heading_warp"]), 1.0)
+    return npf.where(person, float(p["heading_warp"]), 1.0)
 
 
 def candidates(inp: PlannerInput, v_apf: np.ndarray, headings: int, speeds: int,

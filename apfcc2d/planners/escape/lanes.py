@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import PlannerInput
 from apfcc2d.planners.escape.common import body_plans
 
@@ -67,11 +68,11 @@ def _slab(x0: np.ndarray, w: np.ndarray, lo: np.ndarray | float, hi: np.ndarray 
           ) -> tuple[np.ndarray, np.ndarray]:
     """The times t with lo <= x0 + w t <= hi (lo > hi when none)."""
     still = w == 0.0
-    ws = np.where(still, 1.0, w)
+    ws = npf.where(still, 1.0, w)
     t1, t2 = (lo - x0) / ws, (hi - x0) / ws
     inside = (x0 >= lo) & (x0 <= hi)
-    a = np.where(still, np.where(inside, -FOREVER, FOREVER), np.minimum(t1, t2))
-    b = np.where(still, np.where(inside, FOREVER, -FOREVER), np.maximum(t1, t2))
+    a = npf.where(still, npf.where(inside, -FOREVER, FOREVER), np.minimum(t1, t2))
+    b = npf.where(still, npf.where(inside, FOREVER, -FOREVER), np.maximum(t1, t2))
     return a, b
 
 
@@ -83,12 +84,12 @@ def _disc(x0: np.ndarray, y0: np.ndarray, wx: np.ndarray, wy: np.ndarray, rho: n
     C = x0 * x0 + y0 * y0 - rho * rho
     disc = B * B - A * C
     moving = A > 0.0
-    As = np.where(moving, A, 1.0)
+    As = npf.where(moving, A, 1.0)
     s = np.sqrt(np.maximum(disc, 0.0))
     ok = moving & (disc > 0.0)
     still_in = ~moving & (C < 0.0)
-    lo = np.where(ok, (-B - s) / As, np.where(still_in, -FOREVER, FOREVER))
-    hi = np.where(ok, (-B + s) / As, np.where(still_in, FOREVER, -FOREVER))
+    lo = npf.where(ok, (-B - s) / As, npf.where(still_in, -FOREVER, FOREVER))
+    hi = npf.where(ok, (-B + s) / As, npf.where(still_in, FOREVER, -FOREVER))
     return lo, hi
 
 
@@ -110,8 +111,8 @@ def time_inside(rx: np.ndarray, ry: np.ndarray, wx: np.ndarray, wy: np.ndarray,
     lo, hi = np.full(np.broadcast(box_lo, d1).shape, FOREVER), np.full(d1.shape, -FOREVER)
     for x, y in ((box_lo, box_hi), (d1, d2), (e1, e2)):
         some = x < y
-        lo = np.where(some, np.minimum(lo, x), lo)
-        hi = np.where(some, np.maximum(hi, y), hi)
+        lo = npf.where(some, np.minimum(lo, x), lo)
+        hi = npf.where(some, np.maximum(hi, y), hi)
     return np.maximum(0.0, np.minimum(hi, horizon) - np.maximum(lo, 0.0))
 
 

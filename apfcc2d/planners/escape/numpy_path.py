@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from apfcc2d import npfast as npf
 from apfcc2d.planners.contract import PlannerInput
 from apfcc2d.planners.escape.bounds import guarded, wall_costs, wall_gaps, wall_hot
 from apfcc2d.planners.escape.common import (
@@ -43,14 +44,14 @@ def _entry_rate(a, b, k: PairColumns, tmp: np.ndarray) -> np.ndarray:
     ok |= (B > 0) & (disc > 0)
     B += sq
     B *= k.icc
-    return np.where(ok, B, 0.0)
+    return npf.where(ok, B, 0.0)
 
 
 def _inside_rate(a, b, cc, R, g):
     """The rate of a pair within its enlarged disc (cc <= 0, rare): inf while closing, else
     1 / ``_entry_time``."""
-    ttc = np.where(b > 0, 0.0, _entry_time(a, b, cc, R, g))
-    return np.where(ttc > 0, 1.0 / np.where(ttc > 0, ttc, 1.0), np.inf)
+    ttc = npf.where(b > 0, 0.0, _entry_time(a, b, cc, R, g))
+    return npf.where(ttc > 0, 1.0 / npf.where(ttc > 0, ttc, 1.0), np.inf)
 
 
 def _entry_time(a, b, cc, R, g):
@@ -61,14 +62,14 @@ def _entry_time(a, b, cc, R, g):
     sq = np.sqrt(np.maximum(disc, 0.0))
     small = np.abs(A) < 1e-9
     closing = B > 0
-    hit = np.where(A > 0, closing & (disc > 0), True)
-    if not np.count_nonzero(small):  # no linear row (mostly): np.where's other branch
+    hit = npf.where(A > 0, closing & (disc > 0), True)
+    if not npf.count_nonzero(small):  # no linear row (mostly): np.where's other branch
         root = (B - sq) / A
     else:
-        root = np.where(small, np.where(closing, cc / np.maximum(2 * B, 1e-12), np.inf),
-                        (B - sq) / np.where(small, 1.0, A))
-        hit = np.where(small, closing, hit)
-    return np.where(hit & (root >= 0), root, np.inf)
+        root = npf.where(small, npf.where(closing, cc / np.maximum(2 * B, 1e-12), np.inf),
+                        (B - sq) / npf.where(small, 1.0, A))
+        hit = npf.where(small, closing, hit)
+    return npf.where(hit & (root >= 0), root, np.inf)
 
 
 def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
@@ -86,8 +87,8 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     a, b = _closing(cx, cy, k, buf)
     rate = _entry_rate(a, b, k, buf[2:])
     if not k.all_out:
-        rate = np.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
-    if q.dead is not None and np.count_nonzero(q.dead):
+        rate = npf.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
+    if q.dead is not None and npf.count_nonzero(q.dead):
         rate = dead_end_rate(rate, cx, cy, q, k)
     if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
         rate = _moot(rate, cx, cy, q, k)
@@ -102,8 +103,8 @@ def wall_time(cx: np.ndarray, cy: np.ndarray, room: np.ndarray) -> np.ndarray:
     """(pairs, K) when each candidate takes the agent to its bounds (inf: never; room:
     ``Prediction.wall_room``)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        tx = np.where(cx > 0, room[:, 2:3] / cx, np.where(cx < 0, room[:, 0:1] / cx, np.inf))
-        ty = np.where(cy > 0, room[:, 3:4] / cy, np.where(cy < 0, room[:, 1:2] / cy, np.inf))
+        tx = npf.where(cx > 0, room[:, 2:3] / cx, npf.where(cx < 0, room[:, 0:1] / cx, np.inf))
+        ty = npf.where(cy > 0, room[:, 3:4] / cy, npf.where(cy < 0, room[:, 1:2] / cy, np.inf))
     return np.maximum(np.minimum(tx, ty), 0.0)
 
 
@@ -121,7 +122,7 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
     the rates (the urgency, the cones within the horizon) reads as none, as it reads
     the rate it would raise."""
     dead = q.dead
-    if int(np.count_nonzero(dead)) == len(dead):
+    if int(npf.count_nonzero(dead)) == len(dead):
         return _dead_rows(rate, cx, cy, q.wall_room, k.table, q.horizon)
     s = dead.nonzero()[0]
     sub = rate[s]
@@ -145,11 +146,11 @@ def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarra
     most 1 / horizon (a sum of non-negative terms and a division round monotonically)."""
     tw = wall_time(cx, cy, room)
     pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
-    ttc = np.where(pos, 1.0 / np.where(pos, rate, 1.0), np.inf)
+    ttc = npf.where(pos, 1.0 / npf.where(pos, rate, 1.0), np.inf)
     mask = (ttc > tw) & (tw < horizon[:, None])
-    if not np.count_nonzero(mask):
+    if not npf.count_nonzero(mask):
         return rate
-    tw = np.where(mask, tw, 0.0)
+    tw = npf.where(mask, tw, 0.0)
     vx, vy, dx, dy, R, g = table[:, _DEAD_COLUMNS].T[:, :, None]  # (p, 1) columns
     with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
         dwx = dx - (cx - vx) * tw
@@ -157,12 +158,12 @@ def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarra
         Rw = R + g * tw
         b2 = -(vx * dwx + vy * dwy)
         cc2 = dwx * dwx + dwy * dwy - Rw * Rw
-        tau = np.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
+        tau = npf.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
             np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
     end = tw + tau
     ahead = end > 0
-    later = np.where(ahead, 1.0 / np.where(ahead, end, 1.0), np.inf)
-    return np.where(mask, np.maximum(rate, later), rate)
+    later = npf.where(ahead, 1.0 / npf.where(ahead, end, 1.0), np.inf)
+    return npf.where(mask, np.maximum(rate, later), rate)
 
 
 def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
@@ -192,11 +193,11 @@ def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
     goal first); on the standing rows alone (in place) for a large block."""
     if rate.size < GATHER or k.standing_rows is None:
         moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
-        return np.where(q.standing[:, None] & moot, 0.0, rate)
+        return npf.where(q.standing[:, None] & moot, 0.0, rate)
     s = k.standing_rows
     r, x, y = rate[s], cx[s], cy[s]
     moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(x * x + y * y))
-    rate[s] = np.where(moot, 0.0, r)
+    rate[s] = npf.where(moot, 0.0, r)
     return rate
 
 
@@ -215,7 +216,7 @@ def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarra
     with np.errstate(invalid="ignore"):
         t0 = ec - np.sqrt(disc)
         moot = (gcc > 0) & (ec > 0) & (disc >= 0) & (t0 <= within * c2) & (rate * t0 < c2)
-    return np.where(moot, 0.0, rate)
+    return npf.where(moot, 0.0, rate)
 
 
 def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
@@ -238,7 +239,7 @@ def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.n
     hit |= far
     hit &= b > 0
     if k.any_half and hit.size < GATHER:
-        return np.where(q.half[:, None], _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp), hit)
+        return npf.where(q.half[:, None], _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp), hit)
     if k.any_half:
         s = k.half_rows
         hit[s] = _own_half(cx[s], cy[s], k.dx[s], k.dy[s], k.room[s], dt)
@@ -297,8 +298,8 @@ def aggregate(u: np.ndarray, st: np.ndarray, scale: np.ndarray, p: Mapping[str, 
         return np.add.reduceat(u, st, axis=0)
     part = scale > 1.0
     if spare is None:
-        return (np.add.reduceat(np.where(part[:, None], 0.0, u), st, axis=0)
-                + np.maximum.reduceat(np.where(part[:, None], u, 0.0), st, axis=0))
+        return (np.add.reduceat(npf.where(part[:, None], 0.0, u), st, axis=0)
+                + np.maximum.reduceat(npf.where(part[:, None], u, 0.0), st, axis=0))
     np.copyto(spare, u)
     spare[~part] = 0.0  # the partners alone
     u[part] = 0.0  # the others alone
@@ -328,7 +329,7 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
         if rates is not None and up - lo == len(q.i):
             rates.append(rate)
         if float(p["w_partner"]) != 1.0:  # a partner's urgency at its share of w_ttc
-            u *= np.where(sub.partner, float(p["w_partner"]), 1.0)[:, None]
+            u *= npf.where(sub.partner, float(p["w_partner"]), 1.0)[:, None]
         st = _starts(sub.i)
         rows.append(sub.i[st])
         urg.append(aggregate(u, st, sub.scale, p, spare=g[0]))
@@ -336,7 +337,7 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
             hits.append(np.logical_or.reduceat(hit, st, axis=0))
     if len(rows) == 1:  # one block: nothing to join
         return rows[0], urg[0], (hits[0] if guard else None)
-    return np.concatenate(rows), np.concatenate(urg), (np.concatenate(hits) if guard else None)
+    return npf.concatenate(rows), npf.concatenate(urg), (npf.concatenate(hits) if guard else None)
 
 
 def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
@@ -363,7 +364,7 @@ def goal_unit(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
     """(n, 1) x and y of the unit toward each agent's goal (0 at the goal)."""
     e = inp.goal - inp.q
     dist = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
-    g = e / np.where(dist > 0, dist, 1.0)[:, None]
+    g = e / npf.where(dist > 0, dist, 1.0)[:, None]
     return g[:, 0:1], g[:, 1:2]
 
 
@@ -380,8 +381,8 @@ def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
     ux, uy = goal_unit(inp)
     vx, vy = inp.v[:, 0:1], inp.v[:, 1:2]
     sp = np.sqrt(vx * vx + vy * vy)
-    side = (vy * ux - vx * uy) / np.where(sp > 0, sp, 1.0)  # sin of v's angle from u
-    side = np.where(np.abs(side) > SIDE, side, 0.0)  # along u: on no side yet
+    side = (vy * ux - vx * uy) / npf.where(sp > 0, sp, 1.0)  # sin of v's angle from u
+    side = npf.where(np.abs(side) > SIDE, side, 0.0)  # along u: on no side yet
     ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]  # v_apf itself never pays
     k = float(p["commit"]) if rate is None else rate
     return k * np.maximum(0.0, -(ey * ux - ex * uy) * side)
@@ -397,7 +398,7 @@ def commit_rates(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
     cp, c = p.get("commit_person"), float(p["commit"])
     if cp is None or float(cp) == c:
         return None
-    return np.where(persons(n, i, walker, threat, lane), float(cp), c)
+    return npf.where(persons(n, i, walker, threat, lane), float(cp), c)
 
 
 def persons(n: int, i: np.ndarray, walker: np.ndarray, threat: np.ndarray,
@@ -423,7 +424,7 @@ def warped(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
     cone's edge is uncertain by more than the finer steps, and a steered robot does not
     hold a heading to them: both touched more with the warp (``tools/suite_variants.py``:
     unicycle 40 to 37 of 46 worlds, noisy 0 to 1 contact)."""
-    if float(p["heading_warp"]) == 1.0 or not (np.count_nonzero(walker & threat)
+    if float(p["heading_warp"]) == 1.0 or not (npf.count_nonzero(walker & threat)
                                                or (lane is not None and lane.any())):
         return 1.0
     told = walker if inp.body_vspread is None else walker & (inp.body_vspread[j] == 0)
@@ -465,7 +466,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     every = bad.all(axis=1)
     if guard and len(q.i) and every.any():
         wall_bad = with_still_bodies(inp, cand, q, p, every, wall_bad)
-    return np.where(guarded(bad, wall_bad, every), np.inf, cost)
+    return npf.where(guarded(bad, wall_bad, every), np.inf, cost)
 
 
 def with_commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
@@ -477,7 +478,7 @@ def with_commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
         if float(p["commit"]) == 0.0:
             return dev
         return dev + commitment(inp, cand, v_apf, p)
-    if not np.count_nonzero(commits):
+    if not npf.count_nonzero(commits):
         return dev
     return dev + commitment(inp, cand, v_apf, p, commits[:, None])
 
@@ -530,7 +531,7 @@ def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
     if len(h) == inp.n:
         return inp, q
     rows = hot[q.i]
-    every = np.count_nonzero(rows) == len(rows)
+    every = npf.count_nonzero(rows) == len(rows)
     qh = q.with_i(q.i) if every else q.rows(rows)  # every: q's columns, its own i
     qh.i = (hot.cumsum() - 1)[qh.i]  # agent -> its row among the hot ones
     return hot_input(inp, h), qh
@@ -559,7 +560,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
         commits = commit_rates(n, q.i, ~q.partner & ~q.parked, threat, p, in_lane)
     warps = warped(inp, v_apf, q.i, j, ~q.partner & ~q.parked, threat, in_lane, p)
     best, v_star = np.zeros(n, np.intp), v_apf.copy()
-    if np.count_nonzero(hot):
+    if npf.count_nonzero(hot):
         h = hot.nonzero()[0]
         sub, qh = _hot_rows(inp, q, hot, h)
         dirs = directions(sub, v_apf[h], int(p["headings"]),  # candidates' and deviation's
@@ -571,7 +572,7 @@ def choose_numpy(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndar
                                                   hot_lanes(lanes, hot), rates,
                                                   None if commits is None else commits[h]))
         v_star[h] = cand[np.arange(len(h)), bh]
-        if len(q.i) and np.count_nonzero(bh):  # v_star moved (candidate 0 is v_apf's copy)
+        if len(q.i) and npf.count_nonzero(bh):  # v_star moved (candidate 0 is v_apf's copy)
             act = _star_cones(v_star, q, qh, hot, bh, rates, act, p)
     return Choice(best, v_star, act, q.R, n_cones, n_inside)
 

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import fastpath
+from apfcc2d import npfast as npf
 from apfcc2d.planners.cones import tangent_normals
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.common import Choice, body_plans
@@ -128,7 +129,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
         c = choose_numpy(*args, gaps)
-    f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
+    f_cc = npf.where((c.best == 0)[:, None], 0.0, c.v_star - F)
     if inp.steer is not None and p["rollout_step"] is not None and inp.steer.steered.any():
         f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
         rows, u = steer_choice(inp, v_apf, i, j, d, p, guard)
@@ -171,4 +172,4 @@ def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
     num = np.einsum("pc,pc->p", w, d)
     den = np.hypot(w[:, 0], w[:, 1]) * (np.hypot(d[:, 0], d[:, 1]) if D is None else D)
     cos = np.maximum(num, 0.0) / np.maximum(den, 1e-300)
-    return np.where(body_plans(inp)[j], cos, 1.0 * (num > 0))
+    return npf.where(body_plans(inp)[j], cos, 1.0 * (num > 0))
