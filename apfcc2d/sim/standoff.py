@@ -77,7 +77,7 @@ class Standoffs:
         yields = (self._robot_standoffs(q, d, dist, pi, pj, e, gd, start)
                   if self.between_agents else np.zeros(self.n, bool))
         start |= yields
-        if start.any():
+        if npf.count_nonzero(start):
             aside = YIELD_ASIDE * yields[:, None] * np.stack([e[:, 1], -e[:, 0]], axis=1)
             self.back[start] = (q - RETREAT_DIST * e + aside)[start]
             self.left[start] = self.hold
@@ -141,7 +141,7 @@ class Standoffs:
         out[i[yi]] = True
         out[j[yj]] = True
         out &= ~person_start
-        if out.any():
+        if npf.count_nonzero(out):
             self.stood_r[out] = 0
             self.yields += out
             self.yielding |= out

@@ -100,7 +100,7 @@ def guarded(bad: np.ndarray, wall_bad: np.ndarray, every: np.ndarray | None = No
     every one does (walls stand: standing still crosses none, so a crowd pressing in never
     buys a step into a wall)."""
     every = bad.all(axis=1) if every is None else every  # (n,): the caller's, if it has it
-    if not every.any():
+    if not npf.count_nonzero(every):
         return bad
     return npf.where(every[:, None], wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)
 

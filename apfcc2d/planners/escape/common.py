@@ -250,7 +250,7 @@ def dead_ends(inp: PlannerInput, i: np.ndarray, plans: np.ndarray, standing: np.
     that does not plan: it comes on while the agent stands at a wall; a partner, pinned
     or not, avoids too), and each pair's agent's room to its bounds
     (``Prediction.wall_room``); (None, None) without bounds."""
-    if inp.bounds is None or not np.isfinite(inp.bounds).any():  # none, or a torus
+    if inp.bounds is None or not npf.count_nonzero(np.isfinite(inp.bounds)):  # none, or a torus
         return None, None
     b = np.asarray(inp.bounds, float)
     r, q = inp.radius[i][:, None], inp.q[i]

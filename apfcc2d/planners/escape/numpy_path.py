@@ -425,7 +425,7 @@ def warped(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
     hold a heading to them: both touched more with the warp (``tools/suite_variants.py``:
     unicycle 40 to 37 of 46 worlds, noisy 0 to 1 contact)."""
     if float(p["heading_warp"]) == 1.0 or not (npf.count_nonzero(walker & threat)
-                                               or (lane is not None and lane.any())):
+                                               or (lane is not None and npf.count_nonzero(lane))):
         return 1.0
     told = walker if inp.body_vspread is None else walker & (inp.body_vspread[j] == 0)
     person = persons(inp.n, i, told, threat, lane)
@@ -433,7 +433,7 @@ def warped(inp: PlannerInput, v_apf: np.ndarray, i: np.ndarray, j: np.ndarray,
     person &= sp2 >= 0.25 * inp.max_speed * inp.max_speed
     if inp.steer is not None:
         person &= ~inp.steer.steered
-    return person_warps(person, p) if person.any() else 1.0
+    return person_warps(person, p) if npf.count_nonzero(person) else 1.0
 
 
 def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: Prediction,
@@ -464,7 +464,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                 bad[rows] |= hit
     cost += float(p["w_ttc"]) * urg
     every = bad.all(axis=1)
-    if guard and len(q.i) and every.any():
+    if guard and len(q.i) and npf.count_nonzero(every):
         wall_bad = with_still_bodies(inp, cand, q, p, every, wall_bad)
     return npf.where(guarded(bad, wall_bad, every), np.inf, cost)
 
@@ -491,7 +491,7 @@ def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     0: map walls, shapes): like the bounds, standing still never fails them (rare: only
     those agents' pairs are scored again)."""
     sel = every[q.i] & q.parked & (q.offset[:, 0] == 0.0) & (q.offset[:, 1] == 0.0)
-    if not sel.any():
+    if not npf.count_nonzero(sel):
         return wall_bad
     sub = q.rows(sel)
     _, hit = collision_rate(cand[sub.i, :, 0], cand[sub.i, :, 1], sub, p, inp.dt)

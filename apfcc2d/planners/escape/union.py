@@ -115,7 +115,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     the agents' ``bounds.wall_gaps``, if the caller measured them)."""
     F = f_att + f_rep
     v_apf = clip_norm(F, inp.max_speed)
-    if len(i) > 1 and (i[1:] < i[:-1]).any():  # rows by agent, for per-agent reductions
+    if len(i) > 1 and npf.count_nonzero(i[1:] < i[:-1]):  # rows by agent, for per-agent reductions
         order = np.argsort(i, kind="stable")
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
@@ -130,7 +130,8 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     else:
         c = choose_numpy(*args, gaps)
     f_cc = npf.where((c.best == 0)[:, None], 0.0, c.v_star - F)
-    if inp.steer is not None and p["rollout_step"] is not None and inp.steer.steered.any():
+    if (inp.steer is not None and p["rollout_step"] is not None
+            and npf.count_nonzero(inp.steer.steered)):
         f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
         rows, u = steer_choice(inp, v_apf, i, j, d, p, guard)
         f_cc[rows] = u - F[rows]
@@ -141,7 +142,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
             f_cc = braked - F
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
-    if c.act.any():  # the cones the chosen velocity still lies in, for the video
+    if npf.count_nonzero(c.act):  # the cones the chosen velocity still lies in, for the video
         out.cone_i, out.cone_a, out.cone_b = _cones(inp, i, j, d, c, fused is not None)
     return out
 
