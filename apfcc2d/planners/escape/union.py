@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from apfcc2d import fastpath
+from apfcc2d import npfast as npf
 from apfcc2d.planners.cones import tangent_normals
 from apfcc2d.planners.contract import PlannerInput, PlannerOutput, clip_norm
 from apfcc2d.planners.escape.common import Choice, body_plans
@@ -114,7 +115,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
     the agents' ``bounds.wall_gaps``, if the caller measured them)."""
     F = f_att + f_rep
     v_apf = clip_norm(F, inp.max_speed)
-    if len(i) > 1 and (i[1:] < i[:-1]).any():  # rows by agent, for per-agent reductions
+    if len(i) > 1 and npf.count_nonzero(i[1:] < i[:-1]):  # rows by agent, for per-agent reductions
         order = np.argsort(i, kind="stable")
         i, j, d = i[order], j[order], d[order]
     guard = bool(p["step_guard"]) and inp.dt > 0
@@ -128,8 +129,9 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         c = fastpath.timed(choose_numpy, *args, gaps)  # numpy's time counts toward numba
     else:
         c = choose_numpy(*args, gaps)
-    f_cc = np.where((c.best == 0)[:, None], 0.0, c.v_star - F)
-    if inp.steer is not None and p["rollout_step"] is not None and inp.steer.steered.any():
+    f_cc = npf.where((c.best == 0)[:, None], 0.0, c.v_star - F)
+    if (inp.steer is not None and p["rollout_step"] is not None
+            and npf.count_nonzero(inp.steer.steered)):
         f_cc[inp.steer.steered] = 0.0  # v_apf, unless its rollout is threatened
         rows, u = steer_choice(inp, v_apf, i, j, d, p, guard)
         f_cc[rows] = u - F[rows]
@@ -140,7 +142,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
             f_cc = braked - F
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
                         n_cones=c.n_cones, n_inside=c.n_inside)
-    if c.act.any():  # the cones the chosen velocity still lies in, for the video
+    if npf.count_nonzero(c.act):  # the cones the chosen velocity still lies in, for the video
         out.cone_i, out.cone_a, out.cone_b = _cones(inp, i, j, d, c, fused is not None)
     return out
 
@@ -171,4 +173,4 @@ def closing_pairs(inp: PlannerInput, i: np.ndarray, j: np.ndarray, d: np.ndarray
     num = np.einsum("pc,pc->p", w, d)
     den = np.hypot(w[:, 0], w[:, 1]) * (np.hypot(d[:, 0], d[:, 1]) if D is None else D)
     cos = np.maximum(num, 0.0) / np.maximum(den, 1e-300)
-    return np.where(body_plans(inp)[j], cos, 1.0 * (num > 0))
+    return npf.where(body_plans(inp)[j], cos, 1.0 * (num > 0))
