@@ -60,6 +60,9 @@ GAP_PAIRS = 64
 
 # agents from which, numba being in, the per-agent records run as kernels (``records_kernel``)
 AGENT_KERNELS = 64
+#: the share of a steered robot's tracking margin it keeps standing (``_plan_radius``): the
+#: margin follows its speed, but all of it gone let a noisy unicycle creep onto a wall
+STANDING_MARGIN = 0.5
 
 
 @cache
@@ -438,7 +441,7 @@ class Simulation:
         if self.torus is not None:  # the goal's image nearest the agent: the short way
             goal = s.pos[:self.n][sel] + self.torus.image(goal - s.pos[:self.n][sel])
         inp = PlannerInput(q=s.pos[:self.n][sel], v=s.vel[:self.n][sel],
-                           goal=goal, radius=self.plan_radius[sel],
+                           goal=goal, radius=self._plan_radius(sel),
                            max_speed=self.max_speed[sel],
                            body_q=s.pos if s.body_q is None else s.body_q,
                            body_v=s.vel if s.body_v is None else s.body_v,
@@ -463,6 +466,21 @@ class Simulation:
         inp.caps = Capsules(a, b, sh.radius, va, vb, sh.own_b, sh.prev, ci, cc, near)
         inp.body_is_shape = sh.is_shape
         return with_virtual_discs(inp)
+
+    def _plan_radius(self, sel) -> np.ndarray:
+        """What the planners avoid with: a steered robot's radius plus its tracking margin
+        at the share of its top speed it drives now (at least ``STANDING_MARGIN``). The
+        margin is room for the error of following a holonomic command by turning, which
+        grows with the speed. At the full margin a diff drive beside a person standing in
+        ``social_blind_corner``'s 2.5 m corridor saw no way past (0.83 m free, 0.8 m of
+        disc with the planner's margin) and stood there or fled ahead of the person;
+        holonomic agents (margin 0) keep their radius, bit for bit."""
+        e = self.engine
+        if e.drive is None:
+            return self.plan_radius[sel]
+        share = np.clip(np.abs(e.speed) / np.maximum(e.drive.v_max, 1e-300),
+                        STANDING_MARGIN, 1.0)
+        return (self.radius + e.drive.margin * share)[sel]
 
     def _steering(self, sel) -> Steering | None:
         """The steered agents' heading, speed and limits (None: all holonomic)."""

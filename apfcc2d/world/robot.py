@@ -35,7 +35,8 @@ KINEMATICS_DOC = {
     "max_wheel_speed": "wheel rim speed limit (m/s; null: the agent's max_speed)",
     "max_steering_angle": "front wheel steering limit (rad, below pi/2)",
     "tracking_margin": "extra room (m) the planner keeps around the robot for the error of "
-                       "following its holonomic command by turning (as NH-ORCA's epsilon); "
+                       "following its holonomic command by turning (as NH-ORCA's epsilon), "
+                       "at the share of its top speed it drives (half of it standing); "
                        "larger is safer, but narrow gaps close",
     "reverse": "the robot may drive backwards (forward speed down to -max_speed), as "
                "CrowdNav++'s unicycle may: a command behind it is then followed backwards, "
