@@ -31,6 +31,7 @@ BLOCKS: dict[str, tuple[str, str]] = {
     "crowdnav": ("docs/crowdnav.md", "tools/bench_crowdnav.py"),
     "crowdnav_readme": ("README.md", "tools/bench_crowdnav.py"),
     "crowdnav_pp": ("docs/crowdnav.md", "tools/bench_crowdnav.py"),
+    "unicycle_bound": ("docs/crowdnav.md", "tools/unicycle_bound.py"),
     "navground": ("docs/navground.md", "tools/bench_navground.py"),
 }
 #: a block drawn from another block's record (one measurement, two pages)
