@@ -3,10 +3,13 @@ exact), with every agent a unicycle (max turn rate 2 rad/s), and under ``--sensi
 
     python tools/suite_variants.py [worlds/*.json] [-j 2] [--write]
 
-A unicycle run *passes* when every agent arrives with zero contacts within 1.5x the
-holonomic run's time (time the last agent arrived). ``--write`` (all worlds) keeps the
-results as the record ``variants`` and writes its block of docs/benchmarks.md
-(``tools/records.py``).
+A unicycle run *passes* when it has zero contacts, holds the world's own ``expect`` block
+(what the suite's tests ask of the world as written: arrival, legs, times), and, where the
+holonomic run arrives, ends within 1.5x its time (the time the last agent arrived). A
+world made not to arrive (a trap, agents looping between targets) is judged on its
+``expect`` alone: counting it as a failure of the unicycle said nothing of the unicycle.
+``--write`` (all worlds) keeps the results as the record ``variants`` and writes its
+block of docs/benchmarks.md (``tools/records.py``).
 """
 
 from __future__ import annotations
@@ -40,10 +43,11 @@ def one(job: tuple[str, str]) -> tuple[str, str, dict]:
         check_runnable(w)
     except WorldError as e:
         return path, variant, {"refused": str(e)}
-    s = run(w, None, video=False, trajectory=False, plots=False).metrics["summary"]
+    m = run(w, None, video=False, trajectory=False, plots=False).metrics
+    s = m["summary"]
     return path, variant, {"arrived": s["arrived"], "agents": s["agents_total"],
                            "contacts": s["contacts"], "time": s["time_all_arrived"],
-                           "success": s["success"]}
+                           "success": s["success"], "expect": m["expect"]["ok"]}
 
 
 def _t(x) -> str:
@@ -58,8 +62,7 @@ def section(rec: dict) -> str:
     for w in rec["worlds"]:
         h, u, n = res[w, "holonomic"], res[w, "unicycle"], res[w, "noisy"]
         ratio = (u["time"] / h["time"]) if u.get("time") and h.get("time") else None
-        ok = bool(u.get("success") and u["contacts"] == 0 and ratio is not None
-                  and ratio <= 1.5)
+        ok = unicycle_pass(h, u, ratio)
         passed += ok
         rows.append([w, _cell(h), _cell(u), "-" if ratio is None else f"{ratio:.2f}",
                      "yes" if ok else "no", _cell(n)])
@@ -69,9 +72,20 @@ def section(rec: dict) -> str:
     out += ["| " + " | ".join(str(c).ljust(widths[k]) for k, c in enumerate(r)) + " |"
             for r in rows]
     noisy_c = sum(res[w, "noisy"].get("contacts", 0) for w in rec["worlds"])
-    out += ["", f"unicycle (2 rad/s): {passed}/{len(rec['worlds'])} worlds pass (all arrive, "
-            f"0 contacts, <= 1.5x holonomic time); noisy sensing: {noisy_c} contacts in all"]
+    out += ["", f"unicycle (2 rad/s): {passed}/{len(rec['worlds'])} worlds pass (0 contacts, "
+            "the world's expect block, <= 1.5x holonomic time where it arrives); noisy "
+            f"sensing: {noisy_c} contacts in all"]
     return "\n".join(out)
+
+
+def unicycle_pass(h: dict, u: dict, ratio: float | None) -> bool:
+    """No contact, the world's ``expect`` held, and within 1.5x the holonomic time where
+    the holonomic run arrives (``success``: every agent arrived)."""
+    if "refused" in u or u["contacts"] or not u.get("expect", u.get("success")):
+        return False
+    if not h.get("success"):
+        return True
+    return bool(u.get("success") and ratio is not None and ratio <= 1.5)
 
 
 def _cell(r: dict) -> str:
