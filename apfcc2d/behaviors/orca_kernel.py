@@ -116,14 +116,14 @@ def _lp3(px, py, dx, dy, count, begin, radius, res):
 
 
 @nb.njit(cache=True)
-def _agent(a, lo, hi, pos, vel, pref, radius, max_speed, range_sq, max_nb, inv_th, inv_ts,
-           out):
-    """One agent's new velocity (RVO2's computeNeighbors + computeNewVelocity)."""
+def _neighbours(a, lo, hi, pos, range_sq, max_nb):
+    """Agent a's neighbours among lo..hi, nearest first, and how many (RVO2's
+    computeNeighbors: insertAgentNeighbor on candidates in index order)."""
     nb_d = np.empty(max_nb, np.float32)
     nb_j = np.empty(max_nb, np.int64)
     size = 0
     rsq = range_sq
-    for b in range(lo, hi):  # insertAgentNeighbor, candidates in index order
+    for b in range(lo, hi):
         if b == a:
             continue
         ddx, ddy = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1]
@@ -138,6 +138,14 @@ def _agent(a, lo, hi, pos, vel, pref, radius, max_speed, range_sq, max_nb, inv_t
             nb_d[i], nb_j[i] = d2, b
             if size == max_nb:
                 rsq = nb_d[size - 1]
+    return nb_j, size
+
+
+@nb.njit(cache=True)
+def _agent(a, lo, hi, pos, vel, pref, radius, max_speed, range_sq, max_nb, inv_th, inv_ts,
+           out):
+    """One agent's new velocity (RVO2's computeNeighbors + computeNewVelocity)."""
+    nb_j, size = _neighbours(a, lo, hi, pos, range_sq, max_nb)
     px, py = np.empty(size, np.float32), np.empty(size, np.float32)
     dx, dy = np.empty(size, np.float32), np.empty(size, np.float32)
     vx, vy = vel[a, 0], vel[a, 1]
