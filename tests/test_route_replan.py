@@ -4,6 +4,7 @@ steering on at the old point held it against the wall (issue 27, item 4)."""
 
 import pymunk
 
+from apfcc2d.sim.route_follow import REPLAN_AFTER
 from apfcc2d.sim.simulation import Simulation
 from apfcc2d.world import build
 
@@ -47,6 +48,36 @@ def test_a_robot_pushed_back_through_the_door_plans_again_and_arrives():
 def test_without_the_new_plan_it_stays_against_the_wall():
     sim, at = _pushed_back(replan=False)
     assert not sim.arrived[0] and at[0] < 0.0  # still on the wrong side of the wall
+
+
+def _shoved_beside_the_wall(replan_after: float) -> tuple[bool, float]:
+    """Through the door toward a goal up beyond the wall, then shoved back beside the wall
+    above the door: whether it arrives, and how long after the shove."""
+    world = {**DOOR_WORLD, "agents": [{**DOOR_WORLD["agents"][0], "start": [-5, -2],
+                                       "goal": [5, 6]}]}
+    sim = Simulation(build(world))
+    r = sim.routes
+    r.replan_steps = max(1, int(round(replan_after / sim.world.dt)))
+    while True:
+        x = sim.step().pos[0, 0]
+        if r.route_at[0] == r.route_len[0] - 1 and x > 0.8:
+            break
+        assert sim.k < 200
+    body = next(b for b in sim.engine.space.bodies if b.body_type == pymunk.Body.DYNAMIC)
+    body.position, body.velocity = (-0.6, 2.0), (0.0, 0.0)  # beside the wall, goal beyond
+    t0 = sim.t
+    while not sim.done and sim.k < sim.world.steps:
+        sim.step()
+    return bool(sim.arrived[0]), sim.t - t0
+
+
+def test_pushed_beside_the_wall_it_plans_again_before_sliding_away_from_the_door():
+    # the goal's pull slides it up the wall, away from the door, coming closer to the goal
+    # for a while; REPLAN_AFTER's short window has it plan again sooner than 10 s did
+    arrived, took = _shoved_beside_the_wall(REPLAN_AFTER)
+    arrived_old, took_old = _shoved_beside_the_wall(10.0)
+    assert arrived and arrived_old
+    assert took < took_old - 5.0
 
 
 def test_sight_lines_measured_within_their_boxes_block_as_every_pair_measured_would():

@@ -25,9 +25,12 @@ from apfcc2d.world.outlines import static_geometry
 from apfcc2d.world.routes import visibility_route
 
 #: seconds an agent must stay behind a wall from its current point, coming no closer to it,
-#: before its route is planned again (the stuck window; it waits in a queue at a door for
-#: less)
-REPLAN_AFTER = 10.0
+#: before its route is planned again: only long enough that a sighting grazing a jamb for a
+#: step or two does not count. A route's current point is in sight by construction, so an
+#: agent behind a wall from it has been pushed off; waiting longer only let the attraction
+#: pin it there or slide it along the wall away from the door (10 s until round 24:
+#: ``door_crowd``'s unicycle slid 4 m up the wall and back)
+REPLAN_AFTER = 1.0
 #: getting this much closer to the current point (m) counts as progress
 REPLAN_PROGRESS = 0.1
 #: m: a line and a static shape whose grown boxes are farther apart than this are not
