@@ -18,39 +18,34 @@ import numpy as np
 
 from apfcc2d.planners.contract import PlannerOutput
 
-
-def _same(a: Any, b: Any) -> bool:
-    """Whether two planner inputs (or their parts) are equal bit for bit (dataclasses by
-    their attributes; anything of another kind is never taken for equal)."""
-    if type(a) is not type(b):
-        return False
-    if type(a) is np.ndarray:
-        return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
-    if a is None or isinstance(a, (bool, int, float, str)):
-        return a == b
-    if not dataclasses.is_dataclass(a):
-        return False
-    da, db = a.__dict__, b.__dict__
-    if da.keys() != db.keys():
-        return False
-    for k, v in da.items():  # the arrays here, the rest (few) through _same
-        w = db[k]
-        if type(v) is np.ndarray and type(w) is np.ndarray:
-            if v.shape != w.shape or v.dtype != w.dtype or v.tobytes() != w.tobytes():
-                return False
-        elif not _same(v, w):
-            return False
-    return True
+_SCALARS = (bool, int, float, str, type(None))
 
 
-def _kept(a: Any) -> Any:
-    """A copy of an input that later changes to the arrays it shares cannot reach."""
-    if isinstance(a, np.ndarray):
-        return a.copy()
-    if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        return dataclasses.replace(a, **{f.name: _kept(getattr(a, f.name))
-                                         for f in dataclasses.fields(a) if f.init})
-    return a
+def _key(x: Any, out: list) -> list:
+    """A planner input (or a part of it) as a flat list that equals another's exactly when
+    the two are equal bit for bit: each array its shape, dtype and bytes (copies, which
+    later changes to the array cannot reach), each scalar its type and value, a dataclass
+    its type and attributes in order; anything of another kind is never taken for equal.
+    One list comparison a still step, not a call per attribute."""
+    t = type(x)
+    if t is np.ndarray:
+        out += (x.shape, x.dtype, x.tobytes())
+    elif t in _SCALARS:
+        out += (t, x)
+    elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+        out.append(t)
+        for k, v in x.__dict__.items():  # the arrays here, the rest (few) through _key
+            tv = type(v)
+            if tv is np.ndarray:
+                out += (k, v.shape, v.dtype, v.tobytes())
+            elif tv in _SCALARS:
+                out += (k, tv, v)
+            else:
+                out.append(k)
+                _key(v, out)
+    else:
+        out.append(object())  # equal to nothing but itself
+    return out
 
 
 def _fresh(out: PlannerOutput) -> PlannerOutput:
@@ -65,7 +60,7 @@ class PlanMemo:
     """Per planner group, the last input and output while the world stands still."""
 
     def __init__(self) -> None:
-        self._last: dict[int, tuple[Any, PlannerOutput]] = {}
+        self._last: dict[int, tuple[list, PlannerOutput]] = {}
         self._state: tuple[np.ndarray, np.ndarray] | None = None
         self.still = False
 
@@ -86,9 +81,9 @@ class PlanMemo:
         world (``fn`` pure)."""
         if not self.still:
             return fn(inp, params)
-        last = self._last.get(key)
-        if last is not None and _same(last[0], inp):
+        last, now = self._last.get(key), _key(inp, [])
+        if last is not None and last[0] == now:
             return _fresh(last[1])
         out = fn(inp, params)
-        self._last[key] = (_kept(inp), _fresh(out))
+        self._last[key] = (now, _fresh(out))
         return out
