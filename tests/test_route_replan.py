@@ -83,3 +83,19 @@ def test_sight_lines_measured_within_their_boxes_block_as_every_pair_measured_wo
     fused = segment_distance(p0, p1, s0, s1)
     assert (fused == 0).any()  # some cross
     assert fused.tobytes() == np.where(fused == 0, 0.0, four).tobytes()
+
+
+def test_the_sight_tests_segment_distance_is_the_planners_bit_for_bit():
+    import numpy as np
+
+    from apfcc2d.planners.capsules import segment_distance
+    from apfcc2d.sim.route_follow import _segment_distance
+
+    rng = np.random.default_rng(3)
+    p0, p1, s0, s1 = (rng.normal(0, 5, (300, 2)) for _ in range(4))
+    s1[:50] = s0[:50]  # segments that are points
+    p1[50:80] = p0[50:80]
+    p0[80:100], s0[80:100] = 0.0, -0.0  # signed zeros
+    got = _segment_distance(p0, p1, s0, s1)
+    assert (got == 0).any()  # some cross
+    assert got.tobytes() == segment_distance(p0, p1, s0, s1).tobytes()

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from apfcc2d import npfast as npf
-from apfcc2d.planners.capsules import closest_points, segment_distance
+from apfcc2d.planners.capsules import TINY, closest_points
 from apfcc2d.sim.capsule_table import Shapes
 from apfcc2d.sim.standoff import Standoffs
 from apfcc2d.world import World
@@ -204,30 +204,32 @@ class Routes:
         every static capsule and static circle. Only the (line, shape) pairs whose boxes,
         grown by both radii, come within ``BOX_SLACK`` of each other are measured: any
         other pair is farther apart than that, so its measure could not block."""
-        k = len(p)
-        blocked = np.zeros(k, bool)
+        blocked = np.zeros(len(p), bool)
         if self._boxes is None:
             self._boxes = self._static_boxes()
-        lo, hi = np.minimum(p, q) - r[:, None], np.maximum(p, q) + r[:, None]
-        for kind, (slo, shi, idx) in self._boxes.items():
-            within = (lo[:, None, :] <= shi[None]) & (hi[:, None, :] >= slo[None])
-            near = within[..., 0] & within[..., 1]  # both axes (.all(axis=2)'s)
+        rr = r[:, None]
+        lo, hi = np.minimum(p, q) - rr, np.maximum(p, q) + rr
+        (lx, ly), (hx, hy) = lo.T[:, :, None], hi.T[:, :, None]
+        for kind, (slo, shi, idx, srad) in self._boxes.items():
+            # both axes (.all(axis=2)'s), each a row of the boxes' transposed corners
+            near = (lx <= shi[0]) & (hx >= slo[0]) & (ly <= shi[1]) & (hy >= slo[1])
             ii, jj = np.nonzero(near)
             if not len(ii):
                 continue
             cc = idx[jj]
             if kind == "caps":
-                sh, (a, b) = self.shapes, self.static_caps
-                d = segment_distance(p[ii], q[ii], a[cc], b[cc]) - sh.radius[cc] - r[ii]
+                a, b = self.static_caps
+                d = _segment_distance(p[ii], q[ii], a[cc], b[cc]) - srad[jj] - r[ii]
             else:
                 _, _, d = closest_points(self.bodies.start[cc], p[ii], q[ii])
-                d = d - self.body_r[cc] - r[ii]
+                d = d - srad[jj] - r[ii]
             blocked[ii[d <= 0.0]] = True
         return ~blocked
 
-    def _static_boxes(self) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The bounding boxes (low, high corners, grown by the radius and BOX_SLACK) of the static
-        capsules and static circles, with their rows; they never move."""
+    def _static_boxes(self) -> dict[str, tuple[np.ndarray, ...]]:
+        """The bounding boxes (low, high corners, grown by the radius and BOX_SLACK; each
+        (2, k): a row per axis) of the static capsules and static circles, with their rows
+        and radii; they never move."""
         out = {}
         sh = self.shapes
         if sh is not None and sh.static.any():
@@ -240,5 +242,26 @@ class Routes:
             c, rad = self.bodies.start[circ], self.body_r[circ][:, None]
             out["circles"] = (c - rad, c + rad, circ)
         # with ``BOX_SLACK`` on, once: the same sums every test made
-        return {k: (lo - BOX_SLACK, hi + BOX_SLACK, idx) for k, (lo, hi, idx) in out.items()}
+        return {k: (np.ascontiguousarray((lo - BOX_SLACK).T),
+                    np.ascontiguousarray((hi + BOX_SLACK).T), idx,
+                    (sh.radius if k == "caps" else self.body_r)[idx])
+                for k, (lo, hi, idx) in out.items()}
 
+
+def _segment_distance(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray
+                      ) -> np.ndarray:
+    """``capsules.segment_distance``'s bits in fewer numpy calls (the sight test runs
+    every step): its four cross products are those of the rows its ``closest_points``
+    call measures (segment direction, point less segment start, block by block), so they
+    are taken in one pass over those stacked rows, and ``closest_points``' own operations
+    follow on the same differences."""
+    p, st, en = (npf.concatenate(x) for x in ([p0, p1, a, b], [a, a, p0, p0], [b, b, p1, p1]))
+    ab, pa = en - st, p - st
+    d = (ab[:, 0] * pa[:, 1] - ab[:, 1] * pa[:, 0]).reshape(4, -1)
+    crosses = (d[0] * d[1] < 0) & (d[2] * d[3] < 0)
+    L2 = np.einsum("ij,ij->i", ab, ab)  # closest_points from here, operation by operation
+    t = np.clip(np.einsum("ij,ij->i", pa, ab) / np.maximum(L2, TINY), 0.0, 1.0)
+    t = npf.where(L2 > 0, t, 0.0)
+    e = p - (st + t[:, None] * ab)
+    dist = np.hypot(e[:, 0], e[:, 1])
+    return npf.where(crosses, 0.0, dist.reshape(4, -1).min(axis=0))
