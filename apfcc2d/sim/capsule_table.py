@@ -19,7 +19,8 @@ import numpy as np
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
-from apfcc2d.planners.capsules import closest_points
+from apfcc2d import npfast as npf
+from apfcc2d.planners.capsules import TINY, closest_points
 from apfcc2d.world import World
 from apfcc2d.world.bodies import Bodies
 
@@ -137,7 +138,8 @@ class CapsuleSearch:
         self.static_rows = shapes.static[self.cap]
         self._static_tree: cKDTree | None = None
         self.max_r = float(shapes.radius.max())
-        self._dense: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # agents -> every pair
+        #: agents -> every pair's rows and segments, with the capsules' key (``_dense_within``)
+        self._dense: dict[int, tuple] = {}
 
     def _samples(self, a: np.ndarray, b: np.ndarray, rows: np.ndarray) -> np.ndarray:
         cap, f = self.cap[rows], self.frac[rows][:, None]
@@ -161,10 +163,7 @@ class CapsuleSearch:
         the caller need not measure again (``Capsules.near``)."""
         c = self.shapes.c
         if len(q) * c <= DENSE_PAIRS:  # every pair measured: the trees' answer, row by row
-            if len(q) not in self._dense:  # the same index arrays every step
-                self._dense[len(q)] = (np.repeat(np.arange(len(q)), c),
-                                       np.tile(np.arange(c), len(q)))
-            return self._within(q, a, b, *self._dense[len(q)])
+            return self._dense_within(q, a, b)
         from scipy.spatial import cKDTree  # scipy loads when first needed (start-up)
 
         ask = self.reach + self.max_r + 0.5 * self.spacing
@@ -182,6 +181,32 @@ class CapsuleSearch:
         c = np.concatenate([f[1] for f in found])
         key = np.unique(i * self.shapes.c + c)
         return self._within(q, a, b, key // self.shapes.c, key % self.shapes.c)
+
+    def _dense_within(self, q: np.ndarray, a: np.ndarray, b: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """``_within`` of every (agent, capsule) pair. The pairs' segments, their
+        directions and squared lengths are kept while the capsules stand where they stood
+        bit for bit (walls: the whole run), so a step measures only the agents' side
+        (``closest_points``' operations, in its order)."""
+        key = (len(q), a.tobytes(), b.tobytes())
+        seg = self._dense.get(len(q))
+        if seg is None or seg[0] != key:
+            c = self.shapes.c
+            i, k = np.repeat(np.arange(len(q)), c), np.tile(np.arange(c), len(q))
+            sa, sb = a[k], b[k]
+            ab = sb - sa
+            L2 = np.einsum("ij,ij->i", ab, ab)
+            seg = self._dense[len(q)] = (key, i, k, sa, ab, np.maximum(L2, TINY), L2 > 0,
+                                         self.shapes.radius[k])
+        _, i, k, sa, ab, L2, long, rad = seg
+        p = q[i]
+        t = np.clip(np.einsum("ij,ij->i", p - sa, ab) / L2, 0.0, 1.0)
+        t = npf.where(long, t, 0.0)
+        pt = sa + t[:, None] * ab
+        e = p - pt
+        dist = np.hypot(e[:, 0], e[:, 1])
+        keep = dist - rad < self.reach
+        return i[keep], k[keep], (pt[keep], t[keep], dist[keep])
 
     def _within(self, q: np.ndarray, a: np.ndarray, b: np.ndarray, i: np.ndarray,
                 c: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
