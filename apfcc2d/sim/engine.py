@@ -240,6 +240,10 @@ class Engine:
         if mb != self._M:
             self._sorted_to_body = np.array(self._rows, np.intp)[self._sorted_to_body]
         self._abuf = pb.Buffer()
+        #: ``_contact_rows``' last answer: (id table, arbiters' bytes, rows a, rows b)
+        self._rows_memo: tuple | None = None
+        #: ``respect_contacts``' last (contacts and velocities, stops)
+        self._stops_memo: tuple | None = None
         self._wp = np.zeros((native, 2))
         self._bp = pb.Buffer()
         self._bp.set_float_buf(self._wp)
@@ -363,10 +367,28 @@ class Engine:
         if ints.shape[0] == 0:
             return v
         normal = np.frombuffer(self._abuf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        # the same contacts against the same velocities (a robot held at a wall): the
+        # same stops, a function of these alone
+        key = (self._sorted_ids, ints.tobytes(), normal.tobytes(), v.tobytes())
+        last = self._stops_memo
+        if last is not None and last[0][0] is key[0] and last[0][1:] == key[1:]:
+            return last[1].copy()
         touching = ints[:, 2] > 0
-        return contact_stops(v, self._body_index(ints[touching, 0]),
-                             self._body_index(ints[touching, 1]), normal[touching], self.n,
-                             self.m)
+        out = contact_stops(v, *self._contact_rows(ints, touching), normal[touching],
+                            self.n, self.m)
+        self._stops_memo = (key, out.copy())
+        return out
+
+    def _contact_rows(self, ints: np.ndarray, touching: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The body rows of the touching arbiters' two bodies: kept while the arbiters and
+        the id table are the same (a contact lasts many steps), each step's arrays its own."""
+        key = ints.tobytes()
+        last = self._rows_memo
+        if last is None or last[0] is not self._sorted_ids or last[1] != key:
+            last = self._rows_memo = (self._sorted_ids, key, self._body_index(ints[touching, 0]),
+                                      self._body_index(ints[touching, 1]))
+        return last[2].copy(), last[3].copy()
 
     def agent_velocity(self, command: np.ndarray) -> np.ndarray:
         """Velocity of each agent for the coming step: the command clipped to max_speed."""
