@@ -125,6 +125,11 @@ class RunMetrics:
         jerk = (pos - 3 * h[2] + 3 * h[1] - h[0]) / self.dt**3
         np.add(self.jerk_sq, (jerk**2).sum(1), out=self.jerk_sq, where=going)  # += 0.0 else
         self.jerk_steps += going
+        key = pos.tobytes()
+        if self._dir is not None and key == h[2].tobytes():  # nobody moved: no turn, no
+            if h.tobytes() != key * 3:  # direction; the history only moves on
+                self._hist = npf.concatenate([h[1:], pos[None]])
+            return
         ds = pos - h[2]
         moving = np.hypot(ds[:, 0], ds[:, 1]) > _STILL
         d = np.arctan2(ds[:, 1], ds[:, 0])
@@ -150,7 +155,7 @@ class RunMetrics:
         moving = ~self.arrived  # counts the step in which an agent arrives, not after
         if self.prev_pos is not None and motion is not None:
             self._motion_by(motion, pos, moving)
-        elif self.prev_pos is not None:
+        elif self.prev_pos is not None and not self._resting(pos):
             e_acc, e_turn, step, speed, heading, has = force_terms(
                 self.prev_pos, pos, self.prev_speed, self.prev_heading, self.has_heading,
                 self.dt, self.mass)
@@ -179,6 +184,14 @@ class RunMetrics:
         self._now = None
         self._now = (self.going, self.stuck)
         self.over = not npf.count_nonzero(self._now[0])
+
+    def _resting(self, pos: np.ndarray) -> bool:
+        """Every agent stood still before and stands where it stood, bit for bit: then
+        ``force_terms`` is all zeros (speed +0.0 against +0.0, no heading, no turn) and
+        the step changes no sum, speed or heading (each sum + 0.0 is itself, all >= +0.0).
+        A stuck run waits out its duration this way (``trap``)."""
+        return (not npf.count_nonzero(self.prev_speed) and not npf.count_nonzero(
+            self.has_heading) and pos.tobytes() == self.prev_pos.tobytes())
 
     def _turns_by(self, kernel, pos: np.ndarray, omega: np.ndarray, going: np.ndarray) -> None:
         """``update_turns`` through ``kernel`` (``records_kernel.turn_terms``): numpy's

@@ -246,6 +246,7 @@ class Simulation:
         self.shapes = Shapes.of(world, b)
         self.not_shape, self.cap_search = None, None  # set in worlds with shapes
         self._placed: tuple[bytes, tuple] = (b"", ())  # the last placement's key, capsules
+        self._last_pairs: tuple[bytes, tuple] | None = None  # ``_pairs``' last key, answer
         if self.shapes is not None:  # walls and polygons: capsules, searched on their own
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
@@ -317,7 +318,15 @@ class Simulation:
     # -- phase 1 ---------------------------------------------------------------------------
     def _pairs(self, pos: np.ndarray) -> tuple:
         """Each agent's neighbour pairs within reach: (i, j, distance, the seam shift on a
-        torus or None)."""
+        torus or None); the last step's again (copies) while every body stands where it
+        stood, bit for bit (the search is a function of the positions alone)."""
+        key = pos.tobytes()
+        if self._last_pairs is None or self._last_pairs[0] != key:
+            self._last_pairs = (key, self._search(pos))
+        return tuple(None if x is None else x.copy() for x in self._last_pairs[1])
+
+    def _search(self, pos: np.ndarray) -> tuple:
+        """``_pairs``' search."""
         n = self.n
         if self.torus is not None:
             return periodic_pairs(pos[:n], pos, self.reach, self.torus, self.max_neighbors)
