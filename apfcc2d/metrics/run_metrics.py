@@ -94,6 +94,7 @@ class RunMetrics:
         self.jerk_steps = np.zeros(n, np.int64)
         self._hist: np.ndarray | None = None  # (3, n, 2): the last three positions
         self._dir: np.ndarray | None = None
+        self._flat: tuple[bytes, np.ndarray] | None = None  # ``_jerk_sq``'s kept one
         #: social-navigation measures (``social``), set by the simulation; None: not kept
         self.social: SocialMetrics | None = None
         # navground's per-step records (``update_records``), accumulated up to arrival
@@ -116,18 +117,22 @@ class RunMetrics:
         if kernel is not None and self._dir is not None:
             self._turns_by(kernel, pos, omega, going)
             return
-        # in place where going (np.where's values, one pass): the others keep theirs
-        np.maximum(self.max_turn_rate, np.abs(omega), out=self.max_turn_rate, where=going)
+        if npf.count_nonzero(omega):  # else |omega| = +0.0 raises no maximum (all >= +0.0)
+            # in place where going (np.where's values, one pass): the others keep theirs
+            np.maximum(self.max_turn_rate, np.abs(omega), out=self.max_turn_rate,
+                       where=going)
         if self._hist is None:
             self._hist = np.repeat(pos[None], 3, 0)
             return
         h = self._hist
-        jerk = (pos - 3 * h[2] + 3 * h[1] - h[0]) / self.dt**3
-        np.add(self.jerk_sq, (jerk**2).sum(1), out=self.jerk_sq, where=going)  # += 0.0 else
-        self.jerk_steps += going
         key = pos.tobytes()
-        if self._dir is not None and key == h[2].tobytes():  # nobody moved: no turn, no
-            if h.tobytes() != key * 3:  # direction; the history only moves on
+        rest = self._dir is not None and key == h[2].tobytes()  # nobody moved this step
+        flat = rest and h.tobytes() == key * 3  # nor in the three steps before
+        np.add(self.jerk_sq, self._jerk_sq(pos, h, key if flat else None), out=self.jerk_sq,
+               where=going)  # += 0.0 else
+        self.jerk_steps += going
+        if rest:  # no turn, no new direction; the history only moves on
+            if not flat:
                 self._hist = npf.concatenate([h[1:], pos[None]])
             return
         ds = pos - h[2]
@@ -139,6 +144,17 @@ class RunMetrics:
                    where=going & moving & ~np.isnan(self._dir))
         self._dir = npf.where(moving, d, np.nan if self._dir is None else self._dir)
         self._hist = npf.concatenate([h[1:], pos[None]])
+
+    def _jerk_sq(self, pos: np.ndarray, h: np.ndarray, flat: bytes | None) -> np.ndarray:
+        """Each agent's squared jerk of this step; ``flat``: the positions' bytes when the
+        history holds them three times over (nobody has moved for three steps), whose
+        jerk is the last such step's, kept (the same operations on the same values)."""
+        if flat is not None and self._flat is not None and self._flat[0] == flat:
+            return self._flat[1]
+        jerk = (pos - 3 * h[2] + 3 * h[1] - h[0]) / self.dt**3
+        sq = (jerk**2).sum(1)
+        self._flat = None if flat is None else (flat, sq)
+        return sq
 
     def update(self, t: float, pos: np.ndarray, goal_dist: np.ndarray, arrived: np.ndarray,
                clearance: np.ndarray | None = None, n_cones: np.ndarray | None = None,
