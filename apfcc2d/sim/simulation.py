@@ -247,6 +247,7 @@ class Simulation:
         self.not_shape, self.cap_search = None, None  # set in worlds with shapes
         self._placed: tuple[bytes, tuple] = (b"", ())  # the last placement's key, capsules
         self._last_pairs: tuple[bytes, tuple] | None = None  # ``_pairs``' last key, answer
+        self._last_toward: tuple[bytes, np.ndarray] | None = None  # ``_toward``'s
         if self.shapes is not None:  # walls and polygons: capsules, searched on their own
             self.not_shape = ~b.is_shape
             self.cap_search = CapsuleSearch(self.shapes, sensing + float(self.radius.max()))
@@ -598,10 +599,17 @@ class Simulation:
         if k is not None:
             return self.metrics.records_by(k[0], s.vel[:n], e, self.max_speed, clearance,
                                            self.safety_margin)
-        d = np.hypot(e[:, 0], e[:, 1])
-        toward = e / npf.where(d > 0, d, 1.0)[:, None]
-        return self.metrics.update_records(s.vel[:n], toward, self.max_speed, clearance,
-                                           self.safety_margin)
+        return self.metrics.update_records(s.vel[:n], self._toward(e), self.max_speed,
+                                           clearance, self.safety_margin)
+
+    def _toward(self, e: np.ndarray) -> np.ndarray:
+        """The unit vectors along ``e`` (0 where it is 0): the last step's again while every
+        agent's vector to its target is the same, bit for bit (one standing still)."""
+        key = e.tobytes()
+        if self._last_toward is None or self._last_toward[0] != key:
+            d = np.hypot(e[:, 0], e[:, 1])
+            self._last_toward = (key, e / npf.where(d > 0, d, 1.0)[:, None])
+        return self._last_toward[1]
 
     def _pair_gaps(self, s: Sensed) -> tuple[np.ndarray, np.ndarray | None,
                                              np.ndarray | None]:
