@@ -124,11 +124,13 @@ class Routes:
             if not npf.count_nonzero(step):
                 break
             self.route_at = self.route_at + step
-        self.lost_best = npf.where(self.route_at != at0, np.inf, self.lost_best)  # new point
+        moved_on = self.route_at != at0
+        if npf.count_nonzero(moved_on):
+            self.lost_best = npf.where(moved_on, np.inf, self.lost_best)  # a new point
         wp = self.route[rows, self.route_at]
         e = wp - pos
         d = np.hypot(e[:, 0], e[:, 1])  # |pos - wp| too: hypot takes no sign
-        if self._check_sight(pos, wp, d, behind, self.route_at != at0):  # routes replanned
+        if self._check_sight(pos, wp, d, behind, moved_on):  # routes replanned
             wp = self.route[rows, self.route_at]
             e = wp - pos
             d = np.hypot(e[:, 0], e[:, 1])
@@ -163,6 +165,10 @@ class Routes:
             cand = cand[moved_on[cand]]
         if len(cand):
             blocked[cand] = ~self._in_sight(pos[cand], wp[cand], np.zeros(len(cand)))
+        if not npf.count_nonzero(blocked):  # (most steps) what the rule below leaves then
+            self.lost_best = np.full(self.n, np.inf)
+            self.lost = np.zeros(self.n, np.intp)
+            return False
         closer = d < self.lost_best - REPLAN_PROGRESS
         self.lost_best = npf.where(blocked, npf.where(closer, d, self.lost_best), np.inf)
         self.lost = npf.where(blocked & ~closer, self.lost + 1, 0)
