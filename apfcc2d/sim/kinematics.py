@@ -202,11 +202,20 @@ class HeadingTrack:
         self.omega = np.zeros_like(self.heading)
         self.dt = dt
         self.k = 0
+        self._vel_key: bytes | None = None  # the last step's velocities (``update``)
 
     def update(self, vel: np.ndarray, steered: np.ndarray | None = None,
                engine_heading: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Take one step's velocities (m, 2); ``steered`` (m,) bool rows take
-        ``engine_heading`` (m,) instead. Returns copies of (heading, turn rate)."""
+        ``engine_heading`` (m,) instead. Returns copies of (heading, turn rate). The
+        same velocities as a step before, bit for bit, and none steered: the same
+        heading, and a turn rate of wrap(+0.0) / dt = +0.0 (a robot standing still)."""
+        key = vel.tobytes() if steered is None else None
+        if key is not None and key == self._vel_key and self.k > 0:
+            self.omega = np.zeros_like(self.heading)
+            self.k += 1
+            return self.heading.copy(), self.omega.copy()
+        self._vel_key = key
         moving = np.hypot(vel[:, 0], vel[:, 1]) > 1e-6
         new = npf.where(moving, np.arctan2(vel[:, 1], vel[:, 0]), self.heading)
         if steered is not None:
