@@ -117,6 +117,7 @@ class SocialMetrics:
         # the last k steps, not yet judged: (agents' positions, persons' positions, going)
         self._past: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.finished = False
+        self._last_terms: tuple | None = None  # ``_terms``' last key and answer
 
     def update(self, pos: np.ndarray, vel: np.ndarray, heading: np.ndarray, omega: np.ndarray,
                goal: np.ndarray, person_pos: np.ndarray, going: np.ndarray,
@@ -152,11 +153,22 @@ class SocialMetrics:
                    self.not_moving, self.deadlock_steps)
             return
         self.steps += g
-        ang = np.abs((to_goal - heading + np.pi) % (2 * np.pi) - np.pi)
+        ang, standing = self._terms(to_goal, heading, vel, omega)
         np.add(self.irregularity, ang, out=self.irregularity, where=going)  # >= 0 sums
-        speed = np.hypot(vel[:, 0], vel[:, 1])
-        self.not_moving += g * ((speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
+        self.not_moving += g * standing
         self.deadlock_steps += g * stalled
+
+    def _terms(self, to_goal: np.ndarray, heading: np.ndarray, vel: np.ndarray,
+               omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each agent's heading off the ray to its goal, and whether it stands (neither
+        moving nor turning): the last step's again for the same inputs, bit for bit (one
+        standing still repeats them)."""
+        key = to_goal.tobytes() + heading.tobytes() + vel.tobytes() + omega.tobytes()
+        if self._last_terms is None or self._last_terms[0] != key:
+            ang = np.abs((to_goal - heading + np.pi) % (2 * np.pi) - np.pi)
+            speed = np.hypot(vel[:, 0], vel[:, 1])
+            self._last_terms = (key, ang, (speed < STILL_SPEED) & (np.abs(omega) < STILL_TURN))
+        return self._last_terms[1], self._last_terms[2]
 
     def _zones(self, pos: np.ndarray, person_pos: np.ndarray, g: np.ndarray) -> None:
         """Proxemic zones by the surface gap to the closest person (HuNavSim)."""
