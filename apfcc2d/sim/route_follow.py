@@ -125,8 +125,6 @@ class Routes:
                 break
             self.route_at = self.route_at + step
         moved_on = self.route_at != at0
-        if npf.count_nonzero(moved_on):
-            self.lost_best = npf.where(moved_on, np.inf, self.lost_best)  # a new point
         wp = self.route[rows, self.route_at]
         e = wp - pos
         d = np.hypot(e[:, 0], e[:, 1])  # |pos - wp| too: hypot takes no sign
@@ -157,6 +155,8 @@ class Routes:
         re-plan those that have for ``replan_steps`` (True: some were). ``behind``:
         (agents, blocked) already searched from the points they had before ``moved_on``
         (only those who moved on are searched again)."""
+        if moved_on is not None and npf.count_nonzero(moved_on):
+            self.lost_best = npf.where(moved_on, np.inf, self.lost_best)  # a new point
         cand = (self.has_route & (d > self.waypoint_tol)).nonzero()[0]
         blocked = np.zeros(self.n, bool)
         if behind is not None:
