@@ -5,12 +5,22 @@ world's step makes over a hundred such calls, and the dispatch costs about half 
 the work on a few rows does (np.where: 2.3 us, its implementation 1.6 us on the
 project's 2-core machine). Where numpy has no ``__wrapped__`` (older releases), the
 dispatching functions themselves.
+
+``count_nonzero`` is the whole array's count alone (no ``axis``): the C function that
+numpy's own ``count_nonzero`` calls for it, without that Python layer either (0.24 ->
+0.14 us a call; a small world's step makes about 30).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+try:  # numpy 2
+    from numpy._core.multiarray import count_nonzero
+except ImportError:  # pragma: no cover - numpy 1.x
+    from numpy.core.multiarray import count_nonzero
+
 where = getattr(np.where, "__wrapped__", np.where)
-count_nonzero = getattr(np.count_nonzero, "__wrapped__", np.count_nonzero)
 concatenate = getattr(np.concatenate, "__wrapped__", np.concatenate)
+
+__all__ = ["concatenate", "count_nonzero", "where"]

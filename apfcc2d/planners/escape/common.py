@@ -88,7 +88,10 @@ class PairColumns:
     def __init__(self, table: np.ndarray, out: np.ndarray, q: Prediction) -> None:
         self.table, self.out = table, out
         # (p, 1) views of the table's columns, in COLUMNS' order (one iteration, no slices)
-        self.__dict__.update(zip(COLUMNS, table.T[:, :, None], strict=True))
+        cols = table.T[:, :, None]
+        self.__dict__.update(zip(COLUMNS, cols, strict=True))
+        # (2, p, 1): (ox, oy) and (dx, dy), against a candidate's (2, p, K) x and y planes
+        self.offset2, self.d2 = cols[1:3], cols[3:5]
         # counts, not .all() / .any(): those go through Python wrappers (microseconds)
         self.all_out = int(npf.count_nonzero(out)) == len(out)
         halves = int(npf.count_nonzero(q.half))

@@ -72,10 +72,11 @@ def _entry_time(a, b, cc, R, g):
     return npf.where(hit & (root >= 0), root, np.inf)
 
 
-def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str, Any],
-                   dt: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
-    """(pairs, K): 1 / the time at which each candidate (cx, cy) reaches the pair's
-    enlarged disc, which grows by ``margin_growth`` per second for moving bodies
+def collision_rate(c: np.ndarray, q: Prediction, p: Mapping[str, Any], dt: float = 0.0
+                   ) -> tuple[np.ndarray, np.ndarray | None]:
+    """(pairs, K): 1 / the time at which each candidate reaches the pair's enlarged disc
+    (``c``: (2, pairs, K), the candidates' x and y planes: the x and y halves of a term
+    are one numpy call), which grows by ``margin_growth`` per second for moving bodies
     (``margin_growth_partner`` for a partner that plans too) (0: never,
     inf: inside and closing), sooner where the candidate ends at the bounds
     (``dead_end_rate``); and, if dt > 0, whether it touches the body within dt. The
@@ -83,33 +84,41 @@ def collision_rate(cx: np.ndarray, cy: np.ndarray, q: Prediction, p: Mapping[str
     terms come from ``Prediction.columns`` (a step's three calls share them); the
     temporaries live in ``scratch`` slots 0-4, the results are fresh."""
     k = q.columns()
-    buf = scratch(cx.shape, 5)
-    a, b = _closing(cx, cy, k, buf)
+    buf = scratch(c.shape[1:], 5)
+    a, b = _closing(c, k, buf)
     rate = _entry_rate(a, b, k, buf[2:])
     if not k.all_out:
         rate = npf.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
     if q.dead is not None and npf.count_nonzero(q.dead):
-        rate = dead_end_rate(rate, cx, cy, q, k)
-    if p["goal_aware"] and k.any_standing:  # the goal comes first: that cone is moot
-        rate = _moot(rate, cx, cy, q, k)
+        rate = dead_end_rate(rate, c, q, k)
+    moot = p["goal_aware"] and k.any_standing
+    c2 = _speed2(c) if moot or q.goal is not None else None  # |c|^2, shared by both
+    if moot:  # the goal comes first: that cone is moot
+        rate = _moot(rate, c2, q, k)
     if q.goal is not None:  # ``goal_first``: a walker's cone past the goal is moot
-        rate = goal_first(rate, cx, cy, q.goal, float(p["goal_first"]))
+        rate = goal_first(rate, c, q.goal, float(p["goal_first"]), c2)
     if dt <= 0:
         return rate, None
-    return rate, _step_hits(cx, cy, a, b, q, k, dt, buf[2:])
+    return rate, _step_hits(c, a, b, q, k, dt, buf[2:])
 
 
-def wall_time(cx: np.ndarray, cy: np.ndarray, room: np.ndarray) -> np.ndarray:
-    """(pairs, K) when each candidate takes the agent to its bounds (inf: never; room:
-    ``Prediction.wall_room``)."""
+def _speed2(c: np.ndarray) -> np.ndarray:
+    """(pairs, K) cx * cx + cy * cy of the planes c (one product for both)."""
+    sq = np.multiply(c, c)
+    return np.add(sq[0], sq[1], out=sq[0])
+
+
+def wall_time(c: np.ndarray, room: np.ndarray) -> np.ndarray:
+    """(pairs, K) when each candidate (``c``: (2, pairs, K) planes) takes the agent to its
+    bounds (inf: never; room: ``Prediction.wall_room``): both axes in each call."""
+    lo, hi = room[:, 0:2].T[:, :, None], room[:, 2:4].T[:, :, None]  # (2, pairs, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        tx = npf.where(cx > 0, room[:, 2:3] / cx, npf.where(cx < 0, room[:, 0:1] / cx, np.inf))
-        ty = npf.where(cy > 0, room[:, 3:4] / cy, npf.where(cy < 0, room[:, 1:2] / cy, np.inf))
-    return np.maximum(np.minimum(tx, ty), 0.0)
+        t = npf.where(c > 0, hi / c, npf.where(c < 0, lo / c, np.inf))
+    return np.maximum(np.minimum(t[0], t[1]), 0.0)
 
 
-def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
-                  k: PairColumns) -> np.ndarray:
+def dead_end_rate(rate: np.ndarray, c: np.ndarray, q: Prediction, k: PairColumns
+                  ) -> np.ndarray:
     """A candidate ends where it meets the bounds: if that comes before its collision
     with a moving body that does not plan (``Prediction.dead``), the agent stands at the
     wall from then on and the body comes on, so the collision is at tw + the body's own
@@ -123,10 +132,10 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
     the rate it would raise."""
     dead = q.dead
     if int(npf.count_nonzero(dead)) == len(dead):
-        return _dead_rows(rate, cx, cy, q.wall_room, k.table, q.horizon)
+        return _dead_rows(rate, c, q.wall_room, k.table, q.horizon)
     s = dead.nonzero()[0]
     sub = rate[s]
-    got = _dead_rows(sub, cx[s], cy[s], q.wall_room[s], k.table[s], q.horizon[s])
+    got = _dead_rows(sub, c[:, s], q.wall_room[s], k.table[s], q.horizon[s])
     if got is sub:  # no dead row's rate moved
         return rate
     out = rate.copy()
@@ -138,26 +147,30 @@ def dead_end_rate(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Predictio
 _DEAD_COLUMNS = tuple(COLUMNS.index(c) for c in ("ox", "oy", "dx", "dy", "R", "growth"))
 
 
-def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarray,
-               table: np.ndarray, horizon: np.ndarray) -> np.ndarray:
-    """``dead_end_rate`` on rows that are all dead (``table``: their ``PairColumns``
-    table, in ``COLUMNS``' order; ``horizon``: theirs); ``rate`` itself if none moves.
-    A wall met at tw >= horizon is skipped: the dead end's rate 1 / (tw + tau) is then at
-    most 1 / horizon (a sum of non-negative terms and a division round monotonically)."""
-    tw = wall_time(cx, cy, room)
+def _dead_rows(rate: np.ndarray, c: np.ndarray, room: np.ndarray, table: np.ndarray,
+               horizon: np.ndarray) -> np.ndarray:
+    """``dead_end_rate`` on rows that are all dead (``c``: their candidates' planes;
+    ``table``: their ``PairColumns`` table, in ``COLUMNS``' order; ``horizon``: theirs);
+    ``rate`` itself if none moves. A wall met at tw >= horizon is skipped: the dead end's
+    rate 1 / (tw + tau) is then at most 1 / horizon (a sum of non-negative terms and a
+    division round monotonically). The x and y halves of a term are one call each."""
+    tw = wall_time(c, room)
     pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
     ttc = npf.where(pos, 1.0 / npf.where(pos, rate, 1.0), np.inf)
     mask = (ttc > tw) & (tw < horizon[:, None])
     if not npf.count_nonzero(mask):
         return rate
     tw = npf.where(mask, tw, 0.0)
-    vx, vy, dx, dy, R, g = table[:, _DEAD_COLUMNS].T[:, :, None]  # (p, 1) columns
+    cols = table[:, _DEAD_COLUMNS].T[:, :, None]  # (6, p, 1) columns
+    v, dv, (R, g) = cols[0:2], cols[2:4], cols[4:6]  # (2, p, 1): velocity, offset d
     with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
-        dwx = dx - (cx - vx) * tw
-        dwy = dy - (cy - vy) * tw
+        dw = dv - (c - v) * tw  # dx - (cx - vx) tw, and y
         Rw = R + g * tw
-        b2 = -(vx * dwx + vy * dwy)
-        cc2 = dwx * dwx + dwy * dwy - Rw * Rw
+        vdw = v * dw
+        b2 = -(vdw[0] + vdw[1])
+        sq = np.multiply(dw, dw, out=dw)
+        cc2 = sq[0] + sq[1] - Rw * Rw
+        vx, vy = v
         tau = npf.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
             np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
     end = tw + tau
@@ -166,20 +179,18 @@ def _dead_rows(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, room: np.ndarra
     return npf.where(mask, np.maximum(rate, later), rate)
 
 
-def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
+def _closing(c: np.ndarray, k: PairColumns, buf: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
     """|w|^2 (at least 1e-12) and w . d (closing speed * D) of w = scale c - offset, the
-    same products and sums as written out, in buf[0] and buf[1] (buf[2], buf[3] scratch)."""
-    wx = np.multiply(k.scale, cx, out=buf[1])
-    wx -= k.ox
-    wy = np.multiply(k.scale, cy, out=buf[2])
-    wy -= k.oy
-    a = np.multiply(wx, wx, out=buf[0])
-    a += np.multiply(wy, wy, out=buf[3])
+    same products and sums as written out, in buf[0] and buf[1] (buf[2] to buf[4]
+    scratch); each product of both planes (``c``: (2, pairs, K)) one call."""
+    w = np.multiply(k.scale, c, out=buf[1:3])  # (wx, wy)
+    w -= k.offset2
+    sq = np.multiply(w, w, out=buf[3:5])
+    a = np.add(sq[0], sq[1], out=buf[0])
     np.maximum(a, 1e-12, out=a)
-    wx *= k.dx
-    wx += np.multiply(wy, k.dy, out=buf[3])  # b = wx dx + wy dy
-    return a, wx
+    w *= k.d2
+    return a, np.add(w[0], w[1], out=w[0])  # b = wx dx + wy dy
 
 
 #: (pairs, K) elements from which a rare branch gathers its own rows rather than running
@@ -187,31 +198,33 @@ def _closing(cx: np.ndarray, cy: np.ndarray, k: PairColumns, buf: np.ndarray
 GATHER = 16384
 
 
-def _moot(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, q: Prediction,
-          k: PairColumns) -> np.ndarray:
+def _moot(rate: np.ndarray, c2: np.ndarray, q: Prediction, k: PairColumns) -> np.ndarray:
     """0 for a standing body's cone that the goal comes before (the candidate reaches its
-    goal first); on the standing rows alone (in place) for a large block."""
+    goal first; ``c2``: the candidates' |c|^2); on the standing rows alone (in place) for
+    a large block."""
     if rate.size < GATHER or k.standing_rows is None:
-        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(cx * cx + cy * cy))
+        moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(c2))
         return npf.where(q.standing[:, None] & moot, 0.0, rate)
     s = k.standing_rows
-    r, x, y = rate[s], cx[s], cy[s]
-    moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(x * x + y * y))
+    r = rate[s]
+    moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(c2[s]))
     rate[s] = npf.where(moot, 0.0, r)
     return rate
 
 
-def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarray,
-               within: float) -> np.ndarray:
+def goal_first(rate: np.ndarray, c: np.ndarray, goal: np.ndarray, within: float,
+               c2: np.ndarray | None = None) -> np.ndarray:
     """0 where a candidate's straight path covers the agent's goal (|e - c t| <= r for
     some t > 0, e = goal - q: the earlier root t0 of |c|^2 t^2 - 2 (e . c) t + gcc, gcc =
     |e|^2 - r^2 > 0, exists and is positive) ``within`` seconds and before it enters
     the pair's disc (rate t0 < 1, as rate (e . c - sqrt(disc)) < |c|^2: no division):
     the agent arrives and stops there first (``goal_first``; ``goal``:
-    ``Prediction.goal``, gcc < 0 off)."""
-    ex, ey, gcc = goal[:, 0:1], goal[:, 1:2], goal[:, 2:3]
-    ec = ex * cx + ey * cy
-    c2 = cx * cx + cy * cy
+    ``Prediction.goal``, gcc < 0 off; ``c``: the candidates' (2, pairs, K) planes, ``c2``
+    their |c|^2 if known)."""
+    e, gcc = goal[:, 0:2].T[:, :, None], goal[:, 2:3]
+    ecs = e * c
+    ec = np.add(ecs[0], ecs[1], out=ecs[0])  # ex cx + ey cy
+    c2 = _speed2(c) if c2 is None else c2
     disc = ec * ec - c2 * gcc
     with np.errstate(invalid="ignore"):
         t0 = ec - np.sqrt(disc)
@@ -219,7 +232,7 @@ def goal_first(rate: np.ndarray, cx: np.ndarray, cy: np.ndarray, goal: np.ndarra
     return npf.where(moot, 0.0, rate)
 
 
-def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
+def _step_hits(c, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.ndarray
                ) -> np.ndarray:
     """Whether each candidate touches the pair's body within dt: the least gap within dt
     lies at the closest approach b / a, or at dt if that lies beyond. A partner of the
@@ -227,7 +240,7 @@ def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.n
     crosses its half of the gap instead. The where of the two cases is spelt in bool
     arithmetic (np.where on bools costs several passes); floats in the scratch ``tmp``."""
     if k.all_half:
-        return _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp)
+        return _own_half(c, k.d2, k.room, dt, tmp)
     end = np.multiply(b, 2 * dt, out=tmp[0])  # D2 - 2 dt b + dt^2 a
     np.subtract(k.D2, end, out=end)
     end += np.multiply(a, dt * dt, out=tmp[1])
@@ -239,19 +252,20 @@ def _step_hits(cx, cy, a, b, q: Prediction, k: PairColumns, dt: float, tmp: np.n
     hit |= far
     hit &= b > 0
     if k.any_half and hit.size < GATHER:
-        return npf.where(q.half[:, None], _own_half(cx, cy, k.dx, k.dy, k.room, dt, tmp), hit)
+        return npf.where(q.half[:, None], _own_half(c, k.d2, k.room, dt, tmp), hit)
     if k.any_half:
         s = k.half_rows
-        hit[s] = _own_half(cx[s], cy[s], k.dx[s], k.dy[s], k.room[s], dt)
+        hit[s] = _own_half(c[:, s], k.d2[:, s], k.room[s], dt)
     return hit
 
 
-def _own_half(cx: np.ndarray, cy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-              room: np.ndarray, dt: float, tmp: np.ndarray | None = None) -> np.ndarray:
-    """Whether each candidate carries the agent across its half of the gap within dt
-    (floats in the scratch ``tmp`` if given)."""
-    own = np.multiply(cx, dx, out=None if tmp is None else tmp[0])
-    own += np.multiply(cy, dy, out=None if tmp is None else tmp[1])
+def _own_half(c: np.ndarray, d: np.ndarray, room: np.ndarray, dt: float,
+              tmp: np.ndarray | None = None) -> np.ndarray:
+    """Whether each candidate (``c``: (2, pairs, K) planes) carries the agent across its
+    half of the gap within dt (``d``: (2, pairs, 1); floats in the scratch ``tmp`` (two
+    slots, contiguous) if given)."""
+    cd = np.multiply(c, d, out=None if tmp is None else tmp[0:2])
+    own = np.add(cd[0], cd[1], out=cd[0])  # cx dx + cy dy
     own *= dt
     return own > room
 
@@ -316,14 +330,15 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     urgencies made in slot 6 once the y's are used. ``rates``: a list that gets the
     (pairs, K) collision rates when there is one block (the chosen velocity's cones are
     read from them: no second ``collision_rate``)."""
-    cx, cy = cand[..., 0], cand[..., 1]
+    planes = cand.transpose(2, 0, 1)  # (2, n, K): the x and y planes
+    # mode "clip": the rows are the agents' own, so clipping moves none; "raise" copies
+    # through a buffer when given ``out`` (3x the time)
     rows, urg, hits = [], [], []
     cuts = _blocks(q.i, p["block"])
     for lo, up in zip(cuts[:-1], cuts[1:], strict=True):  # memory blocks, not agents
         sub = q if up - lo == len(q.i) else q.rows(slice(lo, up))  # one block: q's columns
-        g = scratch((len(sub.i), cx.shape[1]), 2, first=5)
-        rate, hit = collision_rate(cx.take(sub.i, axis=0, out=g[0]),
-                                   cy.take(sub.i, axis=0, out=g[1]), sub, p,
+        g = scratch((len(sub.i), cand.shape[1]), 2, first=5)
+        rate, hit = collision_rate(planes.take(sub.i, axis=1, out=g, mode="clip"), sub, p,
                                    inp.dt if guard else 0.0)
         u = urgency(rate, sub.horizon, out=g[1])  # the y's are read: the rates are kept
         if rates is not None and up - lo == len(q.i):
@@ -494,7 +509,7 @@ def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     if not npf.count_nonzero(sel):
         return wall_bad
     sub = q.rows(sel)
-    _, hit = collision_rate(cand[sub.i, :, 0], cand[sub.i, :, 1], sub, p, inp.dt)
+    _, hit = collision_rate(cand.transpose(2, 0, 1)[:, sub.i], sub, p, inp.dt)
     out = wall_bad.copy()
     np.logical_or.at(out, sub.i, hit)
     return out
@@ -506,8 +521,7 @@ def threatened(inp: PlannerInput, v_apf: np.ndarray, q: Prediction, p: Mapping[s
     touches this step too (the threat); the cones counted per agent; the agents inside an
     enlarged disc. Only the threatened agents need their candidates scored: the others keep
     v_apf (cost 0, the least)."""
-    rate, hit = collision_rate(v_apf[q.i, 0:1], v_apf[q.i, 1:2], q, p,
-                               inp.dt if guard else 0.0)
+    rate, hit = collision_rate(v_apf[q.i].T[:, :, None], q, p, inp.dt if guard else 0.0)
     in_cone = rate[:, 0] > 1.0 / q.horizon
     inside = ~q.columns().out  # D2 - R^2 <= 0 exactly when D2 <= R^2
     threat = in_cone | (hit[:, 0] if guard else False)
@@ -585,7 +599,7 @@ def _star_cones(v_star: np.ndarray, q: Prediction, qh: Prediction, hot: np.ndarr
     same arithmetic, the same bits), the others' v_apf's (``act``: ``threatened``'s);
     with several memory blocks (no rates kept) ``collision_rate`` of v_star again."""
     if len(rates) != 1:
-        rate, _ = collision_rate(v_star[q.i, 0:1], v_star[q.i, 1:2], q, p)
+        rate, _ = collision_rate(v_star[q.i].T[:, :, None], q, p)
         return rate[:, 0] > 1.0 / q.horizon
     mine = rates[0][np.arange(len(qh.i)), bh[qh.i]] > 1.0 / qh.horizon
     if len(qh.i) == len(q.i):  # every pair is a hot agent's
