@@ -8,7 +8,9 @@ dispatching functions themselves.
 
 ``count_nonzero`` is the whole array's count alone (no ``axis``): the C function that
 numpy's own ``count_nonzero`` calls for it, without that Python layer either (0.24 ->
-0.14 us a call; a small world's step makes about 30).
+0.14 us a call; a small world's step makes about 30). ``clip`` is the ufunc that
+``np.clip`` reaches for float arrays with both bounds given, through four Python layers
+(about 3 us a call).
 """
 
 from __future__ import annotations
@@ -17,10 +19,12 @@ import numpy as np
 
 try:  # numpy 2
     from numpy._core.multiarray import count_nonzero
+    from numpy._core.umath import clip
 except ImportError:  # pragma: no cover - numpy 1.x
     from numpy.core.multiarray import count_nonzero
+    from numpy.core.umath import clip
 
 where = getattr(np.where, "__wrapped__", np.where)
 concatenate = getattr(np.concatenate, "__wrapped__", np.concatenate)
 
-__all__ = ["concatenate", "count_nonzero", "where"]
+__all__ = ["clip", "concatenate", "count_nonzero", "where"]

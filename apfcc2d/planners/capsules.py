@@ -44,7 +44,7 @@ def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray
     the distance. A segment with a == b is the point a."""
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(L2, TINY), 0.0, 1.0)
+    t = npf.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(L2, TINY), 0.0, 1.0)
     t = npf.where(L2 > 0, t, 0.0)
     c = a + t[:, None] * ab
     e = p - c

@@ -281,14 +281,16 @@ def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, D: np.ndarray, w0: n
 def ray_room(q: np.ndarray, r: np.ndarray, nx: np.ndarray, ny: np.ndarray,
              bounds: np.ndarray) -> np.ndarray:
     """(p,) how far discs (centres q, radii r) can move along the unit (nx, ny) before they
-    touch the bounds (inf along a periodic axis, whose bounds are infinite)."""
-    lo, hi = bounds
-    out = np.full(len(q), np.inf)
-    for ax, n in ((0, nx), (1, ny)):  # the two axes, not bodies
-        wall = npf.where(n > 0, hi[ax] - r, npf.where(n < 0, lo[ax] + r, np.inf))
-        t = (wall - q[:, ax]) / npf.where(n != 0, n, 1.0)
-        np.minimum(out, npf.where(n != 0, t, np.inf), out=out)
-    return np.maximum(out, 0.0)
+    touch the bounds (inf along a periodic axis, whose bounds are infinite); the two axes
+    as the rows of (2, p) arrays, each step one call for both."""
+    lo, hi = (np.asarray(b, float)[:, None] for b in bounds)  # (2, 1)
+    n = np.empty((2, len(q)))
+    n[0], n[1] = nx, ny
+    wall = npf.where(n > 0, hi - r, npf.where(n < 0, lo + r, np.inf))
+    along = n != 0
+    t = (wall - q.T) / npf.where(along, n, 1.0)
+    t = npf.where(along, t, np.inf)
+    return np.maximum(np.minimum(t[0], t[1]), 0.0)  # min(inf, tx) is tx: out's first min
 
 
 def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side: float,
@@ -317,7 +319,7 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
         m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
         if vs is not None:  # only the part of the miss its velocity's spread resolves
             m = np.sign(m) * np.maximum(np.abs(m) - 2.0 * D * vs / np.maximum(sa, 1e-12), 0.0)
-        f = f * np.clip(1.0 + m / R, -1.0, 1.0)
+        f = f * npf.clip(1.0 + m / R, -1.0, 1.0)
     k = side * f / np.maximum(D, 1e-12)
     out = np.empty((len(D), 2))  # np.stack's columns, without its wrappers
     np.multiply(-d[:, 1], k, out=out[:, 0])

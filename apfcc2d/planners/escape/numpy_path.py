@@ -90,11 +90,15 @@ def collision_rate(c: np.ndarray, q: Prediction, p: Mapping[str, Any], dt: float
     if not k.all_out:
         rate = npf.where(k.out[:, None], rate, _inside_rate(a, b, k.cc, k.R, k.growth))
     if q.dead is not None and npf.count_nonzero(q.dead):
-        rate = dead_end_rate(rate, c, q, k)
+        # one context for the dead ends' divisions by zero (np.where's other branches) and
+        # overflows (tw ~ 1e300 at speeds ~ 1e-300): each costs microseconds to enter
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            rate = dead_end_rate(rate, c, q, k)
     moot = p["goal_aware"] and k.any_standing
-    c2 = _speed2(c) if moot or q.goal is not None else None  # |c|^2, shared by both
+    whole = moot and (rate.size < GATHER or k.standing_rows is None)  # _moot on every row
+    c2 = _speed2(c) if whole or q.goal is not None else None  # |c|^2, shared by both
     if moot:  # the goal comes first: that cone is moot
-        rate = _moot(rate, c2, q, k)
+        rate = _moot(rate, c, c2, q, k)
     if q.goal is not None:  # ``goal_first``: a walker's cone past the goal is moot
         rate = goal_first(rate, c, q.goal, float(p["goal_first"]), c2)
     if dt <= 0:
@@ -110,10 +114,10 @@ def _speed2(c: np.ndarray) -> np.ndarray:
 
 def wall_time(c: np.ndarray, room: np.ndarray) -> np.ndarray:
     """(pairs, K) when each candidate (``c``: (2, pairs, K) planes) takes the agent to its
-    bounds (inf: never; room: ``Prediction.wall_room``): both axes in each call."""
+    bounds (inf: never; room: ``Prediction.wall_room``): both axes in each call. The
+    caller silences the divisions by zero (np.where's other branch)."""
     lo, hi = room[:, 0:2].T[:, :, None], room[:, 2:4].T[:, :, None]  # (2, pairs, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = npf.where(c > 0, hi / c, npf.where(c < 0, lo / c, np.inf))
+    t = npf.where(c > 0, hi / c, npf.where(c < 0, lo / c, np.inf))
     return np.maximum(np.minimum(t[0], t[1]), 0.0)
 
 
@@ -153,7 +157,8 @@ def _dead_rows(rate: np.ndarray, c: np.ndarray, room: np.ndarray, table: np.ndar
     ``table``: their ``PairColumns`` table, in ``COLUMNS``' order; ``horizon``: theirs);
     ``rate`` itself if none moves. A wall met at tw >= horizon is skipped: the dead end's
     rate 1 / (tw + tau) is then at most 1 / horizon (a sum of non-negative terms and a
-    division round monotonically). The x and y halves of a term are one call each."""
+    division round monotonically). The x and y halves of a term are one call each; the
+    caller (``collision_rate``) silences divisions by zero and overflows."""
     tw = wall_time(c, room)
     pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
     ttc = npf.where(pos, 1.0 / npf.where(pos, rate, 1.0), np.inf)
@@ -163,16 +168,15 @@ def _dead_rows(rate: np.ndarray, c: np.ndarray, room: np.ndarray, table: np.ndar
     tw = npf.where(mask, tw, 0.0)
     cols = table[:, _DEAD_COLUMNS].T[:, :, None]  # (6, p, 1) columns
     v, dv, (R, g) = cols[0:2], cols[2:4], cols[4:6]  # (2, p, 1): velocity, offset d
-    with np.errstate(over="ignore", invalid="ignore"):  # tw ~ 1e300 at speeds ~ 1e-300
-        dw = dv - (c - v) * tw  # dx - (cx - vx) tw, and y
-        Rw = R + g * tw
-        vdw = v * dw
-        b2 = -(vdw[0] + vdw[1])
-        sq = np.multiply(dw, dw, out=dw)
-        cc2 = sq[0] + sq[1] - Rw * Rw
-        vx, vy = v
-        tau = npf.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
-            np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
+    dw = dv - (c - v) * tw  # dx - (cx - vx) tw, and y
+    Rw = R + g * tw
+    vdw = v * dw
+    b2 = -(vdw[0] + vdw[1])
+    sq = np.multiply(dw, dw, out=dw)
+    cc2 = sq[0] + sq[1] - Rw * Rw
+    vx, vy = v
+    tau = npf.where((cc2 <= 0) & (b2 > 0), 0.0, _entry_time(
+        np.maximum(vx * vx + vy * vy, 1e-12), b2, cc2, Rw, g))
     end = tw + tau
     ahead = end > 0
     later = npf.where(ahead, 1.0 / npf.where(ahead, end, 1.0), np.inf)
@@ -198,16 +202,18 @@ def _closing(c: np.ndarray, k: PairColumns, buf: np.ndarray
 GATHER = 16384
 
 
-def _moot(rate: np.ndarray, c2: np.ndarray, q: Prediction, k: PairColumns) -> np.ndarray:
+def _moot(rate: np.ndarray, c: np.ndarray, c2: np.ndarray | None, q: Prediction,
+          k: PairColumns) -> np.ndarray:
     """0 for a standing body's cone that the goal comes before (the candidate reaches its
-    goal first; ``c2``: the candidates' |c|^2); on the standing rows alone (in place) for
-    a large block."""
+    goal first; ``c``: the candidates' planes, ``c2`` their |c|^2 if made, as it is for a
+    small block); on the standing rows alone (in place) for a large block."""
     if rate.size < GATHER or k.standing_rows is None:
         moot = (rate > 0) & (q.to_goal[:, None] * rate <= np.sqrt(c2))
         return npf.where(q.standing[:, None] & moot, 0.0, rate)
     s = k.standing_rows
     r = rate[s]
-    moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(c2[s]))
+    c2 = _speed2(c[:, s]) if c2 is None else c2[s]
+    moot = (r > 0) & (q.to_goal[s][:, None] * r <= np.sqrt(c2))
     rate[s] = npf.where(moot, 0.0, r)
     return rate
 
