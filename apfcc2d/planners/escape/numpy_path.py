@@ -160,12 +160,13 @@ def _dead_rows(rate: np.ndarray, c: np.ndarray, room: np.ndarray, table: np.ndar
     division round monotonically). The x and y halves of a term are one call each; the
     caller (``collision_rate``) silences divisions by zero and overflows."""
     tw = wall_time(c, room)
-    pos = rate > 0  # 1 / a positive rate or 1 / 1.0: no division by zero to silence
-    ttc = npf.where(pos, 1.0 / npf.where(pos, rate, 1.0), np.inf)
-    mask = (ttc > tw) & (tw < horizon[:, None])
+    # ttc = 1 / rate: a rate is +0.0 (never: 1 / +0.0 is inf), positive, inf or NaN (whose
+    # max below is NaN, as the rate it keeps): np.where's guarded inverse, bit for bit
+    mask = (1.0 / rate > tw) & (tw < horizon[:, None])
     if not npf.count_nonzero(mask):
         return rate
-    tw = npf.where(mask, tw, 0.0)
+    # the rows' elements outside the mask make what the last where drops (their infs and
+    # NaNs silenced by the caller): each element's arithmetic is its own
     cols = table[:, _DEAD_COLUMNS].T[:, :, None]  # (6, p, 1) columns
     v, dv, (R, g) = cols[0:2], cols[2:4], cols[4:6]  # (2, p, 1): velocity, offset d
     dw = dv - (c - v) * tw  # dx - (cx - vx) tw, and y
@@ -361,13 +362,19 @@ def pair_terms_numpy(inp: PlannerInput, cand: np.ndarray, q: Prediction,
     return npf.concatenate(rows), npf.concatenate(urg), (npf.concatenate(hits) if guard else None)
 
 
+def offsets(cand: np.ndarray, v_apf: np.ndarray) -> np.ndarray:
+    """(2, n, K) the x and y planes of c - v_apf (one call for both), which ``deviation``
+    and ``commitment`` share."""
+    return np.subtract(cand.transpose(2, 0, 1), v_apf.T[:, :, None])
+
+
 def deviation(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
-              p: Mapping[str, Any], unit: np.ndarray | None = None) -> np.ndarray:
+              p: Mapping[str, Any], unit: np.ndarray | None = None,
+              e: np.ndarray | None = None) -> np.ndarray:
     """(n, K) how far each candidate strays from v_apf: |c - v_apf| with the part across
     v_apf's direction u (the candidates' own frame; ``unit``: ``directions``' u, if the
-    caller has it) weighted by ``lateral``."""
-    cx, cy = cand[..., 0], cand[..., 1]
-    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]
+    caller has it) weighted by ``lateral`` (``e``: ``offsets``, if made)."""
+    ex, ey = offsets(cand, v_apf) if e is None else e
     lat = float(p["lateral"])
     if lat != 1.0:  # along u, and across it weighted
         u = directions(inp, v_apf, int(p["headings"]))[0] if unit is None else unit
@@ -390,21 +397,21 @@ def goal_unit(inp: PlannerInput) -> tuple[np.ndarray, np.ndarray]:
 
 
 def commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
-               p: Mapping[str, Any], rate: np.ndarray | None = None) -> np.ndarray:
+               p: Mapping[str, Any], rate: np.ndarray | None = None,
+               e: np.ndarray | None = None) -> np.ndarray:
     """(n, K) ``commit`` * max(0, -(u x (c - v_apf)) sin(u, v)), v the agent's own
     velocity, u the direction of its goal (which, unlike v_apf's, repulsion does not
     turn): a candidate that lies further than v_apf toward the other side of u than v pays
     for how far, so of two near-equal ways out, left and right, the one on the side the
     agent already moves to wins and it does not swap sides every step; v_apf pays nothing,
     so away from every cone it stays the best. ``rate``: (n, 1) each agent's own
-    ``commit`` (``commit_rates``), if they differ."""
-    cx, cy = cand[..., 0], cand[..., 1]
+    ``commit`` (``commit_rates``), if they differ; ``e``: ``offsets``, if made."""
     ux, uy = goal_unit(inp)
     vx, vy = inp.v[:, 0:1], inp.v[:, 1:2]
     sp = np.sqrt(vx * vx + vy * vy)
     side = (vy * ux - vx * uy) / npf.where(sp > 0, sp, 1.0)  # sin of v's angle from u
     side = npf.where(np.abs(side) > SIDE, side, 0.0)  # along u: on no side yet
-    ex, ey = cx - v_apf[:, 0:1], cy - v_apf[:, 1:2]  # v_apf itself never pays
+    ex, ey = offsets(cand, v_apf) if e is None else e  # v_apf itself never pays
     k = float(p["commit"]) if rate is None else rate
     return k * np.maximum(0.0, -(ey * ux - ex * uy) * side)
 
@@ -466,8 +473,9 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
     the persons' paths ahead ``lanes``, rows those agents'; ``unit``, ``gaps``:
     ``directions``' u and ``wall_gaps``' gaps of these agents, if known; ``rates``: as
     ``pair_terms_numpy``; ``commits``: these agents' ``commit_rates``, if they differ)."""
-    cost = with_commitment(inp, cand, v_apf, p, deviation(inp, cand, v_apf, p, unit),
-                           commits)
+    e = offsets(cand, v_apf)
+    cost = with_commitment(inp, cand, v_apf, p, deviation(inp, cand, v_apf, p, unit, e),
+                           commits, e)
     if lanes is not None:
         cost = cost + lane_costs(cand, lanes, inp.n, p)
     walls = inp.bounds is not None and bool(p["walls"])
@@ -491,17 +499,18 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
 
 
 def with_commitment(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray,
-                    p: Mapping[str, Any], dev: np.ndarray, commits: np.ndarray | None
-                    ) -> np.ndarray:
+                    p: Mapping[str, Any], dev: np.ndarray, commits: np.ndarray | None,
+                    e: np.ndarray | None = None) -> np.ndarray:
     """The deviations ``dev`` with the ``commitment`` added (at each agent's own
-    ``commits``, if given), unless every agent's commit is 0 (nothing added)."""
+    ``commits``, if given), unless every agent's commit is 0 (nothing added; ``e``:
+    ``offsets``, if made)."""
     if commits is None:
         if float(p["commit"]) == 0.0:
             return dev
-        return dev + commitment(inp, cand, v_apf, p)
+        return dev + commitment(inp, cand, v_apf, p, e=e)
     if not npf.count_nonzero(commits):
         return dev
-    return dev + commitment(inp, cand, v_apf, p, commits[:, None])
+    return dev + commitment(inp, cand, v_apf, p, commits[:, None], e)
 
 
 def with_still_bodies(inp: PlannerInput, cand: np.ndarray, q: Prediction,
