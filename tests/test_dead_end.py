@@ -43,8 +43,8 @@ def test_fleeing_into_the_corner_is_no_longer_free() -> None:
         inp = cornered(bounds)
         d = inp.body_q[inp.pair_j] - inp.q[inp.pair_i]
         q = predict(inp, inp.pair_i, inp.pair_j, d, p, np.zeros((1, 2)))
-        r_into = collision_rate(into[:, :1], into[:, 1:], q, p)[0][0, 0]
-        r_along = collision_rate(along[:, :1], along[:, 1:], q, p)[0][0, 0]
+        r_into = collision_rate(into.T[:, :, None], q, p)[0][0, 0]
+        r_along = collision_rate(along.T[:, :, None], q, p)[0][0, 0]
         if corner_rate is not None:
             assert r_into == corner_rate
         else:  # the obstacle's disc reaches the stopped robot within a few seconds
@@ -94,11 +94,11 @@ def test_dead_rows_alone_give_every_row_its_own_bits() -> None:
         d = inp.body_q[j] - inp.q[i]
         q = predict(inp, i, j, d, p, np.zeros((inp.n, 2)))
         assert q.dead.any() and not q.dead.all()  # obstacles and partners in one block
-        cx, cy = rng.uniform(-1.5, 1.5, (2, len(i), 16))
-        whole = collision_rate(cx, cy, q, p)[0]
+        c = rng.uniform(-1.5, 1.5, (2, len(i), 16))  # the x and y planes
+        whole = collision_rate(c, q, p)[0]
         for sel in (q.dead, ~q.dead):
-            alone = collision_rate(cx[sel], cy[sel], q.rows(sel), p)[0]
+            alone = collision_rate(c[:, sel], q.rows(sel), p)[0]
             assert np.array_equal(whole[sel], alone), seed
         q.dead = np.zeros_like(q.dead)
-        moved += int(np.count_nonzero(collision_rate(cx, cy, q, p)[0] != whole))
+        moved += int(np.count_nonzero(collision_rate(c, q, p)[0] != whole))
     assert moved > 0

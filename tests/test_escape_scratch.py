@@ -65,7 +65,7 @@ def test_rates_in_scratch_are_the_plain_expressions_whatever_it_held(seed, gathe
     want_rate, want_hit, all_out = plain(cx, cy, q, p, inp.dt)
     for poison in (np.nan, -1.0, np.inf):
         common.scratch(cx.shape, 7)[...] = poison
-        rate, hit = collision_rate(cx, cy, q, p, inp.dt)
+        rate, hit = collision_rate(np.stack([cx, cy]), q, p, inp.dt)
         assert not any(np.shares_memory(x, common.scratch(cx.shape, 7)) for x in (rate, hit))
         assert hit.tobytes() == want_hit.tobytes()
         if all_out:

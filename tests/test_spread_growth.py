@@ -59,7 +59,7 @@ def test_an_uncertain_pass_ahead_is_a_collision_course():
         i, j = np.array([0]), np.array([1])
         d = inp.body_q[j] - inp.q[i]
         q = predict(inp, i, j, d, params(), np.zeros((1, 2)))
-        rate = collision_rate(still, still, q, params())[0][0, 0]
+        rate = collision_rate(np.stack([still, still]), q, params())[0][0, 0]
         assert (rate > 1.0 / 8.0) == hit
 
 

@@ -82,7 +82,7 @@ def test_a_partner_seen_overlapping_may_not_be_closed_on_but_may_be_left():
     pred = predict(inp, np.array([0]), np.array([1]), d, p, np.zeros((1, 2)))
     assert pred.half[0] and pred.room[0] == 0.0
     cx = np.array([[0.0, -1.0, 1.0]])  # stand, back off, close in
-    _, hit = collision_rate(cx, np.zeros((1, 3)), pred, p, dt=0.1)
+    _, hit = collision_rate(np.stack([cx, np.zeros((1, 3))]), pred, p, dt=0.1)
     assert hit[0].tolist() == [False, False, True]
 
 

@@ -197,7 +197,7 @@ def virtual_discs(inp: PlannerInput) -> VirtualDiscs:
     key = i * C + k  # pairs are sorted by (agent, capsule)
     prev = caps.prev[k]
     want = i * C + np.maximum(prev, 0)
-    at = np.minimum(np.searchsorted(key, want), len(key) - 1)
+    at = np.minimum(key.searchsorted(want), len(key) - 1)  # the method: no wrappers
     t_prev = npf.where((key[at] == want) & (prev >= 0), t[at], np.nan)
     keep |= (t == 0.0) & ((prev < 0) | (t_prev == 1.0))
     i, k, c, t, dist = i[keep], k[keep], c[keep], t[keep], dist[keep]
@@ -220,7 +220,7 @@ def with_virtual_discs(inp: PlannerInput) -> PlannerInput:
     extra = m + np.arange(len(vd.i))
     pi = npf.concatenate([inp.pair_i, vd.i])
     pj = npf.concatenate([inp.pair_j, extra])
-    order = np.argsort(pi, kind="stable")  # pairs stay grouped by agent
+    order = pi.argsort(kind="stable")  # pairs stay grouped by agent (the method: no wrappers)
     return _replaced(
         inp, body_q=npf.concatenate([inp.body_q, vd.q]),
         body_v=npf.concatenate([inp.body_v, vd.v]),

@@ -95,5 +95,7 @@ def tangent_normals(d: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """``collision_cones(d, w, R)``'s right and left, without the tests that need w (the
     cones a step records for its video)."""
     d = np.asarray(d, dtype=float)
-    R = np.broadcast_to(np.asarray(R, dtype=float), d.shape[:1])
+    R = np.asarray(R, dtype=float)
+    if R.shape != d.shape[:1]:  # a (p,) R as it is: np.broadcast_to's Python costs us
+        R = np.broadcast_to(R, d.shape[:1])
     return _tangents(d, R, None)[5:]

@@ -99,7 +99,8 @@ def guarded(bad: np.ndarray, wall_bad: np.ndarray, every: np.ndarray | None = No
     that cross a wall (``wall_bad``: the bounds, and bodies that stand for good), unless
     every one does (walls stand: standing still crosses none, so a crowd pressing in never
     buys a step into a wall)."""
-    every = bad.all(axis=1) if every is None else every  # (n,): the caller's, if it has it
+    if every is None:  # (n,): the caller's, if it has it (.all's reduce, unwrapped)
+        every = np.logical_and.reduce(bad, axis=1)
     if not npf.count_nonzero(every):
         return bad
     return npf.where(every[:, None], wall_bad & ~wall_bad.all(axis=1, keepdims=True), bad)

@@ -62,7 +62,8 @@ def _entry_time(a, b, cc, R, g):
     sq = np.sqrt(np.maximum(disc, 0.0))
     small = np.abs(A) < 1e-9
     closing = B > 0
-    hit = npf.where(A > 0, closing & (disc > 0), True)
+    hit = closing & (disc > 0)  # where A > 0, else True: np.where's, in bool arithmetic
+    hit |= ~(A > 0)
     if not npf.count_nonzero(small):  # no linear row (mostly): np.where's other branch
         root = (B - sq) / A
     else:
@@ -492,7 +493,7 @@ def candidate_costs(inp: PlannerInput, cand: np.ndarray, v_apf: np.ndarray, q: P
                 bad = wall_bad.copy()
                 bad[rows] |= hit
     cost += float(p["w_ttc"]) * urg
-    every = bad.all(axis=1)
+    every = np.logical_and.reduce(bad, axis=1)  # .all's, unwrapped
     if guard and len(q.i) and npf.count_nonzero(every):
         wall_bad = with_still_bodies(inp, cand, q, p, every, wall_bad)
     return npf.where(guarded(bad, wall_bad, every), np.inf, cost)
@@ -549,7 +550,8 @@ def first_best(cost: np.ndarray) -> np.ndarray:
     both agents the same costs up to rounding; comparing with a tolerance lets the order
     (``heading_order``: right first) decide for both alike, so they pass on the right
     instead of dodging to the same side and back every step."""
-    return np.argmax(cost <= cost.min(axis=1, keepdims=True) + TIE, axis=1)
+    least = np.minimum.reduce(cost, axis=1, keepdims=True)  # .min's and .argmax's, unwrapped
+    return (cost <= least + TIE).argmax(axis=1)
 
 
 def _hot_rows(inp: PlannerInput, q: Prediction, hot: np.ndarray, h: np.ndarray
