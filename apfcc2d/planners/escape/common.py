@@ -45,12 +45,16 @@ class Prediction:
 
     def rows(self, sel) -> Prediction:
         """The pairs ``sel``, with their rows of the columns if those were made (a mask
-        as the indices it keeps: one count, not one per field)."""
+        as the indices it keeps: one count, not one per field); a field is indexed when
+        first read (``_Rows``: a step's scoring reads about half of them)."""
         if isinstance(sel, np.ndarray) and sel.dtype == bool:
             sel = sel.nonzero()[0]
-        sub = object.__new__(Prediction)  # the dataclass's __init__ sets these alone
-        sub.__dict__.update({k: None if v is None else v[sel]
-                             for k, v in self.__dict__.items() if k[0] != "_"})
+        sub = object.__new__(_Rows)  # the dataclass's __init__ sets these alone
+        kept = sub.__dict__
+        kept["_of"], kept["_sel"] = self, sel
+        for name in _EAGER:
+            v = getattr(self, name)
+            kept[name] = None if v is None else v[sel]
         cols = self.__dict__.get("_columns")
         if cols is not None:
             sub._columns = cols.rows(sel, sub)
@@ -59,7 +63,7 @@ class Prediction:
     def with_i(self, i: np.ndarray) -> Prediction:
         """The same pairs (and columns, if made) with the agent index ``i`` (a shallow
         copy: ``copy.copy`` goes through pickling's protocol, many times slower)."""
-        sub = object.__new__(Prediction)
+        sub = object.__new__(type(self))
         sub.__dict__.update(self.__dict__)
         sub.i = i
         return sub
@@ -71,6 +75,24 @@ class Prediction:
         if cols is None:
             cols = self._columns = PairColumns.of(self)
         return cols
+
+
+#: the fields a ``Prediction.rows`` subset indexes at once: the agent, and those with a
+#: class default (None), which ``_Rows.__getattr__`` would never be asked for
+_EAGER = ("i", "dead", "wall_room", "goal")
+
+
+class _Rows(Prediction):
+    """A ``Prediction.rows`` subset: each other field indexed from the whole (``_of``, at
+    ``_sel``) when first read, then kept (the whole is not written meanwhile)."""
+
+    def __getattr__(self, name: str) -> Any:
+        if name[0] == "_":  # not a field: the usual error
+            raise AttributeError(name)
+        kept = self.__dict__
+        v = getattr(kept["_of"], name)
+        v = kept[name] = None if v is None else v[kept["_sel"]]
+        return v
 
 
 #: the float columns of ``PairColumns``, in the order of its table
