@@ -45,12 +45,16 @@ class Prediction:
 
     def rows(self, sel) -> Prediction:
         """The pairs ``sel``, with their rows of the columns if those were made (a mask
-        as the indices it keeps: one count, not one per field)."""
+        as the indices it keeps: one count, not one per field); a field is indexed when
+        first read (``_Rows``: a step's scoring reads about half of them)."""
         if isinstance(sel, np.ndarray) and sel.dtype == bool:
             sel = sel.nonzero()[0]
-        sub = object.__new__(Prediction)  # the dataclass's __init__ sets these alone
-        sub.__dict__.update({k: None if v is None else v[sel]
-                             for k, v in self.__dict__.items() if k[0] != "_"})
+        sub = object.__new__(_Rows)  # the dataclass's __init__ sets these alone
+        kept = sub.__dict__
+        kept["_of"], kept["_sel"] = self, sel
+        for name in _EAGER:
+            v = getattr(self, name)
+            kept[name] = None if v is None else v[sel]
         cols = self.__dict__.get("_columns")
         if cols is not None:
             sub._columns = cols.rows(sel, sub)
@@ -59,7 +63,7 @@ class Prediction:
     def with_i(self, i: np.ndarray) -> Prediction:
         """The same pairs (and columns, if made) with the agent index ``i`` (a shallow
         copy: ``copy.copy`` goes through pickling's protocol, many times slower)."""
-        sub = object.__new__(Prediction)
+        sub = object.__new__(type(self))
         sub.__dict__.update(self.__dict__)
         sub.i = i
         return sub
@@ -71,6 +75,24 @@ class Prediction:
         if cols is None:
             cols = self._columns = PairColumns.of(self)
         return cols
+
+
+#: the fields a ``Prediction.rows`` subset indexes at once: the agent, and those with a
+#: class default (None), which ``_Rows.__getattr__`` would never be asked for
+_EAGER = ("i", "dead", "wall_room", "goal")
+
+
+class _Rows(Prediction):
+    """A ``Prediction.rows`` subset: each other field indexed from the whole (``_of``, at
+    ``_sel``) when first read, then kept (the whole is not written meanwhile)."""
+
+    def __getattr__(self, name: str) -> Any:
+        if name[0] == "_":  # not a field: the usual error
+            raise AttributeError(name)
+        kept = self.__dict__
+        v = getattr(kept["_of"], name)
+        v = kept[name] = None if v is None else v[kept["_sel"]]
+        return v
 
 
 #: the float columns of ``PairColumns``, in the order of its table
@@ -88,7 +110,10 @@ class PairColumns:
     def __init__(self, table: np.ndarray, out: np.ndarray, q: Prediction) -> None:
         self.table, self.out = table, out
         # (p, 1) views of the table's columns, in COLUMNS' order (one iteration, no slices)
-        self.__dict__.update(zip(COLUMNS, table.T[:, :, None], strict=True))
+        cols = table.T[:, :, None]
+        self.__dict__.update(zip(COLUMNS, cols, strict=True))
+        # (2, p, 1): (ox, oy) and (dx, dy), against a candidate's (2, p, K) x and y planes
+        self.offset2, self.d2 = cols[1:3], cols[3:5]
         # counts, not .all() / .any(): those go through Python wrappers (microseconds)
         self.all_out = int(npf.count_nonzero(out)) == len(out)
         halves = int(npf.count_nonzero(q.half))
@@ -278,14 +303,16 @@ def pinned(inp: PlannerInput, j: np.ndarray, d: np.ndarray, D: np.ndarray, w0: n
 def ray_room(q: np.ndarray, r: np.ndarray, nx: np.ndarray, ny: np.ndarray,
              bounds: np.ndarray) -> np.ndarray:
     """(p,) how far discs (centres q, radii r) can move along the unit (nx, ny) before they
-    touch the bounds (inf along a periodic axis, whose bounds are infinite)."""
-    lo, hi = bounds
-    out = np.full(len(q), np.inf)
-    for ax, n in ((0, nx), (1, ny)):  # the two axes, not bodies
-        wall = npf.where(n > 0, hi[ax] - r, npf.where(n < 0, lo[ax] + r, np.inf))
-        t = (wall - q[:, ax]) / npf.where(n != 0, n, 1.0)
-        np.minimum(out, npf.where(n != 0, t, np.inf), out=out)
-    return np.maximum(out, 0.0)
+    touch the bounds (inf along a periodic axis, whose bounds are infinite); the two axes
+    as the rows of (2, p) arrays, each step one call for both."""
+    lo, hi = (np.asarray(b, float)[:, None] for b in bounds)  # (2, 1)
+    n = np.empty((2, len(q)))
+    n[0], n[1] = nx, ny
+    wall = npf.where(n > 0, hi - r, npf.where(n < 0, lo + r, np.inf))
+    along = n != 0
+    t = (wall - q.T) / npf.where(along, n, 1.0)
+    t = npf.where(along, t, np.inf)
+    return np.maximum(np.minimum(t[0], t[1]), 0.0)  # min(inf, tx) is tx: out's first min
 
 
 def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side: float,
@@ -314,7 +341,7 @@ def side_shift(d: np.ndarray, D: np.ndarray, w0: np.ndarray, R: np.ndarray, side
         m = (d[:, 1] * w0[:, 0] - d[:, 0] * w0[:, 1]) / np.maximum(sa, 1e-12)
         if vs is not None:  # only the part of the miss its velocity's spread resolves
             m = np.sign(m) * np.maximum(np.abs(m) - 2.0 * D * vs / np.maximum(sa, 1e-12), 0.0)
-        f = f * np.clip(1.0 + m / R, -1.0, 1.0)
+        f = f * npf.clip(1.0 + m / R, -1.0, 1.0)
     k = side * f / np.maximum(D, 1e-12)
     out = np.empty((len(D), 2))  # np.stack's columns, without its wrappers
     np.multiply(-d[:, 1], k, out=out[:, 0])
