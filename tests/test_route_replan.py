@@ -19,20 +19,29 @@ DOOR_WORLD = {
 }
 
 
-def _pushed_back(replan: bool):
-    """Run until the robot has gone through the door and steers for its goal, shove it back
-    through the door to (-1.5, -3), and run on for 40 s."""
-    sim = Simulation(build(DOOR_WORLD))
-    if not replan:
-        sim.routes.replan_steps = 10**9
+def _through_the_door(world: dict, replan_steps: int | None) -> Simulation:
+    """The robot run until it has gone through the door and steers for its last point."""
+    sim = Simulation(build(world))
     r = sim.routes
+    if replan_steps is not None:
+        r.replan_steps = replan_steps
     while True:
         x = sim.step().pos[0, 0]
         if r.route_at[0] == r.route_len[0] - 1 and x > 0.8:
-            break
+            return sim
         assert sim.k < 200
+
+
+def _shove(sim: Simulation, to: tuple[float, float]) -> None:
     body = next(b for b in sim.engine.space.bodies if b.body_type == pymunk.Body.DYNAMIC)
-    body.position, body.velocity = (-1.5, -3.0), (0.0, 0.0)  # the push-off
+    body.position, body.velocity = to, (0.0, 0.0)
+
+
+def _pushed_back(replan: bool):
+    """Run until the robot has gone through the door and steers for its goal, shove it back
+    through the door to (-1.5, -3), and run on for 40 s."""
+    sim = _through_the_door(DOOR_WORLD, None if replan else 10**9)
+    _shove(sim, (-1.5, -3.0))  # the push-off
     for _ in range(400):
         s = sim.step()
         if sim.done:
@@ -55,16 +64,8 @@ def _shoved_beside_the_wall(replan_after: float) -> tuple[bool, float]:
     above the door: whether it arrives, and how long after the shove."""
     world = {**DOOR_WORLD, "agents": [{**DOOR_WORLD["agents"][0], "start": [-5, -2],
                                        "goal": [5, 6]}]}
-    sim = Simulation(build(world))
-    r = sim.routes
-    r.replan_steps = max(1, int(round(replan_after / sim.world.dt)))
-    while True:
-        x = sim.step().pos[0, 0]
-        if r.route_at[0] == r.route_len[0] - 1 and x > 0.8:
-            break
-        assert sim.k < 200
-    body = next(b for b in sim.engine.space.bodies if b.body_type == pymunk.Body.DYNAMIC)
-    body.position, body.velocity = (-0.6, 2.0), (0.0, 0.0)  # beside the wall, goal beyond
+    sim = _through_the_door(world, max(1, int(round(replan_after / DOOR_WORLD["dt"]))))
+    _shove(sim, (-0.6, 2.0))  # beside the wall, its goal beyond it
     t0 = sim.t
     while not sim.done and sim.k < sim.world.steps:
         sim.step()
