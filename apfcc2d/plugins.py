@@ -19,9 +19,12 @@ is named in one line on stderr and left out; the built-ins and the other plugins
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Mapping
-from importlib.metadata import EntryPoints, entry_points
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoints
 
 #: group -> {name: the one-line reason it was not loaded}
 BROKEN: dict[str, dict[str, str]] = {}
@@ -29,6 +32,28 @@ _LOADED: set[str] = set()
 #: every installed package's entry points, read once a process (the planners' and the
 #: behaviours' groups both select from it: each read opens every distribution's metadata)
 _INSTALLED: list[EntryPoints] = []
+#: while set (``registered_only``), ``names`` lists the registry without loading plugins
+_DEFER: list[bool] = []
+
+
+def entry_points(**select: Any) -> EntryPoints:
+    """``importlib.metadata.entry_points``, imported when first read: the module and its
+    imports (email's parser, zipfile, csv) cost a run that names no plugin about 30 ms."""
+    from importlib.metadata import entry_points as read
+
+    return read(**select)
+
+
+@contextmanager
+def registered_only() -> Iterator[None]:
+    """``names`` lists only what is registered now, loading no plugin: a world file that
+    names built-ins alone is valid whatever the plugins add (each adds names and their
+    parameters, never a rule), so its check need not read every installed package."""
+    _DEFER.append(True)
+    try:
+        yield
+    finally:
+        _DEFER.pop()
 
 
 def _entry_points(group: str) -> EntryPoints:
@@ -83,6 +108,7 @@ def lookup(group: str, registry: Mapping[str, Any], adopt: Callable[[str, Any], 
 
 def names(group: str, registry: Mapping[str, Any], adopt: Callable[[str, Any], None]
           ) -> list[str]:
-    """Every registered name, the group's plugins loaded."""
-    load_group(group, registry, adopt)
+    """Every registered name, the group's plugins loaded (unless ``registered_only``)."""
+    if not _DEFER:
+        load_group(group, registry, adopt)
     return sorted(registry)

@@ -54,6 +54,26 @@ def test_help_and_a_plain_run_import_only_what_they_use(tmp_path):
     assert loaded([*run, "--force"])[0] == ["matplotlib", "pyarrow"]
 
 
+def test_a_second_run_of_builtins_reads_no_installed_package(tmp_path):
+    """A world that names only built-in planners and behaviours is checked without the
+    plugins' scan of every installed package (``importlib.metadata``) and, once found
+    valid, without jsonschema: a second run imports neither."""
+    probe = ("import json, sys\nfrom apfcc2d.apps.cli import main\nmain(sys.argv[1:])\n"
+             "print('LOADED', json.dumps(sorted(m for m in sys.modules if m in "
+             "('importlib.metadata', 'jsonschema'))))")
+    env = {**__import__("os").environ, "APFCC2D_CACHE_DIR": str(tmp_path / "cache")}
+    run = ["run", str(WORLDS / "crossing.json"), "--no-video", "--trajectory", "none",
+           "--quiet", "--force", "-o", str(tmp_path / "a")]
+    seen = []
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", probe, *run], cwd=ROOT, capture_output=True,
+                           text=True, env=env, check=False)
+        assert r.returncode == 0, r.stderr
+        (line,) = [ln for ln in r.stdout.splitlines() if ln.startswith("LOADED ")]
+        seen.append(json.loads(line[len("LOADED "):]))
+    assert "jsonschema" in seen[0] and seen[1] == []
+
+
 def test_help_and_a_usage_error_load_only_the_parser():
     """``apfcc2d --help``, a command's --help and a mistyped option parse and stop: the
     commands' module (numpy, pymunk, OpenCV, the schema) is never loaded for them."""

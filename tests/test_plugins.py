@@ -106,3 +106,26 @@ def test_plugins_keep_the_planner_contract_and_behaviours_load_too(site, tmp_pat
     path.write_text(json.dumps(world))
     v = cli(site, "validate", str(path))
     assert v.returncode == 0, v.stderr
+
+
+def test_a_world_file_naming_a_plugin_is_checked_with_the_plugins_names(site, tmp_path,
+                                                                         monkeypatch):
+    """The check against the built-ins alone refuses ``straight``; the plugins' schema then
+    accepts it and its parameter, twice (the second time remembered), and names a
+    parameter the plugin does not have."""
+    doc = json.loads((ROOT / "worlds" / "head_on.json").read_text())
+    doc["planner"] = {"type": "straight", "slow_within": 0.5}
+    world = tmp_path / "w.json"
+    world.write_text(json.dumps(doc))
+    monkeypatch.setenv("APFCC2D_CACHE_DIR", str(tmp_path / "cache"))
+    for k in range(2):
+        r = cli(site, "run", str(world), "-o", str(tmp_path / f"r{k}"), "--no-video",
+                "--trajectory", "none", "--quiet")
+        assert r.returncode in (0, 1) and "Traceback" not in r.stderr, r.stderr
+        metrics = json.loads((tmp_path / f"r{k}" / "metrics.json").read_text())
+        assert metrics["planners"][0]["params"] == {"slow_within": 0.5}
+    doc["planner"]["slow_inside"] = 1.0
+    world.write_text(json.dumps(doc))
+    bad = cli(site, "run", str(world), "-o", str(tmp_path / "bad"), "--no-video")
+    assert bad.returncode == 2 and "slow_inside" in bad.stderr.splitlines()[-1], bad.stderr
+    assert not (tmp_path / "bad").exists()

@@ -4,10 +4,13 @@ planner registry (so a registered planner's parameters are part of the format)."
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
+import importlib.util
 import json
+import os
+from pathlib import Path
 from typing import Any
 
+from apfcc2d import plugins
 from apfcc2d.world import generate, kept
 from apfcc2d.world.errors import WorldError, every_error, first_error
 from apfcc2d.world.spec import World
@@ -24,18 +27,32 @@ def check_schema(doc: dict[str, Any]) -> None:
     """Raise WorldError with the most specific problem, if the document breaks the schema.
     A document of plain JSON values found valid is remembered (``kept``: a line, its text's
     digest, in a file named by the schema and jsonschema's version), so loading it again
-    skips jsonschema (its import and the walk); a problem is always found afresh."""
-    top = schema()
-    mark = _valid_mark(top, doc)
-    if mark is not None and kept.has_line(*mark):
+    skips jsonschema (its import and the walk); a problem is always found afresh. The
+    document is checked first against what is registered (the built-ins: no plugin loaded,
+    no installed package read), then, if that fails, with every plugin's names."""
+    with plugins.registered_only():
+        now = schema()
+    if _kept_valid(now, doc):
+        return
+    full = schema()
+    if full != now and _kept_valid(full, doc):
         return
     import jsonschema  # loads when a document is checked (start-up)
 
-    errors = list(jsonschema.Draft202012Validator(top).iter_errors(doc))
-    if errors:
-        raise WorldError(first_error(errors))
-    if mark is not None:
-        kept.add_line(*mark)
+    for top in (now, full) if full != now else (now,):
+        errors = list(jsonschema.Draft202012Validator(top).iter_errors(doc))
+        if not errors:
+            mark = _valid_mark(top, doc)
+            if mark is not None:
+                kept.add_line(*mark)
+            return
+    raise WorldError(first_error(errors))
+
+
+def _kept_valid(top: dict[str, Any], doc: Any) -> bool:
+    """Whether ``doc`` was found valid against ``top`` before (``kept``)."""
+    mark = _valid_mark(top, doc)
+    return mark is not None and kept.has_line(*mark)
 
 
 def _valid_mark(top: dict[str, Any], doc: Any) -> tuple[str, bytes] | None:
@@ -44,13 +61,36 @@ def _valid_mark(top: dict[str, Any], doc: Any) -> tuple[str, bytes] | None:
     JSON text)."""
     if kept.cache_dir() is None or not _plain(doc):
         return None
-    try:
-        version = importlib.metadata.version("jsonschema")
-    except importlib.metadata.PackageNotFoundError:
+    version = _version("jsonschema")
+    if version is None:
         return None
     file = kept.name("valid", version.encode(), json.dumps(top, sort_keys=True).encode())
     line = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest().encode()
     return file, line
+
+
+def _version(package: str) -> str | None:
+    """The installed version of ``package``: the name of its ``.dist-info`` folder beside
+    it, as pip leaves it (no import of it, nor of ``importlib.metadata``, which costs a run
+    about 30 ms), else ``importlib.metadata``'s answer; None if it is not installed."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or spec.origin is None:
+        return None
+    site = Path(spec.origin).parent.parent
+    head = f"{package}-"
+    try:
+        found = [e.name for e in os.scandir(site)
+                 if e.name.startswith(head) and e.name.endswith(".dist-info")]
+    except OSError:
+        found = []
+    if len(found) == 1:
+        return found[0][len(head): -len(".dist-info")]
+    from importlib import metadata
+
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
 
 
 def _plain(doc: Any) -> bool:
