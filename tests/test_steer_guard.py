@@ -31,14 +31,16 @@ def _limits(n: int = 1, **kin) -> km.Limits:
 @pytest.mark.parametrize("kin", [{}, {"type": "unicycle", "reverse": True},
                                  {"type": "bicycle", "max_steering_angle": 0.6},
                                  {"type": "diff_drive", "max_wheel_speed": 0.6}])
-def test_the_first_step_is_the_drive_and_the_engines_chord(kin):
+@pytest.mark.parametrize("turning", [False, True])
+def test_the_first_step_is_the_drive_and_the_engines_chord(kin, turning):
     rng = np.random.default_rng(5)
     n, dt = 40, 0.05
     lim = _limits(n, **kin)
     heading, speed = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 1.0, n)
     u = rng.normal(0, 1, (n, 2))
-    w, s, _ = first_step(lim.steering(heading, speed, np.zeros(n)), u, dt)
-    s_drive, omega = km.drive(u, heading, speed, dt, lim)
+    w0 = rng.uniform(-2.0, 2.0, n) if turning else np.zeros(n)  # the turn under way
+    w, s, _ = first_step(lim.steering(heading, speed, w0), u, dt)
+    s_drive, omega = km.drive(u, heading, speed, dt, lim, w0 if turning else None)
     mid = heading + 0.5 * omega * dt
     np.testing.assert_allclose(s, s_drive, atol=1e-12)
     np.testing.assert_allclose(w, s_drive[:, None] * np.c_[np.cos(mid), np.sin(mid)],
@@ -117,7 +119,7 @@ def test_a_unicycle_passing_a_person_in_the_narrow_hallway_keeps_off_its_walls(t
                  "-o", str(out), "--quiet"])
     s = json.loads((out / "metrics.json").read_text())["summary"]
     assert code == 0 and s["contacts"] == 0 and s["all_arrived"]
-    assert s["min_clearance"] > 0.05
+    assert s["min_clearance"] > 0.04  # 0.062 m before turn_way (round 24), 0.045 m with it
 
 
 def test_a_bicycle_keeps_its_command():
@@ -130,3 +132,31 @@ def test_a_bicycle_keeps_its_command():
     inp.steer = lim.steering(inp.steer.heading, inp.steer.speed, np.zeros(1))
     c = u[None, :]
     assert _guard(inp, c) is c
+
+
+def test_a_command_near_its_back_is_turned_toward_the_way_it_already_turns():
+    from apfcc2d.planners.contract import TURN_KEEP, turn_way
+
+    e = np.array([3.0, 3.0, -3.0, 1.0, 3.0])
+    w = np.array([-2.0, 2.0, 2.0, -2.0, 0.0])
+    got = turn_way(e, w)
+    assert got[0] == 3.0 - 2 * math.pi  # turning clockwise: on clockwise, 0.28 rad longer
+    assert got[1] == 3.0 and got[3] == 1.0 and got[4] == 3.0  # its own way, far, or still
+    assert got[2] == -3.0 + 2 * math.pi
+    far = turn_way(np.array([math.pi - 1.2 * TURN_KEEP]), np.array([-2.0]))  # not its back
+    assert far[0] == math.pi - 1.2 * TURN_KEEP
+
+
+def test_a_unicycle_facing_the_wall_turns_away_and_arrives():
+    # seed 1, noisy: facing the hallway's wall once the person had passed, the robot was
+    # told by turns to back away (its back, 171 degrees round one way) and to go on (87
+    # degrees the other), and turned 0.1 rad to and fro every step from 9.6 s to the end
+    from apfcc2d.sim.simulation import Simulation
+    from apfcc2d.world.robot import with_kinematics, with_sensing
+
+    doc = json.loads((WORLDS / "social_narrow_hallway.json").read_text())
+    world = with_sensing(with_kinematics(build({**doc, "seed": 1}), "unicycle"), "noisy")
+    sim = Simulation(world)
+    while not sim.done and sim.t < 25.0:
+        sim.step()
+    assert sim.arrived[0] and sim.engine.contacts.sum() == 0

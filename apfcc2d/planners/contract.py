@@ -50,6 +50,21 @@ class Capsules:
 #: toward a command behind it (``sim.kinematics.drive``; the planners' own model of it too)
 BICYCLE_CREEP = 0.25
 
+#: rad: a command within this of the robot's back is turned toward the way the robot
+#: already turns (``turn_way``)
+TURN_KEEP = 0.25
+
+
+def turn_way(e: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The heading error e (wrapped to [-pi, pi)) taken the way the robot already turns
+    (its turn rate omega) when the command is within ``TURN_KEEP`` of its back. Without it
+    a command near the robot's back flipped sides with a few degrees of change: a unicycle
+    facing a wall, told by turns to go back and to go on (``social_narrow_hallway``, seed
+    1, noisy), turned 0.1 rad one way and back every step for the rest of the run."""
+    other = e - np.copysign(2.0 * np.pi, e)
+    keep = (omega * e < 0.0) & (np.abs(other) <= np.pi + TURN_KEEP)
+    return np.where(keep, other, e)
+
 
 @dataclass(frozen=True)
 class Steering:

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apfcc2d import npfast as npf
-from apfcc2d.planners.contract import BICYCLE_CREEP, Steering
+from apfcc2d.planners.contract import BICYCLE_CREEP, Steering, turn_way
 from apfcc2d.world.robot import STEERED_ACCELERATION
 
 HOLONOMIC, UNICYCLE, DIFF_DRIVE, BICYCLE = 0, 1, 2, 3
@@ -142,6 +142,8 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     back = lim.reverse & (np.abs(e) > 0.5 * np.pi)  # followed backwards: turn the back to u
     if back.any():
         e = npf.where(back, wrap(e - np.pi), e)
+    if omega_prev is not None:
+        e = turn_way(e, omega_prev)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
     if omega_prev is not None and np.isfinite(lim.alpha_max).any():

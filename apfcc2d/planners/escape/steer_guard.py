@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from apfcc2d.planners.contract import BICYCLE_CREEP, PlannerInput, Steering
+from apfcc2d.planners.contract import BICYCLE_CREEP, PlannerInput, Steering, turn_way
 
 #: the speed (m/s) of a command that only turns the robot: ``drive`` reads its direction
 #: (a command of speed 0 turns nowhere) and drives |u| cos e, which rounds to a stop
@@ -55,7 +55,7 @@ def first_step(st: Steering, u: np.ndarray, dt: float
     moving = sp > _STILL
     e = np.where(moving, _wrap(np.arctan2(u[:, 1], u[:, 0]) - st.heading), 0.0)
     back = st.reverse & (np.abs(e) > 0.5 * np.pi)
-    e = np.where(back, _wrap(e - np.pi), e)
+    e = turn_way(np.where(back, _wrap(e - np.pi), e), st.omega)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(st.gain * ae, st.omega_max), ae / dt)
     bike = st.steer_max > 0
