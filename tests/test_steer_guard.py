@@ -39,6 +39,8 @@ def test_the_first_step_is_the_drive_and_the_engines_chord(kin, turning):
     heading, speed = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 1.0, n)
     u = rng.normal(0, 1, (n, 2))
     w0 = rng.uniform(-2.0, 2.0, n) if turning else np.zeros(n)  # the turn under way
+    if turning:  # half of them on the spot, where the way they turn is kept (turn_way)
+        speed = np.where(rng.random(n) < 0.5, 0.0, speed)
     w, s, _ = first_step(lim.steering(heading, speed, w0), u, dt)
     s_drive, omega = km.drive(u, heading, speed, dt, lim, w0 if turning else None)
     mid = heading + 0.5 * omega * dt
@@ -119,7 +121,7 @@ def test_a_unicycle_passing_a_person_in_the_narrow_hallway_keeps_off_its_walls(t
                  "-o", str(out), "--quiet"])
     s = json.loads((out / "metrics.json").read_text())["summary"]
     assert code == 0 and s["contacts"] == 0 and s["all_arrived"]
-    assert s["min_clearance"] > 0.04  # 0.062 m before turn_way (round 24), 0.045 m with it
+    assert s["min_clearance"] > 0.05  # 0.062 m (0.045 m when turn_way kept the way moving)
 
 
 def test_a_bicycle_keeps_its_command():
@@ -135,16 +137,43 @@ def test_a_bicycle_keeps_its_command():
 
 
 def test_a_command_near_its_back_is_turned_toward_the_way_it_already_turns():
-    from apfcc2d.planners.contract import TURN_KEEP, turn_way
+    from apfcc2d.planners.contract import TURN_KEEP, TURN_ONLY, turn_way
 
     e = np.array([3.0, 3.0, -3.0, 1.0, 3.0])
     w = np.array([-2.0, 2.0, 2.0, -2.0, 0.0])
-    got = turn_way(e, w)
+    got = turn_way(e, w, np.zeros(5))
     assert got[0] == 3.0 - 2 * math.pi  # turning clockwise: on clockwise, 0.28 rad longer
     assert got[1] == 3.0 and got[3] == 1.0 and got[4] == 3.0  # its own way, far, or still
     assert got[2] == -3.0 + 2 * math.pi
-    far = turn_way(np.array([math.pi - 1.2 * TURN_KEEP]), np.array([-2.0]))  # not its back
-    assert far[0] == math.pi - 1.2 * TURN_KEEP
+    far = turn_way(np.array([math.pi - 1.2 * TURN_KEEP]), np.array([-2.0]), np.zeros(1))
+    assert far[0] == math.pi - 1.2 * TURN_KEEP  # not its back
+    spot = turn_way(np.array([3.0]), np.array([-2.0]), np.array([0.5 * TURN_ONLY]))
+    assert spot[0] == 3.0 - 2 * math.pi  # a turn-only command's creep is on the spot
+
+
+@pytest.mark.parametrize("speed", [0.3, -0.3])
+def test_a_robot_still_moving_turns_the_short_way(speed):
+    # braking, it curves the way it turns: the way kept at 1.2 m/s sent robot d of
+    # warehouse seed 1 (noisy unicycle) down another aisle, into a crossing cart
+    from apfcc2d.planners.contract import turn_way
+
+    got = turn_way(np.array([3.0, -3.0]), np.array([-2.0, 2.0]), np.full(2, speed))
+    assert got.tolist() == [3.0, -3.0]
+
+
+def test_a_unicycle_turning_toward_its_back_while_it_moves_keeps_off_the_cart():
+    """warehouse seed 1, noisy unicycle: with the way kept at any speed, robot d (at 1.2
+    m/s, told to go back) turned on round, took the aisle a cart crosses and touched it (3
+    contacts, -0.16 m)."""
+    from apfcc2d.sim.simulation import Simulation
+    from apfcc2d.world.robot import with_kinematics, with_sensing
+
+    doc = json.loads((WORLDS / "warehouse.json").read_text())
+    world = with_sensing(with_kinematics(build({**doc, "seed": 1}), "unicycle"), "noisy")
+    sim = Simulation(world)
+    while not sim.done and sim.t < 26.0:
+        sim.step()
+    assert sim.arrived.all() and sim.engine.contacts.sum() == 0
 
 
 def test_a_unicycle_facing_the_wall_turns_away_and_arrives():

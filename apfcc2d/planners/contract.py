@@ -51,18 +51,29 @@ class Capsules:
 BICYCLE_CREEP = 0.25
 
 #: rad: a command within this of the robot's back is turned toward the way the robot
-#: already turns (``turn_way``)
+#: already turns, when it turns on the spot (``turn_way``)
 TURN_KEEP = 0.25
 
+#: m/s: the speed of a command that only turns the robot (``escape.steer_guard``): the
+#: drive reads its direction and drives |u| cos e, at most this; a robot no faster turns
+#: on the spot (``turn_way``)
+TURN_ONLY = 1e-6
 
-def turn_way(e: np.ndarray, omega: np.ndarray) -> np.ndarray:
+
+def turn_way(e: np.ndarray, omega: np.ndarray, speed: np.ndarray) -> np.ndarray:
     """The heading error e (wrapped to [-pi, pi)) taken the way the robot already turns
-    (its turn rate omega) when the command is within ``TURN_KEEP`` of its back. Without it
-    a command near the robot's back flipped sides with a few degrees of change: a unicycle
-    facing a wall, told by turns to go back and to go on (``social_narrow_hallway``, seed
-    1, noisy), turned 0.1 rad one way and back every step for the rest of the run."""
+    (its turn rate omega) when the command is within ``TURN_KEEP`` of its back and the
+    robot turns on the spot (|speed| <= ``TURN_ONLY``). Without it a command near the back
+    flipped sides with a few degrees of change: a unicycle facing a wall, told by turns to
+    go back and to go on (``social_narrow_hallway``, seed 1, noisy), turned 0.1 rad one
+    way and back every step for the rest of the run. Only on the spot: a disc turning
+    where it stands covers the same ground either way, so the longer way is as safe as the
+    shorter; a robot still moving brakes along an arc that bends the way it turns, which
+    the way kept would change untested (``warehouse`` seed 1, noisy unicycle: kept at 1.2
+    m/s, robot d took another aisle and met a cart)."""
     other = e - np.copysign(2.0 * np.pi, e)
-    keep = (omega * e < 0.0) & (np.abs(other) <= np.pi + TURN_KEEP)
+    keep = ((omega * e < 0.0) & (np.abs(other) <= np.pi + TURN_KEEP)
+            & (np.abs(speed) <= TURN_ONLY))
     return np.where(keep, other, e)
 
 

@@ -21,7 +21,9 @@ unicycle that first turned on the spot wide of its goal.) Then, with heading the
 heading error e = wrap(angle(u) - theta) (e = 0 when |u| = 0):
 
 1. turn toward u: omega = sign(e) min(gain |e|, omega_max, |e| / dt) (proportional with
-   gain ``turn_gain``, saturating at the turn limit, never past u's direction in one step);
+   gain ``turn_gain``, saturating at the turn limit, never past u's direction in one step;
+   a robot turning on the spot keeps the way it turns for a u within ``TURN_KEEP`` of its
+   back, ``contract.turn_way``);
 2. drive with the part of u along the heading: s* = clip(|u| cos e, 0, v_max), never
    backwards (a goal behind is reached by turning on the spot; a bicycle, which cannot
    turn standing, drives at least |u| BICYCLE_CREEP while it turns); a robot that may
@@ -143,7 +145,7 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     if back.any():
         e = npf.where(back, wrap(e - np.pi), e)
     if omega_prev is not None:
-        e = turn_way(e, omega_prev)
+        e = turn_way(e, omega_prev, s_prev)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
     if omega_prev is not None and np.isfinite(lim.alpha_max).any():

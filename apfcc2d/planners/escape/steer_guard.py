@@ -31,11 +31,14 @@ from typing import Any
 
 import numpy as np
 
-from apfcc2d.planners.contract import BICYCLE_CREEP, PlannerInput, Steering, turn_way
+from apfcc2d.planners.contract import (
+    BICYCLE_CREEP,
+    TURN_ONLY,
+    PlannerInput,
+    Steering,
+    turn_way,
+)
 
-#: the speed (m/s) of a command that only turns the robot: ``drive`` reads its direction
-#: (a command of speed 0 turns nowhere) and drives |u| cos e, which rounds to a stop
-TURN_ONLY = 1e-6
 _STILL = 1e-9
 
 
@@ -55,7 +58,7 @@ def first_step(st: Steering, u: np.ndarray, dt: float
     moving = sp > _STILL
     e = np.where(moving, _wrap(np.arctan2(u[:, 1], u[:, 0]) - st.heading), 0.0)
     back = st.reverse & (np.abs(e) > 0.5 * np.pi)
-    e = turn_way(np.where(back, _wrap(e - np.pi), e), st.omega)
+    e = turn_way(np.where(back, _wrap(e - np.pi), e), st.omega, st.speed)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(st.gain * ae, st.omega_max), ae / dt)
     bike = st.steer_max > 0
