@@ -109,6 +109,19 @@ def test_a_walking_body_is_left_to_the_cones():
     assert _guard(inp, c) is c
 
 
+def test_the_bounds_stand_like_a_post():
+    """The same unicycle with no post but the world's bounds 5 cm below it: the bounds
+    stand for good, so the guard slows it just as it does at the post (corner_goals:
+    robots parked by the bounds curved into them while they turned)."""
+    inp, u = _facing_a_post(0.05, 0.6, [-1.0, 0.0], heading=-0.75 * math.pi)
+    post = _guard(inp, u[None, :])
+    inp.pair_i, inp.pair_j = np.zeros(0, np.intp), np.zeros(0, np.intp)
+    assert _guard(inp, u[None, :])[0].tolist() == u.tolist()  # no bounds: nothing stands
+    inp.bounds = np.array([[-10.0, -0.35], [10.0, 10.0]])  # its surface 5 cm above them
+    out = _guard(inp, u[None, :])
+    np.testing.assert_allclose(out, post, rtol=1e-12)
+
+
 def test_a_unicycle_passing_a_person_in_the_narrow_hallway_keeps_off_its_walls(tmp_path):
     """The shipped hallway (2 m wide), a pedestrian passing, sensing noisy: the unicycle,
     pushed toward the wall, curved into it while it turned to back away (seed 4: a

@@ -12,9 +12,11 @@ unicycle --sensing noisy``: 4 of 30 runs of ``social_narrow_hallway``, ``social_
 So, for each steered agent, the command's first step is driven as ``drive`` drives it
 (heading error e, speed |u| cos e within the acceleration limit, turn within the turn limit,
 the chord of the step), and the robot must be able to stop short of every standing body it
-sees (walls, pillars, people standing) after that step: its approach toward the body over
-one step plus its braking distance s^2 / (2 a) stays within the gap to the body's disc
-(radius sum: the planning radius, the tracking margin included). Where it cannot, the
+sees (walls, pillars, people standing) and of the world's bounds after that step: its
+approach toward the body over one step plus its braking distance s^2 / (2 a) stays within
+the gap to the body's disc (radius sum: the planning radius, the tracking margin included)
+or to the bounds' side (a robot parked in a corner turns and dodges by two of them:
+``corner_goals``, where steered robots touched them while they turned). Where it cannot, the
 command keeps its direction (the robot still turns toward it) and asks only for the fastest
 speed from which it can; at a wall it faces, none: it turns on the spot (what a robot's
 local controller does at a wall). Moving bodies are the cones' work.
@@ -38,6 +40,7 @@ from apfcc2d.planners.contract import (
     Steering,
     turn_way,
 )
+from apfcc2d.planners.escape.bounds import toward_walls, wall_gaps
 
 _STILL = 1e-9
 
@@ -90,30 +93,56 @@ def safe_speed(closing: np.ndarray, gap: np.ndarray, dt: float, a_max: np.ndarra
     return 2.0 * g / (closing * (dt + root))
 
 
-def brake_to_turn(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
-                  d: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-    """``command`` (n, 2 velocities) with each steered agent that could not stop short of
-    a standing body after its command's first step slowed to the fastest speed that can
-    (at least ``TURN_ONLY``, so that it still turns toward it); a copy if any changes."""
-    st = inp.steer
-    if st is None or inp.dt <= 0 or not len(i):
-        return command
+def _body_rows(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
+               d: np.ndarray, p: Mapping[str, Any], turns: np.ndarray
+               ) -> tuple[np.ndarray, ...]:
+    """Per (agent, standing body) pair of the agents ``turns``: agent, approach per m/s of
+    the first step, surface gap, first-step speed and aimed speed."""
     bv = inp.body_v[j]
-    turns_standing = st.steered & (st.steer_max <= 0)  # not a bicycle: see the module
-    near = turns_standing[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
-    if not near.any():
-        return command
+    near = turns[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
     a = i[near]
-    sub = st.rows(a)
-    w, s, s_star = first_step(sub, command[a], inp.dt)
+    w, s, s_star = first_step(inp.steer.rows(a), command[a], inp.dt)
     dd = d[near]
     D = np.maximum(np.hypot(dd[:, 0], dd[:, 1]), 1e-12)
     c = np.einsum("pc,pc->p", w, dd) / (D * np.maximum(np.abs(s), 1e-300))  # per m/s
-    gap = D - inp.radius[a] - inp.body_r[j[near]]
-    bad = (c > 0) & (c * np.abs(s) * (inp.dt + 0.5 * np.abs(s) / sub.a_max) > gap)
+    return a, c, D - inp.radius[a] - inp.body_r[j[near]], s, s_star
+
+
+def _wall_rows(inp: PlannerInput, command: np.ndarray, turns: np.ndarray,
+               gaps: np.ndarray | None) -> tuple[np.ndarray, ...]:
+    """The same per (agent, side of the world's bounds): the bounds stand for good, and a
+    robot parked by them turns and dodges there (``corner_goals``, seeds 0-3, steered: of
+    its 23 contacts at least 18 were with a wall)."""
+    a = np.nonzero(turns)[0]
+    if inp.bounds is None or not len(a):
+        z = np.zeros(0)
+        return np.zeros(0, np.intp), z, z, z, z
+    g = (wall_gaps(inp)[0] if gaps is None else gaps)[a]
+    w, s, s_star = first_step(inp.steer.rows(a), command[a], inp.dt)
+    c = toward_walls(w) / np.maximum(np.abs(s), 1e-300)[:, None]  # per m/s, (r, 4)
+    k = np.repeat(np.arange(len(a)), 4)
+    return a[k], c.ravel(), g.ravel(), s[k], s_star[k]
+
+
+def brake_to_turn(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
+                  d: np.ndarray, p: Mapping[str, Any], gaps: np.ndarray | None = None
+                  ) -> np.ndarray:
+    """``command`` (n, 2 velocities) with each steered agent that could not stop short of
+    a standing body or the world's bounds (``gaps``: its ``bounds.wall_gaps``, if measured)
+    after its command's first step slowed to the fastest speed that can (at least
+    ``TURN_ONLY``, so that it still turns toward it); a copy if any changes."""
+    st = inp.steer
+    if st is None or inp.dt <= 0:
+        return command
+    turns = st.steered & (st.steer_max <= 0)  # not a bicycle: see the module
+    parts = [_body_rows(inp, command, i, j, d, p, turns),
+             _wall_rows(inp, command, turns, gaps)]
+    a, c, gap, s, s_star = (np.concatenate(x) for x in zip(*parts, strict=True))
+    a_max = st.a_max[a]
+    bad = (c > 0) & (c * np.abs(s) * (inp.dt + 0.5 * np.abs(s) / a_max) > gap)
     if not bad.any():
         return command
-    fast = safe_speed(c[bad], gap[bad], inp.dt, sub.a_max[bad])
+    fast = safe_speed(c[bad], gap[bad], inp.dt, a_max[bad])
     rows = np.unique(a[bad])
     order = np.argsort(a[bad], kind="stable")
     limit = np.minimum.reduceat(fast[order], np.searchsorted(a[bad][order], rows))

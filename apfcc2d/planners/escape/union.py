@@ -137,7 +137,7 @@ def union_escape(inp: PlannerInput, f_att: np.ndarray, f_rep: np.ndarray, i: np.
         f_cc[rows] = u - F[rows]
     if guard and inp.steer is not None:  # the command as the steered really drive it
         cmd = F + f_cc
-        braked = brake_to_turn(inp, cmd, i, j, d, p)
+        braked = brake_to_turn(inp, cmd, i, j, d, p, gaps)
         if braked is not cmd:
             f_cc = braked - F
     out = PlannerOutput(command=F + f_cc, f_att=f_att, f_rep=f_rep, f_cc=f_cc,
