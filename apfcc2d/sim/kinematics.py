@@ -21,7 +21,9 @@ unicycle that first turned on the spot wide of its goal.) Then, with heading the
 heading error e = wrap(angle(u) - theta) (e = 0 when |u| = 0):
 
 1. turn toward u: omega = sign(e) min(gain |e|, omega_max, |e| / dt) (proportional with
-   gain ``turn_gain``, saturating at the turn limit, never past u's direction in one step);
+   gain ``turn_gain``, saturating at the turn limit, never past u's direction in one step;
+   a robot turning on the spot keeps the way it turns for a u within ``TURN_KEEP`` of its
+   back, ``contract.turn_way``);
 2. drive with the part of u along the heading: s* = clip(|u| cos e, 0, v_max), never
    backwards (a goal behind is reached by turning on the spot; a bicycle, which cannot
    turn standing, drives at least |u| BICYCLE_CREEP while it turns); a robot that may
@@ -48,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apfcc2d import npfast as npf
-from apfcc2d.planners.contract import BICYCLE_CREEP, Steering
+from apfcc2d.planners.contract import BICYCLE_CREEP, Steering, turn_way
 from apfcc2d.world.robot import STEERED_ACCELERATION
 
 HOLONOMIC, UNICYCLE, DIFF_DRIVE, BICYCLE = 0, 1, 2, 3
@@ -142,6 +144,8 @@ def drive(u: np.ndarray, heading: np.ndarray, s_prev: np.ndarray, dt: float,
     back = lim.reverse & (np.abs(e) > 0.5 * np.pi)  # followed backwards: turn the back to u
     if back.any():
         e = npf.where(back, wrap(e - np.pi), e)
+    if omega_prev is not None:
+        e = turn_way(e, omega_prev, s_prev)
     ae = np.abs(e)
     omega = np.sign(e) * np.minimum(np.minimum(lim.gain * ae, lim.omega_max), ae / dt)
     if omega_prev is not None and np.isfinite(lim.alpha_max).any():
