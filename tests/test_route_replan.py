@@ -1,6 +1,7 @@
 """A robot pushed off its visibility route, back through a door, finds its route's next
 point behind the wall: it plans its route again from where it stands and arrives, where
-steering on at the old point held it against the wall (issue 27, item 4)."""
+steering on at the old point held it against the wall (issue 27, item 4). Coming no closer
+along its route (back through the door) for ``REPLAN_AFTER`` is what starts the new plan."""
 
 import pymunk
 
@@ -131,3 +132,26 @@ def test_the_sight_tests_segment_distance_is_the_planners_bit_for_bit():
     got = _segment_distance(p0, p1, s0, s1)
     assert (got == 0).any()  # some cross
     assert got.tobytes() == segment_distance(p0, p1, s0, s1).tobytes()
+
+
+def _shoved_back_beside_the_door() -> tuple[bool, float]:
+    """Through the door toward its goal, then shoved back to (-1, -0.5), its goal beyond
+    the wall below: whether it arrives, and how long after the shove."""
+    sim = _through_the_door(DOOR_WORLD, None)
+    _shove(sim, (-1.0, -0.5))
+    t0 = sim.t
+    while not sim.done and sim.k < sim.world.steps:
+        sim.step()
+    return bool(sim.arrived[0]), sim.t - t0
+
+
+def test_sliding_down_the_wall_toward_the_goal_beyond_is_no_progress(monkeypatch):
+    # the goal's pull slides it down the wall, nearer the goal in a straight line but
+    # away from the door it must go back through: progress is counted along the route
+    from apfcc2d.sim.route_follow import Routes
+
+    arrived, took = _shoved_back_beside_the_door()
+    monkeypatch.setattr(Routes, "_way_left", lambda self, pos, d: d)  # the straight line
+    arrived_old, took_old = _shoved_back_beside_the_door()
+    assert arrived and arrived_old
+    assert took < took_old - 5.0  # 10.1 against 20.6 s

@@ -6,7 +6,8 @@ arrival is at the final goal.
 An agent pushed off its route (through a door, by others) may find its current point
 behind a wall: attraction then holds it against the wall for good. When the straight line
 to the current point has crossed static geometry for ``REPLAN_AFTER`` seconds in which the
-agent came no closer to that point, the agent's route is planned again from where it stands (the
+agent came no closer to that point along its route (through the point it last passed), the
+agent's route is planned again from where it stands (the
 visibility route of ``world.routes``, at its clearance). A route agent in a standoff with
 people, or with another agent that outranks it, steps back to let them pass
 (``standoff``)."""
@@ -154,8 +155,9 @@ class Routes:
                      moved_on: np.ndarray | None = None) -> bool:
         """Count the steps each agent has been behind static geometry from its current
         point ``wp`` (at distance ``d``; the straight line to it crosses a wall: not an
-        agent beside a door jamb, whose line only grazes it) without coming closer to it;
-        re-plan those that have for ``replan_steps`` (True: some were). ``behind``:
+        agent beside a door jamb, whose line only grazes it) without coming closer to it
+        along its route (``_way_left``); re-plan those that have for ``replan_steps`` (True:
+        some were). ``behind``:
         (agents, blocked) already searched from the points they had before ``moved_on``
         (only those who moved on are searched again)."""
         if moved_on is not None and npf.count_nonzero(moved_on):
@@ -172,13 +174,27 @@ class Routes:
             self.lost_best = np.full(self.n, np.inf)
             self.lost = np.zeros(self.n, np.intp)
             return False
-        closer = d < self.lost_best - REPLAN_PROGRESS
-        self.lost_best = npf.where(blocked, npf.where(closer, d, self.lost_best), np.inf)
+        way = self._way_left(pos, d)
+        closer = way < self.lost_best - REPLAN_PROGRESS
+        self.lost_best = npf.where(blocked, npf.where(closer, way, self.lost_best), np.inf)
         self.lost = npf.where(blocked & ~closer, self.lost + 1, 0)
         due = (self.lost >= self.replan_steps).nonzero()[0]
         if len(due):
             self._replan(due, pos)
         return bool(len(due))
+
+    def _way_left(self, pos: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """How far each agent is from its current point along its route as it stands:
+        back to the point it last passed, then on from there (``d``, the straight line,
+        for one still on its first point). Progress of an agent cut off from its point is
+        counted on it: the straight line's length also shrank as the point's pull slid
+        the agent along the wall away from the door it must go back through
+        (``door_crowd``, seed 3, noisy diff drive: 6 m down the wall before it re-planned)."""
+        at = self.route_at
+        prev = self.route[self._rows, np.maximum(at - 1, 0)]
+        back, on = pos - prev, prev - self.route[self._rows, at]
+        via = np.hypot(back[:, 0], back[:, 1]) + np.hypot(on[:, 0], on[:, 1])
+        return npf.where(at > 0, via, d)
 
     def _replan(self, due: np.ndarray, pos: np.ndarray) -> None:
         """New visibility routes from where the agents ``due`` stand (an event, not every
