@@ -71,6 +71,12 @@ def test_every_package_has_a_layer():
     assert not set(table) - tops, f"layers naming no package: {sorted(set(table) - tops)}"
 
 
+#: the standard library's modules that load as third-party ones do, where first used: a
+#: run that names no plugin never reads them (``importlib.metadata``: email's parser,
+#: zipfile and csv come with it, about 30 ms of start-up)
+SLOW_STDLIB = {"importlib.metadata"}
+
+
 def test_no_upward_import_and_only_third_party_inside_functions():
     table, mods = layers(), modules()
     bad = []
@@ -79,7 +85,8 @@ def test_no_upward_import_and_only_third_party_inside_functions():
         for target, inner, line in imports(path, mods):
             where = f"{path.relative_to(ROOT)}:{line} imports {target}"
             top = target.split(".")[0]
-            if inner and (top == "apfcc2d" or top in sys.stdlib_module_names):
+            if inner and (top == "apfcc2d" or top in sys.stdlib_module_names) \
+                    and target not in SLOW_STDLIB:
                 bad.append(f"{where} inside a function")
             if top != "apfcc2d" or own in (None, 0):
                 continue

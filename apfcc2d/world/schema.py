@@ -85,7 +85,7 @@ def _version(package: str) -> str | None:
         found = []
     if len(found) == 1:
         return found[0][len(head): -len(".dist-info")]
-    from importlib import metadata
+    import importlib.metadata as metadata
 
     try:
         return metadata.version(package)
