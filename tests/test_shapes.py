@@ -95,6 +95,14 @@ def test_ttc_matches_reference(p, w, a, b, R):
         assert t == pytest.approx(r, abs=1e-5, rel=1e-6)
 
 
+def test_ttc_of_a_ray_too_slow_for_its_squares():
+    """Hypothesis's case: |w| 4e-154, whose squares are subnormal; the side hit is right
+    (0.44 m of travel), the end disc's hit at 4.6e146 s was the lost digits'."""
+    p, w, a, b, R = (0.0, 0.0), (-2.8190369308212042e-154,) * 2, (0.0, 1.0), (-1.0, -1.0), 0.25
+    t = capsule_ttc(one(p), one(w), one(a), one(b), R)[0]
+    assert ref._dist_at(p, w, a, b, t) == pytest.approx(R, abs=1e-6)
+
+
 def test_ttc_of_a_grazing_ray():
     """The counterexample hypothesis found, kept as a plain test: grazing, not crossing."""
     p, w, a, b, R = (0.0, 0.0), (5.0, 0.0), (4.172186358238356, 0.5), (0.0, 1.0), 0.5

@@ -36,6 +36,10 @@ from apfcc2d.planners.contract import PlannerInput, sensing_range
 from apfcc2d.planners.fields import repulsion_magnitude, sum_by_agent
 
 TINY = 1e-300
+#: a ray slower than this (|w|^2 below it) never reaches a disc: its squares (B^2, A C) fall
+#: among the subnormal floats, whose lost digits gave a disc "hit" at t 5e146 that the ray
+#: does not reach (hypothesis: |w| 4e-154); 1e-100 m/s is slower than anything that moves
+SLOW_A = 1e-200
 
 
 def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray
@@ -76,7 +80,7 @@ def _ray_disc(p: np.ndarray, w: np.ndarray, c: np.ndarray, R: np.ndarray) -> np.
     C = np.einsum("ij,ij->i", d, d) - R * R
     disc = B * B - A * C
     t = (-B - np.sqrt(np.maximum(disc, 0.0))) / np.maximum(A, TINY)
-    ok = (A > 0) & (disc >= 0) & (t >= 0)
+    ok = (A > SLOW_A) & (disc >= 0) & (t >= 0)
     return npf.where(ok, t, np.inf)
 
 
