@@ -93,35 +93,27 @@ def safe_speed(closing: np.ndarray, gap: np.ndarray, dt: float, a_max: np.ndarra
     return 2.0 * g / (closing * (dt + root))
 
 
-def _body_rows(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
-               d: np.ndarray, p: Mapping[str, Any], turns: np.ndarray
+def _body_rows(inp: PlannerInput, near: np.ndarray, at: np.ndarray, i: np.ndarray,
+               j: np.ndarray, d: np.ndarray, w: np.ndarray, s: np.ndarray
                ) -> tuple[np.ndarray, ...]:
-    """Per (agent, standing body) pair of the agents ``turns``: agent, approach per m/s of
-    the first step, surface gap, first-step speed and aimed speed."""
-    bv = inp.body_v[j]
-    near = turns[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
-    a = i[near]
-    w, s, s_star = first_step(inp.steer.rows(a), command[a], inp.dt)
+    """Per (agent, standing body) pair ``near``: the row of its agent's first step (``at``
+    maps an agent to it; w, s the steps' velocities and speeds), approach per m/s of that
+    step and surface gap."""
+    r = at[i[near]]
     dd = d[near]
     D = np.maximum(np.hypot(dd[:, 0], dd[:, 1]), 1e-12)
-    c = np.einsum("pc,pc->p", w, dd) / (D * np.maximum(np.abs(s), 1e-300))  # per m/s
-    return a, c, D - inp.radius[a] - inp.body_r[j[near]], s, s_star
+    c = np.einsum("pc,pc->p", w[r], dd) / (D * np.maximum(np.abs(s[r]), 1e-300))  # per m/s
+    return r, c, D - inp.radius[i[near]] - inp.body_r[j[near]]
 
 
-def _wall_rows(inp: PlannerInput, command: np.ndarray, turns: np.ndarray,
+def _wall_rows(inp: PlannerInput, who: np.ndarray, w: np.ndarray, s: np.ndarray,
                gaps: np.ndarray | None) -> tuple[np.ndarray, ...]:
     """The same per (agent, side of the world's bounds): the bounds stand for good, and a
     robot parked by them turns and dodges there (``corner_goals``, seeds 0-3, steered: of
     its 23 contacts at least 18 were with a wall)."""
-    a = np.nonzero(turns)[0]
-    if inp.bounds is None or not len(a):
-        z = np.zeros(0)
-        return np.zeros(0, np.intp), z, z, z, z
-    g = (wall_gaps(inp)[0] if gaps is None else gaps)[a]
-    w, s, s_star = first_step(inp.steer.rows(a), command[a], inp.dt)
+    g = (wall_gaps(inp)[0] if gaps is None else gaps)[who]
     c = toward_walls(w) / np.maximum(np.abs(s), 1e-300)[:, None]  # per m/s, (r, 4)
-    k = np.repeat(np.arange(len(a)), 4)
-    return a[k], c.ravel(), g.ravel(), s[k], s_star[k]
+    return np.repeat(np.arange(len(who)), 4), c.ravel(), g.ravel()
 
 
 def brake_to_turn(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.ndarray,
@@ -130,23 +122,37 @@ def brake_to_turn(inp: PlannerInput, command: np.ndarray, i: np.ndarray, j: np.n
     """``command`` (n, 2 velocities) with each steered agent that could not stop short of
     a standing body or the world's bounds (``gaps``: its ``bounds.wall_gaps``, if measured)
     after its command's first step slowed to the fastest speed that can (at least
-    ``TURN_ONLY``, so that it still turns toward it); a copy if any changes."""
+    ``TURN_ONLY``, so that it still turns toward it); a copy if any changes. Each agent's
+    first step is driven once, for its bodies and the bounds alike."""
     st = inp.steer
     if st is None or inp.dt <= 0:
         return command
     turns = st.steered & (st.steer_max <= 0)  # not a bicycle: see the module
-    parts = [_body_rows(inp, command, i, j, d, p, turns),
-             _wall_rows(inp, command, turns, gaps)]
-    a, c, gap, s, s_star = (np.concatenate(x) for x in zip(*parts, strict=True))
+    bv = inp.body_v[j]
+    near = turns[i] & (np.hypot(bv[:, 0], bv[:, 1]) <= float(p["standing_speed"]))
+    walls = inp.bounds is not None
+    if not (walls or near.any()):
+        return command
+    who = np.nonzero(turns)[0]
+    if not len(who):
+        return command
+    w, s, s_star = first_step(st.rows(who), command[who], inp.dt)
+    at = np.zeros(len(turns), np.intp)
+    at[who] = np.arange(len(who))
+    parts = [_body_rows(inp, near, at, i, j, d, w, s)]
+    if walls:
+        parts.append(_wall_rows(inp, who, w, s, gaps))
+    r, c, gap = (np.concatenate(x) for x in zip(*parts, strict=True))
+    a, sr = who[r], s[r]
     a_max = st.a_max[a]
-    bad = (c > 0) & (c * np.abs(s) * (inp.dt + 0.5 * np.abs(s) / a_max) > gap)
+    bad = (c > 0) & (c * np.abs(sr) * (inp.dt + 0.5 * np.abs(sr) / a_max) > gap)
     if not bad.any():
         return command
     fast = safe_speed(c[bad], gap[bad], inp.dt, a_max[bad])
     rows = np.unique(a[bad])
     order = np.argsort(a[bad], kind="stable")
     limit = np.minimum.reduceat(fast[order], np.searchsorted(a[bad][order], rows))
-    aim = np.abs(s_star[bad][order][np.searchsorted(a[bad][order], rows)])
+    aim = np.abs(s_star[r[bad]][order][np.searchsorted(a[bad][order], rows)])
     u = command[rows]
     sp = np.hypot(u[:, 0], u[:, 1])
     scale = np.where(aim > limit, limit / np.maximum(aim, 1e-300), 1.0)
