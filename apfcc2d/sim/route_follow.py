@@ -7,10 +7,9 @@ An agent pushed off its route (through a door, by others) may find its current p
 behind a wall: attraction then holds it against the wall for good. When the straight line
 to the current point has crossed static geometry for ``REPLAN_AFTER`` seconds in which the
 agent came no closer to that point along its route (through the point it last passed), the
-agent's route is planned again from where it stands (the
-visibility route of ``world.routes``, at its clearance). A route agent in a standoff with
-people, or with another agent that outranks it, steps back to let them pass
-(``standoff``)."""
+agent's route is planned again from where it stands (the visibility route of
+``world.routes``, at its clearance). A route agent in a standoff with people, or with
+another agent that outranks it, steps back to let them pass (``standoff``)."""
 
 from __future__ import annotations
 

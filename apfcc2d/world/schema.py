@@ -3,6 +3,7 @@ planner registry (so a registered planner's parameters are part of the format)."
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import json
@@ -35,11 +36,12 @@ def check_schema(doc: dict[str, Any]) -> None:
     if _kept_valid(now, doc):
         return
     full = schema()
-    if full != now and _kept_valid(full, doc):
+    tops = [now] if full == now else [now, full]
+    if len(tops) > 1 and _kept_valid(full, doc):
         return
     import jsonschema  # loads when a document is checked (start-up)
 
-    for top in (now, full) if full != now else (now,):
+    for top in tops:
         errors = list(jsonschema.Draft202012Validator(top).iter_errors(doc))
         if not errors:
             mark = _valid_mark(top, doc)
@@ -69,6 +71,7 @@ def _valid_mark(top: dict[str, Any], doc: Any) -> tuple[str, bytes] | None:
     return file, line
 
 
+@functools.cache
 def _version(package: str) -> str | None:
     """The installed version of ``package``: the name of its ``.dist-info`` folder beside
     it, as pip leaves it (no import of it, nor of ``importlib.metadata``, which costs a run
